@@ -1,0 +1,31 @@
+# Set-up, main job, tests and benchmark from a plain virtual environment.
+PY ?= python3.11
+VENV ?= .venv
+OUT ?= out
+BIN := $(VENV)/bin
+export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
+
+.PHONY: install run test bench clean
+
+$(VENV)/.requirements: requirements.txt
+	$(PY) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -r requirements.txt
+	touch $@
+
+install: $(VENV)/.requirements
+	$(BIN)/pip install --quiet --no-deps --force-reinstall .
+
+run: install
+	mkdir -p $(OUT)
+	$(BIN)/railpad-sim receptance --load 0 25e3 50e3 75e3 100e3 --freq 10:1000:5 \
+	    --csv $(OUT)/receptance.csv --plot $(OUT)/receptance.png
+	@echo "wrote $(OUT)/receptance.csv and $(OUT)/receptance.png"
+
+# pytest's exit code 5 (no tests collected) is a failure here, never a silent pass.
+test: install
+	$(BIN)/python -m pytest -q test; rc=$$?; \
+	if [ $$rc -eq 5 ]; then echo "error: pytest collected no tests" >&2; exit 1; fi; exit $$rc
+
+clean:
+	rm -rf build install log *.egg-info $(OUT)

@@ -1,0 +1,36 @@
+# railpad_sim parameters, ROS 2 parameters-file form. Read by track_node, sweep_node and the
+# railpad-sim command line alike. SI units unless the name says otherwise (the pad law keeps the
+# paper's kN and mm, as fitted). Defaults: Koroma, Hussein & Owen, 60E1 rail, studded rubber pad.
+track_node:
+  ros__parameters:
+    rail:
+      bending_stiffness_N_m2: 6.4e+6       # EI
+      mass_per_length_kg_per_m: 60.21      # m
+    track:
+      pad_spacing_m: 0.6                   # d
+      elements_per_bay: 2                  # q (L = d / q = 0.3 m)
+      bays: 200                            # n, even; 120 m: doubling it changes the load-point
+                                           # receptance by < 0.03 % up to 1000 Hz
+    pad:
+      a1_kN_per_mm: 20.00                  # p(u) = a1 u + a3 u^3 + a5 u^5 + a7 u^7, kN and mm
+      a3_kN_per_mm3: 3.94
+      a5_kN_per_mm5: -1.78
+      a7_kN_per_mm7: 3.28
+      clip_preload_N: 20360.0              # clips + rail weight per bay
+      damping_c0_N_s_per_m: 14660.0        # c = c0 (1 + max(beta, 0)^r)
+      damping_exponent_r: 1.74
+      damping_reference_preload_N: 20360.0 # p_c
+      dynamic_factor_gamma: 3.4            # dynamic stiffness gamma k_t + i w c
+    static_solver:
+      max_iterations: 50
+      residual_tolerance_N: 1.0e-6
+      increment_tolerance_m: 1.0e-13
+
+sweep_node:
+  ros__parameters:
+    settling:
+      steps_per_period: 40                 # time-domain step: dt = 1 / (40 f)
+      window_periods: 2                    # whole periods per amplitude/phase fit
+      min_periods: 4
+      max_periods: 400
+      tolerance: 1.0e-4                    # relative change between successive fits

@@ -1,0 +1,63 @@
+"""Frequency-domain steady state: the direct FE solution and the continuous-beam reference.
+
+Receptances are complex, displacement over force (m/N), for a load ``P1 exp(i w t)``; their
+argument is the phase of the displacement relative to the load (negative = lagging).
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import solve_banded
+
+from . import banded
+from .linear import LinearSystem
+from .pad import PadLaw
+from .track import Rail
+
+
+def fe_receptance(system: LinearSystem, dof: int, frequency_Hz) -> np.ndarray:
+    """Direct solve of ``(K - w^2 M + i w C) U = e_dof`` (m/N) at each frequency (Hz).
+
+    Returns ``U[dof]`` per frequency: the point receptance of the linearised FE model.
+    """
+    f = np.atleast_1d(np.asarray(frequency_Hz, dtype=float))
+    K = banded.to_general(system.stiffness_band)
+    M = banded.to_general(system.mass_band)
+    bw = system.stiffness_band.shape[0] - 1
+    rhs = np.zeros(system.n_dofs, dtype=complex)
+    rhs[dof] = 1.0
+    out = np.empty(f.size, dtype=complex)
+    for i, fi in enumerate(f):
+        w = 2 * np.pi * fi
+        A = (K - w * w * M).astype(complex)
+        A[bw] += 1j * w * system.c_diag
+        out[i] = solve_banded((bw, bw), A, rhs, check_finite=False)[dof]
+    return out
+
+
+def continuous_beam_receptance(rail: Rail, foundation_stiffness_N_per_m2: float,
+                               foundation_damping_N_s_per_m2: float, frequency_Hz) -> np.ndarray:
+    """Point receptance (m/N) of an infinite Euler-Bernoulli beam on a Kelvin-Voigt foundation.
+
+    ``EI w'''' + m w'' + c_f w' + k_f w = delta(x) exp(i w t)``. By the Fourier transform in x,
+    ``W(0) = (1/2 pi) int dxi / (EI xi^4 + D)`` with ``D = k_f + i w c_f - m w^2``, which evaluates to
+    ``1 / (2 sqrt(2) EI a^3)``, ``a = (D / EI)^(1/4)`` on the principal branch (``Im D > 0`` for
+    ``c_f > 0`` keeps D off the branch cut). This is the paper's FTM reference solution.
+    """
+    w = 2 * np.pi * np.atleast_1d(np.asarray(frequency_Hz, dtype=float))
+    EI, m = rail.bending_stiffness_N_m2, rail.mass_per_length_kg_per_m
+    D = foundation_stiffness_N_per_m2 + 1j * w * foundation_damping_N_s_per_m2 - m * w * w
+    a = (D.astype(complex) / EI) ** 0.25
+    return 1.0 / (2.0 * np.sqrt(2.0) * EI * a ** 3)
+
+
+def smeared_foundation(pad: PadLaw, pad_spacing_m: float) -> tuple[float, float]:
+    """Continuous foundation equivalent to unloaded pads: (gamma a1 / d, c0 / d) per metre."""
+    k = pad.dynamic_factor_gamma * pad.a1_kN_per_mm * 1e6 / pad_spacing_m
+    c = pad.damping_N_s_per_m(pad.damping_reference_preload_N) / pad_spacing_m
+    return float(k), float(c)
+
+
+def cut_on_frequency_Hz(rail: Rail, pad: PadLaw, pad_spacing_m: float) -> float:
+    """f_co = sqrt(gamma a1 / (m d)) / 2 pi (Hz), the paper's section 4.2 estimate."""
+    k, _ = smeared_foundation(pad, pad_spacing_m)
+    return float(np.sqrt(k / rail.mass_per_length_kg_per_m) / (2 * np.pi))

@@ -1,0 +1,78 @@
+"""Load-point receptance against frequency, per static load, by any of the three methods.
+
+``frequency``: direct solve of the linearised FE model; ``time``: the Bathe stepper run to steady
+state; ``ftm``: the infinite beam on a continuous foundation of unloaded pads (only meaningful at
+zero static load, where it is the paper's validation reference).
+"""
+from __future__ import annotations
+
+import dataclasses
+from typing import Callable, Sequence
+
+import numpy as np
+
+from .config import TrackConfig
+from .frequency import continuous_beam_receptance, fe_receptance, smeared_foundation
+from .linear import linearise
+from .static import solve_static
+from .steady import SettlingCriteria, time_domain_steady_state
+
+METHODS = ("frequency", "time", "ftm")
+
+
+@dataclasses.dataclass(frozen=True)
+class ReceptanceTable:
+    """Rows of (static load N, frequency Hz, complex receptance m/N); ``settled`` per row is
+    False only for time-domain points that hit ``max_periods`` before the tolerance."""
+
+    static_load_N: np.ndarray
+    frequency_Hz: np.ndarray
+    receptance_m_per_N: np.ndarray
+    settled: np.ndarray
+
+    @property
+    def amplitude_m_per_N(self) -> np.ndarray:
+        return np.abs(self.receptance_m_per_N)
+
+    @property
+    def phase_deg(self) -> np.ndarray:
+        return np.degrees(np.angle(self.receptance_m_per_N))
+
+
+def compute(config: TrackConfig, static_loads_N: Sequence[float], frequencies_Hz: Sequence[float],
+            method: str = "frequency", settling: SettlingCriteria = SettlingCriteria(),
+            progress: Callable[[int, int], None] | None = None) -> ReceptanceTable:
+    """Receptance for every (static load, frequency); ``progress(done, total)`` after each point."""
+    if method not in METHODS:
+        raise ValueError(f"method = {method!r} is not allowed: one of {', '.join(METHODS)}")
+    loads = np.asarray(static_loads_N, dtype=float)
+    freqs = np.asarray(frequencies_Hz, dtype=float)
+    if method == "ftm" and np.any(loads != 0.0):
+        raise ValueError("method = 'ftm' is not allowed with a static load other than 0: the "
+                         "continuous-beam reference has uniform, unloaded pads")
+    model = config.model()
+    total, done = loads.size * freqs.size, 0
+    H = np.empty((loads.size, freqs.size), dtype=complex)
+    settled = np.ones((loads.size, freqs.size), dtype=bool)
+    for i, p0 in enumerate(loads):
+        if method == "ftm":
+            k, c = smeared_foundation(config.pad, config.geometry.pad_spacing_m)
+            H[i] = continuous_beam_receptance(config.rail, k, c, freqs)
+        else:
+            lin = linearise(model, solve_static(model, p0, config.newton))
+            if method == "frequency":
+                H[i] = fe_receptance(lin.system, lin.load_dof, freqs)
+            else:
+                for j, f in enumerate(freqs):
+                    ss = time_domain_steady_state(lin, f, settling)
+                    H[i, j], settled[i, j] = ss.receptance_m_per_N, ss.settled
+                    done += 1
+                    if progress:
+                        progress(done, total)
+                continue
+        done += freqs.size
+        if progress:
+            progress(done, total)
+    return ReceptanceTable(static_load_N=np.repeat(loads, freqs.size),
+                           frequency_Hz=np.tile(freqs, loads.size),
+                           receptance_m_per_N=H.ravel(), settled=settled.ravel())

@@ -1,0 +1,107 @@
+"""Nonlinear static solution for the pad preloads (paper section 3.4.1, Eq. 11-12).
+
+Solves ``K_B u + f_pad(u) = P0 e_load`` by Newton-Raphson with the consistent tangent
+``K_B + diag(k_t(u_pad))``, which is symmetric positive definite for a strictly increasing pad
+law, so each iteration is one banded Cholesky solve.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from scipy.linalg import cho_solve_banded, cholesky_banded
+
+from .banded import matvec
+from .errors import ConvergenceError, LiftOffError
+from .params import ParamGroup, param
+from .track import TrackModel
+
+
+@dataclasses.dataclass(frozen=True)
+class NewtonSettings(ParamGroup):
+    """Convergence criteria of the static Newton-Raphson iteration."""
+
+    section = "static_solver"
+
+    max_iterations: int = param(50, "iteration limit (-)", low=1, high=10000)
+    residual_tolerance_N: float = param(1e-6, "largest allowed out-of-balance force (N)",
+                                        low=0.0, low_open=True)
+    increment_tolerance_m: float = param(1e-13, "largest allowed last displacement increment (m)",
+                                         low=0.0, low_open=True)
+
+
+@dataclasses.dataclass(frozen=True)
+class StaticState:
+    """Static equilibrium under a wheel load over the middle pad.
+
+    ``u_m`` are the free-dof displacements (m, rad) measured from the clip-preload equilibrium;
+    ``preload_N`` the total force in every pad (clip preload plus reaction); ``stiffness_N_per_m``
+    the tangent stiffness k_t of every pad at its preload (static, without gamma).
+    """
+
+    static_load_N: float
+    u_m: np.ndarray
+    pad_compression_m: np.ndarray
+    preload_N: np.ndarray
+    stiffness_N_per_m: np.ndarray
+    iterations: int
+    residual_N: float
+
+
+def solve_static(model: TrackModel, static_load_N: float,
+                 settings: NewtonSettings = NewtonSettings()) -> StaticState:
+    """Newton-Raphson for the static state under ``static_load_N`` (N, downwards positive).
+
+    Raises ConvergenceError when the residual and increment criteria are not both met within
+    ``settings.max_iterations``, and LiftOffError when a pad's total force is not positive.
+    """
+    static_load_N = float(static_load_N)
+    if not np.isfinite(static_load_N):
+        raise ValueError(f"static_load_N = {static_load_N!r} is not allowed: a finite number")
+    pad = model.pad
+    KB = model.beam_stiffness_band
+    pads = model.supported_pads
+    pdofs = model.pad_dofs[pads]
+    load = np.zeros(model.n_dofs)
+    load[model.load_dof] = static_load_N
+    u = np.zeros(model.n_dofs)
+    residual = np.inf
+    for it in range(1, settings.max_iterations + 1):
+        up = u[pdofs]
+        internal = matvec(KB, u)
+        internal[pdofs] += pad.force_N(up)
+        r = load - internal
+        tangent = KB.copy()
+        tangent[0, pdofs] += pad.tangent_stiffness_N_per_m(up)
+        du = cho_solve_banded((cholesky_banded(tangent, lower=True), True), r)
+        u += du
+        residual = _residual(model, u, load)
+        if not np.isfinite(residual):
+            break
+        if residual <= settings.residual_tolerance_N and \
+                np.max(np.abs(du)) <= settings.increment_tolerance_m:
+            return _state(model, static_load_N, u, it, residual)
+    raise ConvergenceError(
+        f"static solve under {static_load_N:g} N did not converge in {settings.max_iterations} "
+        f"Newton iterations (out-of-balance force {residual:.3g} N, allowed "
+        f"{settings.residual_tolerance_N:g} N)")
+
+
+def _residual(model: TrackModel, u: np.ndarray, load: np.ndarray) -> float:
+    pdofs = model.pad_dofs[model.supported_pads]
+    internal = matvec(model.beam_stiffness_band, u)
+    internal[pdofs] += model.pad.force_N(u[pdofs])
+    return float(np.max(np.abs(load - internal)))
+
+
+def _state(model: TrackModel, static_load_N: float, u: np.ndarray, iterations: int,
+           residual: float) -> StaticState:
+    pad = model.pad
+    comp = model.pad_displacements_m(u)
+    preload = pad.total_force_N(comp)
+    lifted = np.flatnonzero(preload <= 0.0)
+    if lifted.size:
+        raise LiftOffError(static_load_N, lifted, preload[lifted])
+    return StaticState(static_load_N=static_load_N, u_m=u, pad_compression_m=comp,
+                       preload_N=preload, stiffness_N_per_m=pad.tangent_stiffness_N_per_m(comp),
+                       iterations=iterations, residual_N=residual)

@@ -1,0 +1,30 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = "railpad_sim"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "test.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", glob("config/*.yaml")),
+        ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
+    ],
+    install_requires=["setuptools", "numpy", "scipy", "pyyaml", "matplotlib"],
+    zip_safe=True,
+    maintainer="railpad_sim developers",
+    maintainer_email="railpad-sim@example.com",
+    description="Vertical railway track dynamics with nonlinear railpads, as a ROS 2 package",
+    license="Apache-2.0",
+    python_requires=">=3.10",
+    extras_require={"test": ["pytest"]},
+    entry_points={
+        "console_scripts": [
+            "railpad-sim = railpad_sim.cli:main",
+        ],
+    },
+)

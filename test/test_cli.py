@@ -1,0 +1,74 @@
+"""The installed ``railpad-sim`` command line, run as a user would."""
+import json
+import subprocess
+
+import numpy as np
+import pytest
+
+from railpad_sim.report import CSV_COLUMNS, read_csv
+
+
+def run(exe, *args, check=True):
+    p = subprocess.run([exe("railpad-sim"), *args], capture_output=True, text=True, timeout=300)
+    if check:
+        assert p.returncode == 0, p.stderr
+    return p
+
+
+def test_static_json_reproduces_table1_row(exe):
+    out = json.loads(run(exe, "static", "--load", "0", "100e3", "--json").stdout)
+    r0, r100 = out["results"]
+    assert r0["static_load_N"] == 0.0 and r100["static_load_N"] == 100e3
+    assert r100["iterations"] >= 1
+    pad0 = r100["pads"][0]
+    assert pad0["x_m"] == pytest.approx(0.0)
+    assert pad0["preload_N"] == pytest.approx(62.57e3, rel=0.01)    # Table 1
+    assert r100["pads"][1]["x_m"] == pytest.approx(0.6)
+    assert set(pad0) == {"x_m", "preload_N", "stiffness_N_per_m"}
+
+
+def test_receptance_csv_and_plot(exe, tmp_path):
+    csv, png = tmp_path / "r.csv", tmp_path / "r.png"
+    run(exe, "receptance", "--load", "0", "100e3", "--freq", "10:1000:10", "--method",
+        "frequency", "--csv", str(csv), "--plot", str(png))
+    assert csv.read_text().splitlines()[0] == ",".join(CSV_COLUMNS)
+    data = read_csv(str(csv))
+    assert data["frequency_Hz"].size == 200
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    sel0 = data["static_load_N"] == 0
+    assert data["frequency_Hz"][sel0][np.argmax(data["amplitude_m_per_N"][sel0])] == \
+        pytest.approx(210, abs=10)
+
+
+def test_time_method_agrees_with_frequency_method(exe, tmp_path):
+    a, b = tmp_path / "t.csv", tmp_path / "f.csv"
+    run(exe, "receptance", "--load", "50e3", "--freq", "100", "300", "--method", "time",
+        "--csv", str(a))
+    run(exe, "receptance", "--load", "50e3", "--freq", "100", "300", "--csv", str(b))
+    ta, fb = read_csv(str(a)), read_csv(str(b))
+    np.testing.assert_allclose(ta["amplitude_m_per_N"], fb["amplitude_m_per_N"], rtol=0.005)
+    np.testing.assert_allclose(ta["phase_deg"], fb["phase_deg"], atol=0.5)
+
+
+@pytest.mark.parametrize("args, names", [
+    (["receptance", "--freq", "0:10:1"], "--freq"),
+    (["receptance", "--freq", "abc"], "--freq"),
+    (["receptance", "--method", "magic"], "--method"),
+    (["receptance", "--load", "nan"], "--load"),
+    (["receptance", "--load", "100e3", "--method", "ftm"], "--method"),
+    (["static", "--load=-1e6"], "lifts the rail off"),
+    (["static", "--load=-1e9"], "did not converge"),
+    (["--config", "/nonexistent.yaml", "static"], "--config"),
+])
+def test_bad_arguments_one_line_exit_2(exe, args, names):
+    p = run(exe, *args, check=False)
+    assert p.returncode == 2
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and names in lines[0] and "Traceback" not in p.stderr
+
+
+def test_bad_config_value_names_the_field(exe, tmp_path):
+    cfg = tmp_path / "bad.yaml"
+    cfg.write_text("track_node:\n  ros__parameters:\n    track:\n      bays: 7\n")
+    p = run(exe, "--config", str(cfg), "static", check=False)
+    assert p.returncode == 2 and "track.bays" in p.stderr and "even" in p.stderr

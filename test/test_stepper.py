@@ -1,0 +1,91 @@
+"""Bathe composite time stepping against the frequency-domain solution of the same model."""
+import numpy as np
+import pytest
+
+from railpad_sim.frequency import fe_receptance
+from railpad_sim.linear import linearise
+from railpad_sim.static import solve_static
+from railpad_sim.steady import SettlingCriteria, fit_harmonic, time_domain_steady_state
+from railpad_sim.stepper import BatheStepper, Harmonic, PointLoad
+from railpad_sim.track import Geometry, TrackModel
+
+MODEL = TrackModel()
+
+
+@pytest.fixture(scope="module")
+def tracks():
+    return {p: linearise(MODEL, solve_static(MODEL, p)) for p in (0.0, 100e3)}
+
+
+@pytest.mark.parametrize("load_N", [0.0, 100e3])
+@pytest.mark.parametrize("f0", [100.0, 218.0, 500.0])
+def test_steady_state_matches_frequency_domain(tracks, load_N, f0):
+    # At 40 steps per period the scheme's dispersion error is ~(w dt)^2 / 12-sized, a few tenths of
+    # a percent; the issue's bound is 0.5 % and 0.5 degrees.
+    lin = tracks[load_N]
+    ss = time_domain_steady_state(lin, f0, SettlingCriteria(steps_per_period=40, tolerance=1e-5))
+    assert ss.settled
+    H = fe_receptance(lin.system, lin.load_dof, [f0])[0]
+    assert ss.amplitude_m_per_N == pytest.approx(abs(H), rel=0.005)
+    assert abs(np.degrees(np.angle(ss.receptance_m_per_N / H))) < 0.5
+
+
+@pytest.mark.parametrize("f0", [218.0, 500.0])
+def test_second_order_convergence(tracks, f0):
+    lin = tracks[0.0]
+    H = fe_receptance(lin.system, lin.load_dof, [f0])[0]
+    errors = []
+    for spp in (20, 40, 80):
+        ss = time_domain_steady_state(lin, f0, SettlingCriteria(steps_per_period=spp,
+                                                                tolerance=1e-8, max_periods=2000))
+        errors.append(abs(ss.receptance_m_per_N / H - 1))
+    ratios = [errors[0] / errors[1], errors[1] / errors[2]]
+    for r in ratios:   # 4 for a second-order scheme
+        assert 3.3 < r < 4.8, (errors, ratios)
+
+
+def test_free_vibration_single_dof_against_exact_solution():
+    # one mass-spring-damper, M = 2 kg, K = 800 N/m, C = 4 N s/m, released from u0 = 1 mm
+    from railpad_sim.linear import LinearSystem
+    sys1 = LinearSystem(mass_band=np.array([[2.0]]), stiffness_band=np.array([[800.0]]),
+                        c_diag=np.array([4.0]))
+    wn, zeta = 20.0, 4.0 / (2 * np.sqrt(800 * 2))
+    wd = wn * np.sqrt(1 - zeta ** 2)
+    dt = 2 * np.pi / wn / 200
+    st = BatheStepper(sys1, dt, lambda t: np.zeros(1), u0=[1e-3])
+    u = st.advance(400, record_dofs=0)
+    t = dt * np.arange(1, 401)
+    exact = 1e-3 * np.exp(-zeta * wn * t) * (np.cos(wd * t) + zeta * wn / wd * np.sin(wd * t))
+    assert np.max(np.abs(u - exact)) < 2e-3 * 1e-3
+    assert st.n_steps == 400 and st.t_s == pytest.approx(400 * dt)
+    assert st.n_factorizations == 3     # two effective matrices and the mass, once each
+
+
+def test_batched_cases_equal_single_cases(tracks):
+    lin = tracks[0.0]
+    dt, f = 2.5e-5, np.array([150.0, 400.0])
+    many = BatheStepper(lin.system, dt, PointLoad(lin.system.n_dofs, lin.load_dof,
+                                                   Harmonic(np.ones(2), f)))
+    ym = many.advance(300, record_dofs=lin.load_dof)
+    for k in range(2):
+        one = BatheStepper(lin.system, dt, PointLoad(lin.system.n_dofs, lin.load_dof,
+                                                      Harmonic(1.0, f[k])))
+        np.testing.assert_allclose(one.advance(300, record_dofs=lin.load_dof), ym[:, k],
+                                   rtol=1e-12, atol=1e-25)
+
+
+def test_fit_harmonic_recovers_a_known_signal():
+    t = np.arange(80) / (40 * 50.0)
+    y = 3.0 + 2.0 * np.sin(2 * np.pi * 50 * t - 0.3)
+    z, y0 = fit_harmonic(t, y, 50.0)
+    assert y0 == pytest.approx(3.0) and abs(z) == pytest.approx(2.0)
+    assert np.angle(z) == pytest.approx(-0.3)
+
+
+def test_bad_step_is_rejected():
+    lin = linearise(TrackModel(geometry=Geometry(bays=4)),
+                    solve_static(TrackModel(geometry=Geometry(bays=4)), 0.0))
+    with pytest.raises(ValueError, match="dt_s"):
+        BatheStepper(lin.system, 0.0, lambda t: np.zeros(lin.system.n_dofs))
+    with pytest.raises(ValueError, match="frequency_Hz"):
+        time_domain_steady_state(lin, float("nan"))
