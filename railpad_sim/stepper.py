@@ -45,6 +45,26 @@ class Harmonic:
         return self.amplitude_N * np.sin(self.omega_rad_s * t)
 
 
+class HarmonicPointLoad:
+    """``amplitude_N sin(2 pi frequency_Hz (t - t_start_s))`` (N) on one dof.
+
+    Scalars give one case; equal-shape (m,) arrays of amplitude and frequency give m cases.
+    Compiled steppers recognise this load and evaluate it inside their kernel.
+    """
+
+    def __init__(self, n_dofs: int, dof: int, amplitude_N, frequency_Hz, t_start_s: float = 0.0):
+        self.n_dofs, self.dof, self.t_start_s = n_dofs, dof, float(t_start_s)
+        self.amplitude_N = np.asarray(amplitude_N, dtype=float)
+        self.frequency_Hz = np.asarray(frequency_Hz, dtype=float)
+        self.omega_rad_s = 2 * np.pi * self.frequency_Hz
+
+    def __call__(self, t: float) -> np.ndarray:
+        value = self.amplitude_N * np.sin(self.omega_rad_s * (t - self.t_start_s))
+        f = np.zeros((self.n_dofs,) + value.shape)
+        f[self.dof] = value
+        return f
+
+
 class BatheStepper:
     """Stepper object: state ``(t_s, u, v, a)``, :meth:`step`, :meth:`advance`, counters.
 

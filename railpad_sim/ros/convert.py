@@ -1,0 +1,93 @@
+"""Pure conversions between railpad_sim quantities and std_msgs / geometry_msgs messages.
+
+No node, no executor: these functions build and read message objects only, so they are tested
+without DDS and shared by every node.
+
+Load command, ``geometry_msgs/msg/Vector3`` on ``load_command``:
+    x = static load P0 (N, downwards positive), y = harmonic amplitude P1 (N),
+    z = harmonic frequency f0 (Hz, >= 0; 0 = no harmonic part).
+
+Load-point samples, ``std_msgs/msg/Float64MultiArray`` on ``load_point/samples``:
+    ``layout.dim[0]`` label ``meta`` (size 6): ``first_step``, ``dt_s``, ``load_start_step``,
+    ``static_load_N``, ``amplitude_N``, ``frequency_Hz``;
+    ``layout.dim[1]`` label ``displacement_m`` (size n): total load-point displacement (m) after
+    steps ``first_step, first_step + 1, ...``. Sample i is at simulated time
+    ``(first_step + i) * dt_s``; the load then is ``P0 + P1 sin(2 pi f0 (first_step + i -
+    load_start_step) dt_s)``.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from geometry_msgs.msg import Vector3
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from ..simulation import LoadCommand
+
+META_FIELDS = ("first_step", "dt_s", "load_start_step", "static_load_N", "amplitude_N",
+               "frequency_Hz")
+
+
+def command_to_msg(cmd: LoadCommand) -> Vector3:
+    return Vector3(x=float(cmd.static_load_N), y=float(cmd.amplitude_N), z=float(cmd.frequency_Hz))
+
+
+def msg_to_command(msg: Vector3) -> LoadCommand:
+    return LoadCommand(static_load_N=msg.x, amplitude_N=msg.y, frequency_Hz=msg.z)
+
+
+def array_msg(label: str, values, unit_label: str | None = None) -> Float64MultiArray:
+    """A one-dimensional Float64MultiArray with a labelled dimension."""
+    data = np.ascontiguousarray(values, dtype=float)
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label=unit_label or label, size=data.size,
+                                          stride=data.size)]
+    msg.data = data.tolist()
+    return msg
+
+
+@dataclasses.dataclass(frozen=True)
+class SampleBatch:
+    """Load-point displacement samples of consecutive steps (see module docstring)."""
+
+    first_step: int
+    dt_s: float
+    load_start_step: int
+    command: LoadCommand
+    displacement_m: np.ndarray
+
+    @property
+    def steps(self) -> np.ndarray:
+        return self.first_step + np.arange(self.displacement_m.size)
+
+    @property
+    def t_s(self) -> np.ndarray:
+        return self.steps * self.dt_s
+
+
+def batch_to_msg(batch: SampleBatch) -> Float64MultiArray:
+    n = int(batch.displacement_m.size)
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label="meta", size=len(META_FIELDS), stride=6 + n),
+                      MultiArrayDimension(label="displacement_m", size=n, stride=n)]
+    c = batch.command
+    head = [float(batch.first_step), batch.dt_s, float(batch.load_start_step),
+            c.static_load_N, c.amplitude_N, c.frequency_Hz]
+    msg.data = head + np.asarray(batch.displacement_m, dtype=float).tolist()
+    return msg
+
+
+def msg_to_batch(msg) -> SampleBatch:
+    """Read a batch from a Float64MultiArray (or any object with ``layout`` and ``data``)."""
+    dims = list(msg.layout.dim)
+    if len(dims) != 2 or dims[0].label != "meta" or dims[0].size != len(META_FIELDS):
+        raise ValueError("not a load-point sample batch: layout must be [meta(6), displacement_m]")
+    data = np.asarray(msg.data, dtype=float)
+    n = int(dims[1].size)
+    if data.size != len(META_FIELDS) + n:
+        raise ValueError(f"sample batch holds {data.size} values, layout says {6 + n}")
+    first, dt, start, p0, p1, f0 = data[:6]
+    return SampleBatch(first_step=int(first), dt_s=float(dt), load_start_step=int(start),
+                       command=LoadCommand(float(p0), float(p1), float(f0)),
+                       displacement_m=data[6:])

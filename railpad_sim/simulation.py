@@ -1,0 +1,138 @@
+"""A live track simulation: the stepper plus the load commands that drive it (ROS-free).
+
+Holds the current load command, the static state it is linearised about and a Bathe stepper;
+counts steps exactly (simulated time = ``step * dt_s``). Used by ``track_node``; usable alone.
+
+Transitions, exactly:
+
+- a new static load P0 re-solves the static state (Newton), re-linearises the pads and refactors
+  the stepper. The rail's total displacement and velocity carry over unchanged (the dynamic
+  displacement is re-expressed about the new static state, ``w_new = u0_old + w_old - u0_new``);
+  the acceleration is made consistent with the new load. The load therefore steps from the old
+  P0 to the new one, which starts a transient that decays to the new equilibrium.
+- a new harmonic part (P1, f0) with the same P0 keeps the stepper and its factors; the new
+  harmonic starts at phase zero at the current step (``load_start_step``), the acceleration is
+  made consistent with it.
+- a rejected command changes nothing.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from .config import TrackConfig
+from .errors import LoadRejected, RailpadSimError
+from .linear import LinearTrack, linearise
+from .static import solve_static
+from .stepper import BatheStepper, HarmonicPointLoad
+
+
+@dataclasses.dataclass(frozen=True)
+class LoadCommand:
+    """Static load P0 (N, downwards), harmonic amplitude P1 (N) and frequency f0 (Hz, >= 0)."""
+
+    static_load_N: float = 0.0
+    amplitude_N: float = 0.0
+    frequency_Hz: float = 0.0
+
+
+def check_command(cmd: LoadCommand, dt_s: float, min_steps_per_period: int) -> str | None:
+    """Reason to reject a command before any solve, or None."""
+    for name in ("static_load_N", "amplitude_N", "frequency_Hz"):
+        value = getattr(cmd, name)
+        if not isinstance(value, (int, float)) or not math.isfinite(value):
+            return f"{name} = {value!r} is not allowed: a finite number"
+    if cmd.frequency_Hz < 0:
+        return f"frequency_Hz = {cmd.frequency_Hz!r} is not allowed: >= 0"
+    if cmd.frequency_Hz > 0 and 1.0 / (cmd.frequency_Hz * dt_s) < min_steps_per_period:
+        limit = 1.0 / (min_steps_per_period * dt_s)
+        return (f"frequency_Hz = {cmd.frequency_Hz!r} is not allowed: at most {limit:g} Hz, as "
+                f"the step dt_s = {dt_s:g} s needs >= {min_steps_per_period} steps per period")
+    return None
+
+
+class TrackSimulation:
+    """Stepper, static state and load command of one live track."""
+
+    def __init__(self, config: TrackConfig, dt_s: float, min_steps_per_period: int = 20,
+                 gamma: float = 0.5, command: LoadCommand = LoadCommand()):
+        self.config, self.dt_s, self.gamma = config, float(dt_s), gamma
+        self.min_steps_per_period = int(min_steps_per_period)
+        self.model = config.model()
+        self.step = 0
+        self.n_refactorizations = 0
+        reason = check_command(command, self.dt_s, self.min_steps_per_period)
+        if reason:
+            raise LoadRejected(reason)
+        self.command = command
+        self.linear = self._linearise(command.static_load_N)
+        self.load_start_step = 0
+        self.stepper = self._new_stepper(self.linear, None, None)
+
+    # -- building blocks ------------------------------------------------------------------
+    def _linearise(self, static_load_N: float) -> LinearTrack:
+        try:
+            return linearise(self.model, solve_static(self.model, static_load_N,
+                                                      self.config.newton))
+        except RailpadSimError as exc:
+            raise LoadRejected(f"static_load_N = {static_load_N!r} is not allowed: {exc}") from None
+
+    def _force(self, linear: LinearTrack, cmd: LoadCommand, start_step: int):
+        return HarmonicPointLoad(linear.system.n_dofs, linear.load_dof, cmd.amplitude_N,
+                                 cmd.frequency_Hz, start_step * self.dt_s)
+
+    def _new_stepper(self, linear: LinearTrack, w, v) -> BatheStepper:
+        self.n_refactorizations += 1
+        return BatheStepper(linear.system, self.dt_s,
+                            self._force(linear, self.command, self.load_start_step),
+                            u0=w, v0=v, t0_s=self.t_s, gamma=self.gamma)
+
+    # -- public -----------------------------------------------------------------------------
+    @property
+    def t_s(self) -> float:
+        """Simulated time (s), exactly ``step * dt_s``."""
+        return self.step * self.dt_s
+
+    def apply(self, cmd: LoadCommand) -> bool:
+        """Apply a load command; returns True if the stepper was refactored (new P0).
+
+        Raises LoadRejected (nothing changed) for a command it cannot carry out.
+        """
+        reason = check_command(cmd, self.dt_s, self.min_steps_per_period)
+        if reason:
+            raise LoadRejected(reason)
+        refactor = cmd.static_load_N != self.command.static_load_N
+        linear = self._linearise(cmd.static_load_N) if refactor else self.linear
+        old = self.linear
+        self.command, self.load_start_step = cmd, self.step
+        if refactor:
+            w = old.static.u_m + self.stepper.u - linear.static.u_m
+            self.linear = linear
+            self.stepper = self._new_stepper(linear, w, self.stepper.v)
+        else:
+            self.stepper.force = self._force(linear, cmd, self.step)
+            self.stepper.a = self.stepper.consistent_acceleration(self.stepper.force(self.t_s))
+        return refactor
+
+    def reset(self) -> None:
+        """Back to the static equilibrium of the current load, at time zero."""
+        self.step = 0
+        self.load_start_step = 0
+        self.stepper = self._new_stepper(self.linear, None, None)
+
+    def advance(self, n: int) -> np.ndarray:
+        """Take ``n`` steps; the total load-point displacement (m) after each."""
+        dof = self.linear.load_dof
+        w = self.stepper.advance(n, record_dofs=dof)
+        self.step += n
+        return w + self.linear.static.u_m[dof]
+
+    def node_displacement_m(self) -> np.ndarray:
+        """Total vertical displacement (m) of every rail node, static plus dynamic."""
+        return self.model.node_displacements_m(self.linear.static.u_m + self.stepper.u)
+
+    def pad_force_N(self) -> np.ndarray:
+        """Total force (N) in every pad: preload plus gamma k_t w + c w'."""
+        return self.linear.pad_forces_N(self.stepper.u, self.stepper.v)
