@@ -25,6 +25,7 @@ setup(
     entry_points={
         "console_scripts": [
             "railpad-sim = railpad_sim.cli:main",
+            "track_node = railpad_sim.ros.track_node:main",
         ],
     },
 )

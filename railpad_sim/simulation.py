@@ -26,7 +26,7 @@ from .config import TrackConfig
 from .errors import LoadRejected, RailpadSimError
 from .linear import LinearTrack, linearise
 from .static import solve_static
-from .stepper import BatheStepper, HarmonicPointLoad
+from .stepper import BatheStepper, HarmonicPointLoad, make_stepper
 
 
 @dataclasses.dataclass(frozen=True)
@@ -85,7 +85,7 @@ class TrackSimulation:
 
     def _new_stepper(self, linear: LinearTrack, w, v) -> BatheStepper:
         self.n_refactorizations += 1
-        return BatheStepper(linear.system, self.dt_s,
+        return make_stepper(linear.system, self.dt_s,
                             self._force(linear, self.command, self.load_start_step),
                             u0=w, v0=v, t0_s=self.t_s, gamma=self.gamma)
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from .linear import LinearTrack
 from .params import ParamGroup, param
-from .stepper import BatheStepper, Harmonic, PointLoad
+from .stepper import HarmonicPointLoad, make_stepper
 
 
 def fit_harmonic(t_s: np.ndarray, y: np.ndarray, frequency_Hz: float):
@@ -90,8 +90,8 @@ def time_domain_steady_state(linear: LinearTrack, frequency_Hz: float,
         raise ValueError(f"frequency_Hz = {frequency_Hz!r} is not allowed: a finite number > 0")
     spp = criteria.steps_per_period
     dt = 1.0 / (frequency_Hz * spp)
-    load = PointLoad(linear.system.n_dofs, linear.load_dof, Harmonic(amplitude_N, frequency_Hz))
-    stepper = BatheStepper(linear.system, dt, load, gamma=gamma)
+    load = HarmonicPointLoad(linear.system.n_dofs, linear.load_dof, amplitude_N, frequency_Hz)
+    stepper = make_stepper(linear.system, dt, load, gamma=gamma)
     keep = (criteria.window_periods + 1) * spp
     first = max(criteria.min_periods, criteria.window_periods + 1)
     y = stepper.advance(first * spp, record_dofs=linear.load_dof)[-keep:]

@@ -169,3 +169,18 @@ class BatheStepper:
         self.u = np.zeros(shape) if u0 is None else np.array(u0, dtype=float).reshape(shape)
         self.v = np.zeros(shape) if v0 is None else np.array(v0, dtype=float).reshape(shape)
         self.a = self.consistent_acceleration(np.asarray(self.force(self._t0_s), dtype=float))
+
+
+def make_stepper(system: LinearSystem, dt_s: float, force: Force, **kw) -> BatheStepper:
+    """The fastest stepper for this case: the compiled one (:mod:`railpad_sim.fast`) for a
+    :class:`HarmonicPointLoad` when numba is there, else :class:`BatheStepper`. Keyword arguments
+    (``u0, v0, t0_s, gamma``) go to the stepper. When the compiled stepper is unavailable it
+    says so once per process (a RuntimeWarning), and the plain stepper is used."""
+    from . import fast  # lazily: fast imports this module
+
+    if isinstance(force, HarmonicPointLoad):
+        reason = fast.unsupported_reason(system, force)
+        if reason is None:
+            return fast.CompiledBatheStepper(system, dt_s, force, **kw)
+        fast.warn_once(reason)
+    return BatheStepper(system, dt_s, force, **kw)

@@ -20,3 +20,8 @@ def executable(name: str) -> str:
 @pytest.fixture
 def exe():
     return executable
+
+
+# Every test run gets its own ROS domain and stays on this machine; set before rclpy starts.
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))

@@ -1,0 +1,45 @@
+"""ROS 2 parameter plumbing for railpad_sim's parameter groups (declare, read, validate)."""
+from __future__ import annotations
+
+import dataclasses
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+
+from ..params import allowed_range
+
+
+def declare_groups(node, groups) -> None:
+    """Declare every field of the given ParamGroup classes with description and range.
+
+    Doubles use dynamic typing so that a YAML integer (``20360``) is accepted; the value is
+    validated and coerced by the group itself.
+    """
+    for group in groups:
+        for f in dataclasses.fields(group):
+            if "description" not in f.metadata:
+                continue
+            md = f.metadata
+            desc = ParameterDescriptor(
+                description=f"{md['description']}; allowed: {allowed_range(f)}")
+            is_int = isinstance(f.default, int) and not isinstance(f.default, bool)
+            lo, hi = md.get("low"), md.get("high")
+            if is_int and lo is not None and hi is not None:
+                desc.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
+            elif not is_int:
+                desc.dynamic_typing = True
+                if lo is not None and hi is not None:
+                    desc.floating_point_range = [FloatingPointRange(
+                        from_value=float(lo), to_value=float(hi), step=0.0)]
+            node.declare_parameter(group.qualified(f.name), f.default, desc)
+
+
+def flat_values(node, groups, overrides: dict | None = None) -> dict:
+    """Current values of the groups' parameters, with pending ``overrides`` applied."""
+    out = {}
+    for group in groups:
+        for f in dataclasses.fields(group):
+            name = group.qualified(f.name)
+            if "description" in f.metadata and node.has_parameter(name):
+                out[name] = node.get_parameter(name).value
+    out.update(overrides or {})
+    return out

@@ -1,0 +1,310 @@
+"""``track_node``: the FE track stepped in real or accelerated time, driven over ROS 2.
+
+Thin by design: parameters in, :class:`railpad_sim.simulation.TrackSimulation` calls, messages
+out. Topics, services, parameters and QoS are listed in the README.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+import time
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rcl_interfaces.msg import SetParametersResult
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64, Float64MultiArray
+from std_srvs.srv import Trigger
+from geometry_msgs.msg import Vector3
+
+from ..config import TRACK_GROUPS, TrackConfig
+from ..errors import LoadRejected, RailpadSimError
+from ..params import ParamGroup, param
+from ..simulation import LoadCommand, TrackSimulation
+from . import qos
+from .convert import SampleBatch, array_msg, batch_to_msg, msg_to_command
+from .params import declare_groups, flat_values
+
+
+@dataclasses.dataclass(frozen=True)
+class Integration(ParamGroup):
+    section = "integration"
+    dt_s: float = param(2.5e-5, "time step (s); 40 steps per period of 1000 Hz",
+                        low=0.0, low_open=True, high=0.1)
+    min_steps_per_period: int = param(20, "fewest steps per load period a command may ask for",
+                                      low=4, high=100000)
+
+
+@dataclasses.dataclass(frozen=True)
+class Pacing(ParamGroup):
+    section = ""
+    real_time_factor: float = param(1.0, "simulated s per wall s; 0 = as fast as possible",
+                                    low=0.0, high=1e6)
+    chunk_period_s: float = param(0.01, "wall time between stepping chunks (s)",
+                                  low=1e-4, high=1.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class Publishing(ParamGroup):
+    section = "publish"
+    samples_per_message: int = param(2000, "most load-point samples in one message",
+                                     low=1, high=1000000)
+    array_rate_Hz: float = param(20.0, "wall rate of displacement / pad-force arrays (Hz)",
+                                 low=0.0, high=1000.0)
+    clock_rate_Hz: float = param(100.0, "highest wall rate of /clock (Hz)", low=0.0, high=10000.0)
+    status_rate_Hz: float = param(1.0, "wall rate of the achieved real-time factor (Hz)",
+                                  low=0.01, high=100.0)
+    qos_depth: int = param(1000, "history depth of the load-point sample stream",
+                           low=1, high=100000)
+
+
+@dataclasses.dataclass(frozen=True)
+class InitialLoad(ParamGroup):
+    section = "load"
+    static_N: float = param(0.0, "static load P0 (N) at start-up")
+    amplitude_N: float = param(0.0, "harmonic amplitude P1 (N) at start-up")
+    frequency_Hz: float = param(0.0, "harmonic frequency f0 (Hz) at start-up", low=0.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class Stepping(ParamGroup):
+    section = "step"
+    count: int = param(100, "steps taken by one call of the step service", low=1,
+                       high=100000000)
+
+
+MODEL_GROUPS = TRACK_GROUPS + (Integration,)
+NODE_GROUPS = (Pacing, Publishing, InitialLoad, Stepping)
+ALL_GROUPS = MODEL_GROUPS + NODE_GROUPS
+
+
+class TrackNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("track_node", **kwargs)
+        declare_groups(self, ALL_GROUPS)
+        flat = flat_values(self, ALL_GROUPS)
+        self._read_node_settings(flat)
+        self.sim = self._build(flat)
+        self.paused = False
+        self.steps_requested = 0
+
+        self.pub_samples = self.create_publisher(Float64MultiArray, "load_point/samples",
+                                                 qos.samples(self.publishing.qos_depth))
+        self.pub_disp = self.create_publisher(Float64MultiArray, "rail/displacement",
+                                              qos.SNAPSHOT)
+        self.pub_force = self.create_publisher(Float64MultiArray, "pads/force", qos.SNAPSHOT)
+        self.pub_nodes = self.create_publisher(Float64MultiArray, "rail/node_positions",
+                                               qos.LATCHED)
+        self.pub_pads = self.create_publisher(Float64MultiArray, "pads/positions", qos.LATCHED)
+        self.pub_clock = self.create_publisher(Clock, "/clock", qos.clock())
+        self.pub_rtf = self.create_publisher(Float64, "status/real_time_factor", qos.STATUS)
+        self.create_subscription(Vector3, "load_command", self._on_command, qos.COMMAND)
+        self.create_service(Trigger, "reset", self._srv_reset)
+        self.create_service(Trigger, "pause", self._srv_pause)
+        self.create_service(Trigger, "resume", self._srv_resume)
+        self.create_service(Trigger, "step", self._srv_step)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        self._publish_positions()
+        self._reanchor()
+        self._last_array = self._last_clock = 0.0
+        self._status_wall, self._status_step = time.monotonic(), self.sim.step
+        self._steps_per_s = 2000.0      # running estimate of the stepping speed
+        self.timer = self.create_timer(self.pacing.chunk_period_s, self._tick)
+        self.status_timer = self.create_timer(1.0 / self.publishing.status_rate_Hz,
+                                              self._publish_status)
+        self.get_logger().info(
+            f"track_node ready: {self.sim.model.n_dofs} dofs, dt {self.sim.dt_s:g} s, "
+            f"real_time_factor {self.pacing.real_time_factor:g}")
+
+    # -- set-up ------------------------------------------------------------------------------
+    def _read_node_settings(self, flat):
+        self.pacing = Pacing.from_flat(flat)
+        self.publishing = Publishing.from_flat(flat)
+        self.stepping = Stepping.from_flat(flat)
+        self.initial_load = InitialLoad.from_flat(flat)
+
+    def _build(self, flat) -> TrackSimulation:
+        integ = Integration.from_flat(flat)
+        load = InitialLoad.from_flat(flat)
+        command = LoadCommand(load.static_N, load.amplitude_N, load.frequency_Hz)
+        return TrackSimulation(TrackConfig.from_flat(flat), integ.dt_s,
+                               integ.min_steps_per_period, command=command)
+
+    def _publish_positions(self):
+        self.pub_nodes.publish(array_msg("node_x_m", self.sim.model.node_x_m))
+        self.pub_pads.publish(array_msg("pad_x_m", self.sim.model.pad_x_m))
+
+    def _reanchor(self):
+        self._anchor_wall, self._anchor_step = time.monotonic(), self.sim.step
+
+    # -- stepping ----------------------------------------------------------------------------
+    def _tick(self):
+        budget = self.pacing.chunk_period_s
+        if self.paused:
+            n = self.steps_requested
+            self.steps_requested = 0
+        elif self.pacing.real_time_factor > 0:
+            elapsed = time.monotonic() - self._anchor_wall
+            target = self._anchor_step + int(
+                elapsed * self.pacing.real_time_factor / self.sim.dt_s)
+            n = target - self.sim.step
+            most = max(1, int(self._steps_per_s * budget))
+            if n > 50 * most:      # hopelessly behind: run flat out, never skip physics
+                self._reanchor()
+                n = most
+            n = min(n, most)
+        else:
+            n = max(1, int(self._steps_per_s * budget))
+        if n > 0:
+            self._advance(n)
+        self._publish_due()
+
+    def _advance(self, n: int):
+        chunk = self.publishing.samples_per_message
+        start = time.perf_counter()
+        done = 0
+        while done < n:
+            k = min(chunk, n - done)
+            first = self.sim.step + 1
+            y = self.sim.advance(k)
+            self.pub_samples.publish(batch_to_msg(SampleBatch(
+                first_step=first, dt_s=self.sim.dt_s, load_start_step=self.sim.load_start_step,
+                command=self.sim.command, displacement_m=y)))
+            done += k
+        spent = time.perf_counter() - start
+        if spent > 0 and n >= 16:
+            self._steps_per_s = 0.7 * self._steps_per_s + 0.3 * (n / spent)
+
+    def _publish_due(self, force: bool = False):
+        now = time.monotonic()
+        rate = self.publishing.clock_rate_Hz
+        if force or (rate > 0 and now - self._last_clock >= 1.0 / rate):
+            self._last_clock = now
+            self.pub_clock.publish(clock_msg(self.sim.step, self.sim.dt_s))
+        rate = self.publishing.array_rate_Hz
+        if force or (rate > 0 and now - self._last_array >= 1.0 / rate):
+            self._last_array = now
+            self.pub_disp.publish(array_msg("node_displacement_m", self.sim.node_displacement_m()))
+            self.pub_force.publish(array_msg("pad_force_N", self.sim.pad_force_N()))
+
+    def _publish_status(self):
+        now = time.monotonic()
+        dt_wall = now - self._status_wall
+        achieved = (self.sim.step - self._status_step) * self.sim.dt_s / dt_wall if dt_wall else 0.0
+        self._status_wall, self._status_step = now, self.sim.step
+        if self.paused:
+            return
+        self.pub_rtf.publish(Float64(data=achieved))
+        wanted = self.pacing.real_time_factor
+        if wanted > 0 and achieved < 0.95 * wanted:
+            self.get_logger().warning(
+                f"cannot reach real_time_factor {wanted:g}: achieved {achieved:.3g}; "
+                "running as fast as possible, no physics skipped",
+                throttle_duration_sec=10.0)
+
+    # -- commands ----------------------------------------------------------------------------
+    def _on_command(self, msg: Vector3):
+        cmd = msg_to_command(msg)
+        try:
+            refactored = self.sim.apply(cmd)
+        except LoadRejected as exc:
+            self.get_logger().error(f"load command rejected, previous load stays: {exc}")
+            return
+        self.get_logger().info(
+            f"load P0 {cmd.static_load_N:g} N, P1 {cmd.amplitude_N:g} N, f0 {cmd.frequency_Hz:g}"
+            f" Hz from step {self.sim.step}" + (" (re-linearised)" if refactored else ""))
+
+    def _srv_reset(self, request, response):
+        self.sim.reset()
+        self._reanchor()
+        self._publish_due(force=True)
+        response.success, response.message = True, "reset to static equilibrium, t = 0"
+        return response
+
+    def _srv_pause(self, request, response):
+        self.paused = True
+        self._publish_due(force=True)
+        response.success, response.message = True, f"paused at step {self.sim.step}"
+        return response
+
+    def _srv_resume(self, request, response):
+        self.paused = False
+        self._reanchor()
+        response.success, response.message = True, f"resumed at step {self.sim.step}"
+        return response
+
+    def _srv_step(self, request, response):
+        if not self.paused:
+            response.success, response.message = False, "step is only allowed while paused"
+            return response
+        n = self.stepping.count
+        self._advance(n)
+        self._publish_due(force=True)
+        response.success, response.message = True, f"stepped {n} to step {self.sim.step}"
+        return response
+
+    # -- parameters --------------------------------------------------------------------------
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        changes = {p.name: p.value for p in params}
+        flat = flat_values(self, ALL_GROUPS, changes)
+        model_names = {g.qualified(f.name) for g in MODEL_GROUPS for f in dataclasses.fields(g)}
+        try:
+            self._read_node_settings(flat)
+            if model_names & set(changes):
+                self.sim = self._build(flat)        # validated rebuild; restarts at t = 0
+                self._publish_positions()
+                self._reanchor()
+                self.get_logger().info("model rebuilt from new parameters; time restarts at 0")
+            elif any(n.startswith("load.") for n in changes):
+                il = self.initial_load
+                self.sim.apply(LoadCommand(il.static_N, il.amplitude_N, il.frequency_Hz))
+        except RailpadSimError as exc:
+            self._read_node_settings(flat_values(self, ALL_GROUPS))
+            return SetParametersResult(successful=False, reason=str(exc))
+        if "real_time_factor" in changes:
+            self._reanchor()
+        if "chunk_period_s" in changes:
+            self.timer.cancel()
+            self.timer = self.create_timer(self.pacing.chunk_period_s, self._tick)
+        return SetParametersResult(successful=True)
+
+
+def clock_msg(step: int, dt_s: float) -> Clock:
+    """/clock at simulated time ``step * dt_s``, split exactly into sec and nanosec."""
+    ns = round(step * dt_s * 1e9)
+    msg = Clock()
+    msg.clock.sec, msg.clock.nanosec = divmod(int(ns), 1_000_000_000)
+    return msg
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args)
+    try:
+        node = TrackNode()
+    except RailpadSimError as exc:
+        print(f"track_node: error: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 1
+    return spin_until_shutdown(node)
+
+
+def spin_until_shutdown(node) -> int:
+    """Spin until SIGINT / SIGTERM; a clean exit (0) even when a signal lands mid-callback."""
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:
+        if rclpy.ok():      # a real error, not a publish cut short by shutdown
+            raise
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

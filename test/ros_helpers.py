@@ -1,0 +1,131 @@
+"""A test client process for the nodes: a spinning rclpy node in a background thread."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import threading
+import time
+
+import numpy as np
+
+from railpad_sim.ros.convert import command_to_msg, msg_to_batch
+from railpad_sim.simulation import LoadCommand
+
+
+def start_node(exe_path: str, *ros_args: str, ns: str | None = None) -> subprocess.Popen:
+    args = [exe_path, "--ros-args", *ros_args]
+    if ns:
+        args += ["-r", f"__ns:={ns}"]
+    return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ))
+
+
+def stop_node(proc: subprocess.Popen, sig=signal.SIGINT, timeout=20.0):
+    """Signal the node and return (exit code, stdout + stderr)."""
+    if proc.poll() is None:
+        proc.send_signal(sig)
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, err = proc.communicate()
+    return proc.returncode, out + err
+
+
+class Client:
+    """Subscribes to a track_node's samples and /clock, sends commands, calls services."""
+
+    def __init__(self, ns: str = ""):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from geometry_msgs.msg import Vector3
+        from rosgraph_msgs.msg import Clock
+        from std_msgs.msg import Float64MultiArray
+        from std_srvs.srv import Trigger
+        from railpad_sim.ros import qos
+
+        if not rclpy.ok():
+            rclpy.init()
+        self.rclpy = rclpy
+        self.node = rclpy.create_node(f"test_client_{os.getpid()}_{id(self) % 10000}")
+        p = (ns.rstrip("/") + "/") if ns else ""
+        self.lock = threading.RLock()
+        self.batches, self.clocks, self.arrays = [], [], {}
+        self.node.create_subscription(Float64MultiArray, p + "load_point/samples",
+                                      self._on_batch, qos.samples(1000))
+        self.node.create_subscription(Clock, "/clock", self._on_clock, qos.clock())
+        for topic, q in (("rail/displacement", qos.SNAPSHOT), ("pads/force", qos.SNAPSHOT),
+                         ("rail/node_positions", qos.LATCHED), ("pads/positions", qos.LATCHED)):
+            self.node.create_subscription(Float64MultiArray, p + topic,
+                                          lambda m, t=topic: self._on_array(t, m), q)
+        self.pub = self.node.create_publisher(Vector3, p + "load_command", qos.COMMAND)
+        self.srv = {name: self.node.create_client(Trigger, p + name)
+                    for name in ("reset", "pause", "resume", "step")}
+        self.Trigger = Trigger
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.running = True
+        self.thread.start()
+
+    def _spin(self):
+        while self.running and self.rclpy.ok():
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def _on_batch(self, msg):
+        with self.lock:
+            self.batches.append(msg_to_batch(msg))
+
+    def _on_clock(self, msg):
+        with self.lock:
+            self.clocks.append(msg.clock.sec * 1_000_000_000 + msg.clock.nanosec)
+
+    def _on_array(self, topic, msg):
+        with self.lock:
+            self.arrays[topic] = np.asarray(msg.data)
+
+    def wait_for(self, predicate, timeout=30.0, what="condition"):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            with self.lock:
+                if predicate():
+                    return
+            time.sleep(0.02)
+        raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+
+    def wait_connected(self, timeout=30.0):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if self.pub.get_subscription_count() > 0 and self.batches:
+                return
+            time.sleep(0.05)
+        raise AssertionError("track_node did not connect")
+
+    def send(self, cmd: LoadCommand):
+        self.pub.publish(command_to_msg(cmd))
+
+    def call(self, name: str, timeout=20.0):
+        cli = self.srv[name]
+        assert cli.wait_for_service(timeout_sec=timeout), f"service {name} not available"
+        fut = cli.call_async(self.Trigger.Request())
+        end = time.monotonic() + timeout
+        while not fut.done() and time.monotonic() < end:
+            time.sleep(0.01)
+        assert fut.done(), f"service {name} did not answer"
+        return fut.result()
+
+    def samples_for(self, cmd: LoadCommand):
+        """(steps, displacement) of every received sample taken under ``cmd``."""
+        with self.lock:
+            sel = [b for b in self.batches if b.command == cmd]
+        if not sel:
+            return np.array([], dtype=int), np.array([]), None
+        return (np.concatenate([b.steps for b in sel]),
+                np.concatenate([b.displacement_m for b in sel]), sel[0])
+
+    def close(self):
+        self.running = False
+        self.thread.join(timeout=5)
+        self.executor.shutdown()
+        self.node.destroy_node()

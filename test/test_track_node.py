@@ -1,0 +1,134 @@
+"""track_node as a separate process on an isolated ROS domain, driven by a client process."""
+import signal
+import time
+
+import numpy as np
+import pytest
+
+from railpad_sim.config import load_track_config, default_config_path
+from railpad_sim.frequency import fe_receptance
+from railpad_sim.linear import linearise
+from railpad_sim.simulation import LoadCommand
+from railpad_sim.static import solve_static
+from railpad_sim.steady import fit_harmonic
+from ros_helpers import Client, start_node, stop_node
+
+DT = 2.5e-5
+
+
+@pytest.fixture(scope="module")
+def node(request):
+    from conftest import executable
+    proc = start_node(executable("track_node"), "--params-file", default_config_path(),
+                      "-p", "real_time_factor:=0.0", "-p", "step.count:=50")
+    client = Client()
+    try:
+        client.wait_connected()
+    except AssertionError:
+        code, out = stop_node(proc)
+        pytest.fail(f"track_node did not start (exit {code}):\n{out}")
+    yield proc, client
+    client.close()
+    code, out = stop_node(proc)
+    assert code == 0 and "Traceback" not in out, out
+
+
+def measure(client, cmd, periods_settle=12, periods_fit=4):
+    """Send ``cmd`` and fit the load-point samples after ``periods_settle`` periods."""
+    client.send(cmd)
+    spp = round(1.0 / (cmd.frequency_Hz * DT))
+    need = (periods_settle + periods_fit) * spp
+    client.wait_for(lambda: client.samples_for(cmd)[0].size >= need, timeout=120,
+                    what=f"{need} samples under {cmd}")
+    steps, y, first = client.samples_for(cmd)
+    assert np.all(np.diff(steps) == 1), "samples lost or out of order"
+    rel = (steps - first.load_start_step)
+    sel = (rel > periods_settle * spp) & (rel <= (periods_settle + periods_fit) * spp)
+    z, _ = fit_harmonic(rel[sel] * DT, y[sel], cmd.frequency_Hz)
+    return z / cmd.amplitude_N
+
+
+@pytest.mark.parametrize("load_N", [0.0, 100e3])
+def test_steady_state_matches_frequency_domain(node, load_N):
+    _, client = node
+    cfg = load_track_config()
+    model = cfg.model()
+    lin = linearise(model, solve_static(model, load_N))
+    f0 = 250.0
+    # settle first under the new static load with no harmonic part, then drive
+    client.send(LoadCommand(load_N, 0.0, 0.0))
+    time.sleep(0.3)
+    H = measure(client, LoadCommand(load_N, 1000.0, f0))
+    Hf = fe_receptance(lin.system, lin.load_dof, [f0])[0]
+    assert abs(H) == pytest.approx(abs(Hf), rel=0.01)
+    assert abs(np.degrees(np.angle(H / Hf))) < 1.0
+
+
+@pytest.mark.parametrize("bad, why", [
+    (LoadCommand(float("nan"), 1.0, 100.0), "NaN"),
+    (LoadCommand(0.0, float("inf"), 100.0), "infinite amplitude"),
+    (LoadCommand(0.0, 1.0, -5.0), "negative frequency"),
+    (LoadCommand(0.0, 1.0, 5000.0), "fewer than 20 steps per period"),
+    (LoadCommand(-1e6, 1.0, 100.0), "pad lift-off"),
+    (LoadCommand(1e9, 1.0, 100.0), "no Newton convergence"),
+])
+def test_bad_command_is_rejected_and_node_answers_next(node, bad, why):
+    proc, client = node
+    good = LoadCommand(20e3, 500.0, 120.0 + len(why))
+    client.send(good)
+    client.wait_for(lambda: client.samples_for(good)[0].size > 0, what="good command")
+    client.send(bad)
+    time.sleep(0.5)
+    assert proc.poll() is None, "node died"
+    assert client.samples_for(bad)[0].size == 0, f"{why} was accepted"
+    # samples still arrive under the previous command
+    n = client.samples_for(good)[0].size
+    client.wait_for(lambda: client.samples_for(good)[0].size > n, what="previous load kept")
+    after = LoadCommand(10e3, 400.0, 90.0 + len(why))
+    client.send(after)
+    client.wait_for(lambda: client.samples_for(after)[0].size > 0, what="next good command")
+
+
+def test_pause_step_reset_and_clock(node):
+    _, client = node
+    assert client.call("pause").success
+    time.sleep(0.3)
+    with client.lock:
+        last = client.batches[-1].steps[-1]
+        n_batches = len(client.batches)
+    time.sleep(0.3)
+    with client.lock:
+        assert len(client.batches) == n_batches, "stepping while paused"
+        # /clock equals step count times dt, exactly in nanoseconds
+        assert client.clocks[-1] == round(last * DT * 1e9)
+    r = client.call("step")
+    assert r.success, r.message
+    client.wait_for(lambda: client.batches[-1].steps[-1] == last + 50, what="50 steps")
+    client.wait_for(lambda: client.clocks[-1] == round((last + 50) * DT * 1e9), what="clock")
+    with client.lock:
+        new = [b for b in client.batches[n_batches:]]
+    assert sum(b.displacement_m.size for b in new) == 50 and new[0].steps[0] == last + 1
+    r = client.call("reset")
+    assert r.success
+    client.wait_for(lambda: client.clocks[-1] == 0, what="clock at 0 after reset")
+    assert client.call("resume").success
+    client.wait_for(lambda: client.batches[-1].steps[0] == 1 or client.batches[-1].steps[-1]
+                    < last, what="steps restarting from 0")
+    # positions were published once, latched
+    client.wait_for(lambda: "pads/positions" in client.arrays, what="latched pad positions")
+    assert client.arrays["pads/positions"][1] == pytest.approx(0.6)
+
+
+def test_step_refused_while_running(node):
+    _, client = node
+    r = client.call("step")
+    assert not r.success and "paused" in r.message
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_signals_end_the_node_cleanly(sig):
+    from conftest import executable
+    proc = start_node(executable("track_node"), "-p", "real_time_factor:=0.0")
+    time.sleep(2.5)
+    code, out = stop_node(proc, sig)
+    assert code == 0 and "Traceback" not in out, out
