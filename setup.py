@@ -26,6 +26,8 @@ setup(
         "console_scripts": [
             "railpad-sim = railpad_sim.cli:main",
             "track_node = railpad_sim.ros.track_node:main",
+            "sweep_node = railpad_sim.ros.sweep_node:main",
+            "replay_node = railpad_sim.ros.replay_node:main",
         ],
     },
 )

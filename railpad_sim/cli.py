@@ -155,7 +155,16 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--csv", help="write the CSV here (default: print it)")
     r.add_argument("--plot", help="write a PNG plot here")
     r.set_defaults(func=cmd_receptance)
+
+    # subcommands that live in their own modules: each module's register(sub) adds its parser
+    for register in _registered_subcommands():
+        register(sub)
     return p
+
+
+def _registered_subcommands():
+    from . import analysis, sweep_launch
+    return [sweep_launch.register, analysis.register]
 
 
 def main(argv=None) -> int:

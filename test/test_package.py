@@ -7,7 +7,7 @@ import sys
 import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-EXECUTABLES = ["railpad-sim"]
+EXECUTABLES = ["railpad-sim", "track_node", "sweep_node", "replay_node"]
 
 
 def test_core_imports_no_rclpy():

@@ -25,6 +25,10 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from ..simulation import LoadCommand
 
+#: ``sweep/results`` (std_msgs/msg/Float64MultiArray, one point per message, dim label "result")
+RESULT_FIELDS = ("static_load_N", "frequency_Hz", "amplitude_N", "amplitude_m_per_N", "phase_deg",
+                 "periods", "change", "settled")
+
 META_FIELDS = ("first_step", "dt_s", "load_start_step", "static_load_N", "amplitude_N",
                "frequency_Hz")
 

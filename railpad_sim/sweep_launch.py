@@ -1,0 +1,5 @@
+"""Placeholder: replaced by the sweep launcher (railpad-sim sweep)."""
+
+
+def register(sub):
+    pass
