@@ -5,7 +5,7 @@ OUT ?= out
 BIN := $(VENV)/bin
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: install run test bench clean
+.PHONY: install run test bench bench-tiny clean
 
 $(VENV)/.requirements: requirements.txt
 	$(PY) -m venv $(VENV)
@@ -26,6 +26,15 @@ run: install
 test: install
 	$(BIN)/python -m pytest -q test; rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "error: pytest collected no tests" >&2; exit 1; fi; exit $$rc
+
+# Prints figures and ratios against a baseline measured in the same run; asserts nothing.
+bench: install
+	$(BIN)/python bench/bench_stepper.py
+	$(BIN)/python bench/bench_system.py
+
+bench-tiny: install
+	$(BIN)/python bench/bench_stepper.py --tiny
+	$(BIN)/python bench/bench_system.py --tiny
 
 clean:
 	rm -rf build install log *.egg-info $(OUT)

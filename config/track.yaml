@@ -25,6 +25,23 @@ track_node:
       max_iterations: 50
       residual_tolerance_N: 1.0e-6
       increment_tolerance_m: 1.0e-13
+    integration:
+      dt_s: 2.5e-5                         # 40 steps per period at 1000 Hz
+      min_steps_per_period: 20             # commands above 1 / (20 dt) = 2000 Hz are refused
+    real_time_factor: 1.0                  # 0 = as fast as the machine allows
+    chunk_period_s: 0.05                   # wall time per stepping chunk
+    publish:
+      samples_per_message: 2000            # load-point samples batched per message
+      array_rate_Hz: 20.0                  # displacement / pad-force arrays, wall rate
+      clock_rate_Hz: 100.0                 # /clock, highest wall rate
+      status_rate_Hz: 1.0                  # status/real_time_factor
+      qos_depth: 1000                      # history of the reliable sample stream
+    load:                                  # command in force at start-up
+      static_N: 0.0
+      amplitude_N: 0.0
+      frequency_Hz: 0.0
+    step:
+      count: 100                           # steps per call of the step service
 
 sweep_node:
   ros__parameters:

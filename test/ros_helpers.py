@@ -13,10 +13,16 @@ from railpad_sim.ros.convert import command_to_msg, msg_to_batch
 from railpad_sim.simulation import LoadCommand
 
 
+def private_namespace(tag: str = "rp") -> str:
+    """A namespace of this test process's own, so parallel runs on one domain cannot mix."""
+    return f"/{tag}{os.getpid()}"
+
+
 def start_node(exe_path: str, *ros_args: str, ns: str | None = None) -> subprocess.Popen:
+    """Start a node; with ``ns`` it runs in that namespace and its /clock goes to ns/clock."""
     args = [exe_path, "--ros-args", *ros_args]
     if ns:
-        args += ["-r", f"__ns:={ns}"]
+        args += ["-r", f"__ns:={ns}", "-r", f"/clock:={ns}/clock"]
     return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env=dict(os.environ))
 
@@ -36,7 +42,7 @@ def stop_node(proc: subprocess.Popen, sig=signal.SIGINT, timeout=20.0):
 class Client:
     """Subscribes to a track_node's samples and /clock, sends commands, calls services."""
 
-    def __init__(self, ns: str = ""):
+    def __init__(self, ns: str = "", clock_topic: str = "/clock"):
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from geometry_msgs.msg import Vector3
@@ -54,7 +60,7 @@ class Client:
         self.batches, self.clocks, self.arrays = [], [], {}
         self.node.create_subscription(Float64MultiArray, p + "load_point/samples",
                                       self._on_batch, qos.samples(1000))
-        self.node.create_subscription(Clock, "/clock", self._on_clock, qos.clock())
+        self.node.create_subscription(Clock, clock_topic, self._on_clock, qos.clock())
         for topic, q in (("rail/displacement", qos.SNAPSHOT), ("pads/force", qos.SNAPSHOT),
                          ("rail/node_positions", qos.LATCHED), ("pads/positions", qos.LATCHED)):
             self.node.create_subscription(Float64MultiArray, p + topic,

@@ -37,3 +37,10 @@ def test_bad_values_in_the_file(tmp_path, text, field):
     p.write_text("track_node:\n  ros__parameters:\n    " + text + "\n")
     with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
         load_track_config(str(p))
+
+
+def test_every_track_node_parameter_is_in_the_file():
+    from railpad_sim.ros.track_node import ALL_GROUPS
+    flat = load_section(default_config_path(), "track_node")
+    declared = {g.qualified(f) for g in ALL_GROUPS for f in g.__dataclass_fields__}
+    assert declared <= set(flat), declared - set(flat)

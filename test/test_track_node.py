@@ -11,17 +11,18 @@ from railpad_sim.linear import linearise
 from railpad_sim.simulation import LoadCommand
 from railpad_sim.static import solve_static
 from railpad_sim.steady import fit_harmonic
-from ros_helpers import Client, start_node, stop_node
+from ros_helpers import Client, private_namespace, start_node, stop_node
 
 DT = 2.5e-5
+NS = private_namespace()
 
 
 @pytest.fixture(scope="module")
 def node(request):
     from conftest import executable
     proc = start_node(executable("track_node"), "--params-file", default_config_path(),
-                      "-p", "real_time_factor:=0.0", "-p", "step.count:=50")
-    client = Client()
+                      "-p", "real_time_factor:=0.0", "-p", "step.count:=50", ns=NS)
+    client = Client(NS, clock_topic=NS + "/clock")
     try:
         client.wait_connected()
     except AssertionError:
@@ -128,7 +129,48 @@ def test_step_refused_while_running(node):
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_signals_end_the_node_cleanly(sig):
     from conftest import executable
-    proc = start_node(executable("track_node"), "-p", "real_time_factor:=0.0")
+    proc = start_node(executable("track_node"), "-p", "real_time_factor:=0.0",
+                      ns=private_namespace("sig"))
     time.sleep(2.5)
     code, out = stop_node(proc, sig)
     assert code == 0 and "Traceback" not in out, out
+
+
+def _set_params(client, **values):
+    from rcl_interfaces.msg import Parameter, ParameterValue, ParameterType
+    from rcl_interfaces.srv import SetParameters
+    cli = client.node.create_client(SetParameters, NS + "/track_node/set_parameters")
+    assert cli.wait_for_service(timeout_sec=10)
+    req = SetParameters.Request()
+    for name, v in values.items():
+        pv = ParameterValue()
+        if isinstance(v, int):
+            pv.type, pv.integer_value = ParameterType.PARAMETER_INTEGER, v
+        else:
+            pv.type, pv.double_value = ParameterType.PARAMETER_DOUBLE, float(v)
+        req.parameters.append(Parameter(name=name, value=pv))
+    fut = cli.call_async(req)
+    end = time.monotonic() + 20
+    while not fut.done() and time.monotonic() < end:
+        time.sleep(0.01)
+    return fut.result().results
+
+
+def test_parameter_changes_are_validated_and_rebuild_the_model(node):
+    proc, client = node
+    (bad,) = _set_params(client, **{"track.bays": 7})
+    assert not bad.successful and "track.bays" in bad.reason and "even" in bad.reason
+    (bad,) = _set_params(client, **{"pad.a1_kN_per_mm": -1.0})
+    assert not bad.successful and "pad.a1_kN_per_mm" in bad.reason
+    (bad,) = _set_params(client, **{"load.static_N": -1e6})
+    assert not bad.successful and "lifts the rail off" in bad.reason
+    assert proc.poll() is None
+    # a valid model change rebuilds: new pad positions are latched, time restarts at 0
+    with client.lock:
+        client.arrays.pop("pads/positions", None)
+    (ok,) = _set_params(client, **{"track.bays": 100})
+    assert ok.successful, ok.reason
+    client.wait_for(lambda: client.arrays.get("pads/positions", np.zeros(0)).size == 101,
+                    what="rebuilt model's pad positions")
+    (ok,) = _set_params(client, **{"track.bays": 200})
+    assert ok.successful, ok.reason

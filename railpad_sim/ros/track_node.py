@@ -42,7 +42,7 @@ class Pacing(ParamGroup):
     section = ""
     real_time_factor: float = param(1.0, "simulated s per wall s; 0 = as fast as possible",
                                     low=0.0, high=1e6)
-    chunk_period_s: float = param(0.01, "wall time between stepping chunks (s)",
+    chunk_period_s: float = param(0.05, "wall time between stepping chunks (s)",
                                   low=1e-4, high=1.0)
 
 
@@ -175,8 +175,8 @@ class TrackNode(Node):
                 command=self.sim.command, displacement_m=y)))
             done += k
         spent = time.perf_counter() - start
-        if spent > 0 and n >= 16:
-            self._steps_per_s = 0.7 * self._steps_per_s + 0.3 * (n / spent)
+        if spent > 0:
+            self._steps_per_s = max(1000.0, 0.7 * self._steps_per_s + 0.3 * (n / spent))
 
     def _publish_due(self, force: bool = False):
         now = time.monotonic()

@@ -1,0 +1,195 @@
+#!/usr/bin/env python3
+"""System benchmark: the paper's Figure 5 in the time and frequency domains, memory, track_node's
+achieved real-time factor, and two stepping processes side by side. Prints only, no assertions.
+
+Figures are absolute and, where a baseline applies, a ratio against one measured in this run:
+the Figure 5 time-domain run is set against the same step count at the plain splu baseline's
+cost per step (bench_stepper.SpluBathe). ``--tiny`` runs at a small size, for CI.
+Run from the repository: ``python bench/bench_system.py [--tiny]``.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import tracemalloc
+
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+sys.path.insert(0, os.path.join(ROOT, "bench"))
+
+from bench_stepper import SpluBathe, best_seconds, machine  # noqa: E402
+from railpad_sim import fast  # noqa: E402
+from railpad_sim.config import TrackConfig  # noqa: E402
+from railpad_sim.frequency import fe_receptance  # noqa: E402
+from railpad_sim.linear import linearise  # noqa: E402
+from railpad_sim.static import solve_static  # noqa: E402
+from railpad_sim.steady import SettlingCriteria, time_domain_steady_state  # noqa: E402
+from railpad_sim.stepper import BatheStepper, HarmonicPointLoad, make_stepper  # noqa: E402
+from railpad_sim.track import Geometry  # noqa: E402
+
+LOADS_N = [0.0, 25e3, 50e3, 75e3, 100e3]
+
+
+def figure5(bays: int, freqs: np.ndarray, loads=LOADS_N) -> None:
+    cfg = TrackConfig(geometry=Geometry(bays=bays))
+    model = cfg.model()
+    settling = SettlingCriteria(tolerance=1e-4)   # successive fits within 0.01 %: well inside 0.5 %
+    fast.warmup()
+    t0 = time.perf_counter()
+    lins = [linearise(model, solve_static(model, p)) for p in loads]
+    t_static = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    Hf = [fe_receptance(lin.system, lin.load_dof, freqs) for lin in lins]
+    t_freq = time.perf_counter() - t0
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    steps, Ht, unsettled = 0, [], 0
+    for lin in lins:
+        row = []
+        for f in freqs:
+            ss = time_domain_steady_state(lin, f, settling)
+            steps += ss.periods * settling.steps_per_period
+            unsettled += not ss.settled
+            row.append(ss.receptance_m_per_N)
+        Ht.append(row)
+    t_time = time.perf_counter() - t0
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    Ht, Hf = np.array(Ht), np.array(Hf)
+    err_a = np.max(np.abs(np.abs(Ht) / np.abs(Hf) - 1))
+    err_p = np.max(np.abs(np.degrees(np.angle(Ht / Hf))))
+    # baseline cost per step on the same track (one case, plain splu scheme)
+    lin = lins[0]
+    base = SpluBathe(lin.system, 1.0 / (40 * 200.0), lin.load_dof, 1.0, 200.0)
+    n = 300 if bays <= 20 else 1000
+    us_base = best_seconds(lambda: base.advance(n, lin.load_dof), 3) / n * 1e6
+    print(f"Figure 5, {len(loads)} loads x {freqs.size} frequencies "
+          f"({freqs[0]:g}..{freqs[-1]:g} Hz), {bays} bays ({model.n_dofs} dofs):")
+    print(f"  static solves              {t_static:8.3f} s")
+    print(f"  frequency domain           {t_freq:8.3f} s   (target <= 0.2 s)")
+    print(f"  time domain                {t_time:8.3f} s   (target <= 5 s), {steps} steps, "
+          f"{unsettled} unsettled")
+    print(f"  baseline for those steps   {steps * us_base * 1e-6:8.3f} s   "
+          f"({us_base:.1f} us/step) -> ratio {steps * us_base * 1e-6 / t_time:.1f}x")
+    print(f"  time vs frequency domain   max |amplitude| error {100 * err_a:.3f} %, "
+          f"max phase error {err_p:.3f} deg (40 steps per period)")
+    print(f"  peak traced memory         {peak / 2**20:8.2f} MiB (time-domain run)")
+    print(f"  JIT compile (cold, cached on disk afterwards): see bench_stepper.py; "
+          f"cache load here {fast.COMPILE_SECONDS or 0:.2f} s")
+
+
+def memory_scaling(tiny: bool) -> None:
+    print("Memory of the batched stepper (traced peak while building and stepping):")
+    sizes = [(10, 4), (10, 16), (20, 16)] if tiny else [(100, 25), (100, 100), (200, 100),
+                                                        (400, 100)]
+    for bays, cases in sizes:
+        cfg = TrackConfig(geometry=Geometry(bays=bays))
+        model = cfg.model()
+        lin = linearise(model, solve_static(model, 0.0))
+        tracemalloc.start()
+        f = np.linspace(50, 500, cases)
+        st = make_stepper(lin.system, 2.5e-5, HarmonicPointLoad(lin.system.n_dofs, lin.load_dof,
+                                                                 np.ones(cases), f))
+        st.advance(50)
+        _, peak = tracemalloc.get_traced_memory()
+        tracemalloc.stop()
+        print(f"  {model.n_dofs:6d} dofs x {cases:4d} cases: {peak / 2**20:8.2f} MiB, "
+              f"{peak / (model.n_dofs * cases):7.1f} bytes per dof-case")
+
+
+KERNEL = r"""
+import sys, time, numpy as np
+sys.path.insert(0, sys.argv[1])
+from railpad_sim.config import TrackConfig
+from railpad_sim.track import Geometry
+from railpad_sim.linear import linearise
+from railpad_sim.static import solve_static
+from railpad_sim.stepper import HarmonicPointLoad, make_stepper
+m = TrackConfig(geometry=Geometry(bays=int(sys.argv[2]))).model()
+lin = linearise(m, solve_static(m, 0.0))
+st = make_stepper(lin.system, 2.5e-5, HarmonicPointLoad(lin.system.n_dofs, lin.load_dof, 1.0, 200.0))
+st.advance(100)
+n = int(sys.argv[3]); t = time.perf_counter(); st.advance(n)
+print(n / (time.perf_counter() - t))
+"""
+
+
+def side_by_side(bays: int, steps: int) -> None:
+    def run(k):
+        procs = [subprocess.Popen([sys.executable, "-c", KERNEL, ROOT, str(bays), str(steps)],
+                                  stdout=subprocess.PIPE, text=True) for _ in range(k)]
+        return [float(p.communicate()[0]) for p in procs]
+    one = run(1)[0]
+    two = run(2)
+    ratio = sum(two) / one
+    print(f"Two stepping processes side by side ({bays} bays): one alone {one:,.0f} steps/s; "
+          f"two together {sum(two):,.0f} steps/s in all -> throughput ratio {ratio:.2f} "
+          "(the ceiling for a two-node sweep's speed-up)")
+
+
+def node_rtf(seconds: float) -> None:
+    """track_node at real_time_factor 0 on the default config; achieved factor from its topic."""
+    try:
+        import rclpy
+        from std_msgs.msg import Float64
+    except ImportError:
+        print("track_node real-time factor: rclpy not installed, skipped")
+        return
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               ROS_DOMAIN_ID=os.environ.get("ROS_DOMAIN_ID", str(200 + os.getpid() % 30)))
+    os.environ.update(env)
+    exe = os.path.join(os.path.dirname(sys.executable), "track_node")
+    proc = subprocess.Popen([exe, "--ros-args", "-p", "real_time_factor:=0.0"], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    rclpy.init()
+    node = rclpy.create_node("bench_rtf")
+    values = []
+    from railpad_sim.ros import qos
+    node.create_subscription(Float64, "status/real_time_factor", lambda m: values.append(m.data),
+                             qos.STATUS)
+    end = time.monotonic() + seconds + 5
+    while time.monotonic() < end and len(values) < seconds + 2:
+        rclpy.spin_once(node, timeout_sec=0.1)
+    proc.send_signal(signal.SIGINT)
+    proc.wait(timeout=20)
+    node.destroy_node()
+    rclpy.shutdown()
+    steady = values[2:] or values
+    if not steady:
+        print("track_node real-time factor: no status received")
+        return
+    rtf = float(np.median(steady))
+    print(f"track_node, real_time_factor 0, default config, dt 25 us (40 steps per period at "
+          f"1000 Hz): achieved real-time factor {rtf:.2f} (target >= 2), "
+          f"{25.0 / rtf:.1f} us of wall time per step including publishing")
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--tiny", action="store_true", help="small sizes, for CI")
+    args = ap.parse_args(argv)
+    for line in machine():
+        print(line)
+    if args.tiny:
+        figure5(10, np.array([100.0, 300.0]), loads=[0.0, 50e3])
+        memory_scaling(True)
+        side_by_side(10, 2000)
+        node_rtf(2.0)
+    else:
+        freqs = np.linspace(10.0, 1000.0, 100)
+        figure5(100, freqs)
+        figure5(TrackConfig().geometry.bays, freqs)
+        memory_scaling(False)
+        side_by_side(100, 100000)
+        node_rtf(8.0)
+
+
+if __name__ == "__main__":
+    main()
