@@ -200,7 +200,12 @@ def bench_size(bays: int, steps: int, batch_steps: int, n_cases: int, repeats: i
     for name, rate in rates.items():
         print(f"  {name:26s} {rate:12.4g} {rate / r_base:11.1f}x {rate / r_plain:8.1f}x "
               f"{n_cases / rate * 1e6:10.1f}  {agree[name]}")
-    if fast.AVAILABLE:   # for comparison: the compiled stepper taking the cases one at a time
+    if fast.AVAILABLE:
+        one_case_base = 1e6 / t_base
+        print(f"  compiled batched vs the one-case baseline ({one_case_base:.4g} case-steps/s, "
+              f"one Python iteration per case-step): "
+              f"{rates['CompiledBatheStepper'] / one_case_base:.1f}x (target >= 50x)")
+        # for comparison: the compiled stepper taking the cases one at a time
         rate = 1e6 / us["CompiledBatheStepper"]
         print(f"  {'(compiled, one case/call)':26s} {rate:12.4g} {rate / r_base:11.1f}x "
               f"{rate / r_plain:8.1f}x")

@@ -1,0 +1,66 @@
+"""TrackSimulation: load-command transitions, exactly as documented (ROS-free)."""
+import numpy as np
+import pytest
+
+from railpad_sim.config import TrackConfig
+from railpad_sim.errors import LoadRejected
+from railpad_sim.simulation import LoadCommand, TrackSimulation
+from railpad_sim.track import Geometry
+
+DT = 2.5e-5
+
+
+@pytest.fixture
+def sim():
+    return TrackSimulation(TrackConfig(geometry=Geometry(bays=40)), DT)
+
+
+def test_harmonic_change_keeps_the_factors(sim):
+    sim.apply(LoadCommand(50e3, 100.0, 200.0))
+    n = sim.n_refactorizations
+    sim.advance(100)
+    stepper = sim.stepper
+    assert sim.apply(LoadCommand(50e3, 300.0, 350.0)) is False
+    assert sim.stepper is stepper and sim.n_refactorizations == n
+    assert sim.load_start_step == sim.step == 100
+
+
+def test_new_static_load_relinearises_and_keeps_the_rail_state(sim):
+    sim.apply(LoadCommand(0.0, 500.0, 150.0))
+    sim.advance(333)
+    before = sim.node_displacement_m()
+    v_before = sim.model.node_displacements_m(sim.stepper.v)
+    assert sim.apply(LoadCommand(80e3, 500.0, 150.0)) is True
+    # total displacement and velocity carry over unchanged
+    np.testing.assert_allclose(sim.node_displacement_m(), before, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(sim.model.node_displacements_m(sim.stepper.v), v_before, atol=1e-15)
+    assert sim.linear.static.static_load_N == 80e3
+    # ... and the track rings down to the new static equilibrium
+    sim.apply(LoadCommand(80e3, 0.0, 0.0))
+    y = sim.advance(40000)
+    assert y[-1] == pytest.approx(sim.linear.static.u_m[sim.linear.load_dof], rel=1e-6)
+
+
+@pytest.mark.parametrize("bad", [
+    LoadCommand(float("nan"), 0, 0), LoadCommand(0, float("inf"), 10), LoadCommand(0, 1, -1),
+    LoadCommand(0, 1, 1.0 / (10 * DT)), LoadCommand(-1e6, 0, 0)])
+def test_rejected_command_changes_nothing(sim, bad):
+    good = LoadCommand(20e3, 10.0, 100.0)
+    sim.apply(good)
+    sim.advance(10)
+    u, stepper = sim.stepper.u.copy(), sim.stepper
+    with pytest.raises(LoadRejected, match="is not allowed"):
+        sim.apply(bad)
+    assert sim.command == good and sim.stepper is stepper
+    np.testing.assert_array_equal(sim.stepper.u, u)
+
+
+def test_reset_and_exact_time(sim):
+    sim.apply(LoadCommand(30e3, 100.0, 100.0))
+    sim.advance(1234)
+    assert sim.t_s == 1234 * DT and sim.step == 1234
+    sim.reset()
+    assert sim.step == 0 and sim.t_s == 0.0
+    np.testing.assert_allclose(sim.node_displacement_m(),
+                               sim.model.node_displacements_m(sim.linear.static.u_m))
+    np.testing.assert_allclose(sim.pad_force_N(), sim.linear.static.preload_N)
