@@ -30,7 +30,9 @@ from railpad_sim.config import TrackConfig  # noqa: E402
 from railpad_sim.frequency import fe_receptance  # noqa: E402
 from railpad_sim.linear import linearise  # noqa: E402
 from railpad_sim.static import solve_static  # noqa: E402
-from railpad_sim.steady import SettlingCriteria, time_domain_steady_state  # noqa: E402
+from railpad_sim.receptance import octave_groups  # noqa: E402
+from railpad_sim.steady import SettlingCriteria, batched_steady_state, \
+    time_domain_steady_state  # noqa: E402
 from railpad_sim.stepper import BatheStepper, HarmonicPointLoad, make_stepper  # noqa: E402
 from railpad_sim.track import Geometry  # noqa: E402
 
@@ -48,16 +50,23 @@ def figure5(bays: int, freqs: np.ndarray, loads=LOADS_N) -> None:
     t0 = time.perf_counter()
     Hf = [fe_receptance(lin.system, lin.load_dof, freqs) for lin in lins]
     t_freq = time.perf_counter() - t0
-    tracemalloc.start()
     t0 = time.perf_counter()
-    steps, Ht, unsettled = 0, [], 0
-    for lin in lins:
-        row = []
+    steps, unsettled = 0, 0
+    for lin in lins:   # one case at a time
         for f in freqs:
             ss = time_domain_steady_state(lin, f, settling)
             steps += ss.periods * settling.steps_per_period
             unsettled += not ss.settled
-            row.append(ss.receptance_m_per_N)
+    t_one = time.perf_counter() - t0
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    Ht = []
+    for lin in lins:   # batched: each octave of frequencies as the columns of one stepper
+        row = np.empty(freqs.size, dtype=complex)
+        for cols, dt in octave_groups(freqs, settling.steps_per_period):
+            for j, ss in zip(cols, batched_steady_state(lin, freqs[cols], dt, settling)):
+                row[j] = ss.receptance_m_per_N
+                unsettled += not ss.settled
         Ht.append(row)
     t_time = time.perf_counter() - t0
     _, peak = tracemalloc.get_traced_memory()
@@ -74,13 +83,15 @@ def figure5(bays: int, freqs: np.ndarray, loads=LOADS_N) -> None:
           f"({freqs[0]:g}..{freqs[-1]:g} Hz), {bays} bays ({model.n_dofs} dofs):")
     print(f"  static solves              {t_static:8.3f} s")
     print(f"  frequency domain           {t_freq:8.3f} s   (target <= 0.2 s)")
-    print(f"  time domain                {t_time:8.3f} s   (target <= 5 s), {steps} steps, "
-          f"{unsettled} unsettled")
+    print(f"  time domain, batched       {t_time:8.3f} s   (target <= 5 s; octaves as batches)")
+    print(f"  time domain, one case each {t_one:8.3f} s   ({steps} steps), "
+          f"{unsettled} unsettled in all")
     print(f"  baseline for those steps   {steps * us_base * 1e-6:8.3f} s   "
-          f"({us_base:.1f} us/step) -> ratio {steps * us_base * 1e-6 / t_time:.1f}x")
+          f"({us_base:.1f} us/step) -> ratio batched {steps * us_base * 1e-6 / t_time:.1f}x, "
+          f"one case {steps * us_base * 1e-6 / t_one:.1f}x")
     print(f"  time vs frequency domain   max |amplitude| error {100 * err_a:.3f} %, "
           f"max phase error {err_p:.3f} deg (40 steps per period)")
-    print(f"  peak traced memory         {peak / 2**20:8.2f} MiB (time-domain run)")
+    print(f"  peak traced memory         {peak / 2**20:8.2f} MiB (batched time-domain run)")
     print(f"  JIT compile (cold, cached on disk afterwards): see bench_stepper.py; "
           f"cache load here {fast.COMPILE_SECONDS or 0:.2f} s")
 

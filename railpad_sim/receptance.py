@@ -1,7 +1,7 @@
 """Load-point receptance against frequency, per static load, by any of the three methods.
 
 ``frequency``: direct solve of the linearised FE model; ``time``: the Bathe stepper run to steady
-state; ``ftm``: the infinite beam on a continuous foundation of unloaded pads (only meaningful at
+state, the frequencies of each octave advanced together as columns of one batch; ``ftm``: the infinite beam on a continuous foundation of unloaded pads (only meaningful at
 zero static load, where it is the paper's validation reference).
 """
 from __future__ import annotations
@@ -15,9 +15,22 @@ from .config import TrackConfig
 from .frequency import continuous_beam_receptance, fe_receptance, smeared_foundation
 from .linear import linearise
 from .static import solve_static
-from .steady import SettlingCriteria, time_domain_steady_state
+from .steady import SettlingCriteria, batched_steady_state
 
 METHODS = ("frequency", "time", "ftm")
+
+
+def octave_groups(frequencies_Hz, steps_per_period: int):
+    """Split frequencies into octaves ``(f_max / 2, f_max]``, each advanced as one batch at
+    ``dt = 1 / (steps_per_period f_max)``: every column gets at least ``steps_per_period`` steps
+    per period, at most twice that. Yields (indices into frequencies_Hz, dt_s)."""
+    f = np.asarray(frequencies_Hz, dtype=float)
+    order = list(np.argsort(-f, kind="stable"))
+    while order:
+        top = f[order[0]]
+        cols = [j for j in order if f[j] > top / 2]
+        order = order[len(cols):]
+        yield np.array(cols), 1.0 / (steps_per_period * top)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -63,10 +76,10 @@ def compute(config: TrackConfig, static_loads_N: Sequence[float], frequencies_Hz
             if method == "frequency":
                 H[i] = fe_receptance(lin.system, lin.load_dof, freqs)
             else:
-                for j, f in enumerate(freqs):
-                    ss = time_domain_steady_state(lin, f, settling)
-                    H[i, j], settled[i, j] = ss.receptance_m_per_N, ss.settled
-                    done += 1
+                for cols, dt in octave_groups(freqs, settling.steps_per_period):
+                    for j, ss in zip(cols, batched_steady_state(lin, freqs[cols], dt, settling)):
+                        H[i, j], settled[i, j] = ss.receptance_m_per_N, ss.settled
+                    done += len(cols)
                     if progress:
                         progress(done, total)
                 continue

@@ -57,11 +57,7 @@ def estimate(t_s, y, frequency_Hz: float, amplitude_N: float, samples_per_period
     t_s, y = np.asarray(t_s), np.asarray(y)
     if y.size < n + samples_per_period:
         raise ValueError(f"need at least {n + samples_per_period} samples, got {y.size}")
-    z1, _ = fit_harmonic(t_s[-n:], y[-n:], frequency_Hz)
-    sl = slice(-n - samples_per_period, -samples_per_period)
-    z0, _ = fit_harmonic(t_s[sl], y[sl], frequency_Hz)
-    h = z1 / amplitude_N
-    return h, abs(z1 - z0) / max(abs(z1), 1e-300)
+    return _estimate(t_s, y, frequency_Hz, amplitude_N, n, samples_per_period)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -84,23 +80,87 @@ def time_domain_steady_state(linear: LinearTrack, frequency_Hz: float,
                              criteria: SettlingCriteria = SettlingCriteria(),
                              amplitude_N: float = 1.0, gamma: float = 0.5) -> SteadyState:
     """Integrate the linearised track from rest under ``amplitude_N sin(w t)`` at the load point
-    until the load-point receptance estimate settles; one stepper, ``steps_per_period`` steps
-    per period."""
+    until the load-point receptance estimate settles; ``steps_per_period`` steps per period."""
     if not (np.isfinite(frequency_Hz) and frequency_Hz > 0):
         raise ValueError(f"frequency_Hz = {frequency_Hz!r} is not allowed: a finite number > 0")
-    spp = criteria.steps_per_period
-    dt = 1.0 / (frequency_Hz * spp)
-    load = HarmonicPointLoad(linear.system.n_dofs, linear.load_dof, amplitude_N, frequency_Hz)
-    stepper = make_stepper(linear.system, dt, load, gamma=gamma)
-    keep = (criteria.window_periods + 1) * spp
+    dt = 1.0 / (frequency_Hz * criteria.steps_per_period)
+    return batched_steady_state(linear, [frequency_Hz], dt, criteria, amplitude_N, gamma)[0]
+
+
+def batched_steady_state(linear: LinearTrack, frequencies_Hz, dt_s: float,
+                         criteria: SettlingCriteria = SettlingCriteria(),
+                         amplitude_N: float = 1.0, gamma: float = 0.5) -> list[SteadyState]:
+    """Many frequencies advanced together at one step ``dt_s`` (one column each), from rest.
+
+    Column j is estimated after every whole period of its own (``1 / (f_j dt_s)`` steps, rounded
+    to the nearest step), from the first ``max(min_periods, window_periods + 1)`` on; its result
+    is the first estimate that has settled (or the one at ``max_periods``). The batch advances in
+    chunks of the longest active period; columns that settled in a chunk leave the batch after
+    it, the others go on with their state (u, v, a) unchanged. Each column's result is that of running it alone at the
+    same ``dt_s``. ``steps_per_period`` of the criteria is not used here: the step is given.
+    """
+    f = np.atleast_1d(np.asarray(frequencies_Hz, dtype=float))
+    if f.size == 0 or not np.all(np.isfinite(f)) or np.any(f <= 0):
+        raise ValueError(f"frequencies_Hz = {f.tolist()!r} is not allowed: finite numbers > 0")
+    spp = 1.0 / (f * dt_s)
+    if np.any(spp < 8):
+        raise ValueError(f"frequencies_Hz up to {f.max():g} are not allowed with dt_s = "
+                         f"{dt_s:g}: at most {1 / (8 * dt_s):g} Hz (>= 8 steps per period)")
+    n_dofs, dof = linear.system.n_dofs, linear.load_dof
+    window = np.rint(criteria.window_periods * spp).astype(int)
+    shift = np.rint(spp).astype(int)
     first = max(criteria.min_periods, criteria.window_periods + 1)
-    y = stepper.advance(first * spp, record_dofs=linear.load_dof)[-keep:]
-    periods = first
-    while True:
-        t = (stepper.n_steps - keep + 1 + np.arange(keep)) * dt
-        h, change = estimate(t, y, frequency_Hz, amplitude_N, spp, criteria.window_periods)
-        settled = change <= criteria.tolerance
-        if settled or periods >= criteria.max_periods:
-            return SteadyState(frequency_Hz, h, change, periods, settled)
-        y = np.concatenate([y[spp:], stepper.advance(spp, record_dofs=linear.load_dof)])
-        periods += 1
+    periods = np.full(f.size, first)
+    next_check = np.rint(first * spp).astype(int)
+    results: list[SteadyState | None] = [None] * f.size
+    active = np.arange(f.size)
+    stepper = make_stepper(linear.system, dt_s, HarmonicPointLoad(
+        n_dofs, dof, np.full(f.size, amplitude_N), f), gamma=gamma)
+    step, buf = 0, np.empty((0, f.size))
+    while active.size:
+        # one chunk of the longest active period, then every check that fell inside it, in order
+        chunk = int(shift[active].max())
+        buf = np.concatenate([buf, stepper.advance(chunk, record_dofs=dof)])
+        step += chunk
+        keep = []
+        for col, j in enumerate(active):
+            while next_check[j] <= step:
+                end = buf.shape[0] - (step - next_check[j])
+                span = window[j] + shift[j]
+                t = (next_check[j] - span + 1 + np.arange(span)) * dt_s
+                h, change = _estimate(t, buf[end - span:end, col], f[j], amplitude_N,
+                                      window[j], shift[j])
+                settled = change <= criteria.tolerance
+                if settled or periods[j] >= criteria.max_periods:
+                    results[j] = SteadyState(float(f[j]), h, change, int(periods[j]), settled)
+                    break
+                periods[j] += 1
+                next_check[j] = int(np.rint(periods[j] * spp[j]))
+            else:
+                keep.append(col)
+        if len(keep) < active.size and keep:
+            stepper = _subset(stepper, linear, dt_s, keep, f[active[keep]], amplitude_N, step,
+                              gamma)
+        active, buf = active[keep], buf[:, keep]
+        if active.size:
+            buf = buf[-int((window[active] + shift[active]).max()):]
+    return results
+
+
+def _estimate(t, y, frequency_Hz, amplitude_N, n_window: int, shift: int):
+    """Receptance over the last ``n_window`` samples and its relative change from the window
+    ``shift`` samples earlier."""
+    z1, _ = fit_harmonic(t[-n_window:], y[-n_window:], frequency_Hz)
+    sl = slice(-n_window - shift, -shift)
+    z0, _ = fit_harmonic(t[sl], y[sl], frequency_Hz)
+    return z1 / amplitude_N, abs(z1 - z0) / max(abs(z1), 1e-300)
+
+
+def _subset(stepper, linear, dt_s, keep, freqs, amplitude_N, step, gamma):
+    """A stepper for the kept columns, continuing their exact state (u, v, a) at ``step``."""
+    load = HarmonicPointLoad(linear.system.n_dofs, linear.load_dof,
+                             np.full(len(keep), amplitude_N), freqs)
+    new = make_stepper(linear.system, dt_s, load, u0=stepper.u[:, keep], v0=stepper.v[:, keep],
+                       t0_s=step * dt_s, gamma=gamma)
+    new.a = stepper.a[:, keep].copy()
+    return new

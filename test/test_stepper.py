@@ -89,3 +89,20 @@ def test_bad_step_is_rejected():
         BatheStepper(lin.system, 0.0, lambda t: np.zeros(lin.system.n_dofs))
     with pytest.raises(ValueError, match="frequency_Hz"):
         time_domain_steady_state(lin, float("nan"))
+
+
+def test_batched_sweep_equals_one_case_path(tracks):
+    # the same frequencies at the same step, all columns together or each alone: same results
+    from railpad_sim.steady import batched_steady_state
+    lin = tracks[100e3]
+    freqs = np.array([260.0, 300.0, 355.0, 420.0, 500.0])
+    dt = 1.0 / (40 * 500.0)
+    crit = SettlingCriteria(tolerance=1e-5)
+    many = batched_steady_state(lin, freqs, dt, crit)
+    for f, ss in zip(freqs, many):
+        (one,) = batched_steady_state(lin, [f], dt, crit)
+        assert ss.periods == one.periods and ss.settled
+        assert ss.receptance_m_per_N == pytest.approx(one.receptance_m_per_N, rel=1e-10)
+    # and each agrees with the frequency domain (>= 40 steps per period for every column)
+    H = fe_receptance(lin.system, lin.load_dof, freqs)
+    np.testing.assert_allclose([abs(s.receptance_m_per_N) for s in many], np.abs(H), rtol=0.005)
