@@ -16,11 +16,11 @@ $(VENV)/.requirements: requirements.txt
 install: $(VENV)/.requirements
 	$(BIN)/pip install --quiet --no-deps --force-reinstall .
 
+# The main job: the default sweep (track_node + sweep_node as separate processes over DDS).
 run: install
 	mkdir -p $(OUT)
-	$(BIN)/railpad-sim receptance --load 0 25e3 50e3 75e3 100e3 --freq 10:1000:5 \
-	    --csv $(OUT)/receptance.csv --plot $(OUT)/receptance.png
-	@echo "wrote $(OUT)/receptance.csv and $(OUT)/receptance.png"
+	$(BIN)/railpad-sim sweep --out $(OUT)
+	@echo "wrote $(OUT)/sweep.mcap, $(OUT)/receptance.png and $(OUT)/receptance.csv"
 
 # pytest's exit code 5 (no tests collected) is a failure here, never a silent pass.
 test: install

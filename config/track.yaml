@@ -45,8 +45,30 @@ track_node:
 
 sweep_node:
   ros__parameters:
+    # The receptance experiment run over the live track_node(s): every static load x every
+    # frequency, amplitude and phase at the load point, all recorded into one MCAP file.
+    static_loads_N: [0.0, 25.0e+3, 50.0e+3, 75.0e+3, 100.0e+3]   # P0, the paper's five
+    amplitude_N: 1.0                     # P1, harmonic amplitude of every point (unit load)
+    frequency:                           # start, start + step, ... stop (included)
+      start_Hz: 10.0
+      stop_Hz: 1000.0
+      step_Hz: 10.0
+      # list_Hz: [200.0, 210.0, 220.0]   # optional: exactly these frequencies instead
+    point_timeout_s: 30.0                # longest wait for a track_node's answer (s)
+    point_attempts: 3                    # tries of a point before it is reported failed
+    track_namespaces: ["/"]              # track_nodes to drive, one namespace each
+    track_config: ""                     # YAML describing the track if a track_node does
+                                         # not answer get_parameters; "" = this packaged file
+    output:
+      mcap_path: sweep.mcap              # relative paths: from the sweep_node's directory
+      plot_path: sweep_receptance.png    # "" = no plot
+      csv_path: sweep_receptance.csv     # "" = no CSV
+    static_settling:                     # before the first point under a new static load:
+      max_s: 5.0                         # wait (simulated s) for the load step's ringing to
+      window_s: 0.02                     # decay, measured over windows of window_s (s)
     settling:
-      steps_per_period: 40                 # time-domain step: dt = 1 / (40 f)
+      steps_per_period: 40                 # CLI time method: dt = 1 / (40 f); the sweep_node
+                                           # steps at the track_node's integration.dt_s
       window_periods: 2                    # whole periods per amplitude/phase fit
       min_periods: 4
       max_periods: 400

@@ -1,5 +1,242 @@
-"""Placeholder: replaced by the sweep launcher (railpad-sim sweep)."""
+"""``railpad-sim sweep``: the receptance experiment over ROS 2 without ``ros2 launch``.
+
+Starts the installed ``track_node`` (``real_time_factor`` 0: as fast as the machine allows,
+``chunk_period_s`` 0.01 so that commands take effect promptly; with
+``--nodes K`` K of them in namespaces ``/track_1`` ... ``/track_K``) and ``sweep_node`` as
+separate processes on one parameters file, streams the sweep's progress, stops the track_nodes
+(SIGINT) at the end and returns the sweep's exit code. ``ROS_DOMAIN_ID`` is a private one unless
+set; discovery stays on this machine (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``). Ctrl-C (or
+SIGTERM) stops both cleanly; the MCAP file is closed with everything recorded so far.
+
+Command-line options override the YAML's ``sweep_node`` parameters through ``-p`` ros-args.
+This module does not import rclpy at import time (the command line must not need it).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+NODE_NAMES = ("track_node", "sweep_node")
+MAX_NODES = 8
+#: track_node settings for a sweep: as fast as possible, in short chunks so that a new command
+#: takes effect soon after the previous point's result (halves the default sweep's time)
+TRACK_NODE_OVERRIDES = {"real_time_factor": 0.0, "chunk_period_s": 0.01}
+DEFAULT_FILES = {"mcap": "sweep.mcap", "plot": "receptance.png", "csv": "receptance.csv"}
 
 
-def register(sub):
-    pass
+def register(sub) -> None:
+    from .cli import _finite
+    s = sub.add_parser(
+        "sweep", help="receptance sweep over ROS 2: track_node + sweep_node, recorded to MCAP",
+        description="Run track_node and sweep_node as separate processes on one parameters file "
+                    "(--config, default the packaged one): every static load x every frequency, "
+                    "amplitude and phase at the load point, recorded to one MCAP file. Options "
+                    "override the file's sweep_node parameters.")
+    s.add_argument("--out", metavar="DIR",
+                   help="write DIR/sweep.mcap, DIR/receptance.png and DIR/receptance.csv")
+    s.add_argument("--mcap", metavar="PATH", help="MCAP file (default: the YAML's "
+                   "output.mcap_path, or DIR/sweep.mcap with --out)")
+    s.add_argument("--plot", metavar="PATH", help="receptance plot (PNG)")
+    s.add_argument("--csv", metavar="PATH", help="receptance CSV")
+    s.add_argument("--load", nargs="+", type=_finite("load"), metavar="N",
+                   help="static loads (N) (default: the YAML's static_loads_N)")
+    s.add_argument("--freq", nargs="+", metavar="SPEC",
+                   help="START:STOP:STEP (Hz, stop included) or a list of frequencies (Hz)")
+    s.add_argument("--amplitude", type=_finite("amplitude", 0.0, True), metavar="N",
+                   help="harmonic amplitude P1 (N) (default: the YAML's amplitude_N)")
+    s.add_argument("--timeout", type=_finite("timeout", 0.0, True), metavar="S",
+                   help="per-point timeout (s) (default: the YAML's point_timeout_s)")
+    s.add_argument("--nodes", type=_node_count, default=1, metavar="K",
+                   help=f"track_node processes sharing the points, 1..{MAX_NODES} (default 1)")
+    s.set_defaults(func=cmd_sweep)
+
+
+def _node_count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if not 1 <= value <= MAX_NODES:
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: an integer from 1 to "
+                                         f"{MAX_NODES}")
+    return value
+
+
+def executable(name: str) -> str:
+    """An installed console script: next to the running Python, else on PATH."""
+    here = os.path.join(os.path.dirname(sys.executable), name)
+    if os.path.exists(here):
+        return here
+    found = shutil.which(name)
+    if not found:
+        from .errors import RailpadSimError
+        raise RailpadSimError(f"executable {name!r} is not installed (pip install the package)")
+    return found
+
+
+def _yaml_value(value) -> str:
+    """A ``-p name:=value`` value: YAML as rcl reads it (strings single-quoted)."""
+    if isinstance(value, str):
+        return "'" + value.replace("'", "''") + "'"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_yaml_value(v) for v in value) + "]"
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def sweep_overrides(args, flat: dict) -> dict:
+    """The ``sweep_node`` parameters the command line sets (validated with the YAML's)."""
+    from .cli import UsageError, parse_frequencies
+    from .ros.sweep_node import SweepConfig
+    over: dict = {}
+    if args.load:
+        over["static_loads_N"] = [float(v) for v in args.load]
+    if args.freq:
+        over["frequency.list_Hz"] = [float(v) for v in parse_frequencies(args.freq)]
+    if args.amplitude is not None:
+        over["amplitude_N"] = float(args.amplitude)
+    if args.timeout is not None:
+        over["point_timeout_s"] = float(args.timeout)
+    paths = {}
+    if args.out:
+        paths = {k: os.path.join(args.out, v) for k, v in DEFAULT_FILES.items()}
+    for key in DEFAULT_FILES:
+        if getattr(args, key):
+            paths[key] = getattr(args, key)
+    for key, name in (("mcap", "output.mcap_path"), ("plot", "output.plot_path"),
+                      ("csv", "output.csv_path")):
+        value = paths.get(key, flat.get(name))
+        if value:
+            over[name] = os.path.abspath(value)
+    over["track_namespaces"] = namespaces(args.nodes)
+    merged = dict(flat)
+    merged.update(over)
+    try:
+        SweepConfig.from_flat(merged)
+    except ValueError as exc:       # ConfigError: field, value, allowed range
+        raise UsageError(str(exc)) from None
+    return over
+
+
+def namespaces(count: int) -> list:
+    return ["/"] if count == 1 else [f"/track_{i + 1}" for i in range(count)]
+
+
+def cmd_sweep(args) -> int:
+    from .config import default_config_path, load_section, load_track_config
+    config = os.path.abspath(args.config or default_config_path())
+    load_track_config(config)                       # a bad track section: one line, exit 2
+    over = sweep_overrides(args, load_section(config, "sweep_node"))
+    over["track_config"] = config
+    exes = {name: executable(name) for name in NODE_NAMES}
+    for name in ("output.mcap_path", "output.plot_path", "output.csv_path"):
+        if over.get(name):
+            os.makedirs(os.path.dirname(over[name]), exist_ok=True)
+
+    env = dict(os.environ)
+    if not env.get("ROS_DOMAIN_ID"):
+        env["ROS_DOMAIN_ID"] = str(1 + os.getpid() % 100)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env.setdefault("RCUTILS_CONSOLE_OUTPUT_FORMAT", "[{severity}] [{name}]: {message}")
+    ns_list = over["track_namespaces"]
+    print(f"railpad-sim sweep: ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, {len(ns_list)} "
+          f"track_node(s), config {config}", file=sys.stderr, flush=True)
+
+    sweep_cmd = [exes["sweep_node"], "--ros-args", "--params-file", config]
+    for name, value in over.items():
+        sweep_cmd += ["-p", f"{name}:={_yaml_value(value)}"]
+    logdir = tempfile.mkdtemp(prefix="railpad-sim-sweep-")
+    tracks = []
+    interrupted = False
+    # Ctrl-C and SIGTERM stop the sweep cleanly, even if this process inherited them ignored
+    previous = {sig: signal.signal(sig, _raise_interrupt) for sig in (signal.SIGINT,
+                                                                       signal.SIGTERM)}
+    sweep = None
+    try:
+        for ns in ns_list:
+            log = open(os.path.join(logdir, f"track_node{ns.replace('/', '_')}.log"), "w+")
+            cmd = [exes["track_node"], "--ros-args", "--params-file", config]
+            for name, value in TRACK_NODE_OVERRIDES.items():
+                cmd += ["-p", f"{name}:={_yaml_value(value)}"]
+            if ns != "/":
+                cmd += ["-r", f"__ns:={ns}"]
+            tracks.append((ns, log, subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
+                                                     env=env, start_new_session=True)))
+        # own sessions: a terminal's Ctrl-C reaches this process only, which passes
+        # exactly one SIGINT on to each child
+        sweep = subprocess.Popen(sweep_cmd, env=env, start_new_session=True)
+        code = _wait(sweep, tracks)
+    except KeyboardInterrupt:
+        interrupted = True
+        code = 130
+        if sweep is not None:
+            print("railpad-sim sweep: interrupted; stopping sweep_node (the MCAP is closed "
+                  "with what was recorded)", file=sys.stderr, flush=True)
+            code = _stop(sweep, timeout=60.0)
+            code = code if code not in (0, None) else 130
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        for ns, log, proc in tracks:
+            rc = _stop(proc, timeout=20.0)
+            if rc not in (0, None) and not interrupted:
+                print(f"railpad-sim sweep: track_node {ns} exited with code {rc}; its log:\n"
+                      + _tail(log), file=sys.stderr, flush=True)
+            log.close()
+        shutil.rmtree(logdir, ignore_errors=True)
+    return code
+
+
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def _wait(sweep, tracks) -> int:
+    """The sweep's exit code; if every track_node dies first, say why and stop the sweep."""
+    while True:
+        try:
+            return sweep.wait(timeout=0.25)
+        except subprocess.TimeoutExpired:
+            pass
+        if tracks and all(p.poll() is not None for _, _, p in tracks):
+            for ns, log, p in tracks:
+                print(f"railpad-sim sweep: track_node {ns} exited with code {p.returncode} "
+                      f"before the sweep finished; its log:\n" + _tail(log),
+                      file=sys.stderr, flush=True)
+            _stop(sweep, timeout=60.0)
+            return 1
+
+
+def _stop(proc, timeout: float):
+    """SIGINT, wait, then SIGKILL; the exit code."""
+    if proc.poll() is None:
+        try:
+            proc.send_signal(signal.SIGINT)
+        except ProcessLookupError:
+            pass
+    end = time.monotonic() + timeout
+    while True:
+        try:
+            return proc.wait(timeout=max(0.0, end - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            return proc.wait()
+        except KeyboardInterrupt:        # a second Ctrl-C: keep waiting, it is closing
+            continue
+
+
+def _tail(log, lines: int = 15) -> str:
+    try:
+        log.flush()
+        log.seek(0)
+        text = log.read().splitlines()
+    except (OSError, ValueError):
+        return "  (no log)"
+    return "\n".join("  " + t for t in text[-lines:]) or "  (empty)"

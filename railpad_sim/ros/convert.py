@@ -95,3 +95,26 @@ def msg_to_batch(msg) -> SampleBatch:
     return SampleBatch(first_step=int(first), dt_s=float(dt), load_start_step=int(start),
                        command=LoadCommand(float(p0), float(p1), float(f0)),
                        displacement_m=data[6:])
+
+
+def result_to_msg(values) -> Float64MultiArray:
+    """One ``sweep/results`` message from a mapping (or sequence) of :data:`RESULT_FIELDS`;
+    ``settled`` as 1.0 / 0.0."""
+    if isinstance(values, dict):
+        values = [values[k] for k in RESULT_FIELDS]
+    data = [float(v) for v in values]
+    if len(data) != len(RESULT_FIELDS):
+        raise ValueError(f"a result holds {len(RESULT_FIELDS)} values, got {len(data)}")
+    return array_msg("result", data)
+
+
+def msg_to_result(msg) -> dict:
+    """``{field: value}`` of a ``sweep/results`` message (or any object with ``layout``/``data``);
+    ``settled`` comes back as a bool."""
+    dims = list(msg.layout.dim)
+    data = [float(v) for v in msg.data]
+    if len(dims) != 1 or dims[0].label != "result" or len(data) != len(RESULT_FIELDS):
+        raise ValueError(f"not a sweep result: layout must be [result({len(RESULT_FIELDS)})]")
+    out = dict(zip(RESULT_FIELDS, data))
+    out["settled"] = bool(out["settled"])
+    return out

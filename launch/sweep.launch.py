@@ -1,0 +1,66 @@
+"""The receptance sweep: track_node(s) + sweep_node on the packaged config/track.yaml.
+
+    ros2 launch railpad_sim sweep.launch.py [config:=FILE] [nodes:=K] [mcap:=PATH]
+                                            [plot:=PATH] [csv:=PATH]
+
+track_node runs as fast as the machine allows (real_time_factor 0, in 10 ms chunks so that each
+command takes effect promptly); with nodes:=K there are K of
+them in namespaces /track_1 ... /track_K, sharing the points. Empty mcap/plot/csv keep the
+config's output.* paths. Everything stops when the sweep_node exits (its exit code says whether
+points failed); Ctrl-C closes the MCAP file with what was recorded. Without ros2 launch, the
+same is ``railpad-sim sweep``.
+"""
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, EmitEvent, OpaqueFunction, \
+    RegisterEventHandler
+from launch.event_handlers import OnProcessExit
+from launch.events import Shutdown
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+PACKAGE = "railpad_sim"
+
+
+def _nodes(context, *args, **kwargs):
+    config = LaunchConfiguration("config").perform(context)
+    count = int(LaunchConfiguration("nodes").perform(context))
+    if not 1 <= count <= 8:
+        raise ValueError(f"nodes = {count!r} is not allowed: an integer from 1 to 8")
+    namespaces = ["/"] if count == 1 else [f"/track_{i + 1}" for i in range(count)]
+    actions = [Node(package=PACKAGE, executable="track_node", name="track_node",
+                    namespace=None if ns == "/" else ns, output="screen",
+                    parameters=[config, {"real_time_factor": 0.0, "chunk_period_s": 0.01}])
+               for ns in namespaces]
+    overrides = {"track_config": config, "track_namespaces": namespaces}
+    for arg, name in (("mcap", "output.mcap_path"), ("plot", "output.plot_path"),
+                      ("csv", "output.csv_path")):
+        value = LaunchConfiguration(arg).perform(context)
+        if value:
+            overrides[name] = os.path.abspath(value)
+    sweep = Node(package=PACKAGE, executable="sweep_node", name="sweep_node", output="screen",
+                 parameters=[config, overrides])
+    actions.append(sweep)
+    actions.append(RegisterEventHandler(OnProcessExit(
+        target_action=sweep,
+        on_exit=[EmitEvent(event=Shutdown(reason="sweep_node finished"))])))
+    return actions
+
+
+def generate_launch_description():
+    default_config = os.path.join(get_package_share_directory(PACKAGE), "config", "track.yaml")
+    return LaunchDescription([
+        DeclareLaunchArgument("config", default_value=default_config,
+                              description="parameters file (track_node and sweep_node)"),
+        DeclareLaunchArgument("nodes", default_value="1",
+                              description="track_node processes sharing the points (1..8)"),
+        DeclareLaunchArgument("mcap", default_value="",
+                              description="MCAP file; empty = the config's output.mcap_path"),
+        DeclareLaunchArgument("plot", default_value="",
+                              description="receptance PNG; empty = the config's output.plot_path"),
+        DeclareLaunchArgument("csv", default_value="",
+                              description="receptance CSV; empty = the config's output.csv_path"),
+        OpaqueFunction(function=_nodes),
+    ])

@@ -1,0 +1,317 @@
+"""``replay_node``: re-publish a recorded run (MCAP) so that other nodes consume it as if live.
+
+Every recorded topic (``/clock`` included) is published with its recorded message type and QoS
+(:attr:`railpad_sim.recording.TopicInfo.replay_qos`); the raw CDR bytes go out unchanged. A
+message recorded at log time ``t`` is published at wall time ``W0 + (t - t_first) / rate``, with
+``W0`` fixed at the start of each pass, so the pacing does not drift however long the run.
+
+Parameters:
+
+- ``bag`` (string, required): the ``.mcap`` file or a rosbag2 directory holding one;
+- ``rate`` (double > 0, default 1.0): playback speed, 2.0 = twice as fast;
+- ``start_offset_s`` (double >= 0, default 0): skip the first seconds of log time;
+- ``end_offset_s`` (double, default 0): stop at this log time from the start; <= 0 = the end;
+- ``loop`` (bool, default false): start over after the last message;
+- ``topics`` (string array, default all): replay only these topics;
+- ``delay_s`` (double >= 0, default 0): wait before the first message;
+- ``wait_for_subscribers`` (int >= 0, default 0): before starting, wait until every replayed
+  topic has at least this many matched subscriptions (so nothing is published into the void).
+
+Exits 0 by itself after the last message (reliable messages acknowledged, waiting at most 1 s) when
+not looping, and 0 on SIGINT / SIGTERM; a missing or unreadable bag or a bad parameter is one
+line on stderr and exit code 1.
+"""
+from __future__ import annotations
+
+import importlib
+import sys
+import threading
+import time
+from typing import Any
+
+import rclpy
+from rclpy.duration import Duration
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
+                       ReliabilityPolicy)
+from rcl_interfaces.msg import ParameterDescriptor
+
+from ..errors import RailpadSimError
+from ..recording import INFINITE_DURATION, read_recording
+
+EXIT_ERROR = 1
+#: longest wait for the acknowledgement of the last reliable messages before exiting; DDS
+#: acknowledges on its heartbeat (Fast DDS: every 3 s), data is normally delivered long before
+ACK_TIMEOUT_S = 1.0
+
+_HISTORY = {"keep_last": HistoryPolicy.KEEP_LAST, "keep_all": HistoryPolicy.KEEP_ALL,
+            "system_default": HistoryPolicy.SYSTEM_DEFAULT}
+_RELIABILITY = {"reliable": ReliabilityPolicy.RELIABLE,
+                "best_effort": ReliabilityPolicy.BEST_EFFORT,
+                "system_default": ReliabilityPolicy.SYSTEM_DEFAULT,
+                "best_available": ReliabilityPolicy.BEST_AVAILABLE}
+_DURABILITY = {"volatile": DurabilityPolicy.VOLATILE,
+               "transient_local": DurabilityPolicy.TRANSIENT_LOCAL,
+               "system_default": DurabilityPolicy.SYSTEM_DEFAULT,
+               "best_available": DurabilityPolicy.BEST_AVAILABLE}
+_LIVELINESS = {"automatic": LivelinessPolicy.AUTOMATIC,
+               "manual_by_topic": LivelinessPolicy.MANUAL_BY_TOPIC,
+               "manual_by_node": LivelinessPolicy.MANUAL_BY_TOPIC,  # deprecated in ROS 2
+               "system_default": LivelinessPolicy.SYSTEM_DEFAULT,
+               "best_available": LivelinessPolicy.BEST_AVAILABLE}
+
+
+class ReplayError(RailpadSimError):
+    """A bad parameter or an unusable bag: reported on one line, exit code 1."""
+
+
+def qos_profile(qos: dict) -> QoSProfile:
+    """rclpy QoSProfile from a canonical recorded QoS dict (see railpad_sim.recording)."""
+    history = _HISTORY.get(qos.get("history"), HistoryPolicy.KEEP_LAST)
+    depth = int(qos.get("depth") or 0)
+    kwargs: dict[str, Any] = {
+        "history": history,
+        "depth": depth if depth > 0 else 10,
+        "reliability": _RELIABILITY.get(qos.get("reliability"), ReliabilityPolicy.RELIABLE),
+        "durability": _DURABILITY.get(qos.get("durability"), DurabilityPolicy.VOLATILE),
+        "liveliness": _LIVELINESS.get(qos.get("liveliness"), LivelinessPolicy.AUTOMATIC),
+        "avoid_ros_namespace_conventions": bool(qos.get("avoid_ros_namespace_conventions")),
+    }
+    for key in ("deadline", "lifespan", "liveliness_lease_duration"):
+        d = qos.get(key) or {}
+        sec, nsec = int(d.get("sec", 0)), int(d.get("nsec", 0))
+        if (sec, nsec) != (0, 0) and {"sec": sec, "nsec": nsec} != INFINITE_DURATION:
+            kwargs[key] = Duration(seconds=sec, nanoseconds=nsec)
+    return QoSProfile(**kwargs)
+
+
+def message_class(msg_type: str):
+    """The Python class of ``pkg/msg/Type`` (rosidl_runtime_py if present, else importlib)."""
+    try:
+        from rosidl_runtime_py.utilities import get_message
+    except ImportError:
+        get_message = None
+    if get_message is not None:
+        try:
+            return get_message(msg_type)
+        except (AttributeError, ModuleNotFoundError, ValueError):
+            raise ReplayError(f"message type {msg_type!r} is not installed") from None
+    parts = msg_type.split("/")
+    if len(parts) == 2:
+        parts.insert(1, "msg")
+    if len(parts) != 3 or not all(parts):
+        raise ReplayError(f"message type {msg_type!r} is not of the form pkg/msg/Type")
+    try:
+        return getattr(importlib.import_module(f"{parts[0]}.{parts[1]}"), parts[2])
+    except (ImportError, AttributeError):
+        raise ReplayError(f"message type {msg_type!r} is not installed") from None
+
+
+# ----------------------------------------------------------------------------- parameters
+
+_PARAMS = (
+    ("bag", "", "recording to replay: an .mcap file or a rosbag2 directory holding one"),
+    ("rate", 1.0, "playback speed relative to the recorded log time (> 0; 2.0 = twice as fast)"),
+    ("start_offset_s", 0.0, "log time (s) from the start of the recording to begin at (>= 0)"),
+    ("end_offset_s", 0.0, "log time (s) from the start of the recording to stop at; <= 0: the end"),
+    ("loop", False, "start over after the last message"),
+    ("topics", None, "topics to replay (string array); unset or empty: all"),
+    ("delay_s", 0.0, "wall time (s) to wait before the first message (>= 0)"),
+    ("wait_for_subscribers", 0, "wait until every replayed topic has this many subscribers"),
+)
+
+
+def _number(name: str, value, low: float, low_open: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or value != value \
+            or value in (float("inf"), float("-inf")):
+        raise ReplayError(f"parameter {name} = {value!r} is not allowed: a finite number")
+    if value < low or (low_open and value == low):
+        raise ReplayError(f"parameter {name} = {value!r} is not allowed: a number "
+                          f"{'>' if low_open else '>='} {low:g}")
+    return float(value)
+
+
+class ReplayNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("replay_node", **kwargs)
+        for name, default, text in _PARAMS:
+            self.declare_parameter(name, default,
+                                   ParameterDescriptor(description=text, dynamic_typing=True))
+        p = {name: self.get_parameter(name).value for name, _, _ in _PARAMS}
+        self.settings = self._check(p)
+        self.entries, self.publishers_ = self._load(self.settings)
+        self.finished = threading.Event()
+        self.stop = threading.Event()
+        self.published = 0
+        self.error: BaseException | None = None
+
+    # -- set-up ---------------------------------------------------------------------------
+    @staticmethod
+    def _check(p: dict) -> dict:
+        bag = p["bag"]
+        if not isinstance(bag, str) or not bag.strip():
+            raise ReplayError(f"parameter bag = {bag!r} is not allowed: the path of a recording "
+                              "(required: -p bag:=RUN.mcap)")
+        rate = _number("rate", p["rate"], 0.0, low_open=True)
+        start = _number("start_offset_s", p["start_offset_s"], 0.0)
+        end = p["end_offset_s"]
+        if isinstance(end, bool) or not isinstance(end, (int, float)) or end != end:
+            raise ReplayError(f"parameter end_offset_s = {end!r} is not allowed: a number "
+                              "(<= 0: to the end)")
+        end = float(end)
+        if 0 < end <= start:
+            raise ReplayError(f"parameter end_offset_s = {end!r} is not allowed: greater than "
+                              f"start_offset_s = {start:g}, or <= 0 for the end")
+        loop = p["loop"]
+        if not isinstance(loop, bool):
+            raise ReplayError(f"parameter loop = {loop!r} is not allowed: true or false")
+        topics = p["topics"]
+        if topics is None or topics == "":
+            topics = []
+        elif isinstance(topics, str):
+            topics = [t for t in topics.replace(",", " ").split() if t]
+        if not isinstance(topics, (list, tuple)) or not all(isinstance(t, str) for t in topics):
+            raise ReplayError(f"parameter topics = {topics!r} is not allowed: a list of topic "
+                              "names, e.g. \"['/clock', '/load_point/samples']\"")
+        topics = ["/" + t.lstrip("/") for t in topics if t.strip()]
+        delay = _number("delay_s", p["delay_s"], 0.0)
+        wait = p["wait_for_subscribers"]
+        if isinstance(wait, bool) or not isinstance(wait, int) or wait < 0:
+            raise ReplayError(f"parameter wait_for_subscribers = {wait!r} is not allowed: an "
+                              "integer >= 0")
+        return {"bag": bag, "rate": rate, "start_offset_s": start, "end_offset_s": end,
+                "loop": loop, "topics": topics, "delay_s": delay, "wait_for_subscribers": wait}
+
+    def _load(self, s: dict):
+        rec = read_recording(s["bag"], decode=False)
+        for w in rec.warnings:
+            self.get_logger().warning(w)
+        if not rec.messages:
+            raise ReplayError(f"{rec.path} holds no messages to replay")
+        wanted = set(s["topics"]) if s["topics"] else set(rec.topics)
+        missing = sorted(wanted - set(rec.topics))
+        if missing:
+            raise ReplayError(f"parameter topics: {', '.join(missing)} not in {rec.path} (it "
+                              f"has {', '.join(sorted(rec.topics))})")
+        publishers = {}
+        for topic in sorted(wanted):
+            info = rec.topics[topic]
+            try:
+                cls = message_class(info.msg_type)
+            except ReplayError as exc:
+                self.get_logger().warning(f"{topic} not replayed: {exc}")
+                continue
+            publishers[topic] = self.create_publisher(cls, topic, qos_profile(info.replay_qos))
+        if not publishers:
+            raise ReplayError(f"none of the topics of {rec.path} can be replayed (message "
+                              "types not installed)")
+        t0 = rec.messages[0].log_time_ns
+        lo = t0 + round(s["start_offset_s"] * 1e9)
+        hi = t0 + round(s["end_offset_s"] * 1e9) if s["end_offset_s"] > 0 else None
+        sel = [m for m in rec.messages if m.topic in publishers and m.log_time_ns >= lo
+               and (hi is None or m.log_time_ns <= hi)]
+        if not sel:
+            raise ReplayError(f"no message of {rec.path} lies between start_offset_s "
+                              f"{s['start_offset_s']:g} and end_offset_s {s['end_offset_s']:g}")
+        first = sel[0].log_time_ns
+        entries = [((m.log_time_ns - first) / 1e9 / s["rate"], publishers[m.topic], m.data)
+                   for m in sel]
+        span = (sel[-1].log_time_ns - first) / 1e9
+        self.get_logger().info(
+            f"replaying {rec.path}: {len(entries)} messages on {len(publishers)} topics, "
+            f"{span:.3f} s of log time at rate {s['rate']:g} ({span / s['rate']:.3f} s)"
+            + (", looping" if s["loop"] else ""))
+        return entries, publishers
+
+    # -- playback (own thread) -------------------------------------------------------------
+    def _wait(self, seconds: float) -> bool:
+        """Sleep; True if asked to stop meanwhile."""
+        return self.stop.wait(seconds) if seconds > 0 else self.stop.is_set()
+
+    def play(self) -> None:
+        try:
+            self._play()
+        except Exception as exc:  # a publish cut short by shutdown is not an error
+            if not self.stop.is_set() and rclpy.ok():
+                self.error = exc
+        finally:
+            self.finished.set()
+
+    def _play(self) -> None:
+        s = self.settings
+        need = s["wait_for_subscribers"]
+        if need:
+            while not all(p.get_subscription_count() >= need for p in self.publishers_.values()):
+                if self._wait(0.05):
+                    return
+        if self._wait(s["delay_s"]):
+            return
+        span = self.entries[-1][0]
+        start = time.monotonic()
+        while True:
+            for offset, pub, data in self.entries:
+                if self._wait(start + offset - time.monotonic()):
+                    return
+                pub.publish(data)
+                self.published += 1
+            if not s["loop"]:
+                break
+            # next pass starts where this one ended: deadlines stay on the same wall grid
+            start += span
+            if span <= 0 and self._wait(0.01):
+                return
+        end = time.monotonic() + ACK_TIMEOUT_S
+        for pub in self.publishers_.values():
+            if self.stop.is_set():
+                return
+            pub.wait_for_all_acked(Duration(seconds=max(0.0, end - time.monotonic())))
+        self.get_logger().info(f"replay finished: {self.published} messages published")
+
+
+def main(args=None) -> int:
+    try:
+        rclpy.init(args=args)
+    except Exception as exc:
+        print(f"replay_node: error: {exc}", file=sys.stderr)
+        return EXIT_ERROR
+    try:
+        node = ReplayNode()
+    except RailpadSimError as exc:
+        print(f"replay_node: error: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return EXIT_ERROR
+    except (KeyboardInterrupt, ExternalShutdownException):
+        rclpy.try_shutdown()
+        return 0
+    return run(node)
+
+
+def run(node: ReplayNode) -> int:
+    """Play in a thread, spin the node here until done or SIGINT / SIGTERM; exit code."""
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    player = threading.Thread(target=node.play, name="replay", daemon=True)
+    player.start()
+    try:
+        while not node.finished.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.05)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:
+        if rclpy.ok():
+            raise
+    finally:
+        node.stop.set()
+        player.join(timeout=10.0)
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    if node.error is not None:
+        print(f"replay_node: error: playback failed: {node.error}", file=sys.stderr)
+        return EXIT_ERROR
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

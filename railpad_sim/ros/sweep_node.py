@@ -1,0 +1,989 @@
+"""``sweep_node``: the paper's receptance experiment over live ``track_node`` processes.
+
+For every static load P0 and frequency f0 it sends the load command ``(P0, P1, f0)`` to a
+track_node, collects the load-point samples taken under that command, decides steady state by
+the ``settling.*`` criteria, publishes amplitude and phase on ``sweep/results`` and records every
+topic of the experiment into one MCAP file. Several track_nodes (one namespace each) share the
+points through a work queue; a node that stops answering has its point handed on.
+
+Exit code: 0 all points done (unsettled ones are listed as warnings), 1 points failed (listed),
+2 bad parameters, 130 interrupted (SIGINT / SIGTERM; the MCAP is closed with what it holds).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import signal
+import sys
+import time
+
+import numpy as np
+
+import rclpy
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import parameter_value_to_python
+from rclpy.serialization import deserialize_message, serialize_message
+from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.srv import GetParameters
+from geometry_msgs.msg import Vector3
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64, Float64MultiArray
+
+from ..config import TRACK_GROUPS, TrackConfig, default_config_path, load_section
+from ..errors import ConfigError, RailpadSimError
+from ..params import ParamGroup, param
+from ..simulation import LoadCommand, check_command
+from ..steady import SettlingCriteria, SteadyState, fit_harmonic
+from . import qos
+from .convert import RESULT_FIELDS, command_to_msg, msg_to_batch, result_to_msg
+from .params import declare_groups, flat_values
+
+EXIT_OK, EXIT_FAILED, EXIT_CONFIG, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+
+# =============================================================================== configuration
+@dataclasses.dataclass(frozen=True)
+class FrequencyRange(ParamGroup):
+    """Frequencies ``start, start + step, ...`` up to ``stop`` (included), used when
+    ``frequency.list_Hz`` is not set."""
+
+    section = "frequency"
+    start_Hz: float = param(10.0, "first frequency of the sweep range (Hz)",
+                            low=0.0, low_open=True, high=1e6)
+    stop_Hz: float = param(1000.0, "last frequency of the sweep range, included (Hz)",
+                           low=0.0, low_open=True, high=1e6)
+    step_Hz: float = param(10.0, "step of the sweep range (Hz)", low=0.0, low_open=True,
+                           high=1e6)
+
+    def values(self) -> np.ndarray:
+        if self.stop_Hz < self.start_Hz:
+            raise ConfigError("frequency.stop_Hz", self.stop_Hz,
+                              f"a number >= frequency.start_Hz ({self.start_Hz:g})")
+        n = int(math.floor((self.stop_Hz - self.start_Hz) / self.step_Hz + 1e-9)) + 1
+        return self.start_Hz + self.step_Hz * np.arange(n)
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepSettings(ParamGroup):
+    section = ""
+    amplitude_N: float = param(1.0, "harmonic amplitude P1 of every point (N)",
+                               low=0.0, low_open=True, high=1e7)
+    point_timeout_s: float = param(
+        30.0, "longest wait for a track_node: for the first samples under a point's command, "
+        "between samples, and for a track_node to (re)appear (s)", low=0.0, low_open=True,
+        high=86400.0)
+    point_attempts: int = param(3, "tries of one point (on any track_node) before it fails",
+                                low=1, high=100)
+
+
+@dataclasses.dataclass(frozen=True)
+class StaticSettling(ParamGroup):
+    """Before the first point under a new static load: the load steps from the old P0 to the
+    new one and the track rings (most slowly near the pinned-pinned frequency, ~1.4 kHz here,
+    where the pads barely move). The sweep holds ``(P0, 0, 0)`` until the load-point
+    displacement is steady: over successive windows of ``window_s`` both its spread about the
+    window mean and the change of that mean fall below ``settling.tolerance x P1 x`` the
+    static compliance ``|dy / dP0|`` of the step ``x`` :data:`STATIC_MARGIN` - i.e. small next to
+    the harmonic response it must not disturb - or ``max_s`` of simulated time pass."""
+
+    section = "static_settling"
+    max_s: float = param(5.0, "longest simulated time to wait for the transient of a new static "
+                              "load before its first point (s); 0 = no wait", low=0.0, high=1e4)
+    window_s: float = param(0.02, "window over which that transient is measured (s)",
+                            low=0.0, low_open=True, high=10.0)
+
+
+#: the ringing after a static step must fall below tolerance x P1 x this x static compliance:
+#: up to ~1 kHz the load-point receptance stays above ~1/25 of the static (secant) compliance
+#: here (the pads act gamma = 3.4 times stiffer dynamically than statically)
+STATIC_MARGIN = 0.02
+
+#: parameters that are not ParamGroup fields: name -> (default, description)
+LIST_PARAMS = {
+    "static_loads_N": ([0.0, 25e3, 50e3, 75e3, 100e3],
+                       "static loads P0 of the sweep (N); a list of distinct finite numbers"),
+    "frequency.list_Hz": (None, "frequencies of the sweep (Hz), a list of finite numbers > 0; "
+                                "when set it replaces frequency.start_Hz/stop_Hz/step_Hz"),
+    "track_namespaces": (["/"], "namespaces of the track_nodes to drive, e.g. ['/a', '/b']; "
+                                "'/' is the root namespace"),
+}
+STRING_PARAMS = {
+    "output.mcap_path": ("sweep.mcap", "MCAP file the experiment is recorded into"),
+    "output.plot_path": ("", "receptance plot (PNG) written after the sweep; '' = none"),
+    "output.csv_path": ("", "receptance CSV written after the sweep; '' = none"),
+    "track_config": ("", "parameters YAML describing the track when a track_node does not "
+                         "answer its get_parameters service; '' = the packaged config"),
+}
+GROUPS = (SweepSettings, FrequencyRange, SettlingCriteria, StaticSettling)
+
+
+def _float_list(name: str, value, allowed: str, positive: bool = False) -> tuple:
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__iter__"):
+        raise ConfigError(name, value, allowed)
+    out = []
+    for v in value:
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+            raise ConfigError(name, list(value), allowed)
+        v = float(v)
+        if not math.isfinite(v) or (positive and v <= 0):
+            raise ConfigError(name, list(value), allowed)
+        out.append(v)
+    if not out:
+        raise ConfigError(name, list(value), allowed)
+    return tuple(out)
+
+
+def normalize_namespace(ns: str) -> str:
+    """``''``/``'/'`` -> ``''`` (root); ``'a/'`` -> ``'/a'``: the prefix of absolute topics."""
+    ns = str(ns).strip().strip("/")
+    return "/" + ns if ns else ""
+
+
+@dataclasses.dataclass(frozen=True)
+class Point:
+    index: int
+    static_load_N: float
+    frequency_Hz: float
+
+    def label(self) -> str:
+        return f"P0 {self.static_load_N / 1e3:g} kN, {self.frequency_Hz:g} Hz"
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepConfig:
+    """Everything the sweep_node reads from its parameters, validated (pure, no ROS)."""
+
+    static_loads_N: tuple
+    frequencies_Hz: tuple
+    frequency_list_set: bool
+    settings: SweepSettings
+    frequency_range: FrequencyRange
+    settling: SettlingCriteria
+    static_settling: StaticSettling
+    namespaces: tuple
+    mcap_path: str
+    plot_path: str
+    csv_path: str
+    track_config: str
+
+    @classmethod
+    def from_flat(cls, flat: dict) -> "SweepConfig":
+        """From ``{"name": value}`` as in the YAML's sweep_node section or the node's params;
+        absent names take their defaults. Raises ConfigError naming field and allowed range."""
+        known = {g.qualified(f.name) for g in GROUPS for f in dataclasses.fields(g)}
+        known |= set(LIST_PARAMS) | set(STRING_PARAMS)
+        for name in flat:
+            if name not in known and not name.startswith("qos_overrides.") \
+                    and name != "use_sim_time" and not name.startswith("start_type"):
+                raise ConfigError(name, flat[name], "a sweep_node parameter (one of "
+                                  + ", ".join(sorted(known)) + ")")
+        settings = SweepSettings.from_flat(flat)
+        frange = FrequencyRange.from_flat(flat)
+        settling = SettlingCriteria.from_flat(flat)
+        static_settling = StaticSettling.from_flat(flat)
+        loads = _float_list("static_loads_N", flat.get("static_loads_N",
+                                                       LIST_PARAMS["static_loads_N"][0]),
+                            "a non-empty list of finite numbers (N)")
+        flist = flat.get("frequency.list_Hz")
+        if flist is None or (hasattr(flist, "__len__") and len(flist) == 0):
+            freqs, listed = tuple(float(f) for f in frange.values()), False
+        else:
+            freqs = _float_list("frequency.list_Hz", flist,
+                                "a non-empty list of finite numbers > 0 (Hz)", positive=True)
+            listed = True
+        ns = flat.get("track_namespaces", LIST_PARAMS["track_namespaces"][0])
+        allowed = "a non-empty list of distinct namespaces, e.g. ['/'] or ['/a', '/b']"
+        if isinstance(ns, str) or not ns or not all(isinstance(n, str) for n in ns):
+            raise ConfigError("track_namespaces", ns, allowed)
+        namespaces = tuple(normalize_namespace(n) for n in ns)
+        if len(set(namespaces)) != len(namespaces) or any(
+                not all(c.isalnum() or c in "_/" for c in n) or "//" in n for n in namespaces):
+            raise ConfigError("track_namespaces", list(ns), allowed)
+        strings = {}
+        for name, (default, _) in STRING_PARAMS.items():
+            value = flat.get(name, default)
+            if not isinstance(value, str):
+                raise ConfigError(name, value, "a string (a file path)")
+            strings[name] = value
+        if not strings["output.mcap_path"]:
+            raise ConfigError("output.mcap_path", "", "a file path (not empty)")
+        return cls(static_loads_N=tuple(dict.fromkeys(loads)),
+                   frequencies_Hz=tuple(dict.fromkeys(freqs)), frequency_list_set=listed,
+                   settings=settings, frequency_range=frange, settling=settling,
+                   static_settling=static_settling,
+                   namespaces=namespaces, mcap_path=strings["output.mcap_path"],
+                   plot_path=strings["output.plot_path"], csv_path=strings["output.csv_path"],
+                   track_config=strings["track_config"])
+
+    def points(self) -> list:
+        """Every (P0, f0), static load by static load, frequencies in the given order."""
+        return [Point(i * len(self.frequencies_Hz) + j, p0, f)
+                for i, p0 in enumerate(self.static_loads_N)
+                for j, f in enumerate(self.frequencies_Hz)]
+
+    def to_flat(self) -> dict:
+        """All sweep parameters (as resolved) for the recording's metadata."""
+        out = {}
+        for g in (self.settings, self.frequency_range, self.settling, self.static_settling):
+            out.update(g.to_flat())
+        out.update({"static_loads_N": list(self.static_loads_N),
+                    "frequency.list_Hz": list(self.frequencies_Hz) if self.frequency_list_set
+                    else None,
+                    "frequencies_Hz": list(self.frequencies_Hz),
+                    "track_namespaces": [n or "/" for n in self.namespaces],
+                    "output.mcap_path": self.mcap_path, "output.plot_path": self.plot_path,
+                    "output.csv_path": self.csv_path, "track_config": self.track_config,
+                    "points": len(self.static_loads_N) * len(self.frequencies_Hz)})
+        return out
+
+
+# =============================================================================== steady state
+class PointEstimator:
+    """Steady state of one point from the load-point samples taken under its command.
+
+    Periods are counted from ``load_start_step`` (where the harmonic starts at phase zero); a
+    period holds ``1 / (f0 dt)`` samples, not necessarily an integer. Period ``k`` ends at
+    relative step ``B(k) = round(k / (f0 dt))``. After each whole period ``n`` from
+    ``max(min_periods, window_periods + 1)`` on, ``y0 + A sin + B cos`` is fitted over the
+    relative steps ``(B(n - W), B(n)]`` and ``(B(n - W - 1), B(n - 1)]`` (W = window_periods)
+    with the samples' exact times; H = (A + iB) / P1 of the later window and the relative change
+    between the two decide as in :func:`railpad_sim.steady.estimate` (the same windows and the
+    same numbers when ``1 / (f0 dt)`` is an integer). The first period where the change is
+    within ``tolerance``, or ``max_periods``, ends the point.
+    """
+
+    def __init__(self, frequency_Hz: float, amplitude_N: float, dt_s: float,
+                 load_start_step: int, criteria: SettlingCriteria):
+        self.frequency_Hz, self.amplitude_N, self.dt_s = frequency_Hz, amplitude_N, dt_s
+        self.load_start_step = int(load_start_step)
+        self.spp = 1.0 / (frequency_Hz * dt_s)
+        self.W = criteria.window_periods
+        self.tolerance = criteria.tolerance
+        self.first = max(criteria.min_periods, self.W + 1)
+        self.max_periods = max(criteria.max_periods, self.first)
+        self.next = self.first
+        self.r = np.empty(0, dtype=np.int64)
+        self.y = np.empty(0)
+        self.result: SteadyState | None = None
+        self.samples = 0
+
+    def boundary(self, k: int) -> int:
+        return int(math.floor(k * self.spp + 0.5))
+
+    def add(self, steps, y) -> SteadyState | None:
+        """Add samples (absolute step numbers, displacement); the result once decided."""
+        if self.result is not None:
+            return self.result
+        r = np.asarray(steps, dtype=np.int64) - self.load_start_step
+        keep = r >= 1
+        r, y = r[keep], np.asarray(y, dtype=float)[keep]
+        if r.size == 0:
+            return None
+        self.samples += r.size
+        self.r = np.concatenate([self.r, r])
+        self.y = np.concatenate([self.y, y])
+        while self.result is None and self.r[-1] >= self.boundary(self.next):
+            n = self.next
+            z1 = self._fit(self.boundary(n - self.W), self.boundary(n))
+            z0 = self._fit(self.boundary(n - self.W - 1), self.boundary(n - 1))
+            if z1 is not None and z0 is not None:
+                change = abs(z1 - z0) / max(abs(z1), 1e-300)
+                settled = change <= self.tolerance
+                if settled or n >= self.max_periods:
+                    self.result = SteadyState(self.frequency_Hz, z1 / self.amplitude_N,
+                                              float(change), n, bool(settled))
+            elif n >= self.max_periods:        # samples missing even at the end
+                self.result = SteadyState(self.frequency_Hz, complex("nan"), math.inf, n, False)
+            self.next += 1
+        drop = np.searchsorted(self.r, self.boundary(self.next - self.W - 1) + 1)
+        if drop:
+            self.r, self.y = self.r[drop:], self.y[drop:]
+        return self.result
+
+    def _fit(self, a: int, b: int):
+        """Harmonic fit over relative steps ``(a, b]``; None if too few samples there."""
+        i, j = np.searchsorted(self.r, [a + 1, b + 1])
+        if j - i < max(3, 0.5 * (b - a)):
+            return None
+        z, _ = fit_harmonic(self.r[i:j] * self.dt_s, self.y[i:j], self.frequency_Hz)
+        return z
+
+
+class StaticSettler:
+    """Waits out the transient of a static load step (see :class:`StaticSettling`)."""
+
+    def __init__(self, dt_s: float, load_start_step: int, step_N: float, y_before_m: float,
+                 scale_N: float, window_s: float, max_s: float):
+        self.dt_s, self.load_start_step = dt_s, int(load_start_step)
+        self.n = max(8, int(round(window_s / dt_s)))
+        self.max_steps = int(round(max_s / dt_s))
+        self.step_N, self.y_before, self.scale = abs(step_N), y_before_m, scale_N
+        self.r = np.empty(0, dtype=np.int64)
+        self.y = np.empty(0)
+        self.prev_mean = None
+        self.amplitude_m = math.inf
+        self.threshold_m = math.nan
+        self.t_s = 0.0
+        self.done = self.settled = False
+
+    def add(self, steps, y) -> bool:
+        """Add samples; True once the transient has decayed (or max_s has passed)."""
+        r = np.asarray(steps, dtype=np.int64) - self.load_start_step
+        keep = r >= 1
+        self.r = np.concatenate([self.r, r[keep]])
+        self.y = np.concatenate([self.y, np.asarray(y, dtype=float)[keep]])
+        while not self.done and self.y.size >= self.n:
+            w, end = self.y[:self.n], int(self.r[self.n - 1])
+            self.r, self.y = self.r[self.n:], self.y[self.n:]
+            mean = float(w.mean())
+            spread = float(np.max(np.abs(w - mean)))
+            drift = abs(mean - self.prev_mean) if self.prev_mean is not None else math.inf
+            self.prev_mean = mean
+            compliance = abs(mean - self.y_before) / self.step_N if self.step_N > 0 else 0.0
+            self.threshold_m = self.scale * compliance
+            self.amplitude_m = max(spread, drift)
+            self.t_s = end * self.dt_s
+            self.settled = self.amplitude_m <= self.threshold_m
+            self.done = self.settled or end >= self.max_steps
+        return self.done
+
+
+# =============================================================================== track links
+def track_node_param_groups():
+    from .track_node import ALL_GROUPS
+    return ALL_GROUPS
+
+
+class TrackLink:
+    """One track_node (namespace) as the sweep sees it."""
+
+    def __init__(self, ns: str):
+        self.ns = ns
+        self.name = ns or "/"
+        self.pub = None
+        self.point: Point | None = None
+        self.command: LoadCommand | None = None    # the command expected in the samples now
+        self.harmonic: LoadCommand | None = None   # the point's own command
+        self.phase = "measure"                     # or "settle": waiting out a static step
+        self.settler: StaticSettler | None = None
+        self.settle_from: tuple = (0.0, 0.0)       # (P0, displacement) before the step
+        self.seen_p0: float | None = None          # P0 of the latest samples
+        self.last_y = 0.0
+        self.estimator: PointEstimator | None = None
+        self.sent_at = 0.0          # monotonic time of the last send of the current command
+        self.sends = 0
+        self.last_match: float | None = None
+        self.last_sample: float | None = None
+        self.last_step: int | None = None
+        self.lost_at = -math.inf
+        self.silent = False
+        self.p0: float | None = None
+        self.direction = 1
+        self.lost_samples = 0
+        self.restarts = 0
+        self.publishers: frozenset = frozenset()   # DDS ids of the samples' publishers
+        self.done = 0
+        self.source = "yaml"
+        self.track: dict = {}
+        self.node_params: dict = {}
+        self.dt_s: float | None = None
+        self.min_steps_per_period: int | None = None
+
+    def topic(self, name: str) -> str:
+        return f"{self.ns}/{name}"
+
+
+def _log_fallback(level: str, text: str):
+    print(f"[{level.upper()}] [sweep_node]: {text}", file=sys.stderr, flush=True)
+
+
+class SweepNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("sweep_node", **kwargs)
+        # validate the given values first: a bad one is named with its allowed range, before
+        # rclpy's own descriptor check can refuse it less clearly
+        given = {name: p.value for name, p in getattr(self, "_parameter_overrides", {}).items()}
+        known = {g.qualified(f.name) for g in GROUPS for f in dataclasses.fields(g)}
+        SweepConfig.from_flat({k: v for k, v in given.items()
+                               if k in known or k in LIST_PARAMS or k in STRING_PARAMS})
+        declare_groups(self, GROUPS)
+        for name, (default, description) in LIST_PARAMS.items():
+            self.declare_parameter(name, default, ParameterDescriptor(
+                description=description, dynamic_typing=True))
+        for name, (default, description) in STRING_PARAMS.items():
+            self.declare_parameter(name, default, ParameterDescriptor(description=description))
+        for name in sorted(getattr(self, "_parameter_overrides", {})):
+            if not self.has_parameter(name) and not name.startswith("qos_overrides."):
+                self.get_logger().warning(f"parameter {name!r} is not a sweep_node parameter; "
+                                          "ignored")
+        flat = flat_values(self, GROUPS)
+        for name in list(LIST_PARAMS) + list(STRING_PARAMS):
+            flat[name] = self.get_parameter(name).value
+        self.cfg = SweepConfig.from_flat(flat)
+        self.settings = self.cfg.settings
+        self.timeout = self.settings.point_timeout_s
+        self.resend_s = min(2.0, max(0.3, self.timeout / 6.0))
+        self.alive_s = max(1.0, min(self.timeout, 3.0))
+
+        self.points = self.cfg.points()
+        self.pending: list[Point] = list(self.points)
+        self.attempts = {p.index: 0 for p in self.points}
+        self.results: dict[int, tuple] = {}      # index -> (result dict, namespace)
+        self.failed: dict[int, str] = {}
+        self.links = [TrackLink(ns) for ns in self.cfg.namespaces]
+        self.rec = None
+        self.recording = False
+        self.published = {}                       # topic -> messages published by this node
+        self.lost_samples = 0
+        self.finished = False
+        self.exit_code: int | None = None
+        self.t_start = time.monotonic()
+        self.idle_since = self.t_start
+        self._last_flush = self.t_start
+        self.results_topic = self.resolve_topic_name("sweep/results")
+        self.info(f"sweep of {len(self.points)} points ({len(self.cfg.static_loads_N)} static "
+                  f"loads x {len(self.cfg.frequencies_Hz)} frequencies, P1 "
+                  f"{self.settings.amplitude_N:g} N) on {len(self.links)} track_node(s) "
+                  f"{[l.name for l in self.links]}; recording to {self.cfg.mcap_path}")
+
+    # -- logging that survives the context's shutdown ----------------------------------------
+    # (one call site per severity: rclpy refuses a call site whose severity changes)
+    def info(self, text):
+        try:
+            self.get_logger().info(text)
+        except Exception:
+            _log_fallback("info", text)
+
+    def warn(self, text):
+        try:
+            self.get_logger().warning(text)
+        except Exception:
+            _log_fallback("warn", text)
+
+    def error(self, text):
+        try:
+            self.get_logger().error(text)
+        except Exception:
+            _log_fallback("error", text)
+
+    # -- start-up: discover the track_nodes, read their parameters, open the recording --------
+    def start(self, executor) -> None:
+        names = [g.qualified(f.name) for g in track_node_param_groups()
+                 for f in dataclasses.fields(g) if "description" in f.metadata]
+        clients = {l.ns: self.create_client(GetParameters, l.topic("track_node/get_parameters"))
+                   for l in self.links}
+        deadline = self.t_start + self.timeout
+        self.info(f"waiting up to {self.timeout:g} s for the track_node(s) "
+                  f"{[l.name for l in self.links]}")
+        while time.monotonic() < deadline:
+            ready = [c.service_is_ready() for c in clients.values()]
+            if all(ready):
+                break
+            if any(ready):     # the others get a few more seconds, not the whole timeout
+                deadline = min(deadline, time.monotonic() + 3.0)
+            executor.spin_once(timeout_sec=0.05)
+        futures = {ns: c.call_async(GetParameters.Request(names=names))
+                   for ns, c in clients.items() if c.service_is_ready()}
+        answer_deadline = max(deadline, time.monotonic() + min(self.timeout, 5.0))
+        while time.monotonic() < answer_deadline and not all(f.done() for f in futures.values()):
+            executor.spin_once(timeout_sec=0.05)
+        yaml_flat = None
+        for link in self.links:
+            fut = futures.get(link.ns)
+            values = None
+            if fut is not None and fut.done() and fut.result() is not None:
+                got = [parameter_value_to_python(v) for v in fut.result().values]
+                if len(got) == len(names) and all(v is not None for v in got):
+                    values = dict(zip(names, got))
+            if values is None:
+                if yaml_flat is None:
+                    yaml_flat = load_section(self.cfg.track_config or default_config_path(),
+                                             "track_node")
+                values, link.source = yaml_flat, "yaml"
+                why = "did not answer" if fut is None or not fut.done() else "answered oddly"
+                self.warn(f"track_node {link.name}: get_parameters {why}; the recording's "
+                          f"track description comes from "
+                          f"{self.cfg.track_config or default_config_path()}")
+            else:
+                link.source = "live"
+            self._read_track_params(link, values)
+            self.destroy_client(clients[link.ns])
+        tracks = {json_key(l.track) for l in self.links}
+        if len(tracks) > 1:
+            self.warn("the track_nodes do not all model the same track: results from different "
+                      "namespaces are not comparable")
+        self._open_recording()
+
+    def _read_track_params(self, link: TrackLink, values: dict):
+        from .track_node import Integration, NODE_GROUPS
+        try:
+            link.track = TrackConfig.from_flat(values).to_flat()
+        except RailpadSimError as exc:
+            self.warn(f"track_node {link.name}: its track parameters are not valid ({exc})")
+            link.track = {k: v for k, v in values.items()
+                          if any(k.startswith(g.section + ".") for g in TRACK_GROUPS)}
+        node = {"namespace": link.name, "source": link.source}
+        for g in (Integration,) + tuple(NODE_GROUPS):
+            for f in dataclasses.fields(g):
+                key = g.qualified(f.name)
+                node[key] = values.get(key, f.default)
+        link.node_params = node
+        try:
+            integ = Integration.from_flat(values)
+            link.dt_s, link.min_steps_per_period = integ.dt_s, integ.min_steps_per_period
+        except RailpadSimError:
+            link.dt_s = link.min_steps_per_period = None
+
+    def _metadata(self) -> dict:
+        first = self.links[0]
+        return {"track": first.track, "track_node": first.node_params,
+                "tracks": {l.name: l.track for l in self.links},
+                "track_nodes": {l.name: {"source": l.source, "track": l.track,
+                                         "track_node": l.node_params} for l in self.links},
+                "sweep": self.cfg.to_flat(),
+                "result_fields": list(RESULT_FIELDS),
+                "started_unix_s": time.time()}
+
+    def _open_recording(self):
+        from ..recording import McapRecorder
+        path = self.cfg.mcap_path
+        folder = os.path.dirname(os.path.abspath(path))
+        os.makedirs(folder, exist_ok=True)
+        self.rec = McapRecorder(path, self._metadata())
+        rec = self.rec
+        for link in self.links:
+            depth = int(link.node_params.get("publish.qos_depth", 1000))
+            link.cmd_topic = link.topic("load_command")
+            rec.add_topic(link.cmd_topic, "geometry_msgs/msg/Vector3", qos.COMMAND)
+            link.pub = self.create_publisher(Vector3, link.cmd_topic, qos.COMMAND)
+            self.published[link.cmd_topic] = 0
+            t = link.topic("load_point/samples")
+            rec.add_topic(t, "std_msgs/msg/Float64MultiArray", qos.samples(depth))
+            self.create_subscription(Float64MultiArray, t,
+                                     lambda raw, l=link, t=t: self._on_samples(l, t, raw),
+                                     qos.samples(max(depth, 1000)), raw=True)
+            for name, q, msg_type, cls in (
+                    ("rail/displacement", qos.SNAPSHOT, "std_msgs/msg/Float64MultiArray",
+                     Float64MultiArray),
+                    ("pads/force", qos.SNAPSHOT, "std_msgs/msg/Float64MultiArray",
+                     Float64MultiArray),
+                    ("rail/node_positions", qos.LATCHED, "std_msgs/msg/Float64MultiArray",
+                     Float64MultiArray),
+                    ("pads/positions", qos.LATCHED, "std_msgs/msg/Float64MultiArray",
+                     Float64MultiArray),
+                    ("status/real_time_factor", qos.STATUS, "std_msgs/msg/Float64", Float64)):
+                self._record_topic(link.topic(name), msg_type, cls, q)
+        self._record_topic("/clock", "rosgraph_msgs/msg/Clock", Clock, qos.clock())
+        rec.add_topic(self.results_topic, "std_msgs/msg/Float64MultiArray", qos.STATUS)
+        self.pub_results = self.create_publisher(Float64MultiArray, "sweep/results", qos.STATUS)
+        self.published[self.results_topic] = 0
+        self.recording = True
+        self.create_timer(0.1, self._supervise)
+
+    def _record_topic(self, topic, msg_type, cls, profile):
+        self.rec.add_topic(topic, msg_type, profile)
+        self.create_subscription(cls, topic, lambda raw, t=topic: self._write(t, raw),
+                                 profile, raw=True)
+
+    def _write(self, topic: str, raw: bytes, t_ns: int | None = None):
+        if self.recording:
+            self.rec.write_raw(topic, raw, time.time_ns() if t_ns is None else t_ns)
+
+    # -- samples ------------------------------------------------------------------------------
+    def _on_samples(self, link: TrackLink, topic: str, raw: bytes):
+        self._write(topic, raw)
+        if self.finished:
+            return
+        try:
+            b = msg_to_batch(deserialize_message(raw, Float64MultiArray))
+        except ValueError as exc:
+            self.warn(f"{topic}: {exc}")
+            return
+        now = time.monotonic()
+        n = int(b.displacement_m.size)
+        if link.last_step is None:
+            link.publishers = self._publisher_ids(topic)
+        elif b.first_step != link.last_step + 1:
+            expected = link.last_step + 1
+            # a new publisher (restarted track_node) starts its own step count; its first
+            # batches may have gone out before it discovered us: that is no loss
+            if b.first_step < expected or self._new_publisher(link, topic):
+                link.restarts += 1
+                self.info(f"track_node {link.name}: steps start again at {b.first_step} "
+                          "(restarted or reset)")
+                if link.point is not None and b.command != link.command:
+                    link.seen_p0 = b.command.static_load_N    # its start-up load
+                    link.last_y = float(b.displacement_m[-1])
+                    self._start_point(link, link.point, now)
+            else:
+                gap = b.first_step - expected
+                link.lost_samples += gap
+                self.lost_samples += gap
+                self.warn(f"{topic}: {gap} sample(s) lost (steps {expected}..{b.first_step - 1}"
+                          f" never arrived); {self.lost_samples} lost in all")
+        link.last_step = b.first_step + n - 1
+        link.last_sample = now
+        if link.silent and now > link.lost_at:
+            link.silent = False
+            self.info(f"track_node {link.name} is answering again")
+        link.seen_p0 = b.command.static_load_N
+        link.last_y = float(b.displacement_m[-1])
+        if link.point is None or b.command != link.command:
+            return
+        link.last_match = now
+        if link.phase == "settle":
+            self._settle(link, b, now)
+            return
+        est = link.estimator
+        if est is None or est.load_start_step != b.load_start_step:
+            link.estimator = est = PointEstimator(
+                link.point.frequency_Hz, self.settings.amplitude_N, b.dt_s, b.load_start_step,
+                self.cfg.settling)
+        ss = est.add(b.steps, b.displacement_m)
+        if ss is not None:
+            self._complete(link, ss)
+
+    def _publisher_ids(self, topic: str) -> frozenset:
+        try:
+            return frozenset(bytes(i.endpoint_gid) for i in
+                             self.get_publishers_info_by_topic(topic))
+        except Exception:      # graph query refused (shutting down): treat as unchanged
+            return frozenset()
+
+    def _new_publisher(self, link: TrackLink, topic: str) -> bool:
+        ids = self._publisher_ids(topic)
+        new = bool(ids - link.publishers)
+        link.publishers = ids
+        return new
+
+    # -- points -------------------------------------------------------------------------------
+    def _send(self, link: TrackLink, now: float):
+        msg = command_to_msg(link.command)
+        link.pub.publish(msg)
+        self._write(link.cmd_topic, serialize_message(msg))
+        self.published[link.cmd_topic] += 1
+        link.sent_at, link.sends = now, link.sends + 1
+
+    def _settle(self, link: TrackLink, b, now: float):
+        st = link.settler
+        if st is None or st.load_start_step != b.load_start_step:
+            p0_before, y_before = link.settle_from
+            st = link.settler = StaticSettler(
+                b.dt_s, b.load_start_step, link.command.static_load_N - p0_before, y_before,
+                self.cfg.settling.tolerance * self.settings.amplitude_N * STATIC_MARGIN,
+                self.cfg.static_settling.window_s, self.cfg.static_settling.max_s)
+        if not st.add(b.steps, b.displacement_m):
+            return
+        text = (f"track_node {link.name}: static load {link.command.static_load_N / 1e3:g} kN "
+                f"after {st.t_s:.2f} s simulated: transient {st.amplitude_m:.1e} m")
+        if st.settled:
+            self.info(text + f" (< {st.threshold_m:.1e} m)")
+        else:
+            self.warn(text + f", still above {st.threshold_m:.1e} m at static_settling.max_s; "
+                             "measuring anyway")
+        link.phase, link.command, link.settler = "measure", link.harmonic, None
+        link.last_match, link.sends = None, 0
+        self._send(link, now)
+
+    def _start_point(self, link: TrackLink, point: Point, now: float):
+        """Send the point's command, after a static settle if its P0 is a new one."""
+        link.point, link.estimator, link.settler = point, None, None
+        link.harmonic = LoadCommand(point.static_load_N, self.settings.amplitude_N,
+                                    point.frequency_Hz)
+        if (self.cfg.static_settling.max_s > 0 and link.seen_p0 is not None
+                and point.static_load_N != link.seen_p0):
+            link.phase = "settle"
+            link.command = LoadCommand(point.static_load_N, 0.0, 0.0)
+            link.settle_from = (link.seen_p0, link.last_y)
+        else:
+            link.phase, link.command = "measure", link.harmonic
+        link.last_match, link.sends = None, 0
+        link.p0 = point.static_load_N
+        self._send(link, now)
+
+    def _assign(self, link: TrackLink, now: float) -> bool:
+        while self.pending:
+            point = self._pick(link)
+            self.pending.remove(point)
+            cmd = LoadCommand(point.static_load_N, self.settings.amplitude_N, point.frequency_Hz)
+            if link.dt_s is not None:
+                reason = check_command(cmd, link.dt_s, link.min_steps_per_period or 1)
+                if reason:
+                    self._fail(point, f"track_node {link.name} would reject it: {reason}")
+                    continue
+            self.attempts[point.index] += 1
+            self._start_point(link, point, now)
+            return True
+        return False
+
+    def _pick(self, link: TrackLink) -> Point:
+        """Next point for ``link``: same P0 as its last while any remain (no re-linearising);
+        else a P0 no other track_node works on, the one with most points left; else share the
+        largest group, working from its other end."""
+        same = [p for p in self.pending if p.static_load_N == link.p0]
+        if same:
+            return same[0] if link.direction > 0 else same[-1]
+        groups: dict[float, list] = {}
+        for p in self.pending:
+            groups.setdefault(p.static_load_N, []).append(p)
+        taken = {l.p0 for l in self.links if l is not link and l.point is not None}
+        free = [g for p0, g in groups.items() if p0 not in taken]
+        link.direction = 1 if free else -1
+        group = max(free or groups.values(), key=len)
+        return group[0] if link.direction > 0 else group[-1]
+
+    def _complete(self, link: TrackLink, ss: SteadyState):
+        point = link.point
+        link.point = link.command = link.harmonic = link.estimator = link.settler = None
+        link.done += 1
+        result = {"static_load_N": point.static_load_N, "frequency_Hz": point.frequency_Hz,
+                  "amplitude_N": self.settings.amplitude_N,
+                  "amplitude_m_per_N": ss.amplitude_m_per_N, "phase_deg": ss.phase_deg,
+                  "periods": ss.periods, "change": ss.change, "settled": ss.settled}
+        self.results[point.index] = (result, link.name)
+        msg = result_to_msg(result)
+        self.pub_results.publish(msg)
+        self._write(self.results_topic, serialize_message(msg))
+        self.published[self.results_topic] += 1
+        self._progress(f"{point.label()}: {ss.amplitude_m_per_N:.5e} m/N, {ss.phase_deg:.2f} "
+                       f"deg after {ss.periods} periods"
+                       + ("" if ss.settled else f" (NOT settled: change {ss.change:.2g})")
+                       + f" on {link.name}")
+        now = time.monotonic()
+        if not self._assign(link, now):
+            self._check_done()
+
+    def _fail(self, point: Point, reason: str):
+        self.failed[point.index] = reason
+        self.error(f"point {point.label()} failed: {reason}")
+        self._progress(f"{point.label()}: failed")
+
+    def _progress(self, text: str):
+        done = len(self.results) + len(self.failed)
+        total = len(self.points)
+        elapsed = time.monotonic() - self.t_start
+        eta = elapsed / done * (total - done) if done else float("nan")
+        self.info(f"[{done}/{total}] {text}; {elapsed:.1f} s elapsed, ETA {eta:.1f} s")
+
+    def _requeue(self, link: TrackLink, why: str):
+        point = link.point
+        link.point = link.command = link.harmonic = link.estimator = link.settler = None
+        if self.attempts[point.index] >= self.settings.point_attempts:
+            self._fail(point, f"{why}; tried {self.attempts[point.index]} time(s)")
+        else:
+            self.pending.append(point)
+            self.pending.sort(key=lambda p: p.index)
+            self.warn(f"{why}: point {point.label()} goes back to the queue "
+                      f"(attempt {self.attempts[point.index]} of {self.settings.point_attempts})")
+
+    # -- supervision (timer) ------------------------------------------------------------------
+    def _ready(self, link: TrackLink, now: float) -> bool:
+        return (link.pub.get_subscription_count() > 0 and link.last_sample is not None
+                and link.last_sample > link.lost_at and now - link.last_sample < self.alive_s)
+
+    def _supervise(self):
+        if self.finished:
+            return
+        now = time.monotonic()
+        for link in self.links:
+            if link.point is not None:
+                self._watch(link, now)
+            elif (not link.silent and link.last_sample is not None
+                  and now - link.last_sample > self.timeout):
+                link.silent, link.lost_at = True, now
+                self.warn(f"track_node {link.name} is not answering: no samples for "
+                          f"{now - link.last_sample:.1f} s")
+            elif (not link.silent and link.last_sample is None
+                  and now - self.t_start > self.timeout):
+                link.silent = True
+                self.warn(f"track_node {link.name} has not appeared within {self.timeout:g} s "
+                          f"(no samples on {link.topic('load_point/samples')}); the others go on")
+        for link in self.links:
+            if link.point is None and self.pending and self._ready(link, now):
+                self._assign(link, now)
+        busy = any(l.point is not None for l in self.links)
+        if not self.pending or busy or any(self._ready(l, now) for l in self.links):
+            self.idle_since = now
+        elif now - self.idle_since > self.timeout:
+            names = [l.name for l in self.links]
+            why = (f"no track_node answered within {self.timeout:g} s (namespaces {names}; "
+                   "is track_node running, on this ROS_DOMAIN_ID?)")
+            self.error(why)
+            for point in list(self.pending):
+                self.pending.remove(point)
+                self._fail(point, why)
+        if now - self._last_flush > 2.0 and self.recording:
+            self._last_flush = now
+            self.rec.flush(timeout=0.0)
+        self._check_done()
+
+    def _watch(self, link: TrackLink, now: float):
+        """Re-send a command that shows no effect; hand a point on when its node goes quiet."""
+        if link.last_match is None:
+            since_send = now - link.sent_at
+            flowing = link.last_sample is not None and link.last_sample > link.sent_at + 0.1
+            if link.sends >= 3 and flowing and since_send > self.resend_s:
+                self._requeue(link, f"track_node {link.name} keeps stepping under another load "
+                                    "and ignores the command (rejected? see the track_node's "
+                                    "log)")
+                return
+            if since_send > self.resend_s and link.sends < 3 and \
+                    link.pub.get_subscription_count() > 0:
+                self._send(link, now)
+                return
+        last = max(link.sent_at, link.last_match or 0.0)
+        if now - last > self.timeout:
+            link.silent, link.lost_at = True, now
+            what = "no samples under the command" if link.last_match is None else \
+                "samples stopped"
+            self.error(f"track_node {link.name} is not answering: {what} for "
+                       f"{now - last:.1f} s (timeout {self.timeout:g} s)")
+            self._requeue(link, f"track_node {link.name} not answering")
+
+    def _check_done(self):
+        if not self.finished and not self.pending and all(l.point is None for l in self.links):
+            self.finish()
+
+    # -- the end --------------------------------------------------------------------------------
+    def finish(self, interrupted: bool = False) -> int:
+        """Close the recording, report, write plot/CSV; idempotent; returns the exit code."""
+        if self.exit_code is not None:
+            return self.exit_code
+        self.finished = True
+        self.recording = False
+        if self.rec is not None:
+            for _ in range(3):
+                try:
+                    self.rec.close()
+                    break
+                except KeyboardInterrupt:
+                    continue
+        done, total = len(self.results), len(self.points)
+        elapsed = time.monotonic() - self.t_start
+        unfinished = [p for p in self.points if p.index not in self.results
+                      and p.index not in self.failed]
+        unsettled = [p for p in self.points if p.index in self.results
+                     and not self.results[p.index][0]["settled"]]
+        state = "interrupted" if interrupted else "finished"
+        self.info(f"sweep {state}: {done} of {total} points done in {elapsed:.1f} s, "
+                  f"{len(self.failed)} failed" + (f", {len(unfinished)} not run"
+                                                  if unfinished else ""))
+        per_node = ", ".join(f"{l.name}: {l.done}" for l in self.links)
+        self.info(f"points per track_node: {per_node}")
+        if self.rec is not None:
+            counts = self.rec.message_counts
+            self.info(f"recording {self.rec.path}: {sum(counts.values())} messages on "
+                      f"{len(counts)} topics; published by the sweep: " + ", ".join(
+                          f"{t} {n}" for t, n in self.published.items()))
+            problems = []
+            if self.lost_samples:
+                problems.append(f"{self.lost_samples} load-point sample(s) never arrived ("
+                                + ", ".join(f"{l.name}: {l.lost_samples}" for l in self.links
+                                            if l.lost_samples) + ")")
+            if self.rec.dropped:
+                problems.append(f"{self.rec.dropped} message(s) dropped by the recorder")
+            if self.rec.error is not None:
+                problems.append(f"the recorder failed: {self.rec.error}")
+            if problems:
+                self.error("recording is incomplete: " + "; ".join(problems))
+            else:
+                self.info("recording complete: no samples lost, nothing dropped")
+        if unsettled:
+            self.warn(f"{len(unsettled)} point(s) did not settle within "
+                      f"settling.max_periods = {self.cfg.settling.max_periods}: "
+                      + "; ".join(p.label() for p in unsettled))
+        if self.failed:
+            self.error(f"{len(self.failed)} point(s) failed: " + "; ".join(
+                f"{self.points[i].label()} ({why})" for i, why in sorted(self.failed.items())))
+        self._write_reports()
+        if interrupted:
+            self.exit_code = EXIT_INTERRUPTED
+        elif self.failed or unfinished or (self.rec is not None and self.rec.error is not None):
+            self.exit_code = EXIT_FAILED
+        else:
+            self.exit_code = EXIT_OK
+        return self.exit_code
+
+    def _write_reports(self):
+        if not (self.cfg.csv_path or self.cfg.plot_path) or not self.results:
+            return
+        from .. import report
+        rows = [self.results[i][0] for i in sorted(self.results)]
+        cols = [np.array([r[k] for r in rows]) for k in
+                ("static_load_N", "frequency_Hz", "amplitude_m_per_N", "phase_deg")]
+        try:
+            if self.cfg.csv_path:
+                report.write_csv(self.cfg.csv_path, *cols)
+                self.info(f"wrote {self.cfg.csv_path}")
+            if self.cfg.plot_path:
+                report.plot(self.cfg.plot_path, report.curves_by_load(*cols),
+                            title="load-point receptance (sweep_node, time domain)")
+                self.info(f"wrote {self.cfg.plot_path}")
+        except (OSError, ValueError) as exc:
+            self.error(f"cannot write the report: {exc}")
+
+
+def json_key(d: dict) -> str:
+    import json
+    return json.dumps(d, sort_keys=True, default=str)
+
+
+# =============================================================================== main
+def _ignore_signals():
+    """Once interrupted, a second SIGINT / SIGTERM must not cut the closing of the file short."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        try:
+            signal.signal(sig, signal.SIG_IGN)
+        except (ValueError, OSError):
+            pass
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args)
+    node = None
+    executor = SingleThreadedExecutor()
+    code = EXIT_FAILED
+    try:
+        node = SweepNode()
+        executor.add_node(node)
+        node.start(executor)
+        while not node.finished:
+            executor.spin_once(timeout_sec=0.1)
+        code = node.finish()
+    except (ConfigError, InvalidParameterTypeException, InvalidParameterValueException) as exc:
+        print(f"sweep_node: error: {exc}", file=sys.stderr)
+        if node is not None:
+            node.finish()
+        code = EXIT_CONFIG
+    except RailpadSimError as exc:
+        print(f"sweep_node: error: {exc}", file=sys.stderr)
+        code = node.finish() if node is not None else EXIT_FAILED
+        code = code or EXIT_FAILED
+    except (KeyboardInterrupt, ExternalShutdownException):
+        _ignore_signals()
+        code = node.finish(interrupted=True) if node is not None else EXIT_INTERRUPTED
+    except BaseException:
+        if node is not None and not rclpy.ok():   # cut short by SIGTERM / shutdown mid-call
+            _ignore_signals()
+            code = node.finish(interrupted=True)
+        else:
+            if node is not None:
+                node.finish()
+            raise
+    finally:
+        if node is not None:
+            node.finish(interrupted=True)         # no-op unless something above escaped
+            try:
+                executor.shutdown(timeout_sec=0.5)
+                node.destroy_node()
+            except Exception:
+                pass
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,735 @@
+"""sweep_node over live track_node processes, its MCAP recording and ``railpad-sim sweep``.
+
+Every node is a separate process started from the installed executables on this test run's own
+ROS domain (conftest). Each test uses namespaces of its own, so a straggling process of one test
+cannot answer another's sweep.
+"""
+import math
+import os
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+import types
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from railpad_sim.config import default_config_path, load_track_config
+from railpad_sim.frequency import fe_receptance
+from railpad_sim.linear import linearise
+from railpad_sim.recording import read_recording
+from railpad_sim.report import CSV_COLUMNS, read_csv
+from railpad_sim.static import solve_static
+from railpad_sim.steady import SettlingCriteria, estimate
+
+REPO = Path(__file__).resolve().parents[1]
+DT = 2.5e-5
+LOADS = (0.0, 100e3)
+# around the cut-on (~218 Hz at 0 kN, higher under load); 1/(f dt) is not an integer for most
+FREQS = (170.0, 200.0, 215.0, 230.0, 260.0, 330.0)
+CONFIG = default_config_path()
+
+
+# =============================================================================== helpers
+class Proc:
+    """A node process whose merged output is collected line by line as it comes."""
+
+    def __init__(self, args, env=None, cwd=None):
+        self.args = args
+        self.p = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                  text=True, env=env or dict(os.environ), cwd=cwd)
+        self.lines = []
+        self.lock = threading.Lock()
+        self.thread = threading.Thread(target=self._read, daemon=True)
+        self.thread.start()
+
+    def _read(self):
+        for line in self.p.stdout:
+            with self.lock:
+                self.lines.append(line.rstrip("\n"))
+
+    @property
+    def text(self):
+        with self.lock:
+            return "\n".join(self.lines)
+
+    def wait_for(self, pattern, timeout=60.0):
+        """Seconds until a line matches ``pattern`` (regex)."""
+        start = time.monotonic()
+        rx = re.compile(pattern)
+        while time.monotonic() - start < timeout:
+            with self.lock:
+                if any(rx.search(line) for line in self.lines):
+                    return time.monotonic() - start
+            if self.p.poll() is not None:
+                self.thread.join(2)
+                with self.lock:
+                    if any(rx.search(line) for line in self.lines):
+                        return time.monotonic() - start
+                raise AssertionError(f"process ended ({self.p.returncode}) before "
+                                     f"{pattern!r}:\n{self.text}")
+            time.sleep(0.02)
+        raise AssertionError(f"no {pattern!r} within {timeout} s:\n{self.text}")
+
+    def wait(self, timeout=120.0):
+        try:
+            code = self.p.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.p.kill()
+            self.p.wait()
+            raise AssertionError(f"{self.args[0]} did not end within {timeout} s:\n{self.text}")
+        self.thread.join(5)
+        return code
+
+    def stop(self, sig=signal.SIGINT, timeout=20.0):
+        if self.p.poll() is None:
+            self.p.send_signal(sig)
+        try:
+            return self.wait(timeout)
+        except AssertionError:
+            return None
+
+
+def track_node(ns=None, *params):
+    from conftest import executable
+    args = [executable("track_node"), "--ros-args", "--params-file", CONFIG,
+            "-p", "real_time_factor:=0.0"]
+    for p in params:
+        args += ["-p", p]
+    if ns:
+        args += ["-r", f"__ns:={ns}"]
+    return Proc(args)
+
+
+def ros_list(values):
+    return "[" + ", ".join(repr(v) if not isinstance(v, str) else f"'{v}'" for v in values) + "]"
+
+
+def sweep_node(mcap, namespaces, loads=LOADS, freqs=FREQS, timeout=10.0, *params, plot="",
+               csv=""):
+    from conftest import executable
+    args = [executable("sweep_node"), "--ros-args", "--params-file", CONFIG,
+            "-p", f"static_loads_N:={ros_list([float(x) for x in loads])}",
+            "-p", f"frequency.list_Hz:={ros_list([float(x) for x in freqs])}",
+            "-p", f"track_namespaces:={ros_list(list(namespaces))}",
+            "-p", f"point_timeout_s:={float(timeout)}",
+            "-p", f"output.mcap_path:={mcap}",
+            "-p", f"output.plot_path:='{plot}'", "-p", f"output.csv_path:='{csv}'"]
+    for p in params:
+        args += ["-p", p]
+    return Proc(args)
+
+
+def stop_all(*procs):
+    for p in procs:
+        if p is not None:
+            p.stop()
+
+
+def fe(p0, freqs):
+    cfg = load_track_config()
+    model = cfg.model()
+    lin = linearise(model, solve_static(model, p0, cfg.newton))
+    return fe_receptance(lin.system, lin.load_dof, freqs)
+
+
+def results_of(rec, topic="/sweep/results"):
+    from railpad_sim.ros.convert import msg_to_result
+    return [msg_to_result(m.message) for m in rec.messages_on(topic)]
+
+
+def by_point(results):
+    return {(r["static_load_N"], r["frequency_Hz"]): r for r in results}
+
+
+def published_counts(text):
+    """``{topic: n}`` from the sweep's final 'published by the sweep:' line."""
+    line = [l for l in text.splitlines() if "published by the sweep:" in l][-1]
+    tail = line.split("published by the sweep:")[1]
+    return {t: int(n) for t, n in re.findall(r"(/\S+) (\d+)", tail)}
+
+
+def batches_by_ns(rec):
+    """namespace -> list of (first_step, load_start_step, (P0, P1, f0), n samples)."""
+    out = {}
+    for m in rec.messages:
+        if not m.topic.endswith("/load_point/samples"):
+            continue
+        ns = m.topic[:-len("/load_point/samples")]
+        d = np.asarray(m.message.data)
+        n = m.message.layout.dim[1].size
+        out.setdefault(ns, []).append((int(d[0]), int(d[2]), tuple(d[3:6]), int(n)))
+    return out
+
+
+def assert_contiguous(batches, where):
+    """Steps continue from batch to batch: no gap anywhere. A break is allowed only where a
+    (re)started track_node shows up, under its start-up load (0, 0, 0) from step 0. The steps
+    covered (per life, last - first + 1) equal the samples recorded. Returns the lives seen."""
+    lives = [[batches[0]]]
+    for prev, b in zip(batches, batches[1:]):
+        if b[0] == prev[0] + prev[3]:
+            lives[-1].append(b)
+        else:
+            assert b[1] == 0 and b[2] == (0.0, 0.0, 0.0), \
+                f"{where}: samples lost between steps {prev[0] + prev[3] - 1} and {b[0]}"
+            lives.append([b])
+    covered = sum(life[-1][0] + life[-1][3] - life[0][0] for life in lives)
+    assert covered == sum(b[3] for b in batches), where
+    return len(lives)
+
+
+# =============================================================================== pure parts
+def test_estimator_matches_steady_estimate_for_whole_sample_periods():
+    """With 1/(f dt) an integer the windows and numbers are those of steady.estimate."""
+    from railpad_sim.ros.sweep_node import PointEstimator
+    f, spp, start = 100.0, 400, 1234          # 1 / (f dt) = 400 exactly
+    steps = start + 1 + np.arange(30 * spp)
+    t = (steps - start) * DT
+    y = 3e-3 + 2e-9 * np.sin(2 * np.pi * f * t - 0.7) + 1e-9 * np.exp(-t / 0.02)
+    for tol, max_periods in ((1e-12, 12), (1e-3, 400)):
+        crit = SettlingCriteria(window_periods=2, min_periods=4, max_periods=max_periods,
+                                tolerance=tol)
+        est = PointEstimator(f, 2.0, DT, start, crit)
+        for k in range(0, steps.size, 700):                 # batches of any size
+            est.add(steps[k:k + 700], y[k:k + 700])
+        ss = est.result
+        assert ss is not None and ss.periods < 30
+        assert ss.settled == (tol == 1e-3)
+        if not ss.settled:
+            assert ss.periods == max_periods
+        n = ss.periods * spp
+        h, change = estimate(t[:n], y[:n], f, 2.0, spp, 2)
+        assert ss.receptance_m_per_N == pytest.approx(h, rel=1e-12)
+        assert ss.change == pytest.approx(change, rel=1e-9)
+        assert change > tol or ss.settled
+        # and the estimate one period earlier had not settled
+        if ss.settled and ss.periods > 4:
+            _, before = estimate(t[:n - spp], y[:n - spp], f, 2.0, spp, 2)
+            assert before > tol
+
+
+@pytest.mark.parametrize("f", [215.0, 333.3, 470.0])
+def test_estimator_non_integer_periods(f):
+    from railpad_sim.ros.sweep_node import PointEstimator
+    crit = SettlingCriteria(window_periods=2, min_periods=4, max_periods=200, tolerance=1e-6)
+    start = 77
+    steps = start + 1 + np.arange(int(60 / (f * DT)))
+    t = (steps - start) * DT
+    H = 1.3e-9 * np.exp(-1j * 0.9)
+    y = 1e-3 + np.imag(H * np.exp(1j * 2 * np.pi * f * t)) + 5e-10 * np.exp(-t / 0.01)
+    est = PointEstimator(f, 1.0, DT, start, crit)
+    est.add(steps, y)
+    ss = est.result
+    assert ss is not None and ss.settled
+    assert abs(ss.receptance_m_per_N / H - 1) < 1e-5
+    # periods are counted from load_start_step: samples before it are ignored
+    est2 = PointEstimator(f, 1.0, DT, start, crit)
+    est2.add(np.arange(start - 500, start + 1), np.zeros(501))
+    est2.add(steps, y)
+    assert est2.result.receptance_m_per_N == ss.receptance_m_per_N
+
+
+def test_static_settler_waits_for_the_ringing_of_a_load_step():
+    from railpad_sim.ros.sweep_node import StaticSettler
+    start, step_N, y0, y1 = 500, 50e3, 4e-4, 7e-4       # secant compliance 6e-9 m/N
+    steps = start + 1 + np.arange(int(2.0 / DT))
+    t = (steps - start) * DT
+    y = y1 + 1e-7 * np.exp(-t / 0.066) * np.sin(2 * np.pi * 1420 * t)
+    scale = 1e-4 * 1.0 * 0.02                           # tolerance x P1 x margin
+    st = StaticSettler(DT, start, step_N, y0, scale, 0.02, 5.0)
+    for k in range(0, steps.size, 2000):
+        if st.add(steps[k:k + 2000], y[k:k + 2000]):
+            break
+    assert st.done and st.settled
+    assert st.threshold_m == pytest.approx(scale * 6e-9, rel=1e-6)
+    # the ringing is below the threshold when it stops, and was not one window earlier
+    expected = 0.066 * math.log(1e-7 / st.threshold_m)
+    assert expected - 0.05 < st.t_s < expected + 0.05
+    # a cap on the simulated time ends it, unsettled
+    st = StaticSettler(DT, start, step_N, y0, scale, 0.02, 0.1)
+    assert st.add(steps, y) and not st.settled and st.t_s == pytest.approx(0.1, abs=0.021)
+
+
+def test_lost_samples_are_counted_and_reported(tmp_path, capfd):
+    """The sweep_node in this process, fed sample batches with a gap and a restart."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+    from rclpy.parameter import Parameter
+    from rclpy.serialization import serialize_message
+    from railpad_sim.ros.convert import SampleBatch, batch_to_msg
+    from railpad_sim.ros.sweep_node import SweepNode
+    from railpad_sim.simulation import LoadCommand
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)  # leave pytest's
+    path = tmp_path / "gap.mcap"
+    node = SweepNode(context=ctx, parameter_overrides=[
+        Parameter("track_namespaces", value=["/gaptest"]),
+        Parameter("point_timeout_s", value=0.3),
+        Parameter("static_loads_N", value=[0.0]), Parameter("frequency.list_Hz", value=[200.0]),
+        Parameter("output.mcap_path", value=str(path))])
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
+    try:
+        node.start(executor)
+        link = node.links[0]
+        topic = "/gaptest/load_point/samples"
+        cmd = LoadCommand(0.0, 0.0, 0.0)
+        for first, n in ((1, 100), (101, 100), (206, 95), (301, 50), (1, 30)):
+            batch = SampleBatch(first, DT, 0, cmd, np.full(n, 1e-3))
+            node._on_samples(link, topic, serialize_message(batch_to_msg(batch)))
+        assert node.lost_samples == 5 and link.restarts == 1
+        code = node.finish()
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+    err = capfd.readouterr().err
+    assert "5 sample(s) lost (steps 201..205 never arrived)" in err
+    assert "recording is incomplete: 5 load-point sample(s) never arrived" in err
+    assert code == 1                                    # the point was never measured
+    rec = read_recording(path)
+    assert rec.has_summary and rec.topics[topic].message_count == 5
+
+
+def test_packaged_yaml_default_sweep_is_the_papers():
+    from railpad_sim.config import load_section
+    from railpad_sim.ros.sweep_node import SweepConfig
+    cfg = SweepConfig.from_flat(load_section(CONFIG, "sweep_node"))
+    assert cfg.static_loads_N == (0.0, 25e3, 50e3, 75e3, 100e3)
+    assert cfg.frequencies_Hz[0] == 10.0 and cfg.frequencies_Hz[-1] == 1000.0
+    assert len(cfg.frequencies_Hz) == 100
+    assert cfg.settings.amplitude_N == 1.0
+    assert cfg.namespaces == ("",) and cfg.mcap_path and cfg.plot_path
+    assert len(cfg.points()) == 500
+
+
+@pytest.mark.parametrize("flat, field", [
+    ({"static_loads_N": ["x"]}, "static_loads_N"),
+    ({"static_loads_N": [float("nan")]}, "static_loads_N"),
+    ({"frequency.list_Hz": [100.0, -5.0]}, "frequency.list_Hz"),
+    ({"frequency.start_Hz": 500.0, "frequency.stop_Hz": 100.0}, "frequency.stop_Hz"),
+    ({"frequency.step_Hz": 0.0}, "frequency.step_Hz"),
+    ({"point_timeout_s": 0.0}, "point_timeout_s"),
+    ({"amplitude_N": -1.0}, "amplitude_N"),
+    ({"settling.window_periods": 0}, "settling.window_periods"),
+    ({"settling.tolerance": 2.0}, "settling.tolerance"),
+    ({"track_namespaces": []}, "track_namespaces"),
+    ({"track_namespaces": ["/a", "a"]}, "track_namespaces"),
+    ({"output.mcap_path": ""}, "output.mcap_path"),
+    ({"frequency.bogus": 1.0}, "frequency.bogus"),
+])
+def test_bad_sweep_parameters_name_field_and_range(flat, field):
+    from railpad_sim.errors import ConfigError
+    from railpad_sim.ros.sweep_node import SweepConfig
+    with pytest.raises(ConfigError) as info:
+        SweepConfig.from_flat(flat)
+    assert info.value.field == field
+    assert "is not allowed:" in str(info.value) and info.value.allowed
+
+
+@pytest.mark.parametrize("arg, field", [
+    ("point_timeout_s:=-5.0", "point_timeout_s"),
+    ("settling.window_periods:=0", "settling.window_periods"),
+    ("static_loads_N:=['a']", "static_loads_N"),
+    ("frequency.list_Hz:=[100.0, 0.0]", "frequency.list_Hz"),
+])
+def test_sweep_node_refuses_bad_parameters_in_one_line(arg, field):
+    from conftest import executable
+    p = subprocess.run([executable("sweep_node"), "--ros-args", "-p", arg],
+                       capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2, p.stdout + p.stderr
+    lines = [l for l in p.stderr.splitlines() if l.strip()]
+    assert len(lines) == 1 and lines[0].startswith(f"sweep_node: error: {field} = "), p.stderr
+    assert "is not allowed:" in lines[0]
+
+
+def test_result_message_round_trip():
+    from railpad_sim.ros.convert import RESULT_FIELDS, msg_to_result, result_to_msg
+    values = dict(zip(RESULT_FIELDS, [25e3, 210.0, 1.0, 1.6e-8, -57.0, 11, 3e-5, True]))
+    msg = result_to_msg(values)
+    assert msg.layout.dim[0].label == "result" and msg.layout.dim[0].size == len(RESULT_FIELDS)
+    assert msg_to_result(msg) == values
+
+
+def test_launch_file_builds_both_nodes(monkeypatch):
+    """sweep.launch.py against stand-ins of launch / launch_ros (not installed here)."""
+    made = []
+
+    class Action:
+        def __init__(self, *args, **kwargs):
+            self.args, self.kwargs = args, kwargs
+            made.append(self)
+
+    class LaunchConfiguration:
+        values = {"config": "/x/track.yaml", "nodes": "2", "mcap": "out.mcap", "plot": "",
+                  "csv": ""}
+
+        def __init__(self, name):
+            self.name = name
+
+        def perform(self, context):
+            return self.values[self.name]
+
+    mods = {
+        "launch": types.SimpleNamespace(LaunchDescription=Action),
+        "launch.actions": types.SimpleNamespace(
+            DeclareLaunchArgument=Action, EmitEvent=Action, OpaqueFunction=Action,
+            RegisterEventHandler=Action),
+        "launch.event_handlers": types.SimpleNamespace(OnProcessExit=Action),
+        "launch.events": types.SimpleNamespace(Shutdown=Action),
+        "launch.substitutions": types.SimpleNamespace(LaunchConfiguration=LaunchConfiguration),
+        "launch_ros": types.SimpleNamespace(),
+        "launch_ros.actions": types.SimpleNamespace(Node=Action),
+        "ament_index_python.packages": types.SimpleNamespace(
+            get_package_share_directory=lambda pkg: f"/share/{pkg}"),
+    }
+    for name, mod in mods.items():
+        monkeypatch.setitem(sys.modules, name, mod)
+    source = (REPO / "launch" / "sweep.launch.py").read_text()
+    scope = {"__name__": "sweep_launch_file"}
+    exec(compile(source, "sweep.launch.py", "exec"), scope)
+    ld = scope["generate_launch_description"]()
+    declared = {a.args[0]: a.kwargs.get("default_value") for a in ld.args[0]
+                if a.args and isinstance(a.args[0], str)}
+    assert declared["config"] == "/share/railpad_sim/config/track.yaml"
+    opaque = [a for a in ld.args[0] if "function" in a.kwargs][0]
+    actions = opaque.kwargs["function"](None)
+    nodes = [a for a in actions if a.kwargs.get("package") == "railpad_sim"]
+    tracks = [n for n in nodes if n.kwargs["executable"] == "track_node"]
+    sweeps = [n for n in nodes if n.kwargs["executable"] == "sweep_node"]
+    assert [t.kwargs["namespace"] for t in tracks] == ["/track_1", "/track_2"]
+    assert all(t.kwargs["parameters"][1]["real_time_factor"] == 0.0 for t in tracks)
+    params = sweeps[0].kwargs["parameters"]
+    assert params[0] == "/x/track.yaml"
+    assert params[1]["track_namespaces"] == ["/track_1", "/track_2"]
+    assert params[1]["output.mcap_path"] == os.path.abspath("out.mcap")
+    assert "output.plot_path" not in params[1]
+
+
+# =============================================================================== one track_node
+@pytest.fixture(scope="module")
+def one_node_sweep(tmp_path_factory):
+    """Two static loads x six frequencies around the cut-on, one track_node in /one."""
+    path = tmp_path_factory.mktemp("sweep") / "one.mcap"
+    tn = track_node("/one")
+    sw = None
+    try:
+        sw = sweep_node(path, ["/one"], LOADS, FREQS, 10.0, csv=path.with_suffix(".csv"),
+                        plot=path.with_suffix(".png"))
+        code = sw.wait(120)
+    finally:
+        stop_all(sw, tn)
+    assert code == 0, sw.text
+    return path, sw.text
+
+
+def test_results_agree_with_frequency_domain(one_node_sweep):
+    path, log = one_node_sweep
+    rec = read_recording(path)
+    assert not rec.truncated and rec.has_summary, rec.warnings
+    res = by_point(results_of(rec))
+    assert set(res) == {(p0, f) for p0 in LOADS for f in FREQS}
+    # rosbags reads the same results
+    from rosbags.highlevel import AnyReader
+    with AnyReader([path]) as reader:
+        conns = [c for c in reader.connections if c.topic == "/sweep/results"]
+        rb = [reader.deserialize(raw, c.msgtype).data for c, _, raw in reader.messages(conns)]
+    assert len(rb) == len(res)
+    for row in rb:
+        assert res[(row[0], row[1])]["amplitude_m_per_N"] == row[3]
+    for p0 in LOADS:
+        H = fe(p0, FREQS)
+        for f, h in zip(FREQS, H):
+            r = res[(p0, f)]
+            assert r["settled"] and r["amplitude_N"] == 1.0
+            assert r["amplitude_m_per_N"] == pytest.approx(abs(h), rel=0.01), (p0, f)
+            assert abs(r["phase_deg"] - math.degrees(np.angle(h))) < 1.0, (p0, f)
+    # the CSV and plot written after the sweep carry the same numbers
+    table = read_csv(str(path.with_suffix(".csv")))
+    assert path.with_suffix(".csv").read_text().splitlines()[0] == ",".join(CSV_COLUMNS)
+    assert table["frequency_Hz"].size == len(res)
+    for p0, f, a in zip(table["static_load_N"], table["frequency_Hz"],
+                        table["amplitude_m_per_N"]):
+        assert res[(p0, f)]["amplitude_m_per_N"] == a
+    assert path.with_suffix(".png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert re.search(r"\[12/12\].*ETA", log)
+
+
+def test_recording_counts_qos_and_metadata(one_node_sweep):
+    path, log = one_node_sweep
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from rosbags.highlevel import AnyReader
+    from rosbags.interfaces import QosDurability, QosReliability
+    expected_topics = {"/one/load_command", "/one/load_point/samples", "/one/rail/displacement",
+                       "/one/pads/force", "/one/rail/node_positions", "/one/pads/positions",
+                       "/clock", "/sweep/results"}
+    # mcap_ros2 decodes every message; its counts agree with the summary's statistics
+    counts = {}
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        stats = reader.get_summary().statistics
+        channels = reader.get_summary().channels
+        for _, channel, _, msg in reader.iter_decoded_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+    assert {channels[c].topic: n for c, n in stats.channel_message_counts.items() if n} == counts
+    assert expected_topics <= set(counts), counts
+    with AnyReader([path]) as reader:
+        rb_counts = {c.topic: c.msgcount for c in reader.connections if c.msgcount}
+        qos = {c.topic: c.ext.offered_qos_profiles[0] for c in reader.connections}
+        n = 0
+        for c, _, raw in reader.messages():
+            reader.deserialize(raw, c.msgtype)
+            n += 1
+    assert rb_counts == counts and n == sum(counts.values())
+    # what the sweep itself published is all there, exactly
+    pub = published_counts(log)
+    assert pub == {"/one/load_command": counts["/one/load_command"],
+                   "/sweep/results": counts["/sweep/results"]}
+    assert counts["/sweep/results"] == len(LOADS) * len(FREQS)
+    assert counts["/one/load_command"] >= len(LOADS) * len(FREQS)
+    assert "recording complete: no samples lost" in log
+    # the track_node's sample stream: no gaps, and every point's command is covered
+    rec = read_recording(path)
+    batches = batches_by_ns(rec)["/one"]
+    assert assert_contiguous(batches, "/one") == 1          # one life, no break
+    for r in results_of(rec):
+        cmd = (r["static_load_N"], 1.0, r["frequency_Hz"])
+        mine = [b for b in batches if b[2] == cmd]
+        starts = {b[1] for b in mine}
+        spp = 1 / (r["frequency_Hz"] * DT)
+        assert sum(b[3] for b in mine) >= r["periods"] * spp - 1
+        assert len(starts) >= 1
+    # recorded QoS is the publishers'
+    assert qos["/one/load_point/samples"].reliability == QosReliability.RELIABLE
+    assert qos["/one/load_point/samples"].depth == 1000
+    assert qos["/one/rail/displacement"].reliability == QosReliability.BEST_EFFORT
+    assert qos["/one/pads/positions"].durability == QosDurability.TRANSIENT_LOCAL
+    # the metadata explains the file: live track parameters, track_node settings, sweep
+    meta = rec.metadata
+    assert meta["track"] == load_track_config().to_flat()
+    assert meta["track_node"]["integration.dt_s"] == DT
+    assert meta["track_node"]["source"] == "live"
+    assert meta["track_node"]["real_time_factor"] == 0.0
+    assert meta["sweep"]["static_loads_N"] == list(LOADS)
+    assert meta["sweep"]["frequencies_Hz"] == list(FREQS)
+    assert meta["sweep"]["settling.tolerance"] == 1e-4
+    assert meta["sweep"]["track_namespaces"] == ["/one"]
+
+
+# =============================================================================== interruptions
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_signal_mid_sweep_leaves_a_valid_file(tmp_path, sig):
+    ns = f"/int{sig}"
+    path = tmp_path / "cut.mcap"
+    tn = track_node(ns, "real_time_factor:=0.3")
+    sw = None
+    try:
+        sw = sweep_node(path, [ns], [0.0], np.arange(100.0, 400.0, 15.0), 10.0)
+        sw.wait_for(r"\[3/20\]", timeout=60)
+        sw.p.send_signal(sig)
+        code = sw.wait(30)
+    finally:
+        stop_all(sw, tn)
+    assert code == 130, sw.text
+    m = re.search(r"sweep interrupted: (\d+) of 20 points done", sw.text)
+    assert m, sw.text
+    done = int(m.group(1))
+    assert 3 <= done < 20
+    rec = read_recording(path)
+    assert not rec.truncated and rec.has_summary, rec.warnings
+    assert len(results_of(rec)) == done
+    assert rec.topics[f"{ns}/load_point/samples"].message_count > 0
+    assert "Traceback" not in sw.text
+
+
+def test_track_node_absent_fails_within_the_timeout(tmp_path):
+    path = tmp_path / "none.mcap"
+    start = time.monotonic()
+    sw = sweep_node(path, ["/nobody"], [0.0], [200.0, 300.0], 2.0)
+    code = sw.wait(30)
+    took = time.monotonic() - start
+    assert code == 1, sw.text
+    assert took < 2.0 * 2 + 6, took
+    assert "no track_node answered within 2 s" in sw.text
+    assert "2 point(s) failed" in sw.text and "P0 0 kN, 300 Hz" in sw.text
+    rec = read_recording(path)
+    assert rec.has_summary and rec.metadata["track_node"]["source"] == "yaml"
+
+
+def test_track_node_stopped_then_restarted(tmp_path):
+    ns = "/restart"
+    path = tmp_path / "restart.mcap"
+    freqs = np.arange(100.0, 400.0, 25.0)
+    timeout = 4.0
+    tn = track_node(ns, "real_time_factor:=0.3")
+    tn2 = sw = None
+    try:
+        sw = sweep_node(path, [ns], [0.0], freqs, timeout)
+        sw.wait_for(r"\[2/12\]", timeout=60)
+        tn.stop()
+        killed = time.monotonic()
+        sw.wait_for(r"track_node /restart is not answering", timeout=timeout + 5)
+        assert time.monotonic() - killed < timeout + 3.0
+        assert sw.p.poll() is None
+        tn2 = track_node(ns, "real_time_factor:=0.3")
+        code = sw.wait(90)
+    finally:
+        stop_all(sw, tn, tn2)
+    assert code == 0, sw.text
+    assert "goes back to the queue" in sw.text
+    assert "restarted or reset" in sw.text
+    assert "sample(s) lost" not in sw.text and "recording complete: no samples lost" in sw.text
+    rec = read_recording(path)
+    res = by_point(results_of(rec))
+    assert set(res) == {(0.0, f) for f in freqs}
+    H = fe(0.0, freqs)
+    for f, h in zip(freqs, H):
+        assert res[(0.0, f)]["amplitude_m_per_N"] == pytest.approx(abs(h), rel=0.01)
+    # both lives of the track_node are in the file, each without gaps
+    assert assert_contiguous(batches_by_ns(rec)[ns], ns) == 2
+
+
+def test_refused_points_fail_and_the_rest_completes(tmp_path):
+    """A load the track_node refuses (pad lift-off) and a frequency above its limit."""
+    path = tmp_path / "refused.mcap"
+    tn = track_node("/refuse")
+    sw = None
+    try:
+        sw = sweep_node(path, ["/refuse"], [-1e6, 0.0], [200.0, 2500.0], 3.0)
+        code = sw.wait(60)
+    finally:
+        stop_all(sw, tn)
+    assert code == 1, sw.text
+    assert "ignores the command (rejected? see the track_node's log)" in sw.text
+    assert "3 point(s) failed" in sw.text
+    for label in ("P0 -1000 kN, 200 Hz", "P0 -1000 kN, 2500 Hz", "P0 0 kN, 2500 Hz"):
+        assert label in sw.text.split("3 point(s) failed")[1]
+    assert "would reject it: frequency_Hz = 2500.0 is not allowed" in sw.text
+    res = by_point(results_of(read_recording(path)))
+    assert set(res) == {(0.0, 200.0)}
+
+
+# ======================================================================== several track_nodes
+def test_two_track_nodes_give_the_one_node_results(tmp_path, one_node_sweep):
+    one = by_point(results_of(read_recording(one_node_sweep[0])))
+    path = tmp_path / "two.mcap"
+    a, b = track_node("/pa"), track_node("/pb")
+    sw = None
+    try:
+        sw = sweep_node(path, ["/pa", "/pb"], LOADS, FREQS, 10.0)
+        code = sw.wait(120)
+    finally:
+        stop_all(sw, a, b)
+    assert code == 0, sw.text
+    rec = read_recording(path)
+    two = by_point(results_of(rec))
+    assert set(two) == set(one)
+    for key in one:
+        assert two[key]["amplitude_m_per_N"] == pytest.approx(one[key]["amplitude_m_per_N"],
+                                                              rel=2e-3), key
+        assert abs(two[key]["phase_deg"] - one[key]["phase_deg"]) < 0.2, key
+    # both worked; each kept its static load while frequencies remained (few re-linearisings)
+    cmds = {ns: [m.message.x for m in rec.messages_on(f"{ns}/load_command")]
+            for ns in ("/pa", "/pb")}
+    assert cmds["/pa"] and cmds["/pb"], cmds
+    for ns, p0s in cmds.items():
+        changes = sum(1 for x, y in zip(p0s, p0s[1:]) if x != y)
+        assert changes <= 2, (ns, p0s)
+    # the node that started on 100 kN waited out the load step's ringing first
+    assert re.search(r"track_node /p[ab]: static load 100 kN after .* \(< ", sw.text), sw.text
+    m = re.search(r"points per track_node: /pa: (\d+), /pb: (\d+)", sw.text)
+    assert m and int(m.group(1)) > 0 and int(m.group(2)) > 0, sw.text
+    for ns in ("/pa", "/pb"):
+        assert_contiguous(batches_by_ns(rec)[ns], ns)
+
+
+def test_killed_track_node_hands_its_points_to_the_other(tmp_path):
+    path = tmp_path / "kill.mcap"
+    freqs = np.arange(100.0, 400.0, 50.0)
+    a = track_node("/ka", "real_time_factor:=0.3")
+    b = track_node("/kb", "real_time_factor:=0.3")
+    sw = None
+    try:
+        sw = sweep_node(path, ["/ka", "/kb"], LOADS, freqs, 3.0)
+        sw.wait_for(r"\] P0 .* on /kb;", timeout=60)
+        b.p.kill()
+        code = sw.wait(120)
+    finally:
+        stop_all(sw, a, b)
+    assert code == 0, sw.text
+    assert "track_node /kb is not answering" in sw.text
+    assert "goes back to the queue" in sw.text
+    res = by_point(results_of(read_recording(path)))
+    assert set(res) == {(p0, f) for p0 in LOADS for f in freqs}
+    m = re.search(r"points per track_node: /ka: (\d+), /kb: (\d+)", sw.text)
+    assert m and int(m.group(1)) > int(m.group(2)) >= 1, sw.text
+    for p0 in LOADS:
+        for f, h in zip(freqs, fe(p0, freqs)):
+            assert res[(p0, f)]["amplitude_m_per_N"] == pytest.approx(abs(h), rel=0.01)
+
+
+# =============================================================================== railpad-sim sweep
+def test_cli_sweep_writes_mcap_plot_csv(tmp_path):
+    from conftest import executable
+    env = dict(os.environ)
+    env.pop("ROS_DOMAIN_ID")                    # the launcher picks a private one
+    out = tmp_path / "out"
+    p = subprocess.run([executable("railpad-sim"), "sweep", "--out", str(out), "--load", "0",
+                        "50e3", "--freq", "200:240:20", "--timeout", "10"],
+                       capture_output=True, text=True, timeout=120, env=env, cwd=tmp_path)
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "ROS_DOMAIN_ID=" in p.stderr and "[6/6]" in p.stderr
+    table = read_csv(str(out / "receptance.csv"))
+    assert sorted(zip(table["static_load_N"], table["frequency_Hz"])) == [
+        (p0, f) for p0 in (0.0, 50e3) for f in (200.0, 220.0, 240.0)]
+    assert (out / "receptance.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    rec = read_recording(out / "sweep.mcap")
+    assert rec.has_summary and len(results_of(rec)) == 6
+    assert rec.metadata["track_node"]["source"] == "live"
+
+
+def test_cli_sweep_ctrl_c_stops_both_and_leaves_a_valid_file(tmp_path):
+    from conftest import executable
+    mcap = tmp_path / "c.mcap"
+    p = Proc([executable("railpad-sim"), "sweep", "--mcap", str(mcap), "--load", "0",
+              "--freq", "10:1000:10", "--timeout", "10"], cwd=tmp_path)
+    try:
+        p.wait_for(r"\[2/100\]", timeout=60)
+        p.p.send_signal(signal.SIGINT)
+        code = p.wait(60)
+    finally:
+        p.stop(signal.SIGKILL)
+    assert code == 130, p.text
+    assert "Traceback" not in p.text
+    rec = read_recording(mcap)
+    assert rec.has_summary and not rec.truncated
+    assert 2 <= len(results_of(rec)) < 100
+    # the YAML's relative plot / CSV paths: the partial results, in the working directory
+    assert len(read_csv(str(tmp_path / "sweep_receptance.csv"))["frequency_Hz"]) == \
+        len(results_of(rec))
+
+
+@pytest.mark.parametrize("args, what", [
+    (["--freq", "0:10:1"], "--freq"),
+    (["--freq", "abc"], "--freq"),
+    (["--load", "nan"], "--load"),
+    (["--timeout", "0"], "--timeout"),
+    (["--nodes", "0"], "--nodes"),
+    (["--amplitude", "-1"], "--amplitude"),
+    (["--bogus"], "unrecognized"),
+])
+def test_cli_sweep_bad_args_exit_2_one_line(args, what, tmp_path):
+    from conftest import executable
+    p = subprocess.run([executable("railpad-sim"), "sweep", *args], capture_output=True,
+                       text=True, timeout=60, cwd=tmp_path)
+    assert p.returncode == 2, (p.stdout, p.stderr)
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("railpad-sim: error:") and what in lines[0], \
+        p.stderr
