@@ -132,7 +132,7 @@ print(n / (time.perf_counter() - t))
 """
 
 
-def side_by_side(bays: int, steps: int) -> None:
+def side_by_side(bays: int, steps: int) -> float:
     def run(k):
         procs = [subprocess.Popen([sys.executable, "-c", KERNEL, ROOT, str(bays), str(steps)],
                                   stdout=subprocess.PIPE, text=True) for _ in range(k)]
@@ -143,6 +143,35 @@ def side_by_side(bays: int, steps: int) -> None:
     print(f"Two stepping processes side by side ({bays} bays): one alone {one:,.0f} steps/s; "
           f"two together {sum(two):,.0f} steps/s in all -> throughput ratio {ratio:.2f} "
           "(the ceiling for a two-node sweep's speed-up)")
+    return ratio
+
+
+def sweep_speedup(kernel_ratio: float | None) -> None:
+    """The installed ``railpad-sim sweep`` with one and with two track nodes, same points."""
+    import tempfile
+    exe = os.path.join(os.path.dirname(sys.executable), "railpad-sim")
+    args = ["--load", "0", "50e3", "--freq", "100:600:25"]
+    times, results = {}, {}
+    for nodes in (1, 2):
+        out = tempfile.mkdtemp(prefix=f"bench_sweep{nodes}_")
+        t0 = time.perf_counter()
+        p = subprocess.run([exe, "sweep", "--out", out, "--nodes", str(nodes), *args],
+                           capture_output=True, text=True)
+        times[nodes] = time.perf_counter() - t0
+        if p.returncode != 0:
+            print(f"sweep with {nodes} node(s) failed (exit {p.returncode}): "
+                  f"{p.stderr.strip().splitlines()[-1:]}")
+            return
+        from railpad_sim.report import read_csv
+        results[nodes] = read_csv(os.path.join(out, "receptance.csv"))
+    speedup = times[1] / times[2]
+    same = np.max(np.abs(results[1]["amplitude_m_per_N"] / results[2]["amplitude_m_per_N"] - 1))
+    line = (f"Sweep of 2 loads x 21 frequencies: one track node {times[1]:.1f} s, two "
+            f"{times[2]:.1f} s -> speed-up {speedup:.2f}")
+    if kernel_ratio:
+        line += (f", {100 * speedup / kernel_ratio:.0f} % of the two-process kernel ratio "
+                 f"{kernel_ratio:.2f} (target >= 90 %)")
+    print(line + f"; results differ by at most {100 * same:.3f} % in amplitude")
 
 
 def node_rtf(seconds: float) -> None:
@@ -198,7 +227,8 @@ def main(argv=None) -> None:
         figure5(100, freqs)
         figure5(TrackConfig().geometry.bays, freqs)
         memory_scaling(False)
-        side_by_side(100, 100000)
+        ratio = side_by_side(TrackConfig().geometry.bays, 100000)
+        sweep_speedup(ratio)
         node_rtf(8.0)
 
 

@@ -36,14 +36,7 @@ from typing import Any, Optional
 import numpy as np
 
 from .errors import RailpadSimError
-
-#: Layout of a load-point sample batch; mirrors :data:`railpad_sim.ros.convert.META_FIELDS`
-#: (kept here so that the analysis imports no ROS package; a test checks they agree).
-META_FIELDS = ("first_step", "dt_s", "load_start_step", "static_load_N", "amplitude_N",
-               "frequency_Hz")
-#: Fields of one ``sweep/results`` message; mirrors ``railpad_sim.ros.convert.RESULT_FIELDS``.
-RESULT_FIELDS = ("static_load_N", "frequency_Hz", "amplitude_N", "amplitude_m_per_N", "phase_deg",
-                 "periods", "change", "settled")
+from .layouts import META_FIELDS, RESULT_FIELDS
 
 SAMPLES = "load_point/samples"
 COMMAND = "load_command"

@@ -194,10 +194,20 @@ def default_run(tmp_path_factory):
 # --------------------------------------------------------------------------- core
 
 
-def test_layout_constants_match_ros_convert():
+def test_analysis_reads_what_the_nodes_publish():
+    # the node side (convert) and the ROS-free reader (analysis) share railpad_sim.layouts
     convert = pytest.importorskip("railpad_sim.ros.convert")
-    assert analysis.META_FIELDS == convert.META_FIELDS
-    assert analysis.RESULT_FIELDS == convert.RESULT_FIELDS
+    from railpad_sim.simulation import LoadCommand
+    batch = convert.SampleBatch(first_step=41, dt_s=2.5e-5, load_start_step=40,
+                                command=LoadCommand(50e3, 2.0, 210.0),
+                                displacement_m=np.array([1e-3, 1.1e-3, 1.2e-3]))
+    b = analysis.parse_batch("/ns", convert.batch_to_msg(batch))
+    assert (b.first_step, b.dt_s, b.load_start_step) == (41, 2.5e-5, 40)
+    assert (b.static_load_N, b.amplitude_N, b.frequency_Hz) == (50e3, 2.0, 210.0)
+    np.testing.assert_array_equal(b.displacement_m, batch.displacement_m)
+    values = [50e3, 210.0, 2.0, 3e-9, -40.0, 12.0, 1e-5, 1.0]
+    r = analysis.parse_result(convert.result_to_msg(values))
+    assert [r[k] for k in analysis.RESULT_FIELDS] == values
 
 
 def test_recording_matches_frequency_domain(default_run):

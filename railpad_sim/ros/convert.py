@@ -23,14 +23,9 @@ import numpy as np
 from geometry_msgs.msg import Vector3
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
+from ..layouts import META_FIELDS, RESULT_FIELDS  # noqa: F401  (re-exported)
 from ..simulation import LoadCommand
 
-#: ``sweep/results`` (std_msgs/msg/Float64MultiArray, one point per message, dim label "result")
-RESULT_FIELDS = ("static_load_N", "frequency_Hz", "amplitude_N", "amplitude_m_per_N", "phase_deg",
-                 "periods", "change", "settled")
-
-META_FIELDS = ("first_step", "dt_s", "load_start_step", "static_load_N", "amplitude_N",
-               "frequency_Hz")
 
 
 def command_to_msg(cmd: LoadCommand) -> Vector3:
