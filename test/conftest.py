@@ -1,20 +1,17 @@
 """Shared test helpers: the installed executables and an isolated ROS 2 environment."""
 import os
-import shutil
-import sys
 
 import pytest
 
 
 def executable(name: str) -> str:
     """Path of an installed console script (next to the running Python, else on PATH)."""
-    here = os.path.join(os.path.dirname(sys.executable), name)
-    if os.path.exists(here):
-        return here
-    found = shutil.which(name)
-    if not found:
-        pytest.fail(f"executable {name!r} is not installed: pip install the package first")
-    return found
+    from railpad_sim.errors import RailpadSimError
+    from railpad_sim.sweep_launch import executable as find
+    try:
+        return find(name)
+    except RailpadSimError as exc:
+        pytest.fail(str(exc))
 
 
 @pytest.fixture
