@@ -1,7 +1,7 @@
 # railpad_sim parameters, ROS 2 parameters-file form. Read by track_node, sweep_node and the
 # railpad-sim command line alike. SI units unless the name says otherwise (the pad law keeps the
 # paper's kN and mm, as fitted). Defaults: Koroma, Hussein & Owen, 60E1 rail, studded rubber pad.
-track_node:
+/**/track_node:        # any namespace: /track_node, /track_1/track_node, ...
   ros__parameters:
     rail:
       bending_stiffness_N_m2: 6.4e+6       # EI
@@ -43,7 +43,7 @@ track_node:
     step:
       count: 100                           # steps per call of the step service
 
-sweep_node:
+/**/sweep_node:
   ros__parameters:
     # The receptance experiment run over the live track_node(s): every static load x every
     # frequency, amplitude and phase at the load point, all recorded into one MCAP file.

@@ -112,7 +112,7 @@ class Point:
         if self.fe_receptance_m_per_N is None:
             return None
         ratio = self.receptance_m_per_N / self.fe_receptance_m_per_N
-        return {"amplitude_rel": abs(ratio) - 1.0, "amplitude_dB": 20 * math.log10(abs(ratio)),
+        return {"amplitude_rel": abs(ratio) - 1.0, "amplitude_dB": _dB(abs(ratio)),
                 "phase_deg": float(np.degrees(np.angle(ratio))),
                 "complex_rel": abs(ratio - 1.0)}
 
@@ -223,6 +223,11 @@ class RunAnalysis:
                 "max_fe_deviation": self.max_fe_deviation(),
                 "static": [t.to_json() for t in self.static_tables],
                 "warnings": self.warnings, "notes": self.notes}
+
+
+def _dB(x: float) -> float:
+    """20 log10(x): decibels re 1 (m/N or ratio); -inf for a zero amplitude."""
+    return 20 * math.log10(x) if x > 0 else -math.inf
 
 
 def _num(x):
@@ -469,15 +474,17 @@ def analyze_recording(path, config_path: Optional[str] = None, pads: int = 6) ->
         groups.setdefault((b.namespace, b.command, b.load_start_step), []).append(b)
     points = []
     superseded = 0
-    keys = sorted(groups, key=lambda k: (k[0], k[2]))
+    # in order of arrival: a restarted track_node counts steps from 0 again, so a later run of
+    # the same command can have a smaller load_start_step than the one it supersedes
+    keys = sorted(groups, key=lambda k: k[0])      # stable: arrival order within a namespace
+    last = {(k[0], k[1]): i for i, k in enumerate(keys)}
     for i, (ns, cmd, start) in enumerate(keys):
         group = groups[(ns, cmd, start)]
         p0, p1, f0 = cmd
         if p1 == 0 or f0 <= 0:
             continue
-        nxt = keys[i + 1] if i + 1 < len(keys) else None
-        if nxt is not None and nxt[0] == ns and nxt[1] == cmd:
-            superseded += 1          # the same command sent again: the later run counts
+        if last[(ns, cmd)] != i:
+            superseded += 1          # the same command sent again: the last run counts
             continue
         dts = {b.dt_s for b in group}
         if len(dts) > 1:
@@ -623,7 +630,7 @@ class Comparison:
             out.append({"static_load_N": pa.static_load_N, "frequency_Hz": pa.frequency_Hz,
                         "amplitude_A_m_per_N": pa.amplitude_m_per_N, "phase_A_deg": pa.phase_deg,
                         "amplitude_B_m_per_N": pb.amplitude_m_per_N, "phase_B_deg": pb.phase_deg,
-                        "difference_dB": 20 * math.log10(abs(ratio)),
+                        "difference_dB": _dB(abs(ratio)),
                         "difference_deg": float(np.degrees(np.angle(ratio)))})
         return out
 
@@ -711,7 +718,7 @@ def format_run(run: RunAnalysis, online_tolerance: float = DEFAULT_ONLINE_TOLERA
             fe = p.fe_deviation()
             lines.append(
                 f"  {_ns(p.namespace):<10} {p.static_load_N / 1e3:8g} {p.frequency_Hz:9.4g} "
-                f"{p.amplitude_m_per_N:11.4e} {20 * math.log10(p.amplitude_m_per_N):9.2f} "
+                f"{p.amplitude_m_per_N:11.4e} {_dB(p.amplitude_m_per_N):9.2f} "
                 f"{p.phase_deg:8.2f} {p.samples_per_period:9.2f} {p.periods:8.1f} "
                 f"{p.change:9.2e} {'yes' if p.settled else 'NO':>7} "
                 + (f"{100 * fe['amplitude_rel']:9.3f} {fe['phase_deg']:10.3f}" if fe else
@@ -768,8 +775,8 @@ def format_comparison(cmp: Comparison) -> str:
               f"{'A (deg)':>9} {'B (deg)':>9} {'deg':>8}"]
     for r in rows:
         lines.append(f"  {r['static_load_N'] / 1e3:8g} {r['frequency_Hz']:9.4g} "
-                     f"{20 * math.log10(r['amplitude_A_m_per_N']):9.2f} "
-                     f"{20 * math.log10(r['amplitude_B_m_per_N']):9.2f} "
+                     f"{_dB(r['amplitude_A_m_per_N']):9.2f} "
+                     f"{_dB(r['amplitude_B_m_per_N']):9.2f} "
                      f"{r['difference_dB']:+8.3f} {r['phase_A_deg']:9.2f} "
                      f"{r['phase_B_deg']:9.2f} {r['difference_deg']:+8.3f}")
     big_db = max(rows, key=lambda r: abs(r["difference_dB"]))
@@ -818,9 +825,9 @@ def plot_comparison(path: str, cmp: Comparison) -> None:
         f = [r["frequency_Hz"] for r in sel]
         color = f"C{i % 10}"
         lab = f"P0 = {p0 / 1e3:g} kN"
-        ax_a.plot(f, [20 * math.log10(r["amplitude_A_m_per_N"]) for r in sel], "-", color=color,
+        ax_a.plot(f, [_dB(r["amplitude_A_m_per_N"]) for r in sel], "-", color=color,
                   label=lab + " (A)")
-        ax_a.plot(f, [20 * math.log10(r["amplitude_B_m_per_N"]) for r in sel], "--",
+        ax_a.plot(f, [_dB(r["amplitude_B_m_per_N"]) for r in sel], "--",
                   color=color, label=lab + " (B)")
         ax_p.plot(f, [r["phase_A_deg"] for r in sel], "-", color=color)
         ax_p.plot(f, [r["phase_B_deg"] for r in sel], "--", color=color)

@@ -1,8 +1,9 @@
 """Configuration: one YAML file in ``ros__parameters`` form, for nodes and command line alike.
 
-The file has one section per node (``track_node``, ``sweep_node``); each holds nested groups::
+The file has one section per node (``/**/track_node``, ``/**/sweep_node``: any namespace, so
+that several track nodes in their own namespaces read the same file); each holds nested groups::
 
-    track_node:
+    /**/track_node:
       ros__parameters:
         rail: {bending_stiffness_N_m2: 6.4e6, ...}
         pad: {a1_kN_per_mm: 20.0, ...}
@@ -78,8 +79,15 @@ _Loader.add_implicit_resolver(
     list("-+0123456789."))
 
 
+def section_keys(node: str) -> tuple[str, ...]:
+    """Keys of a parameters file that apply to a node called ``node``, in the order ROS 2 lays
+    them over each other: the wildcards first, the plain name last."""
+    return ("/**", f"/**/{node}", node, f"/{node}")
+
+
 def load_section(path: str, node: str) -> dict[str, Any]:
-    """The flattened ``ros__parameters`` of ``node`` in a parameters file (``{}`` if absent)."""
+    """The flattened ``ros__parameters`` that ``node`` gets from a parameters file (``{}`` if
+    none): the ``/**``, ``/**/node``, ``node`` and ``/node`` sections, later ones winning."""
     try:
         with open(path) as fh:
             doc = yaml.load(fh, Loader=_Loader)
@@ -89,10 +97,16 @@ def load_section(path: str, node: str) -> dict[str, Any]:
         raise ConfigError("--config", path, f"valid YAML ({exc})") from None
     if not isinstance(doc, dict):
         raise ConfigError("--config", path, "a mapping of node names to ros__parameters")
-    section = doc.get(node, doc.get("/" + node, {})) or {}
-    if not isinstance(section, dict) or not isinstance(section.get("ros__parameters", {}), dict):
-        raise ConfigError(f"{node}.ros__parameters", section, "a mapping of parameters")
-    return flatten(section.get("ros__parameters", {}) or {})
+    out: dict[str, Any] = {}
+    for key in section_keys(node):
+        if key not in doc:
+            continue
+        section = doc[key] or {}
+        if not isinstance(section, dict) or \
+                not isinstance(section.get("ros__parameters", {}) or {}, dict):
+            raise ConfigError(f"{key}.ros__parameters", section, "a mapping of parameters")
+        out.update(flatten(section.get("ros__parameters", {}) or {}))
+    return out
 
 
 TRACK_GROUPS = (Rail, Geometry, PadLaw, NewtonSettings)

@@ -425,6 +425,39 @@ def test_repeated_command_counts_once(tmp_path):
     assert any("same command sent again" in n for n in run.notes)
 
 
+def test_point_redone_after_a_track_node_restart_counts_once(tmp_path):
+    # a restarted track_node counts steps from 0 again: the redo has the smaller load_start_step
+    cfg = TrackConfig.from_flat({"track.bays": 40})
+    path = tmp_path / "restart.mcap"
+    with McapRecorder(path, metadata(cfg)) as rec:
+        sweep = FakeSweep(rec, cfg, "/t")
+        sweep.command(LoadCommand(0.0, 0.0, 0.0))
+        sweep.advance(5000)
+        sweep.command(LoadCommand(0.0, P1, 200.0))
+        sweep.advance(1500)                          # cut short by the crash
+        before = sweep.now()
+        sweep.sim = TrackSimulation(cfg, DT)         # the new process
+        sweep.now = lambda: before + 10**9 + round(sweep.sim.step * DT * 1e9)
+        h = sweep.point(0.0, 200.0)
+    run = analysis.analyze_recording(path)
+    (point,) = run.points
+    assert point.load_start_step == 0
+    assert point.receptance_m_per_N == pytest.approx(h, rel=1e-9)
+
+
+def test_zero_response_is_reported_not_a_traceback(exe, tmp_path):
+    cfg = TrackConfig.from_flat({"track.bays": 40})
+    path = tmp_path / "zero.mcap"
+    with McapRecorder(path, metadata(cfg)) as rec:
+        for suffix, msg_type in TYPES.items():
+            rec.add_topic(f"/z/{suffix}", msg_type, QOS[suffix])
+        cmd = LoadCommand(0.0, P1, 200.0)
+        rec.write("/z/load_point/samples", batch(1, 0, cmd, np.zeros(2000)), 10**9)
+    p = run_cli(exe, "analyze", str(path))
+    assert "Traceback" not in p.stderr, p.stderr
+    assert p.returncode in (0, 2)
+
+
 @pytest.mark.parametrize("content, what", [
     (b"this is a text file, not a recording\n", "not an MCAP file"),
     (b"", "not an MCAP file"),

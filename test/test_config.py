@@ -22,7 +22,8 @@ def test_every_track_parameter_is_in_the_file():
 def test_ros_parameter_file_form():
     with open(default_config_path()) as fh:
         doc = yaml.safe_load(fh)
-    assert set(doc) >= {"track_node", "sweep_node"}
+    # wildcard keys: a track_node in any namespace reads the file (see test_track_node)
+    assert set(doc) >= {"/**/track_node", "/**/sweep_node"}
     assert all("ros__parameters" in doc[k] for k in doc)
 
 
@@ -34,7 +35,7 @@ def test_ros_parameter_file_form():
 ])
 def test_bad_values_in_the_file(tmp_path, text, field):
     p = tmp_path / "c.yaml"
-    p.write_text("track_node:\n  ros__parameters:\n    " + text + "\n")
+    p.write_text("/**/track_node:\n  ros__parameters:\n    " + text + "\n")
     with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
         load_track_config(str(p))
 
@@ -44,3 +45,11 @@ def test_every_track_node_parameter_is_in_the_file():
     flat = load_section(default_config_path(), "track_node")
     declared = {g.qualified(f) for g in ALL_GROUPS for f in g.__dataclass_fields__}
     assert declared <= set(flat), declared - set(flat)
+
+
+def test_section_forms_are_layered_like_ros(tmp_path):
+    p = tmp_path / "c.yaml"
+    p.write_text("/**:\n  ros__parameters:\n    track:\n      bays: 10\n      pad_spacing_m: 0.5\n"
+                 "track_node:\n  ros__parameters:\n    track:\n      bays: 20\n")
+    cfg = load_track_config(str(p))
+    assert cfg.geometry.bays == 20 and cfg.geometry.pad_spacing_m == 0.5

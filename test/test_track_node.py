@@ -11,6 +11,7 @@ from railpad_sim.linear import linearise
 from railpad_sim.simulation import LoadCommand
 from railpad_sim.static import solve_static
 from railpad_sim.steady import fit_harmonic
+from railpad_sim.track import Geometry, TrackModel
 from ros_helpers import Client, private_namespace, start_node, stop_node
 
 DT = 2.5e-5
@@ -165,12 +166,48 @@ def test_parameter_changes_are_validated_and_rebuild_the_model(node):
     (bad,) = _set_params(client, **{"load.static_N": -1e6})
     assert not bad.successful and "lifts the rail off" in bad.reason
     assert proc.poll() is None
-    # a valid model change rebuilds: new pad positions are latched, time restarts at 0
+    # a valid model change rebuilds under the load in force: new pad positions are latched,
+    # time restarts at 0 from the static equilibrium of that load
+    held = LoadCommand(100e3, 0.0, 0.0)
+    client.send(held)
+    client.wait_for(lambda: client.samples_for(held)[0].size > 0, what="100 kN in force")
     with client.lock:
         client.arrays.pop("pads/positions", None)
+        client.batches.clear()
     (ok,) = _set_params(client, **{"track.bays": 100})
     assert ok.successful, ok.reason
     client.wait_for(lambda: client.arrays.get("pads/positions", np.zeros(0)).size == 101,
                     what="rebuilt model's pad positions")
+    restarted = lambda: [b for b in client.batches if b.steps[0] == 1]  # noqa: E731
+    client.wait_for(lambda: restarted(), what="samples of the rebuilt model from step 1")
+    with client.lock:
+        first = restarted()[0]
+    assert first.command == held
+    model = TrackModel(geometry=Geometry(bays=100))
+    u0 = solve_static(model, 100e3).u_m[model.load_dof]
+    assert first.displacement_m[0] == pytest.approx(u0, rel=1e-9)
+    (bad,) = _set_params(client, **{"publish.qos_depth": 5})
+    assert not bad.successful and "start-up" in bad.reason
     (ok,) = _set_params(client, **{"track.bays": 200})
     assert ok.successful, ok.reason
+
+
+def test_a_namespaced_node_reads_the_parameters_file(tmp_path):
+    # the file's /**/track_node section applies in any namespace (as sweeps with several nodes
+    # need); a custom file changes the model
+    from conftest import executable
+    text = open(default_config_path()).read().replace("bays: 200", "bays: 40")
+    assert "bays: 40" in text
+    cfg = tmp_path / "track40.yaml"
+    cfg.write_text(text)
+    ns = private_namespace("cfg")
+    proc = start_node(executable("track_node"), "--params-file", str(cfg),
+                      "-p", "real_time_factor:=0.0", ns=ns)
+    client = Client(ns, clock_topic=ns + "/clock")
+    try:
+        client.wait_for(lambda: "pads/positions" in client.arrays, what="latched positions")
+        assert client.arrays["pads/positions"].size == 41
+    finally:
+        client.close()
+        code, out = stop_node(proc)
+    assert code == 0, out

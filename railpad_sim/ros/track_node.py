@@ -126,10 +126,12 @@ class TrackNode(Node):
         self.stepping = Stepping.from_flat(flat)
         self.initial_load = InitialLoad.from_flat(flat)
 
-    def _build(self, flat) -> TrackSimulation:
+    def _build(self, flat, command: LoadCommand | None = None) -> TrackSimulation:
+        """A simulation of the model in ``flat`` under ``command`` (default: the start-up load)."""
         integ = Integration.from_flat(flat)
-        load = InitialLoad.from_flat(flat)
-        command = LoadCommand(load.static_N, load.amplitude_N, load.frequency_Hz)
+        if command is None:
+            load = InitialLoad.from_flat(flat)
+            command = LoadCommand(load.static_N, load.amplitude_N, load.frequency_Hz)
         return TrackSimulation(TrackConfig.from_flat(flat), integ.dt_s,
                                integ.min_steps_per_period, command=command)
 
@@ -249,12 +251,19 @@ class TrackNode(Node):
     # -- parameters --------------------------------------------------------------------------
     def _on_set_parameters(self, params) -> SetParametersResult:
         changes = {p.name: p.value for p in params}
+        if "publish.qos_depth" in changes and \
+                changes["publish.qos_depth"] != self.publishing.qos_depth:
+            return SetParametersResult(successful=False, reason=(
+                "publish.qos_depth is fixed once the sample publisher exists: set it at start-up"))
         flat = flat_values(self, ALL_GROUPS, changes)
         model_names = {g.qualified(f.name) for g in MODEL_GROUPS for f in dataclasses.fields(g)}
         try:
             self._read_node_settings(flat)
             if model_names & set(changes):
-                self.sim = self._build(flat)        # validated rebuild; restarts at t = 0
+                # validated rebuild under the load in force (or the new load.* if given too);
+                # restarts at t = 0 from that load's static equilibrium
+                load_changed = any(n.startswith("load.") for n in changes)
+                self.sim = self._build(flat, None if load_changed else self.sim.command)
                 self._publish_positions()
                 self._reanchor()
                 self.get_logger().info("model rebuilt from new parameters; time restarts at 0")
@@ -269,6 +278,10 @@ class TrackNode(Node):
         if "chunk_period_s" in changes:
             self.timer.cancel()
             self.timer = self.create_timer(self.pacing.chunk_period_s, self._tick)
+        if "publish.status_rate_Hz" in changes:
+            self.status_timer.cancel()
+            self.status_timer = self.create_timer(1.0 / self.publishing.status_rate_Hz,
+                                                  self._publish_status)
         return SetParametersResult(successful=True)
 
 
