@@ -11,6 +11,8 @@
       elements_per_bay: 2                  # q (L = d / q = 0.3 m)
       bays: 200                            # n, even; 120 m: doubling it changes the load-point
                                            # receptance by < 0.03 % up to 1000 Hz
+      load_offset_m: 0.0                   # load position from the middle pad, a multiple of
+                                           # d / q (0.3 m: mid-span between two pads)
     pad:
       a1_kN_per_mm: 20.00                  # p(u) = a1 u + a3 u^3 + a5 u^5 + a7 u^7, kN and mm
       a3_kN_per_mm3: 3.94

@@ -32,7 +32,8 @@ def _nodes(context, *args, **kwargs):
     namespaces = ["/"] if count == 1 else [f"/track_{i + 1}" for i in range(count)]
     actions = [Node(package=PACKAGE, executable="track_node", name="track_node",
                     namespace=None if ns == "/" else ns, output="screen",
-                    parameters=[config, {"real_time_factor": 0.0, "chunk_period_s": 0.01}])
+                    parameters=[config, {"real_time_factor": 0.0, "chunk_period_s": 0.01}],
+                    remappings=[] if ns == "/" else [("/clock", f"{ns}/clock")])
                for ns in namespaces]
     overrides = {"track_config": config, "track_namespaces": namespaces}
     for arg, name in (("mcap", "output.mcap_path"), ("plot", "output.plot_path"),

@@ -167,6 +167,8 @@ def cmd_sweep(args) -> int:
                 cmd += ["-p", f"{name}:={_yaml_value(value)}"]
             if ns != "/":
                 cmd += ["-r", f"__ns:={ns}"]
+                if len(ns_list) > 1:      # one simulated time per node: <ns>/clock
+                    cmd += ["-r", f"/clock:={ns}/clock"]
             tracks.append((ns, log, subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
                                                      env=env, start_new_session=True)))
         # own sessions: a terminal's Ctrl-C reaches this process only, which passes

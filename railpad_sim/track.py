@@ -3,7 +3,7 @@
 The rail is an Euler-Bernoulli beam of Hermite elements (two nodes, vertical displacement and
 rotation each; consistent mass, Eq. 6), ``q`` elements per pad bay of length ``d``, ``n`` bays, simply
 supported at both ends (vertical displacement zero, rotation free), pads under every bay boundary,
-rigid below the pads. The load acts over the middle pad. Displacements are positive downwards,
+rigid below the pads. The load acts over the middle pad by default, or at ``track.load_offset_m`` from it (on a node). Displacements are positive downwards,
 in the direction of the load and of pad compression.
 
 Global dof ``2 i`` is the displacement (m) of node ``i``, ``2 i + 1`` its rotation (rad). The two
@@ -47,12 +47,25 @@ class Geometry(ParamGroup):
     pad_spacing_m: float = param(0.6, "pad spacing d (m)", low=0.0, low_open=True)
     elements_per_bay: int = param(2, "beam elements per pad bay q (-)", low=1, high=64)
     bays: int = param(200, "number of pad bays n (-), even", low=2, high=100000)
+    load_offset_m: float = param(0.0, "load position from the middle pad (m), a multiple of "
+                                 "the element length d / q")
 
     def __post_init__(self):
         super().__post_init__()
         if self.bays % 2:
             raise ConfigError("track.bays", self.bays,
                               "an even number >= 2 (the load stands over the middle pad)")
+        k = self.load_offset_m / self.element_length_m
+        half = self.bays * self.elements_per_bay // 2
+        if abs(k - round(k)) > 1e-9 * max(1.0, abs(k)) or abs(round(k)) >= half:
+            raise ConfigError("track.load_offset_m", self.load_offset_m,
+                              f"a multiple of the element length {self.element_length_m:g} m "
+                              f"strictly between -{half * self.element_length_m:g} and "
+                              f"{half * self.element_length_m:g} m (on a node, inside the span)")
+
+    @property
+    def load_offset_elements(self) -> int:
+        return int(round(self.load_offset_m / self.element_length_m))
 
     @property
     def element_length_m(self) -> float:
@@ -125,8 +138,13 @@ class TrackModel:
         return np.arange(self.n_pads) * self.geometry.pad_spacing_m
 
     @property
+    def load_node(self) -> int:
+        """Node under the load: the middle pad's, moved by ``track.load_offset_m``."""
+        return self.n_elements // 2 + self.geometry.load_offset_elements
+
+    @property
     def load_x_m(self) -> float:
-        return 0.5 * self.geometry.bays * self.geometry.pad_spacing_m
+        return float(self.node_x_m[self.load_node])
 
     @property
     def middle_pad(self) -> int:
@@ -165,8 +183,8 @@ class TrackModel:
 
     @property
     def load_dof(self) -> int:
-        """Free-dof index of the displacement under the load (the middle pad's node)."""
-        return int(self.pad_dofs[self.middle_pad])
+        """Free-dof index of the displacement under the load (by default the middle pad's)."""
+        return self.free_index(2 * self.load_node)
 
     @cached_property
     def _beam(self):

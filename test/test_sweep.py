@@ -733,3 +733,23 @@ def test_cli_sweep_bad_args_exit_2_one_line(args, what, tmp_path):
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("railpad-sim: error:") and what in lines[0], \
         p.stderr
+
+
+def test_cli_sweep_two_nodes_keep_their_own_clocks(tmp_path):
+    # with several track nodes each simulated time goes to <ns>/clock, never interleaved
+    from conftest import executable
+    env = dict(os.environ)
+    env.pop("ROS_DOMAIN_ID")
+    out = tmp_path / "out2"
+    p = subprocess.run([executable("railpad-sim"), "sweep", "--out", str(out), "--nodes", "2",
+                        "--load", "0", "50e3", "--freq", "200:240:20", "--timeout", "10"],
+                       capture_output=True, text=True, timeout=180, env=env, cwd=tmp_path)
+    assert p.returncode == 0, p.stdout + p.stderr
+    rec = read_recording(out / "sweep.mcap")
+    assert len(results_of(rec)) == 6
+    counts = {t: info.message_count for t, info in rec.topics.items()}
+    assert counts.get("/clock", 0) == 0, counts
+    for ns in ("/track_1", "/track_2"):
+        ticks = [m.message.clock.sec * 10**9 + m.message.clock.nanosec
+                 for m in rec.messages_on(f"{ns}/clock")]
+        assert len(ticks) > 0 and all(b >= a for a, b in zip(ticks, ticks[1:])), ns

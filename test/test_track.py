@@ -77,3 +77,24 @@ def test_bad_geometry_names_the_field(cls, field, value, allowed):
     with pytest.raises(ConfigError) as err:
         cls(**{field: value})
     assert f"{cls.section}.{field}" in str(err.value) and allowed in str(err.value)
+
+
+def test_load_position_parameter():
+    from railpad_sim.frequency import fe_receptance
+    from railpad_sim.linear import linearise
+    from railpad_sim.static import solve_static
+    g = Geometry(bays=40)
+    assert TrackModel(geometry=g).load_x_m == pytest.approx(12.0)
+    mids = [TrackModel(geometry=Geometry(bays=40, load_offset_m=s * 0.3)) for s in (1, -1)]
+    assert mids[0].load_x_m == pytest.approx(12.3) and mids[1].load_x_m == pytest.approx(11.7)
+    f = [100.0, 900.0]
+    H = [fe_receptance(linearise(m, solve_static(m, 50e3)).system, m.load_dof, f) for m in mids]
+    np.testing.assert_allclose(H[0], H[1], rtol=1e-9)          # symmetric about the middle pad
+    over_pad = TrackModel(geometry=g)
+    Hp = fe_receptance(linearise(over_pad, solve_static(over_pad, 50e3)).system,
+                       over_pad.load_dof, f)
+    assert abs(H[0][0]) > 1.02 * abs(Hp[0])   # between two pads the rail is softer (100 Hz)
+    assert abs(abs(H[0][1]) / abs(Hp[1]) - 1) > 0.05  # and differs markedly near pinned-pinned
+    for bad in (0.1, 12.0, -12.0):
+        with pytest.raises(ConfigError, match="track.load_offset_m"):
+            Geometry(bays=40, load_offset_m=bad)

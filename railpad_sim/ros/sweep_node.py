@@ -576,7 +576,12 @@ class SweepNode(Node):
                      Float64MultiArray),
                     ("status/real_time_factor", qos.STATUS, "std_msgs/msg/Float64", Float64)):
                 self._record_topic(link.topic(name), msg_type, cls, q)
-        self._record_topic("/clock", "rosgraph_msgs/msg/Clock", Clock, qos.clock())
+        # one track node publishes /clock; several each publish their own <ns>/clock (the
+        # launchers remap it so that their simulated times do not interleave on one topic)
+        clocks = ["/clock"] + ([link.topic("clock") for link in self.links if link.ns != "/"]
+                               if len(self.links) > 1 else [])
+        for topic in dict.fromkeys(clocks):
+            self._record_topic(topic, "rosgraph_msgs/msg/Clock", Clock, qos.clock())
         rec.add_topic(self.results_topic, "std_msgs/msg/Float64MultiArray", qos.STATUS)
         self.pub_results = self.create_publisher(Float64MultiArray, "sweep/results", qos.STATUS)
         self.published[self.results_topic] = 0
