@@ -37,6 +37,7 @@ import numpy as np
 
 from .errors import RailpadSimError
 from .layouts import META_FIELDS, RESULT_FIELDS
+from .steady import ReceptanceView
 
 SAMPLES = "load_point/samples"
 COMMAND = "load_command"
@@ -77,7 +78,7 @@ class Batch:
 
 
 @dataclasses.dataclass
-class Point:
+class Point(ReceptanceView):
     """A harmonic load point recomputed from its samples."""
 
     namespace: str
@@ -94,14 +95,6 @@ class Point:
     gaps: int = 0                 # missing steps inside the group
     fe_receptance_m_per_N: Optional[complex] = None
     online: Optional[dict] = None  # the matching /sweep/results entry, if any
-
-    @property
-    def amplitude_m_per_N(self) -> float:
-        return abs(self.receptance_m_per_N)
-
-    @property
-    def phase_deg(self) -> float:
-        return float(np.degrees(np.angle(self.receptance_m_per_N)))
 
     @property
     def samples_per_period(self) -> float:

@@ -25,8 +25,20 @@ def fit_harmonic(t_s: np.ndarray, y: np.ndarray, frequency_Hz: float):
     return complex(coef[1], coef[2]), float(coef[0])
 
 
+class ReceptanceView:
+    """Amplitude (m/N) and phase (deg) of a ``receptance_m_per_N`` attribute (complex, m/N)."""
+
+    @property
+    def amplitude_m_per_N(self) -> float:
+        return abs(self.receptance_m_per_N)
+
+    @property
+    def phase_deg(self) -> float:
+        return float(np.degrees(np.angle(self.receptance_m_per_N)))
+
+
 @dataclasses.dataclass(frozen=True)
-class SteadyState:
+class SteadyState(ReceptanceView):
     """Steady-state estimate at one frequency.
 
     ``receptance_m_per_N`` complex; ``change`` the relative change between the last two window
@@ -38,14 +50,6 @@ class SteadyState:
     change: float
     periods: int
     settled: bool
-
-    @property
-    def amplitude_m_per_N(self) -> float:
-        return abs(self.receptance_m_per_N)
-
-    @property
-    def phase_deg(self) -> float:
-        return float(np.degrees(np.angle(self.receptance_m_per_N)))
 
 
 def estimate(t_s, y, frequency_Hz: float, amplitude_N: float, samples_per_period: int,
