@@ -150,7 +150,7 @@ def sweep_speedup(kernel_ratio: float | None) -> None:
     """The installed ``railpad-sim sweep`` with one and with two track nodes, same points."""
     import tempfile
     exe = os.path.join(os.path.dirname(sys.executable), "railpad-sim")
-    args = ["--load", "0", "50e3", "--freq", "100:600:25"]
+    args = ["--load", "0", "50e3", "--freq", "10:1000:10"]
     times, results = {}, {}
     for nodes in (1, 2):
         out = tempfile.mkdtemp(prefix=f"bench_sweep{nodes}_")
@@ -166,7 +166,7 @@ def sweep_speedup(kernel_ratio: float | None) -> None:
         results[nodes] = read_csv(os.path.join(out, "receptance.csv"))
     speedup = times[1] / times[2]
     same = np.max(np.abs(results[1]["amplitude_m_per_N"] / results[2]["amplitude_m_per_N"] - 1))
-    line = (f"Sweep of 2 loads x 21 frequencies: one track node {times[1]:.1f} s, two "
+    line = (f"Sweep of 2 loads x 100 frequencies: one track node {times[1]:.1f} s, two "
             f"{times[2]:.1f} s -> speed-up {speedup:.2f}")
     if kernel_ratio:
         line += (f", {100 * speedup / kernel_ratio:.0f} % of the two-process kernel ratio "
