@@ -20,9 +20,13 @@ from .stepper import HarmonicPointLoad, make_stepper
 def fit_harmonic(t_s: np.ndarray, y: np.ndarray, frequency_Hz: float):
     """Least-squares ``(A + i B, y0)`` of ``y0 + A sin(w t) + B cos(w t)`` over the samples."""
     w = 2 * np.pi * frequency_Hz
+    # the same fit with the static offset taken off first: a dynamic part a millionth of the
+    # static displacement then keeps its digits
+    y = np.asarray(y, dtype=float)
+    ref = float(y[0]) if y.size else 0.0
     X = np.column_stack([np.ones_like(t_s), np.sin(w * t_s), np.cos(w * t_s)])
-    coef, *_ = np.linalg.lstsq(X, y, rcond=None)
-    return complex(coef[1], coef[2]), float(coef[0])
+    coef, *_ = np.linalg.lstsq(X, y - ref, rcond=None)
+    return complex(coef[1], coef[2]), float(coef[0]) + ref
 
 
 class ReceptanceView:

@@ -269,6 +269,7 @@ class PointEstimator:
         self.y = np.empty(0)
         self.result: SteadyState | None = None
         self.samples = 0
+        self._projections: dict[int, np.ndarray] = {}   # window length -> rows of pinv
 
     def boundary(self, k: int) -> int:
         return int(math.floor(k * self.spp + 0.5))
@@ -304,12 +305,27 @@ class PointEstimator:
         return self.result
 
     def _fit(self, a: int, b: int):
-        """Harmonic fit over relative steps ``(a, b]``; None if too few samples there."""
+        """Harmonic fit over relative steps ``(a, b]``; None if too few samples there.
+
+        A complete window is fitted with a projection cached per window length, in the window's
+        own time ``t - a dt`` and turned back by ``exp(-i w a dt)``: the least-squares fit of
+        :func:`fit_harmonic` without a solve per period. A window with missing samples is
+        fitted directly."""
         i, j = np.searchsorted(self.r, [a + 1, b + 1])
         if j - i < max(3, 0.5 * (b - a)):
             return None
-        z, _ = fit_harmonic(self.r[i:j] * self.dt_s, self.y[i:j], self.frequency_Hz)
-        return z
+        if j - i != b - a:
+            z, _ = fit_harmonic(self.r[i:j] * self.dt_s, self.y[i:j], self.frequency_Hz)
+            return z
+        proj = self._projections.get(b - a)
+        if proj is None:
+            w, t = 2 * math.pi * self.frequency_Hz, np.arange(1, b - a + 1) * self.dt_s
+            X = np.column_stack([np.ones_like(t), np.sin(w * t), np.cos(w * t)])
+            proj = self._projections[b - a] = np.linalg.pinv(X)[1:]
+        y = self.y[i:j]
+        s, c = proj @ (y - y[0])     # the same fit; the static offset off first, for rounding
+        return complex(s, c) * complex(math.cos(-2 * math.pi * self.frequency_Hz * a * self.dt_s),
+                                       math.sin(-2 * math.pi * self.frequency_Hz * a * self.dt_s))
 
 
 class StaticSettler:
