@@ -110,9 +110,22 @@ def test_pause_step_reset_and_clock(node):
     with client.lock:
         new = [b for b in client.batches[n_batches:]]
     assert sum(b.displacement_m.size for b in new) == 50 and new[0].steps[0] == last + 1
+    with client.lock:
+        p0 = client.batches[-1].command.static_load_N
+        client.arrays.pop("pads/force", None)
+        client.arrays.pop("rail/displacement", None)
     r = client.call("reset")
     assert r.success
     client.wait_for(lambda: client.clocks[-1] == 0, what="clock at 0 after reset")
+    # at the static equilibrium the pads carry the clip preload plus, in all, the wheel load
+    client.wait_for(lambda: "pads/force" in client.arrays and "rail/displacement" in client.arrays,
+                    what="arrays after reset")
+    model = TrackModel()
+    with client.lock:
+        force, disp = client.arrays["pads/force"], client.arrays["rail/displacement"]
+    assert force.size == model.n_pads and disp.size == model.n_nodes
+    assert np.sum(force - 20.36e3) == pytest.approx(p0, rel=1e-6, abs=1e-3)
+    assert disp[0] == 0.0 and disp[-1] == 0.0
     assert client.call("resume").success
     client.wait_for(lambda: client.batches[-1].steps[0] == 1 or client.batches[-1].steps[-1]
                     < last, what="steps restarting from 0")
@@ -207,6 +220,36 @@ def test_a_namespaced_node_reads_the_parameters_file(tmp_path):
     try:
         client.wait_for(lambda: "pads/positions" in client.arrays, what="latched positions")
         assert client.arrays["pads/positions"].size == 41
+    finally:
+        client.close()
+        code, out = stop_node(proc)
+    assert code == 0, out
+
+
+def test_real_time_pacing_and_reported_factor():
+    # real_time_factor 0.5: simulated time advances at half the wall clock, and the node says so
+    import rclpy
+    from std_msgs.msg import Float64
+    from conftest import executable
+    from railpad_sim.ros import qos
+    ns = private_namespace("rtf")
+    proc = start_node(executable("track_node"), "-p", "real_time_factor:=0.5",
+                      "-p", "publish.status_rate_Hz:=2.0", ns=ns)
+    client = Client(ns, clock_topic=ns + "/clock")
+    factors = []
+    client.node.create_subscription(Float64, ns + "/status/real_time_factor",
+                                    lambda m: factors.append(m.data), qos.STATUS)
+    try:
+        client.wait_for(lambda: len(client.batches) > 0, what="first samples")
+        time.sleep(1.0)
+        with client.lock:
+            s0, w0 = client.batches[-1].steps[-1], time.monotonic()
+        time.sleep(3.0)
+        with client.lock:
+            s1, w1 = client.batches[-1].steps[-1], time.monotonic()
+        achieved = (s1 - s0) * DT / (w1 - w0)
+        assert achieved == pytest.approx(0.5, rel=0.15)
+        assert factors and factors[-1] == pytest.approx(0.5, rel=0.2)
     finally:
         client.close()
         code, out = stop_node(proc)
