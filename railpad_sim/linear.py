@@ -31,12 +31,6 @@ class LinearSystem:
     def n_dofs(self) -> int:
         return self.mass_band.shape[1]
 
-    @property
-    def damping_band(self) -> np.ndarray:
-        ab = np.zeros_like(self.mass_band)
-        ab[0] = self.c_diag
-        return ab
-
 
 @dataclasses.dataclass(frozen=True)
 class LinearTrack:
