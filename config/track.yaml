@@ -42,6 +42,10 @@
       static_N: 0.0
       amplitude_N: 0.0
       frequency_Hz: 0.0
+    command:
+      restart_from_rest: false             # true: each accepted command restarts the track at
+                                           # rest in the static equilibrium of its P0 (railpad-sim
+                                           # sweep sets it); false: motion carries over
     step:
       count: 100                           # steps per call of the step service
 

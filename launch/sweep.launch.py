@@ -3,9 +3,9 @@
     ros2 launch railpad_sim sweep.launch.py [config:=FILE] [nodes:=K] [mcap:=PATH]
                                             [plot:=PATH] [csv:=PATH]
 
-track_node runs as fast as the machine allows (real_time_factor 0, in 10 ms chunks so that each
-command takes effect promptly); with nodes:=K there are K of
-them in namespaces /track_1 ... /track_K, sharing the points. Empty mcap/plot/csv keep the
+track_node runs with the settings of ``railpad-sim sweep`` (TRACK_NODE_OVERRIDES: as fast as the
+machine allows, in 10 ms chunks so that each command takes effect promptly, every command a fresh
+experiment from rest); with nodes:=K there are K of them in namespaces /track_1 ... /track_K, sharing the points. Empty mcap/plot/csv keep the
 config's output.* paths. Everything stops when the sweep_node exits (its exit code says whether
 points failed); Ctrl-C closes the MCAP file with what was recorded. Without ros2 launch, the
 same is ``railpad-sim sweep``.
@@ -21,6 +21,8 @@ from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+from railpad_sim.sweep_launch import TRACK_NODE_OVERRIDES
+
 PACKAGE = "railpad_sim"
 
 
@@ -32,7 +34,7 @@ def _nodes(context, *args, **kwargs):
     namespaces = ["/"] if count == 1 else [f"/track_{i + 1}" for i in range(count)]
     actions = [Node(package=PACKAGE, executable="track_node", name="track_node",
                     namespace=None if ns == "/" else ns, output="screen",
-                    parameters=[config, {"real_time_factor": 0.0, "chunk_period_s": 0.01}],
+                    parameters=[config, dict(TRACK_NODE_OVERRIDES)],
                     remappings=[] if ns == "/" else [("/clock", f"{ns}/clock")])
                for ns in namespaces]
     overrides = {"track_config": config, "track_namespaces": namespaces}

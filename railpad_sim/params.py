@@ -11,11 +11,14 @@ import dataclasses
 import math
 from typing import Any
 
+import numpy as np
+
 from .errors import ConfigError
 
 
 def param(default, description: str, *, low=None, high=None, low_open=False, high_open=False):
-    """Declare a numeric field: ``low``/``high`` bound it (``*_open`` excludes the bound)."""
+    """Declare a numeric field (``low``/``high`` bound it, ``*_open`` excludes the bound), or a
+    boolean one (a ``bool`` default; no bounds)."""
     return dataclasses.field(default=default, metadata={
         "description": description, "low": low, "high": high,
         "low_open": low_open, "high_open": high_open})
@@ -24,8 +27,9 @@ def param(default, description: str, *, low=None, high=None, low_open=False, hig
 def allowed_range(f: dataclasses.Field) -> str:
     """Human-readable allowed range of a field declared with :func:`param`."""
     md = f.metadata
-    kind = "an integer" if isinstance(f.default, int) and not isinstance(f.default, bool) \
-        else "a finite number"
+    if isinstance(f.default, bool):
+        return "true or false"
+    kind = "an integer" if isinstance(f.default, int) else "a finite number"
     parts = []
     if md.get("low") is not None:
         parts.append(("> " if md["low_open"] else ">= ") + f"{md['low']:g}")
@@ -37,7 +41,11 @@ def allowed_range(f: dataclasses.Field) -> str:
 def check_value(f: dataclasses.Field, value, qualified: str):
     """Return ``value`` coerced to the field's type, or raise ConfigError."""
     md = f.metadata
-    integer = isinstance(f.default, int) and not isinstance(f.default, bool)
+    if isinstance(f.default, bool):
+        if not isinstance(value, (bool, np.bool_)):
+            raise ConfigError(qualified, value, allowed_range(f))
+        return bool(value)
+    integer = isinstance(f.default, int)
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ConfigError(qualified, value, allowed_range(f))
     if integer:

@@ -13,6 +13,12 @@ Transitions, exactly:
 - a new harmonic part (P1, f0) with the same P0 keeps the stepper and its factors; the new
   harmonic starts at phase zero at the current step (``load_start_step``), the acceleration is
   made consistent with it.
+- with ``restart_from_rest`` every accepted command instead starts a fresh experiment: the
+  track is put at rest in the static equilibrium of the command's P0 (dynamic displacement and
+  velocity zero, acceleration consistent) at the current step, and the harmonic starts there at
+  phase zero. The response to a command then depends on the command alone, never on what ran
+  before it (a sweep's points are repeatable whatever node or order runs them), and a new P0
+  needs no wait for the ringing of the load step.
 - a rejected command changes nothing.
 """
 from __future__ import annotations
@@ -57,8 +63,10 @@ class TrackSimulation:
     """Stepper, static state and load command of one live track."""
 
     def __init__(self, config: TrackConfig, dt_s: float, min_steps_per_period: int = 20,
-                 gamma: float = 0.5, command: LoadCommand = LoadCommand()):
+                 gamma: float = 0.5, command: LoadCommand = LoadCommand(),
+                 restart_from_rest: bool = False):
         self.config, self.dt_s, self.gamma = config, float(dt_s), gamma
+        self.restart_from_rest = bool(restart_from_rest)
         self.min_steps_per_period = int(min_steps_per_period)
         self.model = config.model()
         self.step = 0
@@ -108,10 +116,16 @@ class TrackSimulation:
         old = self.linear
         self.command, self.load_start_step = cmd, self.step
         if refactor:
-            w = old.static.u_m + self.stepper.u - linear.static.u_m
+            if self.restart_from_rest:
+                w = v = None
+            else:
+                w, v = old.static.u_m + self.stepper.u - linear.static.u_m, self.stepper.v
             self.linear = linear
-            self.stepper = self._new_stepper(linear, w, self.stepper.v)
+            self.stepper = self._new_stepper(linear, w, v)
         else:
+            if self.restart_from_rest:
+                self.stepper.u = np.zeros_like(self.stepper.u)
+                self.stepper.v = np.zeros_like(self.stepper.v)
             self.stepper.force = self._force(linear, cmd, self.step)
             self.stepper.a = self.stepper.consistent_acceleration(self.stepper.force(self.t_s))
         return refactor

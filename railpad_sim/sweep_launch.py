@@ -1,7 +1,8 @@
 """``railpad-sim sweep``: the receptance experiment over ROS 2 without ``ros2 launch``.
 
 Starts the installed ``track_node`` (``real_time_factor`` 0: as fast as the machine allows,
-``chunk_period_s`` 0.01 so that commands take effect promptly; with
+``chunk_period_s`` 0.01 so that commands take effect promptly, ``command.restart_from_rest``:
+every point from rest, repeatable; with
 ``--nodes K`` K of them in namespaces ``/track_1`` ... ``/track_K``) and ``sweep_node`` as
 separate processes on one parameters file, streams the sweep's progress, stops the track_nodes
 (SIGINT) at the end and returns the sweep's exit code. ``ROS_DOMAIN_ID`` is a private one unless
@@ -20,13 +21,20 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 
 NODE_NAMES = ("track_node", "sweep_node")
 MAX_NODES = 8
-#: track_node settings for a sweep: as fast as possible, in short chunks so that a new command
-#: takes effect soon after the previous point's result (halves the default sweep's time)
-TRACK_NODE_OVERRIDES = {"real_time_factor": 0.0, "chunk_period_s": 0.01}
+#: track_node settings for a sweep: as fast as possible, in short chunks and sample batches so
+#: that a new command takes effect soon after the previous point's result (the sweep's time is
+#: mostly these hand-overs), and every point a fresh experiment from rest (repeatable results
+#: whatever node runs it; no wait after a static load step)
+TRACK_NODE_OVERRIDES = {"real_time_factor": 0.0, "chunk_period_s": 0.01,
+                        "publish.samples_per_message": 500, "command.restart_from_rest": True}
+#: the sweep_node's line once its last point is done (its reports follow): the track_nodes are
+#: stopped then rather than left stepping while the plot is drawn
+FINISHED_MARK = "sweep finished:"
 DEFAULT_FILES = {"mcap": "sweep.mcap", "plot": "receptance.png", "csv": "receptance.csv"}
 
 
@@ -82,6 +90,8 @@ def executable(name: str) -> str:
 
 def _yaml_value(value) -> str:
     """A ``-p name:=value`` value: YAML as rcl reads it (strings single-quoted)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
     if isinstance(value, str):
         return "'" + value.replace("'", "''") + "'"
     if isinstance(value, (list, tuple)):
@@ -173,8 +183,13 @@ def cmd_sweep(args) -> int:
                                                      env=env, start_new_session=True)))
         # own sessions: a terminal's Ctrl-C reaches this process only, which passes
         # exactly one SIGINT on to each child
-        sweep = subprocess.Popen(sweep_cmd, env=env, start_new_session=True)
-        code = _wait(sweep, tracks)
+        sweep = subprocess.Popen(sweep_cmd, env=env, start_new_session=True,
+                                 stderr=subprocess.PIPE, text=True, errors="replace")
+        finished = threading.Event()
+        relay = threading.Thread(target=_relay, args=(sweep.stderr, finished), daemon=True)
+        relay.start()
+        code = _wait(sweep, tracks, finished)
+        relay.join(5.0)
     except KeyboardInterrupt:
         interrupted = True
         code = 130
@@ -200,13 +215,32 @@ def _raise_interrupt(signum, frame):
     raise KeyboardInterrupt
 
 
-def _wait(sweep, tracks) -> int:
-    """The sweep's exit code; if every track_node dies first, say why and stop the sweep."""
+def _relay(stream, finished: threading.Event) -> None:
+    """Pass the sweep_node's log through to ours; set ``finished`` at its FINISHED_MARK line."""
+    for line in stream:
+        sys.stderr.write(line)
+        sys.stderr.flush()
+        if FINISHED_MARK in line:
+            finished.set()
+
+
+def _wait(sweep, tracks, finished: threading.Event) -> int:
+    """The sweep's exit code; if every track_node dies first, say why and stop the sweep.
+    Once the sweep has finished its points the track_nodes are stopped (SIGINT)."""
+    stopped = False
     while True:
         try:
-            return sweep.wait(timeout=0.25)
+            return sweep.wait(timeout=0.1)
         except subprocess.TimeoutExpired:
             pass
+        if finished.is_set() and not stopped:
+            stopped = True
+            for _, _, p in tracks:
+                if p.poll() is None:
+                    p.send_signal(signal.SIGINT)
+            continue
+        if stopped:
+            continue
         if tracks and all(p.poll() is not None for _, _, p in tracks):
             for ns, log, p in tracks:
                 print(f"railpad-sim sweep: track_node {ns} exited with code {p.returncode} "

@@ -64,3 +64,46 @@ def test_reset_and_exact_time(sim):
     np.testing.assert_allclose(sim.node_displacement_m(),
                                sim.model.node_displacements_m(sim.linear.static.u_m))
     np.testing.assert_allclose(sim.pad_force_N(), sim.linear.static.preload_N)
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_restart_from_rest_makes_a_command_independent_of_history(compiled, monkeypatch):
+    """With restart_from_rest the samples under a command are those of a track that starts at
+    rest under it, whatever ran before: the same P0 (factors kept) or another (refactored)."""
+    if not compiled:
+        monkeypatch.setattr("railpad_sim.fast.AVAILABLE", False)
+        monkeypatch.setattr("railpad_sim.fast.REASON", "disabled by this test")
+        monkeypatch.setattr("railpad_sim.fast._warned", {"disabled by this test"})
+    cfg = TrackConfig(geometry=Geometry(bays=40))
+    target = LoadCommand(60e3, 1.0, 230.0)
+    fresh = TrackSimulation(cfg, DT, restart_from_rest=True)
+    fresh.apply(target)
+    reference = fresh.advance(3000) - fresh.linear.static.u_m[fresh.linear.load_dof]
+    for before in (LoadCommand(60e3, 500.0, 170.0), LoadCommand(0.0, 500.0, 170.0)):
+        sim = TrackSimulation(cfg, DT, restart_from_rest=True)
+        sim.apply(before)
+        sim.advance(777)
+        sim.apply(target)
+        assert sim.load_start_step == 777
+        y = sim.advance(3000) - sim.linear.static.u_m[sim.linear.load_dof]
+        np.testing.assert_allclose(y, reference, rtol=0, atol=1e-9 * np.abs(reference).max())
+        assert (type(sim.stepper).__name__ == "CompiledBatheStepper") == compiled
+    # without it the previous motion carries over and shows in the response
+    sim = TrackSimulation(cfg, DT)
+    sim.apply(LoadCommand(60e3, 500.0, 170.0))
+    sim.advance(777)
+    sim.apply(target)
+    y = sim.advance(3000) - sim.linear.static.u_m[sim.linear.load_dof]
+    assert np.abs(y - reference).max() > 10 * np.abs(reference).max()
+
+
+def test_restart_from_rest_starts_at_the_static_equilibrium():
+    sim = TrackSimulation(TrackConfig(geometry=Geometry(bays=40)), DT, restart_from_rest=True)
+    sim.apply(LoadCommand(0.0, 1000.0, 300.0))
+    sim.advance(500)
+    sim.apply(LoadCommand(40e3, 0.0, 0.0))
+    np.testing.assert_array_equal(sim.stepper.u, 0.0)
+    np.testing.assert_array_equal(sim.stepper.v, 0.0)
+    y = sim.advance(200)
+    np.testing.assert_allclose(y, sim.linear.static.u_m[sim.linear.load_dof], rtol=1e-12)
+    np.testing.assert_allclose(sim.pad_force_N(), sim.linear.static.preload_N, rtol=1e-12)

@@ -32,6 +32,7 @@ LOADS = (0.0, 100e3)
 # around the cut-on (~218 Hz at 0 kN, higher under load); 1/(f dt) is not an integer for most
 FREQS = (170.0, 200.0, 215.0, 230.0, 260.0, 330.0)
 CONFIG = default_config_path()
+RESTART = "command.restart_from_rest:=true"
 
 
 # =============================================================================== helpers
@@ -404,7 +405,9 @@ def test_launch_file_builds_both_nodes(monkeypatch):
     tracks = [n for n in nodes if n.kwargs["executable"] == "track_node"]
     sweeps = [n for n in nodes if n.kwargs["executable"] == "sweep_node"]
     assert [t.kwargs["namespace"] for t in tracks] == ["/track_1", "/track_2"]
-    assert all(t.kwargs["parameters"][1]["real_time_factor"] == 0.0 for t in tracks)
+    from railpad_sim.sweep_launch import TRACK_NODE_OVERRIDES
+    assert all(t.kwargs["parameters"][1] == TRACK_NODE_OVERRIDES for t in tracks)
+    assert TRACK_NODE_OVERRIDES["command.restart_from_rest"] is True
     params = sweeps[0].kwargs["parameters"]
     assert params[0] == "/x/track.yaml"
     assert params[1]["track_namespaces"] == ["/track_1", "/track_2"]
@@ -412,12 +415,35 @@ def test_launch_file_builds_both_nodes(monkeypatch):
     assert "output.plot_path" not in params[1]
 
 
+def test_launcher_stops_the_track_nodes_once_the_points_are_done():
+    """railpad-sim sweep stops its track_nodes at the sweep_node's 'sweep finished' line, not
+    after the plot: they would step on, competing for the cores."""
+    from railpad_sim import sweep_launch
+    script = ("import sys, time; print('[INFO] [sweep_node]: other line', file=sys.stderr); "
+              f"print('[INFO] [sweep_node]: {sweep_launch.FINISHED_MARK} 3 of 3', "
+              "file=sys.stderr, flush=True); time.sleep(3)")
+    sweep = subprocess.Popen([sys.executable, "-c", script], stderr=subprocess.PIPE, text=True)
+    track = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    finished = threading.Event()
+    relay = threading.Thread(target=sweep_launch._relay, args=(sweep.stderr, finished))
+    relay.start()
+    try:
+        code = sweep_launch._wait(sweep, [("/", None, track)], finished)
+        relay.join(5)
+        assert code == 0 and finished.is_set()
+        assert track.poll() is not None       # SIGINTed while the sweep was still writing
+    finally:
+        track.kill()
+        track.wait()
+
+
 # =============================================================================== one track_node
 @pytest.fixture(scope="module")
 def one_node_sweep(tmp_path_factory):
-    """Two static loads x six frequencies around the cut-on, one track_node in /one."""
+    """Two static loads x six frequencies around the cut-on, one track_node in /one, every
+    point from rest (as ``railpad-sim sweep`` runs them)."""
     path = tmp_path_factory.mktemp("sweep") / "one.mcap"
-    tn = track_node("/one")
+    tn = track_node("/one", RESTART)
     sw = None
     try:
         sw = sweep_node(path, ["/one"], LOADS, FREQS, 10.0, csv=path.with_suffix(".csv"),
@@ -459,6 +485,26 @@ def test_results_agree_with_frequency_domain(one_node_sweep):
         assert res[(p0, f)]["amplitude_m_per_N"] == a
     assert path.with_suffix(".png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert re.search(r"\[12/12\].*ETA", log)
+
+
+def test_sweep_numbers_are_the_core_batched_runs(one_node_sweep):
+    """Over DDS, from rest, the sweep's points are exactly the ROS-free batched time-domain run
+    at the track_node's step (same checks, windows and fits; rounding only): the ROS layer adds
+    nothing to the numbers."""
+    from railpad_sim.steady import batched_steady_state
+    res = by_point(results_of(read_recording(one_node_sweep[0])))
+    cfg = load_track_config()
+    model = cfg.model()
+    for p0 in LOADS:
+        lin = linearise(model, solve_static(model, p0, cfg.newton))
+        core = batched_steady_state(lin, FREQS, DT, SettlingCriteria())
+        for f, ss in zip(FREQS, core):
+            r = res[(p0, f)]
+            assert r["periods"] == ss.periods and r["settled"] == ss.settled, (p0, f)
+            assert r["amplitude_m_per_N"] == pytest.approx(ss.amplitude_m_per_N, rel=1e-8)
+            assert r["phase_deg"] == pytest.approx(ss.phase_deg, abs=1e-7), (p0, f)
+            assert r["change"] == pytest.approx(ss.change, rel=1e-6), (p0, f)
+    assert "carries its motion over" not in one_node_sweep[1]
 
 
 def test_recording_counts_qos_and_metadata(one_node_sweep):
@@ -618,9 +664,11 @@ def test_refused_points_fail_and_the_rest_completes(tmp_path):
 
 # ======================================================================== several track_nodes
 def test_two_track_nodes_give_the_one_node_results(tmp_path, one_node_sweep):
+    """Points from rest depend on nothing but their command: the two-node sweep's numbers are
+    the one-node sweep's, to rounding (the stepper's absolute times differ between nodes)."""
     one = by_point(results_of(read_recording(one_node_sweep[0])))
     path = tmp_path / "two.mcap"
-    a, b = track_node("/pa"), track_node("/pb")
+    a, b = track_node("/pa", RESTART), track_node("/pb", RESTART)
     sw = None
     try:
         sw = sweep_node(path, ["/pa", "/pb"], LOADS, FREQS, 10.0)
@@ -632,9 +680,10 @@ def test_two_track_nodes_give_the_one_node_results(tmp_path, one_node_sweep):
     two = by_point(results_of(rec))
     assert set(two) == set(one)
     for key in one:
-        assert two[key]["amplitude_m_per_N"] == pytest.approx(one[key]["amplitude_m_per_N"],
-                                                              rel=2e-3), key
-        assert abs(two[key]["phase_deg"] - one[key]["phase_deg"]) < 0.2, key
+        for field in ("amplitude_m_per_N", "change"):
+            assert two[key][field] == pytest.approx(one[key][field], rel=1e-8), (key, field)
+        assert two[key]["phase_deg"] == pytest.approx(one[key]["phase_deg"], abs=1e-8), key
+        assert two[key]["periods"] == one[key]["periods"], key
     # both worked; each kept its static load while frequencies remained (few re-linearisings)
     cmds = {ns: [m.message.x for m in rec.messages_on(f"{ns}/load_command")]
             for ns in ("/pa", "/pb")}
@@ -642,8 +691,8 @@ def test_two_track_nodes_give_the_one_node_results(tmp_path, one_node_sweep):
     for ns, p0s in cmds.items():
         changes = sum(1 for x, y in zip(p0s, p0s[1:]) if x != y)
         assert changes <= 2, (ns, p0s)
-    # the node that started on 100 kN waited out the load step's ringing first
-    assert re.search(r"track_node /p[ab]: static load 100 kN after .* \(< ", sw.text), sw.text
+    assert "static load 100 kN after" not in sw.text     # from rest: nothing rings
+    assert "carries its motion over" not in sw.text
     m = re.search(r"points per track_node: /pa: (\d+), /pb: (\d+)", sw.text)
     assert m and int(m.group(1)) > 0 and int(m.group(2)) > 0, sw.text
     for ns in ("/pa", "/pb"):
@@ -664,6 +713,10 @@ def test_killed_track_node_hands_its_points_to_the_other(tmp_path):
     finally:
         stop_all(sw, a, b)
     assert code == 0, sw.text
+    # these nodes carry their motion over (the default): the sweep says what that means and
+    # waits out the ringing of a static load step before measuring
+    assert "track_node /ka carries its motion over" in sw.text
+    assert re.search(r"track_node /k[ab]: static load 100 kN after .* \(< ", sw.text), sw.text
     assert "track_node /kb is not answering" in sw.text
     assert "goes back to the queue" in sw.text
     res = by_point(results_of(read_recording(path)))

@@ -158,7 +158,9 @@ def _set_params(client, **values):
     req = SetParameters.Request()
     for name, v in values.items():
         pv = ParameterValue()
-        if isinstance(v, int):
+        if isinstance(v, bool):
+            pv.type, pv.bool_value = ParameterType.PARAMETER_BOOL, v
+        elif isinstance(v, int):
             pv.type, pv.integer_value = ParameterType.PARAMETER_INTEGER, v
         else:
             pv.type, pv.double_value = ParameterType.PARAMETER_DOUBLE, float(v)
@@ -203,6 +205,34 @@ def test_parameter_changes_are_validated_and_rebuild_the_model(node):
     assert not bad.successful and "start-up" in bad.reason
     (ok,) = _set_params(client, **{"track.bays": 200})
     assert ok.successful, ok.reason
+
+
+def test_restart_from_rest_over_dds(node):
+    """command.restart_from_rest (a runtime parameter): each accepted command then starts from
+    rest in its P0's static equilibrium; the node's samples are those of a fresh simulation."""
+    from railpad_sim.simulation import TrackSimulation
+    proc, client = node
+    (bad,) = _set_params(client, **{"command.restart_from_rest": 1.0})
+    assert not bad.successful
+    (ok,) = _set_params(client, **{"command.restart_from_rest": True})
+    assert ok.successful, ok.reason
+    try:
+        before = LoadCommand(100e3, 2000.0, 170.0)
+        client.send(before)
+        client.wait_for(lambda: client.samples_for(before)[0].size > 3000, what="samples")
+        target = LoadCommand(50e3, 1000.0, 260.0)
+        client.send(target)
+        client.wait_for(lambda: client.samples_for(target)[0].size >= 2000, what="samples")
+        steps, y, first = client.samples_for(target)
+        assert steps[0] == first.load_start_step + 1 and np.all(np.diff(steps) == 1)
+        fresh = TrackSimulation(load_track_config(), DT, restart_from_rest=True)
+        fresh.apply(target)
+        expected = fresh.advance(2000)
+        dyn = expected - fresh.linear.static.u_m[fresh.linear.load_dof]
+        np.testing.assert_allclose(y[:2000], expected, rtol=0, atol=1e-9 * np.abs(dyn).max())
+    finally:
+        (ok,) = _set_params(client, **{"command.restart_from_rest": False})
+        assert ok.successful, ok.reason
 
 
 def test_a_namespaced_node_reads_the_parameters_file(tmp_path):

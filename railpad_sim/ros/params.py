@@ -21,9 +21,12 @@ def declare_groups(node, groups) -> None:
             md = f.metadata
             desc = ParameterDescriptor(
                 description=f"{md['description']}; allowed: {allowed_range(f)}")
-            is_int = isinstance(f.default, int) and not isinstance(f.default, bool)
+            is_bool = isinstance(f.default, bool)
+            is_int = isinstance(f.default, int) and not is_bool
             lo, hi = md.get("low"), md.get("high")
-            if is_int and lo is not None and hi is not None:
+            if is_bool:
+                pass
+            elif is_int and lo is not None and hi is not None:
                 desc.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
             elif not is_int:
                 desc.dynamic_typing = True

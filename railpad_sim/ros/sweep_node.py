@@ -244,15 +244,14 @@ class SweepConfig:
 class PointEstimator:
     """Steady state of one point from the load-point samples taken under its command.
 
-    Periods are counted from ``load_start_step`` (where the harmonic starts at phase zero); a
-    period holds ``1 / (f0 dt)`` samples, not necessarily an integer. Period ``k`` ends at
-    relative step ``B(k) = round(k / (f0 dt))``. After each whole period ``n`` from
-    ``max(min_periods, window_periods + 1)`` on, ``y0 + A sin + B cos`` is fitted over the
-    relative steps ``(B(n - W), B(n)]`` and ``(B(n - W - 1), B(n - 1)]`` (W = window_periods)
-    with the samples' exact times; H = (A + iB) / P1 of the later window and the relative change
-    between the two decide as in :func:`railpad_sim.steady.estimate` (the same windows and the
-    same numbers when ``1 / (f0 dt)`` is an integer). The first period where the change is
-    within ``tolerance``, or ``max_periods``, ends the point.
+    Steps are counted from ``load_start_step`` (where the harmonic starts at phase zero); a
+    period holds ``spp = 1 / (f0 dt)`` samples, not necessarily an integer. The checks, windows
+    and fits are those of :func:`railpad_sim.steady.batched_steady_state`: check ``n`` (from
+    ``max(min_periods, window_periods + 1)`` on) falls at relative step ``e = rint(n spp)``;
+    ``y0 + A sin + B cos`` is fitted over the ``rint(window_periods spp)`` samples up to ``e`` and
+    over as many up to ``e - rint(spp)``; H = (A + iB) / P1 of the later window and the relative
+    change between the two decide. The first check within ``tolerance``, or ``max_periods``,
+    ends the point. Fed the same samples, it gives the numbers of the batched run.
     """
 
     def __init__(self, frequency_Hz: float, amplitude_N: float, dt_s: float,
@@ -260,19 +259,21 @@ class PointEstimator:
         self.frequency_Hz, self.amplitude_N, self.dt_s = frequency_Hz, amplitude_N, dt_s
         self.load_start_step = int(load_start_step)
         self.spp = 1.0 / (frequency_Hz * dt_s)
-        self.W = criteria.window_periods
+        self.window = int(np.rint(criteria.window_periods * self.spp))
+        self.shift = int(np.rint(self.spp))
         self.tolerance = criteria.tolerance
-        self.first = max(criteria.min_periods, self.W + 1)
+        self.first = max(criteria.min_periods, criteria.window_periods + 1)
         self.max_periods = max(criteria.max_periods, self.first)
         self.next = self.first
         self.r = np.empty(0, dtype=np.int64)
         self.y = np.empty(0)
         self.result: SteadyState | None = None
         self.samples = 0
-        self._projections: dict[int, np.ndarray] = {}   # window length -> rows of pinv
+        self._projection: np.ndarray | None = None     # rows of pinv for a complete window
 
-    def boundary(self, k: int) -> int:
-        return int(math.floor(k * self.spp + 0.5))
+    def check_step(self, n: int) -> int:
+        """Relative step of check ``n``."""
+        return int(np.rint(n * self.spp))
 
     def add(self, steps, y) -> SteadyState | None:
         """Add samples (absolute step numbers, displacement); the result once decided."""
@@ -286,10 +287,11 @@ class PointEstimator:
         self.samples += r.size
         self.r = np.concatenate([self.r, r])
         self.y = np.concatenate([self.y, y])
-        while self.result is None and self.r[-1] >= self.boundary(self.next):
+        while self.result is None and self.r[-1] >= self.check_step(self.next):
             n = self.next
-            z1 = self._fit(self.boundary(n - self.W), self.boundary(n))
-            z0 = self._fit(self.boundary(n - self.W - 1), self.boundary(n - 1))
+            e = self.check_step(n)
+            z1 = self._fit(e - self.window, e)
+            z0 = self._fit(e - self.shift - self.window, e - self.shift)
             if z1 is not None and z0 is not None:
                 change = abs(z1 - z0) / max(abs(z1), 1e-300)
                 settled = change <= self.tolerance
@@ -299,7 +301,7 @@ class PointEstimator:
             elif n >= self.max_periods:        # samples missing even at the end
                 self.result = SteadyState(self.frequency_Hz, complex("nan"), math.inf, n, False)
             self.next += 1
-        drop = np.searchsorted(self.r, self.boundary(self.next - self.W - 1) + 1)
+        drop = np.searchsorted(self.r, self.check_step(self.next) - self.shift - self.window + 1)
         if drop:
             self.r, self.y = self.r[drop:], self.y[drop:]
         return self.result
@@ -307,21 +309,21 @@ class PointEstimator:
     def _fit(self, a: int, b: int):
         """Harmonic fit over relative steps ``(a, b]``; None if too few samples there.
 
-        A complete window is fitted with a projection cached per window length, in the window's
+        A complete window is fitted with a cached projection, in the window's
         own time ``t - a dt`` and turned back by ``exp(-i w a dt)``: the least-squares fit of
         :func:`fit_harmonic` without a solve per period. A window with missing samples is
         fitted directly."""
         i, j = np.searchsorted(self.r, [a + 1, b + 1])
         if j - i < max(3, 0.5 * (b - a)):
             return None
-        if j - i != b - a:
+        if j - i != b - a or b - a != self.window:
             z, _ = fit_harmonic(self.r[i:j] * self.dt_s, self.y[i:j], self.frequency_Hz)
             return z
-        proj = self._projections.get(b - a)
+        proj = self._projection
         if proj is None:
             w, t = 2 * math.pi * self.frequency_Hz, np.arange(1, b - a + 1) * self.dt_s
             X = np.column_stack([np.ones_like(t), np.sin(w * t), np.cos(w * t)])
-            proj = self._projections[b - a] = np.linalg.pinv(X)[1:]
+            proj = self._projection = np.linalg.pinv(X)[1:]
         y = self.y[i:j]
         s, c = proj @ (y - y[0])     # the same fit; the static offset off first, for rounding
         return complex(s, c) * complex(math.cos(-2 * math.pi * self.frequency_Hz * a * self.dt_s),
@@ -407,6 +409,7 @@ class TrackLink:
         self.node_params: dict = {}
         self.dt_s: float | None = None
         self.min_steps_per_period: int | None = None
+        self.restart_from_rest = False    # its command.restart_from_rest: points from rest
 
     def topic(self, name: str) -> str:
         return f"{self.ns}/{name}"
@@ -552,6 +555,12 @@ class SweepNode(Node):
             link.dt_s, link.min_steps_per_period = integ.dt_s, integ.min_steps_per_period
         except RailpadSimError:
             link.dt_s = link.min_steps_per_period = None
+        link.restart_from_rest = values.get("command.restart_from_rest") is True
+        if not link.restart_from_rest:
+            self.warn(f"track_node {link.name} carries its motion over from one command to the "
+                      "next (command.restart_from_rest is not true): each point starts from "
+                      "the previous one's state, so results depend on the order and the node "
+                      "that ran them, and a new static load waits for its ringing to decay")
 
     def _metadata(self) -> dict:
         first = self.links[0]
@@ -715,7 +724,7 @@ class SweepNode(Node):
         link.harmonic = LoadCommand(point.static_load_N, self.settings.amplitude_N,
                                     point.frequency_Hz)
         if (self.cfg.static_settling.max_s > 0 and link.seen_p0 is not None
-                and point.static_load_N != link.seen_p0):
+                and point.static_load_N != link.seen_p0 and not link.restart_from_rest):
             link.phase = "settle"
             link.command = LoadCommand(point.static_load_N, 0.0, 0.0)
             link.settle_from = (link.seen_p0, link.last_y)
@@ -962,10 +971,21 @@ def _ignore_signals():
             pass
 
 
+def make_executor():
+    """rclpy's EventsExecutor where it exists (several times fewer CPU cycles per received
+    message than the SingleThreadedExecutor: the sample streams of several track_nodes arrive
+    here), else the SingleThreadedExecutor."""
+    try:
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    except (ImportError, AttributeError, RuntimeError):
+        return SingleThreadedExecutor()
+
+
 def main(args=None) -> int:
     rclpy.init(args=args)
     node = None
-    executor = SingleThreadedExecutor()
+    executor = make_executor()
     code = EXIT_FAILED
     try:
         node = SweepNode()

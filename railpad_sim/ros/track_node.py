@@ -12,6 +12,7 @@ import time
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.exceptions import InvalidHandle
 from rclpy.node import Node
 from rcl_interfaces.msg import SetParametersResult
 from rosgraph_msgs.msg import Clock
@@ -69,6 +70,15 @@ class InitialLoad(ParamGroup):
 
 
 @dataclasses.dataclass(frozen=True)
+class Commands(ParamGroup):
+    section = "command"
+    restart_from_rest: bool = param(
+        False, "true: every accepted load command restarts the track at rest in the static "
+        "equilibrium of its P0, harmonic at phase zero (a repeatable experiment per command, as "
+        "sweeps use); false: the motion carries over from the previous command (live use)")
+
+
+@dataclasses.dataclass(frozen=True)
 class Stepping(ParamGroup):
     section = "step"
     count: int = param(100, "steps taken by one call of the step service", low=1,
@@ -76,7 +86,7 @@ class Stepping(ParamGroup):
 
 
 MODEL_GROUPS = TRACK_GROUPS + (Integration,)
-NODE_GROUPS = (Pacing, Publishing, InitialLoad, Stepping)
+NODE_GROUPS = (Pacing, Publishing, InitialLoad, Commands, Stepping)
 ALL_GROUPS = MODEL_GROUPS + NODE_GROUPS
 
 
@@ -100,7 +110,9 @@ class TrackNode(Node):
         self.pub_pads = self.create_publisher(Float64MultiArray, "pads/positions", qos.LATCHED)
         self.pub_clock = self.create_publisher(Clock, "/clock", qos.clock())
         self.pub_rtf = self.create_publisher(Float64, "status/real_time_factor", qos.STATUS)
-        self.create_subscription(Vector3, "load_command", self._on_command, qos.COMMAND)
+        self._command_sub = self.create_subscription(Vector3, "load_command", self._on_command,
+                                                     qos.COMMAND)
+        self._take_direct = True
         self.create_service(Trigger, "reset", self._srv_reset)
         self.create_service(Trigger, "pause", self._srv_pause)
         self.create_service(Trigger, "resume", self._srv_resume)
@@ -125,6 +137,9 @@ class TrackNode(Node):
         self.publishing = Publishing.from_flat(flat)
         self.stepping = Stepping.from_flat(flat)
         self.initial_load = InitialLoad.from_flat(flat)
+        self.commands = Commands.from_flat(flat)
+        if getattr(self, "sim", None) is not None:
+            self.sim.restart_from_rest = self.commands.restart_from_rest
 
     def _build(self, flat, command: LoadCommand | None = None) -> TrackSimulation:
         """A simulation of the model in ``flat`` under ``command`` (default: the start-up load)."""
@@ -133,7 +148,8 @@ class TrackNode(Node):
             load = InitialLoad.from_flat(flat)
             command = LoadCommand(load.static_N, load.amplitude_N, load.frequency_Hz)
         return TrackSimulation(TrackConfig.from_flat(flat), integ.dt_s,
-                               integ.min_steps_per_period, command=command)
+                               integ.min_steps_per_period, command=command,
+                               restart_from_rest=Commands.from_flat(flat).restart_from_rest)
 
     def _publish_positions(self):
         self.pub_nodes.publish(array_msg("node_x_m", self.sim.model.node_x_m))
@@ -169,6 +185,7 @@ class TrackNode(Node):
         start = time.perf_counter()
         done = 0
         while done < n:
+            self._take_commands()
             k = min(chunk, n - done)
             first = self.sim.step + 1
             y = self.sim.advance(k)
@@ -208,6 +225,30 @@ class TrackNode(Node):
                 throttle_duration_sec=10.0)
 
     # -- commands ----------------------------------------------------------------------------
+    def _take_commands(self):
+        """Apply the load commands waiting on the subscription now, between two sample batches.
+
+        Left to the executor, a command that arrives during a chunk waits for the end of that
+        chunk and often of the next one too (ready timers are served before subscriptions):
+        for a sweep that is stepping under a finished point's load. This takes them as the
+        executor itself does; should that API differ in some rclpy, the executor's delivery
+        alone remains (correct, only later)."""
+        if not self._take_direct:
+            return
+        sub = self._command_sub
+        try:
+            while True:
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                if taken is None:
+                    return
+                self._on_command(taken[0])
+        except InvalidHandle:       # shutting down
+            return
+        except (AttributeError, TypeError) as exc:
+            self._take_direct = False
+            self.get_logger().warning(f"commands are applied between chunks only ({exc})")
+
     def _on_command(self, msg: Vector3):
         cmd = msg_to_command(msg)
         try:
