@@ -146,32 +146,44 @@ def side_by_side(bays: int, steps: int) -> float:
     return ratio
 
 
-def sweep_speedup(kernel_ratio: float | None) -> None:
-    """The installed ``railpad-sim sweep`` with one and with two track nodes, same points."""
+def sweep_speedup(kernel_ratio: float | None, tiny: bool = False) -> None:
+    """The installed ``railpad-sim sweep`` with one and with two track nodes, same points (the
+    packaged default sweep: 5 static loads x 100 frequencies; tiny: 2 x 4).
+
+    Two times each: the sweep's own (sweep_node's 'points done in' figure: from its start,
+    discovery included, to its last point) and the whole command (process start-up, the
+    report and the shut-down included, which do not shrink with more nodes)."""
+    import re
     import tempfile
     exe = os.path.join(os.path.dirname(sys.executable), "railpad-sim")
-    args = ["--load", "0", "50e3", "--freq", "10:1000:10"]
-    times, results = {}, {}
+    args = ["--load", "0", "50e3", "--freq", "100:400:100"] if tiny else []
+    wall, own, results = {}, {}, {}
     for nodes in (1, 2):
         out = tempfile.mkdtemp(prefix=f"bench_sweep{nodes}_")
         t0 = time.perf_counter()
         p = subprocess.run([exe, "sweep", "--out", out, "--nodes", str(nodes), *args],
                            capture_output=True, text=True)
-        times[nodes] = time.perf_counter() - t0
-        if p.returncode != 0:
+        wall[nodes] = time.perf_counter() - t0
+        m = re.search(r"(\d+) of (\d+) points done in ([0-9.]+) s", p.stderr)
+        if p.returncode != 0 or not m:
             print(f"sweep with {nodes} node(s) failed (exit {p.returncode}): "
                   f"{p.stderr.strip().splitlines()[-1:]}")
             return
+        own[nodes] = float(m.group(3))
+        points = int(m.group(2))
         from railpad_sim.report import read_csv
         results[nodes] = read_csv(os.path.join(out, "receptance.csv"))
-    speedup = times[1] / times[2]
     same = np.max(np.abs(results[1]["amplitude_m_per_N"] / results[2]["amplitude_m_per_N"] - 1))
-    line = (f"Sweep of 2 loads x 100 frequencies: one track node {times[1]:.1f} s, two "
-            f"{times[2]:.1f} s -> speed-up {speedup:.2f}")
-    if kernel_ratio:
-        line += (f", {100 * speedup / kernel_ratio:.0f} % of the two-process kernel ratio "
-                 f"{kernel_ratio:.2f} (target >= 90 %)")
-    print(line + f"; results differ by at most {100 * same:.3f} % in amplitude")
+    print(f"Sweep of {points} points, one track node against two (railpad-sim sweep):")
+    for label, t in (("the sweep (sweep_node start to last point)", own),
+                     ("the whole command (start-up, report, shut-down)", wall)):
+        speedup = t[1] / t[2]
+        line = f"  {label:48s} {t[1]:6.1f} s vs {t[2]:6.1f} s -> speed-up {speedup:.2f}"
+        if kernel_ratio:
+            line += f", {100 * speedup / kernel_ratio:.0f} % of the kernel ratio {kernel_ratio:.2f}"
+        print(line)
+    print(f"  target: >= 90 % of the kernel ratio; results of one and two nodes differ by at most "
+          f"{same:.1e} (relative amplitude)")
 
 
 def node_rtf(seconds: float) -> None:
@@ -220,7 +232,8 @@ def main(argv=None) -> None:
     if args.tiny:
         figure5(10, np.array([100.0, 300.0]), loads=[0.0, 50e3])
         memory_scaling(True)
-        side_by_side(10, 2000)
+        ratio = side_by_side(10, 2000)
+        sweep_speedup(ratio, tiny=True)
         node_rtf(2.0)
     else:
         freqs = np.linspace(10.0, 1000.0, 100)

@@ -11,8 +11,8 @@ the mass matvecs and the velocity/acceleration updates all share two passes. One
 scalar code; m cases run in blocks of :data:`MB` columns, vectorised across the columns.
 
 Results agree with the plain stepper to rounding (~1e-13 relative): the triangular solves
-multiply by reciprocal diagonals and the second one uses the other factorisation, so they are not
-bit for bit LAPACK's. Systems of half-bandwidth below 3 are padded with zero diagonals; wider
+multiply by reciprocal diagonals, the second one uses the other factorisation and products are
+fused into FMAs where LLVM sees fit, so they are not bit for bit LAPACK's. Systems of half-bandwidth below 3 are padded with zero diagonals; wider
 ones are not supported (:func:`unsupported_reason`).
 
 numba is optional: without it (or with ``RAILPAD_SIM_NO_JIT=1``, or numba's own
@@ -111,14 +111,19 @@ NC = 19
 MB = 8
 
 if AVAILABLE:
-    def _jit(**options):
-        """``njit(cache=True, fastmath=False)``; without the on-disk cache where numba finds no
+    def _jit(contract=True, **options):
+        """``njit(cache=True, fastmath={"contract"})``: a multiply and the add that uses it may
+        be fused into one FMA (one rounding instead of two; 15-25 % off a one-case step here, as
+        the triangular recurrences wait on each other's results), nothing else of fast-math (no
+        reassociation, NaN and infinity kept). ``contract=False`` for the batched kernel, whose
+        vectorised column loops gain nothing from it. Without the on-disk cache where numba finds no
         writable cache directory (it refuses ``cache=True`` then), compiling once per process."""
         def decorate(func):
             try:
-                return njit(cache=True, fastmath=False, **options)(func)
+                return njit(cache=True, fastmath={"contract"} if contract else False, **options)(func)
             except RuntimeError:    # "cannot cache function ...: no locator available"
-                return njit(cache=False, fastmath=False, **options)(func)
+                return njit(cache=False, fastmath={"contract"} if contract else False,
+                            **options)(func)
         return decorate
 
     _u = np.uint64
@@ -344,7 +349,7 @@ if AVAILABLE:
         S[fo] = 0.0
 
     # Batched: the column loops are fully unrolled and SLP-vectorised (see _slp_vectorize).
-    @_jit(inline="always")
+    @_jit(contract=False, inline="always")
     def _fwd1_row_m(K, S, base, j, b1):  # pragma: no cover - compiled
         """Row j of solve 1: rhs ``F + M X + C (b1 u + v)``, forward substitution into Y."""
         R = _uR
@@ -376,7 +381,7 @@ if AVAILABLE:
             y = o + _oY + jj
             S[y] = r * dj - fa * S[y - _u3 * R] - fb * S[y - _u2 * R] - fc * S[y - R]
 
-    @_jit()
+    @_jit(contract=False)
     def _advance_m(nsteps, n0, t0, dt, g, a1, b1, c1, c2, c3, K, S, N,
                    dof, amp, omega, tstart, rec, out):  # pragma: no cover - compiled
         """As :func:`_advance_1` for blocks of MB cases (state layout: see above), ``amp,
@@ -714,7 +719,7 @@ def warmup() -> float:
 def _slp_vectorize():
     """numba's LLVM pipeline runs without SLP vectorisation by default; the batched kernel's
     fully unrolled column loops need it. Enabled only while these kernels compile (numba reads
-    the setting per module); it changes no arithmetic (no reassociation without fastmath)."""
+    the setting per module); it changes no arithmetic (no reassociation: only "contract")."""
     old = numba.config.SLP_VECTORIZE
     numba.config.SLP_VECTORIZE = 1
     try:
