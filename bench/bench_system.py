@@ -132,17 +132,24 @@ print(n / (time.perf_counter() - t))
 """
 
 
-def side_by_side(bays: int, steps: int) -> float:
+def side_by_side(bays: int, steps: int, rounds: int = 3) -> float:
+    """Steps/s of the stepping kernel in one process alone, then in two at once, ``rounds``
+    times in turn; the ratio (two together over one alone) of each round, and their median."""
     def run(k):
         procs = [subprocess.Popen([sys.executable, "-c", KERNEL, ROOT, str(bays), str(steps)],
                                   stdout=subprocess.PIPE, text=True) for _ in range(k)]
         return [float(p.communicate()[0]) for p in procs]
-    one = run(1)[0]
-    two = run(2)
-    ratio = sum(two) / one
-    print(f"Two stepping processes side by side ({bays} bays): one alone {one:,.0f} steps/s; "
-          f"two together {sum(two):,.0f} steps/s in all -> throughput ratio {ratio:.2f} "
-          "(the ceiling for a two-node sweep's speed-up)")
+    ones, twos, ratios = [], [], []
+    for _ in range(rounds):
+        one, two = run(1)[0], sum(run(2))
+        ones.append(one)
+        twos.append(two)
+        ratios.append(two / one)
+    ratio = float(np.median(ratios))
+    print(f"Two stepping processes side by side ({bays} bays, {rounds} rounds): one alone "
+          f"{np.median(ones):,.0f} steps/s, two together {np.median(twos):,.0f} steps/s in all "
+          f"(medians) -> throughput ratio {ratio:.2f} (rounds: "
+          + ", ".join(f"{r:.2f}" for r in ratios) + "; the ceiling for a two-node sweep)")
     return ratio
 
 
@@ -232,7 +239,7 @@ def main(argv=None) -> None:
     if args.tiny:
         figure5(10, np.array([100.0, 300.0]), loads=[0.0, 50e3])
         memory_scaling(True)
-        ratio = side_by_side(10, 2000)
+        ratio = side_by_side(10, 2000, rounds=1)
         sweep_speedup(ratio, tiny=True)
         node_rtf(2.0)
     else:

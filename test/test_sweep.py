@@ -358,6 +358,30 @@ def test_result_message_round_trip():
     assert msg_to_result(msg) == values
 
 
+@pytest.mark.parametrize("n", [0, 1, 7, 500])
+def test_batch_read_straight_from_cdr_equals_the_deserialised_message(n):
+    from rclpy.serialization import deserialize_message, serialize_message
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+    from railpad_sim.ros.convert import SampleBatch, batch_from_cdr, batch_to_msg, msg_to_batch
+    from railpad_sim.simulation import LoadCommand
+    rng = np.random.default_rng(n)
+    batch = SampleBatch(987654321, DT, 987000000, LoadCommand(75e3, 1.5, 1234.5),
+                        1e-3 + 1e-9 * rng.standard_normal(n))
+    raw = serialize_message(batch_to_msg(batch))
+    fast, full = batch_from_cdr(raw), msg_to_batch(deserialize_message(raw, Float64MultiArray))
+    for b in (fast, full):
+        assert (b.first_step, b.dt_s, b.load_start_step, b.command) == \
+            (batch.first_step, batch.dt_s, batch.load_start_step, batch.command)
+        np.testing.assert_array_equal(b.displacement_m, batch.displacement_m)
+    # other layouts and other bytes are refused, not misread
+    other = Float64MultiArray()
+    other.layout.dim = [MultiArrayDimension(label="metadata", size=6, stride=6)]
+    other.data = [1.0] * 6
+    for bad in (serialize_message(other), b"\x01\x00\x00\x00" + raw[4:], raw[:20], b""):
+        with pytest.raises(ValueError, match="not a load-point sample batch"):
+            batch_from_cdr(bad)
+
+
 def test_launch_file_builds_both_nodes(monkeypatch):
     """sweep.launch.py against stand-ins of launch / launch_ros (not installed here)."""
     made = []

@@ -17,7 +17,9 @@ Load-point samples, ``std_msgs/msg/Float64MultiArray`` on ``load_point/samples``
 """
 from __future__ import annotations
 
+import array
 import dataclasses
+import struct
 
 import numpy as np
 from geometry_msgs.msg import Vector3
@@ -42,8 +44,14 @@ def array_msg(label: str, values, unit_label: str | None = None) -> Float64Multi
     msg = Float64MultiArray()
     msg.layout.dim = [MultiArrayDimension(label=unit_label or label, size=data.size,
                                           stride=data.size)]
-    msg.data = data.tolist()
+    msg.data = _doubles(data)
     return msg
+
+
+def _doubles(values: np.ndarray) -> array.array:
+    """``float64[]`` field value: an ``array.array('d')`` is taken as it is, where a list is
+    checked element by element by the message class."""
+    return array.array("d", np.ascontiguousarray(values, dtype=float).tobytes())
 
 
 @dataclasses.dataclass(frozen=True)
@@ -73,7 +81,7 @@ def batch_to_msg(batch: SampleBatch) -> Float64MultiArray:
     c = batch.command
     head = [float(batch.first_step), batch.dt_s, float(batch.load_start_step),
             c.static_load_N, c.amplitude_N, c.frequency_Hz]
-    msg.data = head + np.asarray(batch.displacement_m, dtype=float).tolist()
+    msg.data = _doubles(np.concatenate([head, np.asarray(batch.displacement_m, dtype=float)]))
     return msg
 
 
@@ -90,6 +98,45 @@ def msg_to_batch(msg) -> SampleBatch:
     return SampleBatch(first_step=int(first), dt_s=float(dt), load_start_step=int(start),
                        command=LoadCommand(float(p0), float(p1), float(f0)),
                        displacement_m=data[6:])
+
+
+def batch_from_cdr(raw: bytes) -> SampleBatch:
+    """Read a batch straight from the CDR bytes of its Float64MultiArray (a ``raw=True``
+    subscription): the layout's few fields, then the samples as a numpy view of the bytes. The
+    same result as :func:`msg_to_batch` of the deserialised message, without building the
+    message. Raises ValueError for bytes that are not a little-endian CDR sample batch."""
+    try:
+        if raw[:2] != b"\x00\x01":            # CDR_LE encapsulation
+            raise ValueError("not little-endian CDR")
+        pos = 4
+
+        def u32():
+            nonlocal pos
+            pos += -(pos - 4) % 4
+            (value,) = struct.unpack_from("<I", raw, pos)
+            pos += 4
+            return value
+
+        dims = []
+        for _ in range(u32()):
+            n = u32()
+            label = bytes(raw[pos:pos + n - 1]).decode("utf-8")
+            pos += n
+            size, _stride = u32(), u32()
+            dims.append((label, size))
+        u32()                                  # data_offset
+        count = u32()
+        pos += -(pos - 4) % 8
+        data = np.frombuffer(raw, dtype="<f8", count=count, offset=pos)
+    except (struct.error, ValueError, UnicodeDecodeError) as exc:
+        raise ValueError(f"not a load-point sample batch: {exc}") from None
+    if len(dims) != 2 or dims[0] != ("meta", len(META_FIELDS)):
+        raise ValueError("not a load-point sample batch: layout must be [meta(6), displacement_m]")
+    if count != len(META_FIELDS) + dims[1][1]:
+        raise ValueError(f"sample batch holds {count} values, layout says {6 + dims[1][1]}")
+    first, dt, start, p0, p1, f0 = data[:6].tolist()
+    return SampleBatch(first_step=int(first), dt_s=dt, load_start_step=int(start),
+                       command=LoadCommand(p0, p1, f0), displacement_m=data[6:])
 
 
 def result_to_msg(values) -> Float64MultiArray:

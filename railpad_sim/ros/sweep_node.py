@@ -38,7 +38,8 @@ from ..params import ParamGroup, param
 from ..simulation import LoadCommand, check_command
 from ..steady import SettlingCriteria, SteadyState, fit_harmonic
 from . import qos
-from .convert import RESULT_FIELDS, command_to_msg, msg_to_batch, result_to_msg
+from .convert import (RESULT_FIELDS, batch_from_cdr, command_to_msg, msg_to_batch,
+                      result_to_msg)
 from .params import declare_groups, flat_values
 
 EXIT_OK, EXIT_FAILED, EXIT_CONFIG, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -628,7 +629,10 @@ class SweepNode(Node):
         if self.finished:
             return
         try:
-            b = msg_to_batch(deserialize_message(raw, Float64MultiArray))
+            try:
+                b = batch_from_cdr(raw)
+            except ValueError:              # another encoding: the full deserialisation
+                b = msg_to_batch(deserialize_message(raw, Float64MultiArray))
         except ValueError as exc:
             self.warn(f"{topic}: {exc}")
             return
