@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -153,7 +154,7 @@ def side_by_side(bays: int, steps: int, rounds: int = 3) -> float:
     return ratio
 
 
-def sweep_speedup(kernel_ratio: float | None, tiny: bool = False) -> None:
+def sweep_speedup(kernel_ratio: float | None, tiny: bool = False, rounds: int = 2) -> None:
     """The installed ``railpad-sim sweep`` with one and with two track nodes, same points (the
     packaged default sweep: 5 static loads x 100 frequencies; tiny: 2 x 4).
 
@@ -164,26 +165,30 @@ def sweep_speedup(kernel_ratio: float | None, tiny: bool = False) -> None:
     import tempfile
     exe = os.path.join(os.path.dirname(sys.executable), "railpad-sim")
     args = ["--load", "0", "50e3", "--freq", "100:400:100"] if tiny else []
-    wall, own, results = {}, {}, {}
-    for nodes in (1, 2):
+    wall, own, results = {1: [], 2: []}, {1: [], 2: []}, {}
+    for nodes in (1, 2) * rounds:
         out = tempfile.mkdtemp(prefix=f"bench_sweep{nodes}_")
         t0 = time.perf_counter()
         p = subprocess.run([exe, "sweep", "--out", out, "--nodes", str(nodes), *args],
                            capture_output=True, text=True)
-        wall[nodes] = time.perf_counter() - t0
+        elapsed = time.perf_counter() - t0
         m = re.search(r"(\d+) of (\d+) points done in ([0-9.]+) s", p.stderr)
         if p.returncode != 0 or not m:
             print(f"sweep with {nodes} node(s) failed (exit {p.returncode}): "
                   f"{p.stderr.strip().splitlines()[-1:]}")
             return
-        own[nodes] = float(m.group(3))
+        wall[nodes].append(elapsed)
+        own[nodes].append(float(m.group(3)))
         points = int(m.group(2))
         from railpad_sim.report import read_csv
         results[nodes] = read_csv(os.path.join(out, "receptance.csv"))
+        shutil.rmtree(out, ignore_errors=True)
     same = np.max(np.abs(results[1]["amplitude_m_per_N"] / results[2]["amplitude_m_per_N"] - 1))
-    print(f"Sweep of {points} points, one track node against two (railpad-sim sweep):")
-    for label, t in (("the sweep (sweep_node start to last point)", own),
-                     ("the whole command (start-up, report, shut-down)", wall)):
+    print(f"Sweep of {points} points, one track node against two (railpad-sim sweep; best of "
+          f"{rounds} runs each, alternating):")
+    for label, times in (("the sweep (sweep_node start to last point)", own),
+                         ("the whole command (start-up, report, shut-down)", wall)):
+        t = {k: min(v) for k, v in times.items()}
         speedup = t[1] / t[2]
         line = f"  {label:48s} {t[1]:6.1f} s vs {t[2]:6.1f} s -> speed-up {speedup:.2f}"
         if kernel_ratio:
@@ -240,7 +245,7 @@ def main(argv=None) -> None:
         figure5(10, np.array([100.0, 300.0]), loads=[0.0, 50e3])
         memory_scaling(True)
         ratio = side_by_side(10, 2000, rounds=1)
-        sweep_speedup(ratio, tiny=True)
+        sweep_speedup(ratio, tiny=True, rounds=1)
         node_rtf(2.0)
     else:
         freqs = np.linspace(10.0, 1000.0, 100)

@@ -31,7 +31,8 @@ MAX_NODES = 8
 #: mostly these hand-overs), and every point a fresh experiment from rest (repeatable results
 #: whatever node runs it; no wait after a static load step)
 TRACK_NODE_OVERRIDES = {"real_time_factor": 0.0, "chunk_period_s": 0.01,
-                        "publish.samples_per_message": 500, "command.restart_from_rest": True}
+                        "publish.samples_per_message": 500, "publish.clock_rate_Hz": 20.0,
+                        "command.restart_from_rest": True}
 #: the sweep_node's line once its last point is done (its reports follow): the track_nodes are
 #: stopped then rather than left stepping while the plot is drawn
 FINISHED_MARK = "sweep finished:"

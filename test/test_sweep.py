@@ -235,6 +235,43 @@ def test_estimator_non_integer_periods(f):
     assert est2.result.receptance_m_per_N == ss.receptance_m_per_N
 
 
+@pytest.mark.parametrize("f", [100.0, 215.0, 987.0])
+def test_estimator_same_numbers_in_any_batching_and_with_gaps(f):
+    """Checks run all at once on gap-free samples and one by one where a sample is missing:
+    the same numbers either way, and those of the core's batched run on the same samples."""
+    from railpad_sim.ros.sweep_node import PointEstimator
+    from railpad_sim.steady import _estimate
+    crit = SettlingCriteria(window_periods=2, min_periods=4, max_periods=300, tolerance=1e-5)
+    start = 40
+    steps = start + 1 + np.arange(int(0.2 / DT))
+    t = (steps - start) * DT
+    y = 2e-3 + 1e-9 * np.sin(2 * np.pi * f * t - 0.3) + 4e-10 * np.exp(-t / 0.015)
+    results = []
+    for size in (len(steps), 1000, 97, 1):
+        est = PointEstimator(f, 1.0, DT, start, crit)
+        for k in range(0, steps.size, size):
+            if est.add(steps[k:k + size], y[k:k + size]) is not None:
+                break
+        results.append(est.result)
+    for ss in results[1:]:
+        assert ss.periods == results[0].periods and ss.settled
+        assert ss.receptance_m_per_N == pytest.approx(results[0].receptance_m_per_N, rel=1e-12)
+        assert ss.change == pytest.approx(results[0].change, rel=1e-9)
+    ss = results[0]
+    spp = 1.0 / (f * DT)
+    window, shift, end = (int(np.rint(x)) for x in (2 * spp, spp, ss.periods * spp))
+    h, change = _estimate(t[:end], y[:end], f, 1.0, window, shift)
+    assert ss.receptance_m_per_N == pytest.approx(h, rel=1e-10)
+    assert ss.change == pytest.approx(change, rel=1e-6)
+    # a missing sample early on: the check-by-check path, same result once past the gap
+    est = PointEstimator(f, 1.0, DT, start, crit)
+    keep = np.ones(steps.size, dtype=bool)
+    keep[5] = False
+    est.add(steps[keep], y[keep])
+    assert est.result.periods == ss.periods
+    assert est.result.receptance_m_per_N == pytest.approx(ss.receptance_m_per_N, rel=1e-10)
+
+
 def test_static_settler_waits_for_the_ringing_of_a_load_step():
     from railpad_sim.ros.sweep_node import StaticSettler
     start, step_N, y0, y1 = 500, 50e3, 4e-4, 7e-4       # secant compliance 6e-9 m/N
@@ -380,6 +417,32 @@ def test_batch_read_straight_from_cdr_equals_the_deserialised_message(n):
     for bad in (serialize_message(other), b"\x01\x00\x00\x00" + raw[4:], raw[:20], b""):
         with pytest.raises(ValueError, match="not a load-point sample batch"):
             batch_from_cdr(bad)
+
+
+def test_fast_log_lines_look_like_rclpy_ones_and_respect_the_level():
+    script = r"""
+import rclpy
+from rclpy.logging import LoggingSeverity
+from railpad_sim.ros import logs
+rclpy.init()
+node = rclpy.create_node("log_probe")
+logger = node.get_logger()
+logs.log(logger, logs.INFO, "fast info 1")
+logger.info("rclpy info 2")
+logger.set_level(LoggingSeverity.WARN)
+logs.log(logger, logs.INFO, "hidden info 3")
+logs.log(logger, logs.ERROR, "fast error 4")
+assert logs._direct
+node.destroy_node()
+rclpy.shutdown()
+"""
+    env = dict(os.environ, RCUTILS_CONSOLE_OUTPUT_FORMAT="[{severity}] [{name}]: {message}")
+    p = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env,
+                       timeout=60)
+    assert p.returncode == 0, p.stderr
+    lines = [l for l in (p.stdout + p.stderr).splitlines() if "log_probe" in l]
+    assert lines == ["[INFO] [log_probe]: fast info 1", "[INFO] [log_probe]: rclpy info 2",
+                     "[ERROR] [log_probe]: fast error 4"], lines
 
 
 def test_launch_file_builds_both_nodes(monkeypatch):

@@ -37,7 +37,7 @@ from ..errors import ConfigError, RailpadSimError
 from ..params import ParamGroup, param
 from ..simulation import LoadCommand, check_command
 from ..steady import SettlingCriteria, SteadyState, fit_harmonic
-from . import qos
+from . import logs, qos
 from .convert import (RESULT_FIELDS, batch_from_cdr, command_to_msg, msg_to_batch,
                       result_to_msg)
 from .params import declare_groups, flat_values
@@ -288,6 +288,8 @@ class PointEstimator:
         self.samples += r.size
         self.r = np.concatenate([self.r, r])
         self.y = np.concatenate([self.y, y])
+        if self.r[-1] - self.r[0] + 1 == self.r.size:      # no sample missing: all at once
+            self._checks_at_once()
         while self.result is None and self.r[-1] >= self.check_step(self.next):
             n = self.next
             e = self.check_step(n)
@@ -307,6 +309,48 @@ class PointEstimator:
             self.r, self.y = self.r[drop:], self.y[drop:]
         return self.result
 
+    def _checks_at_once(self):
+        """Every check whose windows the (gap-free) samples now cover, in one vectorised pass:
+        the numbers of the check-by-check loop, which then only handles what is left."""
+        last = int(self.r[-1])
+        n_hi = int(np.floor((last + 0.5) / self.spp)) + 1       # a bound; trimmed just below
+        ns = np.arange(self.next, max(self.next, n_hi + 1))
+        ends = np.rint(ns * self.spp).astype(np.int64)
+        ns, ends = ns[ends <= last], ends[ends <= last]
+        if ns.size == 0 or ends[0] - self.shift - self.window < self.r[0] - 1:
+            return
+        proj = self._window_projection()
+        w_dt = 2 * math.pi * self.frequency_Hz * self.dt_s
+        offs = np.arange(self.window)
+
+        def fits(b):                     # b: window ends (relative steps), windows (b - W, b]
+            a = b - self.window
+            Y = self.y[(a + 1 - self.r[0])[:, None] + offs]
+            sc = (Y - Y[:, :1]) @ proj.T
+            return (sc[:, 0] + 1j * sc[:, 1]) * np.exp(-1j * w_dt * a)
+
+        z1, z0 = fits(ends), fits(ends - self.shift)
+        change = np.abs(z1 - z0) / np.maximum(np.abs(z1), 1e-300)
+        decided = (change <= self.tolerance) | (ns >= self.max_periods)
+        k = int(np.argmax(decided)) if decided.any() else None
+        if k is None:
+            self.next = int(ns[-1]) + 1
+            return
+        settled = bool(change[k] <= self.tolerance)
+        self.result = SteadyState(self.frequency_Hz, complex(z1[k]) / self.amplitude_N,
+                                  float(change[k]), int(ns[k]), settled)
+        self.next = int(ns[k]) + 1
+
+    def _window_projection(self) -> np.ndarray:
+        """Rows 1-2 of the pseudo-inverse of ``[1, sin w t, cos w t]`` over a whole window in its
+        own time ``t = dt, 2 dt, ...``."""
+        if self._projection is None:
+            w = 2 * math.pi * self.frequency_Hz
+            t = np.arange(1, self.window + 1) * self.dt_s
+            X = np.column_stack([np.ones_like(t), np.sin(w * t), np.cos(w * t)])
+            self._projection = np.linalg.pinv(X)[1:]
+        return self._projection
+
     def _fit(self, a: int, b: int):
         """Harmonic fit over relative steps ``(a, b]``; None if too few samples there.
 
@@ -320,11 +364,7 @@ class PointEstimator:
         if j - i != b - a or b - a != self.window:
             z, _ = fit_harmonic(self.r[i:j] * self.dt_s, self.y[i:j], self.frequency_Hz)
             return z
-        proj = self._projection
-        if proj is None:
-            w, t = 2 * math.pi * self.frequency_Hz, np.arange(1, b - a + 1) * self.dt_s
-            X = np.column_stack([np.ones_like(t), np.sin(w * t), np.cos(w * t)])
-            proj = self._projection = np.linalg.pinv(X)[1:]
+        proj = self._window_projection()
         y = self.y[i:j]
         s, c = proj @ (y - y[0])     # the same fit; the static offset off first, for rounding
         return complex(s, c) * complex(math.cos(-2 * math.pi * self.frequency_Hz * a * self.dt_s),
@@ -470,24 +510,20 @@ class SweepNode(Node):
                   f"{[l.name for l in self.links]}; recording to {self.cfg.mcap_path}")
 
     # -- logging that survives the context's shutdown ----------------------------------------
-    # (one call site per severity: rclpy refuses a call site whose severity changes)
     def info(self, text):
-        try:
-            self.get_logger().info(text)
-        except Exception:
-            _log_fallback("info", text)
+        self._log(logs.INFO, "info", text)
 
     def warn(self, text):
-        try:
-            self.get_logger().warning(text)
-        except Exception:
-            _log_fallback("warn", text)
+        self._log(logs.WARN, "warn", text)
 
     def error(self, text):
+        self._log(logs.ERROR, "error", text)
+
+    def _log(self, severity, level: str, text: str):
         try:
-            self.get_logger().error(text)
+            logs.log(self.get_logger(), severity, text)
         except Exception:
-            _log_fallback("error", text)
+            _log_fallback(level, text)
 
     # -- start-up: discover the track_nodes, read their parameters, open the recording --------
     def start(self, executor) -> None:

@@ -10,6 +10,7 @@ import math
 import sys
 import time
 
+import numpy as np
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.exceptions import InvalidHandle
@@ -24,7 +25,7 @@ from ..config import TRACK_GROUPS, TrackConfig
 from ..errors import LoadRejected, RailpadSimError
 from ..params import ParamGroup, param
 from ..simulation import LoadCommand, TrackSimulation
-from . import qos
+from . import logs, qos
 from .convert import SampleBatch, array_msg, batch_to_msg, msg_to_command
 from .params import declare_groups, flat_values
 
@@ -84,6 +85,10 @@ class Stepping(ParamGroup):
     count: int = param(100, "steps taken by one call of the step service", low=1,
                        high=100000000)
 
+
+#: steps between two looks for a waiting load command inside a chunk: a command takes effect
+#: within this many steps of its arrival (a sample batch under the old load is cut short there)
+COMMAND_POLL_STEPS = 100
 
 MODEL_GROUPS = TRACK_GROUPS + (Integration,)
 NODE_GROUPS = (Pacing, Publishing, InitialLoad, Commands, Stepping)
@@ -175,27 +180,52 @@ class TrackNode(Node):
                 n = most
             n = min(n, most)
         else:
-            n = max(1, int(self._steps_per_s * budget))
+            # as fast as possible: step for the whole chunk period. (A step count from the
+            # measured speed would leave the core idle whenever the estimate runs low, as it
+            # does when other processes share the cores.)
+            self._advance(None, deadline=time.perf_counter() + budget)
+            n = 0
         if n > 0:
             self._advance(n)
         self._publish_due()
 
-    def _advance(self, n: int):
+    def _advance(self, n: int | None, deadline: float | None = None):
+        """``n`` steps, or (``n`` None) pieces of steps until ``deadline`` (perf_counter s);
+        samples published in batches, waiting load commands applied between pieces."""
         chunk = self.publishing.samples_per_message
+        poll = min(chunk, COMMAND_POLL_STEPS)
         start = time.perf_counter()
         done = 0
-        while done < n:
-            self._take_commands()
-            k = min(chunk, n - done)
-            first = self.sim.step + 1
-            y = self.sim.advance(k)
-            self.pub_samples.publish(batch_to_msg(SampleBatch(
-                first_step=first, dt_s=self.sim.dt_s, load_start_step=self.sim.load_start_step,
-                command=self.sim.command, displacement_m=y)))
+        batch: list = []          # the samples of the batch being filled, in pieces
+        first = self.sim.step + 1
+        while done < n if n is not None else time.perf_counter() < deadline:
+            waiting = self._take_commands()
+            if waiting:
+                # the samples so far were taken under the old load: they go out first
+                self._publish_batch(first, batch)
+                batch, first = [], self.sim.step + 1
+                for msg in waiting:
+                    self._on_command(msg)
+            k = min(poll, poll if n is None else n - done, chunk - sum(y.size for y in batch))
+            batch.append(self.sim.advance(k))
             done += k
+            if sum(y.size for y in batch) >= chunk:
+                self._publish_batch(first, batch)
+                batch, first = [], self.sim.step + 1
+        self._publish_batch(first, batch)
         spent = time.perf_counter() - start
-        if spent > 0:
-            self._steps_per_s = max(1000.0, 0.7 * self._steps_per_s + 0.3 * (n / spent))
+        if spent > 0 and done:
+            self._steps_per_s = max(1000.0, 0.7 * self._steps_per_s + 0.3 * (done / spent))
+
+    def _publish_batch(self, first: int, pieces: list):
+        """One sample message of the steps ``first, first + 1, ...`` (all under the load in
+        force now)."""
+        if not pieces:
+            return
+        y = pieces[0] if len(pieces) == 1 else np.concatenate(pieces)
+        self.pub_samples.publish(batch_to_msg(SampleBatch(
+            first_step=first, dt_s=self.sim.dt_s, load_start_step=self.sim.load_start_step,
+            command=self.sim.command, displacement_m=y)))
 
     def _publish_due(self, force: bool = False):
         now = time.monotonic()
@@ -225,29 +255,32 @@ class TrackNode(Node):
                 throttle_duration_sec=10.0)
 
     # -- commands ----------------------------------------------------------------------------
-    def _take_commands(self):
-        """Apply the load commands waiting on the subscription now, between two sample batches.
+    def _take_commands(self) -> list:
+        """The load commands waiting on the subscription now (taken off it), to be applied
+        between two pieces of a chunk.
 
         Left to the executor, a command that arrives during a chunk waits for the end of that
         chunk and often of the next one too (ready timers are served before subscriptions):
-        for a sweep that is stepping under a finished point's load. This takes them as the
-        executor itself does; should that API differ in some rclpy, the executor's delivery
-        alone remains (correct, only later)."""
+        for a sweep, stepping under a finished point's load. This takes them as the executor
+        itself does; should that API differ in some rclpy, the executor's delivery alone remains
+        (correct, only later)."""
+        taken_all: list = []
         if not self._take_direct:
-            return
+            return taken_all
         sub = self._command_sub
         try:
             while True:
                 with sub.handle:
                     taken = sub.handle.take_message(sub.msg_type, sub.raw)
                 if taken is None:
-                    return
-                self._on_command(taken[0])
+                    return taken_all
+                taken_all.append(taken[0])
         except InvalidHandle:       # shutting down
-            return
+            return taken_all
         except (AttributeError, TypeError) as exc:
             self._take_direct = False
             self.get_logger().warning(f"commands are applied between chunks only ({exc})")
+            return taken_all
 
     def _on_command(self, msg: Vector3):
         cmd = msg_to_command(msg)
@@ -256,9 +289,10 @@ class TrackNode(Node):
         except LoadRejected as exc:
             self.get_logger().error(f"load command rejected, previous load stays: {exc}")
             return
-        self.get_logger().info(
-            f"load P0 {cmd.static_load_N:g} N, P1 {cmd.amplitude_N:g} N, f0 {cmd.frequency_Hz:g}"
-            f" Hz from step {self.sim.step}" + (" (re-linearised)" if refactored else ""))
+        logs.log(self.get_logger(), logs.INFO,
+                 f"load P0 {cmd.static_load_N:g} N, P1 {cmd.amplitude_N:g} N, f0 "
+                 f"{cmd.frequency_Hz:g} Hz from step {self.sim.step}"
+                 + (" (re-linearised)" if refactored else ""))
 
     def _srv_reset(self, request, response):
         self.sim.reset()

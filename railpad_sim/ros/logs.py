@@ -1,0 +1,29 @@
+"""Log lines at the cost of the rcutils call alone, for lines a node writes many times a second.
+
+rclpy's ``RcutilsLogger.log`` looks up its caller on every call (``inspect.getframeinfo``, which
+reads and stats source files): about 2 ms per line here, more than a whole sweep point's
+bookkeeping. :func:`log` passes this module's own location instead and calls the same rcutils
+function rclpy ends in: same format, same console and ``/rosout`` output, same severity
+filtering. Where that function is not found (another rclpy), it falls back to the logger.
+"""
+from __future__ import annotations
+
+from rclpy.impl.implementation_singleton import rclpy_implementation as _impl
+from rclpy.logging import LoggingSeverity
+
+INFO, WARN, ERROR = LoggingSeverity.INFO, LoggingSeverity.WARN, LoggingSeverity.ERROR
+_direct = hasattr(_impl, "rclpy_logging_rcutils_log")
+
+
+def log(logger, severity: LoggingSeverity, text: str) -> None:
+    """``logger.log(text, severity)`` without the caller lookup."""
+    global _direct
+    if not logger.is_enabled_for(severity):
+        return
+    if _direct:
+        try:
+            _impl.rclpy_logging_rcutils_log(severity, logger.name, text, "log", __file__, 0)
+            return
+        except TypeError:              # another signature: use the logger from now on
+            _direct = False
+    logger.log(text, severity)
