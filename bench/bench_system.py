@@ -158,27 +158,30 @@ def sweep_speedup(kernel_ratio: float | None, tiny: bool = False, rounds: int = 
     """The installed ``railpad-sim sweep`` with one and with two track nodes, same points (the
     packaged default sweep: 5 static loads x 100 frequencies; tiny: 2 x 4).
 
-    Two times each: the sweep's own (sweep_node's 'points done in' figure: from its start,
-    discovery included, to its last point) and the whole command (process start-up, the
-    report and the shut-down included, which do not shrink with more nodes)."""
+    Three times each: the sweep's work (sweep_node's figure from its first command to its last
+    result), the sweep_node's whole run (from its start: waiting for the track nodes to come up
+    included) and the whole command (process start-up, the report and the shut-down included).
+    The fixed start-up and report costs do not shrink with more nodes."""
     import re
     import tempfile
     exe = os.path.join(os.path.dirname(sys.executable), "railpad-sim")
     args = ["--load", "0", "50e3", "--freq", "100:400:100"] if tiny else []
-    wall, own, results = {1: [], 2: []}, {1: [], 2: []}, {}
+    wall, own, work, results = {1: [], 2: []}, {1: [], 2: []}, {1: [], 2: []}, {}
     for nodes in (1, 2) * rounds:
         out = tempfile.mkdtemp(prefix=f"bench_sweep{nodes}_")
         t0 = time.perf_counter()
         p = subprocess.run([exe, "sweep", "--out", out, "--nodes", str(nodes), *args],
                            capture_output=True, text=True)
         elapsed = time.perf_counter() - t0
-        m = re.search(r"(\d+) of (\d+) points done in ([0-9.]+) s", p.stderr)
+        m = re.search(r"(\d+) of (\d+) points done in ([0-9.]+) s \(([0-9.]+) s from the first",
+                      p.stderr)
         if p.returncode != 0 or not m:
             print(f"sweep with {nodes} node(s) failed (exit {p.returncode}): "
                   f"{p.stderr.strip().splitlines()[-1:]}")
             return
         wall[nodes].append(elapsed)
         own[nodes].append(float(m.group(3)))
+        work[nodes].append(float(m.group(4)))
         points = int(m.group(2))
         from railpad_sim.report import read_csv
         results[nodes] = read_csv(os.path.join(out, "receptance.csv"))
@@ -186,7 +189,8 @@ def sweep_speedup(kernel_ratio: float | None, tiny: bool = False, rounds: int = 
     same = np.max(np.abs(results[1]["amplitude_m_per_N"] / results[2]["amplitude_m_per_N"] - 1))
     print(f"Sweep of {points} points, one track node against two (railpad-sim sweep; best of "
           f"{rounds} runs each, alternating):")
-    for label, times in (("the sweep (sweep_node start to last point)", own),
+    for label, times in (("the sweep's work (first command to last result)", work),
+                         ("sweep_node's run (its start to the last result)", own),
                          ("the whole command (start-up, report, shut-down)", wall)):
         t = {k: min(v) for k, v in times.items()}
         speedup = t[1] / t[2]

@@ -501,6 +501,8 @@ class SweepNode(Node):
         self.finished = False
         self.exit_code: int | None = None
         self.t_start = time.monotonic()
+        self.t_first_command: float | None = None     # monotonic s
+        self.t_last_result: float | None = None
         self.idle_since = self.t_start
         self._last_flush = self.t_start
         self.results_topic = self.resolve_topic_name("sweep/results")
@@ -736,6 +738,8 @@ class SweepNode(Node):
         self._write(link.cmd_topic, serialize_message(msg))
         self.published[link.cmd_topic] += 1
         link.sent_at, link.sends = now, link.sends + 1
+        if self.t_first_command is None:
+            self.t_first_command = now
 
     def _settle(self, link: TrackLink, b, now: float):
         st = link.settler
@@ -814,6 +818,7 @@ class SweepNode(Node):
                   "amplitude_m_per_N": ss.amplitude_m_per_N, "phase_deg": ss.phase_deg,
                   "periods": ss.periods, "change": ss.change, "settled": ss.settled}
         self.results[point.index] = (result, link.name)
+        self.t_last_result = time.monotonic()
         msg = result_to_msg(result)
         self.pub_results.publish(msg)
         self._write(self.results_topic, serialize_message(msg))
@@ -938,7 +943,11 @@ class SweepNode(Node):
         unsettled = [p for p in self.points if p.index in self.results
                      and not self.results[p.index][0]["settled"]]
         state = "interrupted" if interrupted else "finished"
-        self.info(f"sweep {state}: {done} of {total} points done in {elapsed:.1f} s, "
+        working = ""
+        if self.t_first_command is not None and self.t_last_result is not None:
+            working = (f" ({self.t_last_result - self.t_first_command:.1f} s from the first "
+                       "command to the last result)")
+        self.info(f"sweep {state}: {done} of {total} points done in {elapsed:.1f} s{working}, "
                   f"{len(self.failed)} failed" + (f", {len(unfinished)} not run"
                                                   if unfinished else ""))
         per_node = ", ".join(f"{l.name}: {l.done}" for l in self.links)
