@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import array
 import atexit
+import collections
 import json
 import os
 import queue
@@ -255,6 +256,10 @@ class _Topic:
 
 
 _STOP = object()
+#: the writer thread is woken once per this many queued messages, and at least every
+#: WAKE_AFTER_S seconds: a wake-up per message costs more than writing it
+WAKE_EVERY = 64
+WAKE_AFTER_S = 0.05
 
 
 class McapRecorder:
@@ -292,7 +297,11 @@ class McapRecorder:
         self.dropped = 0  #: messages refused because the recorder was closing
         self.error: Optional[BaseException] = None  #: first failure of the writer thread
         self._closing = False
-        self._queue: queue.SimpleQueue = queue.SimpleQueue()
+        # work items, in order, for the writer thread; it is woken through _wake once per
+        # WAKE_EVERY messages (and for anything else), not once per message
+        self._items: collections.deque = collections.deque()
+        self._wake: queue.SimpleQueue = queue.SimpleQueue()
+        self._unsignalled = 0
         self._thread = threading.Thread(target=self._run, args=(_Sink(file, writer),),
                                         daemon=True,
                                         name=f'mcap-writer:{self.path.name}')
@@ -326,8 +335,8 @@ class McapRecorder:
         self._check_open()
         self._counts[topic] = 0
         self._topics[topic] = _Topic(msg_type, encode)
-        self._queue.put(('topic', topic, msg_type, text.encode(), profiles,
-                         type_hash or TYPE_HASHES.get(msg_type, '')))
+        self._put(('topic', topic, msg_type, text.encode(), profiles,
+                   type_hash or TYPE_HASHES.get(msg_type, '')))
 
     def write(self, topic: str, message: Any, log_time_ns: int,
               publish_time_ns: Optional[int] = None) -> bool:
@@ -354,7 +363,11 @@ class McapRecorder:
             self.dropped += 1
             return False
         self._check_open()
-        self._queue.put(('msg', topic, log_time, pub_time, bytes(cdr_bytes)))
+        self._items.append(('msg', topic, log_time, pub_time, bytes(cdr_bytes)))
+        self._unsignalled += 1
+        if self._unsignalled >= WAKE_EVERY:
+            self._unsignalled = 0
+            self._wake.put(None)
         return True
 
     def flush(self, timeout: float = 10.0) -> bool:
@@ -362,7 +375,7 @@ class McapRecorder:
         if self._closing:
             return False
         done = threading.Event()
-        self._queue.put(('flush', done))
+        self._put(('flush', done))
         return done.wait(timeout)
 
     def close(self, timeout: Optional[float] = None) -> None:
@@ -372,7 +385,7 @@ class McapRecorder:
         """
         if not self._closing:
             self._closing = True
-            self._queue.put(_STOP)
+            self._put(_STOP)
             atexit.unregister(self.close)
         if threading.current_thread() is not self._thread:
             self._thread.join(timeout)
@@ -405,23 +418,36 @@ class McapRecorder:
         if self._closing:
             raise RecordingError(f'{self.path}: recorder is closed')
 
+    def _put(self, item) -> None:
+        self._items.append(item)
+        self._unsignalled = 0
+        self._wake.put(None)
+
     # -- writer thread
     def _run(self, sink: '_Sink') -> None:
         try:
-            for item in iter(self._queue.get, _STOP):
+            while True:
                 try:
-                    if item[0] == 'msg':
-                        sink.add_message(*item[1:])
-                        self._counts[item[1]] += 1
-                    elif item[0] == 'topic':
-                        sink.add_topic(*item[1:])
-                    else:  # ('flush', event)
-                        try:
-                            sink.flush()
-                        finally:
-                            item[1].set()
-                except Exception as exc:  # keep draining so close() cannot hang
-                    self.error = self.error or exc
+                    self._wake.get(timeout=WAKE_AFTER_S)
+                except queue.Empty:
+                    pass
+                while self._items:
+                    item = self._items.popleft()
+                    if item is _STOP:
+                        return
+                    try:
+                        if item[0] == 'msg':
+                            sink.add_message(*item[1:])
+                            self._counts[item[1]] += 1
+                        elif item[0] == 'topic':
+                            sink.add_topic(*item[1:])
+                        else:  # ('flush', event)
+                            try:
+                                sink.flush()
+                            finally:
+                                item[1].set()
+                    except Exception as exc:  # keep draining so close() cannot hang
+                        self.error = self.error or exc
         finally:
             try:
                 sink.finish(self._counts)

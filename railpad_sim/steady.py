@@ -118,8 +118,8 @@ def batched_steady_state(linear: LinearTrack, frequencies_Hz, dt_s: float,
     window = np.rint(criteria.window_periods * spp).astype(int)
     shift = np.rint(spp).astype(int)
     first = max(criteria.min_periods, criteria.window_periods + 1)
-    periods = np.full(f.size, first)
-    next_check = np.rint(first * spp).astype(int)
+    periods = np.array([first_check(s, w, h, first) for s, w, h in zip(spp, window, shift)])
+    next_check = np.rint(periods * spp).astype(int)
     results: list[SteadyState | None] = [None] * f.size
     active = np.arange(f.size)
     stepper = make_stepper(linear.system, dt_s, HarmonicPointLoad(
@@ -153,6 +153,17 @@ def batched_steady_state(linear: LinearTrack, frequencies_Hz, dt_s: float,
         if active.size:
             buf = buf[-int((window[active] + shift[active]).max()):]
     return results
+
+
+def first_check(spp: float, window: int, shift: int, first: int) -> int:
+    """The first check, a period count ``n >= first``, at which both windows hold samples: the
+    earlier one, ``window`` samples up to step ``rint(n spp) - shift``, must start after step 0
+    (the start, where no sample is taken). ``first`` itself unless rounding puts that window's
+    first sample at step 0."""
+    n = int(first)
+    while int(np.rint(n * spp)) - shift - window < 0:
+        n += 1
+    return n
 
 
 def _estimate(t, y, frequency_Hz, amplitude_N, n_window: int, shift: int):

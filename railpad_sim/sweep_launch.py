@@ -5,7 +5,8 @@ Starts the installed ``track_node`` (``real_time_factor`` 0: as fast as the mach
 every point from rest, repeatable; with
 ``--nodes K`` K of them in namespaces ``/track_1`` ... ``/track_K``) and ``sweep_node`` as
 separate processes on one parameters file, streams the sweep's progress, stops the track_nodes
-(SIGINT) at the end and returns the sweep's exit code. ``ROS_DOMAIN_ID`` is a private one unless
+(SIGINT) once the sweep_node has logged ``sweep finished`` (or at its exit) and returns the
+sweep's exit code. ``ROS_DOMAIN_ID`` is a private one unless
 set; discovery stays on this machine (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``). Ctrl-C (or
 SIGTERM) stops both cleanly; the MCAP file is closed with everything recorded so far.
 
@@ -169,7 +170,7 @@ def cmd_sweep(args) -> int:
     # Ctrl-C and SIGTERM stop the sweep cleanly, even if this process inherited them ignored
     previous = {sig: signal.signal(sig, _raise_interrupt) for sig in (signal.SIGINT,
                                                                        signal.SIGTERM)}
-    sweep = None
+    sweep = relay = None
     try:
         for ns in ns_list:
             log = open(os.path.join(logdir, f"track_node{ns.replace('/', '_')}.log"), "w+")
@@ -190,7 +191,6 @@ def cmd_sweep(args) -> int:
         relay = threading.Thread(target=_relay, args=(sweep.stderr, finished), daemon=True)
         relay.start()
         code = _wait(sweep, tracks, finished)
-        relay.join(5.0)
     except KeyboardInterrupt:
         interrupted = True
         code = 130
@@ -200,6 +200,8 @@ def cmd_sweep(args) -> int:
             code = _stop(sweep, timeout=60.0)
             code = code if code not in (0, None) else 130
     finally:
+        if relay is not None:
+            relay.join(5.0)          # the sweep_node's last lines (it has exited or was stopped)
         for sig, handler in previous.items():
             signal.signal(sig, handler)
         for ns, log, proc in tracks:
@@ -217,10 +219,18 @@ def _raise_interrupt(signum, frame):
 
 
 def _relay(stream, finished: threading.Event) -> None:
-    """Pass the sweep_node's log through to ours; set ``finished`` at its FINISHED_MARK line."""
+    """Pass the sweep_node's log through to ours; set ``finished`` at its FINISHED_MARK line.
+
+    Reads to the end whatever happens to our own stderr (a closed pipe, say): an undrained
+    pipe would block the sweep_node in its next log call."""
+    out = True
     for line in stream:
-        sys.stderr.write(line)
-        sys.stderr.flush()
+        if out:
+            try:
+                sys.stderr.write(line)
+                sys.stderr.flush()
+            except (OSError, ValueError):
+                out = False
         if FINISHED_MARK in line:
             finished.set()
 

@@ -272,6 +272,30 @@ def test_estimator_same_numbers_in_any_batching_and_with_gaps(f):
     assert est.result.receptance_m_per_N == pytest.approx(ss.receptance_m_per_N, rel=1e-10)
 
 
+def test_estimator_and_batched_run_agree_where_rounding_moves_the_first_check():
+    """min_periods = window_periods + 1 and a frequency whose rounding puts the earlier window's
+    first sample at step 0 (no sample there): both start one check later, with equal numbers."""
+    from railpad_sim.ros.sweep_node import PointEstimator
+    from railpad_sim.steady import batched_steady_state, first_check
+    from railpad_sim.track import Geometry
+    from railpad_sim.config import TrackConfig
+    f = 981.35
+    spp = 1.0 / (f * DT)
+    window, shift = int(np.rint(2 * spp)), int(np.rint(spp))
+    assert int(np.rint(3 * spp)) - shift - window < 0 and first_check(spp, window, shift, 3) == 4
+    crit = SettlingCriteria(window_periods=2, min_periods=3, max_periods=400, tolerance=1e-4)
+    model = TrackConfig(geometry=Geometry(bays=40)).model()
+    lin = linearise(model, solve_static(model, 20e3))
+    (core,) = batched_steady_state(lin, [f], DT, crit)
+    from railpad_sim.stepper import HarmonicPointLoad, make_stepper
+    st = make_stepper(lin.system, DT, HarmonicPointLoad(lin.system.n_dofs, lin.load_dof, 1.0, f))
+    y = st.advance(core.periods * shift + 10, record_dofs=lin.load_dof)
+    est = PointEstimator(f, 1.0, DT, 0, crit)
+    est.add(np.arange(1, y.size + 1), y)
+    assert est.result.periods == core.periods
+    assert est.result.receptance_m_per_N == pytest.approx(core.receptance_m_per_N, rel=1e-10)
+
+
 def test_static_settler_waits_for_the_ringing_of_a_load_step():
     from railpad_sim.ros.sweep_node import StaticSettler
     start, step_N, y0, y1 = 500, 50e3, 4e-4, 7e-4       # secant compliance 6e-9 m/N
@@ -433,6 +457,11 @@ logger.set_level(LoggingSeverity.WARN)
 logs.log(logger, logs.INFO, "hidden info 3")
 logs.log(logger, logs.ERROR, "fast error 4")
 assert logs._direct
+logs._direct = False                 # the logger fallback: one call site per severity
+logger.set_level(LoggingSeverity.INFO)
+for sev, text in ((logs.INFO, "fb info 5"), (logs.WARN, "fb warn 6"), (logs.ERROR, "fb error 7"),
+                  (logs.INFO, "fb info 8")):
+    logs.log(logger, sev, text)
 node.destroy_node()
 rclpy.shutdown()
 """
@@ -442,7 +471,9 @@ rclpy.shutdown()
     assert p.returncode == 0, p.stderr
     lines = [l for l in (p.stdout + p.stderr).splitlines() if "log_probe" in l]
     assert lines == ["[INFO] [log_probe]: fast info 1", "[INFO] [log_probe]: rclpy info 2",
-                     "[ERROR] [log_probe]: fast error 4"], lines
+                     "[ERROR] [log_probe]: fast error 4", "[INFO] [log_probe]: fb info 5",
+                     "[WARN] [log_probe]: fb warn 6", "[ERROR] [log_probe]: fb error 7",
+                     "[INFO] [log_probe]: fb info 8"], lines
 
 
 def test_launch_file_builds_both_nodes(monkeypatch):

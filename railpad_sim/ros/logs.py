@@ -16,7 +16,8 @@ _direct = hasattr(_impl, "rclpy_logging_rcutils_log")
 
 
 def log(logger, severity: LoggingSeverity, text: str) -> None:
-    """``logger.log(text, severity)`` without the caller lookup."""
+    """``logger.info / warning / error(text)`` (by ``severity``: INFO, WARN or ERROR) without
+    the caller lookup."""
     global _direct
     if not logger.is_enabled_for(severity):
         return
@@ -26,4 +27,10 @@ def log(logger, severity: LoggingSeverity, text: str) -> None:
             return
         except TypeError:              # another signature: use the logger from now on
             _direct = False
-    logger.log(text, severity)
+    # rclpy refuses a call site whose severity changes: one call site per severity
+    if severity == ERROR:
+        logger.error(text)
+    elif severity == WARN:
+        logger.warning(text)
+    else:
+        logger.info(text)

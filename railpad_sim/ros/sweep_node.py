@@ -36,7 +36,7 @@ from ..config import TRACK_GROUPS, TrackConfig, default_config_path, load_sectio
 from ..errors import ConfigError, RailpadSimError
 from ..params import ParamGroup, param
 from ..simulation import LoadCommand, check_command
-from ..steady import SettlingCriteria, SteadyState, fit_harmonic
+from ..steady import SettlingCriteria, SteadyState, first_check, fit_harmonic
 from . import logs, qos
 from .convert import (RESULT_FIELDS, batch_from_cdr, command_to_msg, msg_to_batch,
                       result_to_msg)
@@ -248,7 +248,8 @@ class PointEstimator:
     Steps are counted from ``load_start_step`` (where the harmonic starts at phase zero); a
     period holds ``spp = 1 / (f0 dt)`` samples, not necessarily an integer. The checks, windows
     and fits are those of :func:`railpad_sim.steady.batched_steady_state`: check ``n`` (from
-    ``max(min_periods, window_periods + 1)`` on) falls at relative step ``e = rint(n spp)``;
+    ``max(min_periods, window_periods + 1)`` on, see :func:`~railpad_sim.steady.first_check`)
+    falls at relative step ``e = rint(n spp)``;
     ``y0 + A sin + B cos`` is fitted over the ``rint(window_periods spp)`` samples up to ``e`` and
     over as many up to ``e - rint(spp)``; H = (A + iB) / P1 of the later window and the relative
     change between the two decide. The first check within ``tolerance``, or ``max_periods``,
@@ -263,7 +264,8 @@ class PointEstimator:
         self.window = int(np.rint(criteria.window_periods * self.spp))
         self.shift = int(np.rint(self.spp))
         self.tolerance = criteria.tolerance
-        self.first = max(criteria.min_periods, criteria.window_periods + 1)
+        self.first = first_check(self.spp, self.window, self.shift,
+                                 max(criteria.min_periods, criteria.window_periods + 1))
         self.max_periods = max(criteria.max_periods, self.first)
         self.next = self.first
         self.r = np.empty(0, dtype=np.int64)
@@ -594,8 +596,12 @@ class SweepNode(Node):
             link.dt_s, link.min_steps_per_period = integ.dt_s, integ.min_steps_per_period
         except RailpadSimError:
             link.dt_s = link.min_steps_per_period = None
-        link.restart_from_rest = values.get("command.restart_from_rest") is True
-        if not link.restart_from_rest:
+        link.restart_from_rest = link.source == "live" and \
+            values.get("command.restart_from_rest") is True
+        if link.source != "live":
+            self.warn(f"track_node {link.name}: whether it restarts each command from rest is "
+                      "not known (no parameters answer): treated as carrying its motion over")
+        elif not link.restart_from_rest:
             self.warn(f"track_node {link.name} carries its motion over from one command to the "
                       "next (command.restart_from_rest is not true): each point starts from "
                       "the previous one's state, so results depend on the order and the node "
