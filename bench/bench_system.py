@@ -32,8 +32,7 @@ from railpad_sim.frequency import fe_receptance  # noqa: E402
 from railpad_sim.linear import linearise  # noqa: E402
 from railpad_sim.static import solve_static  # noqa: E402
 from railpad_sim.receptance import octave_groups  # noqa: E402
-from railpad_sim.steady import SettlingCriteria, batched_steady_state, \
-    time_domain_steady_state  # noqa: E402
+from railpad_sim.steady import SettlingCriteria, batched_steady_state  # noqa: E402
 from railpad_sim.stepper import BatheStepper, HarmonicPointLoad, make_stepper  # noqa: E402
 from railpad_sim.track import Geometry  # noqa: E402
 
@@ -52,12 +51,16 @@ def figure5(bays: int, freqs: np.ndarray, loads=LOADS_N) -> None:
     Hf = [fe_receptance(lin.system, lin.load_dof, freqs) for lin in lins]
     t_freq = time.perf_counter() - t0
     t0 = time.perf_counter()
-    steps, unsettled = 0, 0
-    for lin in lins:   # one case at a time
-        for f in freqs:
-            ss = time_domain_steady_state(lin, f, settling)
-            steps += ss.periods * settling.steps_per_period
-            unsettled += not ss.settled
+    steps, unsettled, H1 = 0, 0, []
+    for lin in lins:   # one case at a time, at the step of its octave (as batched below)
+        row = np.empty(freqs.size, dtype=complex)
+        for cols, dt in octave_groups(freqs, settling.steps_per_period):
+            for j in cols:
+                (ss,) = batched_steady_state(lin, [freqs[j]], dt, settling)
+                row[j] = ss.receptance_m_per_N
+                steps += int(np.rint(ss.periods / (freqs[j] * dt)))
+                unsettled += not ss.settled
+        H1.append(row)
     t_one = time.perf_counter() - t0
     tracemalloc.start()
     t0 = time.perf_counter()
@@ -72,7 +75,8 @@ def figure5(bays: int, freqs: np.ndarray, loads=LOADS_N) -> None:
     t_time = time.perf_counter() - t0
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
-    Ht, Hf = np.array(Ht), np.array(Hf)
+    Ht, Hf, H1 = np.array(Ht), np.array(Hf), np.array(H1)
+    same = np.max(np.abs(Ht / H1 - 1))
     err_a = np.max(np.abs(np.abs(Ht) / np.abs(Hf) - 1))
     err_p = np.max(np.abs(np.degrees(np.angle(Ht / Hf))))
     # baseline cost per step on the same track (one case, plain splu scheme)
@@ -86,7 +90,7 @@ def figure5(bays: int, freqs: np.ndarray, loads=LOADS_N) -> None:
     print(f"  frequency domain           {t_freq:8.3f} s   (target <= 0.2 s)")
     print(f"  time domain, batched       {t_time:8.3f} s   (target <= 5 s; octaves as batches)")
     print(f"  time domain, one case each {t_one:8.3f} s   ({steps} steps), "
-          f"{unsettled} unsettled in all")
+          f"{unsettled} unsettled in all; batched = one case to {same:.1e} (relative)")
     print(f"  baseline for those steps   {steps * us_base * 1e-6:8.3f} s   "
           f"({us_base:.1f} us/step) -> ratio batched {steps * us_base * 1e-6 / t_time:.1f}x, "
           f"one case {steps * us_base * 1e-6 / t_one:.1f}x")
@@ -256,7 +260,7 @@ def main(argv=None) -> None:
         figure5(100, freqs)
         figure5(TrackConfig().geometry.bays, freqs)
         memory_scaling(False)
-        ratio = side_by_side(TrackConfig().geometry.bays, 100000)
+        ratio = side_by_side(TrackConfig().geometry.bays, 200000)
         sweep_speedup(ratio)
         node_rtf(8.0)
 

@@ -104,8 +104,9 @@ def batched_steady_state(linear: LinearTrack, frequencies_Hz, dt_s: float,
     to the nearest step), from the first ``max(min_periods, window_periods + 1)`` on; its result
     is the first estimate that has settled (or the one at ``max_periods``). The batch advances in
     chunks of the longest active period; columns that settled in a chunk leave the batch after
-    it, the others go on with their state (u, v, a) unchanged. Each column's result is that of running it alone at the
-    same ``dt_s``. ``steps_per_period`` of the criteria is not used here: the step is given.
+    it, the others go on with their state (u, v, a) unchanged. Each column's result is that of
+    running it alone at the same ``dt_s`` (one frequency alone runs as a one-case stepper).
+    ``steps_per_period`` of the criteria is not used here: the step is given.
     """
     f = np.atleast_1d(np.asarray(frequencies_Hz, dtype=float))
     if f.size == 0 or not np.all(np.isfinite(f)) or np.any(f <= 0):
@@ -122,13 +123,17 @@ def batched_steady_state(linear: LinearTrack, frequencies_Hz, dt_s: float,
     next_check = np.rint(periods * spp).astype(int)
     results: list[SteadyState | None] = [None] * f.size
     active = np.arange(f.size)
+    # one frequency runs as a one-case stepper (scalar load; the compiled one-case kernel)
+    one = f.size == 1
     stepper = make_stepper(linear.system, dt_s, HarmonicPointLoad(
-        n_dofs, dof, np.full(f.size, amplitude_N), f), gamma=gamma)
+        n_dofs, dof, amplitude_N if one else np.full(f.size, amplitude_N),
+        float(f[0]) if one else f), gamma=gamma)
     step, buf = 0, np.empty((0, f.size))
     while active.size:
         # one chunk of the longest active period, then every check that fell inside it, in order
         chunk = int(shift[active].max())
-        buf = np.concatenate([buf, stepper.advance(chunk, record_dofs=dof)])
+        y = stepper.advance(chunk, record_dofs=dof)
+        buf = np.concatenate([buf, y[:, None] if one else y])
         step += chunk
         keep = []
         for col, j in enumerate(active):
