@@ -157,6 +157,8 @@ def cmd_sweep(args) -> int:
         env["ROS_DOMAIN_ID"] = str(1 + os.getpid() % 100)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env.setdefault("RCUTILS_CONSOLE_OUTPUT_FORMAT", "[{severity}] [{name}]: {message}")
+    if sys.stderr.isatty():      # the sweep_node's log reaches the terminal through a pipe
+        env.setdefault("RCUTILS_COLORIZED_OUTPUT", "1")
     ns_list = over["track_namespaces"]
     print(f"railpad-sim sweep: ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, {len(ns_list)} "
           f"track_node(s), config {config}", file=sys.stderr, flush=True)
