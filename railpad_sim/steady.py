@@ -4,11 +4,14 @@ A response ``y(t) ~ y0 + Re(Z exp(i w t))``-type fit: over a window of whole loa
 samples are fitted by least squares to ``y0 + A sin(w t) + B cos(w t)``; for a load
 ``P1 sin(w t)`` the receptance is ``H = (A + i B) / P1``, so ``|H|`` is the amplitude (m/N) and
 ``arg H`` the phase of the displacement relative to the load (negative = lagging).
-Settledness is the relative change of ``H`` between two windows one period apart.
+Settledness is the relative change of ``H`` between two windows one period apart; no point is
+decided before the reflections from the track's ends that can still matter have come back
+(:func:`reflection_wait_periods`).
 """
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
@@ -119,7 +122,8 @@ def batched_steady_state(linear: LinearTrack, frequencies_Hz, dt_s: float,
     window = np.rint(criteria.window_periods * spp).astype(int)
     shift = np.rint(spp).astype(int)
     first = max(criteria.min_periods, criteria.window_periods + 1)
-    periods = np.array([first_check(s, w, h, first) for s, w, h in zip(spp, window, shift)])
+    periods = np.array([first_check(s, w, h, max(first, reflection_wait_periods(
+        linear.model, fj, criteria))) for s, w, h, fj in zip(spp, window, shift, f)])
     next_check = np.rint(periods * spp).astype(int)
     results: list[SteadyState | None] = [None] * f.size
     active = np.arange(f.size)
@@ -158,6 +162,36 @@ def batched_steady_state(linear: LinearTrack, frequencies_Hz, dt_s: float,
         if active.size:
             buf = buf[-int((window[active] + shift[active]).max()):]
     return results
+
+
+#: the estimated arrival time of an end reflection is stretched by this before it is waited for
+REFLECTION_TIME_MARGIN = 1.1
+
+
+def reflection_wait_periods(model, frequency_Hz: float, criteria: SettlingCriteria) -> int:
+    """Periods before which a point must not be decided: until every reflection from the
+    track's ends that is still larger than ``criteria.tolerance`` (relative to the response) has
+    come back and filled the fit windows; 0 where none is.
+
+    A successive-fit test cannot see a reflection that has not arrived yet: on a short or
+    lightly damped track the response looks settled before the waves sent out by the load come
+    back from the ends (at 100 bays, 100 kN and 950 Hz: settled after 15 periods and 0.8 % off
+    the steady state, against a round trip of 21 periods). Round trip and decay per trip from
+    :func:`railpad_sim.frequency.end_reflection`; after ``n`` trips a reflection has shrunk by
+    ``ratio^n``, so the wait covers the trips with ``ratio^n > tolerance``, plus the
+    ``window_periods + 1`` periods the two fits span, the arrival time stretched by
+    :data:`REFLECTION_TIME_MARGIN`.
+    """
+    from .frequency import end_reflection
+    round_trip_s, ratio = end_reflection(model, frequency_Hz)
+    tol = criteria.tolerance
+    if not ratio > tol:
+        return 0
+    trips = math.inf if ratio >= 1.0 else max(1, math.ceil(math.log(tol) / math.log(ratio)) - 1)
+    wait = trips * round_trip_s * REFLECTION_TIME_MARGIN * frequency_Hz
+    if not math.isfinite(wait):
+        return criteria.max_periods
+    return min(criteria.max_periods, math.ceil(wait) + criteria.window_periods + 1)
 
 
 def first_check(spp: float, window: int, shift: int, first: int) -> int:

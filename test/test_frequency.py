@@ -88,3 +88,28 @@ def test_default_track_is_long_enough(load_N):
     H2 = receptance(TrackModel(geometry=Geometry(bays=2 * MODEL.geometry.bays)), load_N, FREQS)
     np.testing.assert_allclose(np.abs(H), np.abs(H2), rtol=1e-3)
     assert np.max(np.abs(np.degrees(np.angle(H / H2)))) < 0.05
+
+
+def test_end_reflection_round_trip_and_decay():
+    from railpad_sim.frequency import end_reflection
+    rail = MODEL.rail
+    short, long_ = TrackModel(geometry=Geometry(bays=100)), TrackModel(geometry=Geometry(bays=200))
+    for f in (400.0, 700.0, 1000.0):
+        t1, r1 = end_reflection(short, f)
+        t2, r2 = end_reflection(long_, f)
+        # twice the distance: twice the time, the decay squared (exp(Im k x) per metre)
+        assert t2 == pytest.approx(2 * t1, rel=1e-12)
+        assert r2 == pytest.approx(r1 ** 2, rel=1e-9)
+        assert 0 < r2 < r1 < 1
+    # far above the cut-on the foundation hardly matters: the free beam's group velocity
+    # 2 (EI/m)^(1/4) sqrt(w), over twice the 30 m from the load to either end
+    f = 5000.0
+    cg = 2 * (rail.bending_stiffness_N_m2 / rail.mass_per_length_kg_per_m) ** 0.25 \
+        * np.sqrt(2 * np.pi * f)
+    assert end_reflection(short, f)[0] == pytest.approx(60.0 / cg, rel=0.02)
+    # the nearer end counts: load 6 m off the middle -> 24 m instead of 30
+    off = TrackModel(geometry=Geometry(bays=100, load_offset_m=6.0))
+    assert end_reflection(off, f)[0] == pytest.approx(end_reflection(short, f)[0] * 24 / 30,
+                                                      rel=1e-9)
+    # below the cut-on (~218 Hz) the wave does not propagate: nothing comes back
+    assert end_reflection(short, 100.0) == (np.inf, 0.0)

@@ -106,3 +106,27 @@ def test_batched_sweep_equals_one_case_path(tracks):
     # and each agrees with the frequency domain (>= 40 steps per period for every column)
     H = fe_receptance(lin.system, lin.load_dof, freqs)
     np.testing.assert_allclose([abs(s.receptance_m_per_N) for s in many], np.abs(H), rtol=0.005)
+
+
+def test_short_track_waits_for_its_end_reflections(monkeypatch):
+    """100 bays under 100 kN at 950 Hz: the successive-fit test alone is passed after 15
+    periods, 0.8 % off the steady state, before the waves sent to the ends (30 m away) are
+    back; waiting for the reflections that still matter gives the steady state."""
+    from railpad_sim import steady
+    from railpad_sim.steady import batched_steady_state, reflection_wait_periods
+    from railpad_sim.track import Geometry, TrackModel
+    model = TrackModel(geometry=Geometry(bays=100))
+    lin = linearise(model, solve_static(model, 100e3))
+    f, dt = 950.0, 1.0 / (40 * 950.0)
+    crit = SettlingCriteria(tolerance=1e-4)
+    wait = reflection_wait_periods(model, f, crit)
+    assert 40 <= wait <= 60            # two round trips of ~21 periods, stretched, + 3
+    (ss,) = batched_steady_state(lin, [f], dt, crit)
+    (exact,) = batched_steady_state(lin, [f], dt, SettlingCriteria(tolerance=1e-9,
+                                                                   max_periods=5000))
+    assert ss.settled and ss.periods >= wait
+    assert abs(ss.receptance_m_per_N / exact.receptance_m_per_N - 1) < 1e-3
+    monkeypatch.setattr(steady, "reflection_wait_periods", lambda *a: 0)
+    (early,) = batched_steady_state(lin, [f], dt, crit)
+    assert early.settled and early.periods < 25
+    assert abs(early.receptance_m_per_N / exact.receptance_m_per_N - 1) > 5e-3

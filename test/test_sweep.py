@@ -283,8 +283,10 @@ def test_estimator_and_batched_run_agree_where_rounding_moves_the_first_check():
     spp = 1.0 / (f * DT)
     window, shift = int(np.rint(2 * spp)), int(np.rint(spp))
     assert int(np.rint(3 * spp)) - shift - window < 0 and first_check(spp, window, shift, 3) == 4
-    crit = SettlingCriteria(window_periods=2, min_periods=3, max_periods=400, tolerance=1e-4)
-    model = TrackConfig(geometry=Geometry(bays=40)).model()
+    from railpad_sim.steady import reflection_wait_periods
+    crit = SettlingCriteria(window_periods=2, min_periods=3, max_periods=400, tolerance=1e-3)
+    model = TrackConfig(geometry=Geometry(bays=200)).model()
+    assert reflection_wait_periods(model, f, crit) == 0      # only the rounding moves it
     lin = linearise(model, solve_static(model, 20e3))
     (core,) = batched_steady_state(lin, [f], DT, crit)
     from railpad_sim.stepper import HarmonicPointLoad, make_stepper

@@ -36,7 +36,8 @@ from ..config import TRACK_GROUPS, TrackConfig, default_config_path, load_sectio
 from ..errors import ConfigError, RailpadSimError
 from ..params import ParamGroup, param
 from ..simulation import LoadCommand, check_command
-from ..steady import SettlingCriteria, SteadyState, first_check, fit_harmonic
+from ..steady import (SettlingCriteria, SteadyState, first_check, fit_harmonic,
+                      reflection_wait_periods)
 from . import logs, qos
 from .convert import (RESULT_FIELDS, batch_from_cdr, command_to_msg, msg_to_batch,
                       result_to_msg)
@@ -249,7 +250,8 @@ class PointEstimator:
     period holds ``spp = 1 / (f0 dt)`` samples, not necessarily an integer. The checks, windows
     and fits are those of :func:`railpad_sim.steady.batched_steady_state`: check ``n`` (from
     ``max(min_periods, window_periods + 1)`` on, see :func:`~railpad_sim.steady.first_check`)
-    falls at relative step ``e = rint(n spp)``;
+    falls at relative step ``e = rint(n spp)``, not before ``wait_periods`` (the track's end
+    reflections, :func:`~railpad_sim.steady.reflection_wait_periods`);
     ``y0 + A sin + B cos`` is fitted over the ``rint(window_periods spp)`` samples up to ``e`` and
     over as many up to ``e - rint(spp)``; H = (A + iB) / P1 of the later window and the relative
     change between the two decide. The first check within ``tolerance``, or ``max_periods``,
@@ -257,7 +259,7 @@ class PointEstimator:
     """
 
     def __init__(self, frequency_Hz: float, amplitude_N: float, dt_s: float,
-                 load_start_step: int, criteria: SettlingCriteria):
+                 load_start_step: int, criteria: SettlingCriteria, wait_periods: int = 0):
         self.frequency_Hz, self.amplitude_N, self.dt_s = frequency_Hz, amplitude_N, dt_s
         self.load_start_step = int(load_start_step)
         self.spp = 1.0 / (frequency_Hz * dt_s)
@@ -265,7 +267,8 @@ class PointEstimator:
         self.shift = int(np.rint(self.spp))
         self.tolerance = criteria.tolerance
         self.first = first_check(self.spp, self.window, self.shift,
-                                 max(criteria.min_periods, criteria.window_periods + 1))
+                                 max(criteria.min_periods, criteria.window_periods + 1,
+                                     wait_periods))
         self.max_periods = max(criteria.max_periods, self.first)
         self.next = self.first
         self.r = np.empty(0, dtype=np.int64)
@@ -453,6 +456,7 @@ class TrackLink:
         self.dt_s: float | None = None
         self.min_steps_per_period: int | None = None
         self.restart_from_rest = False    # its command.restart_from_rest: points from rest
+        self.model = None                 # its TrackModel (False: not valid), made on first use
 
     def topic(self, name: str) -> str:
         return f"{self.ns}/{name}"
@@ -719,10 +723,22 @@ class SweepNode(Node):
         if est is None or est.load_start_step != b.load_start_step:
             link.estimator = est = PointEstimator(
                 link.point.frequency_Hz, self.settings.amplitude_N, b.dt_s, b.load_start_step,
-                self.cfg.settling)
+                self.cfg.settling, self._reflection_wait(link, link.point.frequency_Hz))
         ss = est.add(b.steps, b.displacement_m)
         if ss is not None:
             self._complete(link, ss)
+
+    def _reflection_wait(self, link: TrackLink, frequency_Hz: float) -> int:
+        """Periods to wait for the end reflections of the link's track (0 if its track
+        parameters are not valid: warned at start-up)."""
+        if link.model is None:
+            try:
+                link.model = TrackConfig.from_flat(link.track).model()
+            except RailpadSimError:
+                link.model = False
+        if link.model is False:
+            return 0
+        return reflection_wait_periods(link.model, frequency_Hz, self.cfg.settling)
 
     def _publisher_ids(self, topic: str) -> frozenset:
         try:
