@@ -65,31 +65,25 @@ def cut_on_frequency_Hz(rail: Rail, pad: PadLaw, pad_spacing_m: float) -> float:
     return float(np.sqrt(k / rail.mass_per_length_kg_per_m) / (2 * np.pi))
 
 
-def end_reflection(model: TrackModel, frequency_Hz: float) -> tuple[float, float]:
-    """(round-trip time (s), amplitude ratio) of the bending wave the load sends to the nearer
-    end of the finite track and back, at one frequency.
+def bending_wave(model: TrackModel, frequency_Hz: float) -> tuple[float, float] | None:
+    """(group velocity (m/s), attenuation (1/m)) of the bending wave the load sends along the
+    rail, at one frequency; None below the cut-on (``m w^2 <= k_f``), where no wave propagates
+    and the field around the load is a near field that builds up without travelling.
 
     The rail on its unloaded pads, smeared into a continuous Kelvin-Voigt foundation (see
     :func:`smeared_foundation`): the free wave ``exp(i (w t - k x))`` has ``EI k^4 = m w^2 - k_f -
-    i w c_f``; of its roots the propagating one (least attenuated) gives the group velocity
-    ``dw / d Re k`` and the decay ``exp(Im k x)`` over the distance. The ratio is that decay over
-    twice the distance to the nearer end (a simply supported end reflects fully); below the
-    cut-on, where the wave does not propagate, it is tiny. An estimate for the discretely
-    supported track, whose dispersion it follows above the cut-on and below the pinned-pinned
-    frequency.
+    i w c_f``. With ``c_f > 0`` the right side stays in the lower half-plane, so the principal
+    fourth root is the propagating, least attenuated wave (``Re k > 0``, ``Im k < 0``): group
+    velocity ``dw / d Re k``, amplitude ``exp(Im k x)`` after a distance x. An estimate for the
+    discretely supported track, whose dispersion it follows above the cut-on and below the
+    pinned-pinned frequency.
     """
     rail, g = model.rail, model.geometry
     EI, m = rail.bending_stiffness_N_m2, rail.mass_per_length_kg_per_m
     kf, cf = smeared_foundation(model.pad, g.pad_spacing_m)
-
-    def k(w):
-        return complex((m * w * w - kf - 1j * w * cf) / EI) ** 0.25   # Re > 0, Im < 0
-
     w = 2 * np.pi * float(frequency_Hz)
-    distance = min(model.load_x_m, model.node_x_m[-1] - model.load_x_m)
-    dw = 1e-4 * w
-    dk = k(w + dw).real - k(w - dw).real
-    if not dk > 0:                           # not propagating: no arrival to wait for
-        return math.inf, 0.0
-    group_velocity = 2 * dw / dk
-    return 2 * distance / group_velocity, math.exp(-2 * abs(k(w).imag) * distance)
+    if m * w * w <= kf:
+        return None
+    k = complex((m * w * w - kf - 1j * w * cf) / EI) ** 0.25
+    dk_dw = ((2 * m * w - 1j * cf) / (4 * EI * k ** 3)).real     # from d(EI k^4) = d(m w^2 ...)
+    return 1.0 / dk_dw, abs(k.imag)

@@ -104,7 +104,8 @@ def batched_steady_state(linear: LinearTrack, frequencies_Hz, dt_s: float,
     """Many frequencies advanced together at one step ``dt_s`` (one column each), from rest.
 
     Column j is estimated after every whole period of its own (``1 / (f_j dt_s)`` steps, rounded
-    to the nearest step), from the first ``max(min_periods, window_periods + 1)`` on; its result
+    to the nearest step), from the first ``max(min_periods, window_periods + 1)`` on, and not
+    before the track's end reflections are back (:func:`reflection_wait_periods`); its result
     is the first estimate that has settled (or the one at ``max_periods``). The batch advances in
     chunks of the longest active period; columns that settled in a chunk leave the batch after
     it, the others go on with their state (u, v, a) unchanged. Each column's result is that of
@@ -166,6 +167,10 @@ def batched_steady_state(linear: LinearTrack, frequencies_Hz, dt_s: float,
 
 #: the estimated arrival time of an end reflection is stretched by this before it is waited for
 REFLECTION_TIME_MARGIN = 1.1
+#: a reflection's size at the load point over its decay ``exp(-attenuation x path)`` alone: a
+#: centred load's two ends answer together, and the FE track's first reflection measured 1.5-1.7
+#: times the decay at 0 kN (400-1200 Hz)
+REFLECTION_SIZE_FACTOR = 2.0
 
 
 def reflection_wait_periods(model, frequency_Hz: float, criteria: SettlingCriteria) -> int:
@@ -175,22 +180,29 @@ def reflection_wait_periods(model, frequency_Hz: float, criteria: SettlingCriter
 
     A successive-fit test cannot see a reflection that has not arrived yet: on a short or
     lightly damped track the response looks settled before the waves sent out by the load come
-    back from the ends (at 100 bays, 100 kN and 950 Hz: settled after 15 periods and 0.8 % off
-    the steady state, against a round trip of 21 periods). Round trip and decay per trip from
-    :func:`railpad_sim.frequency.end_reflection`; after ``n`` trips a reflection has shrunk by
-    ``ratio^n``, so the wait covers the trips with ``ratio^n > tolerance``, plus the
-    ``window_periods + 1`` periods the two fits span, the arrival time stretched by
-    :data:`REFLECTION_TIME_MARGIN`.
+    back from the ends (at 100 bays, 100 kN and 950 Hz: settled after 15 periods, 0.8 % off the
+    steady state in amplitude, against a round trip of 21 periods). A wave that has travelled a
+    path x (to the ends and back, any number of times, either end) comes back with the size
+    ``REFLECTION_SIZE_FACTOR exp(-attenuation x)``
+    (:func:`railpad_sim.frequency.bending_wave`); every path shorter than the one where that
+    falls to the tolerance must have come back, at the group velocity, the time stretched by
+    :data:`REFLECTION_TIME_MARGIN`, plus the ``window_periods + 1`` periods the two fits span.
+    No wait where the shortest path, twice the distance to the nearer end, is already longer,
+    or below the cut-on; ``max_periods`` at most (no damping: the wait never ends).
     """
-    from .frequency import end_reflection
-    round_trip_s, ratio = end_reflection(model, frequency_Hz)
-    tol = criteria.tolerance
-    if not ratio > tol:
+    from .frequency import bending_wave
+    wave = bending_wave(model, frequency_Hz)
+    if wave is None:
         return 0
-    trips = math.inf if ratio >= 1.0 else max(1, math.ceil(math.log(tol) / math.log(ratio)) - 1)
-    wait = trips * round_trip_s * REFLECTION_TIME_MARGIN * frequency_Hz
-    if not math.isfinite(wait):
+    group_velocity, attenuation = wave
+    nearer = min(model.load_x_m, model.node_x_m[-1] - model.load_x_m)
+    path = math.log(REFLECTION_SIZE_FACTOR / criteria.tolerance) / attenuation \
+        if attenuation > 0 else math.inf
+    if 2 * nearer >= path:
+        return 0
+    if not math.isfinite(path):
         return criteria.max_periods
+    wait = path / group_velocity * REFLECTION_TIME_MARGIN * frequency_Hz
     return min(criteria.max_periods, math.ceil(wait) + criteria.window_periods + 1)
 
 

@@ -90,26 +90,27 @@ def test_default_track_is_long_enough(load_N):
     assert np.max(np.abs(np.degrees(np.angle(H / H2)))) < 0.05
 
 
-def test_end_reflection_round_trip_and_decay():
-    from railpad_sim.frequency import end_reflection
+def test_bending_wave_group_velocity_and_attenuation():
+    from railpad_sim.frequency import bending_wave
     rail = MODEL.rail
-    short, long_ = TrackModel(geometry=Geometry(bays=100)), TrackModel(geometry=Geometry(bays=200))
-    for f in (400.0, 700.0, 1000.0):
-        t1, r1 = end_reflection(short, f)
-        t2, r2 = end_reflection(long_, f)
-        # twice the distance: twice the time, the decay squared (exp(Im k x) per metre)
-        assert t2 == pytest.approx(2 * t1, rel=1e-12)
-        assert r2 == pytest.approx(r1 ** 2, rel=1e-9)
-        assert 0 < r2 < r1 < 1
-    # far above the cut-on the foundation hardly matters: the free beam's group velocity
-    # 2 (EI/m)^(1/4) sqrt(w), over twice the 30 m from the load to either end
+    EI, m = rail.bending_stiffness_N_m2, rail.mass_per_length_kg_per_m
+    # far above the cut-on the foundation hardly matters: the free beam's 2 (EI/m)^(1/4) sqrt(w)
     f = 5000.0
-    cg = 2 * (rail.bending_stiffness_N_m2 / rail.mass_per_length_kg_per_m) ** 0.25 \
-        * np.sqrt(2 * np.pi * f)
-    assert end_reflection(short, f)[0] == pytest.approx(60.0 / cg, rel=0.02)
-    # the nearer end counts: load 6 m off the middle -> 24 m instead of 30
-    off = TrackModel(geometry=Geometry(bays=100, load_offset_m=6.0))
-    assert end_reflection(off, f)[0] == pytest.approx(end_reflection(short, f)[0] * 24 / 30,
-                                                      rel=1e-9)
-    # below the cut-on (~218 Hz) the wave does not propagate: nothing comes back
-    assert end_reflection(short, 100.0) == (np.inf, 0.0)
+    cg, att = bending_wave(MODEL, f)
+    assert cg == pytest.approx(2 * (EI / m) ** 0.25 * np.sqrt(2 * np.pi * f), rel=0.02)
+    # the analytic dk/dw against a difference of Re k, and the decay against Im k
+    kf, cf = smeared_foundation(MODEL.pad, 0.6)
+    k = lambda w: complex((m * w * w - kf - 1j * w * cf) / EI) ** 0.25  # noqa: E731
+    for f in (300.0, 700.0, 1000.0):
+        w, dw = 2 * np.pi * f, 1e-3
+        cg, att = bending_wave(MODEL, f)
+        assert cg == pytest.approx(2 * dw / (k(w + dw).real - k(w - dw).real), rel=1e-6)
+        assert att == pytest.approx(-k(w).imag, rel=1e-12) and att > 0
+    # attenuation falls and group velocity rises with frequency above the cut-on
+    waves = [bending_wave(MODEL, f) for f in (400.0, 600.0, 800.0, 1000.0)]
+    assert all(a[0] < b[0] and a[1] > b[1] for a, b in zip(waves, waves[1:]))
+    # below the cut-on (~218 Hz) no wave propagates, right up to it
+    f_co = cut_on_frequency_Hz(rail, MODEL.pad, 0.6)
+    for f in (10.0, 100.0, 190.0, 210.0, 0.999 * f_co):
+        assert bending_wave(MODEL, f) is None
+    assert bending_wave(MODEL, 1.01 * f_co) is not None

@@ -120,7 +120,12 @@ def test_short_track_waits_for_its_end_reflections(monkeypatch):
     f, dt = 950.0, 1.0 / (40 * 950.0)
     crit = SettlingCriteria(tolerance=1e-4)
     wait = reflection_wait_periods(model, f, crit)
-    assert 40 <= wait <= 60            # two round trips of ~21 periods, stretched, + 3
+    assert 45 <= wait <= 65            # ~2.5 round trips of ~21 periods, stretched, + 3
+    # the same track twice as long: at 700 Hz its reflections have decayed below the
+    # tolerance by the time they are back; at 950 Hz not yet
+    assert reflection_wait_periods(TrackModel(geometry=Geometry(bays=200)), 700.0, crit) == 0
+    assert 0 < reflection_wait_periods(TrackModel(geometry=Geometry(bays=200)), f, crit)
+    assert reflection_wait_periods(model, 150.0, crit) == 0            # below the cut-on
     (ss,) = batched_steady_state(lin, [f], dt, crit)
     (exact,) = batched_steady_state(lin, [f], dt, SettlingCriteria(tolerance=1e-9,
                                                                    max_periods=5000))

@@ -734,8 +734,10 @@ class SweepNode(Node):
         if link.model is None:
             try:
                 link.model = TrackConfig.from_flat(link.track).model()
-            except RailpadSimError:
+            except RailpadSimError as exc:
                 link.model = False
+                self.warn(f"track_node {link.name}: no wait for end reflections, its track "
+                          f"parameters are not valid ({exc})")
         if link.model is False:
             return 0
         return reflection_wait_periods(link.model, frequency_Hz, self.cfg.settling)
