@@ -192,7 +192,9 @@ def sweep_speedup(kernel_ratio: float | None, tiny: bool = False, rounds: int = 
         shutil.rmtree(out, ignore_errors=True)
     same = np.max(np.abs(results[1]["amplitude_m_per_N"] / results[2]["amplitude_m_per_N"] - 1))
     print(f"Sweep of {points} points, one track node against two (railpad-sim sweep; best of "
-          f"{rounds} runs each, alternating):")
+          f"{rounds} runs each, alternating)"
+          + (": tiny, start-up dominated, a smoke test rather than a measurement" if tiny
+             else ":"))
     for label, times in (("the sweep's work (first command to last result)", work),
                          ("sweep_node's run (its start to the last result)", own),
                          ("the whole command (start-up, report, shut-down)", wall)):
