@@ -293,6 +293,8 @@ class PointEstimator:
         self.samples += r.size
         self.r = np.concatenate([self.r, r])
         self.y = np.concatenate([self.y, y])
+        if self.r[-1] < self.check_step(self.next):        # no check due yet
+            return None
         if self.r[-1] - self.r[0] + 1 == self.r.size:      # no sample missing: all at once
             self._checks_at_once()
         while self.result is None and self.r[-1] >= self.check_step(self.next):
