@@ -10,7 +10,6 @@ Run from the repository: ``python bench/bench_system.py [--tiny]``.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import shutil
 import signal
@@ -33,7 +32,7 @@ from railpad_sim.linear import linearise  # noqa: E402
 from railpad_sim.static import solve_static  # noqa: E402
 from railpad_sim.receptance import octave_groups  # noqa: E402
 from railpad_sim.steady import SettlingCriteria, batched_steady_state  # noqa: E402
-from railpad_sim.stepper import BatheStepper, HarmonicPointLoad, make_stepper  # noqa: E402
+from railpad_sim.stepper import HarmonicPointLoad, make_stepper  # noqa: E402
 from railpad_sim.track import Geometry  # noqa: E402
 
 LOADS_N = [0.0, 25e3, 50e3, 75e3, 100e3]

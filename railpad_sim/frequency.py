@@ -5,8 +5,6 @@ argument is the phase of the displacement relative to the load (negative = laggi
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from scipy.linalg import solve_banded
 

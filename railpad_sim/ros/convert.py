@@ -122,7 +122,8 @@ def batch_from_cdr(raw: bytes) -> SampleBatch:
             n = u32()
             label = bytes(raw[pos:pos + n - 1]).decode("utf-8")
             pos += n
-            size, _stride = u32(), u32()
+            size = u32()
+            u32()                              # stride
             dims.append((label, size))
         u32()                                  # data_offset
         count = u32()

@@ -6,7 +6,6 @@ out. Topics, services, parameters and QoS are listed in the README.
 from __future__ import annotations
 
 import dataclasses
-import math
 import sys
 import time
 
