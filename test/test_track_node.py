@@ -235,6 +235,22 @@ def test_restart_from_rest_over_dds(node):
         assert ok.successful, ok.reason
 
 
+@pytest.mark.parametrize("arg, field", [
+    ("command.restart_from_rest:=3", "command.restart_from_rest = 3 is not allowed: true or false"),
+    ("track.elements_per_bay:=1.5", "track.elements_per_bay = 1.5 is not allowed: an integer"),
+    ("real_time_factor:=-1.0", "real_time_factor = -1.0 is not allowed: a finite number >= 0"),
+])
+def test_bad_start_up_parameter_is_one_line_naming_the_field(arg, field):
+    import subprocess
+    from conftest import executable
+    p = subprocess.run([executable("track_node"), "--ros-args", "-p", arg],
+                       capture_output=True, text=True, timeout=60)
+    assert p.returncode == 1, p.stdout + p.stderr
+    lines = [l for l in p.stderr.splitlines() if l.strip()]
+    assert len(lines) == 1 and lines[0].startswith(f"track_node: error: {field}"), p.stderr
+    assert "Traceback" not in p.stderr
+
+
 def test_a_namespaced_node_reads_the_parameters_file(tmp_path):
     # the file's /**/track_node section applies in any namespace (as sweeps with several nodes
     # need); a custom file changes the model

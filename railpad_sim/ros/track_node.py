@@ -97,6 +97,11 @@ ALL_GROUPS = MODEL_GROUPS + NODE_GROUPS
 class TrackNode(Node):
     def __init__(self, **kwargs):
         super().__init__("track_node", **kwargs)
+        # the given values first: a wrong type or range is named with its allowed range, before
+        # rclpy's descriptor check refuses it with a traceback
+        given = {name: p.value for name, p in getattr(self, "_parameter_overrides", {}).items()}
+        for group in ALL_GROUPS:
+            group.from_flat(given)
         declare_groups(self, ALL_GROUPS)
         flat = flat_values(self, ALL_GROUPS)
         self._read_node_settings(flat)
