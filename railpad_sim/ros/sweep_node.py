@@ -326,15 +326,9 @@ class PointEstimator:
         ns, ends = ns[ends <= last], ends[ends <= last]
         if ns.size == 0 or ends[0] - self.shift - self.window < self.r[0] - 1:
             return
-        proj = self._window_projection()
-        w_dt = 2 * math.pi * self.frequency_Hz * self.dt_s
-        offs = np.arange(self.window)
-
-        def fits(b):                     # b: window ends (relative steps), windows (b - W, b]
+        def fits(b):            # windows (b - window, b]; gap-free: sample index = step - r[0]
             a = b - self.window
-            Y = self.y[(a + 1 - self.r[0])[:, None] + offs]
-            sc = (Y - Y[:, :1]) @ proj.T
-            return (sc[:, 0] + 1j * sc[:, 1]) * np.exp(-1j * w_dt * a)
+            return self._project(a + 1 - self.r[0], a)
 
         z1, z0 = fits(ends), fits(ends - self.shift)
         change = np.abs(z1 - z0) / np.maximum(np.abs(z1), 1e-300)
@@ -348,6 +342,17 @@ class PointEstimator:
                                   float(change[k]), int(ns[k]), settled)
         self.next = int(ns[k]) + 1
 
+    def _project(self, starts: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """Receptance-times-P1 fits of whole windows: the ``window`` samples from index
+        ``starts`` (stored arrays), the window ``(a, a + window]`` in relative steps. Fitted in
+        the window's own time ``t - a dt`` with a cached projection, turned back by
+        ``exp(-i w a dt)``, the static offset taken off first for rounding: the least-squares
+        fit of :func:`fit_harmonic` without a solve per window."""
+        Y = self.y[np.asarray(starts)[:, None] + np.arange(self.window)]
+        sc = (Y - Y[:, :1]) @ self._window_projection().T
+        return (sc[:, 0] + 1j * sc[:, 1]) * np.exp(
+            -1j * (2 * math.pi * self.frequency_Hz * self.dt_s) * np.asarray(a))
+
     def _window_projection(self) -> np.ndarray:
         """Rows 1-2 of the pseudo-inverse of ``[1, sin w t, cos w t]`` over a whole window in its
         own time ``t = dt, 2 dt, ...``."""
@@ -359,23 +364,15 @@ class PointEstimator:
         return self._projection
 
     def _fit(self, a: int, b: int):
-        """Harmonic fit over relative steps ``(a, b]``; None if too few samples there.
-
-        A complete window is fitted with a cached projection, in the window's
-        own time ``t - a dt`` and turned back by ``exp(-i w a dt)``: the least-squares fit of
-        :func:`fit_harmonic` without a solve per period. A window with missing samples is
-        fitted directly."""
+        """Harmonic fit over relative steps ``(a, b]``; None if too few samples there. A
+        complete window is fitted by :meth:`_project`, one with missing samples directly."""
         i, j = np.searchsorted(self.r, [a + 1, b + 1])
         if j - i < max(3, 0.5 * (b - a)):
             return None
         if j - i != b - a or b - a != self.window:
             z, _ = fit_harmonic(self.r[i:j] * self.dt_s, self.y[i:j], self.frequency_Hz)
             return z
-        proj = self._window_projection()
-        y = self.y[i:j]
-        s, c = proj @ (y - y[0])     # the same fit; the static offset off first, for rounding
-        return complex(s, c) * complex(math.cos(-2 * math.pi * self.frequency_Hz * a * self.dt_s),
-                                       math.sin(-2 * math.pi * self.frequency_Hz * a * self.dt_s))
+        return complex(self._project([i], [a])[0])
 
 
 class StaticSettler:

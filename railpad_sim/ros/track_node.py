@@ -201,21 +201,23 @@ class TrackNode(Node):
         start = time.perf_counter()
         done = 0
         batch: list = []          # the samples of the batch being filled, in pieces
+        filled = 0                # samples in it
         first = self.sim.step + 1
         while done < n if n is not None else time.perf_counter() < deadline:
             waiting = self._take_commands()
             if waiting:
                 # the samples so far were taken under the old load: they go out first
                 self._publish_batch(first, batch)
-                batch, first = [], self.sim.step + 1
+                batch, filled, first = [], 0, self.sim.step + 1
                 for msg in waiting:
                     self._on_command(msg)
-            k = min(poll, poll if n is None else n - done, chunk - sum(y.size for y in batch))
+            k = min(poll, poll if n is None else n - done, chunk - filled)
             batch.append(self.sim.advance(k))
             done += k
-            if sum(y.size for y in batch) >= chunk:
+            filled += k
+            if filled >= chunk:
                 self._publish_batch(first, batch)
-                batch, first = [], self.sim.step + 1
+                batch, filled, first = [], 0, self.sim.step + 1
         self._publish_batch(first, batch)
         spent = time.perf_counter() - start
         if spent > 0 and done:
