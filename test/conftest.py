@@ -22,3 +22,15 @@ def exe():
 # Every test run gets its own ROS domain and stays on this machine; set before rclpy starts.
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
+
+
+def one_line_error(node: str, arg: str, code: int) -> str:
+    """Start the installed ``node`` with ``-p arg``; assert it exits with ``code`` after exactly
+    one stderr line (no traceback); return that line."""
+    import subprocess
+    p = subprocess.run([executable(node), "--ros-args", "-p", arg], capture_output=True,
+                       text=True, timeout=60)
+    assert p.returncode == code, p.stdout + p.stderr
+    lines = [l for l in p.stderr.splitlines() if l.strip()]
+    assert len(lines) == 1 and "Traceback" not in p.stderr, p.stderr
+    return lines[0]

@@ -404,13 +404,10 @@ def test_bad_sweep_parameters_name_field_and_range(flat, field):
     ("frequency.list_Hz:=[100.0, 0.0]", "frequency.list_Hz"),
 ])
 def test_sweep_node_refuses_bad_parameters_in_one_line(arg, field):
-    from conftest import executable
-    p = subprocess.run([executable("sweep_node"), "--ros-args", "-p", arg],
-                       capture_output=True, text=True, timeout=60)
-    assert p.returncode == 2, p.stdout + p.stderr
-    lines = [l for l in p.stderr.splitlines() if l.strip()]
-    assert len(lines) == 1 and lines[0].startswith(f"sweep_node: error: {field} = "), p.stderr
-    assert "is not allowed:" in lines[0]
+    from conftest import one_line_error
+    line = one_line_error("sweep_node", arg, 2)
+    assert line.startswith(f"sweep_node: error: {field} = "), line
+    assert "is not allowed:" in line
 
 
 def test_result_message_round_trip():

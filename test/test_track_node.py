@@ -241,14 +241,9 @@ def test_restart_from_rest_over_dds(node):
     ("real_time_factor:=-1.0", "real_time_factor = -1.0 is not allowed: a finite number >= 0"),
 ])
 def test_bad_start_up_parameter_is_one_line_naming_the_field(arg, field):
-    import subprocess
-    from conftest import executable
-    p = subprocess.run([executable("track_node"), "--ros-args", "-p", arg],
-                       capture_output=True, text=True, timeout=60)
-    assert p.returncode == 1, p.stdout + p.stderr
-    lines = [l for l in p.stderr.splitlines() if l.strip()]
-    assert len(lines) == 1 and lines[0].startswith(f"track_node: error: {field}"), p.stderr
-    assert "Traceback" not in p.stderr
+    from conftest import one_line_error
+    line = one_line_error("track_node", arg, 1)
+    assert line.startswith(f"track_node: error: {field}"), line
 
 
 def test_a_namespaced_node_reads_the_parameters_file(tmp_path):
