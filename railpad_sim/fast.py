@@ -111,7 +111,7 @@ NC = 19
 MB = 8
 
 if AVAILABLE:
-    def _jit(contract=True, **options):
+    def jit(contract=True, **options):
         """``njit(cache=True, fastmath={"contract"})``: a multiply and the add that uses it may
         be fused into one FMA (one rounding instead of two; 15-25 % off a one-case step here, as
         the triangular recurrences wait on each other's results), nothing else of fast-math (no
@@ -132,7 +132,7 @@ if AVAILABLE:
     _fU, _fV, _fA, _fX, _fY, _fZ, _fF = (_u(f) for f in range(NF))              # one case
     _oU, _oV, _oA, _oX, _oY, _oZ, _oF = (_u(f * MB) for f in range(NF))       # batched
 
-    @_jit(inline="always")
+    @jit(inline="always")
     def _mv_1(K, S, j):  # pragma: no cover - compiled
         """(M X)[j], in the order of :func:`railpad_sim.banded.matvec`."""
         o = j * _uNF + _fX
@@ -146,7 +146,7 @@ if AVAILABLE:
         r += K[k + _u3] * S[o + _u3 * _uNF]
         return r
 
-    @_jit()
+    @jit()
     def _advance_1(nsteps, n0, t0, dt, g, a1, b1, c1, c2, c3, K, S,
                    dof, amp, omega, tstart, rec, out):  # pragma: no cover - compiled
         """``nsteps`` Bathe steps of one case in place on the flat state ``S``; ``out[s, r] =
@@ -349,7 +349,7 @@ if AVAILABLE:
         S[fo] = 0.0
 
     # Batched: the column loops are fully unrolled and SLP-vectorised (see _slp_vectorize).
-    @_jit(contract=False, inline="always")
+    @jit(contract=False, inline="always")
     def _fwd1_row_m(K, S, base, j, b1):  # pragma: no cover - compiled
         """Row j of solve 1: rhs ``F + M X + C (b1 u + v)``, forward substitution into Y."""
         R = _uR
@@ -381,7 +381,7 @@ if AVAILABLE:
             y = o + _oY + jj
             S[y] = r * dj - fa * S[y - _u3 * R] - fb * S[y - _u2 * R] - fc * S[y - R]
 
-    @_jit(contract=False)
+    @jit(contract=False)
     def _advance_m(nsteps, n0, t0, dt, g, a1, b1, c1, c2, c3, K, S, N,
                    dof, amp, omega, tstart, rec, out):  # pragma: no cover - compiled
         """As :func:`_advance_1` for blocks of MB cases (state layout: see above), ``amp,

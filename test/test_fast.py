@@ -230,6 +230,13 @@ print(kinds, len(msgs), msgs)
 assert kinds == ["BatheStepper", "BatheStepper"], kinds
 assert len(msgs) == 1, msgs
 assert "RAILPAD_SIM_NO_JIT" in msgs[0] and "using the plain stepper" in msgs[0]
+from railpad_sim import streaming
+from railpad_sim.steady import SettlingCriteria
+assert not streaming.COMPILED and streaming.warmup() is None, streaming.REASON
+est = streaming.PointEstimator(100.0, 1.0, 2.5e-5, 0, SettlingCriteria(), compiled=True)
+assert not est.compiled
+steps = np.arange(1, 4001)
+assert est.add(steps, np.sin(2 * np.pi * 100.0 * 2.5e-5 * steps)).settled
 """
     path = [ROOT] + ([os.environ["PYTHONPATH"]] if os.environ.get("PYTHONPATH") else [])
     env = dict(os.environ, RAILPAD_SIM_NO_JIT="1", PYTHONPATH=os.pathsep.join(path))

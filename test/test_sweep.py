@@ -24,7 +24,7 @@ from railpad_sim.linear import linearise
 from railpad_sim.recording import read_recording
 from railpad_sim.report import CSV_COLUMNS, read_csv
 from railpad_sim.static import solve_static
-from railpad_sim.steady import SettlingCriteria, estimate
+from railpad_sim.steady import SettlingCriteria
 
 REPO = Path(__file__).resolve().parents[1]
 DT = 2.5e-5
@@ -122,7 +122,9 @@ def sweep_node(mcap, namespaces, loads=LOADS, freqs=FREQS, timeout=10.0, *params
             "-p", f"output.plot_path:='{plot}'", "-p", f"output.csv_path:='{csv}'"]
     for p in params:
         args += ["-p", p]
-    return Proc(args)
+    # every point's progress line (at INFO they come at most every PROGRESS_EVERY_S): the tests
+    # wait for "[k/n]"
+    return Proc(args + ["--log-level", "sweep_node:=debug"])
 
 
 def stop_all(*procs):
@@ -185,119 +187,6 @@ def assert_contiguous(batches, where):
 
 
 # =============================================================================== pure parts
-def test_estimator_matches_steady_estimate_for_whole_sample_periods():
-    """With 1/(f dt) an integer the windows and numbers are those of steady.estimate."""
-    from railpad_sim.ros.sweep_node import PointEstimator
-    f, spp, start = 100.0, 400, 1234          # 1 / (f dt) = 400 exactly
-    steps = start + 1 + np.arange(30 * spp)
-    t = (steps - start) * DT
-    y = 3e-3 + 2e-9 * np.sin(2 * np.pi * f * t - 0.7) + 1e-9 * np.exp(-t / 0.02)
-    for tol, max_periods in ((1e-12, 12), (1e-3, 400)):
-        crit = SettlingCriteria(window_periods=2, min_periods=4, max_periods=max_periods,
-                                tolerance=tol)
-        est = PointEstimator(f, 2.0, DT, start, crit)
-        for k in range(0, steps.size, 700):                 # batches of any size
-            est.add(steps[k:k + 700], y[k:k + 700])
-        ss = est.result
-        assert ss is not None and ss.periods < 30
-        assert ss.settled == (tol == 1e-3)
-        if not ss.settled:
-            assert ss.periods == max_periods
-        n = ss.periods * spp
-        h, change = estimate(t[:n], y[:n], f, 2.0, spp, 2)
-        assert ss.receptance_m_per_N == pytest.approx(h, rel=1e-12)
-        assert ss.change == pytest.approx(change, rel=1e-9)
-        assert change > tol or ss.settled
-        # and the estimate one period earlier had not settled
-        if ss.settled and ss.periods > 4:
-            _, before = estimate(t[:n - spp], y[:n - spp], f, 2.0, spp, 2)
-            assert before > tol
-
-
-@pytest.mark.parametrize("f", [215.0, 333.3, 470.0])
-def test_estimator_non_integer_periods(f):
-    from railpad_sim.ros.sweep_node import PointEstimator
-    crit = SettlingCriteria(window_periods=2, min_periods=4, max_periods=200, tolerance=1e-6)
-    start = 77
-    steps = start + 1 + np.arange(int(60 / (f * DT)))
-    t = (steps - start) * DT
-    H = 1.3e-9 * np.exp(-1j * 0.9)
-    y = 1e-3 + np.imag(H * np.exp(1j * 2 * np.pi * f * t)) + 5e-10 * np.exp(-t / 0.01)
-    est = PointEstimator(f, 1.0, DT, start, crit)
-    est.add(steps, y)
-    ss = est.result
-    assert ss is not None and ss.settled
-    assert abs(ss.receptance_m_per_N / H - 1) < 1e-5
-    # periods are counted from load_start_step: samples before it are ignored
-    est2 = PointEstimator(f, 1.0, DT, start, crit)
-    est2.add(np.arange(start - 500, start + 1), np.zeros(501))
-    est2.add(steps, y)
-    assert est2.result.receptance_m_per_N == ss.receptance_m_per_N
-
-
-@pytest.mark.parametrize("f", [100.0, 215.0, 987.0])
-def test_estimator_same_numbers_in_any_batching_and_with_gaps(f):
-    """Checks run all at once on gap-free samples and one by one where a sample is missing:
-    the same numbers either way, and those of the core's batched run on the same samples."""
-    from railpad_sim.ros.sweep_node import PointEstimator
-    from railpad_sim.steady import _estimate
-    crit = SettlingCriteria(window_periods=2, min_periods=4, max_periods=300, tolerance=1e-5)
-    start = 40
-    steps = start + 1 + np.arange(int(0.2 / DT))
-    t = (steps - start) * DT
-    y = 2e-3 + 1e-9 * np.sin(2 * np.pi * f * t - 0.3) + 4e-10 * np.exp(-t / 0.015)
-    results = []
-    for size in (len(steps), 1000, 97, 1):
-        est = PointEstimator(f, 1.0, DT, start, crit)
-        for k in range(0, steps.size, size):
-            if est.add(steps[k:k + size], y[k:k + size]) is not None:
-                break
-        results.append(est.result)
-    for ss in results[1:]:
-        assert ss.periods == results[0].periods and ss.settled
-        assert ss.receptance_m_per_N == pytest.approx(results[0].receptance_m_per_N, rel=1e-12)
-        assert ss.change == pytest.approx(results[0].change, rel=1e-9)
-    ss = results[0]
-    spp = 1.0 / (f * DT)
-    window, shift, end = (int(np.rint(x)) for x in (2 * spp, spp, ss.periods * spp))
-    h, change = _estimate(t[:end], y[:end], f, 1.0, window, shift)
-    assert ss.receptance_m_per_N == pytest.approx(h, rel=1e-10)
-    assert ss.change == pytest.approx(change, rel=1e-6)
-    # a missing sample early on: the check-by-check path, same result once past the gap
-    est = PointEstimator(f, 1.0, DT, start, crit)
-    keep = np.ones(steps.size, dtype=bool)
-    keep[5] = False
-    est.add(steps[keep], y[keep])
-    assert est.result.periods == ss.periods
-    assert est.result.receptance_m_per_N == pytest.approx(ss.receptance_m_per_N, rel=1e-10)
-
-
-def test_estimator_and_batched_run_agree_where_rounding_moves_the_first_check():
-    """min_periods = window_periods + 1 and a frequency whose rounding puts the earlier window's
-    first sample at step 0 (no sample there): both start one check later, with equal numbers."""
-    from railpad_sim.ros.sweep_node import PointEstimator
-    from railpad_sim.steady import batched_steady_state, first_check
-    from railpad_sim.track import Geometry
-    from railpad_sim.config import TrackConfig
-    f = 981.35
-    spp = 1.0 / (f * DT)
-    window, shift = int(np.rint(2 * spp)), int(np.rint(spp))
-    assert int(np.rint(3 * spp)) - shift - window < 0 and first_check(spp, window, shift, 3) == 4
-    from railpad_sim.steady import reflection_wait_periods
-    crit = SettlingCriteria(window_periods=2, min_periods=3, max_periods=400, tolerance=1e-3)
-    model = TrackConfig(geometry=Geometry(bays=200)).model()
-    assert reflection_wait_periods(model, f, crit) == 0      # only the rounding moves it
-    lin = linearise(model, solve_static(model, 20e3))
-    (core,) = batched_steady_state(lin, [f], DT, crit)
-    from railpad_sim.stepper import HarmonicPointLoad, make_stepper
-    st = make_stepper(lin.system, DT, HarmonicPointLoad(lin.system.n_dofs, lin.load_dof, 1.0, f))
-    y = st.advance(core.periods * shift + 10, record_dofs=lin.load_dof)
-    est = PointEstimator(f, 1.0, DT, 0, crit)
-    est.add(np.arange(1, y.size + 1), y)
-    assert est.result.periods == core.periods
-    assert est.result.receptance_m_per_N == pytest.approx(core.receptance_m_per_N, rel=1e-10)
-
-
 def test_static_settler_waits_for_the_ringing_of_a_load_step():
     from railpad_sim.ros.sweep_node import StaticSettler
     start, step_N, y0, y1 = 500, 50e3, 4e-4, 7e-4       # secant compliance 6e-9 m/N
@@ -871,12 +760,18 @@ def test_cli_sweep_ctrl_c_stops_both_and_leaves_a_valid_file(tmp_path):
     p = Proc([executable("railpad-sim"), "sweep", "--mcap", str(mcap), "--load", "0",
               "--freq", "10:1000:10", "--timeout", "10"], cwd=tmp_path)
     try:
-        p.wait_for(r"\[2/100\]", timeout=60)
+        t0 = time.monotonic()
+        p.wait_for(r"\[([2-9]|[1-9][0-9])/100\]", timeout=60)
         p.p.send_signal(signal.SIGINT)
         code = p.wait(60)
+        elapsed = time.monotonic() - t0
     finally:
         p.stop(signal.SIGKILL)
     assert code == 130, p.text
+    # progress at INFO: the first point, then at most one line per PROGRESS_EVERY_S
+    from railpad_sim.ros.sweep_node import PROGRESS_EVERY_S
+    lines = re.findall(r"\[INFO\].*\[\d+/100\]", p.text)
+    assert 1 <= len(lines) <= 2 + elapsed / PROGRESS_EVERY_S, lines
     assert "Traceback" not in p.text
     rec = read_recording(mcap)
     assert rec.has_summary and not rec.truncated

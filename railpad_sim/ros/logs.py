@@ -11,13 +11,14 @@ from __future__ import annotations
 from rclpy.impl.implementation_singleton import rclpy_implementation as _impl
 from rclpy.logging import LoggingSeverity
 
-INFO, WARN, ERROR = LoggingSeverity.INFO, LoggingSeverity.WARN, LoggingSeverity.ERROR
+DEBUG, INFO, WARN, ERROR = (LoggingSeverity.DEBUG, LoggingSeverity.INFO, LoggingSeverity.WARN,
+                             LoggingSeverity.ERROR)
 _direct = hasattr(_impl, "rclpy_logging_rcutils_log")
 
 
 def log(logger, severity: LoggingSeverity, text: str) -> None:
-    """``logger.info / warning / error(text)`` (by ``severity``: INFO, WARN or ERROR) without
-    the caller lookup."""
+    """``logger.debug / info / warning / error(text)`` (by ``severity``: DEBUG, INFO, WARN or
+    ERROR) without the caller lookup."""
     global _direct
     if not logger.is_enabled_for(severity):
         return
@@ -32,5 +33,7 @@ def log(logger, severity: LoggingSeverity, text: str) -> None:
         logger.error(text)
     elif severity == WARN:
         logger.warning(text)
+    elif severity == DEBUG:
+        logger.debug(text)
     else:
         logger.info(text)

@@ -36,14 +36,18 @@ from ..config import TRACK_GROUPS, TrackConfig, default_config_path, load_sectio
 from ..errors import ConfigError, RailpadSimError
 from ..params import ParamGroup, param
 from ..simulation import LoadCommand, check_command
-from ..steady import (SettlingCriteria, SteadyState, first_check, fit_harmonic,
-                      reflection_wait_periods)
+from ..steady import SettlingCriteria, SteadyState, reflection_wait_periods
+from .. import streaming
+from ..streaming import PointEstimator  # noqa: F401  (the estimator; re-exported)
 from . import logs, qos
 from .convert import (RESULT_FIELDS, batch_from_cdr, command_to_msg, msg_to_batch,
                       result_to_msg)
 from .params import declare_groups, flat_values
 
 EXIT_OK, EXIT_FAILED, EXIT_CONFIG, EXIT_INTERRUPTED = 0, 1, 2, 130
+#: a finished point's progress line is logged at INFO at most this often (wall s; each one at
+#: DEBUG): a fast sweep finishes hundreds of points a second
+PROGRESS_EVERY_S = 0.5
 
 
 # =============================================================================== configuration
@@ -243,138 +247,6 @@ class SweepConfig:
 
 
 # =============================================================================== steady state
-class PointEstimator:
-    """Steady state of one point from the load-point samples taken under its command.
-
-    Steps are counted from ``load_start_step`` (where the harmonic starts at phase zero); a
-    period holds ``spp = 1 / (f0 dt)`` samples, not necessarily an integer. The checks, windows
-    and fits are those of :func:`railpad_sim.steady.batched_steady_state`: check ``n`` (from
-    ``max(min_periods, window_periods + 1)`` on, see :func:`~railpad_sim.steady.first_check`)
-    falls at relative step ``e = rint(n spp)``, not before ``wait_periods`` (the track's end
-    reflections, :func:`~railpad_sim.steady.reflection_wait_periods`);
-    ``y0 + A sin + B cos`` is fitted over the ``rint(window_periods spp)`` samples up to ``e`` and
-    over as many up to ``e - rint(spp)``; H = (A + iB) / P1 of the later window and the relative
-    change between the two decide. The first check within ``tolerance``, or ``max_periods``,
-    ends the point. Fed the same samples, it gives the numbers of the batched run.
-    """
-
-    def __init__(self, frequency_Hz: float, amplitude_N: float, dt_s: float,
-                 load_start_step: int, criteria: SettlingCriteria, wait_periods: int = 0):
-        self.frequency_Hz, self.amplitude_N, self.dt_s = frequency_Hz, amplitude_N, dt_s
-        self.load_start_step = int(load_start_step)
-        self.spp = 1.0 / (frequency_Hz * dt_s)
-        self.window = int(np.rint(criteria.window_periods * self.spp))
-        self.shift = int(np.rint(self.spp))
-        self.tolerance = criteria.tolerance
-        self.first = first_check(self.spp, self.window, self.shift,
-                                 max(criteria.min_periods, criteria.window_periods + 1,
-                                     wait_periods))
-        self.max_periods = max(criteria.max_periods, self.first)
-        self.next = self.first
-        self.r = np.empty(0, dtype=np.int64)
-        self.y = np.empty(0)
-        self.result: SteadyState | None = None
-        self.samples = 0
-        self._projection: np.ndarray | None = None     # rows of pinv for a complete window
-
-    def check_step(self, n: int) -> int:
-        """Relative step of check ``n``."""
-        return int(np.rint(n * self.spp))
-
-    def add(self, steps, y) -> SteadyState | None:
-        """Add samples (absolute step numbers, displacement); the result once decided."""
-        if self.result is not None:
-            return self.result
-        r = np.asarray(steps, dtype=np.int64) - self.load_start_step
-        keep = r >= 1
-        r, y = r[keep], np.asarray(y, dtype=float)[keep]
-        if r.size == 0:
-            return None
-        self.samples += r.size
-        self.r = np.concatenate([self.r, r])
-        self.y = np.concatenate([self.y, y])
-        if self.r[-1] < self.check_step(self.next):        # no check due yet
-            return None
-        if self.r[-1] - self.r[0] + 1 == self.r.size:      # no sample missing: all at once
-            self._checks_at_once()
-        while self.result is None and self.r[-1] >= self.check_step(self.next):
-            n = self.next
-            e = self.check_step(n)
-            z1 = self._fit(e - self.window, e)
-            z0 = self._fit(e - self.shift - self.window, e - self.shift)
-            if z1 is not None and z0 is not None:
-                change = abs(z1 - z0) / max(abs(z1), 1e-300)
-                settled = change <= self.tolerance
-                if settled or n >= self.max_periods:
-                    self.result = SteadyState(self.frequency_Hz, z1 / self.amplitude_N,
-                                              float(change), n, bool(settled))
-            elif n >= self.max_periods:        # samples missing even at the end
-                self.result = SteadyState(self.frequency_Hz, complex("nan"), math.inf, n, False)
-            self.next += 1
-        drop = np.searchsorted(self.r, self.check_step(self.next) - self.shift - self.window + 1)
-        if drop:
-            self.r, self.y = self.r[drop:], self.y[drop:]
-        return self.result
-
-    def _checks_at_once(self):
-        """Every check whose windows the (gap-free) samples now cover, in one vectorised pass:
-        the numbers of the check-by-check loop, which then only handles what is left."""
-        last = int(self.r[-1])
-        n_hi = int(np.floor((last + 0.5) / self.spp)) + 1       # a bound; trimmed just below
-        ns = np.arange(self.next, max(self.next, n_hi + 1))
-        ends = np.rint(ns * self.spp).astype(np.int64)
-        ns, ends = ns[ends <= last], ends[ends <= last]
-        if ns.size == 0 or ends[0] - self.shift - self.window < self.r[0] - 1:
-            return
-        def fits(b):            # windows (b - window, b]; gap-free: sample index = step - r[0]
-            a = b - self.window
-            return self._project(a + 1 - self.r[0], a)
-
-        z1, z0 = fits(ends), fits(ends - self.shift)
-        change = np.abs(z1 - z0) / np.maximum(np.abs(z1), 1e-300)
-        decided = (change <= self.tolerance) | (ns >= self.max_periods)
-        k = int(np.argmax(decided)) if decided.any() else None
-        if k is None:
-            self.next = int(ns[-1]) + 1
-            return
-        settled = bool(change[k] <= self.tolerance)
-        self.result = SteadyState(self.frequency_Hz, complex(z1[k]) / self.amplitude_N,
-                                  float(change[k]), int(ns[k]), settled)
-        self.next = int(ns[k]) + 1
-
-    def _project(self, starts: np.ndarray, a: np.ndarray) -> np.ndarray:
-        """Receptance-times-P1 fits of whole windows: the ``window`` samples from index
-        ``starts`` (stored arrays), the window ``(a, a + window]`` in relative steps. Fitted in
-        the window's own time ``t - a dt`` with a cached projection, turned back by
-        ``exp(-i w a dt)``, the static offset taken off first for rounding: the least-squares
-        fit of :func:`fit_harmonic` without a solve per window."""
-        Y = self.y[np.asarray(starts)[:, None] + np.arange(self.window)]
-        sc = (Y - Y[:, :1]) @ self._window_projection().T
-        return (sc[:, 0] + 1j * sc[:, 1]) * np.exp(
-            -1j * (2 * math.pi * self.frequency_Hz * self.dt_s) * np.asarray(a))
-
-    def _window_projection(self) -> np.ndarray:
-        """Rows 1-2 of the pseudo-inverse of ``[1, sin w t, cos w t]`` over a whole window in its
-        own time ``t = dt, 2 dt, ...``."""
-        if self._projection is None:
-            w = 2 * math.pi * self.frequency_Hz
-            t = np.arange(1, self.window + 1) * self.dt_s
-            X = np.column_stack([np.ones_like(t), np.sin(w * t), np.cos(w * t)])
-            self._projection = np.linalg.pinv(X)[1:]
-        return self._projection
-
-    def _fit(self, a: int, b: int):
-        """Harmonic fit over relative steps ``(a, b]``; None if too few samples there. A
-        complete window is fitted by :meth:`_project`, one with missing samples directly."""
-        i, j = np.searchsorted(self.r, [a + 1, b + 1])
-        if j - i < max(3, 0.5 * (b - a)):
-            return None
-        if j - i != b - a or b - a != self.window:
-            z, _ = fit_harmonic(self.r[i:j] * self.dt_s, self.y[i:j], self.frequency_Hz)
-            return z
-        return complex(self._project([i], [a])[0])
-
-
 class StaticSettler:
     """Waits out the transient of a static load step (see :class:`StaticSettling`)."""
 
@@ -510,6 +382,7 @@ class SweepNode(Node):
         self.t_last_result: float | None = None
         self.idle_since = self.t_start
         self._last_flush = self.t_start
+        self._progress_at = -math.inf
         self.results_topic = self.resolve_topic_name("sweep/results")
         self.info(f"sweep of {len(self.points)} points ({len(self.cfg.static_loads_N)} static "
                   f"loads x {len(self.cfg.frequencies_Hz)} frequencies, P1 "
@@ -530,10 +403,16 @@ class SweepNode(Node):
         try:
             logs.log(self.get_logger(), severity, text)
         except Exception:
-            _log_fallback(level, text)
+            if severity != logs.DEBUG:
+                _log_fallback(level, text)
 
     # -- start-up: discover the track_nodes, read their parameters, open the recording --------
     def start(self, executor) -> None:
+        seconds = streaming.warmup()      # while the track_nodes come up, not in a point's time
+        if seconds is None:
+            self.info(f"settling checks run on numpy ({streaming.REASON})")
+        elif seconds > 1.0:
+            self.info(f"settling checks compiled in {seconds:.1f} s (cached on disk from now on)")
         names = [g.qualified(f.name) for g in track_node_param_groups()
                  for f in dataclasses.fields(g) if "description" in f.metadata]
         clients = {l.ns: self.create_client(GetParameters, l.topic("track_node/get_parameters"))
@@ -756,9 +635,9 @@ class SweepNode(Node):
 
     # -- points -------------------------------------------------------------------------------
     def _send(self, link: TrackLink, now: float):
-        msg = command_to_msg(link.command)
-        link.pub.publish(msg)
-        self._write(link.cmd_topic, serialize_message(msg))
+        raw = serialize_message(command_to_msg(link.command))
+        link.pub.publish(raw)
+        self._write(link.cmd_topic, raw)
         self.published[link.cmd_topic] += 1
         link.sent_at, link.sends = now, link.sends + 1
         if self.t_first_command is None:
@@ -842,14 +721,14 @@ class SweepNode(Node):
                   "periods": ss.periods, "change": ss.change, "settled": ss.settled}
         self.results[point.index] = (result, link.name)
         self.t_last_result = time.monotonic()
-        msg = result_to_msg(result)
-        self.pub_results.publish(msg)
-        self._write(self.results_topic, serialize_message(msg))
+        raw = serialize_message(result_to_msg(result))
+        self.pub_results.publish(raw)
+        self._write(self.results_topic, raw)
         self.published[self.results_topic] += 1
         self._progress(f"{point.label()}: {ss.amplitude_m_per_N:.5e} m/N, {ss.phase_deg:.2f} "
                        f"deg after {ss.periods} periods"
                        + ("" if ss.settled else f" (NOT settled: change {ss.change:.2g})")
-                       + f" on {link.name}")
+                       + f" on {link.name}", always=not ss.settled)
         now = time.monotonic()
         if not self._assign(link, now):
             self._check_done()
@@ -857,14 +736,23 @@ class SweepNode(Node):
     def _fail(self, point: Point, reason: str):
         self.failed[point.index] = reason
         self.error(f"point {point.label()} failed: {reason}")
-        self._progress(f"{point.label()}: failed")
+        self._progress(f"{point.label()}: failed", always=True)
 
-    def _progress(self, text: str):
+    def _progress(self, text: str, always: bool = False):
+        """The line of a finished point: at INFO for the last point, an unsettled or failed
+        one, and otherwise at most every :data:`PROGRESS_EVERY_S`; at DEBUG in between."""
         done = len(self.results) + len(self.failed)
         total = len(self.points)
-        elapsed = time.monotonic() - self.t_start
+        now = time.monotonic()
+        severity = logs.DEBUG
+        if always or done == total or now - self._progress_at >= PROGRESS_EVERY_S:
+            severity, self._progress_at = logs.INFO, now
+        elif not self.get_logger().is_enabled_for(severity):
+            return
+        elapsed = now - self.t_start
         eta = elapsed / done * (total - done) if done else float("nan")
-        self.info(f"[{done}/{total}] {text}; {elapsed:.1f} s elapsed, ETA {eta:.1f} s")
+        self._log(severity, "debug" if severity == logs.DEBUG else "info",
+                  f"[{done}/{total}] {text}; {elapsed:.1f} s elapsed, ETA {eta:.1f} s")
 
     def _requeue(self, link: TrackLink, why: str):
         point = link.point

@@ -1,0 +1,156 @@
+"""The streaming steady-state estimator (the sweep_node's) against the core's fits and batched
+run; its compiled and numpy checks against each other."""
+import numpy as np
+import pytest
+
+from railpad_sim import streaming
+from railpad_sim.linear import linearise
+from railpad_sim.static import solve_static
+from railpad_sim.steady import SettlingCriteria, estimate
+from railpad_sim.streaming import PointEstimator
+
+DT = 2.5e-5
+WAYS = [False, True] if streaming.COMPILED else [False]
+
+
+@pytest.fixture(params=WAYS, ids=lambda c: "compiled" if c else "numpy")
+def compiled(request):
+    return request.param
+
+
+def test_estimator_matches_steady_estimate_for_whole_sample_periods(compiled):
+    """With 1/(f dt) an integer the windows and numbers are those of steady.estimate."""
+    f, spp, start = 100.0, 400, 1234          # 1 / (f dt) = 400 exactly
+    steps = start + 1 + np.arange(30 * spp)
+    t = (steps - start) * DT
+    y = 3e-3 + 2e-9 * np.sin(2 * np.pi * f * t - 0.7) + 1e-9 * np.exp(-t / 0.02)
+    for tol, max_periods in ((1e-12, 12), (1e-3, 400)):
+        crit = SettlingCriteria(window_periods=2, min_periods=4, max_periods=max_periods,
+                                tolerance=tol)
+        est = PointEstimator(f, 2.0, DT, start, crit, compiled=compiled)
+        for k in range(0, steps.size, 700):                 # batches of any size
+            est.add(steps[k:k + 700], y[k:k + 700])
+        ss = est.result
+        assert ss is not None and ss.periods < 30
+        assert ss.settled == (tol == 1e-3)
+        if not ss.settled:
+            assert ss.periods == max_periods
+        n = ss.periods * spp
+        h, change = estimate(t[:n], y[:n], f, 2.0, spp, 2)
+        assert ss.receptance_m_per_N == pytest.approx(h, rel=1e-12)
+        assert ss.change == pytest.approx(change, rel=1e-9)
+        assert change > tol or ss.settled
+        # and the estimate one period earlier had not settled
+        if ss.settled and ss.periods > 4:
+            _, before = estimate(t[:n - spp], y[:n - spp], f, 2.0, spp, 2)
+            assert before > tol
+
+
+@pytest.mark.parametrize("f", [215.0, 333.3, 470.0])
+def test_estimator_non_integer_periods(f, compiled):
+    crit = SettlingCriteria(window_periods=2, min_periods=4, max_periods=200, tolerance=1e-6)
+    start = 77
+    steps = start + 1 + np.arange(int(60 / (f * DT)))
+    t = (steps - start) * DT
+    H = 1.3e-9 * np.exp(-1j * 0.9)
+    y = 1e-3 + np.imag(H * np.exp(1j * 2 * np.pi * f * t)) + 5e-10 * np.exp(-t / 0.01)
+    est = PointEstimator(f, 1.0, DT, start, crit, compiled=compiled)
+    est.add(steps, y)
+    ss = est.result
+    assert ss is not None and ss.settled
+    assert abs(ss.receptance_m_per_N / H - 1) < 1e-5
+    # periods are counted from load_start_step: samples before it are ignored
+    est2 = PointEstimator(f, 1.0, DT, start, crit, compiled=compiled)
+    est2.add(np.arange(start - 500, start + 1), np.zeros(501))
+    est2.add(steps, y)
+    assert est2.result.receptance_m_per_N == ss.receptance_m_per_N
+
+
+@pytest.mark.parametrize("f", [100.0, 215.0, 987.0])
+def test_estimator_same_numbers_in_any_batching_and_with_gaps(f, compiled):
+    """Checks run all at once on gap-free samples and one by one where a sample is missing:
+    the same numbers either way, and those of the core's batched run on the same samples."""
+    from railpad_sim.steady import _estimate
+    crit = SettlingCriteria(window_periods=2, min_periods=4, max_periods=300, tolerance=1e-5)
+    start = 40
+    steps = start + 1 + np.arange(int(0.2 / DT))
+    t = (steps - start) * DT
+    y = 2e-3 + 1e-9 * np.sin(2 * np.pi * f * t - 0.3) + 4e-10 * np.exp(-t / 0.015)
+    results = []
+    for size in (len(steps), 1000, 97, 1):
+        est = PointEstimator(f, 1.0, DT, start, crit, compiled=compiled)
+        for k in range(0, steps.size, size):
+            if est.add(steps[k:k + size], y[k:k + size]) is not None:
+                break
+        results.append(est.result)
+    for ss in results[1:]:
+        assert ss.periods == results[0].periods and ss.settled
+        assert ss.receptance_m_per_N == pytest.approx(results[0].receptance_m_per_N, rel=1e-12)
+        assert ss.change == pytest.approx(results[0].change, rel=1e-9)
+    ss = results[0]
+    spp = 1.0 / (f * DT)
+    window, shift, end = (int(np.rint(x)) for x in (2 * spp, spp, ss.periods * spp))
+    h, change = _estimate(t[:end], y[:end], f, 1.0, window, shift)
+    assert ss.receptance_m_per_N == pytest.approx(h, rel=1e-10)
+    assert ss.change == pytest.approx(change, rel=1e-6)
+    # a missing sample early on: the check-by-check path, same result once past the gap
+    est = PointEstimator(f, 1.0, DT, start, crit, compiled=compiled)
+    keep = np.ones(steps.size, dtype=bool)
+    keep[5] = False
+    est.add(steps[keep], y[keep])
+    assert est.result.periods == ss.periods
+    assert est.result.receptance_m_per_N == pytest.approx(ss.receptance_m_per_N, rel=1e-10)
+
+
+def test_estimator_and_batched_run_agree_where_rounding_moves_the_first_check(compiled):
+    """min_periods = window_periods + 1 and a frequency whose rounding puts the earlier window's
+    first sample at step 0 (no sample there): both start one check later, with equal numbers."""
+    from railpad_sim.steady import batched_steady_state, first_check
+    from railpad_sim.track import Geometry
+    from railpad_sim.config import TrackConfig
+    f = 981.35
+    spp = 1.0 / (f * DT)
+    window, shift = int(np.rint(2 * spp)), int(np.rint(spp))
+    assert int(np.rint(3 * spp)) - shift - window < 0 and first_check(spp, window, shift, 3) == 4
+    from railpad_sim.steady import reflection_wait_periods
+    crit = SettlingCriteria(window_periods=2, min_periods=3, max_periods=400, tolerance=1e-3)
+    model = TrackConfig(geometry=Geometry(bays=200)).model()
+    assert reflection_wait_periods(model, f, crit) == 0      # only the rounding moves it
+    lin = linearise(model, solve_static(model, 20e3))
+    (core,) = batched_steady_state(lin, [f], DT, crit)
+    from railpad_sim.stepper import HarmonicPointLoad, make_stepper
+    st = make_stepper(lin.system, DT, HarmonicPointLoad(lin.system.n_dofs, lin.load_dof, 1.0, f))
+    y = st.advance(core.periods * shift + 10, record_dofs=lin.load_dof)
+    est = PointEstimator(f, 1.0, DT, 0, crit, compiled=compiled)
+    est.add(np.arange(1, y.size + 1), y)
+    assert est.result.periods == core.periods
+    assert est.result.receptance_m_per_N == pytest.approx(core.receptance_m_per_N, rel=1e-10)
+
+
+@pytest.mark.skipif(not streaming.COMPILED, reason=f"numba unavailable: {streaming.REASON}")
+@pytest.mark.parametrize("f", [30.0, 215.0, 640.0, 990.0])
+def test_compiled_and_numpy_checks_agree_on_a_track_response(f):
+    """The FE track's load-point response from rest (end reflections and all), fed in uneven
+    batches: the compiled checks decide at the same period with the numpy checks' numbers."""
+    from railpad_sim.config import TrackConfig
+    from railpad_sim.stepper import HarmonicPointLoad, make_stepper
+    from railpad_sim.track import Geometry
+    model = TrackConfig(geometry=Geometry(bays=40)).model()
+    lin = linearise(model, solve_static(model, 50e3))
+    crit = SettlingCriteria(window_periods=2, min_periods=4, max_periods=400, tolerance=1e-4)
+    st = make_stepper(lin.system, DT, HarmonicPointLoad(lin.system.n_dofs, lin.load_dof, 1.0, f))
+    y = st.advance(int(60 / (f * DT)), record_dofs=lin.load_dof)
+    steps = 1 + np.arange(y.size)
+    rng = np.random.default_rng(7)
+    cuts = np.cumsum(rng.integers(1, 700, size=y.size // 300 + 2))
+    out = {}
+    for way in (False, True):
+        est = PointEstimator(f, 1.0, DT, 0, crit, compiled=way)
+        for a, b in zip(np.r_[0, cuts], cuts):
+            if est.add(steps[a:b], y[a:b]) is not None:
+                break
+        out[way] = est.result
+    assert out[True] is not None and out[True].settled
+    assert out[True].periods == out[False].periods
+    assert out[True].receptance_m_per_N == pytest.approx(out[False].receptance_m_per_N, rel=1e-12)
+    assert out[True].change == pytest.approx(out[False].change, rel=1e-6)
