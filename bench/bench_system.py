@@ -157,14 +157,16 @@ def side_by_side(bays: int, steps: int, rounds: int = 3) -> float:
     return ratio
 
 
-def sweep_speedup(kernel_ratio: float | None, tiny: bool = False, rounds: int = 2) -> None:
+def sweep_speedup(kernel_ratio: float | None, tiny: bool = False, rounds: int = 3) -> None:
     """The installed ``railpad-sim sweep`` with one and with two track nodes, same points (the
     packaged default sweep: 5 static loads x 100 frequencies; tiny: 2 x 4).
 
-    Three times each: the sweep's work (sweep_node's figure from its first command to its last
-    result), the sweep_node's whole run (from its start: waiting for the track nodes to come up
-    included) and the whole command (process start-up, the report and the shut-down included).
-    The fixed start-up and report costs do not shrink with more nodes."""
+    ``rounds`` runs each, alternating, the best of them taken (the machine's own noise, other
+    tenants of its cores, only ever slows a run down). Three figures each: the sweep's work
+    (sweep_node's figure from its first command to its last result), the sweep_node's whole run
+    (from its start: waiting for the track nodes to come up included) and the whole command
+    (process start-up, the report and the shut-down included). The fixed start-up and report
+    costs do not shrink with more nodes."""
     import re
     import tempfile
     exe = os.path.join(os.path.dirname(sys.executable), "railpad-sim")
@@ -200,6 +202,9 @@ def sweep_speedup(kernel_ratio: float | None, tiny: bool = False, rounds: int = 
         t = {k: min(v) for k, v in times.items()}
         speedup = t[1] / t[2]
         line = f"  {label:48s} {t[1]:6.1f} s vs {t[2]:6.1f} s -> speed-up {speedup:.2f}"
+        if label.startswith("the sweep's work"):
+            line += " (runs: " + ", ".join(f"{x:.1f}" for x in times[1]) + " vs " + ", ".join(
+                f"{x:.1f}" for x in times[2]) + " s)"
         if kernel_ratio:
             line += f", {100 * speedup / kernel_ratio:.0f} % of the kernel ratio {kernel_ratio:.2f}"
         print(line)
