@@ -123,8 +123,11 @@ def batched_steady_state(linear: LinearTrack, frequencies_Hz, dt_s: float,
     window = np.rint(criteria.window_periods * spp).astype(int)
     shift = np.rint(spp).astype(int)
     first = max(criteria.min_periods, criteria.window_periods + 1)
-    periods = np.array([first_check(s, w, h, max(first, reflection_wait_periods(
-        linear.model, fj, criteria))) for s, w, h, fj in zip(spp, window, shift, f)])
+    waits = [reflection_wait_periods(linear.model, fj, criteria) for fj in f]
+    # a wait beyond max_periods: decided there, and unsettled whatever the fits say
+    beyond = [w > criteria.max_periods for w in waits]
+    periods = np.array([first_check(s, w, h, max(first, min(wt, criteria.max_periods)))
+                        for s, w, h, wt in zip(spp, window, shift, waits)])
     next_check = np.rint(periods * spp).astype(int)
     results: list[SteadyState | None] = [None] * f.size
     active = np.arange(f.size)
@@ -148,7 +151,7 @@ def batched_steady_state(linear: LinearTrack, frequencies_Hz, dt_s: float,
                 t = (next_check[j] - span + 1 + np.arange(span)) * dt_s
                 h, change = _estimate(t, buf[end - span:end, col], f[j], amplitude_N,
                                       window[j], shift[j])
-                settled = change <= criteria.tolerance
+                settled = change <= criteria.tolerance and not beyond[j]
                 if settled or periods[j] >= criteria.max_periods:
                     results[j] = SteadyState(float(f[j]), h, change, int(periods[j]), settled)
                     break
@@ -173,7 +176,7 @@ REFLECTION_TIME_MARGIN = 1.1
 REFLECTION_SIZE_FACTOR = 2.0
 
 
-def reflection_wait_periods(model, frequency_Hz: float, criteria: SettlingCriteria) -> int:
+def reflection_wait_periods(model, frequency_Hz: float, criteria: SettlingCriteria) -> float:
     """Periods before which a point must not be decided: until every reflection from the
     track's ends that is still larger than ``criteria.tolerance`` (relative to the response) has
     come back and filled the fit windows; 0 where none is.
@@ -188,7 +191,9 @@ def reflection_wait_periods(model, frequency_Hz: float, criteria: SettlingCriter
     falls to the tolerance must have come back, at the group velocity, the time stretched by
     :data:`REFLECTION_TIME_MARGIN`, plus the ``window_periods + 1`` periods the two fits span.
     No wait where the shortest path, twice the distance to the nearer end, is already longer,
-    or below the cut-on; ``max_periods`` at most (no damping: the wait never ends).
+    or below the cut-on. The wait (an integer) may exceed ``criteria.max_periods``, and is
+    ``math.inf`` without damping: such a point cannot settle within ``max_periods``, and the
+    estimators report it at ``max_periods`` as not settled.
     """
     from .frequency import bending_wave
     wave = bending_wave(model, frequency_Hz)
@@ -201,9 +206,9 @@ def reflection_wait_periods(model, frequency_Hz: float, criteria: SettlingCriter
     if 2 * nearer >= path:
         return 0
     if not math.isfinite(path):
-        return criteria.max_periods
+        return math.inf
     wait = path / group_velocity * REFLECTION_TIME_MARGIN * frequency_Hz
-    return min(criteria.max_periods, math.ceil(wait) + criteria.window_periods + 1)
+    return math.ceil(wait) + criteria.window_periods + 1
 
 
 def first_check(spp: float, window: int, shift: int, first: int) -> int:

@@ -37,11 +37,13 @@ class PointEstimator:
     ``y0 + A sin + B cos`` is fitted over the ``rint(window_periods spp)`` samples up to ``e`` and
     over as many up to ``e - rint(spp)``; H = (A + iB) / P1 of the later window and the relative
     change between the two decide. The first check within ``tolerance``, or ``max_periods``,
-    ends the point. Fed the same samples, it gives the numbers of the batched run.
+    ends the point; a ``wait_periods`` beyond ``max_periods`` (``math.inf`` allowed) makes it
+    the one at ``max_periods``, not settled. Fed the same samples, it gives the numbers of the
+    batched run.
     """
 
     def __init__(self, frequency_Hz: float, amplitude_N: float, dt_s: float,
-                 load_start_step: int, criteria: SettlingCriteria, wait_periods: int = 0,
+                 load_start_step: int, criteria: SettlingCriteria, wait_periods: float = 0,
                  compiled: bool | None = None):
         self.compiled = COMPILED if compiled is None else bool(compiled) and COMPILED
         self.frequency_Hz, self.amplitude_N, self.dt_s = frequency_Hz, amplitude_N, dt_s
@@ -50,9 +52,11 @@ class PointEstimator:
         self.window = int(np.rint(criteria.window_periods * self.spp))
         self.shift = int(np.rint(self.spp))
         self.tolerance = criteria.tolerance
+        # end reflections not back within max_periods: decided there, never settled
+        self.beyond = wait_periods > criteria.max_periods
         self.first = first_check(self.spp, self.window, self.shift,
                                  max(criteria.min_periods, criteria.window_periods + 1,
-                                     wait_periods))
+                                     min(wait_periods, criteria.max_periods)))
         self.max_periods = max(criteria.max_periods, self.first)
         self.next = self.first
         self.r = np.empty(0, dtype=np.int64)
@@ -91,7 +95,7 @@ class PointEstimator:
             z0 = self._fit(e - self.shift - self.window, e - self.shift)
             if z1 is not None and z0 is not None:
                 change = abs(z1 - z0) / max(abs(z1), 1e-300)
-                settled = change <= self.tolerance
+                settled = change <= self.tolerance and not self.beyond
                 if settled or n >= self.max_periods:
                     self.result = SteadyState(self.frequency_Hz, z1 / self.amplitude_N,
                                               float(change), n, bool(settled))
@@ -124,7 +128,7 @@ class PointEstimator:
         if k is None:
             self.next = int(ns[-1]) + 1
             return
-        settled = bool(change[k] <= self.tolerance)
+        settled = bool(change[k] <= self.tolerance) and not self.beyond
         self.result = SteadyState(self.frequency_Hz, complex(z1[k]) / self.amplitude_N,
                                   float(change[k]), int(ns[k]), settled)
         self.next = int(ns[k]) + 1
@@ -140,7 +144,8 @@ class PointEstimator:
         self.next = int(nxt)
         if n >= 0:
             self.result = SteadyState(self.frequency_Hz, complex(zr, zi) / self.amplitude_N,
-                                      float(change), int(n), bool(change <= self.tolerance))
+                                      float(change), int(n),
+                                      bool(change <= self.tolerance) and not self.beyond)
 
     def _project(self, starts: np.ndarray, a: np.ndarray) -> np.ndarray:
         """Receptance-times-P1 fits of whole windows: the ``window`` samples from index

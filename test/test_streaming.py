@@ -154,3 +154,30 @@ def test_compiled_and_numpy_checks_agree_on_a_track_response(f):
     assert out[True].periods == out[False].periods
     assert out[True].receptance_m_per_N == pytest.approx(out[False].receptance_m_per_N, rel=1e-12)
     assert out[True].change == pytest.approx(out[False].change, rel=1e-6)
+
+
+def test_reflections_beyond_max_periods_leave_the_point_unsettled(compiled):
+    """100 bays under 100 kN at 950 Hz need ~55 periods for their end reflections (the first is
+    back after ~21): with max_periods 15 the point is decided at 15 and reported not settled,
+    by the batched run and by the streaming estimator alike, though its successive fits agree
+    within the tolerance there."""
+    from railpad_sim.steady import batched_steady_state, reflection_wait_periods
+    from railpad_sim.stepper import HarmonicPointLoad, make_stepper
+    from railpad_sim.track import Geometry, TrackModel
+    model = TrackModel(geometry=Geometry(bays=100))
+    lin = linearise(model, solve_static(model, 100e3))
+    f, dt = 950.0, 1.0 / (40 * 950.0)
+    crit = SettlingCriteria(tolerance=1e-4, max_periods=15)
+    wait = reflection_wait_periods(model, f, crit)
+    assert wait > 15
+    (core,) = batched_steady_state(lin, [f], dt, crit)
+    assert core.periods == 15 and not core.settled and core.change < 1e-4
+    st = make_stepper(lin.system, dt, HarmonicPointLoad(lin.system.n_dofs, lin.load_dof, 1.0, f))
+    y = st.advance(16 * 40, record_dofs=lin.load_dof)
+    est = PointEstimator(f, 1.0, dt, 0, crit, wait, compiled=compiled)
+    ss = est.add(np.arange(1, y.size + 1), y)
+    assert ss.periods == 15 and not ss.settled
+    assert ss.receptance_m_per_N == pytest.approx(core.receptance_m_per_N, rel=1e-10)
+    # no damping at all: the wait never ends
+    import math
+    assert PointEstimator(f, 1.0, dt, 0, crit, math.inf, compiled=compiled).beyond

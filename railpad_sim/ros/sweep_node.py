@@ -606,9 +606,10 @@ class SweepNode(Node):
         if ss is not None:
             self._complete(link, ss)
 
-    def _reflection_wait(self, link: TrackLink, frequency_Hz: float) -> int:
+    def _reflection_wait(self, link: TrackLink, frequency_Hz: float) -> float:
         """Periods to wait for the end reflections of the link's track (0 if its track
-        parameters are not valid: warned at start-up)."""
+        parameters are not valid: warned at start-up); a wait beyond ``settling.max_periods``
+        is warned about, its point will be reported unsettled."""
         if link.model is None:
             try:
                 link.model = TrackConfig.from_flat(link.track).model()
@@ -618,7 +619,13 @@ class SweepNode(Node):
                           f"parameters are not valid ({exc})")
         if link.model is False:
             return 0
-        return reflection_wait_periods(link.model, frequency_Hz, self.cfg.settling)
+        wait = reflection_wait_periods(link.model, frequency_Hz, self.cfg.settling)
+        if wait > self.cfg.settling.max_periods:
+            self.warn(f"{link.point.label()}: the track's end reflections take "
+                      f"{wait:g} periods to come back and decay (more than settling.max_periods"
+                      f" = {self.cfg.settling.max_periods}; a longer or better damped track "
+                      "settles sooner): the point will be reported not settled")
+        return wait
 
     def _publisher_ids(self, topic: str) -> frozenset:
         try:
