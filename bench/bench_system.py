@@ -138,22 +138,23 @@ print(n / (time.perf_counter() - t))
 
 def side_by_side(bays: int, steps: int, rounds: int = 3) -> float:
     """Steps/s of the stepping kernel in one process alone, then in two at once, ``rounds``
-    times in turn; the ratio (two together over one alone) of each round, and their median."""
+    times in turn. The ratio is the best two-together throughput over the best one-alone one:
+    the machine's noise (other tenants of its cores) only ever slows a run down, so the best
+    runs are the machine's capability, as for the sweeps compared against it."""
     def run(k):
         procs = [subprocess.Popen([sys.executable, "-c", KERNEL, ROOT, str(bays), str(steps)],
                                   stdout=subprocess.PIPE, text=True) for _ in range(k)]
         return [float(p.communicate()[0]) for p in procs]
-    ones, twos, ratios = [], [], []
+    ones, twos = [], []
     for _ in range(rounds):
-        one, two = run(1)[0], sum(run(2))
-        ones.append(one)
-        twos.append(two)
-        ratios.append(two / one)
-    ratio = float(np.median(ratios))
-    print(f"Two stepping processes side by side ({bays} bays, {rounds} rounds): one alone "
-          f"{np.median(ones):,.0f} steps/s, two together {np.median(twos):,.0f} steps/s in all "
-          f"(medians) -> throughput ratio {ratio:.2f} (rounds: "
-          + ", ".join(f"{r:.2f}" for r in ratios) + "; the ceiling for a two-node sweep)")
+        ones.append(run(1)[0])
+        twos.append(sum(run(2)))
+    ratio = max(twos) / max(ones)
+    print(f"Two stepping processes side by side ({bays} bays, {rounds} rounds, best of each): "
+          f"one alone {max(ones):,.0f} steps/s, two together {max(twos):,.0f} steps/s in all "
+          f"-> throughput ratio {ratio:.2f} (rounds' own ratios: "
+          + ", ".join(f"{t / o:.2f}" for o, t in zip(ones, twos))
+          + "; the ceiling for a two-node sweep)")
     return ratio
 
 

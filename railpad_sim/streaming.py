@@ -7,7 +7,7 @@ numbers of the batched run. The checks a gap-free stretch of samples covers run 
 compiled (numba, :data:`COMPILED`; about ten times fewer cycles per batch than numpy's
 per-call overhead allows, which matters where the estimator shares the cores with the stepping
 processes) or vectorised numpy; where a sample is missing they go check by check. All three
-agree to rounding (1e-13 relative).
+agree to rounding (1e-12 relative in the receptance).
 """
 from __future__ import annotations
 

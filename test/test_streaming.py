@@ -143,17 +143,22 @@ def test_compiled_and_numpy_checks_agree_on_a_track_response(f):
     steps = 1 + np.arange(y.size)
     rng = np.random.default_rng(7)
     cuts = np.cumsum(rng.integers(1, 700, size=y.size // 300 + 2))
-    out = {}
-    for way in (False, True):
-        est = PointEstimator(f, 1.0, DT, 0, crit, compiled=way)
-        for a, b in zip(np.r_[0, cuts], cuts):
-            if est.add(steps[a:b], y[a:b]) is not None:
-                break
-        out[way] = est.result
-    assert out[True] is not None and out[True].settled
-    assert out[True].periods == out[False].periods
-    assert out[True].receptance_m_per_N == pytest.approx(out[False].receptance_m_per_N, rel=1e-12)
-    assert out[True].change == pytest.approx(out[False].change, rel=1e-6)
+    # from the first sample; and with the first 1.5 periods missing (the first check's earlier
+    # window then starts before the samples: fitted check by check until the gap-free pass
+    # can take over)
+    for skip in (0, int(1.5 / (f * DT))):
+        out = {}
+        for way in (False, True):
+            est = PointEstimator(f, 1.0, DT, 0, crit, compiled=way)
+            for a, b in zip(np.r_[skip, cuts], cuts):
+                if est.add(steps[a:b], y[a:b]) is not None:
+                    break
+            out[way] = est.result
+        assert out[True] is not None and out[True].settled
+        assert out[True].periods == out[False].periods
+        assert out[True].receptance_m_per_N == pytest.approx(out[False].receptance_m_per_N,
+                                                             rel=1e-12)
+        assert out[True].change == pytest.approx(out[False].change, rel=1e-6)
 
 
 def test_reflections_beyond_max_periods_leave_the_point_unsettled(compiled):
@@ -178,6 +183,12 @@ def test_reflections_beyond_max_periods_leave_the_point_unsettled(compiled):
     ss = est.add(np.arange(1, y.size + 1), y)
     assert ss.periods == 15 and not ss.settled
     assert ss.receptance_m_per_N == pytest.approx(core.receptance_m_per_N, rel=1e-10)
-    # no damping at all: the wait never ends
+    # a sample missing (the check-by-check path), and no damping at all (the wait never ends)
     import math
-    assert PointEstimator(f, 1.0, dt, 0, crit, math.inf, compiled=compiled).beyond
+    keep = np.ones(y.size, dtype=bool)
+    keep[100] = False
+    for wait_periods, k in ((wait, keep), (math.inf, slice(None))):
+        est = PointEstimator(f, 1.0, dt, 0, crit, wait_periods, compiled=compiled)
+        gappy = est.add(np.arange(1, y.size + 1)[k], y[k])
+        assert gappy.periods == 15 and not gappy.settled and gappy.change < 1e-4
+        assert gappy.receptance_m_per_N == pytest.approx(core.receptance_m_per_N, rel=1e-10)

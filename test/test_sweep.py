@@ -364,6 +364,44 @@ rclpy.shutdown()
                      "[INFO] [log_probe]: fb info 8"], lines
 
 
+def test_progress_lines_at_info_at_most_every_half_second():
+    """A finished point's line is at INFO for the first point, then at most every
+    PROGRESS_EVERY_S, and always for an unsettled or failed point and the last one; at DEBUG
+    otherwise (shown with the sweep_node logger at debug)."""
+    script = r"""
+import sys, time
+import rclpy
+from rclpy.logging import LoggingSeverity
+from railpad_sim.ros import sweep_node as sn
+rclpy.init()
+node = sn.SweepNode()
+node.points = node.points[:8]
+total = len(node.points)
+if sys.argv[1] == "debug":
+    node.get_logger().set_level(LoggingSeverity.DEBUG)
+for k in range(total):
+    node.results[k] = ({}, "/")
+    node._progress(f"point {k + 1}", always=(k == 3))
+    if k == 5:
+        time.sleep(sn.PROGRESS_EVERY_S + 0.05)
+node.destroy_node()
+rclpy.shutdown()
+"""
+    env = dict(os.environ, RCUTILS_CONSOLE_OUTPUT_FORMAT="[{severity}] {message}")
+    seen = {}
+    for level in ("info", "debug"):
+        p = subprocess.run([sys.executable, "-c", script, level], capture_output=True,
+                           text=True, env=env, timeout=60)
+        assert p.returncode == 0, p.stderr
+        seen[level] = re.findall(r"\[(INFO|DEBUG)\] \[(\d)/8\] point (\d)", p.stdout + p.stderr)
+    # 1: first; 4: always (unsettled/failed); 7: 0.5 s after the last INFO one; 8: the last
+    assert seen["info"] == [("INFO", "1", "1"), ("INFO", "4", "4"), ("INFO", "7", "7"),
+                            ("INFO", "8", "8")], seen["info"]
+    assert [(n, sev) for sev, n, _ in seen["debug"]] == [
+        ("1", "INFO"), ("2", "DEBUG"), ("3", "DEBUG"), ("4", "INFO"), ("5", "DEBUG"),
+        ("6", "DEBUG"), ("7", "INFO"), ("8", "INFO")], seen["debug"]
+
+
 def test_launch_file_builds_both_nodes(monkeypatch):
     """sweep.launch.py against stand-ins of launch / launch_ros (not installed here)."""
     made = []
@@ -760,18 +798,13 @@ def test_cli_sweep_ctrl_c_stops_both_and_leaves_a_valid_file(tmp_path):
     p = Proc([executable("railpad-sim"), "sweep", "--mcap", str(mcap), "--load", "0",
               "--freq", "10:1000:10", "--timeout", "10"], cwd=tmp_path)
     try:
-        t0 = time.monotonic()
+        # progress comes at INFO at most every 0.5 s: any point from the second on will do
         p.wait_for(r"\[([2-9]|[1-9][0-9])/100\]", timeout=60)
         p.p.send_signal(signal.SIGINT)
         code = p.wait(60)
-        elapsed = time.monotonic() - t0
     finally:
         p.stop(signal.SIGKILL)
     assert code == 130, p.text
-    # progress at INFO: the first point, then at most one line per PROGRESS_EVERY_S
-    from railpad_sim.ros.sweep_node import PROGRESS_EVERY_S
-    lines = re.findall(r"\[INFO\].*\[\d+/100\]", p.text)
-    assert 1 <= len(lines) <= 2 + elapsed / PROGRESS_EVERY_S, lines
     assert "Traceback" not in p.text
     rec = read_recording(mcap)
     assert rec.has_summary and not rec.truncated

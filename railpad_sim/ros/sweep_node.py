@@ -38,7 +38,7 @@ from ..params import ParamGroup, param
 from ..simulation import LoadCommand, check_command
 from ..steady import SettlingCriteria, SteadyState, reflection_wait_periods
 from .. import streaming
-from ..streaming import PointEstimator  # noqa: F401  (the estimator; re-exported)
+from ..streaming import PointEstimator
 from . import logs, qos
 from .convert import (RESULT_FIELDS, batch_from_cdr, command_to_msg, msg_to_batch,
                       result_to_msg)
@@ -375,9 +375,11 @@ class SweepNode(Node):
         self.recording = False
         self.published = {}                       # topic -> messages published by this node
         self.lost_samples = 0
+        self.beyond_warned: set[int] = set()       # points warned of reflections > max_periods
         self.finished = False
         self.exit_code: int | None = None
         self.t_start = time.monotonic()
+        self.t_ready = self.t_start                # timeouts count from here (after warm-up)
         self.t_first_command: float | None = None     # monotonic s
         self.t_last_result: float | None = None
         self.idle_since = self.t_start
@@ -408,16 +410,19 @@ class SweepNode(Node):
 
     # -- start-up: discover the track_nodes, read their parameters, open the recording --------
     def start(self, executor) -> None:
-        seconds = streaming.warmup()      # while the track_nodes come up, not in a point's time
+        # compiled while the track_nodes come up, not when the first samples arrive; the
+        # timeouts count from its end
+        seconds = streaming.warmup()
         if seconds is None:
             self.info(f"settling checks run on numpy ({streaming.REASON})")
         elif seconds > 1.0:
             self.info(f"settling checks compiled in {seconds:.1f} s (cached on disk from now on)")
+        self.t_ready = self.idle_since = time.monotonic()
         names = [g.qualified(f.name) for g in track_node_param_groups()
                  for f in dataclasses.fields(g) if "description" in f.metadata]
         clients = {l.ns: self.create_client(GetParameters, l.topic("track_node/get_parameters"))
                    for l in self.links}
-        deadline = self.t_start + self.timeout
+        deadline = self.t_ready + self.timeout
         self.info(f"waiting up to {self.timeout:g} s for the track_node(s) "
                   f"{[l.name for l in self.links]}")
         while time.monotonic() < deadline:
@@ -620,7 +625,8 @@ class SweepNode(Node):
         if link.model is False:
             return 0
         wait = reflection_wait_periods(link.model, frequency_Hz, self.cfg.settling)
-        if wait > self.cfg.settling.max_periods:
+        if wait > self.cfg.settling.max_periods and link.point.index not in self.beyond_warned:
+            self.beyond_warned.add(link.point.index)
             self.warn(f"{link.point.label()}: the track's end reflections take "
                       f"{wait:g} periods to come back and decay (more than settling.max_periods"
                       f" = {self.cfg.settling.max_periods}; a longer or better damped track "
@@ -754,8 +760,6 @@ class SweepNode(Node):
         severity = logs.DEBUG
         if always or done == total or now - self._progress_at >= PROGRESS_EVERY_S:
             severity, self._progress_at = logs.INFO, now
-        elif not self.get_logger().is_enabled_for(severity):
-            return
         elapsed = now - self.t_start
         eta = elapsed / done * (total - done) if done else float("nan")
         self._log(severity, "debug" if severity == logs.DEBUG else "info",
@@ -790,7 +794,7 @@ class SweepNode(Node):
                 self.warn(f"track_node {link.name} is not answering: no samples for "
                           f"{now - link.last_sample:.1f} s")
             elif (not link.silent and link.last_sample is None
-                  and now - self.t_start > self.timeout):
+                  and now - self.t_ready > self.timeout):
                 link.silent = True
                 self.warn(f"track_node {link.name} has not appeared within {self.timeout:g} s "
                           f"(no samples on {link.topic('load_point/samples')}); the others go on")
