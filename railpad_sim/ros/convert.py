@@ -100,11 +100,27 @@ def msg_to_batch(msg) -> SampleBatch:
                        displacement_m=data[6:])
 
 
+#: the CDR of a sample batch's layout as track_node writes it (labels "meta" and
+#: "displacement_m", data_offset 0), from the encapsulation header's end to the first double:
+#: ndims, then per dimension the label's length, label, padding, size and stride, then
+#: data_offset, count and the padding that aligns the doubles
+_BATCH_HEAD = struct.Struct("<II5s3xIII15sxIIII4x")
+_BATCH_DATA = 4 + _BATCH_HEAD.size
+
+
 def batch_from_cdr(raw: bytes) -> SampleBatch:
     """Read a batch straight from the CDR bytes of its Float64MultiArray (a ``raw=True``
     subscription): the layout's few fields, then the samples as a numpy view of the bytes. The
     same result as :func:`msg_to_batch` of the deserialised message, without building the
     message. Raises ValueError for bytes that are not a little-endian CDR sample batch."""
+    if raw[:2] == b"\x00\x01" and len(raw) >= _BATCH_DATA:     # the usual layout: one unpack
+        nd, n0, l0, s0, _, n1, l1, s1, _, _, count = _BATCH_HEAD.unpack_from(raw, 4)
+        if (nd, n0, l0, s0, n1, l1) == (2, 5, b"meta\0", 6, 15, b"displacement_m\0") and \
+                count == 6 + s1 and len(raw) >= _BATCH_DATA + 8 * count:
+            data = np.frombuffer(raw, dtype="<f8", count=count, offset=_BATCH_DATA)
+            first, dt, start, p0, p1, f0 = data[:6].tolist()
+            return SampleBatch(first_step=int(first), dt_s=dt, load_start_step=int(start),
+                               command=LoadCommand(p0, p1, f0), displacement_m=data[6:])
     try:
         if raw[:2] != b"\x00\x01":            # CDR_LE encapsulation
             raise ValueError("not little-endian CDR")
