@@ -131,6 +131,7 @@ m = TrackConfig(geometry=Geometry(bays=int(sys.argv[2]))).model()
 lin = linearise(m, solve_static(m, 0.0))
 st = make_stepper(lin.system, 2.5e-5, HarmonicPointLoad(lin.system.n_dofs, lin.load_dof, 1.0, 200.0))
 st.advance(100)
+time.sleep(max(0.0, float(sys.argv[4]) - time.time()))    # all processes step together
 n = int(sys.argv[3]); t = time.perf_counter(); st.advance(n)
 print(n / (time.perf_counter() - t))
 """
@@ -142,9 +143,15 @@ def side_by_side(bays: int, steps: int, rounds: int = 3) -> float:
     the machine's noise (other tenants of its cores) only ever slows a run down, so the best
     runs are the machine's capability, as for the sweeps compared against it."""
     def run(k):
-        procs = [subprocess.Popen([sys.executable, "-c", KERNEL, ROOT, str(bays), str(steps)],
-                                  stdout=subprocess.PIPE, text=True) for _ in range(k)]
-        return [float(p.communicate()[0]) for p in procs]
+        start = time.time() + 4.0          # after every process has imported and set up
+        procs = [subprocess.Popen([sys.executable, "-c", KERNEL, ROOT, str(bays), str(steps),
+                                   repr(start)], stdout=subprocess.PIPE, text=True)
+                 for _ in range(k)]
+        out = [p.communicate()[0] for p in procs]
+        if any(p.returncode for p in procs):
+            raise RuntimeError(f"a stepping process failed (exit codes "
+                               f"{[p.returncode for p in procs]})")
+        return [float(x) for x in out]
     ones, twos = [], []
     for _ in range(rounds):
         ones.append(run(1)[0])

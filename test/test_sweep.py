@@ -326,9 +326,15 @@ def test_batch_read_straight_from_cdr_equals_the_deserialised_message(n):
     other = Float64MultiArray()
     other.layout.dim = [MultiArrayDimension(label="metadata", size=6, stride=6)]
     other.data = [1.0] * 6
-    for bad in (serialize_message(other), b"\x01\x00\x00\x00" + raw[4:], raw[:20], b""):
+    for bad in (serialize_message(other), b"\x01\x00\x00\x00" + raw[4:], raw[:20], b"",
+                raw[:-8]):
         with pytest.raises(ValueError, match="not a load-point sample batch"):
             batch_from_cdr(bad)
+    # track_node's labels, but a displacement size that is not the data's
+    wrong = batch_to_msg(batch)
+    wrong.layout.dim[1].size = n + 1
+    with pytest.raises(ValueError, match=f"holds {6 + n} values, layout says {7 + n}"):
+        batch_from_cdr(serialize_message(wrong))
 
 
 def test_fast_log_lines_look_like_rclpy_ones_and_respect_the_level():

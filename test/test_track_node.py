@@ -269,7 +269,6 @@ def test_a_namespaced_node_reads_the_parameters_file(tmp_path):
 
 def test_real_time_pacing_and_reported_factor():
     # real_time_factor 0.5: simulated time advances at half the wall clock, and the node says so
-    import rclpy
     from std_msgs.msg import Float64
     from conftest import executable
     from railpad_sim.ros import qos

@@ -101,7 +101,8 @@ def msg_to_batch(msg) -> SampleBatch:
 
 
 #: the CDR of a sample batch's layout as track_node writes it (labels "meta" and
-#: "displacement_m", data_offset 0), from the encapsulation header's end to the first double:
+#: "displacement_m"; strides and data_offset are read past, as by the general parser), from
+#: the encapsulation header's end to the first double:
 #: ndims, then per dimension the label's length, label, padding, size and stride, then
 #: data_offset, count and the padding that aligns the doubles
 _BATCH_HEAD = struct.Struct("<II5s3xIII15sxIIII4x")

@@ -328,6 +328,7 @@ class TrackLink:
         self.min_steps_per_period: int | None = None
         self.restart_from_rest = False    # its command.restart_from_rest: points from rest
         self.model = None                 # its TrackModel (False: not valid), made on first use
+        self.waits: dict[float, float] = {}  # frequency (Hz) -> reflection wait (periods)
 
     def topic(self, name: str) -> str:
         return f"{self.ns}/{name}"
@@ -624,7 +625,10 @@ class SweepNode(Node):
                           f"parameters are not valid ({exc})")
         if link.model is False:
             return 0
-        wait = reflection_wait_periods(link.model, frequency_Hz, self.cfg.settling)
+        wait = link.waits.get(frequency_Hz)
+        if wait is None:        # each frequency comes once per static load
+            wait = link.waits[frequency_Hz] = reflection_wait_periods(
+                link.model, frequency_Hz, self.cfg.settling)
         if wait > self.cfg.settling.max_periods and link.point.index not in self.beyond_warned:
             self.beyond_warned.add(link.point.index)
             self.warn(f"{link.point.label()}: the track's end reflections take "
