@@ -38,6 +38,9 @@
       clock_rate_Hz: 100.0                 # /clock, highest wall rate
       status_rate_Hz: 1.0                  # status/real_time_factor
       qos_depth: 1000                      # history of the reliable sample stream
+      end_batch_when_settled: false        # true: a batch also ends where the settling.*
+                                           # checks find the point steady (railpad-sim sweep
+                                           # passes the sweep_node's settling.* below)
     load:                                  # command in force at start-up
       static_N: 0.0
       amplitude_N: 0.0
@@ -72,6 +75,9 @@
     static_settling:                     # before the first point under a new static load:
       max_s: 5.0                         # wait (simulated s) for the load step's ringing to
       window_s: 0.02                     # decay, measured over windows of window_s (s)
+
+/**:                     # every node: the steady-state rule, one source for the sweep_node (its
+  ros__parameters:       # decision), track_node (publish.end_batch_when_settled) and the CLI
     settling:
       steps_per_period: 40                 # CLI time method: dt = 1 / (40 f); the sweep_node
                                            # steps at the track_node's integration.dt_s

@@ -3,9 +3,10 @@
     ros2 launch railpad_sim sweep.launch.py [config:=FILE] [nodes:=K] [mcap:=PATH]
                                             [plot:=PATH] [csv:=PATH]
 
-track_node runs with the settings of ``railpad-sim sweep`` (TRACK_NODE_OVERRIDES: as fast as the
-machine allows, in 10 ms chunks so that each command takes effect promptly, every command a fresh
-experiment from rest); with nodes:=K there are K of them in namespaces /track_1 ... /track_K, sharing the points. Empty mcap/plot/csv keep the
+track_node runs with the settings of ``railpad-sim sweep`` (track_node_overrides: as fast as the
+machine allows, in 10 ms chunks so that each command takes effect promptly, sample batches that
+end where a point has settled by the sweep's settling.*, every command a fresh experiment from
+rest); with nodes:=K there are K of them in namespaces /track_1 ... /track_K, sharing the points. Empty mcap/plot/csv keep the
 config's output.* paths. Everything stops when the sweep_node exits (its exit code says whether
 points failed); Ctrl-C closes the MCAP file with what was recorded. Without ros2 launch, the
 same is ``railpad-sim sweep``.
@@ -21,7 +22,8 @@ from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from railpad_sim.sweep_launch import TRACK_NODE_OVERRIDES
+from railpad_sim.config import load_section
+from railpad_sim.sweep_launch import track_node_overrides
 
 PACKAGE = "railpad_sim"
 
@@ -32,9 +34,10 @@ def _nodes(context, *args, **kwargs):
     if not 1 <= count <= 8:
         raise ValueError(f"nodes = {count!r} is not allowed: an integer from 1 to 8")
     namespaces = ["/"] if count == 1 else [f"/track_{i + 1}" for i in range(count)]
+    track_params = track_node_overrides(load_section(config, "sweep_node"))
     actions = [Node(package=PACKAGE, executable="track_node", name="track_node",
                     namespace=None if ns == "/" else ns, output="screen",
-                    parameters=[config, dict(TRACK_NODE_OVERRIDES)],
+                    parameters=[config, dict(track_params)],
                     remappings=[] if ns == "/" else [("/clock", f"{ns}/clock")])
                for ns in namespaces]
     overrides = {"track_config": config, "track_namespaces": namespaces}

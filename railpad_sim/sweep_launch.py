@@ -29,13 +29,15 @@ NODE_NAMES = ("track_node", "sweep_node")
 MAX_NODES = 8
 #: track_node settings for a sweep: as fast as possible, in short chunks and sample batches so
 #: that a new command takes effect soon after the previous point's result (the sweep's time is
-#: mostly these hand-overs), and every point a fresh experiment from rest (repeatable results
-#: whatever node runs it; no wait after a static load step). /clock at 20 Hz and the
+#: mostly these hand-overs; a batch also ends where the point has settled, see
+#: :func:`track_node_overrides`), and every point a fresh experiment from rest (repeatable
+#: results whatever node runs it; no wait after a static load step). /clock at 20 Hz and the
 #: displacement and pad-force snapshots at 5 Hz (wall): every message costs the sweep_node's
 #: share of the cores, which the track_nodes need
 TRACK_NODE_OVERRIDES = {"real_time_factor": 0.0, "chunk_period_s": 0.01,
                         "publish.samples_per_message": 500, "publish.clock_rate_Hz": 20.0,
-                        "publish.array_rate_Hz": 5.0, "command.restart_from_rest": True}
+                        "publish.array_rate_Hz": 5.0, "command.restart_from_rest": True,
+                        "publish.end_batch_when_settled": True}
 #: the sweep_node's line once its last point is done (its reports follow): the track_nodes are
 #: stopped then rather than left stepping while the plot is drawn
 FINISHED_MARK = "sweep finished:"
@@ -105,6 +107,14 @@ def _yaml_value(value) -> str:
     return str(value)
 
 
+def track_node_overrides(sweep_flat: dict) -> dict:
+    """The track_node parameters of a sweep: :data:`TRACK_NODE_OVERRIDES` and the sweep_node's
+    ``settling.*`` values (``sweep_flat``: its flattened parameters), with which the track_nodes
+    end a sample batch where the sweep will find the point settled."""
+    return {**TRACK_NODE_OVERRIDES,
+            **{k: v for k, v in sweep_flat.items() if k.startswith("settling.")}}
+
+
 def sweep_overrides(args, flat: dict) -> dict:
     """The ``sweep_node`` parameters the command line sets (validated with the YAML's)."""
     from .cli import UsageError, parse_frequencies
@@ -147,7 +157,8 @@ def cmd_sweep(args) -> int:
     from .config import default_config_path, load_section, load_track_config
     config = os.path.abspath(args.config or default_config_path())
     load_track_config(config)                       # a bad track section: one line, exit 2
-    over = sweep_overrides(args, load_section(config, "sweep_node"))
+    sweep_flat = load_section(config, "sweep_node")
+    over = sweep_overrides(args, sweep_flat)
     over["track_config"] = config
     exes = {name: executable(name) for name in NODE_NAMES}
     for name in ("output.mcap_path", "output.plot_path", "output.csv_path"):
@@ -179,7 +190,7 @@ def cmd_sweep(args) -> int:
         for ns in ns_list:
             log = open(os.path.join(logdir, f"track_node{ns.replace('/', '_')}.log"), "w+")
             cmd = [exes["track_node"], "--ros-args", "--params-file", config]
-            for name, value in TRACK_NODE_OVERRIDES.items():
+            for name, value in track_node_overrides(sweep_flat).items():
                 cmd += ["-p", f"{name}:={_yaml_value(value)}"]
             if ns != "/":
                 cmd += ["-r", f"__ns:={ns}"]

@@ -450,14 +450,21 @@ def test_launch_file_builds_both_nodes(monkeypatch):
                 if a.args and isinstance(a.args[0], str)}
     assert declared["config"] == "/share/railpad_sim/config/track.yaml"
     opaque = [a for a in ld.args[0] if "function" in a.kwargs][0]
+    read = []
+    scope["load_section"] = lambda path, node: read.append((path, node)) or {
+        "settling.tolerance": 1e-5, "static_loads_N": [0.0]}
     actions = opaque.kwargs["function"](None)
+    assert read == [("/x/track.yaml", "sweep_node")]
     nodes = [a for a in actions if a.kwargs.get("package") == "railpad_sim"]
     tracks = [n for n in nodes if n.kwargs["executable"] == "track_node"]
     sweeps = [n for n in nodes if n.kwargs["executable"] == "sweep_node"]
     assert [t.kwargs["namespace"] for t in tracks] == ["/track_1", "/track_2"]
     from railpad_sim.sweep_launch import TRACK_NODE_OVERRIDES
-    assert all(t.kwargs["parameters"][1] == TRACK_NODE_OVERRIDES for t in tracks)
+    # the sweep's settings, and the sweep_node's settling.* for ending batches where it settles
+    assert all(t.kwargs["parameters"][1] == {**TRACK_NODE_OVERRIDES, "settling.tolerance": 1e-5}
+               for t in tracks)
     assert TRACK_NODE_OVERRIDES["command.restart_from_rest"] is True
+    assert TRACK_NODE_OVERRIDES["publish.end_batch_when_settled"] is True
     params = sweeps[0].kwargs["parameters"]
     assert params[0] == "/x/track.yaml"
     assert params[1]["track_namespaces"] == ["/track_1", "/track_2"]

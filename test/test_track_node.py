@@ -294,3 +294,40 @@ def test_real_time_pacing_and_reported_factor():
         client.close()
         code, out = stop_node(proc)
     assert code == 0, out
+
+
+def test_batch_ends_where_the_point_settles():
+    """publish.end_batch_when_settled: under a harmonic command a sample batch ends within 100
+    steps after the step where the settling.* checks decide (here those of the core's batched
+    run from rest, which the node's from-rest samples equal), however large the batches are
+    otherwise; the samples themselves are unchanged and gap-free."""
+    from conftest import executable
+    from railpad_sim.steady import SettlingCriteria, batched_steady_state
+    ns = private_namespace("settle")
+    proc = start_node(executable("track_node"), "--params-file", default_config_path(),
+                      "-p", "real_time_factor:=0.0", "-p", "publish.samples_per_message:=100000",
+                      "-p", "publish.end_batch_when_settled:=true",
+                      "-p", "command.restart_from_rest:=true", "-p", "settling.tolerance:=1e-5",
+                      ns=ns)
+    client = Client(ns, clock_topic=ns + "/clock")
+    try:
+        client.wait_connected()
+        cmd = LoadCommand(50e3, 1.0, 400.0)
+        client.send(cmd)
+        client.wait_for(lambda: len([b for b in client.batches if b.command == cmd]) >= 2,
+                        timeout=60, what="two batches under the command")
+        with client.lock:
+            under = [b for b in client.batches if b.command == cmd]
+    finally:
+        client.close()
+        code, out = stop_node(proc)
+    assert code == 0, out
+    cfg = load_track_config()
+    model = cfg.model()
+    crit = SettlingCriteria(tolerance=1e-5)
+    (core,) = batched_steady_state(linearise(model, solve_static(model, cmd.static_load_N)),
+                                   [cmd.frequency_Hz], DT, crit)
+    decided = under[0].load_start_step + int(np.rint(core.periods / (cmd.frequency_Hz * DT)))
+    first_end = under[0].first_step + under[0].displacement_m.size - 1
+    assert decided <= first_end < decided + 100, (decided, first_end)
+    assert under[1].first_step == first_end + 1

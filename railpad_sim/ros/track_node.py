@@ -24,6 +24,8 @@ from ..config import TRACK_GROUPS, TrackConfig
 from ..errors import LoadRejected, RailpadSimError
 from ..params import ParamGroup, param
 from ..simulation import LoadCommand, TrackSimulation
+from ..steady import SettlingCriteria, reflection_wait_periods
+from .. import streaming
 from . import logs, qos
 from .convert import SampleBatch, array_msg, batch_to_msg, msg_to_command
 from .params import declare_groups, flat_values
@@ -59,6 +61,10 @@ class Publishing(ParamGroup):
                                   low=0.01, high=100.0)
     qos_depth: int = param(1000, "history depth of the load-point sample stream",
                            low=1, high=100000)
+    end_batch_when_settled: bool = param(
+        False, "true: under a harmonic command a sample batch also ends (within 100 steps) "
+        "where the settling.* checks, the sweep_node's, find the load point's response steady, "
+        "so that a sweep learns it without waiting for a full batch; the motion is unchanged")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -90,7 +96,7 @@ class Stepping(ParamGroup):
 COMMAND_POLL_STEPS = 100
 
 MODEL_GROUPS = TRACK_GROUPS + (Integration,)
-NODE_GROUPS = (Pacing, Publishing, InitialLoad, Commands, Stepping)
+NODE_GROUPS = (Pacing, Publishing, InitialLoad, Commands, Stepping, SettlingCriteria)
 ALL_GROUPS = MODEL_GROUPS + NODE_GROUPS
 
 
@@ -144,6 +150,10 @@ class TrackNode(Node):
     def _read_node_settings(self, flat):
         self.pacing = Pacing.from_flat(flat)
         self.publishing = Publishing.from_flat(flat)
+        self.settling = SettlingCriteria.from_flat(flat)
+        self._watch = None                  # (key, PointEstimator) of the command in force
+        if self.publishing.end_batch_when_settled:
+            streaming.warmup()
         self.stepping = Stepping.from_flat(flat)
         self.initial_load = InitialLoad.from_flat(flat)
         self.commands = Commands.from_flat(flat)
@@ -215,13 +225,34 @@ class TrackNode(Node):
             batch.append(self.sim.advance(k))
             done += k
             filled += k
-            if filled >= chunk:
+            if filled >= chunk or self._settled_in(batch[-1]):
                 self._publish_batch(first, batch)
                 batch, filled, first = [], 0, self.sim.step + 1
         self._publish_batch(first, batch)
         spent = time.perf_counter() - start
         if spent > 0 and done:
             self._steps_per_s = max(1000.0, 0.7 * self._steps_per_s + 0.3 * (done / spent))
+
+    def _settled_in(self, y: np.ndarray) -> bool:
+        """Whether the steps just taken (``y``, the last ``y.size`` of them) bring the harmonic
+        command in force to its steady state by the ``settling.*`` checks (once per command;
+        False unless ``publish.end_batch_when_settled``)."""
+        if not self.publishing.end_batch_when_settled:
+            return False
+        sim = self.sim
+        c = sim.command
+        key = (id(sim), sim.load_start_step, c)
+        if self._watch is None or self._watch[0] != key:
+            est = None
+            if c.amplitude_N != 0.0 and c.frequency_Hz > 0.0:
+                est = streaming.PointEstimator(
+                    c.frequency_Hz, 1.0, sim.dt_s, sim.load_start_step, self.settling,
+                    reflection_wait_periods(sim.model, c.frequency_Hz, self.settling))
+            self._watch = (key, est)
+        est = self._watch[1]
+        if est is None or est.result is not None:
+            return False
+        return est.add(np.arange(sim.step - y.size + 1, sim.step + 1), y) is not None
 
     def _publish_batch(self, first: int, pieces: list):
         """One sample message of the steps ``first, first + 1, ...`` (all under the load in
