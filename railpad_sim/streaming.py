@@ -177,6 +177,75 @@ class PointEstimator:
         return complex(self._project([i], [a])[0])
 
 
+class SettleWatch:
+    """Whether a track's own load-point samples have reached the step where
+    :class:`PointEstimator` (same arguments) decides the point, for the process that steps the
+    track: a few microseconds per run of samples where ``PointEstimator.add`` takes tens.
+
+    Runs must follow each other from the first step after ``load_start_step``, as a stepper
+    produces them; they go into a growing buffer and only a run that reaches the next check
+    calls the compiled scan. Without numba it is the estimator's own path. A run that does
+    not follow on ends the watch (never decided): the caller learns nothing, nothing is wrong.
+    """
+
+    def __init__(self, frequency_Hz: float, dt_s: float, load_start_step: int,
+                 criteria: SettlingCriteria, wait_periods: float = 0,
+                 compiled: bool | None = None):
+        self.est = est = PointEstimator(frequency_Hz, 1.0, dt_s, load_start_step, criteria,
+                                        wait_periods, compiled)
+        self.decided = False
+        self.ended = False
+        self._buf = np.empty(max(1024, 4 * (est.window + est.shift)))
+        self._count = 0
+        self._r_first = 1                           # relative step of _buf[0]
+        self._due = est.check_step(est.next)        # relative step of the next check
+        self._wdt = 2 * math.pi * frequency_Hz * dt_s
+
+    def add_run(self, first_step: int, y: np.ndarray) -> bool:
+        """The samples of steps ``first_step, first_step + 1, ...``; True from the run that
+        reaches the deciding check on."""
+        if self.decided or self.ended:
+            return self.decided
+        est = self.est
+        if not est.compiled:
+            self.decided = est.add(np.arange(first_step, first_step + y.size), y) is not None
+            return self.decided
+        r0 = first_step - est.load_start_step
+        if r0 < 1:                                  # steps up to the load start: not used
+            y, r0 = y[1 - r0:], 1
+        if y.size == 0:
+            return False
+        if r0 != self._r_first + self._count:
+            self.ended = True
+            return False
+        end = self._count + y.size
+        if end > self._buf.size:
+            grown = np.empty(max(2 * self._buf.size, end))
+            grown[:self._count] = self._buf[:self._count]
+            self._buf = grown
+        self._buf[self._count:end] = y
+        self._count = end
+        if self._r_first + end - 1 < self._due:
+            return False
+        n, nxt, _, _, _ = _scan(self._buf[:end], self._r_first, est.spp, est.window, est.shift,
+                                est.next, est.max_periods, est.tolerance,
+                                est._window_projection(), self._wdt)
+        if n >= 0:
+            self.decided = True
+            return True
+        if n == -2:                                 # cannot happen from the first step on
+            self.ended = True
+            return False
+        est.next = int(nxt)
+        self._due = est.check_step(est.next)
+        drop = self._due - est.shift - est.window + 1 - self._r_first
+        if drop > self._buf.size // 2:              # the samples no window needs any more
+            self._buf[:end - drop] = self._buf[drop:end]
+            self._count -= drop
+            self._r_first += drop
+        return False
+
+
 @functools.lru_cache(maxsize=1024)
 def _window_projection(frequency_Hz: float, dt_s: float, window: int) -> np.ndarray:
     """Rows 1-2 of ``pinv([1, sin w t, cos w t])``, ``t = dt, 2 dt, ... window dt`` (read-only;

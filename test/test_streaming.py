@@ -192,3 +192,43 @@ def test_reflections_beyond_max_periods_leave_the_point_unsettled(compiled):
         gappy = est.add(np.arange(1, y.size + 1)[k], y[k])
         assert gappy.periods == 15 and not gappy.settled and gappy.change < 1e-4
         assert gappy.receptance_m_per_N == pytest.approx(core.receptance_m_per_N, rel=1e-10)
+
+
+@pytest.mark.parametrize("f", [12.0, 215.0, 990.0])
+def test_settle_watch_decides_in_the_run_of_the_estimators_deciding_step(f, compiled):
+    """SettleWatch (the track_node's) fed the track's response in runs of 100 steps (and in
+    uneven runs) says "decided" first in the run that holds the step where PointEstimator
+    decides; a run that does not follow on ends the watch."""
+    from railpad_sim.steady import reflection_wait_periods
+    from railpad_sim.stepper import HarmonicPointLoad, make_stepper
+    from railpad_sim.track import Geometry
+    from railpad_sim.config import TrackConfig
+    model = TrackConfig(geometry=Geometry(bays=60)).model()
+    lin = linearise(model, solve_static(model, 25e3))
+    crit = SettlingCriteria(tolerance=1e-5)
+    wait = reflection_wait_periods(model, f, crit)
+    st = make_stepper(lin.system, DT, HarmonicPointLoad(lin.system.n_dofs, lin.load_dof, 1.0, f))
+    y = st.advance(int((40 if f < 100 else 150) / (f * DT)), record_dofs=lin.load_dof)
+    start = 500                                      # the load started after step 500
+    est = PointEstimator(f, 1.0, DT, start, crit, wait, compiled=compiled)
+    est.add(start + 1 + np.arange(y.size), y)
+    assert est.result is not None and est.result.settled
+    decided = start + est.check_step(est.result.periods)
+    rng = np.random.default_rng(3)
+    for sizes in (np.full(y.size // 100 + 1, 100), rng.integers(1, 900, size=y.size)):
+        watch = streaming.SettleWatch(f, DT, start, crit, wait, compiled=compiled)
+        a = 0
+        for size in sizes:
+            first, run = start + 1 + a, y[a:a + size]
+            if watch.add_run(first, run):
+                assert first <= decided <= first + run.size - 1
+                break
+            a += size
+        else:
+            pytest.fail("never decided")
+        assert watch.add_run(first + run.size, y[a + size:a + size + 10])   # stays decided
+    if compiled:          # (the numpy path is the estimator's own, which takes gaps)
+        gap = streaming.SettleWatch(f, DT, start, crit, wait, compiled=compiled)
+        gap.add_run(start + 1, y[:50])
+        gap.add_run(start + 60, y[59:])
+        assert gap.ended and not gap.decided

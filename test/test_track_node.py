@@ -296,38 +296,46 @@ def test_real_time_pacing_and_reported_factor():
     assert code == 0, out
 
 
-def test_batch_ends_where_the_point_settles():
-    """publish.end_batch_when_settled: under a harmonic command a sample batch ends within 100
-    steps after the step where the settling.* checks decide (here those of the core's batched
-    run from rest, which the node's from-rest samples equal), however large the batches are
-    otherwise; the samples themselves are unchanged and gap-free."""
+@pytest.mark.parametrize("per_message", [100000, 350])
+def test_batch_ends_where_the_point_settles(per_message):
+    """publish.end_batch_when_settled: under a harmonic command the batch that holds the step
+    where the settling.* checks decide (here those of the core's batched run from rest, which
+    the node's from-rest samples equal) ends within 100 steps after it, whether batches are
+    otherwise huge or fill every 350 steps; the samples stay gap-free."""
     from conftest import executable
     from railpad_sim.steady import SettlingCriteria, batched_steady_state
     ns = private_namespace("settle")
     proc = start_node(executable("track_node"), "--params-file", default_config_path(),
-                      "-p", "real_time_factor:=0.0", "-p", "publish.samples_per_message:=100000",
+                      "-p", "real_time_factor:=0.0",
+                      "-p", f"publish.samples_per_message:={per_message}",
                       "-p", "publish.end_batch_when_settled:=true",
                       "-p", "command.restart_from_rest:=true", "-p", "settling.tolerance:=1e-5",
                       ns=ns)
     client = Client(ns, clock_topic=ns + "/clock")
+    cfg = load_track_config()
+    model = cfg.model()
+    crit = SettlingCriteria(tolerance=1e-5)
+    cmds = [LoadCommand(50e3, 1.0, 400.0), LoadCommand(0.0, 1.0, 230.0),
+            LoadCommand(50e3, 1.0, 870.0)]
     try:
         client.wait_connected()
-        cmd = LoadCommand(50e3, 1.0, 400.0)
-        client.send(cmd)
-        client.wait_for(lambda: len([b for b in client.batches if b.command == cmd]) >= 2,
-                        timeout=60, what="two batches under the command")
-        with client.lock:
-            under = [b for b in client.batches if b.command == cmd]
+        for cmd in cmds:
+            (core,) = batched_steady_state(
+                linearise(model, solve_static(model, cmd.static_load_N)), [cmd.frequency_Hz],
+                DT, crit)
+            client.send(cmd)
+            after = int(np.rint(core.periods / (cmd.frequency_Hz * DT))) + 200
+            client.wait_for(lambda: client.samples_for(cmd)[0].size > after, timeout=60,
+                            what=f"{after} samples under {cmd}")
+            with client.lock:
+                under = [b for b in client.batches if b.command == cmd]
+            decided = under[0].load_start_step + int(np.rint(core.periods /
+                                                             (cmd.frequency_Hz * DT)))
+            ends = [b.first_step + b.displacement_m.size - 1 for b in under]
+            assert all(b.first_step == e + 1 for b, e in zip(under[1:], ends)), "gap"
+            holding = next(e for e in ends if e >= decided)
+            assert holding < decided + 100, (cmd, decided, holding)
     finally:
         client.close()
         code, out = stop_node(proc)
     assert code == 0, out
-    cfg = load_track_config()
-    model = cfg.model()
-    crit = SettlingCriteria(tolerance=1e-5)
-    (core,) = batched_steady_state(linearise(model, solve_static(model, cmd.static_load_N)),
-                                   [cmd.frequency_Hz], DT, crit)
-    decided = under[0].load_start_step + int(np.rint(core.periods / (cmd.frequency_Hz * DT)))
-    first_end = under[0].first_step + under[0].displacement_m.size - 1
-    assert decided <= first_end < decided + 100, (decided, first_end)
-    assert under[1].first_step == first_end + 1

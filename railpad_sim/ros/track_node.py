@@ -225,7 +225,8 @@ class TrackNode(Node):
             batch.append(self.sim.advance(k))
             done += k
             filled += k
-            if filled >= chunk or self._settled_in(batch[-1]):
+            settled = self._settled_in(batch[-1])       # sees every run, so never short-cut
+            if filled >= chunk or settled:
                 self._publish_batch(first, batch)
                 batch, filled, first = [], 0, self.sim.step + 1
         self._publish_batch(first, batch)
@@ -243,16 +244,16 @@ class TrackNode(Node):
         c = sim.command
         key = (id(sim), sim.load_start_step, c)
         if self._watch is None or self._watch[0] != key:
-            est = None
+            watch = None
             if c.amplitude_N != 0.0 and c.frequency_Hz > 0.0:
-                est = streaming.PointEstimator(
-                    c.frequency_Hz, 1.0, sim.dt_s, sim.load_start_step, self.settling,
+                watch = streaming.SettleWatch(
+                    c.frequency_Hz, sim.dt_s, sim.load_start_step, self.settling,
                     reflection_wait_periods(sim.model, c.frequency_Hz, self.settling))
-            self._watch = (key, est)
-        est = self._watch[1]
-        if est is None or est.result is not None:
-            return False
-        return est.add(np.arange(sim.step - y.size + 1, sim.step + 1), y) is not None
+            self._watch = (key, watch)
+        watch = self._watch[1]
+        if watch is None or watch.decided:
+            return False         # a batch ends once per command
+        return watch.add_run(sim.step - y.size + 1, y)
 
     def _publish_batch(self, first: int, pieces: list):
         """One sample message of the steps ``first, first + 1, ...`` (all under the load in
