@@ -27,17 +27,18 @@ import time
 
 NODE_NAMES = ("track_node", "sweep_node")
 MAX_NODES = 8
-#: track_node settings for a sweep: as fast as possible, in short chunks and sample batches so
-#: that a new command takes effect soon after the previous point's result (the sweep's time is
-#: mostly these hand-overs; a batch also ends where the point has settled, see
-#: :func:`track_node_overrides`), and every point a fresh experiment from rest (repeatable
-#: results whatever node runs it; no wait after a static load step). /clock at 20 Hz and the
-#: displacement and pad-force snapshots at 5 Hz (wall): every message costs the sweep_node's
-#: share of the cores, which the track_nodes need
+#: track_node settings for a sweep: as fast as possible, in short chunks so that a new command
+#: takes effect soon after the previous point's result; a sample batch ends where the point has
+#: settled by the sweep's own rule (:func:`track_node_overrides`), so that the sweep learns it
+#: within 100 steps, and the batches can otherwise be long (2000 samples: fewer messages, each
+#: of which costs the sweep_node's share of the cores, which the track_nodes need); every point a
+#: fresh experiment from rest (repeatable results whatever node runs it; no wait after a static
+#: load step); /clock at 20 Hz and the displacement and pad-force snapshots at 5 Hz (wall)
 TRACK_NODE_OVERRIDES = {"real_time_factor": 0.0, "chunk_period_s": 0.01,
-                        "publish.samples_per_message": 500, "publish.clock_rate_Hz": 20.0,
-                        "publish.array_rate_Hz": 5.0, "command.restart_from_rest": True,
-                        "publish.end_batch_when_settled": True}
+                        "publish.samples_per_message": 2000,
+                        "publish.end_batch_when_settled": True,
+                        "publish.clock_rate_Hz": 20.0, "publish.array_rate_Hz": 5.0,
+                        "command.restart_from_rest": True}
 #: the sweep_node's line once its last point is done (its reports follow): the track_nodes are
 #: stopped then rather than left stepping while the plot is drawn
 FINISHED_MARK = "sweep finished:"
