@@ -335,6 +335,25 @@ def test_batch_ends_where_the_point_settles(per_message):
             assert all(b.first_step == e + 1 for b, e in zip(under[1:], ends)), "gap"
             holding = next(e for e in ends if e >= decided)
             assert holding < decided + 100, (cmd, decided, holding)
+        # reset (the same command again from step 0), twice: each run is watched afresh
+        cmd = cmds[-1]
+        for _ in range(2):
+            with client.lock:
+                seen = len(client.batches)
+            assert client.call("reset").success
+
+            def since_reset():          # from the batch that starts again at step 1 on
+                new = client.batches[seen:]
+                starts = [i for i, b in enumerate(new) if b.first_step == 1]
+                return new[starts[-1]:] if starts else []
+            client.wait_for(lambda: sum(b.displacement_m.size for b in since_reset()) > after,
+                            timeout=60, what="samples after the reset")
+            with client.lock:
+                fresh = since_reset()
+            assert all(b.load_start_step == 0 for b in fresh)
+            ends = [b.first_step + b.displacement_m.size - 1 for b in fresh]
+            holding = next(e for e in ends if e >= decided - under[0].load_start_step)
+            assert holding < decided - under[0].load_start_step + 100, ("after reset", holding)
     finally:
         client.close()
         code, out = stop_node(proc)

@@ -110,6 +110,8 @@ class TrackNode(Node):
             group.from_flat(given)
         declare_groups(self, ALL_GROUPS)
         flat = flat_values(self, ALL_GROUPS)
+        self._watch = None        # (key, SettleWatch) of the command in force
+        self._waits: dict = {}    # reflection wait (periods) per frequency, for this sim
         self._read_node_settings(flat)
         self.sim = self._build(flat)
         self.paused = False
@@ -151,7 +153,6 @@ class TrackNode(Node):
         self.pacing = Pacing.from_flat(flat)
         self.publishing = Publishing.from_flat(flat)
         self.settling = SettlingCriteria.from_flat(flat)
-        self._watch = None                  # (key, PointEstimator) of the command in force
         if self.publishing.end_batch_when_settled:
             streaming.warmup()
         self.stepping = Stepping.from_flat(flat)
@@ -242,13 +243,16 @@ class TrackNode(Node):
             return False
         sim = self.sim
         c = sim.command
-        key = (id(sim), sim.load_start_step, c)
+        key = (id(sim), sim.load_start_step, c, self.settling)
         if self._watch is None or self._watch[0] != key:
             watch = None
             if c.amplitude_N != 0.0 and c.frequency_Hz > 0.0:
-                watch = streaming.SettleWatch(
-                    c.frequency_Hz, sim.dt_s, sim.load_start_step, self.settling,
-                    reflection_wait_periods(sim.model, c.frequency_Hz, self.settling))
+                wait = self._waits.get((c.frequency_Hz, self.settling))
+                if wait is None:
+                    wait = self._waits[(c.frequency_Hz, self.settling)] = \
+                        reflection_wait_periods(sim.model, c.frequency_Hz, self.settling)
+                watch = streaming.SettleWatch(c.frequency_Hz, sim.dt_s, sim.load_start_step,
+                                              self.settling, wait)
             self._watch = (key, watch)
         watch = self._watch[1]
         if watch is None or watch.decided:
@@ -334,6 +338,7 @@ class TrackNode(Node):
 
     def _srv_reset(self, request, response):
         self.sim.reset()
+        self._watch = None        # the same command from step 0 again: a new watch
         self._reanchor()
         self._publish_due(force=True)
         response.success, response.message = True, "reset to static equilibrium, t = 0"
@@ -377,6 +382,7 @@ class TrackNode(Node):
                 # restarts at t = 0 from that load's static equilibrium
                 load_changed = any(n.startswith("load.") for n in changes)
                 self.sim = self._build(flat, None if load_changed else self.sim.command)
+                self._watch, self._waits = None, {}
                 self._publish_positions()
                 self._reanchor()
                 self.get_logger().info("model rebuilt from new parameters; time restarts at 0")
