@@ -63,7 +63,6 @@ class PointEstimator:
         self.y = np.empty(0)
         self.result: SteadyState | None = None
         self.samples = 0
-        self._projection: np.ndarray | None = None     # rows of pinv for a complete window
 
     def check_step(self, n: int) -> int:
         """Relative step of check ``n``."""
@@ -160,10 +159,8 @@ class PointEstimator:
 
     def _window_projection(self) -> np.ndarray:
         """Rows 1-2 of the pseudo-inverse of ``[1, sin w t, cos w t]`` over a whole window in its
-        own time ``t = dt, 2 dt, ...``."""
-        if self._projection is None:
-            self._projection = _window_projection(self.frequency_Hz, self.dt_s, self.window)
-        return self._projection
+        own time ``t = dt, 2 dt, ...`` (cached per frequency, step and window)."""
+        return _window_projection(self.frequency_Hz, self.dt_s, self.window)
 
     def _fit(self, a: int, b: int):
         """Harmonic fit over relative steps ``(a, b]``; None if too few samples there. A

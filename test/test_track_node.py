@@ -239,6 +239,9 @@ def test_restart_from_rest_over_dds(node):
     ("command.restart_from_rest:=3", "command.restart_from_rest = 3 is not allowed: true or false"),
     ("track.elements_per_bay:=1.5", "track.elements_per_bay = 1.5 is not allowed: an integer"),
     ("real_time_factor:=-1.0", "real_time_factor = -1.0 is not allowed: a finite number >= 0"),
+    ("publish.end_batch_when_settled:=3",
+     "publish.end_batch_when_settled = 3 is not allowed: true or false"),
+    ("settling.tolerance:=-1.0", "settling.tolerance = -1.0 is not allowed:"),
 ])
 def test_bad_start_up_parameter_is_one_line_naming_the_field(arg, field):
     from conftest import one_line_error
