@@ -211,6 +211,22 @@ def reflection_wait_periods(model, frequency_Hz: float, criteria: SettlingCriter
     return math.ceil(wait) + criteria.window_periods + 1
 
 
+class ReflectionWaits:
+    """:func:`reflection_wait_periods` of one track and one set of criteria, kept per frequency
+    (a sweep meets each frequency once per static load)."""
+
+    def __init__(self, model, criteria: SettlingCriteria):
+        self.model, self.criteria = model, criteria
+        self._waits: dict[float, float] = {}
+
+    def __call__(self, frequency_Hz: float) -> float:
+        wait = self._waits.get(frequency_Hz)
+        if wait is None:
+            wait = self._waits[frequency_Hz] = reflection_wait_periods(
+                self.model, frequency_Hz, self.criteria)
+        return wait
+
+
 def first_check(spp: float, window: int, shift: int, first: int) -> int:
     """The first check, a period count ``n >= first``, at which both windows hold samples: the
     earlier one, ``window`` samples up to step ``rint(n spp) - shift``, must start after step 0

@@ -232,3 +232,14 @@ def test_settle_watch_decides_in_the_run_of_the_estimators_deciding_step(f, comp
         gap.add_run(start + 1, y[:50])
         gap.add_run(start + 60, y[59:])
         assert gap.ended and not gap.decided
+
+
+def test_reflection_waits_are_the_cores_kept_per_frequency(monkeypatch):
+    from railpad_sim import steady
+    from railpad_sim.track import Geometry, TrackModel
+    model, crit = TrackModel(geometry=Geometry(bays=100)), SettlingCriteria()
+    waits = steady.ReflectionWaits(model, crit)
+    expected = [steady.reflection_wait_periods(model, f, crit) for f in (150.0, 700.0, 950.0)]
+    assert [waits(f) for f in (150.0, 700.0, 950.0)] == expected and expected[2] > 0
+    monkeypatch.setattr(steady, "reflection_wait_periods", lambda *a: pytest.fail("again"))
+    assert waits(950.0) == expected[2]

@@ -36,7 +36,7 @@ from ..config import TRACK_GROUPS, TrackConfig, default_config_path, load_sectio
 from ..errors import ConfigError, RailpadSimError
 from ..params import ParamGroup, param
 from ..simulation import LoadCommand, check_command
-from ..steady import SettlingCriteria, SteadyState, reflection_wait_periods
+from ..steady import ReflectionWaits, SettlingCriteria, SteadyState
 from .. import streaming
 from ..streaming import PointEstimator
 from . import logs, qos
@@ -328,7 +328,7 @@ class TrackLink:
         self.min_steps_per_period: int | None = None
         self.restart_from_rest = False    # its command.restart_from_rest: points from rest
         self.model = None                 # its TrackModel (False: not valid), made on first use
-        self.waits: dict[float, float] = {}  # frequency (Hz) -> reflection wait (periods)
+        self.waits: ReflectionWaits | None = None   # of that model, per frequency
 
     def topic(self, name: str) -> str:
         return f"{self.ns}/{name}"
@@ -625,10 +625,9 @@ class SweepNode(Node):
                           f"parameters are not valid ({exc})")
         if link.model is False:
             return 0
-        wait = link.waits.get(frequency_Hz)
-        if wait is None:        # each frequency comes once per static load
-            wait = link.waits[frequency_Hz] = reflection_wait_periods(
-                link.model, frequency_Hz, self.cfg.settling)
+        if link.waits is None:
+            link.waits = ReflectionWaits(link.model, self.cfg.settling)
+        wait = link.waits(frequency_Hz)
         if wait > self.cfg.settling.max_periods and link.point.index not in self.beyond_warned:
             self.beyond_warned.add(link.point.index)
             self.warn(f"{link.point.label()}: the track's end reflections take "

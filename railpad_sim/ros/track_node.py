@@ -24,7 +24,7 @@ from ..config import TRACK_GROUPS, TrackConfig
 from ..errors import LoadRejected, RailpadSimError
 from ..params import ParamGroup, param
 from ..simulation import LoadCommand, TrackSimulation
-from ..steady import SettlingCriteria, reflection_wait_periods
+from ..steady import ReflectionWaits, SettlingCriteria
 from .. import streaming
 from . import logs, qos
 from .convert import SampleBatch, array_msg, batch_to_msg, msg_to_command
@@ -111,7 +111,7 @@ class TrackNode(Node):
         declare_groups(self, ALL_GROUPS)
         flat = flat_values(self, ALL_GROUPS)
         self._watch = None        # (key, SettleWatch) of the command in force
-        self._waits: dict = {}    # reflection wait (periods) per frequency, for this sim
+        self._waits: ReflectionWaits | None = None   # of the sim and criteria in force
         self._read_node_settings(flat)
         self.sim = self._build(flat)
         self.paused = False
@@ -247,12 +247,12 @@ class TrackNode(Node):
         if self._watch is None or self._watch[0] != key:
             watch = None
             if c.amplitude_N != 0.0 and c.frequency_Hz > 0.0:
-                wait = self._waits.get((c.frequency_Hz, self.settling))
-                if wait is None:
-                    wait = self._waits[(c.frequency_Hz, self.settling)] = \
-                        reflection_wait_periods(sim.model, c.frequency_Hz, self.settling)
+                waits = self._waits
+                if waits is None or waits.model is not sim.model or \
+                        waits.criteria != self.settling:
+                    waits = self._waits = ReflectionWaits(sim.model, self.settling)
                 watch = streaming.SettleWatch(c.frequency_Hz, sim.dt_s, sim.load_start_step,
-                                              self.settling, wait)
+                                              self.settling, waits(c.frequency_Hz))
             self._watch = (key, watch)
         watch = self._watch[1]
         if watch is None or watch.decided:
@@ -382,7 +382,7 @@ class TrackNode(Node):
                 # restarts at t = 0 from that load's static equilibrium
                 load_changed = any(n.startswith("load.") for n in changes)
                 self.sim = self._build(flat, None if load_changed else self.sim.command)
-                self._watch, self._waits = None, {}
+                self._watch = None
                 self._publish_positions()
                 self._reanchor()
                 self.get_logger().info("model rebuilt from new parameters; time restarts at 0")
