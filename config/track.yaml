@@ -49,6 +49,10 @@
       restart_from_rest: false             # true: each accepted command restarts the track at
                                            # rest in the static equilibrium of its P0 (railpad-sim
                                            # sweep sets it); false: motion carries over
+      hold_when_settled_s: 0.0             # > 0: once a harmonic command's response is steady
+                                           # by settling.*, stepping stops for up to this long
+                                           # (wall s) or until the next command (railpad-sim
+                                           # sweep: 0.25); 0: never stops
     step:
       count: 100                           # steps per call of the step service
 
@@ -77,7 +81,7 @@
       window_s: 0.02                     # decay, measured over windows of window_s (s)
 
 /**:                     # every node: the steady-state rule, one source for the sweep_node (its
-  ros__parameters:       # decision), track_node (publish.end_batch_when_settled) and the CLI
+  ros__parameters:       # decision), track_node (end_batch_when_settled, hold_when_settled_s), CLI
     settling:
       steps_per_period: 40                 # CLI time method: dt = 1 / (40 f); the sweep_node
                                            # steps at the track_node's integration.dt_s

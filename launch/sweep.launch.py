@@ -4,9 +4,8 @@
                                             [plot:=PATH] [csv:=PATH]
 
 track_node runs with the settings of ``railpad-sim sweep`` (track_node_overrides: as fast as the
-machine allows, in 10 ms chunks so that each command takes effect promptly, sample batches that
-end where a point has settled by the sweep's settling.*, every command a fresh experiment from
-rest); with nodes:=K there are K of them in namespaces /track_1 ... /track_K, sharing the points. Empty mcap/plot/csv keep the
+machine allows, sample batches that end, and stepping that waits for the next command, where
+a point has settled by the sweep's settling.*, every command a fresh experiment from rest); with nodes:=K there are K of them in namespaces /track_1 ... /track_K, sharing the points. Empty mcap/plot/csv keep the
 config's output.* paths. Everything stops when the sweep_node exits (its exit code says whether
 points failed); Ctrl-C closes the MCAP file with what was recorded. Without ros2 launch, the
 same is ``railpad-sim sweep``.

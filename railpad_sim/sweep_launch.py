@@ -1,8 +1,8 @@
 """``railpad-sim sweep``: the receptance experiment over ROS 2 without ``ros2 launch``.
 
 Starts the installed ``track_node`` (``real_time_factor`` 0: as fast as the machine allows,
-``chunk_period_s`` 0.01 so that commands take effect promptly, ``command.restart_from_rest``:
-every point from rest, repeatable; with
+``command.restart_from_rest``: every point from rest, repeatable; ``command.hold_when_settled_s``:
+no steps spent on a finished point; with
 ``--nodes K`` K of them in namespaces ``/track_1`` ... ``/track_K``) and ``sweep_node`` as
 separate processes on one parameters file, streams the sweep's progress, stops the track_nodes
 (SIGINT) once the sweep_node has logged ``sweep finished`` (or at its exit) and returns the
@@ -27,18 +27,21 @@ import time
 
 NODE_NAMES = ("track_node", "sweep_node")
 MAX_NODES = 8
-#: track_node settings for a sweep: as fast as possible, in short chunks so that a new command
-#: takes effect soon after the previous point's result; a sample batch ends where the point has
-#: settled by the sweep's own rule (:func:`track_node_overrides`), so that the sweep learns it
-#: within 100 steps, and the batches can otherwise be long (2000 samples: fewer messages, each
-#: of which costs the sweep_node's share of the cores, which the track_nodes need); every point a
-#: fresh experiment from rest (repeatable results whatever node runs it; no wait after a static
-#: load step); /clock at 20 Hz and the displacement and pad-force snapshots at 5 Hz (wall)
-TRACK_NODE_OVERRIDES = {"real_time_factor": 0.0, "chunk_period_s": 0.01,
+#: track_node settings for a sweep: as fast as possible (commands are taken between 100-step
+#: pieces, so the 50 ms chunk only sets how often the node's executor runs and a batch is cut);
+#: a sample batch ends where the point has settled by the sweep's own rule
+#: (:func:`track_node_overrides`), so that the sweep learns it within 100 steps, and stepping
+#: then waits (up to 0.25 s) for the next point's command instead of spending steps and
+#: messages on the finished one; batches can otherwise be long (2000 samples: fewer messages,
+#: each of which costs the sweep_node's share of the cores, which the track_nodes need); every
+#: point a fresh experiment from rest (repeatable results whatever node runs it; no wait after
+#: a static load step); /clock at 20 Hz and the displacement and pad-force snapshots at 5 Hz
+TRACK_NODE_OVERRIDES = {"real_time_factor": 0.0, "chunk_period_s": 0.05,
                         "publish.samples_per_message": 2000,
                         "publish.end_batch_when_settled": True,
                         "publish.clock_rate_Hz": 20.0, "publish.array_rate_Hz": 5.0,
-                        "command.restart_from_rest": True}
+                        "command.restart_from_rest": True,
+                        "command.hold_when_settled_s": 0.25}
 #: the sweep_node's line once its last point is done (its reports follow): the track_nodes are
 #: stopped then rather than left stepping while the plot is drawn
 FINISHED_MARK = "sweep finished:"

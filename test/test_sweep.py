@@ -465,6 +465,7 @@ def test_launch_file_builds_both_nodes(monkeypatch):
                for t in tracks)
     assert TRACK_NODE_OVERRIDES["command.restart_from_rest"] is True
     assert TRACK_NODE_OVERRIDES["publish.end_batch_when_settled"] is True
+    assert TRACK_NODE_OVERRIDES["command.hold_when_settled_s"] > 0
     params = sweeps[0].kwargs["parameters"]
     assert params[0] == "/x/track.yaml"
     assert params[1]["track_namespaces"] == ["/track_1", "/track_2"]
@@ -754,6 +755,55 @@ def test_two_track_nodes_give_the_one_node_results(tmp_path, one_node_sweep):
     assert m and int(m.group(1)) > 0 and int(m.group(2)) > 0, sw.text
     for ns in ("/pa", "/pb"):
         assert_contiguous(batches_by_ns(rec)[ns], ns)
+
+
+HOLD = ("publish.end_batch_when_settled:=true", "command.hold_when_settled_s:=0.3")
+
+
+def test_holding_track_nodes_give_the_one_node_results(tmp_path, one_node_sweep):
+    """Track nodes that stop stepping where a point has settled (as railpad-sim sweep runs
+    them) give the one-node numbers; one whose settling.* are looser than the sweep's holds
+    before the sweep has decided: warned at start-up, its points hand over late (after the
+    hold) but with the same numbers; every stream stays gap-free."""
+    one = by_point(results_of(read_recording(one_node_sweep[0])))
+    path = tmp_path / "hold.mcap"
+    a = track_node("/ha", RESTART, *HOLD)
+    b = track_node("/hb", RESTART, *HOLD, "settling.tolerance:=1e-2")
+    sw = None
+    try:
+        sw = sweep_node(path, ["/ha", "/hb"], LOADS, FREQS, 10.0)
+        code = sw.wait(120)
+    finally:
+        stop_all(sw, a, b)
+    assert code == 0, sw.text
+    assert "track_node /hb ends its batches or holds where ITS settling.*" in sw.text
+    assert "track_node /ha ends its batches" not in sw.text
+    rec = read_recording(path)
+    two = by_point(results_of(rec))
+    assert set(two) == set(one)
+    for key in one:
+        assert two[key]["amplitude_m_per_N"] == pytest.approx(one[key]["amplitude_m_per_N"],
+                                                              rel=1e-8), key
+        assert two[key]["phase_deg"] == pytest.approx(one[key]["phase_deg"], abs=1e-8), key
+        assert two[key]["periods"] == one[key]["periods"], key
+    m = re.search(r"points per track_node: /ha: (\d+), /hb: (\d+)", sw.text)
+    assert m and int(m.group(1)) > 0 and int(m.group(2)) > 0, sw.text
+    for ns in ("/ha", "/hb"):
+        assert_contiguous(batches_by_ns(rec)[ns], ns)
+    # /ha stopped within 100 steps of each point's deciding sample: no steps under a point
+    # after its result beyond that, where without the hold ~150 or more follow
+    batches = batches_by_ns(rec)["/ha"]
+    ran = 0
+    for (p0, f0), r in two.items():
+        under = [bt for bt in batches if bt[2] == (p0, 1.0, f0)]
+        if not under:
+            continue                     # a point /hb ran
+        ran += 1
+        last_run = [bt for bt in under if bt[1] == under[-1][1]]
+        steps = sum(bt[3] for bt in last_run)
+        deciding = int(np.rint(r["periods"] / (f0 * DT)))
+        assert deciding <= steps < deciding + 100, ((p0, f0), deciding, steps)
+    assert ran > 0
 
 
 def test_killed_track_node_hands_its_points_to_the_other(tmp_path):

@@ -242,6 +242,8 @@ def test_restart_from_rest_over_dds(node):
     ("publish.end_batch_when_settled:=3",
      "publish.end_batch_when_settled = 3 is not allowed: true or false"),
     ("settling.tolerance:=-1.0", "settling.tolerance = -1.0 is not allowed:"),
+    ("command.hold_when_settled_s:=-0.5",
+     "command.hold_when_settled_s = -0.5 is not allowed: a finite number >= 0"),
 ])
 def test_bad_start_up_parameter_is_one_line_naming_the_field(arg, field):
     from conftest import one_line_error
@@ -361,3 +363,75 @@ def test_batch_ends_where_the_point_settles(per_message):
         client.close()
         code, out = stop_node(proc)
     assert code == 0, out
+
+
+def test_stepping_holds_after_a_settled_point_until_the_next_command():
+    """command.hold_when_settled_s: once the settling.* checks find a harmonic command's
+    response steady, stepping stops (no samples, /clock stands still); the next command is
+    taken at once, from the next step (gap-free), and starts its own point; a hold that no
+    command ends is over after hold_when_settled_s and stepping goes on. A static command never
+    holds."""
+    from conftest import executable
+    from railpad_sim.steady import SettlingCriteria, batched_steady_state
+    hold_s = 4.0
+    ns = private_namespace("hold")
+    proc = start_node(executable("track_node"), "--params-file", default_config_path(),
+                      "-p", "real_time_factor:=0.0", "-p", "publish.samples_per_message:=100000",
+                      "-p", f"command.hold_when_settled_s:={hold_s}",
+                      "-p", "command.restart_from_rest:=true", "-p", "settling.tolerance:=1e-5",
+                      ns=ns)
+    client = Client(ns, clock_topic=ns + "/clock")
+    model = load_track_config().model()
+    crit = SettlingCriteria(tolerance=1e-5)
+
+    def decided_step(cmd, start):
+        (core,) = batched_steady_state(
+            linearise(model, solve_static(model, cmd.static_load_N)), [cmd.frequency_Hz], DT,
+            crit)
+        return start + int(np.rint(core.periods / (cmd.frequency_Hz * DT)))
+
+    def last_step():
+        return max(b.first_step + b.displacement_m.size - 1 for b in client.batches)
+
+    try:
+        client.wait_connected()
+        a, b = LoadCommand(50e3, 1.0, 700.0), LoadCommand(0.0, 1.0, 450.0)
+        client.send(a)
+        client.wait_for(lambda: client.samples_for(a)[0].size > 0, timeout=30,
+                        what="samples under the first command")
+        start_a = client.samples_for(a)[2].load_start_step
+        end_a = decided_step(a, start_a)
+        client.wait_for(lambda: last_step() >= end_a, timeout=30, what="the first point settled")
+        time.sleep(1.0)
+        with client.lock:
+            held_at, clock = last_step(), client.clocks[-1]
+            count = len(client.batches)
+        assert end_a <= held_at < end_a + 100, (end_a, held_at)
+        time.sleep(1.0)                   # still held: nothing new, simulated time stands
+        with client.lock:
+            assert (last_step(), len(client.batches)) == (held_at, count)
+            assert client.clocks[-1] == clock
+        sent = time.monotonic()
+        client.send(b)
+        client.wait_for(lambda: client.samples_for(b)[0].size > 0, timeout=hold_s,
+                        what="samples under the next command before the hold is over")
+        assert time.monotonic() - sent < 0.5 * hold_s, "the command waited for the hold's end"
+        steps_b, _, first_b = client.samples_for(b)
+        assert first_b.load_start_step == held_at and steps_b[0] == held_at + 1   # gap-free
+        end_b = decided_step(b, held_at)
+        client.wait_for(lambda: last_step() >= end_b, timeout=30, what="the second point")
+        time.sleep(0.5)
+        with client.lock:
+            assert end_b <= last_step() < end_b + 100      # held again ...
+        client.wait_for(lambda: last_step() > end_b + 10000, timeout=hold_s + 30,
+                        what="stepping again once the hold is over")
+        steps_b, _, _ = client.samples_for(b)
+        assert np.array_equal(steps_b, np.arange(held_at + 1, held_at + 1 + steps_b.size))
+        static = LoadCommand(20e3, 0.0, 0.0)
+        client.send(static)
+        client.wait_for(lambda: client.samples_for(static)[0].size > 200000, timeout=60,
+                        what="a static load stepping on")
+    finally:
+        client.close()
+        code, out = stop_node(proc)
+    assert code == 0 and "Traceback" not in out, out

@@ -383,6 +383,7 @@ class SweepNode(Node):
         self.t_ready = self.t_start                # timeouts count from here (after warm-up)
         self.t_first_command: float | None = None     # monotonic s
         self.t_last_result: float | None = None
+        self.cpu_first_command = self.cpu_last_result = 0.0   # process_time() s, all threads
         self.idle_since = self.t_start
         self._last_flush = self.t_start
         self._progress_at = -math.inf
@@ -486,6 +487,18 @@ class SweepNode(Node):
             link.dt_s = link.min_steps_per_period = None
         link.restart_from_rest = link.source == "live" and \
             values.get("command.restart_from_rest") is True
+        if link.source == "live" and (values.get("publish.end_batch_when_settled") is True or
+                                      (values.get("command.hold_when_settled_s") or 0) > 0):
+            try:
+                theirs = SettlingCriteria.from_flat(values)
+            except RailpadSimError:
+                theirs = None
+            if theirs != self.cfg.settling:
+                self.warn(f"track_node {link.name} ends its batches or holds where ITS "
+                          f"settling.* find a point steady ({theirs}), and those differ from "
+                          f"the sweep's ({self.cfg.settling}): points hand over late (up to "
+                          "command.hold_when_settled_s each); give both nodes the same "
+                          "settling.*, as railpad-sim sweep and the launch file do")
         if link.source != "live":
             self.warn(f"track_node {link.name}: whether it restarts each command from rest is "
                       "not known (no parameters answer): treated as carrying its motion over")
@@ -658,6 +671,7 @@ class SweepNode(Node):
         link.sent_at, link.sends = now, link.sends + 1
         if self.t_first_command is None:
             self.t_first_command = now
+            self.cpu_first_command = time.process_time()
 
     def _settle(self, link: TrackLink, b, now: float):
         st = link.settler
@@ -737,6 +751,7 @@ class SweepNode(Node):
                   "periods": ss.periods, "change": ss.change, "settled": ss.settled}
         self.results[point.index] = (result, link.name)
         self.t_last_result = time.monotonic()
+        self.cpu_last_result = time.process_time()
         raw = serialize_message(result_to_msg(result))
         self.pub_results.publish(raw)
         self._write(self.results_topic, raw)
@@ -871,7 +886,8 @@ class SweepNode(Node):
         working = ""
         if self.t_first_command is not None and self.t_last_result is not None:
             working = (f" ({self.t_last_result - self.t_first_command:.1f} s from the first "
-                       "command to the last result)")
+                       "command to the last result, "
+                       f"{self.cpu_last_result - self.cpu_first_command:.2f} s of sweep_node CPU)")
         self.info(f"sweep {state}: {done} of {total} points done in {elapsed:.1f} s{working}, "
                   f"{len(self.failed)} failed" + (f", {len(unfinished)} not run"
                                                   if unfinished else ""))

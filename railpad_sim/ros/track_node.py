@@ -82,6 +82,11 @@ class Commands(ParamGroup):
         False, "true: every accepted load command restarts the track at rest in the static "
         "equilibrium of its P0, harmonic at phase zero (a repeatable experiment per command, as "
         "sweeps use); false: the motion carries over from the previous command (live use)")
+    hold_when_settled_s: float = param(
+        0.0, "wall s: once the load-point response to a harmonic command is steady by the "
+        "settling.* checks, stepping stops (simulated time stands still) for up to this long "
+        "or until the next load command, whichever comes first, then goes on (a sweep's node "
+        "spends no steps on a finished point); 0 = never stop", low=0.0, high=60.0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -111,6 +116,8 @@ class TrackNode(Node):
         declare_groups(self, ALL_GROUPS)
         flat = flat_values(self, ALL_GROUPS)
         self._watch = None        # (key, SettleWatch) of the command in force
+        self._held_at: float | None = None   # monotonic s: stepping stopped, the point settled
+        self._stepping = False    # inside _advance (a command taken there steps on by itself)
         self._waits: ReflectionWaits | None = None   # of the sim and criteria in force
         self._read_node_settings(flat)
         self.sim = self._build(flat)
@@ -153,11 +160,11 @@ class TrackNode(Node):
         self.pacing = Pacing.from_flat(flat)
         self.publishing = Publishing.from_flat(flat)
         self.settling = SettlingCriteria.from_flat(flat)
-        if self.publishing.end_batch_when_settled:
-            streaming.warmup()
         self.stepping = Stepping.from_flat(flat)
         self.initial_load = InitialLoad.from_flat(flat)
         self.commands = Commands.from_flat(flat)
+        if self.publishing.end_batch_when_settled or self.commands.hold_when_settled_s > 0:
+            streaming.warmup()
         if getattr(self, "sim", None) is not None:
             self.sim.restart_from_rest = self.commands.restart_from_rest
 
@@ -179,8 +186,23 @@ class TrackNode(Node):
         self._anchor_wall, self._anchor_step = time.monotonic(), self.sim.step
 
     # -- stepping ----------------------------------------------------------------------------
+    def _held(self) -> bool:
+        """Whether stepping stands still after a settled point (``command.hold_when_settled_s``,
+        not yet over, no command since)."""
+        if self._held_at is None:
+            return False
+        if time.monotonic() - self._held_at < self.commands.hold_when_settled_s:
+            return True
+        self._held_at = None
+        self._reanchor()
+        return False
+
     def _tick(self):
         budget = self.pacing.chunk_period_s
+        if self._held() and not self.paused:
+            self._reanchor()
+            self._publish_due()
+            return
         if self.paused:
             n = self.steps_requested
             self.steps_requested = 0
@@ -207,6 +229,13 @@ class TrackNode(Node):
     def _advance(self, n: int | None, deadline: float | None = None):
         """``n`` steps, or (``n`` None) pieces of steps until ``deadline`` (perf_counter s);
         samples published in batches, waiting load commands applied between pieces."""
+        self._stepping = True
+        try:
+            self._advance_pieces(n, deadline)
+        finally:
+            self._stepping = False
+
+    def _advance_pieces(self, n: int | None, deadline: float | None):
         chunk = self.publishing.samples_per_message
         poll = min(chunk, COMMAND_POLL_STEPS)
         start = time.perf_counter()
@@ -230,6 +259,10 @@ class TrackNode(Node):
             if filled >= chunk or settled:
                 self._publish_batch(first, batch)
                 batch, filled, first = [], 0, self.sim.step + 1
+            if settled and self.commands.hold_when_settled_s > 0 and not self.paused:
+                self._held_at = time.monotonic()
+                break
+            self._publish_due()          # the configured rates, however long the chunk
         self._publish_batch(first, batch)
         spent = time.perf_counter() - start
         if spent > 0 and done:
@@ -238,8 +271,8 @@ class TrackNode(Node):
     def _settled_in(self, y: np.ndarray) -> bool:
         """Whether the steps just taken (``y``, the last ``y.size`` of them) bring the harmonic
         command in force to its steady state by the ``settling.*`` checks (once per command;
-        False unless ``publish.end_batch_when_settled``)."""
-        if not self.publishing.end_batch_when_settled:
+        False unless ``publish.end_batch_when_settled`` or ``command.hold_when_settled_s``)."""
+        if not (self.publishing.end_batch_when_settled or self.commands.hold_when_settled_s > 0):
             return False
         sim = self.sim
         c = sim.command
@@ -290,7 +323,7 @@ class TrackNode(Node):
             return
         self.pub_rtf.publish(Float64(data=achieved))
         wanted = self.pacing.real_time_factor
-        if wanted > 0 and achieved < 0.95 * wanted:
+        if wanted > 0 and achieved < 0.95 * wanted and self._held_at is None:
             self.get_logger().warning(
                 f"cannot reach real_time_factor {wanted:g}: achieved {achieved:.3g}; "
                 "running as fast as possible, no physics skipped",
@@ -331,6 +364,11 @@ class TrackNode(Node):
         except LoadRejected as exc:
             self.get_logger().error(f"load command rejected, previous load stays: {exc}")
             return
+        if self._held_at is not None:
+            self._held_at = None
+            self._reanchor()
+            if self.pacing.real_time_factor == 0 and not self.paused and not self._stepping:
+                self._tick()       # at once, not at the next tick up to a chunk period away
         logs.log(self.get_logger(), logs.INFO,
                  f"load P0 {cmd.static_load_N:g} N, P1 {cmd.amplitude_N:g} N, f0 "
                  f"{cmd.frequency_Hz:g} Hz from step {self.sim.step}"
@@ -339,6 +377,7 @@ class TrackNode(Node):
     def _srv_reset(self, request, response):
         self.sim.reset()
         self._watch = None        # the same command from step 0 again: a new watch
+        self._held_at = None
         self._reanchor()
         self._publish_due(force=True)
         response.success, response.message = True, "reset to static equilibrium, t = 0"
@@ -382,7 +421,7 @@ class TrackNode(Node):
                 # restarts at t = 0 from that load's static equilibrium
                 load_changed = any(n.startswith("load.") for n in changes)
                 self.sim = self._build(flat, None if load_changed else self.sim.command)
-                self._watch = None
+                self._watch = self._held_at = None
                 self._publish_positions()
                 self._reanchor()
                 self.get_logger().info("model rebuilt from new parameters; time restarts at 0")
