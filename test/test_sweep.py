@@ -23,6 +23,7 @@ from railpad_sim.frequency import fe_receptance
 from railpad_sim.linear import linearise
 from railpad_sim.recording import read_recording
 from railpad_sim.report import CSV_COLUMNS, read_csv
+from railpad_sim.simulation import LoadCommand
 from railpad_sim.static import solve_static
 from railpad_sim.steady import SettlingCriteria
 
@@ -305,6 +306,30 @@ def test_result_message_round_trip():
     msg = result_to_msg(values)
     assert msg.layout.dim[0].label == "result" and msg.layout.dim[0].size == len(RESULT_FIELDS)
     assert msg_to_result(msg) == values
+
+
+@pytest.mark.parametrize("label, n", [("result", 8), ("x", 0), ("ab", 1), ("abc", 3),
+                                      ("node_displacement_m", 5), ("pad_force_N", 2)])
+def test_hand_written_cdr_is_what_rclpy_serialises(label, n):
+    """The sweep_node publishes commands and results as bytes it writes itself: byte for byte
+    rclpy's serialisation of the same message (labels of every length modulo 4 and 8)."""
+    from rclpy.serialization import deserialize_message, serialize_message
+    from std_msgs.msg import Float64MultiArray
+    from railpad_sim.ros.convert import (RESULT_FIELDS, array_cdr, array_msg, command_to_cdr,
+                                         command_to_msg, msg_to_result, result_to_cdr)
+    values = np.linspace(-1.5, 2e5, n)
+    mine, theirs = array_cdr(label, values), serialize_message(array_msg(label, values))
+    # rclpy leaves its alignment padding as it finds it: equal but there, where ours is zero
+    assert len(mine) == len(theirs)
+    assert all(a == b or a == 0 for a, b in zip(mine, theirs))
+    assert deserialize_message(mine, Float64MultiArray) == array_msg(label, values)
+    cmd = LoadCommand(-25e3 + n, 1.0 / 3.0, 217.5)
+    assert command_to_cdr(cmd) == serialize_message(command_to_msg(cmd))
+    result = dict(zip(RESULT_FIELDS, [25e3, 210.0, 1.0, 1.6e-8, -57.0, 11, 3e-5, False]))
+    msg = deserialize_message(result_to_cdr(result), Float64MultiArray)
+    assert msg_to_result(msg) == result
+    with pytest.raises(ValueError, match="a result holds 8 values, got 7"):
+        result_to_cdr(list(result.values())[:-1])
 
 
 @pytest.mark.parametrize("n", [0, 1, 7, 500])

@@ -157,6 +157,31 @@ def batch_from_cdr(raw: bytes) -> SampleBatch:
                        command=LoadCommand(p0, p1, f0), displacement_m=data[6:])
 
 
+_VECTOR3_CDR = struct.Struct("<4x3d")
+
+
+def command_to_cdr(cmd: LoadCommand) -> bytes:
+    """The CDR bytes (little-endian) of :func:`command_to_msg`'s Vector3, for a ``raw``
+    publish: what ``serialize_message`` gives, without building the message."""
+    raw = bytearray(_VECTOR3_CDR.pack(float(cmd.static_load_N), float(cmd.amplitude_N),
+                                      float(cmd.frequency_Hz)))
+    raw[1] = 1                               # CDR_LE encapsulation: 00 01 00 00
+    return bytes(raw)
+
+
+def array_cdr(label: str, values) -> bytes:
+    """The CDR bytes (little-endian) of :func:`array_msg`'s one-dimensional Float64MultiArray:
+    what ``serialize_message`` gives (its padding zeroed), without building the message."""
+    data = np.ascontiguousarray(values, dtype="<f8")
+    name = label.encode("utf-8") + b"\0"
+    head = bytearray(b"\x00\x01\x00\x00")
+    head += struct.pack("<II", 1, len(name)) + name
+    head += bytes(-(len(head) - 4) % 4)
+    head += struct.pack("<IIII", data.size, data.size, 0, data.size)
+    head += bytes(-(len(head) - 4) % 8)      # doubles align to 8 from the header's end
+    return bytes(head) + data.tobytes()
+
+
 def result_to_msg(values) -> Float64MultiArray:
     """One ``sweep/results`` message from a mapping (or sequence) of :data:`RESULT_FIELDS`;
     ``settled`` as 1.0 / 0.0."""
@@ -166,6 +191,16 @@ def result_to_msg(values) -> Float64MultiArray:
     if len(data) != len(RESULT_FIELDS):
         raise ValueError(f"a result holds {len(RESULT_FIELDS)} values, got {len(data)}")
     return array_msg("result", data)
+
+
+def result_to_cdr(values) -> bytes:
+    """:func:`result_to_msg`, serialised (CDR bytes for a ``raw`` publish)."""
+    if isinstance(values, dict):
+        values = [values[k] for k in RESULT_FIELDS]
+    data = [float(v) for v in values]
+    if len(data) != len(RESULT_FIELDS):
+        raise ValueError(f"a result holds {len(RESULT_FIELDS)} values, got {len(data)}")
+    return array_cdr("result", data)
 
 
 def msg_to_result(msg) -> dict:

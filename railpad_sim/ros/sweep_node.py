@@ -25,7 +25,7 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
-from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.serialization import deserialize_message
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.srv import GetParameters
 from geometry_msgs.msg import Vector3
@@ -40,8 +40,7 @@ from ..steady import ReflectionWaits, SettlingCriteria, SteadyState
 from .. import streaming
 from ..streaming import PointEstimator
 from . import logs, qos
-from .convert import (RESULT_FIELDS, batch_from_cdr, command_to_msg, msg_to_batch,
-                      result_to_msg)
+from .convert import RESULT_FIELDS, batch_from_cdr, command_to_cdr, msg_to_batch, result_to_cdr
 from .params import declare_groups, flat_values
 
 EXIT_OK, EXIT_FAILED, EXIT_CONFIG, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -664,7 +663,7 @@ class SweepNode(Node):
 
     # -- points -------------------------------------------------------------------------------
     def _send(self, link: TrackLink, now: float):
-        raw = serialize_message(command_to_msg(link.command))
+        raw = command_to_cdr(link.command)
         link.pub.publish(raw)
         self._write(link.cmd_topic, raw)
         self.published[link.cmd_topic] += 1
@@ -752,7 +751,7 @@ class SweepNode(Node):
         self.results[point.index] = (result, link.name)
         self.t_last_result = time.monotonic()
         self.cpu_last_result = time.process_time()
-        raw = serialize_message(result_to_msg(result))
+        raw = result_to_cdr(result)
         self.pub_results.publish(raw)
         self._write(self.results_topic, raw)
         self.published[self.results_topic] += 1
