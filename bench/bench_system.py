@@ -180,6 +180,7 @@ def sweep_speedup(kernel_ratio: float | None, tiny: bool = False, rounds: int = 
     exe = os.path.join(os.path.dirname(sys.executable), "railpad-sim")
     args = ["--load", "0", "50e3", "--freq", "100:400:100"] if tiny else []
     wall, own, work, results = {1: [], 2: []}, {1: [], 2: []}, {1: [], 2: []}, {}
+    cpu = {1: [], 2: []}
     for nodes in (1, 2) * rounds:
         out = tempfile.mkdtemp(prefix=f"bench_sweep{nodes}_")
         t0 = time.perf_counter()
@@ -195,6 +196,8 @@ def sweep_speedup(kernel_ratio: float | None, tiny: bool = False, rounds: int = 
         wall[nodes].append(elapsed)
         own[nodes].append(float(m.group(3)))
         work[nodes].append(float(m.group(4)))
+        c = re.search(r"([0-9.]+) s of sweep_node CPU", p.stderr)
+        cpu[nodes].append(float(c.group(1)) if c else float("nan"))
         points = int(m.group(2))
         from railpad_sim.report import read_csv
         results[nodes] = read_csv(os.path.join(out, "receptance.csv"))
@@ -216,6 +219,9 @@ def sweep_speedup(kernel_ratio: float | None, tiny: bool = False, rounds: int = 
         if kernel_ratio:
             line += f", {100 * speedup / kernel_ratio:.0f} % of the kernel ratio {kernel_ratio:.2f}"
         print(line)
+    print("  the sweep_node's own CPU over the sweep's work (it shares the cores with two track "
+          "nodes): " + ", ".join(f"{x:.2f}" for x in cpu[1]) + " s with one node, "
+          + ", ".join(f"{x:.2f}" for x in cpu[2]) + " s with two")
     print(f"  target: >= 90 % of the kernel ratio; results of one and two nodes differ by at most "
           f"{same:.1e} (relative amplitude)")
 

@@ -181,7 +181,7 @@ class TrackModel:
         """Free-dof index of every node's displacement (-1 at the two supported ends)."""
         return np.array([self.free_index(2 * i) for i in range(self.n_nodes)])
 
-    @property
+    @cached_property
     def load_dof(self) -> int:
         """Free-dof index of the displacement under the load (by default the middle pad's)."""
         return self.free_index(2 * self.load_node)

@@ -834,7 +834,8 @@ def test_holding_track_nodes_give_the_one_node_results(tmp_path, one_node_sweep)
 def test_killed_track_node_hands_its_points_to_the_other(tmp_path):
     path = tmp_path / "kill.mcap"
     freqs = np.arange(100.0, 400.0, 50.0)
-    a = track_node("/ka", "real_time_factor:=0.3")
+    # /ka, which takes over, also stops where a point has settled (real-time paced)
+    a = track_node("/ka", "real_time_factor:=0.3", *HOLD)
     b = track_node("/kb", "real_time_factor:=0.3")
     sw = None
     try:
