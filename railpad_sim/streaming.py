@@ -292,6 +292,15 @@ if COMPILED:
             n += 1
 
 
+def prepare(frequencies_Hz, dt_s: float, criteria: SettlingCriteria) -> None:
+    """Compute the window projections that estimators of these frequencies at step ``dt_s``
+    (s) will use, ahead of their samples (a sweep, before its first command)."""
+    for f in frequencies_Hz:
+        f, dt = float(f), float(dt_s)
+        spp = 1.0 / (f * dt)                       # as PointEstimator has it: the same key
+        _window_projection(f, dt, int(np.rint(criteria.window_periods * spp)))
+
+
 _WARMUP_SECONDS: float | None = None
 
 

@@ -243,3 +243,17 @@ def test_reflection_waits_are_the_cores_kept_per_frequency(monkeypatch):
     assert [waits(f) for f in (150.0, 700.0, 950.0)] == expected and expected[2] > 0
     monkeypatch.setattr(steady, "reflection_wait_periods", lambda *a: pytest.fail("again"))
     assert waits(950.0) == expected[2]
+
+
+def test_prepare_computes_the_projections_the_estimators_then_use(monkeypatch):
+    """streaming.prepare (a sweep, before its first command) leaves nothing for the
+    estimators of those frequencies to compute: their projections are the prepared ones."""
+    crit = SettlingCriteria(window_periods=3)
+    freqs = [10.0, 123.4, 217.0, 999.0]          # 1 / (f dt) not an integer for most
+    streaming.prepare(freqs, DT, crit)
+    prepared = {f: streaming._window_projection(f, DT, int(np.rint(3 / (f * DT))))
+                for f in freqs}
+    monkeypatch.setattr(np.linalg, "pinv", lambda *a: pytest.fail("computed again"))
+    for f in freqs:
+        est = PointEstimator(f, 1.0, DT, 0, crit)
+        assert est._window_projection() is prepared[f]

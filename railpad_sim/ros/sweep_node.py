@@ -458,6 +458,7 @@ class SweepNode(Node):
             else:
                 link.source = "live"
             self._read_track_params(link, values)
+            self._prepare(link)
             self.destroy_client(clients[link.ns])
         tracks = {json_key(l.track) for l in self.links}
         if len(tracks) > 1:
@@ -624,10 +625,9 @@ class SweepNode(Node):
         if ss is not None:
             self._complete(link, ss)
 
-    def _reflection_wait(self, link: TrackLink, frequency_Hz: float) -> float:
-        """Periods to wait for the end reflections of the link's track (0 if its track
-        parameters are not valid: warned at start-up); a wait beyond ``settling.max_periods``
-        is warned about, its point will be reported unsettled."""
+    def _waits_of(self, link: TrackLink) -> ReflectionWaits | None:
+        """The reflection waits of the link's track (None if its track parameters are not
+        valid: warned once)."""
         if link.model is None:
             try:
                 link.model = TrackConfig.from_flat(link.track).model()
@@ -636,10 +636,30 @@ class SweepNode(Node):
                 self.warn(f"track_node {link.name}: no wait for end reflections, its track "
                           f"parameters are not valid ({exc})")
         if link.model is False:
-            return 0
+            return None
         if link.waits is None:
             link.waits = ReflectionWaits(link.model, self.cfg.settling)
-        wait = link.waits(frequency_Hz)
+        return link.waits
+
+    def _prepare(self, link: TrackLink):
+        """What the link's points will need, computed before the first command (while the other
+        track_nodes may still be coming up) rather than between its samples: the reflection
+        wait and the estimator's window projection of every frequency."""
+        waits = self._waits_of(link)
+        for f in self.cfg.frequencies_Hz:
+            if waits is not None:
+                waits(float(f))
+        if link.dt_s is not None:
+            streaming.prepare(self.cfg.frequencies_Hz, link.dt_s, self.cfg.settling)
+
+    def _reflection_wait(self, link: TrackLink, frequency_Hz: float) -> float:
+        """Periods to wait for the end reflections of the link's track (0 if its track
+        parameters are not valid: warned at start-up); a wait beyond ``settling.max_periods``
+        is warned about, its point will be reported unsettled."""
+        waits = self._waits_of(link)
+        if waits is None:
+            return 0
+        wait = waits(frequency_Hz)
         if wait > self.cfg.settling.max_periods and link.point.index not in self.beyond_warned:
             self.beyond_warned.add(link.point.index)
             self.warn(f"{link.point.label()}: the track's end reflections take "
@@ -711,8 +731,7 @@ class SweepNode(Node):
 
     def _assign(self, link: TrackLink, now: float) -> bool:
         while self.pending:
-            point = self._pick(link)
-            self.pending.remove(point)
+            point = self.pending.pop(self._pick(link))
             cmd = LoadCommand(point.static_load_N, self.settings.amplitude_N, point.frequency_Hz)
             if link.dt_s is not None:
                 reason = check_command(cmd, link.dt_s, link.min_steps_per_period or 1)
@@ -724,16 +743,16 @@ class SweepNode(Node):
             return True
         return False
 
-    def _pick(self, link: TrackLink) -> Point:
-        """Next point for ``link``: same P0 as its last while any remain (no re-linearising);
-        else a P0 no other track_node works on, the one with most points left; else share the
-        largest group, working from its other end."""
-        same = [p for p in self.pending if p.static_load_N == link.p0]
+    def _pick(self, link: TrackLink) -> int:
+        """Where in ``pending`` the next point for ``link`` is: same P0 as its last while any
+        remain (no re-linearising); else a P0 no other track_node works on, the one with most
+        points left; else share the largest group, working from its other end."""
+        same = [i for i, p in enumerate(self.pending) if p.static_load_N == link.p0]
         if same:
             return same[0] if link.direction > 0 else same[-1]
         groups: dict[float, list] = {}
-        for p in self.pending:
-            groups.setdefault(p.static_load_N, []).append(p)
+        for i, p in enumerate(self.pending):
+            groups.setdefault(p.static_load_N, []).append(i)
         taken = {l.p0 for l in self.links if l is not link and l.point is not None}
         free = [g for p0, g in groups.items() if p0 not in taken]
         link.direction = 1 if free else -1
@@ -755,7 +774,8 @@ class SweepNode(Node):
         self.pub_results.publish(raw)
         self._write(self.results_topic, raw)
         self.published[self.results_topic] += 1
-        self._progress(f"{point.label()}: {ss.amplitude_m_per_N:.5e} m/N, {ss.phase_deg:.2f} "
+        self._progress(f"{point.label()}: {result['amplitude_m_per_N']:.5e} m/N, "
+                       f"{result['phase_deg']:.2f} "
                        f"deg after {ss.periods} periods"
                        + ("" if ss.settled else f" (NOT settled: change {ss.change:.2g})")
                        + f" on {link.name}", always=not ss.settled)
