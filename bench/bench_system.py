@@ -137,91 +137,100 @@ print(n / (time.perf_counter() - t))
 """
 
 
-def side_by_side(bays: int, steps: int, rounds: int = 3) -> float:
-    """Steps/s of the stepping kernel in one process alone, then in two at once, ``rounds``
-    times in turn. The ratio is the best two-together throughput over the best one-alone one:
-    the machine's noise (other tenants of its cores) only ever slows a run down, so the best
-    runs are the machine's capability, as for the sweeps compared against it."""
-    def run(k):
-        start = time.time() + 4.0          # after every process has imported and set up
-        procs = [subprocess.Popen([sys.executable, "-c", KERNEL, ROOT, str(bays), str(steps),
-                                   repr(start)], stdout=subprocess.PIPE, text=True)
-                 for _ in range(k)]
-        out = [p.communicate()[0] for p in procs]
-        if any(p.returncode for p in procs):
-            raise RuntimeError(f"a stepping process failed (exit codes "
-                               f"{[p.returncode for p in procs]})")
-        return [float(x) for x in out]
-    ones, twos = [], []
+def kernel_run(bays: int, steps: int, k: int) -> float:
+    """Steps/s of the stepping kernel in ``k`` processes at once, in all (their timed runs
+    start together)."""
+    start = time.time() + 4.0          # after every process has imported and set up
+    procs = [subprocess.Popen([sys.executable, "-c", KERNEL, ROOT, str(bays), str(steps),
+                               repr(start)], stdout=subprocess.PIPE, text=True)
+             for _ in range(k)]
+    out = [p.communicate()[0] for p in procs]
+    if any(p.returncode for p in procs):
+        raise RuntimeError(f"a stepping process failed (exit codes "
+                           f"{[p.returncode for p in procs]})")
+    return sum(float(x) for x in out)
+
+
+def sweep_run(nodes: int, args: list) -> dict | None:
+    """One installed ``railpad-sim sweep`` with ``nodes`` track nodes: its figures (s) and
+    results, None (said why) if it failed."""
+    import re
+    import tempfile
+    from railpad_sim.report import read_csv
+    exe = os.path.join(os.path.dirname(sys.executable), "railpad-sim")
+    out = tempfile.mkdtemp(prefix=f"bench_sweep{nodes}_")
+    try:
+        t0 = time.perf_counter()
+        p = subprocess.run([exe, "sweep", "--out", out, "--nodes", str(nodes), *args],
+                           capture_output=True, text=True)
+        wall = time.perf_counter() - t0
+        m = re.search(r"(\d+) of (\d+) points done in ([0-9.]+) s \(([0-9.]+) s from the first",
+                      p.stderr)
+        if p.returncode != 0 or not m:
+            print(f"sweep with {nodes} node(s) failed (exit {p.returncode}): "
+                  f"{p.stderr.strip().splitlines()[-1:]}")
+            return None
+        c = re.search(r"([0-9.]+) s of sweep_node CPU", p.stderr)
+        return {"wall": wall, "own": float(m.group(3)), "work": float(m.group(4)),
+                "cpu": float(c.group(1)) if c else float("nan"), "points": int(m.group(2)),
+                "results": read_csv(os.path.join(out, "receptance.csv"))}
+    finally:
+        shutil.rmtree(out, ignore_errors=True)
+
+
+def parallel_scaling(bays: int, steps: int, rounds: int = 4, tiny: bool = False) -> None:
+    """Two stepping processes side by side against one, and the installed ``railpad-sim
+    sweep`` with two track nodes against one (the packaged default sweep: 5 static loads x 100
+    frequencies; tiny: 2 x 4), same points.
+
+    Each round runs all four in turn (kernel alone, kernel two at once, sweep with one node,
+    with two), so that every figure meets the same mix of the machine's quiet and busy spells;
+    the best of the rounds is taken for each (the noise, other tenants of the cores, only ever
+    slows a run down, so the best runs are the machine's capability). The kernel ratio is the
+    best two-together throughput over the best one-alone one, the ceiling for a two-node sweep.
+    Three figures per sweep: its work (the sweep_node's figure from its first command to its
+    last result), the sweep_node's whole run (from its start: waiting for the track nodes to
+    come up included) and the whole command (process start-up, the report and the shut-down
+    included); the fixed start-up and report costs do not shrink with more nodes."""
+    args = ["--load", "0", "50e3", "--freq", "100:400:100"] if tiny else []
+    ones, twos, runs = [], [], {1: [], 2: []}
     for _ in range(rounds):
-        ones.append(run(1)[0])
-        twos.append(sum(run(2)))
+        ones.append(kernel_run(bays, steps, 1))
+        twos.append(kernel_run(bays, steps, 2))
+        for nodes in (1, 2):
+            r = sweep_run(nodes, args)
+            if r is None:
+                return
+            runs[nodes].append(r)
     ratio = max(twos) / max(ones)
     print(f"Two stepping processes side by side ({bays} bays, {rounds} rounds, best of each): "
           f"one alone {max(ones):,.0f} steps/s, two together {max(twos):,.0f} steps/s in all "
           f"-> throughput ratio {ratio:.2f} (rounds' own ratios: "
           + ", ".join(f"{t / o:.2f}" for o, t in zip(ones, twos))
           + "; the ceiling for a two-node sweep)")
-    return ratio
-
-
-def sweep_speedup(kernel_ratio: float | None, tiny: bool = False, rounds: int = 3) -> None:
-    """The installed ``railpad-sim sweep`` with one and with two track nodes, same points (the
-    packaged default sweep: 5 static loads x 100 frequencies; tiny: 2 x 4).
-
-    ``rounds`` runs each, alternating, the best of them taken (the machine's own noise, other
-    tenants of its cores, only ever slows a run down). Three figures each: the sweep's work
-    (sweep_node's figure from its first command to its last result), the sweep_node's whole run
-    (from its start: waiting for the track nodes to come up included) and the whole command
-    (process start-up, the report and the shut-down included). The fixed start-up and report
-    costs do not shrink with more nodes."""
-    import re
-    import tempfile
-    exe = os.path.join(os.path.dirname(sys.executable), "railpad-sim")
-    args = ["--load", "0", "50e3", "--freq", "100:400:100"] if tiny else []
-    wall, own, work, results = {1: [], 2: []}, {1: [], 2: []}, {1: [], 2: []}, {}
-    cpu = {1: [], 2: []}
-    for nodes in (1, 2) * rounds:
-        out = tempfile.mkdtemp(prefix=f"bench_sweep{nodes}_")
-        t0 = time.perf_counter()
-        p = subprocess.run([exe, "sweep", "--out", out, "--nodes", str(nodes), *args],
-                           capture_output=True, text=True)
-        elapsed = time.perf_counter() - t0
-        m = re.search(r"(\d+) of (\d+) points done in ([0-9.]+) s \(([0-9.]+) s from the first",
-                      p.stderr)
-        if p.returncode != 0 or not m:
-            print(f"sweep with {nodes} node(s) failed (exit {p.returncode}): "
-                  f"{p.stderr.strip().splitlines()[-1:]}")
-            return
-        wall[nodes].append(elapsed)
-        own[nodes].append(float(m.group(3)))
-        work[nodes].append(float(m.group(4)))
-        c = re.search(r"([0-9.]+) s of sweep_node CPU", p.stderr)
-        cpu[nodes].append(float(c.group(1)) if c else float("nan"))
-        points = int(m.group(2))
-        from railpad_sim.report import read_csv
-        results[nodes] = read_csv(os.path.join(out, "receptance.csv"))
-        shutil.rmtree(out, ignore_errors=True)
-    same = np.max(np.abs(results[1]["amplitude_m_per_N"] / results[2]["amplitude_m_per_N"] - 1))
+    points = runs[1][0]["points"]
+    same = np.max(np.abs(runs[1][-1]["results"]["amplitude_m_per_N"]
+                         / runs[2][-1]["results"]["amplitude_m_per_N"] - 1))
     print(f"Sweep of {points} points, one track node against two (railpad-sim sweep; best of "
-          f"{rounds} runs each, alternating)"
+          f"{rounds} runs each, in the same rounds)"
           + (": tiny, start-up dominated, a smoke test rather than a measurement" if tiny
              else ":"))
-    for label, times in (("the sweep's work (first command to last result)", work),
-                         ("sweep_node's run (its start to the last result)", own),
-                         ("the whole command (start-up, report, shut-down)", wall)):
-        t = {k: min(v) for k, v in times.items()}
+    for label, key in (("the sweep's work (first command to last result)", "work"),
+                       ("sweep_node's run (its start to the last result)", "own"),
+                       ("the whole command (start-up, report, shut-down)", "wall")):
+        t = {k: min(r[key] for r in v) for k, v in runs.items()}
         speedup = t[1] / t[2]
         line = f"  {label:48s} {t[1]:6.1f} s vs {t[2]:6.1f} s -> speed-up {speedup:.2f}"
-        if label.startswith("the sweep's work"):
-            line += " (runs: " + ", ".join(f"{x:.1f}" for x in times[1]) + " vs " + ", ".join(
-                f"{x:.1f}" for x in times[2]) + " s)"
-        if kernel_ratio:
-            line += f", {100 * speedup / kernel_ratio:.0f} % of the kernel ratio {kernel_ratio:.2f}"
+        line += f", {100 * speedup / ratio:.0f} % of the kernel ratio {ratio:.2f}"
+        if key == "work":
+            line += " (runs: " + ", ".join(f"{r[key]:.1f}" for r in runs[1]) + " vs " + \
+                ", ".join(f"{r[key]:.1f}" for r in runs[2]) + " s; rounds' own: " + \
+                ", ".join(f"{100 * a[key] / b[key] / (t2 / o):.0f} %" for a, b, o, t2 in
+                          zip(runs[1], runs[2], ones, twos)) + ")"
         print(line)
     print("  the sweep_node's own CPU over the sweep's work (it shares the cores with two track "
-          "nodes): " + ", ".join(f"{x:.2f}" for x in cpu[1]) + " s with one node, "
-          + ", ".join(f"{x:.2f}" for x in cpu[2]) + " s with two")
+          "nodes): " + ", ".join(f"{r['cpu']:.2f}" for r in runs[1]) + " s with one node, "
+          + ", ".join(f"{r['cpu']:.2f}" for r in runs[2]) + " s with two")
     print(f"  target: >= 90 % of the kernel ratio; results of one and two nodes differ by at most "
           f"{same:.1e} (relative amplitude)")
 
@@ -272,16 +281,14 @@ def main(argv=None) -> None:
     if args.tiny:
         figure5(10, np.array([100.0, 300.0]), loads=[0.0, 50e3])
         memory_scaling(True)
-        ratio = side_by_side(10, 2000, rounds=1)
-        sweep_speedup(ratio, tiny=True, rounds=1)
+        parallel_scaling(10, 2000, rounds=1, tiny=True)
         node_rtf(2.0)
     else:
         freqs = np.linspace(10.0, 1000.0, 100)
         figure5(100, freqs)
         figure5(TrackConfig().geometry.bays, freqs)
         memory_scaling(False)
-        ratio = side_by_side(TrackConfig().geometry.bays, 200000)
-        sweep_speedup(ratio)
+        parallel_scaling(TrackConfig().geometry.bays, 200000)
         node_rtf(8.0)
 
 
