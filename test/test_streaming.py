@@ -250,10 +250,12 @@ def test_prepare_computes_the_projections_the_estimators_then_use(monkeypatch):
     estimators of those frequencies to compute: their projections are the prepared ones."""
     crit = SettlingCriteria(window_periods=3)
     freqs = [10.0, 123.4, 217.0, 999.0]          # 1 / (f dt) not an integer for most
+    streaming._window_projection.cache_clear()
     streaming.prepare(freqs, DT, crit)
-    prepared = {f: streaming._window_projection(f, DT, int(np.rint(3 / (f * DT))))
-                for f in freqs}
+    assert streaming._window_projection.cache_info().currsize == len(freqs)
     monkeypatch.setattr(np.linalg, "pinv", lambda *a: pytest.fail("computed again"))
     for f in freqs:
         est = PointEstimator(f, 1.0, DT, 0, crit)
-        assert est._window_projection() is prepared[f]
+        est._window_projection()
+    info = streaming._window_projection.cache_info()
+    assert (info.hits, info.misses) == (len(freqs), len(freqs))

@@ -150,10 +150,10 @@ def test_signals_end_the_node_cleanly(sig):
     assert code == 0 and "Traceback" not in out, out
 
 
-def _set_params(client, **values):
+def _set_params(client, ns=NS, **values):
     from rcl_interfaces.msg import Parameter, ParameterValue, ParameterType
     from rcl_interfaces.srv import SetParameters
-    cli = client.node.create_client(SetParameters, NS + "/track_node/set_parameters")
+    cli = client.node.create_client(SetParameters, ns + "/track_node/set_parameters")
     assert cli.wait_for_service(timeout_sec=10)
     req = SetParameters.Request()
     for name, v in values.items():
@@ -427,6 +427,20 @@ def test_stepping_holds_after_a_settled_point_until_the_next_command():
                         what="stepping again once the hold is over")
         steps_b, _, _ = client.samples_for(b)
         assert np.array_equal(steps_b, np.arange(held_at + 1, held_at + 1 + steps_b.size))
+        # a load.* parameter change acts as a command: it ends a hold too
+        c, d = LoadCommand(0.0, 1.0, 610.0), LoadCommand(0.0, 1.0, 330.0)
+        client.send(c)
+        client.wait_for(lambda: client.samples_for(c)[0].size > 0, timeout=30, what="c")
+        end_c = decided_step(c, client.samples_for(c)[2].load_start_step)
+        client.wait_for(lambda: last_step() >= end_c, timeout=30, what="c settled")
+        time.sleep(0.5)
+        sent = time.monotonic()
+        assert all(r.successful for r in _set_params(
+            client, ns, **{"load.static_N": 0.0, "load.amplitude_N": 1.0,
+                           "load.frequency_Hz": 330.0}))
+        client.wait_for(lambda: client.samples_for(d)[0].size > 0, timeout=hold_s,
+                        what="samples under the load.* parameters before the hold is over")
+        assert time.monotonic() - sent < 0.5 * hold_s, "the parameters waited for the hold"
         static = LoadCommand(20e3, 0.0, 0.0)
         client.send(static)
         client.wait_for(lambda: client.samples_for(static)[0].size > 200000, timeout=60,

@@ -118,6 +118,7 @@ class TrackNode(Node):
         self._watch = None        # (key, SettleWatch) of the command in force
         self._held_at: float | None = None   # monotonic s: stepping stopped, the point settled
         self._stepping = False    # inside _advance (a command taken there steps on by itself)
+        self._held_in_window = False   # a hold since the last status: its rate is no measure
         self._waits: ReflectionWaits | None = None   # of the sim and criteria in force
         self._read_node_settings(flat)
         self.sim = self._build(flat)
@@ -261,6 +262,7 @@ class TrackNode(Node):
                 batch, filled, first = [], 0, self.sim.step + 1
             if settled and self.commands.hold_when_settled_s > 0 and not self.paused:
                 self._held_at = time.monotonic()
+                self._held_in_window = True      # no "cannot reach" warning for this window
                 break
             self._publish_due()          # the configured rates, however long the chunk
         self._publish_batch(first, batch)
@@ -319,11 +321,12 @@ class TrackNode(Node):
         dt_wall = now - self._status_wall
         achieved = (self.sim.step - self._status_step) * self.sim.dt_s / dt_wall if dt_wall else 0.0
         self._status_wall, self._status_step = now, self.sim.step
+        held, self._held_in_window = self._held_in_window, self._held_at is not None
         if self.paused:
             return
         self.pub_rtf.publish(Float64(data=achieved))
         wanted = self.pacing.real_time_factor
-        if wanted > 0 and achieved < 0.95 * wanted and self._held_at is None:
+        if wanted > 0 and achieved < 0.95 * wanted and not held:
             self.get_logger().warning(
                 f"cannot reach real_time_factor {wanted:g}: achieved {achieved:.3g}; "
                 "running as fast as possible, no physics skipped",
@@ -364,15 +367,21 @@ class TrackNode(Node):
         except LoadRejected as exc:
             self.get_logger().error(f"load command rejected, previous load stays: {exc}")
             return
-        if self._held_at is not None:
-            self._held_at = None
-            self._reanchor()
-            if self.pacing.real_time_factor == 0 and not self.paused and not self._stepping:
-                self._tick()       # at once, not at the next tick up to a chunk period away
         logs.log(self.get_logger(), logs.INFO,
                  f"load P0 {cmd.static_load_N:g} N, P1 {cmd.amplitude_N:g} N, f0 "
                  f"{cmd.frequency_Hz:g} Hz from step {self.sim.step}"
                  + (" (re-linearised)" if refactored else ""))
+        self._release_hold()
+
+    def _release_hold(self):
+        """A new load in force ends a hold; at real_time_factor 0 stepping starts at once, not
+        at the next tick up to a chunk period away."""
+        if self._held_at is None:
+            return
+        self._held_at = None
+        self._reanchor()
+        if self.pacing.real_time_factor == 0 and not self.paused and not self._stepping:
+            self._tick()
 
     def _srv_reset(self, request, response):
         self.sim.reset()
@@ -428,6 +437,8 @@ class TrackNode(Node):
             elif any(n.startswith("load.") for n in changes):
                 il = self.initial_load
                 self.sim.apply(LoadCommand(il.static_N, il.amplitude_N, il.frequency_Hz))
+                self._held_at = None      # (stepping resumes at the next tick)
+                self._reanchor()
         except RailpadSimError as exc:
             self._read_node_settings(flat_values(self, ALL_GROUPS))
             return SetParametersResult(successful=False, reason=str(exc))
