@@ -104,7 +104,9 @@ def track_node(ns=None, *params):
         args += ["-p", p]
     if ns:
         args += ["-r", f"__ns:={ns}"]
-    return Proc(args)
+    proc = Proc(args)
+    proc.ns = ns
+    return proc
 
 
 def ros_list(values):
@@ -746,27 +748,34 @@ def test_refused_points_fail_and_the_rest_completes(tmp_path):
 
 
 # ======================================================================== several track_nodes
+def sweep_like_one_node(path, one_node_sweep, *tracks):
+    """The one-node sweep's points over the (started) track_node ``tracks``; asserts that it
+    completes with the one-node numbers, to rounding (the stepper's absolute times differ
+    between nodes). Returns the sweep_node's process, the recording and its results."""
+    sw = None
+    try:
+        sw = sweep_node(path, [t.ns for t in tracks], LOADS, FREQS, 10.0)
+        code = sw.wait(120)
+    finally:
+        stop_all(sw, *tracks)
+    assert code == 0, sw.text
+    one = by_point(results_of(read_recording(one_node_sweep[0])))
+    rec = read_recording(path)
+    got = by_point(results_of(rec))
+    assert set(got) == set(one)
+    for key in one:
+        for field in ("amplitude_m_per_N", "change"):
+            assert got[key][field] == pytest.approx(one[key][field], rel=1e-8), (key, field)
+        assert got[key]["phase_deg"] == pytest.approx(one[key]["phase_deg"], abs=1e-8), key
+        assert got[key]["periods"] == one[key]["periods"], key
+    return sw, rec, got
+
+
 def test_two_track_nodes_give_the_one_node_results(tmp_path, one_node_sweep):
     """Points from rest depend on nothing but their command: the two-node sweep's numbers are
     the one-node sweep's, to rounding (the stepper's absolute times differ between nodes)."""
-    one = by_point(results_of(read_recording(one_node_sweep[0])))
-    path = tmp_path / "two.mcap"
-    a, b = track_node("/pa", RESTART), track_node("/pb", RESTART)
-    sw = None
-    try:
-        sw = sweep_node(path, ["/pa", "/pb"], LOADS, FREQS, 10.0)
-        code = sw.wait(120)
-    finally:
-        stop_all(sw, a, b)
-    assert code == 0, sw.text
-    rec = read_recording(path)
-    two = by_point(results_of(rec))
-    assert set(two) == set(one)
-    for key in one:
-        for field in ("amplitude_m_per_N", "change"):
-            assert two[key][field] == pytest.approx(one[key][field], rel=1e-8), (key, field)
-        assert two[key]["phase_deg"] == pytest.approx(one[key]["phase_deg"], abs=1e-8), key
-        assert two[key]["periods"] == one[key]["periods"], key
+    sw, rec, two = sweep_like_one_node(tmp_path / "two.mcap", one_node_sweep,
+                                       track_node("/pa", RESTART), track_node("/pb", RESTART))
     # both worked; each kept its static load while frequencies remained (few re-linearisings)
     cmds = {ns: [m.message.x for m in rec.messages_on(f"{ns}/load_command")]
             for ns in ("/pa", "/pb")}
@@ -790,27 +799,11 @@ def test_holding_track_nodes_give_the_one_node_results(tmp_path, one_node_sweep)
     them) give the one-node numbers; one whose settling.* are looser than the sweep's holds
     before the sweep has decided: warned at start-up, its points hand over late (after the
     hold) but with the same numbers; every stream stays gap-free."""
-    one = by_point(results_of(read_recording(one_node_sweep[0])))
-    path = tmp_path / "hold.mcap"
-    a = track_node("/ha", RESTART, *HOLD)
-    b = track_node("/hb", RESTART, *HOLD, "settling.tolerance:=1e-2")
-    sw = None
-    try:
-        sw = sweep_node(path, ["/ha", "/hb"], LOADS, FREQS, 10.0)
-        code = sw.wait(120)
-    finally:
-        stop_all(sw, a, b)
-    assert code == 0, sw.text
+    sw, rec, two = sweep_like_one_node(
+        tmp_path / "hold.mcap", one_node_sweep, track_node("/ha", RESTART, *HOLD),
+        track_node("/hb", RESTART, *HOLD, "settling.tolerance:=1e-2"))
     assert "track_node /hb ends its batches or holds where ITS settling.*" in sw.text
     assert "track_node /ha ends its batches" not in sw.text
-    rec = read_recording(path)
-    two = by_point(results_of(rec))
-    assert set(two) == set(one)
-    for key in one:
-        assert two[key]["amplitude_m_per_N"] == pytest.approx(one[key]["amplitude_m_per_N"],
-                                                              rel=1e-8), key
-        assert two[key]["phase_deg"] == pytest.approx(one[key]["phase_deg"], abs=1e-8), key
-        assert two[key]["periods"] == one[key]["periods"], key
     m = re.search(r"points per track_node: /ha: (\d+), /hb: (\d+)", sw.text)
     assert m and int(m.group(1)) > 0 and int(m.group(2)) > 0, sw.text
     for ns in ("/ha", "/hb"):

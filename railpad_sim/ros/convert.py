@@ -182,25 +182,25 @@ def array_cdr(label: str, values) -> bytes:
     return bytes(head) + data.tobytes()
 
 
-def result_to_msg(values) -> Float64MultiArray:
-    """One ``sweep/results`` message from a mapping (or sequence) of :data:`RESULT_FIELDS`;
-    ``settled`` as 1.0 / 0.0."""
+def _result_values(values) -> list:
+    """The :data:`RESULT_FIELDS` of a mapping (or sequence) as floats, ``settled`` 1.0 / 0.0."""
     if isinstance(values, dict):
         values = [values[k] for k in RESULT_FIELDS]
     data = [float(v) for v in values]
     if len(data) != len(RESULT_FIELDS):
         raise ValueError(f"a result holds {len(RESULT_FIELDS)} values, got {len(data)}")
-    return array_msg("result", data)
+    return data
+
+
+def result_to_msg(values) -> Float64MultiArray:
+    """One ``sweep/results`` message from a mapping (or sequence) of :data:`RESULT_FIELDS`;
+    ``settled`` as 1.0 / 0.0."""
+    return array_msg("result", _result_values(values))
 
 
 def result_to_cdr(values) -> bytes:
     """:func:`result_to_msg`, serialised (CDR bytes for a ``raw`` publish)."""
-    if isinstance(values, dict):
-        values = [values[k] for k in RESULT_FIELDS]
-    data = [float(v) for v in values]
-    if len(data) != len(RESULT_FIELDS):
-        raise ValueError(f"a result holds {len(RESULT_FIELDS)} values, got {len(data)}")
-    return array_cdr("result", data)
+    return array_cdr("result", _result_values(values))
 
 
 def msg_to_result(msg) -> dict:
