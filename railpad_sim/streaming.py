@@ -296,9 +296,7 @@ def prepare(frequencies_Hz, dt_s: float, criteria: SettlingCriteria) -> None:
     """Compute the window projections that estimators of these frequencies at step ``dt_s``
     (s) will use, ahead of their samples (a sweep, before its first command)."""
     for f in frequencies_Hz:
-        f, dt = float(f), float(dt_s)
-        spp = 1.0 / (f * dt)                       # as PointEstimator has it: the same key
-        _window_projection(f, dt, int(np.rint(criteria.window_periods * spp)))
+        PointEstimator(float(f), 1.0, float(dt_s), 0, criteria)._window_projection()
 
 
 _WARMUP_SECONDS: float | None = None

@@ -157,16 +157,15 @@ def batch_from_cdr(raw: bytes) -> SampleBatch:
                        command=LoadCommand(p0, p1, f0), displacement_m=data[6:])
 
 
-_VECTOR3_CDR = struct.Struct("<4x3d")
+_CDR_LE = b"\x00\x01\x00\x00"               # encapsulation header: little-endian CDR
+_VECTOR3 = struct.Struct("<3d")
 
 
 def command_to_cdr(cmd: LoadCommand) -> bytes:
     """The CDR bytes (little-endian) of :func:`command_to_msg`'s Vector3, for a ``raw``
     publish: what ``serialize_message`` gives, without building the message."""
-    raw = bytearray(_VECTOR3_CDR.pack(float(cmd.static_load_N), float(cmd.amplitude_N),
-                                      float(cmd.frequency_Hz)))
-    raw[1] = 1                               # CDR_LE encapsulation: 00 01 00 00
-    return bytes(raw)
+    return _CDR_LE + _VECTOR3.pack(float(cmd.static_load_N), float(cmd.amplitude_N),
+                                   float(cmd.frequency_Hz))
 
 
 def array_cdr(label: str, values) -> bytes:
@@ -174,7 +173,7 @@ def array_cdr(label: str, values) -> bytes:
     what ``serialize_message`` gives (its padding zeroed), without building the message."""
     data = np.ascontiguousarray(values, dtype="<f8")
     name = label.encode("utf-8") + b"\0"
-    head = bytearray(b"\x00\x01\x00\x00")
+    head = bytearray(_CDR_LE)
     head += struct.pack("<II", 1, len(name)) + name
     head += bytes(-(len(head) - 4) % 4)
     head += struct.pack("<IIII", data.size, data.size, 0, data.size)

@@ -326,7 +326,7 @@ class TrackLink:
         self.dt_s: float | None = None
         self.min_steps_per_period: int | None = None
         self.restart_from_rest = False    # its command.restart_from_rest: points from rest
-        self.model = None                 # its TrackModel (False: not valid), made on first use
+        self.model = None                 # its TrackModel (False: not valid), made at start-up
         self.waits: ReflectionWaits | None = None   # of that model, per frequency
 
     def topic(self, name: str) -> str:
@@ -646,8 +646,8 @@ class SweepNode(Node):
         track_nodes may still be coming up) rather than between its samples: the reflection
         wait and the estimator's window projection of every frequency."""
         waits = self._waits_of(link)
-        for f in self.cfg.frequencies_Hz:
-            if waits is not None:
+        if waits is not None:
+            for f in self.cfg.frequencies_Hz:
                 waits(float(f))
         if link.dt_s is not None:
             streaming.prepare(self.cfg.frequencies_Hz, link.dt_s, self.cfg.settling)

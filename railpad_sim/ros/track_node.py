@@ -164,7 +164,7 @@ class TrackNode(Node):
         self.stepping = Stepping.from_flat(flat)
         self.initial_load = InitialLoad.from_flat(flat)
         self.commands = Commands.from_flat(flat)
-        if self.publishing.end_batch_when_settled or self.commands.hold_when_settled_s > 0:
+        if self._watching:
             streaming.warmup()
         if getattr(self, "sim", None) is not None:
             self.sim.restart_from_rest = self.commands.restart_from_rest
@@ -194,9 +194,18 @@ class TrackNode(Node):
             return False
         if time.monotonic() - self._held_at < self.commands.hold_when_settled_s:
             return True
+        self._end_hold()
+        return False
+
+    def _end_hold(self):
+        """Stepping may go on; real-time pacing counts from now (held time is not caught up)."""
         self._held_at = None
         self._reanchor()
-        return False
+
+    @property
+    def _watching(self) -> bool:
+        """Whether the settle watch runs (for ending batches or holding where points settle)."""
+        return self.publishing.end_batch_when_settled or self.commands.hold_when_settled_s > 0
 
     def _tick(self):
         budget = self.pacing.chunk_period_s
@@ -274,7 +283,7 @@ class TrackNode(Node):
         """Whether the steps just taken (``y``, the last ``y.size`` of them) bring the harmonic
         command in force to its steady state by the ``settling.*`` checks (once per command;
         False unless ``publish.end_batch_when_settled`` or ``command.hold_when_settled_s``)."""
-        if not (self.publishing.end_batch_when_settled or self.commands.hold_when_settled_s > 0):
+        if not self._watching:
             return False
         sim = self.sim
         c = sim.command
@@ -378,8 +387,7 @@ class TrackNode(Node):
         at the next tick up to a chunk period away."""
         if self._held_at is None:
             return
-        self._held_at = None
-        self._reanchor()
+        self._end_hold()
         if self.pacing.real_time_factor == 0 and not self.paused and not self._stepping:
             self._tick()
 
@@ -437,8 +445,7 @@ class TrackNode(Node):
             elif any(n.startswith("load.") for n in changes):
                 il = self.initial_load
                 self.sim.apply(LoadCommand(il.static_N, il.amplitude_N, il.frequency_Hz))
-                self._held_at = None      # (stepping resumes at the next tick)
-                self._reanchor()
+                self._end_hold()          # (stepping resumes at the next tick)
         except RailpadSimError as exc:
             self._read_node_settings(flat_values(self, ALL_GROUPS))
             return SetParametersResult(successful=False, reason=str(exc))
