@@ -36,7 +36,7 @@ verify: install
 verify-tiny: install
 	$(BIN)/railpad-sim verify --out $(OUT)/verification --size tiny
 
-# pyflakes' checks and syntax errors over the tree (ruff.toml)
+# ruff over the tree: pyflakes, pycodestyle, import order, bugbear, pyupgrade (ruff.toml)
 lint: install
 	$(BIN)/ruff check .
 

@@ -60,9 +60,10 @@ def main() -> None:
         st = make_stepper(system, 2.5e-5, HarmonicPointLoad(model.n_dofs, model.load_dof, 1.0,
                                                             500.0))
         st.advance(10, record_dofs=model.load_dof)
-        t_step = best(lambda: st.advance(steps, record_dofs=model.load_dof)) / steps
-        t_freq = best(lambda: fe_receptance(lin.system, lin.load_dof, freqs,
-                                            ends=lin.end_band), 2) / freqs.size
+        # the lambdas are called at once, inside this iteration (B023 does not apply)
+        t_step = best(lambda: st.advance(steps, record_dofs=model.load_dof)) / steps  # noqa: B023
+        t_freq = best(lambda: fe_receptance(lin.system, lin.load_dof, freqs,  # noqa: B023
+                                            ends=lin.end_band), 2) / freqs.size  # noqa: B023
         base_step = base_step or t_step
         base_freq = base_freq or t_freq
         print(f"  {name:26s} {type(st).__name__:22s} {t_step * 1e6:8.1f} us/step "

@@ -36,12 +36,12 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)   # the working tree's railpad_sim, not an installed copy
 
 from railpad_sim import banded, compiled, fast  # noqa: E402
-from railpad_sim.linear import linearise  # noqa: E402
-from railpad_sim.system import DynamicSystem  # noqa: E402
-from railpad_sim.static import solve_static  # noqa: E402
 from railpad_sim.bathe import BatheStepper  # noqa: E402
+from railpad_sim.linear import linearise  # noqa: E402
 from railpad_sim.loads import HarmonicPointLoad  # noqa: E402
 from railpad_sim.pad_dynamics import NonlinearPads, PadDynamics  # noqa: E402
+from railpad_sim.static import solve_static  # noqa: E402
+from railpad_sim.system import DynamicSystem  # noqa: E402
 from railpad_sim.track import Geometry, TrackModel  # noqa: E402
 
 

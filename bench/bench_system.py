@@ -25,14 +25,15 @@ sys.path.insert(0, ROOT)
 sys.path.insert(0, os.path.join(ROOT, "bench"))
 
 from bench_stepper import SpluBathe, best_seconds, machine  # noqa: E402
+
 from railpad_sim import fast  # noqa: E402
 from railpad_sim.config import TrackConfig  # noqa: E402
 from railpad_sim.frequency import fe_receptance  # noqa: E402
 from railpad_sim.linear import linearise  # noqa: E402
-from railpad_sim.static import solve_static  # noqa: E402
-from railpad_sim.receptance import octave_groups  # noqa: E402
-from railpad_sim.steady import SettlingCriteria, batched_steady_state  # noqa: E402
 from railpad_sim.loads import HarmonicPointLoad  # noqa: E402
+from railpad_sim.receptance import octave_groups  # noqa: E402
+from railpad_sim.static import solve_static  # noqa: E402
+from railpad_sim.steady import SettlingCriteria, batched_steady_state  # noqa: E402
 from railpad_sim.stepper import make_stepper  # noqa: E402
 from railpad_sim.track import Geometry  # noqa: E402
 
@@ -131,7 +132,8 @@ from railpad_sim.loads import HarmonicPointLoad
 from railpad_sim.stepper import make_stepper
 m = TrackConfig(geometry=Geometry(bays=int(sys.argv[2]))).model()
 lin = linearise(m, solve_static(m, 0.0))
-st = make_stepper(lin.system, 2.5e-5, HarmonicPointLoad(lin.system.n_dofs, lin.load_dof, 1.0, 200.0))
+st = make_stepper(lin.system, 2.5e-5,
+                      HarmonicPointLoad(lin.system.n_dofs, lin.load_dof, 1.0, 200.0))
 st.advance(100)
 time.sleep(max(0.0, float(sys.argv[4]) - time.time()))    # all processes step together
 n = int(sys.argv[3]); t = time.perf_counter(); st.advance(n)
@@ -158,6 +160,7 @@ def sweep_run(nodes: int, args: list) -> dict | None:
     results, None (said why) if it failed."""
     import re
     import tempfile
+
     from railpad_sim.report import read_csv
     exe = os.path.join(os.path.dirname(sys.executable), "railpad-sim")
     out = tempfile.mkdtemp(prefix=f"bench_sweep{nodes}_")

@@ -6,10 +6,12 @@
 
 track_node runs with the settings of ``railpad-sim sweep`` (track_node_overrides: as fast as the
 machine allows, sample batches that end, and stepping that waits for the next command, where
-a point has settled by the sweep's settling.*, every command a fresh experiment from rest); with nodes:=K there are K of them in namespaces /track_1 ... /track_K, sharing the points. Empty mcap/plot/csv keep the
-config's output.* paths. Everything stops when the sweep_node exits (its exit code says whether
-points failed); Ctrl-C closes the MCAP file with what was recorded. ``out:=DIR`` writes
-DIR/sweep.mcap, DIR/receptance.png and DIR/receptance.csv, as ``railpad-sim sweep --out DIR``;
+a point has settled by the sweep's settling.*, every command a fresh experiment from rest); with
+nodes:=K there are K of them in namespaces /track_1 ... /track_K, sharing the points. Empty
+mcap/plot/csv keep the config's output.* paths. Everything stops when the sweep_node exits (its
+exit code says whether points failed); Ctrl-C closes the MCAP file with what was recorded.
+``out:=DIR`` writes DIR/sweep.mcap, DIR/receptance.png and DIR/receptance.csv, as
+``railpad-sim sweep --out DIR``;
 ``loads`` (N) and ``frequencies`` (Hz: START:STOP:STEP or a list, as ``--freq``), separated by
 spaces or commas, replace the config's static_loads_N and frequencies. Without ros2 launch, the
 same is ``railpad-sim sweep``.
@@ -17,14 +19,13 @@ same is ``railpad-sim sweep``.
 import os
 
 from ament_index_python.packages import get_package_share_directory
-from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, EmitEvent, OpaqueFunction, \
-    RegisterEventHandler
+from launch.actions import DeclareLaunchArgument, EmitEvent, OpaqueFunction, RegisterEventHandler
 from launch.event_handlers import OnProcessExit
 from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+from launch import LaunchDescription
 from railpad_sim.config import load_section
 from railpad_sim.sweep_launch import DEFAULT_FILES, launch_list, track_node_overrides
 

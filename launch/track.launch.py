@@ -13,10 +13,11 @@ private: ``<namespace>/track_node/pause``, ``resume``, ``step``, ``reset``.
 import os
 
 from ament_index_python.packages import get_package_share_directory
-from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+
+from launch import LaunchDescription
 
 PACKAGE = "railpad_sim"
 

@@ -17,9 +17,9 @@ The iteration matrix ``T = A + B^T diag(D) B`` holds the consistent tangent
 reduces the residual by less than :data:`REFACTOR_RATIO` (the next iteration is a full Newton step)
 and after a first iteration that has not converged. Each sub-step's iteration starts from
 the Taylor prediction ``u + h v + h^2 a / 2`` of its end state (:func:`_predict`). Small motions
-thus run on one factorisation, one iteration per sub-step; large ones converge quadratically. Because
-``T u_{k+1} = T u_k + R(u_k)``, the iterate is ``T^-1 (rhs + B^T (D x_k - F_k))`` and the new
-residual is ``B^T (D (x_{k+1} - x_k) - (F_{k+1} - F_k))``: no product with A is formed, and
+thus run on one factorisation, one iteration per sub-step; large ones converge quadratically.
+Because ``T u_{k+1} = T u_k + R(u_k)``, the iterate is ``T^-1 (rhs + B^T (D x_k - F_k))`` and
+the new residual is ``B^T (D (x_{k+1} - x_k) - (F_{k+1} - F_k))``: no product with A is formed, and
 the residual is exact up to the solve's rounding. Convergence: the largest residual force at
 most ``residual_tolerance_N + relative_tolerance * dF``, ``dF`` the largest change of a local
 (pad) force over the step so far; else :class:`StepConvergenceError` after ``max_iterations``.
@@ -59,8 +59,16 @@ from .banded import matvec
 from .errors import RailpadSimError
 from .loads import Load, as_load
 from .params import ParamGroup, param
-from .system import (DynamicSystem, SubStep, add_pair_tangent, add_row_tangent, local,
-                     row_scatter, row_values, scatter)
+from .system import (
+    DynamicSystem,
+    SubStep,
+    add_pair_tangent,
+    add_row_tangent,
+    local,
+    row_scatter,
+    row_values,
+    scatter,
+)
 
 #: refactor the iteration matrix after a first iteration that has not converged, and after any
 #: later one that leaves more than this share of the previous residual
@@ -274,7 +282,7 @@ class BatheStepper:
         raise StepConvergenceError(self.n_steps + 1, t_new, i, residual, self.max_iterations,
                                    self.residual_tolerance_N, self.relative_tolerance)
 
-    def _refactor(self, i: int, pads: "_PadTerm", bodies: "_BodyTerm") -> None:
+    def _refactor(self, i: int, pads: _PadTerm, bodies: _BodyTerm) -> None:
         ab = self._linear[i].copy()
         self._d[i] = pads.add_tangent(ab)
         self._rows[i] = bodies.add_tangent(ab)

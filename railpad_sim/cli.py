@@ -125,6 +125,7 @@ def cmd_static(args) -> int:
 def _track_config(args):
     """The track config of ``--config``, with ``--pad-model`` (if given) in force."""
     import dataclasses
+
     from .config import load_track_config
     config = load_track_config(args.config)
     if getattr(args, "pad_model", None):
@@ -188,9 +189,9 @@ def cmd_transfer(args, config, freqs) -> int:
 
 
 def cmd_receptance(args) -> int:
+    from . import report
     from .config import load_settling
     from .receptance import compute_nonlinear
-    from . import report
     freqs = parse_frequencies(args.freq)
     if len(freqs) * len(args.load) > MAX_POINTS:
         raise UsageError(f"arguments --load x --freq: {len(freqs) * len(args.load)} points are "
@@ -247,6 +248,7 @@ def cmd_receptance(args) -> int:
 
 def _report_nonlinear(args, config, table) -> int:
     import dataclasses
+
     from . import report
     from .receptance import compute
     cols = [table.static_load_N, table.amplitude_N, table.frequency_Hz, table.amplitude_m_per_N,
@@ -263,7 +265,8 @@ def _report_nonlinear(args, config, table) -> int:
             config.pad_dynamics, dynamic_model="linearised"))
         freqs = np.unique(table.frequency_Hz)
         ref = compute(linear, sorted(set(table.static_load_N.tolist())), freqs, "frequency")
-        reference = [(f"linearised, P0 = {p0 / 1e3:g} kN", ref.frequency_Hz[ref.static_load_N == p0],
+        reference = [(f"linearised, P0 = {p0 / 1e3:g} kN",
+                      ref.frequency_Hz[ref.static_load_N == p0],
                       ref.receptance_m_per_N[ref.static_load_N == p0])
                      for p0 in dict.fromkeys(ref.static_load_N.tolist())]
         g = config.geometry
@@ -364,8 +367,8 @@ def add_config_option(parser) -> None:
 
 
 def cmd_repair(args) -> int:
-    from .recording import repair
     from . import report
+    from .recording import repair
     if args.out:
         report.check_output_path(args.out, "--out", overwrite=False)
     rec = repair(args.file, args.out)

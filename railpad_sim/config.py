@@ -23,12 +23,12 @@ from typing import Any
 import yaml
 
 from .bathe import NewtonStepSettings
+from .components import Support
 from .errors import ConfigError
 from .pad import PadLaw
 from .pad_dynamics import PadDynamics
 from .static import NewtonSettings
 from .steady import SettlingCriteria
-from .components import Support
 from .track import Geometry, Rail, TrackModel
 
 PACKAGE = "railpad_sim"
@@ -115,7 +115,7 @@ def _read_yaml(path: str, field: str = "--config"):
     return doc
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def known_parameters(node: str | None = None) -> frozenset:
     """The parameter names ``node`` knows (None: any node of the package): those of the
     packaged file, which lists every one (tested), and :data:`OPTIONAL_PARAMETERS`."""
@@ -206,7 +206,7 @@ class TrackConfig:
     support: Support = Support()
 
     @classmethod
-    def from_flat(cls, flat: dict[str, Any]) -> "TrackConfig":
+    def from_flat(cls, flat: dict[str, Any]) -> TrackConfig:
         return cls(rail=Rail.from_flat(flat), geometry=Geometry.from_flat(flat),
                    pad=PadLaw.from_flat(flat), pad_dynamics=PadDynamics.from_flat(flat),
                    newton=NewtonSettings.from_flat(flat),

@@ -12,8 +12,9 @@ scalar code; m cases run in blocks of :data:`MB` columns, vectorised across the 
 
 Results agree with the plain stepper to rounding (~1e-13 relative): the triangular solves
 multiply by reciprocal diagonals, the second one uses the other factorisation and products are
-fused into FMAs where LLVM sees fit, so they are not bit for bit LAPACK's. Systems of half-bandwidth below 3 are padded with zero diagonals; wider
-ones are not supported (:func:`unsupported_reason`).
+fused into FMAs where LLVM sees fit, so they are not bit for bit LAPACK's. Systems of
+half-bandwidth below 3 are padded with zero diagonals; wider ones are not supported
+(:func:`unsupported_reason`).
 
 numba is optional: without it (or with ``RAILPAD_SIM_NO_JIT=1``, or numba's own
 ``NUMBA_DISABLE_JIT=1``) :data:`AVAILABLE` is False, :data:`REASON` says why, and
@@ -30,12 +31,11 @@ import numpy as np
 from scipy.linalg import cholesky_banded
 
 from .bathe import BatheStepper
+from .jit import AVAILABLE, REASON, jit, numba, warn_once  # noqa: F401 (re-exported)
 from .loads import HarmonicPointLoad
 from .system import DynamicSystem
 
 BW = 3  # half-bandwidth the kernels are written for (narrower bands are zero-padded)
-
-from .jit import AVAILABLE, REASON, jit, numba, warn_once  # noqa: F401 (re-exported)
 
 COMPILE_SECONDS: float | None = None  # set by warmup()
 _warming = False

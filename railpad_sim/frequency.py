@@ -9,8 +9,8 @@ import numpy as np
 from scipy.linalg import solve_banded
 
 from . import banded
-from .system import DynamicSystem
 from .pad import PadLaw
+from .system import DynamicSystem
 from .track import Rail, TrackModel
 
 
@@ -81,9 +81,10 @@ def continuous_beam_receptance(rail: Rail, foundation_stiffness_N_per_m2: float,
     """Point receptance (m/N) of an infinite Euler-Bernoulli beam on a Kelvin-Voigt foundation.
 
     ``EI w'''' + m w'' + c_f w' + k_f w = delta(x) exp(i w t)``. By the Fourier transform in x,
-    ``W(0) = (1/2 pi) int dxi / (EI xi^4 + D)`` with ``D = k_f + i w c_f - m w^2``, which evaluates to
-    ``1 / (2 sqrt(2) EI a^3)``, ``a = (D / EI)^(1/4)`` on the principal branch (``Im D > 0`` for
-    ``c_f > 0`` keeps D off the branch cut). This is the paper's FTM reference solution.
+    ``W(0) = (1/2 pi) int dxi / (EI xi^4 + D)`` with ``D = k_f + i w c_f - m w^2``, which
+    evaluates to ``1 / (2 sqrt(2) EI a^3)``, ``a = (D / EI)^(1/4)`` on the principal branch
+    (``Im D > 0`` for ``c_f > 0`` keeps D off the branch cut). This is the paper's FTM reference
+    solution.
     """
     w = 2 * np.pi * np.atleast_1d(np.asarray(frequency_Hz, dtype=float))
     EI, m = rail.bending_stiffness_N_m2, rail.mass_per_length_kg_per_m
@@ -150,7 +151,7 @@ def timoshenko_beam_receptance(rail: Rail, foundation_N_per_m2, frequency_Hz,
     :func:`continuous_beam_receptance`; use that one for ``theory: euler_bernoulli``.
     """
     out = []
-    for w, beta, A in _timoshenko_waves(rail, foundation_N_per_m2, frequency_Hz):
+    for _w, beta, A in _timoshenko_waves(rail, foundation_N_per_m2, frequency_Hz):
         out.append(np.sum(A * np.exp(-beta * abs(x_m)) / (2 * beta)))
     return np.array(out)
 

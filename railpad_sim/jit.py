@@ -48,11 +48,11 @@ if AVAILABLE:
         vectorised column loops gain nothing from it. Without the on-disk cache where numba finds no
         writable cache directory (it refuses ``cache=True`` then), compiling once per process."""
         def decorate(func):
+            fastmath = {"contract"} if contract else False
             try:
-                return njit(cache=True, fastmath={"contract"} if contract else False, **options)(func)
+                return njit(cache=True, fastmath=fastmath, **options)(func)
             except RuntimeError:    # "cannot cache function ...: no locator available"
-                return njit(cache=False, fastmath={"contract"} if contract else False,
-                            **options)(func)
+                return njit(cache=False, fastmath=fastmath, **options)(func)
         return decorate
 else:
     def jit(contract=True, **options):

@@ -7,7 +7,7 @@ Loads add: ``a + b`` is a :class:`SumLoad`. Loads are also callable (``load(t)``
 from __future__ import annotations
 
 import math
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -23,7 +23,7 @@ class Load:
     def __call__(self, t: float) -> np.ndarray:
         return self.nodal(t)
 
-    def __add__(self, other: "Load") -> "SumLoad":
+    def __add__(self, other: Load) -> SumLoad:
         return SumLoad(self, other)
 
 

@@ -112,7 +112,7 @@ class SpeedProfile:
     speeds_m_s: tuple[float, ...]
 
     @classmethod
-    def constant(cls, speed_m_s: float) -> "SpeedProfile":
+    def constant(cls, speed_m_s: float) -> SpeedProfile:
         return cls((0.0,), (float(speed_m_s),))
 
     def __post_init__(self):

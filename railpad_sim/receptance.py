@@ -1,13 +1,14 @@
 """Load-point receptance against frequency, per static load, by any of the three methods.
 
 ``frequency``: direct solve of the linearised FE model; ``time``: the Bathe stepper run to steady
-state, the frequencies of each octave advanced together as columns of one batch; ``ftm``: the infinite beam on a continuous foundation of unloaded pads (only meaningful at
-zero static load, where it is the paper's validation reference).
+state, the frequencies of each octave advanced together as columns of one batch; ``ftm``: the
+infinite beam on a continuous foundation of unloaded pads (only meaningful at zero static load,
+where it is the paper's validation reference).
 """
 from __future__ import annotations
 
 import dataclasses
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 

@@ -149,7 +149,7 @@ def plot_nonlinear(path: str, table, reference=None, title: str = "") -> None:
         ax_a.plot(f, 20 * np.log10(np.abs(h)), "k--", lw=1.0, label=label, zorder=5)
         ax_p.plot(f, np.degrees(np.angle(h)), "k--", lw=1.0, zorder=5)
     keys = dict.fromkeys(zip(table.static_load_N.tolist(), table.amplitude_N.tolist()))
-    for i, (p0, p1) in enumerate(keys):
+    for p0, p1 in keys:
         sel = (table.static_load_N == p0) & (table.amplitude_N == p1)
         f = table.frequency_Hz[sel]
         label = f"P0 = {p0 / 1e3:g} kN, P1 = {p1 / 1e3:g} kN"

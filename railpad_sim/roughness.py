@@ -141,7 +141,7 @@ class RandomRoughness:
         x = np.asarray(x, dtype=float)
         return np.sin(x[..., None] * self.k + self.phases) @ self.amplitudes_m
 
-    def limited_to(self, shortest_m: float) -> "RandomRoughness":
+    def limited_to(self, shortest_m: float) -> RandomRoughness:
         """The same profile without the components shorter than ``shortest_m`` (m)."""
         keep = self.wavelengths_m >= shortest_m
         out = object.__new__(RandomRoughness)

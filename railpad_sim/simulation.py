@@ -32,14 +32,14 @@ import dataclasses
 
 import numpy as np
 
+from . import nonlinear
+from .bathe import BatheStepper
 from .config import TrackConfig
 from .errors import ConfigError, LoadRejected, RailpadSimError
-from . import nonlinear
 from .linear import LinearTrack, linearise
+from .loads import HarmonicPointLoad
 from .params import check_number
 from .static import solve_static
-from .bathe import BatheStepper
-from .loads import HarmonicPointLoad
 from .stepper import make_stepper
 
 
@@ -156,7 +156,8 @@ class TrackSimulation:
                                      self.config.pad_dynamics.relaxation_time_s)
         u0 = linear.static.u_m if w is None else linear.static.u_m + w
         return make_stepper(self.track.system(self.command.frequency_Hz), self.dt_s, force,
-                            u0=u0, v0=v, t0_s=self.t_s, gamma=self.gamma, **self.config.stepping.kwargs())
+                            u0=u0, v0=v, t0_s=self.t_s, gamma=self.gamma,
+                            **self.config.stepping.kwargs())
 
     # -- public -----------------------------------------------------------------------------
     @property

@@ -96,7 +96,7 @@ class AttachedBodies(Protocol):
 
     def evaluate(self, w: np.ndarray, t: float, rule: SubStep
                  ) -> tuple[np.ndarray, np.ndarray]:
-        """``G`` (N) and ``dG/dw`` (N/m) at the end of sub-step ``rule`` (time t) for trial ``w``."""
+        """``G`` (N) and ``dG/dw`` (N/m) at the end of sub-step ``rule`` (time t), trial ``w``."""
 
     def commit(self, rule: SubStep) -> None:
         """Accept the last :meth:`evaluate` as the state at the end of sub-step ``rule``."""
@@ -168,12 +168,13 @@ class DynamicSystem:
             out[:band.shape[0]] += coef * band
         return out
 
-    def without_internal(self) -> "DynamicSystem":
+    def without_internal(self) -> DynamicSystem:
         return dataclasses.replace(self, internal=None, attached=None)
 
 
 def add_pair_tangent(ab: np.ndarray, top: np.ndarray, bottom: np.ndarray, k: np.ndarray) -> None:
-    """Add ``B^T diag(k) B`` to the lower band storage ``ab`` in place, ``B u = u[top] - u[bottom]``."""
+    """Add ``B^T diag(k) B`` to the lower band storage ``ab`` in place,
+    ``B u = u[top] - u[bottom]``."""
     np.add.at(ab[0], top, k)
     pair = bottom >= 0
     if pair.any():

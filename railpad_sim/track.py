@@ -22,9 +22,9 @@ import numpy as np
 import scipy.sparse as sp
 
 from . import banded
+from .components import Rail, Support, displacement_shape, end_impedance, rail_element
 from .errors import ConfigError
 from .pad import PadLaw
-from .components import Rail, Support, end_impedance, rail_element, displacement_shape
 from .params import ParamGroup, param
 
 BANDWIDTH = 3          # the slab track's half-bandwidth

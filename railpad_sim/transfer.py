@@ -22,7 +22,7 @@ length immaterial), the rest of the track as configured.
 from __future__ import annotations
 
 import dataclasses
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 

@@ -31,7 +31,7 @@ def one_line_error(node: str, arg: str, code: int) -> str:
     p = subprocess.run([executable(node), "--ros-args", "-p", arg], capture_output=True,
                        text=True, timeout=60)
     assert p.returncode == code, p.stdout + p.stderr
-    lines = [l for l in p.stderr.splitlines() if l.strip()]
+    lines = [line for line in p.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and "Traceback" not in p.stderr, p.stderr
     return lines[0]
 

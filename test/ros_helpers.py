@@ -44,11 +44,12 @@ class Client:
 
     def __init__(self, ns: str = "", clock_topic: str = "/clock"):
         import rclpy
-        from rclpy.executors import SingleThreadedExecutor
         from geometry_msgs.msg import Vector3
+        from rclpy.executors import SingleThreadedExecutor
         from rosgraph_msgs.msg import Clock
         from std_msgs.msg import Float64MultiArray
         from std_srvs.srv import Trigger
+
         from railpad_sim.ros import qos
 
         if not rclpy.ok():

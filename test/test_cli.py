@@ -98,6 +98,7 @@ def test_cli_and_parameters_file_name_the_outputs_alike():
     """``railpad-sim sweep --out DIR`` and the sweep_node's (and so the launch file's) default
     output paths use the same file names."""
     import os
+
     from railpad_sim.config import load_section
     from railpad_sim.sweep_launch import DEFAULT_FILES
     flat = load_section(default_config(), "sweep_node")

@@ -9,8 +9,15 @@ import pytest
 from railpad_sim import compiled, fast
 from railpad_sim.bathe import BatheStepper, StepConvergenceError
 from railpad_sim.linear import linearise
-from railpad_sim.loads import (FunctionLoad, Harmonic, HarmonicPointLoad, PointLoad, Ramp, Step,
-                               SumLoad)
+from railpad_sim.loads import (
+    FunctionLoad,
+    Harmonic,
+    HarmonicPointLoad,
+    PointLoad,
+    Ramp,
+    Step,
+    SumLoad,
+)
 from railpad_sim.pad_dynamics import NonlinearPads
 from railpad_sim.static import solve_static
 from railpad_sim.stepper import make_stepper

@@ -1,10 +1,8 @@
 """The one parameters file: read identically by the command line and the nodes."""
+import pytest
 import yaml
 
-import pytest
-
-from railpad_sim.config import TrackConfig, default_config_path, load_section, \
-    load_track_config
+from railpad_sim.config import TrackConfig, default_config_path, load_section, load_track_config
 from railpad_sim.errors import ConfigError
 
 
@@ -65,6 +63,7 @@ def test_every_number_has_a_documented_physical_range():
     """The one numeric guard: every numeric parameter is bounded on both sides (so that its
     derived quantities are too), and its descriptor says so."""
     import dataclasses
+
     from railpad_sim.params import allowed_range
     unbounded = []
     for g in _all_groups():

@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 
 from railpad_sim import fast
-from railpad_sim.linear import linearise
-from railpad_sim.system import DynamicSystem
-from railpad_sim.static import solve_static
 from railpad_sim.bathe import BatheStepper
+from railpad_sim.linear import linearise
 from railpad_sim.loads import Harmonic, HarmonicPointLoad, PointLoad
+from railpad_sim.static import solve_static
 from railpad_sim.stepper import make_stepper
+from railpad_sim.system import DynamicSystem
 from railpad_sim.track import TrackModel
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -155,7 +155,8 @@ def test_initial_state_start_time_and_gamma(tracks):
 @needs_jit
 def test_small_and_narrow_band_system():
     # one mass-spring-damper (half-bandwidth 0, padded inside the kernel), then three dofs
-    sys1 = DynamicSystem.with_diagonal_damping(np.array([[2.0]]), np.array([[800.0]]), np.array([4.0]))
+    sys1 = DynamicSystem.with_diagonal_damping(np.array([[2.0]]), np.array([[800.0]]),
+                                               np.array([4.0]))
     c, p = pair(sys1, 2e-3, HarmonicPointLoad(1, 0, 3.0, 2.0), u0=[1e-3])
     assert rel(c.advance(400, record_dofs=0), p.advance(400, record_dofs=0)) < TOL
     ab = np.array([[2.0, 2.0, 2.0], [0.5, 0.5, 0.0]])

@@ -93,7 +93,7 @@ def test_a_long_step_request_does_not_block_the_node(node):
 def _one_line(args, code=2, cwd=None, timeout=120):
     p = subprocess.run([executable(args[0]), *args[1:]], capture_output=True, text=True,
                        timeout=timeout, cwd=cwd)
-    lines = [l for l in p.stderr.splitlines() if l.strip()]
+    lines = [line for line in p.stderr.splitlines() if line.strip()]
     assert p.returncode == code and len(lines) == 1 and "Traceback" not in p.stderr, \
         (p.returncode, p.stdout[-2000:], p.stderr[-3000:])
     return lines[0]
@@ -160,7 +160,7 @@ def test_nodes_bad_parameter_is_one_line(tmp_path, node, arg, field):
     args = ["-p", "bag:=/nonexistent.mcap"] if node == "replay_node" else []
     p = subprocess.run([executable(node), "--ros-args", *args, "-p", arg], capture_output=True,
                        text=True, timeout=60)
-    lines = [l for l in p.stderr.splitlines() if l.strip()]
+    lines = [line for line in p.stderr.splitlines() if line.strip()]
     assert p.returncode != 0 and len(lines) == 1 and "Traceback" not in p.stderr, p.stderr
     assert field in lines[0], lines[0]
     record_fault(f"{node} -p {arg}", True)
@@ -172,7 +172,7 @@ def test_nodes_refuse_a_params_file_they_cannot_parse(tmp_path, node):
     for f in (files["binary"], files["misspelt"]):
         p = subprocess.run([executable(node), "--ros-args", "--params-file", str(f)],
                            capture_output=True, text=True, timeout=60)
-        lines = [l for l in p.stderr.splitlines() if l.strip()]
+        lines = [line for line in p.stderr.splitlines() if line.strip()]
         assert p.returncode != 0 and len(lines) == 1 and "Traceback" not in p.stderr, p.stderr
         record_fault(f"{node} --params-file {f.name}", True)
 
@@ -264,9 +264,9 @@ def test_a_model_change_mid_sweep_fails_its_points_and_is_recorded(tmp_path):
     """set_parameters rail.bending_stiffness_N_m2 = 3.2e6 from another participant mid-sweep
     used to end with exit 0, 'recording complete' and results 25 % off under metadata that
     still said 6.4e6: the sweep now sees the change, fails the points it touches, records it."""
+    from railpad_sim.recording import read_recording
     from test_sweep import RESTART, results_of, sweep_node, track_node
     from test_track_node import _set_params
-    from railpad_sim.recording import read_recording
     ns = private_namespace("chg")
     mcap = tmp_path / "changed.mcap"
     tn = track_node(ns, RESTART)
@@ -300,8 +300,8 @@ def test_a_stalled_sweep_node_does_not_fail_its_points(tmp_path):
     """SIGSTOP of the sweep_node for longer than point_timeout_s used to fail every pending
     point at once on resumption: the sweep's timeouts now count only what it could observe,
     and samples that its stall cost are counted (never 'no samples lost' when some were)."""
-    from test_sweep import RESTART, results_of, sweep_node, track_node
     from railpad_sim.recording import read_recording
+    from test_sweep import RESTART, results_of, sweep_node, track_node
     ns = private_namespace("stall")
     mcap = tmp_path / "stalled.mcap"
     tn = track_node(ns, RESTART)

@@ -2,11 +2,16 @@
 import numpy as np
 import pytest
 
-from railpad_sim.frequency import continuous_beam_receptance, cut_on_frequency_Hz, \
-    fe_receptance, smeared_foundation
+from railpad_sim.frequency import (
+    continuous_beam_receptance,
+    cut_on_frequency_Hz,
+    fe_receptance,
+    smeared_foundation,
+)
 from railpad_sim.linear import linearise
 from railpad_sim.static import solve_static
 from railpad_sim.track import Geometry, Rail, TrackModel
+
 # references and tolerances, defined once with the verification report's cases
 from railpad_sim.verification.pages import continuous_beam as fig4
 from railpad_sim.verification.pages import static_load_effect as fig5

@@ -14,12 +14,18 @@ from railpad_sim.config import TrackConfig
 from railpad_sim.errors import ConfigError
 from railpad_sim.moving import RailPoints, SpeedProfile, WheelSet, hermite
 from railpad_sim.pad_dynamics import PadDynamics
-from railpad_sim.roughness import (RandomRoughness, Sinusoid, WheelFlat, check_spectrum,
-                                   iso3095_limit, parse)
+from railpad_sim.roughness import (
+    RandomRoughness,
+    Sinusoid,
+    WheelFlat,
+    check_spectrum,
+    iso3095_limit,
+    parse,
+)
 from railpad_sim.static import solve_static
 from railpad_sim.track import Geometry, TrackModel
-from railpad_sim.verification.pages.moving_loads import BEAM, PEAK_TOL, beam_pass
 from railpad_sim.vehicle_pass import PassSpec, plan, run
+from railpad_sim.verification.pages.moving_loads import BEAM, PEAK_TOL, beam_pass
 from railpad_sim.wheels import DEFAULT_HERTZ_CONSTANT, HertzWheels, hertz_constant
 
 SHORT = Geometry(bays=40)                       # 24 m: fast, and the checks are self-consistent
@@ -37,8 +43,11 @@ def test_hermite_load_is_statically_equivalent_and_interpolates_cubics():
     np.testing.assert_allclose(N[:, 0] + N[:, 2], 1.0, atol=1e-15)        # sum of forces = P
     np.testing.assert_allclose(N[:, 1] + N[:, 3] + L * N[:, 2], L * xi, atol=1e-15)  # moment
     # a cubic w(x) = x^3 - 2 x is reproduced exactly from its nodal values and slopes
-    w = lambda x: x ** 3 - 2 * x
-    dw = lambda x: 3 * x ** 2 - 2
+    def w(x):
+        return x ** 3 - 2 * x
+
+    def dw(x):
+        return 3 * x ** 2 - 2
     nodal = np.array([w(0), dw(0), w(L), dw(L)])
     np.testing.assert_allclose(N @ nodal, w(xi * L), atol=1e-15)
     np.testing.assert_allclose(dN @ nodal, dw(xi * L), atol=1e-14)
@@ -213,9 +222,10 @@ def test_small_sinusoidal_roughness_force_equals_receptance_formula():
     # compression) and alpha_rail the rail's point receptance at the contact point. alpha_rail
     # varies over a bay (on a pad vs mid-span): the amplitude measured over each half bay must
     # lie within the range the formula gives over that stretch, widened by 5 %.
-    from railpad_sim.linear import linearise
     from scipy.linalg import solve_banded
+
     from railpad_sim import banded
+    from railpad_sim.linear import linearise
     from railpad_sim.steady import fit_harmonic
     cfg = config()
     model = cfg.model()

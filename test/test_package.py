@@ -73,8 +73,9 @@ def test_every_imported_distribution_is_declared():
     requires = _requirement_names(importlib.metadata.requires(PACKAGE) or [])
     exec_depends = {e.text.strip() for e in ET.parse(os.path.join(ROOT, "package.xml")).getroot()
                     if e.tag in ("exec_depend", "depend")}
-    wheels = _requirement_names(l.strip() for l in open(os.path.join(ROOT, "requirements.txt"))
-                                if l.strip() and not l.startswith("#"))
+    with open(os.path.join(ROOT, "requirements.txt")) as fh:
+        wheels = _requirement_names(line.strip() for line in fh
+                                    if line.strip() and not line.startswith("#"))
     for dist in sorted(imported):
         if dist.startswith("ros-"):
             key = dist[4:].replace("-", "_")

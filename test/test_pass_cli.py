@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 
-
 def read_csv(path):
     import csv
     with open(path) as fh:
@@ -75,6 +74,6 @@ def test_pass_prints_json_summary_without_csv(exe, config):
 def test_pass_bad_input_is_one_line_error(exe, config, args, field):
     p = run(exe, "--config", config, "pass", "--load", "80e3", *args)
     assert p.returncode == 2
-    lines = [l for l in p.stderr.splitlines() if l.strip()]
+    lines = [line for line in p.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and "Traceback" not in p.stderr, p.stderr
     assert lines[0].startswith(f"railpad-sim: error: {field} = ")

@@ -75,7 +75,7 @@ def test_receptance_result_selection_and_peaks():
     assert one.peak_amplitude_dB_re_1m_per_N == pytest.approx(
         20 * np.log10(one.amplitude_m_per_N.max()))
     with pytest.raises(RailpadSimError, match="one static load"):
-        h.peak_frequency_Hz
+        _ = h.peak_frequency_Hz
     with pytest.raises(RailpadSimError, match="static_load_N = 1 is not allowed"):
         h.at_load(1)
 

@@ -13,10 +13,17 @@ import pytest
 import yaml
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
-from rosbags.highlevel import AnyReader
-from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness
-from rosbags.interfaces import QosReliability, QosTime
-from rosbags.rosbag2 import StoragePlugin, Writer as RosbagsWriter
+from rosbags.highlevel import AnyReader, AnyReaderError
+from rosbags.interfaces import (
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
+from rosbags.rosbag2 import StoragePlugin
+from rosbags.rosbag2 import Writer as RosbagsWriter
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
@@ -28,8 +35,17 @@ os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 from railpad_sim import recording as rec_mod  # noqa: E402
 from railpad_sim.errors import RailpadSimError  # noqa: E402
 from railpad_sim.recording import (  # noqa: E402
-    DEFAULT_QOS, McapRecorder, RecordingError, TYPE_HASHES, message_definition,
-    message_to_dict, normalize_qos, parse_qos_yaml, qos_to_yaml, read_recording)
+    DEFAULT_QOS,
+    TYPE_HASHES,
+    McapRecorder,
+    RecordingError,
+    message_definition,
+    message_to_dict,
+    normalize_qos,
+    parse_qos_yaml,
+    qos_to_yaml,
+    read_recording,
+)
 
 CONFIG = {'sweep': {'f_start_Hz': 1.0, 'f_stop_Hz': 200.0, 'amplitude_N': np.float64(5e3)},
           'track': {'n_pads': 40, 'spacing_m': 0.6, 'pad_stiffness': np.array([1e8, 2e9])}}
@@ -128,7 +144,7 @@ def test_round_trip_every_type(sample):
         msgs = rec.messages_on(topic)
         assert rec.topics[topic].msg_type == msg_type
         assert rec.topics[topic].message_count == N_EACH == len(msgs)
-        for i, m in enumerate(msgs):
+        for m in msgs:
             assert m.msg_type == msg_type
             assert m.publish_time_ns == m.log_time_ns
             assert message_to_dict(m.message) == expected
@@ -519,8 +535,8 @@ def test_writer_errors(tmp_path):
 
 
 def test_module_does_not_import_rclpy():
-    code = ('import sys; sys.path.insert(0, %r); import railpad_sim.recording; '
-            'assert "rclpy" not in sys.modules' % str(REPO))
+    code = (f'import sys; sys.path.insert(0, {str(REPO)!r}); import railpad_sim.recording; '
+            'assert "rclpy" not in sys.modules')
     subprocess.run([sys.executable, '-c', code], check=True)
 
 
@@ -528,6 +544,7 @@ def test_repair_makes_a_hard_killed_file_readable_by_every_reader(tmp_path):
     """A hard-killed recording (no summary, no footer) was read by analyze only: after
     railpad-sim repair, rosbags and the mcap reader accept it with every message."""
     import subprocess
+
     from conftest import executable, record_fault
     path = tmp_path / 'killed.mcap'
     rec = McapRecorder(path, {'run': 'killed'})
@@ -538,7 +555,7 @@ def test_repair_makes_a_hard_killed_file_readable_by_every_reader(tmp_path):
     data = path.read_bytes()
     rec.close()
     path.write_bytes(data)                 # what a SIGKILL leaves: no summary, no footer
-    with pytest.raises(Exception):
+    with pytest.raises(AnyReaderError):
         with AnyReader([path]) as reader:
             list(reader.messages())
     p = subprocess.run([executable('railpad-sim'), 'repair', str(path)], capture_output=True,
@@ -560,6 +577,7 @@ def test_a_stalled_writer_drops_and_counts_instead_of_growing(tmp_path, monkeypa
     """The recorder's queue grew without bound on a stalled disk (328 MB for 20 000 batches):
     it is now bounded, and what it refuses is counted in ``dropped``."""
     import threading
+
     from conftest import record_fault
     from railpad_sim import recording
     gate = threading.Event()

@@ -66,6 +66,7 @@ class Listener:
     def __init__(self, recording):
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
+
         from railpad_sim.ros.replay_node import message_class, qos_profile
         if not rclpy.ok():
             rclpy.init()
@@ -133,7 +134,8 @@ def finish(proc, timeout=30.0):
         out, err = proc.communicate(timeout=timeout)
     except Exception:
         code, text = stop_node(proc)
-        raise AssertionError(f"replay_node did not end by itself (exit {code}):\n{text}")
+        raise AssertionError(f"replay_node did not end by itself (exit {code}):\n{text}") \
+            from None
     return proc.returncode, out + err
 
 

@@ -7,9 +7,15 @@ from railpad_sim.static import NewtonSettings, solve_static
 from railpad_sim.track import Geometry, TrackModel
 
 # the paper's tables and the tolerances, defined once with the verification report's case
-from railpad_sim.verification.pages.static_tables import EQUILIBRIUM_RTOL, LOADS_kN, \
-    PRELOAD_RTOL, STIFFNESS_RTOL, TABLE1_PRELOAD_kN, TABLE2_STIFFNESS_MN_per_m, \
-    equilibrium_errors
+from railpad_sim.verification.pages.static_tables import (
+    EQUILIBRIUM_RTOL,
+    PRELOAD_RTOL,
+    STIFFNESS_RTOL,
+    LOADS_kN,
+    TABLE1_PRELOAD_kN,
+    TABLE2_STIFFNESS_MN_per_m,
+    equilibrium_errors,
+)
 
 MODEL = TrackModel()
 
@@ -50,6 +56,7 @@ def test_symmetry_equilibrium_and_far_pads(states):
 def test_equilibrium_errors_see_a_missing_reaction():
     # the report's equilibrium measure is zero-ish on the solution and sees 1 N taken off a pad
     import dataclasses
+
     from railpad_sim.api import Track
     st = Track().static(100e3)
     balance, asym = equilibrium_errors(st)

@@ -124,6 +124,7 @@ def status_node():
 
 def test_track_node_publishes_status_and_diagnostics(status_node):
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
     from railpad_sim.ros import qos
     proc, client = status_node
     ns = client.pub.topic_name.rsplit("/", 1)[0]
@@ -149,7 +150,7 @@ def test_track_node_publishes_status_and_diagnostics(status_node):
             return {kv.key: kv.value for kv in got[kind][-1].values} if got[kind] else {}
 
     for kind in ("status", "diagnostics"):
-        client.wait_for(lambda: latest(kind).get("static_load_N") == "60000.0", 60,
+        client.wait_for(lambda kind=kind: latest(kind).get("static_load_N") == "60000.0", 60,
                         f"{kind} with the new load")
     for kind in ("status", "diagnostics"):
         v = latest(kind)

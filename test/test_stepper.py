@@ -2,13 +2,14 @@
 import numpy as np
 import pytest
 
+from railpad_sim.bathe import BatheStepper
 from railpad_sim.frequency import fe_receptance
 from railpad_sim.linear import linearise
+from railpad_sim.loads import Harmonic, PointLoad
 from railpad_sim.static import solve_static
 from railpad_sim.steady import SettlingCriteria, fit_harmonic, time_domain_steady_state
-from railpad_sim.bathe import BatheStepper
-from railpad_sim.loads import Harmonic, PointLoad
 from railpad_sim.track import Geometry, TrackModel
+
 # tolerances and the reference oscillator, defined once with the verification report's cases
 from railpad_sim.verification.pages import time_domain as td
 

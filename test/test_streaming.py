@@ -105,9 +105,9 @@ def test_estimator_same_numbers_in_any_batching_and_with_gaps(f, compiled):
 def test_estimator_and_batched_run_agree_where_rounding_moves_the_first_check(compiled):
     """min_periods = window_periods + 1 and a frequency whose rounding puts the earlier window's
     first sample at step 0 (no sample there): both start one check later, with equal numbers."""
+    from railpad_sim.config import TrackConfig
     from railpad_sim.steady import batched_steady_state, first_check
     from railpad_sim.track import Geometry
-    from railpad_sim.config import TrackConfig
     f = 981.35
     spp = 1.0 / (f * DT)
     window, shift = int(np.rint(2 * spp)), int(np.rint(spp))
@@ -168,8 +168,8 @@ def test_reflections_beyond_max_periods_leave_the_point_unsettled(compiled):
     back after ~21): with max_periods 15 the point is decided at 15 and reported not settled,
     by the batched run and by the streaming estimator alike, though its successive fits agree
     within the tolerance there."""
-    from railpad_sim.steady import batched_steady_state, reflection_wait_periods
     from railpad_sim.loads import HarmonicPointLoad
+    from railpad_sim.steady import batched_steady_state, reflection_wait_periods
     from railpad_sim.stepper import make_stepper
     from railpad_sim.track import Geometry, TrackModel
     model = TrackModel(geometry=Geometry(bays=100))
@@ -202,11 +202,11 @@ def test_settle_watch_decides_in_the_run_of_the_estimators_deciding_step(f, comp
     """SettleWatch (the track_node's) fed the track's response in runs of 100 steps (and in
     uneven runs) says "decided" first in the run that holds the step where PointEstimator
     decides; a run that does not follow on ends the watch."""
-    from railpad_sim.steady import reflection_wait_periods
+    from railpad_sim.config import TrackConfig
     from railpad_sim.loads import HarmonicPointLoad
+    from railpad_sim.steady import reflection_wait_periods
     from railpad_sim.stepper import make_stepper
     from railpad_sim.track import Geometry
-    from railpad_sim.config import TrackConfig
     model = TrackConfig(geometry=Geometry(bays=60)).model()
     lin = linearise(model, solve_static(model, 25e3))
     crit = SettlingCriteria(tolerance=1e-5)

@@ -83,7 +83,8 @@ class Proc:
         except subprocess.TimeoutExpired:
             self.p.kill()
             self.p.wait()
-            raise AssertionError(f"{self.args[0]} did not end within {timeout} s:\n{self.text}")
+            raise AssertionError(f"{self.args[0]} did not end within {timeout} s:\n{self.text}") \
+                from None
         self.thread.join(5)
         return code
 
@@ -154,7 +155,7 @@ def by_point(results):
 
 def published_counts(text):
     """``{topic: n}`` from the sweep's final 'published by the sweep:' line."""
-    line = [l for l in text.splitlines() if "published by the sweep:" in l][-1]
+    line = [line for line in text.splitlines() if "published by the sweep:" in line][-1]
     tail = line.split("published by the sweep:")[1]
     return {t: int(n) for t, n in re.findall(r"(/\S+) (\d+)", tail)}
 
@@ -215,9 +216,10 @@ def test_lost_samples_are_counted_and_reported(tmp_path, capfd):
     """The sweep_node in this process, fed sample batches with a gap and a restart."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
-    from rclpy.signals import SignalHandlerOptions
     from rclpy.parameter import Parameter
     from rclpy.serialization import serialize_message
+    from rclpy.signals import SignalHandlerOptions
+
     from railpad_sim.ros.convert import SampleBatch, batch_to_msg
     from railpad_sim.ros.sweep_node import SweepNode
     from railpad_sim.simulation import LoadCommand
@@ -317,8 +319,16 @@ def test_hand_written_cdr_is_what_rclpy_serialises(label, n):
     rclpy's serialisation of the same message (labels of every length modulo 4 and 8)."""
     from rclpy.serialization import deserialize_message, serialize_message
     from std_msgs.msg import Float64MultiArray
-    from railpad_sim.ros.convert import (RESULT_FIELDS, array_cdr, array_msg, command_to_cdr,
-                                         command_to_msg, msg_to_result, result_to_cdr)
+
+    from railpad_sim.ros.convert import (
+        RESULT_FIELDS,
+        array_cdr,
+        array_msg,
+        command_to_cdr,
+        command_to_msg,
+        msg_to_result,
+        result_to_cdr,
+    )
     values = np.linspace(-1.5, 2e5, n)
     mine, theirs = array_cdr(label, values), serialize_message(array_msg(label, values))
     # rclpy leaves its alignment padding as it finds it: equal but there, where ours is zero
@@ -338,6 +348,7 @@ def test_hand_written_cdr_is_what_rclpy_serialises(label, n):
 def test_batch_read_straight_from_cdr_equals_the_deserialised_message(n):
     from rclpy.serialization import deserialize_message, serialize_message
     from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
     from railpad_sim.ros.convert import SampleBatch, batch_from_cdr, batch_to_msg, msg_to_batch
     from railpad_sim.simulation import LoadCommand
     rng = np.random.default_rng(n)
@@ -390,7 +401,7 @@ rclpy.shutdown()
     p = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env,
                        timeout=60)
     assert p.returncode == 0, p.stderr
-    lines = [l for l in (p.stdout + p.stderr).splitlines() if "log_probe" in l]
+    lines = [line for line in (p.stdout + p.stderr).splitlines() if "log_probe" in line]
     assert lines == ["[INFO] [log_probe]: fast info 1", "[INFO] [log_probe]: rclpy info 2",
                      "[ERROR] [log_probe]: fast error 4", "[INFO] [log_probe]: fb info 5",
                      "[WARN] [log_probe]: fb warn 6", "[ERROR] [log_probe]: fb error 7",
@@ -620,6 +631,7 @@ def test_analyze_decides_every_point_as_the_sweep_did(one_node_sweep):
     decision: the same "settled" and the same numbers, though the track node's batches run on
     up to 100 steps past the deciding step (a fit of the batch's last periods would differ)."""
     import json
+
     from conftest import executable
     path, _ = one_node_sweep
     p = subprocess.run([executable("railpad-sim"), "analyze", str(path), "--json"],
@@ -672,7 +684,7 @@ def test_recording_counts_qos_and_metadata(one_node_sweep):
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         stats = reader.get_summary().statistics
         channels = reader.get_summary().channels
-        for _, channel, _, msg in reader.iter_decoded_messages():
+        for _, channel, _, _msg in reader.iter_decoded_messages():
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
     assert {channels[c].topic: n for c, n in stats.channel_message_counts.items() if n} == counts
     assert expected_topics <= set(counts), counts

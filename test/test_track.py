@@ -5,8 +5,7 @@ import scipy.linalg as sl
 
 from railpad_sim import banded
 from railpad_sim.errors import ConfigError
-from railpad_sim.track import Geometry, Rail, TrackModel, assemble, element_mass, \
-    element_stiffness
+from railpad_sim.track import Geometry, Rail, TrackModel, assemble, element_mass, element_stiffness
 
 EI, M_PER_L = 6.4e6, 60.21
 

@@ -7,17 +7,28 @@ import pytest
 
 from railpad_sim.components import Rail, Support, reflection_coefficient
 from railpad_sim.config import TrackConfig
-from railpad_sim.frequency import (continuous_beam_receptance, continuous_receptance,
-                                   fe_receptance, fe_response, timoshenko_beam_receptance,
-                                   timoshenko_wavenumbers, two_layer_foundation)
+from railpad_sim.frequency import (
+    continuous_beam_receptance,
+    continuous_receptance,
+    fe_receptance,
+    fe_response,
+    timoshenko_beam_receptance,
+    timoshenko_wavenumbers,
+    two_layer_foundation,
+)
 from railpad_sim.linear import linearise
 from railpad_sim.mesh import refine
 from railpad_sim.pad import PadLaw
 from railpad_sim.static import solve_static
 from railpad_sim.steady import SettlingCriteria, batched_steady_state, reflection_wait_periods
 from railpad_sim.track import Geometry, TrackModel
-from railpad_sim.transfer import (POSITIONS_SPANS, decay_rate_dB_per_m, decay_rates,
-                                  third_octave_bands, transfer)
+from railpad_sim.transfer import (
+    POSITIONS_SPANS,
+    decay_rate_dB_per_m,
+    decay_rates,
+    third_octave_bands,
+    transfer,
+)
 
 TIM = Rail(theory="timoshenko")
 KF, CF = 68e6 / 0.6, 5e5          # foundation per length (N/m^2, N s/m^2): the paper's dynamic
@@ -221,7 +232,8 @@ def test_en15461_sum_gives_8686_im_k_for_one_wave():
 def test_decay_rate_of_a_long_continuous_track():
     """The FE decay rate equals the closed form's decay rate (same EN sum, same positions) in
     every band; the closed form's far field decays at 8.686 |Im k| dB/m (5 %). The EN sum over
-    the whole field is above 8.686 |Im k|: the near field at the excitation point (see the README)."""
+    the whole field is above 8.686 |Im k|: the near field at the excitation point (see the
+    README)."""
     d = 0.05
     cfg = TrackConfig(rail=Rail(), pad=linear_pads(KF * d, CF * d),
                       geometry=Geometry(pad_spacing_m=d, elements_per_bay=2, bays=1000))

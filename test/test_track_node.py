@@ -6,7 +6,7 @@ import time
 import numpy as np
 import pytest
 
-from railpad_sim.config import load_track_config, default_config_path
+from railpad_sim.config import default_config_path, load_track_config
 from railpad_sim.frequency import fe_receptance
 from railpad_sim.linear import linearise
 from railpad_sim.simulation import LoadCommand
@@ -24,8 +24,8 @@ def node(request):
     from conftest import executable
     def only_relinearising_at_info(out):
         # dozens of commands were sent: at INFO only those that re-linearised (a new P0)
-        commands = [l for l in out.splitlines() if "load P0" in l]
-        assert all("re-linearised" in l for l in commands), commands
+        commands = [line for line in out.splitlines() if "load P0" in line]
+        assert all("re-linearised" in line for line in commands), commands
     yield from running_track_node(executable("track_node"), NS, "--params-file",
                                   default_config_path(), "-p", "real_time_factor:=0.0",
                                   "-p", "step.count:=50", check_output=only_relinearising_at_info)
@@ -152,7 +152,7 @@ def test_signals_end_the_node_cleanly(sig):
 
 
 def _set_params(client, ns=NS, **values):
-    from rcl_interfaces.msg import Parameter, ParameterValue, ParameterType
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import SetParameters
     cli = client.node.create_client(SetParameters, ns + "/track_node/set_parameters")
     assert cli.wait_for_service(timeout_sec=10)
@@ -225,9 +225,10 @@ def _get_params(client, names, ns=NS):
 def test_setting_parameters_to_their_values_rebuilds_nothing(node):
     """``ros2 param load`` of an unchanged dump sets every parameter to the value it has: the
     model is not rebuilt, time runs on (no sample batch starts again at step 1)."""
+    import dataclasses
+
     from railpad_sim.config import load_section
     from railpad_sim.ros.track_node import MODEL_GROUPS
-    import dataclasses
     _, client = node
     names = [g.qualified(f.name) for g in MODEL_GROUPS for f in dataclasses.fields(g)
              if "description" in f.metadata]
@@ -339,6 +340,7 @@ def test_a_namespaced_node_reads_the_parameters_file(tmp_path):
 def test_real_time_pacing_and_reported_factor():
     # real_time_factor 0.5: simulated time advances at half the wall clock, and the node says so
     from std_msgs.msg import Float64
+
     from conftest import executable
     from railpad_sim.ros import qos
     ns = private_namespace("rtf")
@@ -369,6 +371,7 @@ def test_cold_compile_happens_before_ready(tmp_path):
     """With an empty numba cache the stepper's kernels compile before "ready" (and it says
     so), not in the first chunk, where they would block the executor for seconds."""
     import subprocess
+
     from conftest import executable
     from railpad_sim import fast
     if not fast.AVAILABLE:
@@ -387,8 +390,8 @@ def test_cold_compile_happens_before_ready(tmp_path):
         code, out = stop_node(proc)
     assert code == 0, out
     lines = out.splitlines()        # (stdout, then stderr: rclpy logs to stderr)
-    built = [i for i, l in enumerate(lines) if "compiled stepper built in" in l]
-    ready = [i for i, l in enumerate(lines) if "track_node ready" in l]
+    built = [i for i, line in enumerate(lines) if "compiled stepper built in" in line]
+    ready = [i for i, line in enumerate(lines) if "track_node ready" in line]
     assert built and ready and built[0] < ready[0], out
 
 
@@ -421,8 +424,8 @@ def test_batch_ends_where_the_point_settles(per_message):
                 DT, crit)
             client.send(cmd)
             after = int(np.rint(core.periods / (cmd.frequency_Hz * DT))) + 200
-            client.wait_for(lambda: client.samples_for(cmd)[0].size > after, timeout=60,
-                            what=f"{after} samples under {cmd}")
+            client.wait_for(lambda cmd=cmd, after=after: client.samples_for(cmd)[0].size > after,
+                            timeout=60, what=f"{after} samples under {cmd}")
             with client.lock:
                 under = [b for b in client.batches if b.command == cmd]
             decided = under[0].load_start_step + int(np.rint(core.periods /
@@ -438,7 +441,7 @@ def test_batch_ends_where_the_point_settles(per_message):
                 seen = len(client.batches)
             assert client.call("reset").success
 
-            def since_reset():          # from the batch that starts again at step 1 on
+            def since_reset(seen=seen):     # from the batch that starts again at step 1 on
                 new = client.batches[seen:]
                 starts = [i for i, b in enumerate(new) if b.first_step == 1]
                 return new[starts[-1]:] if starts else []

@@ -8,8 +8,13 @@ import pytest
 
 from railpad_sim.verification import registry, runner
 from railpad_sim.verification.case import SIZES, Case
-from railpad_sim.verification.pages import continuous_beam, nonlinear_pads, \
-    static_load_effect, static_tables, time_domain
+from railpad_sim.verification.pages import (
+    continuous_beam,
+    nonlinear_pads,
+    static_load_effect,
+    static_tables,
+    time_domain,
+)
 
 
 @pytest.fixture(scope="module")

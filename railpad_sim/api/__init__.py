@@ -3,8 +3,8 @@
 Names and fields listed in docs/contracts.md (:data:`API_NAMES`) are stable: a change to them
 is a documented, versioned change (:data:`CONTRACTS_VERSION`).
 """
-from .recordings import LoadPointSamples, RecordedRun, SweepResults, read_recording  # noqa: F401
 from ..response import LoadHistory  # noqa: F401
+from .recordings import LoadPointSamples, RecordedRun, SweepResults, read_recording  # noqa: F401
 from .results import ReceptanceResult, Response, StaticResult  # noqa: F401
 from .track import METHODS, Track  # noqa: F401
 

@@ -96,7 +96,7 @@ def read_recording(path) -> RecordedRun:
     >>> run = rs.read_recording("out/sweep.mcap")            # doctest: +SKIP
     >>> run.samples.to_pandas().groupby("frequency_Hz").size()  # doctest: +SKIP
     """
-    from ..analysis import SAMPLES, RESULTS, _namespace_of, parse_batch, parse_result
+    from ..analysis import RESULTS, SAMPLES, _namespace_of, parse_batch, parse_result
     from ..recording import read_recording as read_mcap
     rec = read_mcap(path)
     warnings = list(rec.warnings)

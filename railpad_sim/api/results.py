@@ -118,7 +118,7 @@ class ReceptanceResult(ReceptanceView):
         """The distinct static loads (N), in the order of the rows."""
         return list(dict.fromkeys(np.asarray(self.static_load_N, dtype=float).tolist()))
 
-    def at_load(self, static_load_N: float) -> "ReceptanceResult":
+    def at_load(self, static_load_N: float) -> ReceptanceResult:
         """The rows of one static load (N)."""
         sel = np.asarray(self.static_load_N) == float(static_load_N)
         if not sel.any():
@@ -144,7 +144,8 @@ class ReceptanceResult(ReceptanceView):
     @property
     def peak_amplitude_dB_re_1m_per_N(self) -> float:
         """Largest amplitude (dB re 1 m/N) (rows of one static load)."""
-        return float(self.amplitude_dB_re_1m_per_N[self._single_load("peak_amplitude_dB_re_1m_per_N")])
+        i = self._single_load("peak_amplitude_dB_re_1m_per_N")
+        return float(self.amplitude_dB_re_1m_per_N[i])
 
     def columns(self) -> dict[str, np.ndarray]:
         """The CSV columns (docs/contracts.md): ``static_load_N, frequency_Hz,

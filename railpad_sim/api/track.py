@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import dataclasses
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -71,7 +71,7 @@ class Track:
         self._model = config.model()
 
     @classmethod
-    def from_config(cls, path: str | None = None, **parameters) -> "Track":
+    def from_config(cls, path: str | None = None, **parameters) -> Track:
         """The track of the ``track_node`` section of a parameters YAML (default: the packaged
         ``config/track.yaml``), keywords overriding it.
 

@@ -9,6 +9,7 @@ def init_rclpy(node: str, args=None) -> bool:
     """Check the ``--params-file`` arguments, confine discovery and ``rclpy.init``; False after
     one line on stderr when any of it fails (a file rcl could not parse, say)."""
     import rclpy
+
     from ..config import check_params_files
     from . import default_environment
     try:

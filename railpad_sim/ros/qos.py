@@ -1,6 +1,11 @@
 """The QoS of every railpad_sim topic, chosen once (see README, "Topics and QoS")."""
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, \
-    qos_profile_sensor_data
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+)
 
 #: load commands: every command matters, few of them
 COMMAND = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,

@@ -31,17 +31,22 @@ import time
 from typing import Any
 
 import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
-                       ReliabilityPolicy)
-from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    LivelinessPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+)
 
 from ..errors import ConfigError, RailpadSimError
 from ..params import check_number
-from .domain import init_rclpy
 from ..recording import INFINITE_DURATION, read_recording
+from .domain import init_rclpy
 
 EXIT_ERROR = 1
 #: longest wait for the acknowledgement of the last reliable messages before exiting; DDS

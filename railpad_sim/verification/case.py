@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import dataclasses
-from typing import Callable, Optional, Sequence
+from collections.abc import Callable, Sequence
 
 #: report sizes: ``tiny`` (CI, seconds: fewer frequencies and time-domain points) and ``full``
 #: (every number the README quotes)
@@ -25,8 +25,8 @@ class Outcome:
 
     passed: bool
     measured: str
-    table: Optional[Table] = None
-    figure: Optional[Callable] = None
+    table: Table | None = None
+    figure: Callable | None = None
 
 
 @dataclasses.dataclass(frozen=True)

@@ -4,7 +4,7 @@ from __future__ import annotations
 import dataclasses
 import time
 import traceback
-from typing import Callable, Optional
+from collections.abc import Callable
 
 from .case import SIZES, Case, Outcome, Page
 from .registry import pages as registered_pages
@@ -45,8 +45,8 @@ def run_case(case: Case, size: str) -> Outcome:
                               f":{where.lineno})")
 
 
-def run(size: str = "full", pages: Optional[list] = None,
-        progress: Optional[Callable[[Page, Case, Outcome, float], None]] = None) -> Run:
+def run(size: str = "full", pages: list | None = None,
+        progress: Callable[[Page, Case, Outcome, float], None] | None = None) -> Run:
     """Run every case of ``pages`` (default: the registry's) at ``size``; ``progress`` is called
     after each case."""
     if size not in SIZES:

@@ -44,7 +44,7 @@ def frequencies_Hz(size: str) -> np.ndarray:
     return np.arange(10.0, 1000.01, 10.0 if size == "tiny" else 5.0)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _track(bays: int = 200):
     from ...api import Track
     return Track(bays=bays)
@@ -54,6 +54,7 @@ def continuous_beam_by_quadrature(frequency_Hz: float) -> complex:
     """The continuous beam's point receptance (m/N) at one frequency by numerical quadrature of
     ``(1/pi) int_0^inf dxi / (EI xi^4 + D)``: independent of the closed form's fourth root."""
     from scipy.integrate import quad
+
     from ...frequency import smeared_foundation
     rail, pad = _track().config.rail, _track().config.pad
     k, c = smeared_foundation(pad, _track().config.geometry.pad_spacing_m)

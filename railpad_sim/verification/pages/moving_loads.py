@@ -64,8 +64,9 @@ def run_beam(size: str) -> Outcome:
         ax.set_ylabel("mid-span deflection (mm)")
         ax.legend(loc="best")
     return Outcome(abs(err) <= PEAK_TOL,
-                   f"peak mid-span deflection {fe.max() * 1e3:.4f} mm against {exact.max() * 1e3:.4f}"
-                   f" mm ({err:+.2e}); static PL^3/48EI {static * 1e3:.4f} mm",
+                   f"peak mid-span deflection {fe.max() * 1e3:.4f} mm against "
+                   f"{exact.max() * 1e3:.4f} mm ({err:+.2e}); "
+                   f"static PL^3/48EI {static * 1e3:.4f} mm",
                    Table(["quantity", "modal series", "model"],
                          [["peak mid-span deflection (mm)", f"{exact.max() * 1e3:.5f}",
                            f"{fe.max() * 1e3:.5f}"]]), figure)

@@ -17,8 +17,8 @@ import math
 
 import numpy as np
 
-from ..case import Case, Outcome, Page, Table
 from .. import nonlinear_reference as ref
+from ..case import Case, Outcome, Page, Table
 
 # -- tolerances (each argued in its case's ``why``) --------------------------------------------
 

@@ -37,7 +37,7 @@ def figure5_grid_Hz(size: str) -> np.ndarray:
     return np.arange(10.0, 1000.01, 10.0 if size == "tiny" else 2.0)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def peaks():
     """Load-point receptance of the paper's track on :func:`peak_grid_Hz`, all LOADS_N."""
     from ...api import Track

@@ -42,7 +42,7 @@ EQUILIBRIUM_WHY = ("The Newton solve stops when every dof's out-of-balance force
                    "displacement dofs that is at most 4e-4 N, 4e-9 of 100 kN.")
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def states():
     """Static states of the paper's track (the defaults, 200 bays) under LOADS_kN."""
     from ...api import Track

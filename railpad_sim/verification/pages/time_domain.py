@@ -31,7 +31,7 @@ SDOF_WHY = ("At 200 steps per period the second-order phase error over two perio
             "wrong sub-step or a wrong damping term.")
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _linear(static_load_N: float):
     from ...linear import linearise
     from ...static import solve_static
