@@ -5,7 +5,7 @@ OUT ?= out
 BIN := $(VENV)/bin
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: install run test lint verify verify-tiny bench bench-tiny figure-nonlinear clean
+.PHONY: install run test lint typecheck verify verify-tiny bench bench-tiny figure-nonlinear clean
 
 $(VENV)/.requirements: requirements.txt
 	$(PY) -m venv $(VENV)
@@ -39,6 +39,10 @@ verify-tiny: install
 # ruff over the tree: pyflakes, pycodestyle, import order, bugbear, pyupgrade (ruff.toml)
 lint: install
 	$(BIN)/ruff check .
+
+# mypy over the package (mypy.ini: check_untyped_defs; third-party packages without types as Any)
+typecheck: install
+	$(BIN)/mypy
 
 # Prints figures and ratios against a baseline measured in the same run; asserts nothing.
 bench: install

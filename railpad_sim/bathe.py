@@ -160,7 +160,7 @@ class BatheStepper:
         self._t0_s = float(t0_s)
         self.rules = substeps(self.dt_s, self.gamma)
         self._linear = [system.effective_band(r.alpha ** 2, r.alpha) for r in self.rules]
-        self._chol_m = None
+        self._chol_m: tuple[np.ndarray, bool] | None = None     # M's Cholesky factor
         self._chol: list = [None, None]
         self._d: list = [None, None]
         self._rows: list = [None, None]   # attached bodies: (dofs, weights, k) factored in

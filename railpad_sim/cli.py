@@ -10,6 +10,7 @@ import json
 import math
 import sys
 import time
+from typing import TypedDict
 
 import numpy as np
 
@@ -52,7 +53,13 @@ def _finite(name: str, low: float | None = None, low_open: bool = False,
 #: most time steps of one ``response`` run
 MAX_RESPONSE_STEPS = 10_000_000
 #: the bounds of a static load given on the command line (N)
-LOAD_BOUNDS = {"low": -LOAD_LIMIT_N, "high": LOAD_LIMIT_N}
+class Bounds(TypedDict):
+    """Keyword bounds of :func:`_finite`."""
+    low: float
+    high: float
+
+
+LOAD_BOUNDS: Bounds = {"low": -LOAD_LIMIT_N, "high": LOAD_LIMIT_N}
 
 
 def parse_frequencies(spec: list[str]) -> np.ndarray:
@@ -221,8 +228,8 @@ def cmd_receptance(args) -> int:
         config = refine(config, float(np.max(freqs)))
     progress = _progress(f"receptance ({args.method})") if args.method == "time" else None
     if nonlinear:
-        table = compute_nonlinear(config, args.load, args.amplitude, freqs, settling, progress)
-        return _report_nonlinear(args, config, table)
+        return _report_nonlinear(args, config, compute_nonlinear(
+            config, args.load, args.amplitude, freqs, settling, progress))
     from .api import Track
     try:
         table = Track(config).receptance(freqs, args.load, args.method, settling=settling,
@@ -306,8 +313,8 @@ def cmd_response(args) -> int:
             f"response (pads {config.pad_dynamics.dynamic_model})", "rows"))
     except ValueError as exc:
         raise UsageError(f"argument --duration/--dt/--output-every: {exc}") from None
-    near = np.argsort(np.abs(th.pad_x_m), kind="stable")[:2 * args.pads + 1]
-    near = sorted(near, key=lambda j: th.pad_x_m[j])
+    near = sorted(np.argsort(np.abs(th.pad_x_m), kind="stable")[:2 * args.pads + 1],
+                  key=lambda j: th.pad_x_m[j])
     names = list(report.RESPONSE_CSV_COLUMNS) + [f"pad_force_N@{th.pad_x_m[j]:+.3f}m"
                                                  for j in near]
     cols = [th.time_s, th.load_N, th.load_point_displacement_m, th.separated_pads] + \

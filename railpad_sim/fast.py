@@ -32,7 +32,7 @@ from scipy.linalg import cholesky_banded
 
 from .bathe import BatheStepper
 from .jit import AVAILABLE, REASON, jit, numba, warn_once  # noqa: F401 (re-exported)
-from .loads import HarmonicPointLoad
+from .loads import HarmonicPointLoad, Load
 from .system import DynamicSystem
 
 BW = 3  # half-bandwidth the kernels are written for (narrower bands are zero-padded)
@@ -169,7 +169,7 @@ if AVAILABLE:
             x5 = 0.0
             x6 = 0.0
             top = hi - _u1
-            j = hi + _u2
+            j = hi + _u2  # type: ignore[assignment]  # numba: uint64 rows
             k = j * _uNC
             m1n = K[k + _u1]          # M[j+1, j] of the row C' will treat next (M1 of row j)
             m2n = K[k + _u2]          # M2 of rows j and j - 1
@@ -178,7 +178,7 @@ if AVAILABLE:
             m3nn = K[k - _uNC + _u3]
             m3nnn = K[k - _u2 * _uNC + _u3]
             for ii in range(_u(0), hi - lo + _u3):
-                i = top - ii
+                i = top - ii  # type: ignore[assignment]  # numba: uint64 rows
                 o = i * _uNF
                 k = i * _uNC
                 w1 = S[o + _fY] * K[k + _u(5)] - K[k + _u(11)] * q3 - K[k + _u(10)] * q2 \
@@ -193,7 +193,7 @@ if AVAILABLE:
                 p = c1 * ui + c2 * w1
                 x0 = c1 * vi + c2 * v1 + c3 * p
                 # C' at row j = i + 3: x at rows j-3..j+3 are x0..x6
-                j = i + _u3
+                j = i + _u3  # type: ignore[assignment]  # numba: uint64 rows
                 oj = j * _uNF
                 kj = j * _uNC
                 m1a = K[kj - _uNC + _u1]               # M[j, j-1]
@@ -275,7 +275,7 @@ if AVAILABLE:
                 x0 = a1 * w2 + b2 * vn + an
                 d0 = b1 * w2 + vn
                 # A at row j = i - 3: x at rows j+3..j-3 are x0..x6
-                j = i - _u3
+                j = i - _u3  # type: ignore[assignment]  # numba: uint64 rows
                 oj = j * _uNF
                 kj = j * _uNC
                 m1b = K[kj + _u1]
@@ -386,7 +386,7 @@ if AVAILABLE:
                 # descending: solve 1 back substitution at i, solve 2 rhs + first sweep at i + 3
                 top = hi - _u1
                 for ii in range(_u(0), hi - lo + _u3):
-                    i = top - ii
+                    i = top - ii  # type: ignore[assignment]  # numba: uint64 rows
                     k = i * _uNC
                     d5 = K[k + _u(5)]
                     b11 = K[k + _u(9)]
@@ -403,7 +403,7 @@ if AVAILABLE:
                         v1 = b1 * (w1 - ui) - vi
                         p = c1 * ui + c2 * w1
                         S[o + _oX + jj] = c1 * vi + c2 * v1 + c3 * p
-                    j = i + _u3
+                    j = i + _u3  # type: ignore[assignment]  # numba: uint64 rows
                     k = j * _uNC
                     m0 = K[k]
                     m1a = K[k - _uNC + _u1]
@@ -533,6 +533,8 @@ class CompiledBatheStepper(BatheStepper):
     directions and fuse; each effective matrix is still factored once.
     """
 
+    _force: HarmonicPointLoad     # the force setter admits no other load
+
     def __init__(self, system: DynamicSystem, dt_s: float, force: HarmonicPointLoad, *, u0=None,
                  v0=None, t0_s: float = 0.0, gamma: float = 0.5):
         if not AVAILABLE:
@@ -569,7 +571,7 @@ class CompiledBatheStepper(BatheStepper):
         return self._force
 
     @force.setter
-    def force(self, force: HarmonicPointLoad) -> None:
+    def force(self, force: Load) -> None:
         if not isinstance(force, HarmonicPointLoad):
             raise TypeError(f"CompiledBatheStepper needs a HarmonicPointLoad, got "
                             f"{type(force).__name__}: use BatheStepper for other loads")
@@ -614,7 +616,7 @@ class CompiledBatheStepper(BatheStepper):
             raise ValueError(f"n = {n!r} is not allowed: >= 0")
         nd = self.system.n_dofs
         N = nd + 2 * P
-        shape = self.u.shape
+        shape: tuple[int, ...] = self.u.shape
         if record_dofs is None:
             rec = np.zeros(0, dtype=np.int64)
         else:
@@ -685,6 +687,7 @@ def _slp_vectorize():
     """numba's LLVM pipeline runs without SLP vectorisation by default; the batched kernel's
     fully unrolled column loops need it. Enabled only while these kernels compile (numba reads
     the setting per module); it changes no arithmetic (no reassociation: only "contract")."""
+    assert numba is not None, "only compiled where jit.AVAILABLE"
     old = numba.config.SLP_VECTORIZE
     numba.config.SLP_VECTORIZE = 1
     try:

@@ -5,6 +5,8 @@ argument is the phase of the displacement relative to the load (negative = laggi
 """
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from scipy.linalg import solve_banded
 
@@ -180,8 +182,8 @@ def _timoshenko_waves(rail, foundation, frequency_Hz):
         yield w, beta, A
 
 
-def two_layer_foundation(pad_N_per_m: complex | callable, sleeper_mass_kg: float,
-                         ballast_N_per_m: complex | callable, spacing_m: float):
+def two_layer_foundation(pad_N_per_m: complex | Callable, sleeper_mass_kg: float,
+                         ballast_N_per_m: complex | Callable, spacing_m: float):
     """``s(omega)`` (N/m^2) of pads on sleepers on ballast smeared over the spacing: the pad
     ``k_p`` in series with the sleeper mass on the ballast ``k_b``,
     ``s = k_p (k_b - w^2 m_s) / (k_p + k_b - w^2 m_s) / d``. ``k_p, k_b`` are complex numbers

@@ -57,6 +57,7 @@ def steady_response(config: TrackConfig, static_load_N: float, amplitude_N: floa
     static = solve_static(model, static_load_N, config.newton)
     track = nonlinear.build(model, static, config.pad_dynamics.relaxation_time_s)
     system = track.system(frequency_Hz)
+    pads = track.pads(system)
     spp = criteria.steps_per_period
     dt = 1.0 / (spp * frequency_Hz)
     dof = model.load_dof
@@ -85,10 +86,9 @@ def steady_response(config: TrackConfig, static_load_N: float, amplitude_N: floa
                 break
         previous = coef[0]
     settled = change <= criteria.tolerance and not beyond
-    ratios = tuple(float(abs(c) / abs(coef[0])) for c in coef[1:])
+    ratios = (float(abs(coef[1]) / abs(coef[0])), float(abs(coef[2]) / abs(coef[0])))
     return HarmonicResponse(
         static_load_N=float(static_load_N), amplitude_N=float(amplitude_N),
         frequency_Hz=float(frequency_Hz), receptance_m_per_N=complex(coef[0] / amplitude_N),
         harmonic_ratios=ratios, mean_displacement_m=y0, change=float(change), periods=period,
-        settled=bool(settled), separations=system.internal.separations,
-        extrapolation=system.internal.extrapolation())
+        settled=bool(settled), separations=pads.separations, extrapolation=pads.extrapolation())

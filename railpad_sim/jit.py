@@ -8,20 +8,21 @@ from __future__ import annotations
 
 import os
 import warnings
+from types import ModuleType
 
 AVAILABLE = False
 REASON = ""
-numba = None
+numba: ModuleType | None = None     # the module where it imports
 if os.environ.get("RAILPAD_SIM_NO_JIT", "").strip() not in ("", "0"):
     REASON = "RAILPAD_SIM_NO_JIT is set"
 else:
     try:
-        import numba
+        import numba as _numba
         from numba import njit
     except Exception as exc:  # ImportError, or a broken llvmlite
-        numba = None
         REASON = f"numba cannot be imported: {exc}"
     else:
+        numba = _numba
         if numba.config.DISABLE_JIT:
             REASON = "NUMBA_DISABLE_JIT is set"
         else:

@@ -110,6 +110,10 @@ class SpeedProfile:
 
     times_s: tuple[float, ...]
     speeds_m_s: tuple[float, ...]
+    # derived in __post_init__: the table as arrays and the distance at every table time (m)
+    _t: np.ndarray = dataclasses.field(init=False, repr=False, compare=False)
+    _v: np.ndarray = dataclasses.field(init=False, repr=False, compare=False)
+    _s: np.ndarray = dataclasses.field(init=False, repr=False, compare=False)
 
     @classmethod
     def constant(cls, speed_m_s: float) -> SpeedProfile:

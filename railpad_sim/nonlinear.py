@@ -42,6 +42,15 @@ class NonlinearTrack:
         return tuned_ends(m, DynamicSystem(m.mass_band, m.structure_damping_band.copy(),
                                            m.beam_stiffness_band, pads), frequency_Hz)
 
+    @staticmethod
+    def pads(system: DynamicSystem) -> NonlinearPads:
+        """The pads (and their state) of a system built by :meth:`system`."""
+        pads = system.internal
+        if not isinstance(pads, NonlinearPads):
+            raise TypeError(f"a system without nonlinear pads (internal force: "
+                            f"{type(pads).__name__})")
+        return pads
+
     def pad_forces_N(self, pads: NonlinearPads) -> np.ndarray:
         """Total force (N) in every pad, the two end pads (on the rigid supports) at the clip
         preload; 0 where a pad has separated."""

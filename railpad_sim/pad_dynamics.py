@@ -102,7 +102,9 @@ class NonlinearPads:
         self.separations = 0
         self.max_elastic_N = -np.inf
         self.min_elastic_N = np.inf
-        self._trial = None
+        #: the last evaluate()'s (x, x', z, elastic force, contact), committed by commit()
+        self._trial: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None \
+            = None
 
     # -- the law ----------------------------------------------------------------------------
     def _damping(self, fe):
@@ -153,6 +155,7 @@ class NonlinearPads:
         return f, kt, ct
 
     def commit(self, rule: SubStep) -> None:
+        assert self._trial is not None, "commit() without evaluate()"
         x, xd, z, fe, contact = self._trial
         if rule.index == 0:
             self.z_mid = z

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -98,6 +98,8 @@ class ParamGroup:
 
     #: prefix used in error messages and in flattened parameter names, e.g. ``"pad"``
     section: str = ""
+    #: set by @dataclass on every subclass (declared so that type checkers see a dataclass)
+    __dataclass_fields__: ClassVar[dict[str, dataclasses.Field[Any]]]
 
     def __post_init__(self):
         for f in dataclasses.fields(self):

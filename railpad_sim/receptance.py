@@ -45,7 +45,11 @@ class ReceptanceTable(ReceptanceView):
     settled: np.ndarray
 
 
-def compute(config: TrackConfig, static_loads_N: Sequence[float], frequencies_Hz: Sequence[float],
+#: numbers as a sequence or a 1-D array
+Values = Sequence[float] | np.ndarray
+
+
+def compute(config: TrackConfig, static_loads_N: Values, frequencies_Hz: Values,
             method: str = "frequency", settling: SettlingCriteria = SettlingCriteria(),
             progress: Callable[[int, int], None] | None = None) -> ReceptanceTable:
     """Receptance for every (static load, frequency); ``progress(done, total)`` after each point.
@@ -104,8 +108,8 @@ class NonlinearReceptanceTable(ReceptanceView):
     extrapolation: tuple = ()    # per row: where the pad law left its fitted range, or None
 
 
-def compute_nonlinear(config: TrackConfig, static_loads_N: Sequence[float],
-                      amplitudes_N: Sequence[float], frequencies_Hz: Sequence[float],
+def compute_nonlinear(config: TrackConfig, static_loads_N: Values,
+                      amplitudes_N: Values, frequencies_Hz: Values,
                       settling: SettlingCriteria = SettlingCriteria(),
                       progress: Callable[[int, int], None] | None = None
                       ) -> NonlinearReceptanceTable:

@@ -18,6 +18,7 @@ from . import nonlinear
 from .config import TrackConfig
 from .linear import linearise
 from .loads import Harmonic, PointLoad, Ramp, Step
+from .pad_dynamics import NonlinearPads
 from .static import solve_static
 from .stepper import make_stepper
 
@@ -97,16 +98,17 @@ def run(config: TrackConfig, history: LoadHistory, duration_s: float, dt_s: floa
     final = solve_static(model, history.load_N, config.newton)
     change = history.change()
     dof = model.load_dof
+    pads: NonlinearPads | None
     if config.nonlinear_pads:
         track = nonlinear.build(model, start, config.pad_dynamics.relaxation_time_s)
         system = track.system(history.frequency_Hz)
         p0 = history.initial_load_N
         stepper = make_stepper(system, dt_s, PointLoad(model.n_dofs, dof, lambda t: p0 + change(t)),
                                u0=start.u_m, **config.stepping.kwargs())
-        pads = system.internal
+        pads = nl_pads = track.pads(system)
 
         def forces():
-            return track.pad_forces_N(pads)
+            return track.pad_forces_N(nl_pads)
 
         def total(u):
             return u
@@ -128,6 +130,7 @@ def run(config: TrackConfig, history: LoadHistory, duration_s: float, dt_s: floa
     sep = np.zeros(rows, dtype=int)
     for r in range(rows):
         y = stepper.advance(output_every, record_dofs=dof)
+        assert y is not None            # recorded: record_dofs given
         t[r] = stepper.t_s
         disp[r] = total(y[-1])
         pf[r] = forces()

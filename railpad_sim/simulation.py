@@ -38,6 +38,7 @@ from .config import TrackConfig
 from .errors import ConfigError, LoadRejected, RailpadSimError
 from .linear import LinearTrack, linearise
 from .loads import HarmonicPointLoad
+from .pad_dynamics import NonlinearPads
 from .params import check_number
 from .static import solve_static
 from .stepper import make_stepper
@@ -219,6 +220,7 @@ class TrackSimulation:
         before = self.stepper.n_steps
         try:
             w = self.stepper.advance(n, record_dofs=dof)
+            assert w is not None        # recorded: record_dofs given
         finally:
             self.step += self.stepper.n_steps - before
         return w if self.nonlinear else w + self.linear.static.u_m[dof]
@@ -235,10 +237,10 @@ class TrackSimulation:
         """Total force (N) in every pad: linearised, preload plus gamma k_t w + c w'; nonlinear,
         from the pad law itself (0 where separated)."""
         if self.nonlinear:
-            return self.track.pad_forces_N(self.stepper.system.internal)
+            return self.track.pad_forces_N(self.track.pads(self.stepper.system))
         return self.linear.pad_forces_N(self.stepper.u, self.stepper.v)
 
     @property
-    def pads(self):
+    def pads(self) -> NonlinearPads | None:
         """The nonlinear pads' state (separations, extremes), None when linearised."""
-        return self.stepper.system.internal if self.nonlinear else None
+        return self.track.pads(self.stepper.system) if self.nonlinear else None

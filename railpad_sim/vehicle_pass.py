@@ -32,6 +32,7 @@ from .errors import ConfigError
 from .linear import linearise
 from .loads import Load
 from .moving import MovingForces, RailPoints, WheelSet
+from .pad_dynamics import NonlinearPads
 from .roughness import RandomRoughness, Smooth
 from .static import solve_static
 from .stepper import make_stepper
@@ -145,7 +146,7 @@ def run(config: TrackConfig, spec: PassSpec,
     f0 = points.load_vector(x0, wheels.loads)
     hertz = spec.wheel_model == "hertz"
     n = model.n_dofs
-    pads = None
+    pads: NonlinearPads | None = None
     offset = None                       # the static displacement a linearised track is about
     if spec.pad_model == "none":
         K = model.beam_stiffness_band
@@ -158,7 +159,7 @@ def run(config: TrackConfig, spec: PassSpec,
         if spec.pad_model == "nonlinear":
             track = nonlinear.build(model, static, config.pad_dynamics.relaxation_time_s)
             system = track.system()
-            pads = system.internal
+            pads = track.pads(system)
         else:
             lin = linearise(model, static)
             system, offset = lin.system, u0
@@ -172,7 +173,7 @@ def run(config: TrackConfig, spec: PassSpec,
         W = HertzWheels(wheels, points, spec.wheel_mass_kg, spec.hertz_constant_N_per_m15,
                         None if isinstance(roughness, Smooth) else roughness, offset)
         system = dataclasses.replace(system, attached=W)
-        load = _Constant(np.zeros(n) if offset is None else -f0)
+        load: Load = _Constant(np.zeros(n) if offset is None else -f0)
     else:
         load = MovingForces(points, wheels, f0 if offset is not None else None)
     stepper = make_stepper(system, spec.dt_s, load, u0=None if offset is not None else u0,
@@ -192,7 +193,7 @@ def run(config: TrackConfig, spec: PassSpec,
         w_rail = points.displacement(u, x)
         t_out[r], v_out[r] = t, wheels.speed.speed(t)
         out["x"][r], out["w"][r] = x, w_rail
-        if hertz:
+        if W is not None:
             out["F"][r], out["y"][r] = W.contact_force_N, W.y
         else:
             out["F"][r], out["y"][r] = wheels.loads, w_rail
@@ -211,7 +212,7 @@ def run(config: TrackConfig, spec: PassSpec,
         pad_force_N=pf, pad_compression_m=pc,
         pad_peak_force_N=np.max(pf, axis=0) if rows else np.full(model.n_pads, np.nan),
         static_pad_force_N=static_pad,
-        losses_of_contact=W.losses_of_contact.copy() if hertz else np.zeros(k, dtype=int),
+        losses_of_contact=W.losses_of_contact.copy() if W is not None else np.zeros(k, dtype=int),
         pad_separations=pads.separations if pads is not None else 0,
         pad_spacing_m=model.geometry.pad_spacing_m, n_steps=stepper.n_steps,
         newton_iterations_per_substep=float(iters), wall_s=wall,

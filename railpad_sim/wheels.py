@@ -23,6 +23,7 @@ radius 0.30 m, E = 210 GPa, nu = 0.3: :data:`DEFAULT_HERTZ_CONSTANT`.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from scipy.optimize import brentq
@@ -113,23 +114,30 @@ class HertzWheels:
         self.delta_m = np.zeros(k)
         self.in_contact = np.ones(k, dtype=bool)
         self.losses_of_contact = np.zeros(k, dtype=np.int64)
-        self._trial = None
-        self._rows_t = None
+        #: the last evaluate()'s (y, y', y'', delta), committed by commit()
+        self._trial: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+        #: (t, dofs, weights, roughness, rail offset) of the last time asked for
+        self._rows_t: tuple[float, np.ndarray, np.ndarray, np.ndarray, Any] | None = None
 
     # -- geometry at time t -------------------------------------------------------------------
-    def rows(self, t: float):
-        if self._rows_t is None or self._rows_t[0] != t:
+    def _at(self, t: float):
+        at = self._rows_t
+        if at is None or at[0] != t:
             x = self.wheels.positions(t)
             dofs, weights = self.points.rows(x)
             r = np.zeros(x.size) if self.roughness is None else self.roughness(x, t)
             off = 0.0 if self.rail_offset is None else \
                 np.sum(weights * self.rail_offset[np.maximum(dofs, 0)], axis=1)
-            self._rows_t = (t, dofs, weights, r, off)
-        return self._rows_t[1], self._rows_t[2]
+            at = self._rows_t = (t, dofs, weights, r, off)
+        return at
+
+    def rows(self, t: float):
+        at = self._at(t)
+        return at[1], at[2]
 
     def _geometry(self, t: float):
-        self.rows(t)
-        return self._rows_t[3], self._rows_t[4]
+        at = self._at(t)
+        return at[3], at[4]
 
     def force(self, delta):
         """Hertz contact force (N) at compression ``delta`` (m): 0 for ``delta <= 0``."""
@@ -174,6 +182,7 @@ class HertzWheels:
         return -F, kc * s / (s + kc)
 
     def commit(self, rule: SubStep) -> None:
+        assert self._trial is not None, "commit() without evaluate()"
         y, yd, ydd, delta = self._trial
         if rule.index == 0:
             self.y_mid, self.yd_mid = y, yd

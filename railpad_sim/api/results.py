@@ -6,7 +6,7 @@ imported only there, and its absence is a one-line error naming what to install)
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -179,7 +179,13 @@ def _response_base():
     return TimeHistory
 
 
-class Response(_response_base()):
+if TYPE_CHECKING:
+    from ..response import TimeHistory as _ResponseBase
+else:
+    _ResponseBase = _response_base()
+
+
+class Response(_ResponseBase):
     """A time history (:class:`railpad_sim.response.TimeHistory`): per output row ``time_s``,
     ``load_N``, ``load_point_displacement_m`` and ``pad_force_N[row, pad]`` (pads at
     ``pad_x_m`` from the load), ``separated_pads``; the static state under the final load

@@ -76,14 +76,14 @@ class ReplayError(RailpadSimError):
 
 def qos_profile(qos: dict) -> QoSProfile:
     """rclpy QoSProfile from a canonical recorded QoS dict (see railpad_sim.recording)."""
-    history = _HISTORY.get(qos.get("history"), HistoryPolicy.KEEP_LAST)
+    history = _HISTORY.get(qos.get("history", ""), HistoryPolicy.KEEP_LAST)
     depth = int(qos.get("depth") or 0)
     kwargs: dict[str, Any] = {
         "history": history,
         "depth": depth if depth > 0 else 10,
-        "reliability": _RELIABILITY.get(qos.get("reliability"), ReliabilityPolicy.RELIABLE),
-        "durability": _DURABILITY.get(qos.get("durability"), DurabilityPolicy.VOLATILE),
-        "liveliness": _LIVELINESS.get(qos.get("liveliness"), LivelinessPolicy.AUTOMATIC),
+        "reliability": _RELIABILITY.get(qos.get("reliability", ""), ReliabilityPolicy.RELIABLE),
+        "durability": _DURABILITY.get(qos.get("durability", ""), DurabilityPolicy.VOLATILE),
+        "liveliness": _LIVELINESS.get(qos.get("liveliness", ""), LivelinessPolicy.AUTOMATIC),
         "avoid_ros_namespace_conventions": bool(qos.get("avoid_ros_namespace_conventions")),
     }
     for key in ("deadline", "lifespan", "liveliness_lease_duration"):

@@ -197,7 +197,9 @@ def oscillator_against_solve_ivp(case, duration_s=T_1, reference="Radau", check=
         system = DynamicSystem(np.array([[MASS]]), np.array([[C_LIN]]), np.array([[K_LIN]]),
                                pads)
         st = BatheStepper(system, dt0 / 2 ** k, PointLoad(1, 0, load), u0=[x0])
-        x = st.advance(n0 * 2 ** k, record_dofs=0)[2 ** k - 1::2 ** k]
+        x = st.advance(n0 * 2 ** k, record_dofs=0)
+        assert x is not None
+        x = x[2 ** k - 1::2 ** k]
         seps += pads.separations
         runs.append(x)
         errors.append(float(np.max(np.abs(x - x_ref)) / scale))
@@ -352,13 +354,13 @@ def undamped_energy(n_free=10_000, bays=20):
         f = load(st.t_s) - P0
         W += 0.5 * (f + f_prev) * (st.u[dof] - u_prev)
         u_prev, f_prev = st.u[dof], f
-    stored, kinetic, t = [H() - H0], [], [st.t_s]
+    held, kinetic, t = [H() - H0], [], [st.t_s]
     for _ in range(n_free // 10):
         st.advance(10)
-        stored.append(H() - H0)
+        held.append(H() - H0)
         kinetic.append(0.5 * st.v @ matvec(m.mass_band, st.v))
         t.append(st.t_s)
-    stored = np.array(stored)
+    stored = np.array(held)
     z0 = s.pad_compression_m[m.supported_pads]
     return UndampedEnergy(W, stored[0] / W - 1, float(np.max(np.abs(stored - stored[0])) / W),
                           max(kinetic[-100:]) / W, float(np.max(np.abs(pads.z - z0) / z0)),
@@ -396,7 +398,7 @@ def damped_balance(n=3000, bays=20):
 
     H0, W, D = H(), 0.0, np.zeros(2)
     u_prev, f_prev, r_prev = st.u[dof], 0.0, np.array(rates())
-    rows = []
+    steps = []
     for _ in range(n):
         st.step()
         f = load(st.t_s) - P0
@@ -404,8 +406,8 @@ def damped_balance(n=3000, bays=20):
         r = np.array(rates())
         D += 0.5 * dt * (r + r_prev)
         u_prev, f_prev, r_prev = st.u[dof], f, r
-        rows.append((W, H() - H0, *D))
-    rows = np.array(rows)
+        steps.append((W, H() - H0, *D))
+    rows = np.array(steps)
     W_end = rows[-1, 0]
     imbalance = np.max(np.abs(rows[:, 0] - rows[:, 1] - rows[:, 2] - rows[:, 3])) / W_end
     return DampedBalance(float(imbalance), rows[-1, 2] / W_end, rows[-1, 3] / W_end,
@@ -500,6 +502,7 @@ def static_step(bays=60, n=1000, dt=1e-4, tau=2e-3):
         sim.advance(1)
         F = sim.pad_force_N()
         pads = sim.pads
+        assert pads is not None         # the nonlinear model
         Fs = F[supported]
         fmin = min(fmin, float(F.min()))
         if (~pads.contact).any():
@@ -622,7 +625,7 @@ def lift_off(case, n=None, bays=20):
     xs, z_xs = ref.contact_compression(law, pads.z), pads.z.copy()   # where pads touch the rail
     E0, W, D = energy(xs), 0.0, 0.0
     u_prev, f_prev, d_prev = st.u[dof], load(0.0), dissipation_rate(xs)
-    contact_prev, transitions, rows = pads.contact.copy(), 0, []
+    contact_prev, transitions, steps = pads.contact.copy(), 0, []
     sep_max, con_min, excess, mismatches = 0.0, math.inf, -math.inf, 0
     for _ in range(n):
         st.step()
@@ -644,8 +647,8 @@ def lift_off(case, n=None, bays=20):
         transitions += int(np.count_nonzero(contact_prev & ~pads.contact))
         contact_prev = pads.contact.copy()
         psi_all = np.sum(ref.psi(law, st.u[pd], pads.z))
-        rows.append((energy(xs) - E0, W, D, pads.separated, mechanical() + psi_all))
-    rows = np.array(rows)
+        steps.append((energy(xs) - E0, W, D, pads.separated, mechanical() + psi_all))
+    rows = np.array(steps)
     W_scale = np.max(np.abs(rows[:, 1]))
     balance = (rows[:, 0] + rows[:, 2] - rows[:, 1]) / W_scale
     separated = rows[:, 3] > 0
