@@ -1,14 +1,19 @@
+import os
+import xml.etree.ElementTree as ET
 from glob import glob
 
 from setuptools import find_packages, setup
 
 package_name = "railpad_sim"
+#: the version is written once, in package.xml (ROS needs it there as a literal)
+VERSION = ET.parse(os.path.join(os.path.dirname(os.path.abspath(__file__)),
+                                "package.xml")).getroot().findtext("version").strip()
 #: the same pin as railpad_sim.private_api.MCAP_ROS2_SUPPORTED (tested to agree)
 MCAP_ROS2_SUPPORTED = ">=0.5,<0.7"
 
 setup(
     name=package_name,
-    version="0.1.0",
+    version=VERSION,
     packages=find_packages(exclude=["test", "test.*"]),
     package_data={package_name: ["data/*.csv"]},
     data_files=[

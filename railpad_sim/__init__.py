@@ -8,14 +8,32 @@ The public Python API (:mod:`railpad_sim.api`, docs/python_api.md) is available 
     h = track.receptance([100.0, 218.0], static_load_N=[0, 100e3])
 
 It is imported on first use, so that ``import railpad_sim.<module>`` stays light.
+``railpad_sim.__version__`` is package.xml's version (the one place it is written).
 """
-__version__ = "0.1.0"
 
 _API = ("Track", "StaticResult", "ReceptanceResult", "LoadHistory", "Response",
         "read_recording", "RecordedRun", "LoadPointSamples", "SweepResults", "CONTRACTS_VERSION")
 
 
+def _version() -> str:
+    """package.xml's ``<version>``: the file beside the package in a source tree, else the
+    installed distribution's metadata (setup.py copies it from package.xml)."""
+    import os
+    source = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                          "package.xml")
+    if os.path.isfile(source):
+        import xml.etree.ElementTree as ET
+        root = ET.parse(source).getroot()
+        if root.findtext("name") == "railpad_sim":
+            return root.findtext("version", "").strip()
+    from importlib.metadata import version
+    return version("railpad_sim")
+
+
 def __getattr__(name):
+    if name == "__version__":
+        value = globals()["__version__"] = _version()
+        return value
     if name in _API:
         from . import api
         return getattr(api, name)
@@ -23,4 +41,4 @@ def __getattr__(name):
 
 
 def __dir__():
-    return sorted(list(globals()) + list(_API))
+    return sorted({*globals(), "__version__", *_API})

@@ -214,3 +214,25 @@ def test_colcon_test_runs_the_workspace_executables(workspace):
             + " ".join(tests) + f" && colcon test-result --test-result-base build/{PACKAGE}")
     assert p.returncode == 0, p.stdout + p.stderr
     assert re.search(r"\b3 tests, 0 errors, 0 failures", p.stdout), p.stdout
+
+
+def test_the_version_is_written_in_package_xml_only():
+    """setup.py, the installed metadata and ``railpad_sim.__version__`` (source tree and
+    installed copy) all give package.xml's version, and no other file writes it."""
+    import railpad_sim
+    version = ET.parse(os.path.join(ROOT, "package.xml")).getroot().findtext("version").strip()
+    assert re.fullmatch(r"\d+\.\d+\.\d+", version), version
+    assert railpad_sim.__version__ == version
+    assert importlib.metadata.version(PACKAGE) == version, "reinstall: pip install ."
+    p = subprocess.run([sys.executable, "setup.py", "--version"], cwd=ROOT, capture_output=True,
+                       text=True, timeout=120)
+    assert p.returncode == 0 and p.stdout.split()[-1] == version, p.stdout + p.stderr
+    installed = subprocess.run([sys.executable, "-c", "import railpad_sim; "
+                                "print(railpad_sim.__file__, railpad_sim.__version__)"],
+                               cwd="/", capture_output=True, text=True, timeout=60)
+    where, got = installed.stdout.split()
+    assert os.path.dirname(where) != os.path.join(ROOT, PACKAGE), "not the installed copy"
+    assert got == version, installed.stdout
+    for name in ("setup.py", os.path.join("railpad_sim", "__init__.py")):
+        with open(os.path.join(ROOT, name)) as fh:
+            assert version not in fh.read(), f"{name} writes the version {version} itself"
