@@ -54,7 +54,7 @@
       samples_per_message: 2000            # load-point samples batched per message
       array_rate_Hz: 20.0                  # displacement / pad-force arrays, wall rate
       clock_rate_Hz: 100.0                 # /clock, highest wall rate
-      status_rate_Hz: 1.0                  # status/real_time_factor
+      status_rate_Hz: 1.0                  # status/real_time_factor, ~/status, /diagnostics
       qos_depth: 1000                      # history of the reliable sample stream
       end_batch_when_settled: false        # true: a batch also ends where the settling.*
                                            # checks find the point steady (railpad-sim sweep

@@ -67,7 +67,9 @@ class Publishing(ParamGroup):
     clock_rate_Hz: float = param(100.0, "highest wall rate of /clock (Hz); 0 = no /clock at "
                                  "all (another node owns the simulated time)",
                                  low=0.0, high=10000.0)
-    status_rate_Hz: float = param(1.0, "wall rate of the achieved real-time factor (Hz)",
+    status_rate_Hz: float = param(1.0, "wall rate (Hz) of status/real_time_factor, ~/status and "
+                                  "/diagnostics (simulated time, load in force, paused/holding, "
+                                  "real-time factor, pad separations, Newton counters)",
                                   low=0.01, high=100.0)
     qos_depth: int = param(1000, "history depth of the load-point sample stream",
                            low=1, high=100000)
