@@ -179,6 +179,7 @@ class RunAnalysis:
     truncated: bool
     message_counts: dict
     damaged: bool = False         # a chunk failed its CRC: the points it touched are excluded
+    planned_points: Optional[int] = None  # the sweep's points (its metadata), if recorded
 
     # ---- derived
     def online_differences(self, tolerance: float = DEFAULT_ONLINE_TOLERANCE) -> list:
@@ -579,7 +580,8 @@ def analyze_recording(path, config_path: Optional[str] = None, pads: int = 6) ->
                        points=points, static_tables=tables, online_results=results,
                        unmatched_online=unmatched, warnings=warnings, notes=notes,
                        truncated=rec.truncated, message_counts=counts,
-                       damaged=bool(rec.damaged_chunks))
+                       damaged=bool(rec.damaged_chunks),
+                       planned_points=_planned_points(rec.metadata))
 
 
 def _damaged_groups(batches, times, damaged_chunks) -> set:
@@ -862,19 +864,11 @@ def format_comparison(cmp: Comparison) -> str:
 # --------------------------------------------------------------------------- plots
 
 
-def _run_curves(run: RunAnalysis, suffix: str = "") -> list:
-    from . import report
-    curves = []
-    multi = len(run.namespaces) > 1
-    for ns in run.namespaces:
-        pts = sorted((p for p in run.points if p.namespace == ns),
-                     key=lambda p: (p.static_load_N, p.frequency_Hz))
-        if not pts:
-            continue
-        cols = ([p.static_load_N for p in pts], [p.frequency_Hz for p in pts],
-                [p.amplitude_m_per_N for p in pts], [p.phase_deg for p in pts])
-        curves += report.curves_by_load(*cols, suffix=(f" {_ns(ns)}" if multi else "") + suffix)
-    return curves
+def _planned_points(metadata: dict) -> Optional[int]:
+    """The number of points the recorded sweep planned (its metadata 'sweep.points')."""
+    sweep = metadata.get("sweep")
+    n = sweep.get("points") if isinstance(sweep, dict) else None
+    return n if isinstance(n, int) and n > 0 else None
 
 
 def plot_comparison(path: str, cmp: Comparison) -> None:
@@ -992,11 +986,9 @@ def cmd_analyze(args) -> int:
     if args.csv:
         _output("csv", args.csv, lambda: report.write_csv(args.csv, *cols))
     if args.plot:
-        curves = _run_curves(run)
-        if not curves:
+        if not run.points:
             raise UsageError(f"argument --plot: {run.path} has no harmonic point to plot")
-        _output("plot", args.plot, lambda: report.plot(
-            args.plot, curves, title=f"load-point receptance from {Path(run.path).name}"))
+        _output("plot", args.plot, lambda: report.plot_run(args.plot, run))
     if args.json:
         _print(json.dumps(run.to_json(args.tolerance)))
     else:

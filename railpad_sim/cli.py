@@ -244,8 +244,10 @@ def cmd_receptance(args) -> int:
         for row in zip(*cols):
             print(",".join(repr(float(x)) for x in row))
     if args.plot:
-        report.plot(args.plot, report.curves_by_load(*cols),
-                    title=f"load-point receptance ({args.method})")
+        report.plot(args.plot, report.curves_by_load(*cols, settled=table.settled),
+                    title=f"load-point receptance ({args.method})",
+                    caption=report.track_caption(config, args.amplitude
+                                                 if args.method == "time" else ()))
     if not table.settled.all():
         n = int((~table.settled).sum())
         print(f"warning: {n} time-domain point(s) did not settle within max_periods",

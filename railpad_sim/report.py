@@ -1,8 +1,20 @@
-"""Receptance tables to CSV and to a Figure 4/5 style plot (amplitude dB re 1 m/N, phase)."""
+"""Receptance tables to CSV and to a Figure 4/5 style plot (amplitude dB re 1 m/N, phase).
+
+The receptance plot (:func:`plot`, built by :func:`receptance_figure`) marks what a reader of
+the curves needs to know: every point where points are sparse (a line alone would hide where
+the data are), unsettled points (x), the frequency-domain reference where one is given (thin
+black dots along each curve), a partial sweep (in the title and across the amplitude axes) and
+the track configuration (a caption line under the title, :func:`track_caption`).
+"""
 from __future__ import annotations
 
 import csv
+import dataclasses
 import os
+import textwrap
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -84,28 +96,131 @@ def _save(fig, path: str) -> None:
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
-def plot(path: str, curves, title: str = "", ylabel: str = "m/N") -> None:
-    """Amplitude (dB re 1 ``ylabel``) and phase (deg) against frequency (Hz).
+@dataclasses.dataclass
+class Curve:
+    """One line of :func:`plot`: amplitude (in the plot's unit) and phase (deg) against
+    frequency (Hz); ``settled`` (bool per point, False: marked x) and ``reference`` (the
+    complex frequency-domain value per point, drawn as dots along the curve) optional."""
 
-    ``curves``: iterable of ``(label, frequency_Hz, amplitude_m_per_N, phase_deg)``, one line each.
-    """
+    label: str
+    frequency_Hz: np.ndarray
+    amplitude: np.ndarray
+    phase_deg: np.ndarray
+    settled: np.ndarray | None = None
+    reference: np.ndarray | None = None
+
+    def __post_init__(self):
+        order = np.argsort(np.asarray(self.frequency_Hz, dtype=float), kind="stable")
+        self.frequency_Hz = np.asarray(self.frequency_Hz, dtype=float)[order]
+        self.amplitude = np.asarray(self.amplitude, dtype=float)[order]
+        self.phase_deg = np.asarray(self.phase_deg, dtype=float)[order]
+        if self.settled is not None:
+            self.settled = np.asarray(self.settled, dtype=bool)[order]
+        if self.reference is not None:
+            self.reference = np.asarray(self.reference, dtype=complex)[order]
+
+
+#: a point is marked where a gap to a neighbour is at least 1/SPARSE_GAPS of the curves'
+#: frequency span (a uniform grid of up to SPARSE_GAPS + 1 points is marked throughout)
+SPARSE_GAPS = 50
+#: the legend labels of the marks (tests look them up)
+UNSETTLED_LABEL = "not settled"
+REFERENCE_LABEL = "frequency domain (FE, linearised)"
+#: characters per caption line (the 7 in wide figure at 9 pt)
+CAPTION_WIDTH = 90
+
+
+def sparse_points(frequency_Hz: np.ndarray, span_Hz: float) -> np.ndarray:
+    """Bool per point (sorted frequencies): True where the gap to either neighbour is at least
+    ``span_Hz / SPARSE_GAPS`` (to rounding), and for a point with no neighbour."""
+    f = np.asarray(frequency_Hz, dtype=float)
+    if f.size < 2 or not span_Hz > 0:
+        return np.ones(f.size, dtype=bool)
+    wide = np.diff(f) >= span_Hz / SPARSE_GAPS * (1.0 - 1e-9)
+    out = np.zeros(f.size, dtype=bool)
+    out[:-1] |= wide
+    out[1:] |= wide
+    return out
+
+
+def _as_curve(c: Curve | Sequence[Any]) -> Curve:
+    return c if isinstance(c, Curve) else Curve(*c)
+
+
+def receptance_figure(curves: Iterable[Curve | Sequence[Any]], title: str = "",
+                      ylabel: str = "m/N", caption: str = "", partial: str = ""):
+    """The figure of :func:`plot` (matplotlib Figure, not saved); its axes are amplitude
+    (dB re 1 ``ylabel``) and phase (deg). ``caption``: a line under the title (e.g.
+    :func:`track_caption`); ``partial``: why the sweep is incomplete (e.g. "37 of 500 planned
+    points"), written into the title and across the amplitude axes."""
     plt = _pyplot()
-
+    cs = [_as_curve(c) for c in curves]
     fig, (ax_a, ax_p) = plt.subplots(2, 1, sharex=True, figsize=(7, 7))
     styles = ["-", "--", "-.", ":", (0, (1, 3)), (0, (5, 2, 1, 2))]
-    for i, (label, f, amp, ph) in enumerate(curves):
+    freqs = [c.frequency_Hz for c in cs if c.frequency_Hz.size]
+    span = float(np.ptp(np.concatenate(freqs))) if freqs else 0.0
+    ref_label, bad_label = REFERENCE_LABEL, UNSETTLED_LABEL
+    for i, c in enumerate(cs):
         ls = styles[i % len(styles)]
-        ax_a.plot(f, 20 * np.log10(amp), linestyle=ls, label=label)
-        ax_p.plot(f, ph, linestyle=ls, label=label)
+        marks = sparse_points(c.frequency_Hz, span).tolist()
+        db = 20 * np.log10(c.amplitude)
+        line, = ax_a.plot(c.frequency_Hz, db, linestyle=ls, label=c.label, marker="o", ms=3,
+                          markevery=marks)
+        ax_p.plot(c.frequency_Hz, c.phase_deg, linestyle=ls, label=c.label, marker="o", ms=3,
+                  markevery=marks, color=line.get_color())
+        if c.reference is not None:
+            ok = np.isfinite(c.reference) & (c.reference != 0)
+            ax_a.plot(c.frequency_Hz[ok], 20 * np.log10(np.abs(c.reference[ok])), color="k",
+                      lw=1.0, ls=(0, (1, 1.5)), label=ref_label, zorder=5)
+            ax_p.plot(c.frequency_Hz[ok], np.degrees(np.angle(c.reference[ok])), color="k",
+                      lw=1.0, ls=(0, (1, 1.5)), zorder=5)
+            ref_label = "_nolegend_"
+        if c.settled is not None and not c.settled.all():
+            bad = ~c.settled
+            ax_a.plot(c.frequency_Hz[bad], db[bad], "x", color="k", ms=7, mew=1.5,
+                      label=bad_label, zorder=6)
+            ax_p.plot(c.frequency_Hz[bad], c.phase_deg[bad], "x", color="k", ms=7, mew=1.5,
+                      zorder=6)
+            bad_label = "_nolegend_"
     ax_a.set_ylabel(f"amplitude (dB re 1 {ylabel})")
     ax_p.set_ylabel("phase (deg)")
     ax_p.set_xlabel("frequency (Hz)")
     for ax in (ax_a, ax_p):
         ax.grid(True, alpha=0.3)
-    ax_a.legend()
-    if title:
-        ax_a.set_title(title)
-    _save(fig, path)
+    handles, labels = ax_a.get_legend_handles_labels()      # the curves first, then the marks
+    order = sorted(range(len(labels)), key=lambda i: labels[i] in (REFERENCE_LABEL,
+                                                                  UNSETTLED_LABEL))
+    ax_a.legend([handles[i] for i in order], [labels[i] for i in order], fontsize=8)
+    if partial:
+        title = f"{title} (partial: {partial})" if title else f"partial sweep: {partial}"
+        ax_a.text(0.5, 0.5, f"PARTIAL SWEEP\n{partial}", transform=ax_a.transAxes,
+                  ha="center", va="center", fontsize=16, color="tab:red", alpha=0.35,
+                  zorder=0)
+    head = "\n".join(s for s in (title, textwrap.fill(caption, CAPTION_WIDTH)) if s)
+    if head:
+        ax_a.set_title(head, fontsize=9 if caption else None)
+    return fig
+
+
+def plot(path: str, curves: Iterable[Curve | Sequence[Any]], title: str = "",
+         ylabel: str = "m/N", caption: str = "", partial: str = "") -> None:
+    """Amplitude (dB re 1 ``ylabel``) and phase (deg) against frequency (Hz), written to
+    ``path``: :func:`receptance_figure`. ``curves``: :class:`Curve` objects or tuples
+    ``(label, frequency_Hz, amplitude_m_per_N, phase_deg[, settled[, reference]])``."""
+    _save(receptance_figure(curves, title, ylabel, caption, partial), path)
+
+
+def track_caption(config, amplitudes_N: Iterable[float] = ()) -> str:
+    """One line naming the track configuration of a :class:`~railpad_sim.config.TrackConfig`
+    (bays and spacing, ends, rail theory, support, pad model) and the load amplitudes P1."""
+    g = config.geometry
+    parts = [f"{g.bays} bays x {g.pad_spacing_m:g} m", f"{g.ends.replace('_', ' ')} ends",
+             config.rail.theory.replace("_", "-") + " rail", f"{config.support.type} support",
+             f"pads {config.pad_dynamics.dynamic_model}"]
+    p1 = sorted({float(a) for a in amplitudes_N})
+    if p1:
+        parts.append("P1 = " + ", ".join(f"{a / 1e3:g}" for a in p1) + " kN")
+    return ", ".join(parts)
 
 
 def plot_decay(path: str, table, title: str = "") -> None:
@@ -126,15 +241,63 @@ def plot_decay(path: str, table, title: str = "") -> None:
     _save(fig, path)
 
 
-def curves_by_load(static_load_N, frequency_Hz, amplitude_m_per_N, phase_deg, suffix=""):
-    """Split flat columns into one plot curve per static load, labelled in kN."""
+def curves_by_load(static_load_N, frequency_Hz, amplitude_m_per_N, phase_deg, suffix="",
+                   settled=None, reference=None) -> list[Curve]:
+    """Split flat columns into one plot curve per static load, labelled in kN; ``settled``
+    (bool) and ``reference`` (complex) optional columns of the same length."""
     loads = np.asarray(static_load_N)
     out = []
     for p0 in dict.fromkeys(loads.tolist()):
         sel = loads == p0
-        out.append((f"P0 = {p0 / 1e3:g} kN{suffix}", np.asarray(frequency_Hz)[sel],
-                    np.asarray(amplitude_m_per_N)[sel], np.asarray(phase_deg)[sel]))
+        out.append(Curve(f"P0 = {p0 / 1e3:g} kN{suffix}", np.asarray(frequency_Hz)[sel],
+                         np.asarray(amplitude_m_per_N)[sel], np.asarray(phase_deg)[sel],
+                         None if settled is None else np.asarray(settled)[sel],
+                         None if reference is None else np.asarray(reference)[sel]))
     return out
+
+
+def run_curves(points, namespaces) -> list[Curve]:
+    """The curves of an analysed recording's harmonic points (``railpad-sim analyze``): one
+    per (namespace, static load), each point's settled flag and frequency-domain receptance
+    (``fe_receptance_m_per_N``, None: none) as marks."""
+    out: list[Curve] = []
+    multi = len(namespaces) > 1
+    for ns in namespaces:
+        pts = [p for p in points if p.namespace == ns]
+        if not pts:
+            continue
+        ref = [np.nan if p.fe_receptance_m_per_N is None else p.fe_receptance_m_per_N
+               for p in pts]
+        out += curves_by_load([p.static_load_N for p in pts], [p.frequency_Hz for p in pts],
+                              [p.amplitude_m_per_N for p in pts], [p.phase_deg for p in pts],
+                              suffix=f" {ns or '/'}" if multi else "",
+                              settled=[p.settled for p in pts], reference=ref)
+    return out
+
+
+def plot_run(path: str, run) -> None:
+    """The receptance plot of ``railpad-sim analyze`` for a
+    :class:`~railpad_sim.analysis.RunAnalysis`: :func:`run_curves`, the track configuration of
+    each namespace as caption, and the sweep marked partial when the recording was cut short or
+    holds fewer points than its sweep planned (``run.planned_points``, from the metadata)."""
+    _save(run_figure(run), path)
+
+
+def run_figure(run):
+    """The figure of :func:`plot_run` (not saved)."""
+    planned_points = run.planned_points
+    curves = run_curves(run.points, run.namespaces)
+    amplitudes = [p.amplitude_N for p in run.points]
+    configs = list(dict.fromkeys(run.configs[ns] for ns in run.namespaces if ns in run.configs))
+    caption = "; ".join(track_caption(c, amplitudes) for c in configs)
+    n = len({(p.namespace, p.static_load_N, p.frequency_Hz) for p in run.points})
+    partial = []
+    if planned_points and n < planned_points:
+        partial.append(f"{n} of {planned_points} planned points")
+    if run.truncated:
+        partial.append("recording cut short")
+    return receptance_figure(curves, f"load-point receptance from {Path(run.path).name}",
+                             caption=caption, partial=", ".join(partial))
 
 
 def plot_nonlinear(path: str, table, reference=None, title: str = "") -> None:

@@ -162,7 +162,9 @@ class ReceptanceResult(ReceptanceView):
         """A Figure 4/5 style PNG: amplitude (dB re 1 m/N) and phase against frequency, one
         line per static load."""
         from .. import report
-        report.plot(path, report.curves_by_load(*self.columns().values()),
+        report.plot(path, report.curves_by_load(self.static_load_N, self.frequency_Hz,
+                                                self.amplitude_m_per_N, self.phase_deg,
+                                                settled=self.settled),
                     title=title or f"receptance ({self.method})")
 
     def to_pandas(self):
