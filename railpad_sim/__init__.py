@@ -11,8 +11,10 @@ It is imported on first use, so that ``import railpad_sim.<module>`` stays light
 """
 __version__ = "0.1.0"
 
-_API = ("Track", "StaticResult", "ReceptanceResult", "LoadHistory", "Response",
-        "read_recording", "RecordedRun", "LoadPointSamples", "SweepResults", "CONTRACTS_VERSION")
+# railpad_sim.api.API_NAMES (test_contracts checks that the two agree)
+_API = ("Track", "StaticResult", "ReceptanceResult", "NonlinearReceptanceResult", "LoadHistory",
+        "Response", "DecayResult", "PassResult", "read_recording", "RecordedRun",
+        "LoadPointSamples", "SweepResults", "CONTRACTS_VERSION")
 
 
 def __getattr__(name):

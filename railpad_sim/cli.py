@@ -188,8 +188,8 @@ def cmd_transfer(args, config, freqs) -> int:
 
 
 def cmd_receptance(args) -> int:
+    from .api import Track
     from .config import load_settling
-    from .receptance import compute_nonlinear
     from . import report
     freqs = parse_frequencies(args.freq)
     if len(freqs) * len(args.load) > MAX_POINTS:
@@ -220,9 +220,9 @@ def cmd_receptance(args) -> int:
         config = refine(config, float(np.max(freqs)))
     progress = _progress(f"receptance ({args.method})") if args.method == "time" else None
     if nonlinear:
-        table = compute_nonlinear(config, args.load, args.amplitude, freqs, settling, progress)
+        table = Track(config).nonlinear_receptance(freqs, args.load, args.amplitude, settling,
+                                                   progress)
         return _report_nonlinear(args, config, table)
-    from .api import Track
     try:
         table = Track(config).receptance(freqs, args.load, args.method, settling=settling,
                                          progress=progress)
@@ -249,15 +249,8 @@ def _report_nonlinear(args, config, table) -> int:
     import dataclasses
     from . import report
     from .receptance import compute
-    cols = [table.static_load_N, table.amplitude_N, table.frequency_Hz, table.amplitude_m_per_N,
-            table.phase_deg, table.harmonic2_ratio, table.harmonic3_ratio, table.settled,
-            table.separations]
-    if args.csv:
-        report.write_columns(args.csv, report.NONLINEAR_CSV_COLUMNS, cols)
-    else:
-        print(",".join(report.NONLINEAR_CSV_COLUMNS))
-        for row in zip(*cols):
-            print(",".join(repr(float(x)) for x in row))
+    columns = table.columns()
+    _emit(args, list(columns), list(columns.values()))
     if args.plot:
         linear = dataclasses.replace(config, pad_dynamics=dataclasses.replace(
             config.pad_dynamics, dynamic_model="linearised"))
@@ -330,23 +323,21 @@ def cmd_response(args) -> int:
 
 
 def cmd_decay(args) -> int:
-    from . import report
-    from .transfer import decay_rates
+    from .api import Track
     config = _track_config(args)
     low, high = args.bands
     if high < low:
         raise UsageError(f"argument --bands: {low:g} {high:g} is not allowed: LOW_HZ <= HIGH_HZ")
     try:
-        table = decay_rates(config, args.load, low, high)
+        table = Track(config).decay_rate(args.load, low, high)
     except ValueError as exc:
         if isinstance(exc, RailpadSimError):
             raise
         raise UsageError(f"argument --bands/--config: {exc}") from None
-    names = ["band_Hz"] + [f"decay_rate_dB_per_m@{p0:g}N" for p0 in table.static_load_N]
-    cols = [table.band_Hz] + list(table.decay_rate_dB_per_m)
-    _emit(args, names, cols)
+    columns = table.columns()
+    _emit(args, list(columns), list(columns.values()))
     if args.plot:
-        report.plot_decay(args.plot, table, title=(
+        table.plot(args.plot, title=(
             f"track decay rate (EN 15461), {config.rail.theory.replace('_', '-')} rail, "
             f"{config.support.type}"))
     print(f"decay: {table.elements_per_bay} elements per bay (mesh rule), absorbing ends, "

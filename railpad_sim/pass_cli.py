@@ -126,10 +126,8 @@ def plot(path: str, result, title: str = "") -> None:
 
 
 def cmd_pass(args) -> int:
-    from .cli import UsageError, _progress, _track_config
-    from .moving import WheelSet
-    from .roughness import parse as parse_roughness
-    from .vehicle_pass import PassSpec, plan, run
+    from .api import Track
+    from .cli import _progress, _track_config
     pad_model = args.pad_model
     if pad_model == "none":
         args.pad_model = None
@@ -137,29 +135,16 @@ def cmd_pass(args) -> int:
     pad_model = pad_model or config.pad_dynamics.dynamic_model
     speed = parse_speed(args.speed)
     offsets = tuple(args.wheels)
-    loads = tuple(args.load) if len(args.load) > 1 else tuple(args.load) * len(offsets)
-    model = config.model()
-    d = model.geometry.pad_spacing_m
-    start = args.start if args.start is not None else args.margin_bays * d + offsets[-1]
-    wheels = WheelSet(offsets, loads, start, speed)
-    roughness = parse_roughness(args.roughness, args.wheel_radius)
-    hertz = args.hertz_constant
-    if hertz is None:
-        from .wheels import hertz_constant
-        hertz = hertz_constant(args.wheel_radius)
-    end = None if args.distance is None else start + args.distance
-    spec = PassSpec(wheels, pad_model=pad_model, wheel_model=args.wheel_model,
-                    wheel_mass_kg=args.wheel_mass, hertz_constant_N_per_m15=hertz,
-                    roughness=roughness, end_m=end, margin_bays=args.margin_bays, dt_s=args.dt,
-                    output_every=1)
-    _, n_steps = plan(config, spec)
-    every = args.output_every or max(1, n_steps // 5000)
-    if every > n_steps:
-        raise UsageError(f"argument --output-every: {every} is not allowed: 1 to {n_steps} steps")
-    import dataclasses
-    spec = dataclasses.replace(spec, output_every=every)
-    result = run(config, spec, _progress(f"pass ({pad_model} pads, {args.wheel_model} wheels)",
-                                         "rows"))
+    loads = tuple(args.load)
+    result = Track(config).wheel_pass(
+        loads, speed, offsets, start_m=args.start, distance_m=args.distance,
+        wheel_model=args.wheel_model, wheel_mass_kg=args.wheel_mass,
+        wheel_radius_m=args.wheel_radius, hertz_constant_N_per_m15=args.hertz_constant,
+        roughness=args.roughness, pad_model=pad_model, margin_bays=args.margin_bays,
+        dt_s=args.dt, output_every=args.output_every or None,
+        progress=_progress(f"pass ({pad_model} pads, {args.wheel_model} wheels)", "rows"))
+    if len(loads) == 1:
+        loads = loads * len(offsets)
     s = summary(result)
     if args.csv:
         env = write_csv(args.csv, result)

@@ -108,3 +108,70 @@ def test_response_to_pandas_columns():
     cols = list(r.to_pandas(pads=1).columns)
     assert cols == ["time_s", "load_N", "load_point_displacement_m", "separated_pads",
                     "pad_force_N@-0.600m", "pad_force_N@+0.000m", "pad_force_N@+0.600m"]
+
+
+def test_wheel_pass_is_the_vehicle_pass_run():
+    # the API builds the same PassSpec as the CLI and calls the same run: bit-identical
+    from railpad_sim.moving import SpeedProfile, WheelSet
+    from railpad_sim.roughness import Sinusoid
+    from railpad_sim.vehicle_pass import PassSpec, run
+    from railpad_sim.wheels import hertz_constant
+    track = rs.Track(bays=40)
+    p = track.wheel_pass([60e3, 50e3], 15.0, offsets_m=(0.0, 1.5), distance_m=0.9,
+                         roughness="sine:0.2:1e-5", dt_s=1e-4, output_every=3)
+    start = 10 * 0.6 + 1.5
+    spec = PassSpec(WheelSet((0.0, 1.5), (60e3, 50e3), start, SpeedProfile.constant(15.0)),
+                    pad_model="linearised", roughness=Sinusoid(0.2, 1e-5),
+                    hertz_constant_N_per_m15=hertz_constant(0.46), end_m=start + 0.9,
+                    dt_s=1e-4, output_every=3)
+    ref = run(track.config, spec)
+    np.testing.assert_array_equal(p.contact_force_N, ref.contact_force_N)
+    np.testing.assert_array_equal(p.pad_peak_force_N, ref.pad_peak_force_N)
+    assert p.contact_force_N.shape == (200, 2)
+    s = p.summary()
+    assert s["sleeper_passing_Hz"] == pytest.approx(25.0) and s["losses_of_contact"] == 0
+    f, a = p.spectrum()
+    assert f.size == a.size > 0
+
+
+def test_wheel_pass_rows_and_bad_arguments():
+    from railpad_sim.errors import ConfigError
+    track = rs.Track(bays=40)
+    p = track.wheel_pass(50e3, 20.0, wheel_model="force", distance_m=0.6, dt_s=1e-5,
+                         output_every=None)
+    assert p.contact_force_N.shape == (3000, 1)     # 3000 steps: under 5000 rows, one each
+    for kwargs, field in [({"output_every": 0}, "output_every"),
+                          ({"output_every": 10**9}, "output_every"),
+                          ({"wheel_radius_m": -1.0}, "wheel_radius_m"),
+                          ({"roughness": "sine:0.1"}, "--roughness"),
+                          ({"speed_m_s": 0.0}, "speed")]:
+        args = {"static_load_N": 50e3, "speed_m_s": 20.0, "distance_m": 0.6, **kwargs}
+        with pytest.raises(ConfigError, match=rf"^{field}\S* = .* is not allowed"):
+            track.wheel_pass(**args)
+
+
+def test_decay_rate_is_the_transfer_module_and_checks_its_bands():
+    from railpad_sim.errors import ConfigError
+    from railpad_sim.transfer import decay_rates
+    track = rs.Track()
+    d = track.decay_rate(50e3, 400, 630)
+    ref = decay_rates(track.config, [50e3], 400, 630)
+    np.testing.assert_array_equal(d.decay_rate_dB_per_m, ref.decay_rate_dB_per_m)
+    assert list(d.columns()) == ["band_Hz", "decay_rate_dB_per_m@50000N"]
+    for low, high in [(0.0, 100.0), (500.0, 400.0), (float("nan"), 100.0)]:
+        with pytest.raises(ConfigError, match=r"^low_Hz/high_Hz = .* is not allowed"):
+            track.decay_rate(0.0, low, high)
+
+
+def test_nonlinear_receptance_is_the_cli_method_and_checks_amplitudes():
+    from railpad_sim.errors import ConfigError
+    from railpad_sim.receptance import compute_nonlinear
+    track = rs.Track(bays=20)          # linearised by default: the method switches the pads
+    h = track.nonlinear_receptance([250.0], 30e3, 5e3)
+    cfg = rs.Track(bays=20, dynamic_model="nonlinear").config
+    ref = compute_nonlinear(cfg, [30e3], [5e3], [250.0])
+    np.testing.assert_array_equal(h.receptance_m_per_N, ref.receptance_m_per_N)
+    assert list(h.columns())[:3] == ["static_load_N", "amplitude_N", "frequency_Hz"]
+    for bad in (0.0, -1.0, float("inf"), []):
+        with pytest.raises(ConfigError, match=r"^amplitude_N = .* is not allowed"):
+            track.nonlinear_receptance([250.0], 30e3, bad)

@@ -5,17 +5,18 @@ is a documented, versioned change (:data:`CONTRACTS_VERSION`).
 """
 from .recordings import LoadPointSamples, RecordedRun, SweepResults, read_recording  # noqa: F401
 from ..response import LoadHistory  # noqa: F401
-from .results import ReceptanceResult, Response, StaticResult  # noqa: F401
+from .results import (DecayResult, NonlinearReceptanceResult, PassResult,  # noqa: F401
+                      ReceptanceResult, Response, StaticResult)
 from .track import METHODS, Track  # noqa: F401
 
 #: version of the contracts of docs/contracts.md (columns, JSON keys, MCAP layout, API names)
-CONTRACTS_VERSION = 1
+CONTRACTS_VERSION = 2
 #: fingerprint of docs/contracts.md's listings per version (test/test_contracts.py computes it):
 #: a listing that changes without a new version fails the test
-CONTRACTS_FINGERPRINTS = {1: "93acba2139091588"}
+CONTRACTS_FINGERPRINTS = {1: "93acba2139091588", 2: "115f64137c8ae4a5"}
 
-API_NAMES = ("Track", "StaticResult", "ReceptanceResult", "LoadHistory", "Response",
-             "read_recording", "RecordedRun", "LoadPointSamples", "SweepResults",
-             "CONTRACTS_VERSION")
+API_NAMES = ("Track", "StaticResult", "ReceptanceResult", "NonlinearReceptanceResult",
+             "LoadHistory", "Response", "DecayResult", "PassResult", "read_recording",
+             "RecordedRun", "LoadPointSamples", "SweepResults", "CONTRACTS_VERSION")
 
 __all__ = list(API_NAMES) + ["METHODS", "API_NAMES"]

@@ -196,3 +196,109 @@ class Response(_response_base()):
         data.update({f"pad_force_N@{self.pad_x_m[j]:+.3f}m": self.pad_force_N[:, j]
                      for j in near})
         return _pandas().DataFrame(data)
+
+
+def _nonlinear_base():
+    from ..receptance import NonlinearReceptanceTable
+    return NonlinearReceptanceTable
+
+
+@dataclasses.dataclass(frozen=True)
+class NonlinearReceptanceResult(_nonlinear_base()):
+    """Rows of the nonlinear time method, one per (static load, amplitude, frequency):
+    ``receptance_m_per_N`` of the fundamental (complex, m/N), ``harmonic2_ratio`` and
+    ``harmonic3_ratio`` (amplitudes of the 2nd/3rd harmonic of the displacement over the
+    fundamental's), ``settled``, pad ``separations`` and, per row, ``extrapolation`` (where the
+    pad law left its fitted 20-80 kN, or None)."""
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """The CSV columns of ``railpad-sim receptance --pad-model nonlinear``
+        (docs/contracts.md)."""
+        from ..report import NONLINEAR_CSV_COLUMNS
+        values = (self.static_load_N, self.amplitude_N, self.frequency_Hz,
+                  self.amplitude_m_per_N, self.phase_deg, self.harmonic2_ratio,
+                  self.harmonic3_ratio, self.settled, self.separations)
+        return dict(zip(NONLINEAR_CSV_COLUMNS, values))
+
+    def write_csv(self, path: str) -> None:
+        """Write :meth:`columns` (what the CLI writes)."""
+        from .. import report
+        cols = self.columns()
+        report.write_columns(path, list(cols), list(cols.values()))
+
+    def to_pandas(self):
+        """One row per point: the CSV columns."""
+        return _pandas().DataFrame(self.columns())
+
+
+def _decay_base():
+    from ..transfer import DecayTable
+    return DecayTable
+
+
+@dataclasses.dataclass(frozen=True)
+class DecayResult(_decay_base()):
+    """EN 15461 decay rates: ``decay_rate_dB_per_m[load, band]`` for ``static_load_N`` and the
+    nominal one-third-octave centres ``band_Hz``; the mesh used (``elements_per_bay``) and the
+    response positions from the excitation (``positions_m``)."""
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """The CSV columns of ``railpad-sim decay``: ``band_Hz`` and one
+        ``decay_rate_dB_per_m@<P0>N`` per static load."""
+        out = {"band_Hz": np.asarray(self.band_Hz, dtype=float)}
+        for p0, row in zip(self.static_load_N, self.decay_rate_dB_per_m):
+            out[f"decay_rate_dB_per_m@{p0:g}N"] = row
+        return out
+
+    def plot(self, path: str, title: str = "") -> None:
+        """Decay rate against band, one line per static load (PNG)."""
+        from .. import report
+        report.plot_decay(path, self, title=title or "track decay rate (EN 15461)")
+
+    def to_pandas(self):
+        """One row per band: the CSV columns."""
+        return _pandas().DataFrame(self.columns())
+
+
+def _pass_base():
+    from ..vehicle_pass import PassResult
+    return PassResult
+
+
+@dataclasses.dataclass(frozen=True)
+class PassResult(_pass_base()):
+    """A vehicle pass (:class:`railpad_sim.vehicle_pass.PassResult`): per output row
+    ``time_s``, ``speed_m_s`` and per wheel ``wheel_x_m``, ``contact_force_N``,
+    ``wheel_displacement_m``, ``rail_displacement_m`` (``[row, wheel]``); per pad ``pad_force_N``
+    and ``pad_compression_m`` (``[row, pad]``), the envelope ``pad_peak_force_N`` and
+    ``static_pad_force_N``; ``losses_of_contact`` per wheel, ``pad_separations``."""
+
+    def summary(self) -> dict:
+        """Peak and RMS contact force (N), dynamic amplification over the static load, losses
+        of contact, pad separations, peak pad force (N), sleeper-passing frequency v/d (Hz) and
+        the contact-force spectrum's peak (Hz): the JSON of ``railpad-sim pass``."""
+        from ..pass_cli import summary
+        return summary(self)
+
+    def spectrum(self) -> tuple[np.ndarray, np.ndarray]:
+        """(frequency Hz, one-sided amplitude N) of the leading wheel's contact force."""
+        from ..pass_cli import spectrum
+        return spectrum(self)
+
+    def write_csv(self, path: str) -> str:
+        """The history CSV and the envelope CSV beside it; returns the envelope's path."""
+        from ..pass_cli import write_csv
+        return write_csv(path, self)
+
+    def plot(self, path: str, title: str = "") -> None:
+        """Contact force against distance, its spectrum with v/d, the pad-force envelope."""
+        from ..pass_cli import plot
+        plot(path, self, title)
+
+    def to_pandas(self, wheel: int = 0):
+        """One row per output time: time, speed and the columns of wheel ``wheel``."""
+        return _pandas().DataFrame({
+            "time_s": self.time_s, "speed_m_s": self.speed_m_s,
+            "x_m": self.wheel_x_m[:, wheel], "contact_force_N": self.contact_force_N[:, wheel],
+            "wheel_displacement_m": self.wheel_displacement_m[:, wheel],
+            "rail_displacement_m": self.rail_displacement_m[:, wheel]})

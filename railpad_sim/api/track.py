@@ -9,11 +9,14 @@ import numpy as np
 from ..config import TRACK_GROUPS, TrackConfig, load_track_config
 from ..errors import ConfigError
 from ..track import TrackModel
-from .results import ReceptanceResult, Response, StaticResult
+from .results import (DecayResult, NonlinearReceptanceResult, PassResult, ReceptanceResult,
+                      Response, StaticResult)
 
 #: the receptance methods: the linearised FE model solved directly (``frequency``), stepped to
 #: steady state (``time``), or the continuous-beam closed form (``ftm``, zero load only)
 METHODS = ("frequency", "time", "ftm")
+#: rows of a wheel pass with ``output_every=None``
+MAX_PASS_ROWS = 5000
 
 
 def _group_of_field() -> dict[str, list[tuple[str, str]]]:
@@ -29,6 +32,15 @@ def _group_of_field() -> dict[str, list[tuple[str, str]]]:
                 out.setdefault(f.name, []).append(target)
                 out[group.qualified(f.name)] = [target]
     return out
+
+
+def _frequencies(frequency_Hz) -> np.ndarray:
+    freqs = np.atleast_1d(np.asarray(frequency_Hz, dtype=float))
+    if freqs.ndim != 1 or freqs.size == 0 or not np.all(np.isfinite(freqs)) \
+            or np.any(freqs <= 0):
+        raise ConfigError("frequency_Hz", np.asarray(frequency_Hz).tolist(),
+                          "a non-empty sequence of finite frequencies > 0 (Hz)")
+    return freqs
 
 
 class Track:
@@ -142,11 +154,7 @@ class Track:
         from ..steady import SettlingCriteria
         if method not in METHODS:
             raise ConfigError("method", method, "one of " + ", ".join(METHODS))
-        freqs = np.atleast_1d(np.asarray(frequency_Hz, dtype=float))
-        if freqs.ndim != 1 or freqs.size == 0 or not np.all(np.isfinite(freqs)) \
-                or np.any(freqs <= 0):
-            raise ConfigError("frequency_Hz", np.asarray(frequency_Hz).tolist(),
-                              "a non-empty sequence of finite frequencies > 0 (Hz)")
+        freqs = _frequencies(frequency_Hz)
         loads = np.atleast_1d(np.asarray(static_load_N, dtype=float))
         at_m = float(at_m)
         if at_m == 0.0:
@@ -180,6 +188,119 @@ class Track:
         from ..response import run
         th = run(self._config, load_history, duration_s, dt_s, output_every, progress)
         return Response(**{f.name: getattr(th, f.name) for f in dataclasses.fields(th)})
+
+    def nonlinear_receptance(self, frequency_Hz, static_load_N: float | Sequence[float],
+                             amplitude_N: float | Sequence[float], settling=None,
+                             progress: Callable[[int, int], None] | None = None
+                             ) -> NonlinearReceptanceResult:
+        """The receptance of the fundamental (m/N) and the 2nd/3rd harmonic ratios for every
+        static load P0 (N), amplitude P1 (N) and frequency (Hz), the pads following their law
+        along the motion (``pad.dynamic_model: nonlinear`` whatever this track's setting; its
+        ``pad.relaxation_time_s`` applies): the track stepped from the static state of P0
+        until the ``settling`` criteria hold (``progress(done, total)`` after each point).
+        At small P1 this is the linearised receptance (docs/verification, nonlinear_pads).
+
+        >>> import railpad_sim as rs
+        >>> h = rs.Track(bays=20).nonlinear_receptance([300.0], 50e3, [1e3, 20e3])
+        >>> h.amplitude_N.tolist(), bool(h.harmonic2_ratio[1] > h.harmonic2_ratio[0])
+        ([1000.0, 20000.0], True)
+        """
+        from ..receptance import compute_nonlinear
+        from ..steady import SettlingCriteria
+        freqs = _frequencies(frequency_Hz)
+        loads = np.atleast_1d(np.asarray(static_load_N, dtype=float)).tolist()
+        amps = np.atleast_1d(np.asarray(amplitude_N, dtype=float))
+        if amps.ndim != 1 or amps.size == 0 or not np.all(np.isfinite(amps)) \
+                or np.any(amps <= 0):
+            raise ConfigError("amplitude_N", np.asarray(amplitude_N).tolist(),
+                              "a non-empty sequence of finite amplitudes > 0 (N)")
+        c = self._config
+        config = dataclasses.replace(c, pad_dynamics=dataclasses.replace(
+            c.pad_dynamics, dynamic_model="nonlinear"))
+        table = compute_nonlinear(config, loads, amps.tolist(), freqs,
+                                  settling or SettlingCriteria(), progress)
+        return NonlinearReceptanceResult(**{f.name: getattr(table, f.name)
+                                            for f in dataclasses.fields(table)})
+
+    def decay_rate(self, static_load_N: float | Sequence[float], low_Hz: float = 100.0,
+                   high_Hz: float = 5000.0,
+                   progress: Callable[[int, int], None] | None = None) -> DecayResult:
+        """The EN 15461 track decay rate (dB/m) per static load (N) and one-third-octave band
+        (nominal centres ``low_Hz`` to ``high_Hz``), from transfer accelerances in the frequency
+        domain on this track with absorbing ends, excited at mid-span, the mesh refined to the
+        highest band (:func:`railpad_sim.transfer.decay_rates`).
+
+        >>> import railpad_sim as rs
+        >>> d = rs.Track().decay_rate([0, 100e3], 200, 400)
+        >>> d.band_Hz.tolist(), d.decay_rate_dB_per_m.shape
+        ([200.0, 250.0, 315.0, 400.0], (2, 4))
+        """
+        from ..transfer import decay_rates
+        if not (np.isfinite(low_Hz) and np.isfinite(high_Hz) and 0 < low_Hz <= high_Hz):
+            raise ConfigError("low_Hz/high_Hz", (low_Hz, high_Hz),
+                              "finite band centres with 0 < low_Hz <= high_Hz (Hz)")
+        loads = np.atleast_1d(np.asarray(static_load_N, dtype=float)).tolist()
+        table = decay_rates(self._config, loads, float(low_Hz), float(high_Hz), progress=progress)
+        return DecayResult(**{f.name: getattr(table, f.name) for f in dataclasses.fields(table)})
+
+    def wheel_pass(self, static_load_N: float | Sequence[float], speed_m_s,
+                   offsets_m: Sequence[float] = (0.0,), start_m: float | None = None,
+                   distance_m: float | None = None, wheel_model: str = "hertz",
+                   wheel_mass_kg: float = 600.0, wheel_radius_m: float | None = None,
+                   hertz_constant_N_per_m15: float | None = None, roughness="none",
+                   pad_model: str | None = None, margin_bays: int = 10, dt_s: float = 2.5e-5,
+                   output_every: int | None = 1,
+                   progress: Callable[[int, int], None] | None = None) -> PassResult:
+        """Wheels rolling along the rail from the static equilibrium at their start positions
+        (:mod:`railpad_sim.vehicle_pass`): ``static_load_N`` per wheel (one value for all, or
+        one per wheel), ``speed_m_s`` a speed (m/s) or a :class:`railpad_sim.moving.
+        SpeedProfile` time table, ``offsets_m`` behind the leading wheel (0 first), the
+        leading wheel from ``start_m`` (m from the rail's left end; default: the last wheel
+        ``margin_bays`` bays from the end) for ``distance_m`` (default: until ``margin_bays``
+        from the far end). ``wheel_model``: ``force`` (the static load prescribed) or
+        ``hertz`` (an unsprung ``wheel_mass_kg`` on a Hertz spring, C_H
+        ``hertz_constant_N_per_m15``, default from ``wheel_radius_m``); ``roughness``: the
+        ``railpad-sim pass --roughness`` spec (``sine:0.05:1e-5`` ...) or a profile object;
+        ``pad_model``: ``nonlinear``, ``linearised`` or ``none`` (default: this track's
+        ``pad.dynamic_model``). A row every ``output_every`` steps of ``dt_s`` (s); None: as many
+        steps as keep the rows at most :data:`MAX_PASS_ROWS`.
+
+        >>> import railpad_sim as rs
+        >>> p = rs.Track(bays=40).wheel_pass(50e3, 20.0, distance_m=1.2, dt_s=1e-4)
+        >>> p.contact_force_N.shape, round(p.summary()["sleeper_passing_Hz"], 2)
+        ((600, 1), 33.33)
+        """
+        from ..moving import SpeedProfile, WheelSet
+        from ..roughness import parse as parse_roughness
+        from ..vehicle_pass import PassSpec, plan, run
+        from ..wheels import DEFAULT_WHEEL_RADIUS_M, hertz_constant
+        speed = speed_m_s if isinstance(speed_m_s, SpeedProfile) \
+            else SpeedProfile.constant(float(speed_m_s))
+        offsets = tuple(float(o) for o in offsets_m)
+        loads = tuple(float(p) for p in np.atleast_1d(np.asarray(static_load_N, dtype=float)))
+        loads = loads if len(loads) > 1 else loads * len(offsets)
+        radius = DEFAULT_WHEEL_RADIUS_M if wheel_radius_m is None else float(wheel_radius_m)
+        if not (np.isfinite(radius) and radius > 0):
+            raise ConfigError("wheel_radius_m", wheel_radius_m, "a finite radius > 0 (m)")
+        if isinstance(roughness, str):
+            roughness = parse_roughness(roughness, radius)
+        d = self._config.geometry.pad_spacing_m
+        start = margin_bays * d + offsets[-1] if start_m is None else float(start_m)
+        spec = PassSpec(
+            WheelSet(offsets, loads, start, speed),
+            pad_model=pad_model or self._config.pad_dynamics.dynamic_model,
+            wheel_model=wheel_model, wheel_mass_kg=float(wheel_mass_kg),
+            hertz_constant_N_per_m15=hertz_constant(radius) if hertz_constant_N_per_m15 is None
+            else float(hertz_constant_N_per_m15), roughness=roughness,
+            end_m=None if distance_m is None else start + float(distance_m),
+            margin_bays=margin_bays, dt_s=float(dt_s), output_every=1)
+        _, n_steps = plan(self._config, spec)
+        every = max(1, n_steps // MAX_PASS_ROWS) if output_every is None else output_every
+        if not (isinstance(every, int) and 1 <= every <= n_steps):
+            raise ConfigError("output_every", output_every, f"an integer from 1 to {n_steps} "
+                              f"steps (None: at most {MAX_PASS_ROWS} rows)")
+        result = run(self._config, dataclasses.replace(spec, output_every=every), progress)
+        return PassResult(**{f.name: getattr(result, f.name) for f in dataclasses.fields(result)})
 
     def _transfer(self, loads: np.ndarray, freqs: np.ndarray, at_m: float) -> ReceptanceResult:
         from ..frequency import fe_receptance
