@@ -600,3 +600,31 @@ def test_services_are_private_and_two_clocks_on_one_topic_are_warned_about():
     out = results[0][1]
     for line in ("paused at step", "stepping 100 from step", "resumed at step", "reset: "):
         assert line in out, out
+
+
+def test_achieved_factor_over_a_rebuild_is_not_negative():
+    """A model rebuild restarts time at step 0: the status window that spans it must not
+    report a negative real-time factor (steps now minus steps before) nor warn about it."""
+    from std_msgs.msg import Float64
+    from conftest import executable
+    from railpad_sim.ros import qos
+    ns = private_namespace("rebuild_rtf")
+    proc = start_node(executable("track_node"), "-p", "real_time_factor:=1.0",
+                      "-p", "publish.status_rate_Hz:=4.0", ns=ns)
+    client = Client(ns, clock_topic=ns + "/clock")
+    factors = []
+    client.node.create_subscription(Float64, ns + "/status/real_time_factor",
+                                    lambda m: factors.append(m.data), qos.STATUS)
+    try:
+        client.wait_for(lambda: len(client.batches) > 0, what="first samples")
+        time.sleep(2.0)              # ~80 000 steps at real time before the rebuild
+        (ok,) = _set_params(client, ns=ns, **{"track.bays": 100})
+        assert ok.successful, ok.reason
+        n = len(factors)
+        client.wait_for(lambda: len(factors) > n + 3, what="status windows after the rebuild")
+        assert factors and min(factors) >= 0, factors
+    finally:
+        client.close()
+        code, out = stop_node(proc)
+    assert code == 0, out
+    assert "achieved -" not in out, out

@@ -402,13 +402,18 @@ class TrackNode(Node):
     def _publish_status(self):
         now = time.monotonic()
         dt_wall = now - self._status_wall
-        achieved = (self.sim.step - self._status_step) * self.sim.dt_s / dt_wall if dt_wall else 0.0
+        # a reset or rebuild in the window restarted time at step 0: count from there (a lower
+        # bound, the rebuild's wall time included) and do not judge the window
+        restarted = self.sim.step < self._status_step
+        steps = self.sim.step - (0 if restarted else self._status_step)
+        achieved = steps * self.sim.dt_s / dt_wall if dt_wall else 0.0
         self._status_wall, self._status_step = now, self.sim.step
         held, self._held_in_window = self._held_in_window, self._held_at is not None
         self._report_pads()
         self._check_clock_owner()
         wanted = self.pacing.real_time_factor
-        first, self._status_windows = self._status_windows == 0, self._status_windows + 1
+        first = self._status_windows == 0 or restarted
+        self._status_windows += 1
         self._publish_health(achieved, measured=not (held or first))
         if self.paused:
             return
