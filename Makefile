@@ -45,15 +45,21 @@ typecheck: install
 	$(BIN)/mypy
 
 # Prints figures and ratios against a baseline measured in the same run; asserts nothing.
+# Ends with one Markdown table of the headline figures (bench/summary.py; README.md's table).
+BENCH_ROWS := $(OUT)/bench_summary.jsonl
 bench: install
-	$(BIN)/python bench/bench_stepper.py
-	$(BIN)/python bench/bench_system.py
-	$(BIN)/python bench/bench_models.py
+	mkdir -p $(OUT) && rm -f $(BENCH_ROWS)
+	RAILPAD_BENCH_SUMMARY=$(BENCH_ROWS) $(BIN)/python bench/bench_stepper.py
+	RAILPAD_BENCH_SUMMARY=$(BENCH_ROWS) $(BIN)/python bench/bench_system.py
+	RAILPAD_BENCH_SUMMARY=$(BENCH_ROWS) $(BIN)/python bench/bench_models.py
+	$(BIN)/python bench/summary.py $(BENCH_ROWS)
 
 bench-tiny: install
-	$(BIN)/python bench/bench_stepper.py --tiny
-	$(BIN)/python bench/bench_system.py --tiny
-	$(BIN)/python bench/bench_models.py --tiny
+	mkdir -p $(OUT) && rm -f $(BENCH_ROWS)
+	RAILPAD_BENCH_SUMMARY=$(BENCH_ROWS) $(BIN)/python bench/bench_stepper.py --tiny
+	RAILPAD_BENCH_SUMMARY=$(BENCH_ROWS) $(BIN)/python bench/bench_system.py --tiny
+	RAILPAD_BENCH_SUMMARY=$(BENCH_ROWS) $(BIN)/python bench/bench_models.py --tiny
+	$(BIN)/python bench/summary.py $(BENCH_ROWS)
 
 # Nonlinear pads: receptance at P0 = 50 kN for P1 = 1, 10, 30 kN beside the linearised curve.
 figure-nonlinear: install

@@ -15,6 +15,9 @@ import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
+sys.path.insert(0, os.path.join(ROOT, "bench"))
+
+from summary import row as summary_row  # noqa: E402
 
 from railpad_sim.components import Rail, Support  # noqa: E402
 from railpad_sim.config import TrackConfig  # noqa: E402
@@ -69,6 +72,11 @@ def main() -> None:
         print(f"  {name:26s} {type(st).__name__:22s} {t_step * 1e6:8.1f} us/step "
               f"(x{t_step / base_step:4.2f})  {t_freq * 1e3:6.2f} ms/frequency "
               f"(x{t_freq / base_freq:4.2f})")
+        if t_step is not base_step:
+            summary_row(f"{name}, {bays} bays: time step ({type(st).__name__})",
+                        t_step * 1e6, "us/step", "EB slab", t_step / base_step)
+            summary_row(f"{name}, {bays} bays: frequency (direct solve)", t_freq * 1e3, "ms",
+                        "EB slab", t_freq / base_freq)
     loads = [0.0, 25e3, 50e3, 75e3, 100e3]
     t0 = time.perf_counter()
     table = decay_rates(TrackConfig(), loads, 100.0, 500.0 if args.tiny else 5000.0)

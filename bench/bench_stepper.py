@@ -34,6 +34,9 @@ from scipy.sparse.linalg import splu
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)   # the working tree's railpad_sim, not an installed copy
+sys.path.insert(0, os.path.join(ROOT, "bench"))
+
+from summary import row as summary_row  # noqa: E402
 
 from railpad_sim import banded, compiled, fast  # noqa: E402
 from railpad_sim.bathe import BatheStepper  # noqa: E402
@@ -179,6 +182,9 @@ def bench_size(bays: int, steps: int, batch_steps: int, n_cases: int, repeats: i
                  if name in check else "-")
         print(f"  {name:26s} {t:10.2f} {t_base / t:11.1f}x {t_plain / t:8.1f}x "
               f"{t * 1e3 / n:12.2f}  {agree}")
+    if "CompiledBatheStepper" in us:
+        summary_row(f"compiled stepper, {bays} bays, one case", us["CompiledBatheStepper"],
+                    "us/step", "splu baseline", t_base / us["CompiledBatheStepper"])
 
     # many cases: one column per frequency
     freqs = np.linspace(50.0, 1000.0, n_cases)
@@ -213,6 +219,9 @@ def bench_size(bays: int, steps: int, batch_steps: int, n_cases: int, repeats: i
         print(f"  compiled batched vs the one-case baseline ({one_case_base:.4g} case-steps/s, "
               f"one Python iteration per case-step): "
               f"{rates['CompiledBatheStepper'] / one_case_base:.1f}x (target >= 50x)")
+        summary_row(f"compiled stepper, {bays} bays, {n_cases} frequencies batched",
+                    rates["CompiledBatheStepper"], "case-steps/s", "splu baseline, one case",
+                    rates["CompiledBatheStepper"] / one_case_base)
         # for comparison: the compiled stepper taking the cases one at a time
         rate = 1e6 / us["CompiledBatheStepper"]
         print(f"  {'(compiled, one case/call)':26s} {rate:12.4g} {rate / r_base:11.1f}x "
@@ -257,6 +266,10 @@ def bench_band(bays: int, steps: int, rounds: int, dt: float = 2.5e-5, P0: float
     print(f"  {'':24s} {'us/step':>10s} {'vs fused linear':>16s}")
     for name, us in best.items():
         print(f"  {name:24s} {us:10.2f} {us / ref:15.2f}x")
+    for name, load in (("band, nonlinear pads", f"{P0 / 1e3:g} kN + {P1 / 1e3:g} kN"),
+                       ("band, nonlinear, P1 1 N", f"{P0 / 1e3:g} kN + 1 N")):
+        summary_row(f"band stepper, nonlinear pads, {bays} bays, {load} at {f0:g} Hz",
+                    best[name], "us/step", "fused linear kernel", best[name] / ref)
     for name in ("band, nonlinear pads", "band, nonlinear, P1 1 N"):
         st = runs[name][0]
         print(f"  {name}: {st.n_iterations / (2 * st.n_steps):.2f} Newton iterations and "

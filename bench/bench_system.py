@@ -25,6 +25,7 @@ sys.path.insert(0, ROOT)
 sys.path.insert(0, os.path.join(ROOT, "bench"))
 
 from bench_stepper import SpluBathe, best_seconds, machine  # noqa: E402
+from summary import row as summary_row  # noqa: E402
 
 from railpad_sim import fast  # noqa: E402
 from railpad_sim.config import TrackConfig  # noqa: E402
@@ -98,6 +99,10 @@ def figure5(bays: int, freqs: np.ndarray, loads=LOADS_N) -> None:
     print(f"  time vs frequency domain   max |amplitude| error {100 * err_a:.3f} %, "
           f"max phase error {err_p:.3f} deg (40 steps per period)")
     print(f"  peak traced memory         {peak / 2**20:8.2f} MiB (batched time-domain run)")
+    case = f"Figure 5 ({len(loads)} x {freqs.size} points), {bays} bays"
+    summary_row(f"{case}, time domain", t_time, "s", "splu baseline, same steps",
+                steps * us_base * 1e-6 / t_time)
+    summary_row(f"{case}, frequency domain", t_freq, "s", "time domain", t_time / t_freq)
     print(f"  JIT compile (cold, cached on disk afterwards): see bench_stepper.py; "
           f"cache load here {fast.COMPILE_SECONDS or 0:.2f} s")
 
@@ -226,6 +231,12 @@ def parallel_scaling(bays: int, steps: int, rounds: int = 4, tiny: bool = False)
         t = {k: min(r[key] for r in v) for k, v in runs.items()}
         speedup = t[1] / t[2]
         line = f"  {label:48s} {t[1]:6.1f} s vs {t[2]:6.1f} s -> speed-up {speedup:.2f}"
+        if key == "work":
+            summary_row(f"sweep of {points} points, one track node (work)", t[1], "s")
+            summary_row(f"sweep of {points} points, two track nodes (work)", t[2], "s",
+                        "one track node", speedup)
+            summary_row("two-node speed-up against the two-process kernel ratio",
+                        100 * speedup / ratio, "%", f"kernel ratio {ratio:.2f}")
         line += f", {100 * speedup / ratio:.0f} % of the kernel ratio {ratio:.2f}"
         if key == "work":
             line += " (runs: " + ", ".join(f"{r[key]:.1f}" for r in runs[1]) + " vs " + \
@@ -279,6 +290,7 @@ def node_rtf(seconds: float, *extra: str, label: str = "linearised pads",
         print("track_node real-time factor: no status received")
         return None
     rtf = float(np.median(steady))
+    summary_row(f"track_node real-time factor ({label})", rtf, "x real time")
     print(f"track_node ({label}), real_time_factor 0, default config, dt 25 us: achieved "
           f"real-time factor {rtf:.2f} (target >= {target:g}), "
           f"{25.0 / rtf:.1f} us of wall time per step including publishing")
