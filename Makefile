@@ -52,6 +52,7 @@ bench: install
 	RAILPAD_BENCH_SUMMARY=$(BENCH_ROWS) $(BIN)/python bench/bench_stepper.py
 	RAILPAD_BENCH_SUMMARY=$(BENCH_ROWS) $(BIN)/python bench/bench_system.py
 	RAILPAD_BENCH_SUMMARY=$(BENCH_ROWS) $(BIN)/python bench/bench_models.py
+	RAILPAD_BENCH_SUMMARY=$(BENCH_ROWS) $(BIN)/python bench/bench_pass.py
 	$(BIN)/python bench/summary.py $(BENCH_ROWS)
 
 bench-tiny: install
@@ -59,6 +60,7 @@ bench-tiny: install
 	RAILPAD_BENCH_SUMMARY=$(BENCH_ROWS) $(BIN)/python bench/bench_stepper.py --tiny
 	RAILPAD_BENCH_SUMMARY=$(BENCH_ROWS) $(BIN)/python bench/bench_system.py --tiny
 	RAILPAD_BENCH_SUMMARY=$(BENCH_ROWS) $(BIN)/python bench/bench_models.py --tiny
+	RAILPAD_BENCH_SUMMARY=$(BENCH_ROWS) $(BIN)/python bench/bench_pass.py --tiny
 	$(BIN)/python bench/summary.py $(BENCH_ROWS)
 
 # Nonlinear pads: receptance at P0 = 50 kN for P1 = 1, 10, 30 kN beside the linearised curve.

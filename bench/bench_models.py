@@ -80,8 +80,10 @@ def main() -> None:
     loads = [0.0, 25e3, 50e3, 75e3, 100e3]
     t0 = time.perf_counter()
     table = decay_rates(TrackConfig(), loads, 100.0, 500.0 if args.tiny else 5000.0)
+    t_decay = time.perf_counter() - t0
     print(f"decay, 5 static loads, {table.band_Hz.size} bands, q = {table.elements_per_bay}: "
-          f"{time.perf_counter() - t0:.2f} s")
+          f"{t_decay:.2f} s")
+    summary_row(f"railpad-sim decay, 5 static loads, {table.band_Hz.size} bands", t_decay, "s")
 
 
 if __name__ == "__main__":

@@ -18,6 +18,9 @@ import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)   # the working tree's railpad_sim, not an installed copy
+sys.path.insert(0, os.path.join(ROOT, "bench"))
+
+from summary import row as summary_row  # noqa: E402
 
 from railpad_sim import nonlinear  # noqa: E402
 from railpad_sim.config import TrackConfig  # noqa: E402
@@ -69,6 +72,8 @@ def main() -> None:
         print(f"  {label:43s}: {us:9.1f} us/step, {res.real_time_ratio:8.4f} x real time "
               f"({us / us_fixed:.2f} x the fixed-load cost; full pass ~{us * full_steps / 1e6:.0f}"
               f" s wall)")
+        summary_row(f"pass, {label}, {V * 3.6:g} km/h", us, "us/step",
+                    "fixed harmonic load, nonlinear pads", us / us_fixed)
 
 
 if __name__ == "__main__":

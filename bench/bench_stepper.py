@@ -293,6 +293,8 @@ def main(argv=None) -> None:
         here = fast.warmup() + compiled.warmup()
         print(f"  JIT: one-time compile {cold:.2f} s (fresh process, empty cache)" if cold is not
               None else "  JIT: one-time compile failed (see stderr)")
+        if cold is not None:
+            summary_row("JIT compile of the fused kernel, once (then cached on disk)", cold, "s")
         print(f"  JIT: this process {here:.2f} s (compile or load from the on-disk cache)")
     else:
         print(f"  compiled stepper unavailable: {fast.REASON}")
