@@ -99,15 +99,31 @@ def shear_parameter(rail: Rail, L: float) -> float:
     return 12.0 * rail.bending_stiffness_N_m2 / (rail.shear_stiffness_N * L * L)
 
 
-def rail_element(rail: Rail, L: float) -> tuple[np.ndarray, np.ndarray]:
-    """Stiffness and consistent mass (4 x 4, dofs w1, theta1, w2, theta2) of a rail element.
+#: Timoshenko elements' mass: this share of the lumped mass, the rest consistent (see
+#: :func:`rail_element`)
+LUMPED_MASS_SHARE = 0.5
 
-    Euler-Bernoulli: the Hermite element of the paper (Eq. 6). Timoshenko: the interdependent
-    interpolation element (Friedman & Kosmatka 1993; Reddy 1997), whose shape functions solve
-    the static Timoshenko equations exactly, so it has no shear locking for any L and gives the
-    exact static nodal values; theta is the cross-section rotation. Its consistent mass holds
-    translational (m) and rotary (rho I) inertia. With phi = 0 and rho I = 0 it is exactly the
-    Hermite element.
+
+def rail_element(rail: Rail, L: float) -> tuple[np.ndarray, np.ndarray]:
+    """Stiffness and mass (4 x 4, dofs w1, theta1, w2, theta2) of a rail element.
+
+    Euler-Bernoulli: the Hermite element of the paper (Eq. 6), consistent mass. Timoshenko: the
+    interdependent interpolation element (Friedman & Kosmatka 1993; Reddy 1997), whose shape
+    functions solve the static Timoshenko equations exactly, so it has no shear locking for any
+    L and gives the exact static nodal values; theta is the cross-section rotation.
+
+    The Timoshenko mass (translational m and rotary rho I) is the mean of the element's
+    consistent mass and the lumped one (half of each to every node). Why: a rail element is
+    shorter than the shear length sqrt(EI / kappa G A) = 0.16 m (60E1) from q = 4 on, so
+    phi = 12 EI / (kappa G A L^2) >> 1 and the element is shear-dominated: its displacement
+    field is nearly linear and, with the consistent mass, the wave frequency of the discrete
+    chain is (k L)^2 / 41 too high (the dispersion error of linear elements; 0.5 % at 2 kHz
+    needs q = 22); the lumped mass errs by the same amount the other way, and their mean cancels
+    the (k L)^2 term (the higher-order mass of Goudreau & Taylor 1973 for linear elements). The
+    chain's dispersion then converges as (k L)^4: 60E1 at 2 kHz, q = 2, 4, 8, 16: -4.5 %,
+    -0.20 %, -1.1e-4, -7e-6 (consistent: +13 %, +3.5 %, +0.87 %, +0.22 %); the cancellation
+    holds for any phi (measured optimal share 0.50 +- 0.003 from phi = 0.001 to 50). Statics
+    are unchanged (stiffness only).
     """
     EI, m = rail.bending_stiffness_N_m2, rail.mass_per_length_kg_per_m
     phi = shear_parameter(rail, L)
@@ -151,6 +167,10 @@ def rail_element(rail: Rail, L: float) -> tuple[np.ndarray, np.ndarray]:
             [-36.0, s, 36.0, s],
             [-s, r2, s, r1]])
         Mt = Mt + Mr
+    if rail.timoshenko:
+        # the higher-order mass: the mean of the consistent and the lumped mass
+        lumped = np.diag([m * L / 2, rI * L / 2, m * L / 2, rI * L / 2])
+        Mt = (1.0 - LUMPED_MASS_SHARE) * Mt + LUMPED_MASS_SHARE * lumped
     return K, Mt
 
 

@@ -2,18 +2,18 @@
 
 Rule: the element length ``L = d / q`` must not exceed ``lambda(f_max) / N`` with ``lambda`` the
 shortest bending wavelength of the *free* rail at the highest frequency asked for (Euler-
-Bernoulli ``2 pi (EI / (m w^2))^(1/4)``; Timoshenko the shortest propagating wave of the free
-Timoshenko beam) and ``N = ELEMENTS_PER_WAVELENGTH = 16`` (Euler-Bernoulli). Timoshenko: ``q >= f / 58 Hz`` up
-to 928 Hz, refused above (see :data:`TIMOSHENKO_HZ_PER_ELEMENT`). The free rail's wave is shorter than the
-supported one's, so the rule errs on the safe side of the foundation. Calibrated against a
-converged mesh (q = 32) for Euler-Bernoulli and Timoshenko rails, slab and ballasted, 0 and
-100 kN, load over a pad and at mid-span, load point and 1.35 m and 3 m away: for Euler-Bernoulli
-N = 16 keeps every receptance within 0.5 % of the converged one up to the frequency allowed, the
-pinned-pinned resonance included (the lightly damped peak there is what needs the fine mesh:
-away from it N = 8 would do; measured N at the first 0.5 % miss: 5.1-6.5 for q = 1-3, 8.1 for
-q = 4 and 8, 12.1 for q = 6 at the pinned-pinned peak); Timoshenko elements missed at N = 7-24
-(rising with q: the element's error is O(L^2)), hence the frequency rule. Checked by
-test_mesh_rule against q = 16 (Euler-Bernoulli) and q = 64 (Timoshenko).
+Bernoulli ``2 pi (EI / (m w^2))^(1/4)``) and ``N = ELEMENTS_PER_WAVELENGTH = 16``; Timoshenko:
+``q >= f / 100 Hz`` up to 2000 Hz, refused above (see :data:`TIMOSHENKO_HZ_PER_ELEMENT`). The
+free rail's wave is shorter than the supported one's, so the rule errs on the safe side of the
+foundation. Calibrated against a converged mesh (q = 32 Euler-Bernoulli, q = 64 Timoshenko),
+slab and ballasted, 0 and 100 kN, load over a pad and at mid-span, load point and 1.35 m and 3 m
+away: for Euler-Bernoulli N = 16 keeps every receptance within 0.5 % of the converged one up to
+the frequency allowed, the pinned-pinned resonance included (the lightly damped peak there is
+what needs the fine mesh: away from it N = 8 would do; measured N at the first 0.5 % miss:
+5.1-6.5 for q = 1-3, 8.1 for q = 4 and 8, 12.1 for q = 6 at the pinned-pinned peak). Timoshenko
+elements converge as O(L^2) on the supported track (see :data:`TIMOSHENKO_HZ_PER_ELEMENT`),
+hence a frequency rule. Checked by test_mesh_rule against q = 16 (Euler-Bernoulli) and q = 64
+(Timoshenko).
 
 :func:`refine` returns a config whose mesh satisfies the rule (the configured ``q`` times the
 smallest integer that does, so every node, the load's included, stays a node) or raises
@@ -29,14 +29,16 @@ import numpy as np
 from .errors import ConfigError
 
 ELEMENTS_PER_WAVELENGTH = 16.0            # Euler-Bernoulli
-#: Timoshenko: the interdependent-interpolation element is shear-dominated at these lengths
-#: (phi = 12 EI / (kappa G A L^2) = 55 at L = 75 mm): its displacement field is close to
-#: linear inside an element and its dynamic error falls only as O(L^2). Measured highest
-#: frequency within 0.5 % of q = 64 (slab, 0 and 100 kN): q = 8: 536 Hz, q = 16: 949 Hz,
-#: q = 24: 1034 Hz (the pinned-pinned peak at 1072 Hz stops it). Rule: q >= f / 58 Hz, and
-#: nothing above TIMOSHENKO_LIMIT_HZ.
-TIMOSHENKO_HZ_PER_ELEMENT = 58.0
-TIMOSHENKO_LIMIT_HZ = 16 * TIMOSHENKO_HZ_PER_ELEMENT      # 928 Hz
+#: Timoshenko (interdependent-interpolation stiffness, mean of consistent and lumped mass,
+#: :func:`railpad_sim.components.rail_element`): the free rail's waves converge as O(L^4), but
+#: the supported track's as O(L^2) (the complex Floquet wavenumber of a bay: q = 4 -> 16 cuts
+#: its error 16-fold). Measured highest error over 50-2000 Hz against q = 64 (slab and
+#: ballasted, 0 and 100 kN, load over a pad and at mid-span, at the load and 1.35 m and 3 m
+#: away): q = 8: first 0.5 % miss at 888 Hz, q = 12: 1445 Hz, q = 16: none (max 0.45 %),
+#: q = 20: max 0.28 %. Rule: q >= f / 100 Hz, so q = 20 at the limit, 1.8x inside 0.5 %; not
+#: calibrated above TIMOSHENKO_LIMIT_HZ, so refused there.
+TIMOSHENKO_HZ_PER_ELEMENT = 100.0
+TIMOSHENKO_LIMIT_HZ = 2000.0
 MAX_ELEMENTS_PER_BAY = 64
 
 

@@ -257,7 +257,7 @@ def test_mesh_rule_within_half_a_percent_of_q16(rail):
     f = np.unique(np.round(np.geomspace(50, 2000, 120)))
     base = TrackConfig(rail=rail, geometry=Geometry(bays=40, ends="absorbing",
                                                     elements_per_bay=1))
-    top = 900.0 if rail.timoshenko else 2000.0
+    top = 2000.0
     fine = refine(base, top)
     q_ref = 64 if rail.timoshenko else 16
     assert fine.geometry.elements_per_bay < q_ref
@@ -275,7 +275,7 @@ def test_mesh_rule_within_half_a_percent_of_q16(rail):
 
 
 def test_mesh_rule_refuses_naming_the_limit():
-    with pytest.raises(ValueError, match=r"track.elements_per_bay .* frequencies up to 928 Hz"):
-        refine(TrackConfig(rail=TIM), 2000.0)
+    with pytest.raises(ValueError, match=r"track.elements_per_bay .* frequencies up to 2000 Hz"):
+        refine(TrackConfig(rail=TIM), 2500.0)
     with pytest.raises(ValueError, match=r"track.elements_per_bay .* frequencies up to \d+ Hz"):
         refine(TrackConfig(), 100000.0)
