@@ -60,7 +60,7 @@ def test_timoshenko_closed_form_reduces_to_euler_bernoulli():
 
 
 def test_timoshenko_fe_matches_closed_form_on_continuous_foundation():
-    # pads every 25 mm: discreteness error O(d^2), measured 0.42 % at 3 kHz (1.7 % at 50 mm)
+    # pads every 25 mm: discreteness error O(d^2), measured 0.56 % at 3 kHz
     model = dense_track(TIM)
     H = receptance(model, F_T)
     ref = continuous_receptance(TIM, lambda w: KF + 1j * w * CF, F_T)

@@ -4,12 +4,13 @@ import pkgutil
 import re
 import subprocess
 
+import numpy as np
 import pytest
 
 from railpad_sim.verification import registry, runner
 from railpad_sim.verification.case import SIZES, Case
 from railpad_sim.verification.pages import continuous_beam, nonlinear_pads, \
-    static_load_effect, static_tables, time_domain
+    static_load_effect, static_tables, time_domain, timoshenko, track_models
 
 
 @pytest.fixture(scope="module")
@@ -40,6 +41,10 @@ def test_cases_state_reference_tolerance_and_why():
             "time_domain/figure5_time", "time_domain/order"} <= ids
     assert {f"nonlinear_pads/{c}" for c in ("oscillator", "track_order", "energy", "static_step",
                                             "lift_off", "small_amplitude", "slow_ramp")} <= ids
+    # issue 14's models
+    assert {"timoshenko/exact_spans", "timoshenko/order", "timoshenko/pinned_pinned",
+            "track_models/ballast", "track_models/absorbing_ends",
+            "track_models/decay_rate"} <= ids
 
 
 def test_every_case_passes_at_the_tiny_size(tiny_run):
@@ -64,12 +69,33 @@ def test_every_case_passes_at_the_tiny_size(tiny_run):
     (nonlinear_pads, "OSC_RATIO_RANGE", (1.5, 3.0), ("nonlinear_pads", "oscillator")),
     (nonlinear_pads, "PAPER_PHASE_DEG_MAX", 0.01, ("nonlinear_pads", "small_amplitude")),
     (nonlinear_pads, "STATIC_RTOL", 1e-7, ("nonlinear_pads", "slow_ramp")),
+    (timoshenko, "MESH_RULE_RTOL", 0.001, ("timoshenko", "exact_spans")),
+    (timoshenko, "ORDER_LOW", 2.2, ("timoshenko", "order")),
+    (timoshenko, "PINNED_PINNED_Hz", (1075.0, 1087.0), ("timoshenko", "pinned_pinned")),
+    (timoshenko, "CONTINUOUS_RTOL", 0.002, ("timoshenko", "continuous")),
+    (track_models, "BALLAST_RTOL", 1e-7, ("track_models", "ballast")),
+    (track_models, "ABSORBING_RTOL", 1e-9, ("track_models", "absorbing_ends")),
+    (track_models, "DECAY_RTOL", 0.005, ("track_models", "decay_rate")),
 ])
 def test_a_case_fails_when_its_reference_drifts(monkeypatch, module, name, drifted, case):
     page = registry.pages((case[0],))[0]
     assert runner.run_case(page.case(case[1]), "tiny").passed
     monkeypatch.setattr(module, name, drifted)
     assert not runner.run_case(page.case(case[1]), "tiny").passed
+
+
+def test_timoshenko_reference_static_limit_is_the_exact_element():
+    # the exact span stiffness at ~0 Hz is the static Timoshenko beam, which the
+    # interdependent-interpolation element reproduces exactly: two derivations, one matrix
+    from railpad_sim.components import Rail, rail_element
+    from railpad_sim.verification.timoshenko_reference import span_dynamic_stiffness
+    rail = Rail(theory="timoshenko")
+    for L in (0.075, 0.3, 0.6):
+        K, _ = rail_element(rail, L)
+        D = span_dynamic_stiffness(rail, L, 1e-3)
+        assert np.max(np.abs(D - K)) < 1e-9 * np.max(np.abs(K))
+    # and it is dynamic: at 1 kHz the span differs from the static one by far more
+    assert np.max(np.abs(span_dynamic_stiffness(rail, 0.6, 2e3 * np.pi) - K)) > 0.01 * np.abs(K).max()
 
 
 def test_a_case_that_raises_is_a_failure_that_says_why():

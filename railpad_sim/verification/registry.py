@@ -11,7 +11,8 @@ import importlib
 from .case import Page
 
 PAGE_MODULES = ("static_tables", "continuous_beam", "static_load_effect", "time_domain",
-                "nonlinear_pads", "moving_loads", "timoshenko")
+                "nonlinear_pads", "moving_loads", "timoshenko",
+                "track_models")
 
 
 def pages(only: tuple[str, ...] = ()) -> list[Page]:

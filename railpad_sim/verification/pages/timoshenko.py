@@ -11,8 +11,9 @@ from ..drawing import amplitude_phase
 MESH_RULE_RTOL = 0.005
 MESH_RULE_WHY = ("The mesh rule claims 0.5 % of a converged mesh up to the highest frequency "
                  "asked; the exact dynamic stiffness of the spans is that converged limit with no "
-                 "mesh at all. Measured 0.35 % at q = 20 on the simply supported 40-bay track "
-                 "(its sharpest resonances); an error in the element's stiffness or mass shows as "
+                 "mesh at all. Measured 0.42 % at q = 20 on the simply supported 40-bay track "
+                 "(its end resonances are sharper than on the absorbing-end track the rule was "
+                 "calibrated on, 0.28 %); an error in the element's stiffness or mass shows as "
                  "percent at 50 Hz already, a wrong rule as several percent near the "
                  "pinned-pinned peak.")
 #: observed convergence order, each mesh doubling
@@ -28,7 +29,7 @@ PEAK_WHY = ("The issue's independent open-source model puts the Timoshenko pinne
             "both lie in that range and within 2 Hz of each other.")
 CONTINUOUS_RTOL = 0.01
 CONTINUOUS_WHY = ("Pads every 25 mm approximate a continuous foundation to O(d^2) (measured "
-                  "0.42 % at 3 kHz, 1.7 % at 50 mm); 1 % holds that, and both wavenumbers of the "
+                  "0.56 % at 3 kHz); 1 % holds that, and both wavenumbers of the "
                   "closed form enter: a missing shear or rotary term is off by 30 % at 3 kHz.")
 BAYS = 40
 
@@ -175,6 +176,6 @@ PAGE = Page(
              run_pinned_pinned),
         Case("continuous", "Pads every 25 mm against the continuous-foundation closed form",
              "closed form: infinite Timoshenko beam on a Kelvin-Voigt foundation (both "
-             "wavenumbers), 20-3000 Hz", f"{100 * CONTINUOUS_RTOL:g} %", CONTINUOUS_WHY,
+             "wavenumbers), 20-3000 Hz", f"{100 * CONTINUOUS_RTOL:g} % at every frequency", CONTINUOUS_WHY,
              run_continuous),
     ))

@@ -1,0 +1,157 @@
+"""Page: the ballasted track against the two-layer continuous closed form, absorbing ends
+against a long track, and the EN 15461 decay rate against the continuous beam's."""
+from __future__ import annotations
+
+import numpy as np
+
+from ..case import Case, Outcome, Page, Table
+from ..drawing import amplitude_phase
+
+KF, CF = 68e6 / 0.6, 5e5      # foundation per length (N/m^2, N s/m^2): the paper's pads smeared
+BALLAST_RTOL = 0.01
+BALLAST_WHY = ("Sleepers every 50 mm (pad, sleeper and ballast values of a 0.6 m sleeper bay "
+               "scaled by 50/600) approximate the continuous two-layer foundation to O(d^2) "
+               "(measured 1e-5 below 1 kHz with this damping). 1 % is the issue's criterion; "
+               "leaving out the sleeper mass is off "
+               "by more than 10 %.")
+ABSORBING_RTOL = 0.01
+ABSORBING_WHY = ("The issue's criterion: a 40-bay track with absorbing ends within 1 % of an "
+                 "800-bay one from 50 to 2000 Hz. The ends are the exact semi-infinite periodic "
+                 "track, so the difference left is the 800-bay track's own end reflections "
+                 "(measured below 1e-4); without absorbing ends the 40-bay track is tens of "
+                 "percent off.")
+DECAY_RTOL = 0.05
+DECAY_WHY = ("The issue's criterion: on a long track on a continuous foundation the FE decay rate "
+             "(EN 15461 sum over the standard's positions) equals the closed form's under the "
+             "same sum, and the closed form's far field gives 8.686 Im(k) dB/m, both within 5 %: "
+             "the sum is a trapezoid rule whose step error is about 1 % at the largest decay.")
+
+
+def _linear_pads(k, c):
+    from ...pad import PadLaw
+    return PadLaw(a1_kN_per_mm=k / 1e6, a3_kN_per_mm3=0.0, a5_kN_per_mm5=0.0,
+                  a7_kN_per_mm7=0.0, damping_c0_N_s_per_m=c, dynamic_factor_gamma=1.0)
+
+
+def _receptance(model, f, p0=0.0):
+    from ...frequency import fe_receptance
+    from ...linear import linearise
+    from ...static import solve_static
+    lin = linearise(model, solve_static(model, p0))
+    return fe_receptance(lin.system, lin.load_dof, f, ends=lin.end_band)
+
+
+def run_ballast(size: str) -> Outcome:
+    from ...components import Rail, Support
+    from ...frequency import continuous_receptance, two_layer_foundation
+    from ...track import Geometry, TrackModel
+    d, s = 0.05, 0.05 / 0.6
+    sup = Support(type="ballasted", sleeper_mass_kg=140.0 * s,
+                  ballast_stiffness_N_per_m=100e6 * s, ballast_damping_N_s_per_m=3e5 * s)
+    model = TrackModel(rail=Rail(), support=sup, pad=_linear_pads(KF * d, CF * d),
+                       geometry=Geometry(pad_spacing_m=d, elements_per_bay=1, bays=1200))
+    f = (np.array([20.0, 100.0, 250.0, 600.0, 1000.0]) if size == "tiny"
+         else np.array([20.0, 60.0, 100.0, 150.0, 250.0, 400.0, 600.0, 800.0, 1000.0]))
+    H = _receptance(model, f)
+    found = two_layer_foundation(lambda w: KF * d + 1j * w * CF * d, 140.0 * s,
+                                 lambda w: 100e6 * s + 1j * w * 3e5 * s, d)
+    ref = continuous_receptance(Rail(), found, f)
+    slab = continuous_receptance(Rail(), lambda w: KF + 1j * w * CF, f)
+    dev = np.abs(H / ref - 1)
+    rows = [[f"{fi:g}", f"{abs(r):.4e}", f"{abs(h):.4e}", f"{e:.1e}",
+             f"{100 * abs(sl / r - 1):.1f} %"] for fi, r, h, e, sl in zip(f, ref, H, dev, slab)]
+    return Outcome(bool(dev.max() <= BALLAST_RTOL),
+                   f"largest relative deviation {dev.max():.1e} (allowed "
+                   f"{100 * BALLAST_RTOL:g} %)",
+                   Table(["frequency (Hz)", "two-layer closed form |H| (m/N)", "FE |H| (m/N)",
+                          "relative deviation", "slab closed form off by"], rows))
+
+
+def run_absorbing(size: str) -> Outcome:
+    from ...components import Rail
+    from ...track import Geometry, TrackModel
+    f = np.arange(50.0, 2001.0, 50.0 if size == "tiny" else 10.0)
+    rails = (("Euler-Bernoulli", Rail()),) if size == "tiny" else (
+        ("Euler-Bernoulli", Rail()), ("Timoshenko", Rail(theory="timoshenko")))
+    rows, ok, curves = [], True, []
+    for name, rail in rails:
+        for p0 in (0.0, 100e3):
+            Hl = _receptance(TrackModel(rail=rail, geometry=Geometry(bays=800)), f, p0)
+            Hs = _receptance(TrackModel(rail=rail, geometry=Geometry(bays=40, ends="absorbing")),
+                             f, p0)
+            Hp = _receptance(TrackModel(rail=rail, geometry=Geometry(bays=40)), f, p0)
+            dev, plain = np.max(np.abs(Hs / Hl - 1)), np.max(np.abs(Hp / Hl - 1))
+            ok &= bool(dev <= ABSORBING_RTOL)
+            rows.append([name, f"{p0 / 1e3:g}", f"{dev:.1e}", f"{100 * plain:.0f} %"])
+            if not curves:
+                curves = [{"label": "800 bays", "frequency_Hz": f, "receptance_m_per_N": Hl},
+                          {"label": "40 bays, absorbing ends", "frequency_Hz": f[::2],
+                           "receptance_m_per_N": Hs[::2],
+                           "style": {"marker": "o", "linestyle": "none", "fillstyle": "none"}},
+                          {"label": "40 bays, simply supported", "frequency_Hz": f,
+                           "receptance_m_per_N": Hp, "style": {"linestyle": ":"}}]
+
+    def figure(fig):
+        amplitude_phase(fig, curves, title="Absorbing ends, Euler-Bernoulli rail, P0 = 0")
+    worst = max(float(r[2]) for r in rows)
+    return Outcome(ok, f"largest relative deviation {worst:.1e} from the 800-bay track (allowed "
+                       f"{100 * ABSORBING_RTOL:g} %)",
+                   Table(["rail", "static load (kN)", "40 absorbing vs 800 bays",
+                          "40 simply supported vs 800"], rows), figure)
+
+
+def run_decay(size: str) -> Outcome:
+    from ...components import Rail
+    from ...config import TrackConfig
+    from ...frequency import continuous_receptance
+    from ...track import Geometry
+    from ...transfer import (POSITIONS_SPANS, band_frequencies, decay_rate_dB_per_m,
+                             decay_rates, third_octave_bands)
+    d = 0.05
+    cfg = TrackConfig(rail=Rail(), pad=_linear_pads(KF * d, CF * d),
+                      geometry=Geometry(pad_spacing_m=d, elements_per_bay=2, bays=1000))
+    lo, hi = (800.0, 1250.0) if size == "tiny" else (400.0, 2000.0)
+    table = decay_rates(cfg, [0.0], lo, hi, span_m=0.6)
+    fc = third_octave_bands(lo, hi)
+    x = np.array(POSITIONS_SPANS) * 0.6
+    rows, ok = [], True
+    for j, band in enumerate(band_frequencies(fc)):
+        A2 = np.mean([np.abs((2 * np.pi * fi) ** 2 * np.array(
+            [continuous_receptance(Rail(), lambda w: KF + 1j * w * CF, [fi], xi)[0]
+             for xi in x])) ** 2 for fi in band], axis=0)
+        closed = float(decay_rate_dB_per_m(A2, x))
+        w = 2 * np.pi * fc[j]
+        k = complex((60.21 * w * w - KF - 1j * w * CF) / 6.4e6) ** 0.25
+        far = float(decay_rate_dB_per_m(np.abs(np.exp(-1j * k * x)) ** 2, x))
+        fe = float(table.decay_rate_dB_per_m[0, j])
+        e1, e2 = fe / closed - 1, far / (8.686 * abs(k.imag)) - 1
+        ok &= abs(e1) <= DECAY_RTOL and abs(e2) <= DECAY_RTOL
+        rows.append([f"{table.band_Hz[j]:g}", f"{fe:.3f}", f"{closed:.3f}", f"{e1:+.1e}",
+                     f"{8.686 * abs(k.imag):.3f}", f"{100 * e2:+.2f} %"])
+    return Outcome(bool(ok), f"{len(rows)} bands, FE against the closed form's EN sum and the far "
+                             f"field against 8.686 Im(k), each within {100 * DECAY_RTOL:g} %",
+                   Table(["band (Hz)", "FE decay (dB/m)", "closed form, EN sum (dB/m)",
+                          "relative deviation", "8.686 Im(k) (dB/m)", "far-field EN sum off by"], rows))
+
+
+PAGE = Page(
+    id="track_models",
+    title="Ballasted track, absorbing ends, decay rate",
+    intro=("The optional track models of `support.type: ballasted` (sleeper mass on ballast "
+           "under each pad), `track.ends: absorbing` (the exact dynamic stiffness of the "
+           "semi-infinite periodic track at each end) and `railpad-sim decay` (EN 15461 decay "
+           "rate), each against a closed form or a long-track reference."),
+    cases=(
+        Case("ballast", "Ballasted track against the two-layer continuous foundation",
+             "closed form: Euler-Bernoulli beam on pad - sleeper mass - ballast, smeared "
+             "(two-layer foundation), 20-1000 Hz", f"{100 * BALLAST_RTOL:g} % at every frequency",
+             BALLAST_WHY,
+             run_ballast),
+        Case("absorbing_ends", "40 bays with absorbing ends against 800 bays, 50-2000 Hz",
+             "independent solution: the same track 20 times longer (480 m)",
+             f"{100 * ABSORBING_RTOL:g} % at every frequency", ABSORBING_WHY, run_absorbing),
+        Case("decay_rate", "EN 15461 decay rate of a long track on a continuous foundation",
+             "closed form: continuous beam's accelerances under the same EN sum; 8.686 Im(k) "
+             "dB/m for its far-field wave", f"{100 * DECAY_RTOL:g} % per band", DECAY_WHY,
+             run_decay),
+    ))
