@@ -16,6 +16,7 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
+from railpad_sim.bathe import BatheStepper  # noqa: E402
 from railpad_sim.components import Rail, Support  # noqa: E402
 from railpad_sim.config import TrackConfig  # noqa: E402
 from railpad_sim.frequency import fe_receptance  # noqa: E402
@@ -68,6 +69,23 @@ def main() -> None:
         print(f"  {name:26s} {type(st).__name__:22s} {t_step * 1e6:8.1f} us/step "
               f"(x{t_step / base_step:4.2f})  {t_freq * 1e3:6.2f} ms/frequency "
               f"(x{t_freq / base_freq:4.2f})")
+    # m frequencies at once (a batched sweep octave; simply supported ends: one system)
+    fb = np.array([100.0, 150.0, 200.0, 300.0, 400.0, 600.0, 800.0, 1000.0])
+    print(f"batched: {fb.size} frequencies in one state, per step and case")
+    base_b = None
+    for name, cfg in (("EB slab (baseline)", cases["EB slab (baseline)"]),
+                      ("EB ballasted", cases["EB ballasted"])):
+        model = cfg.model()
+        lin = linearise(model, solve_static(model, 50e3))
+        force = HarmonicPointLoad(model.n_dofs, model.load_dof, np.ones(fb.size), fb)
+        for st in (make_stepper(lin.system, 2.5e-5, force),
+                   BatheStepper(lin.system, 2.5e-5, force)):
+            st.advance(5, record_dofs=model.load_dof)
+            n_b = steps // 4
+            t_b = best(lambda: st.advance(n_b, record_dofs=model.load_dof)) / n_b / fb.size
+            base_b = base_b or t_b
+            print(f"  {name:26s} {type(st).__name__:22s} {t_b * 1e6:8.1f} us/step/case "
+                  f"(x{t_b / base_b:4.2f})")
     loads = [0.0, 25e3, 50e3, 75e3, 100e3]
     t0 = time.perf_counter()
     table = decay_rates(TrackConfig(), loads, 100.0, 500.0 if args.tiny else 5000.0)

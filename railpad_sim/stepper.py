@@ -6,7 +6,9 @@ fast paths behind it, each tested equal to it, tried in this order:
 - :mod:`railpad_sim.fast`: the fused linear-harmonic kernel (a linear system of half-bandwidth
   <= 3, diagonal damping, a :class:`~railpad_sim.loads.HarmonicPointLoad` without static part);
 - :mod:`railpad_sim.compiled`: the compiled band stepper (any half-bandwidth, linear or with
-  :class:`~railpad_sim.pad_dynamics.NonlinearPads`, one case, point loads the kernel evaluates).
+  :class:`~railpad_sim.pad_dynamics.NonlinearPads`, one case, point loads the kernel evaluates);
+- :mod:`railpad_sim.fast_band`: the compiled linear-harmonic stepper for m cases at once (any
+  half-bandwidth up to 8, banded damping: the ballasted track's batched frequencies).
 
 Nothing else imports the fast paths. A system with attached bodies (wheels on Hertz springs,
 :class:`~railpad_sim.system.AttachedBodies`) always runs on :class:`BatheStepper`: no fast path
@@ -14,7 +16,7 @@ knows them.
 """
 from __future__ import annotations
 
-from . import compiled, fast, jit
+from . import compiled, fast, fast_band, jit
 from .bathe import BatheStepper
 from .loads import HarmonicPointLoad
 from .system import DynamicSystem
@@ -35,6 +37,8 @@ def make_stepper(system: DynamicSystem, dt_s: float, force, **kw) -> BatheSteppe
     reason = compiled.unsupported_reason(system, force)
     if reason is None:
         return compiled.CompiledBandStepper(system, dt_s, force, **kw)
+    if fast_band.unsupported_reason(system, force) is None:
+        return fast_band.BandBatheStepper(system, dt_s, force, **kw)
     if not jit.AVAILABLE:
         jit.warn_once(reason)
     return BatheStepper(system, dt_s, force, **kw)

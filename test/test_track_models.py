@@ -85,6 +85,36 @@ def test_timoshenko_wavenumbers_solve_the_dispersion_relation():
         assert np.all(np.abs(P) < 1e-9 * kGA * EI * np.abs(xi2) ** 2)
 
 
+def _chain_frequency_error(rail, L, f):
+    """Relative frequency error of the free rail's bending wave on an infinite chain of
+    elements of length L, at the exact wavenumber of frequency f (Timoshenko dispersion:
+    (kGA k^2 - m w^2)(EI k^2 + kGA - rho I w^2) = (kGA k)^2, smallest root w^2)."""
+    from scipy.linalg import eigvals
+    from scipy.optimize import brentq
+    from railpad_sim.components import rail_element
+    EI, m = rail.bending_stiffness_N_m2, rail.mass_per_length_kg_per_m
+    kGA, rI = rail.shear_stiffness_N, rail.rotary_inertia
+
+    def exact_w2(k):
+        a, b, c = m * rI, -(m * (EI * k * k + kGA) + rI * kGA * k * k), kGA * EI * k ** 4
+        return (-b - np.sqrt(b * b - 4 * a * c)) / (2 * a)
+    w2 = (2 * np.pi * f) ** 2
+    k = brentq(lambda k: exact_w2(k) - w2, 1e-3, 200.0)
+    K, M = rail_element(rail, L)
+    z = np.exp(1j * k * L)
+
+    def node(A):
+        return A[:2, :2] + A[2:, 2:] + A[:2, 2:] * z + A[2:, :2] / z
+    return np.sqrt(np.min(eigvals(node(K), node(M)).real) / w2) - 1
+
+
+def test_timoshenko_free_rail_dispersion_converges_as_L4():
+    # the mean of consistent and lumped mass cancels the (kL)^2 term of the shear-dominated
+    # element: halving L cuts the error ~16x (consistent mass alone: 4x, +3.5 % at q = 4)
+    e = [abs(_chain_frequency_error(TIM, 0.6 / q, 2000.0)) for q in (4, 8, 16)]
+    assert e[0] < 2.5e-3 and e[0] / e[1] > 12 and e[1] / e[2] > 12, e
+
+
 def test_pinned_pinned_moves_down_with_timoshenko():
     f = np.arange(900.0, 1700.0, 4.0)
     peaks = []
