@@ -18,7 +18,21 @@ end. Spans are joined at the pads (complex stiffness on ``w``); simply supported
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import expm
+
+
+def _expm(A: np.ndarray) -> np.ndarray:
+    """exp(A) of a small matrix: scaling and squaring of an order-16 Taylor polynomial (the
+    scaled norm <= 1/2: truncation below 1e-20; a few plain products, no library routine)."""
+    s = max(0, int(np.ceil(np.log2(max(np.abs(A).sum(axis=1).max(), 1e-300) * 2))))
+    X = A / 2.0 ** s
+    term = np.eye(A.shape[0])
+    out = term.copy()
+    for k in range(1, 17):
+        term = term @ X / k
+        out = out + term
+    for _ in range(s):
+        out = out @ out
+    return out
 
 
 def span_dynamic_stiffness(rail, length_m: float, omega: float) -> np.ndarray:
@@ -26,12 +40,15 @@ def span_dynamic_stiffness(rail, length_m: float, omega: float) -> np.ndarray:
     Timoshenko span of ``length_m`` at ``omega`` (rad/s)."""
     EI, m = rail.bending_stiffness_N_m2, rail.mass_per_length_kg_per_m
     kGA, rI = rail.shear_stiffness_N, rail.rotary_inertia
-    w2 = omega * omega
-    A = np.array([[0.0, 1.0, 0.0, 1.0 / kGA],
-                  [0.0, 0.0, 1.0 / EI, 0.0],
-                  [0.0, -rI * w2, 0.0, -1.0],
-                  [-m * w2, 0.0, 0.0, 0.0]])
-    T = expm(A * length_m)
+    w2, L = omega * omega, float(length_m)
+    # in the dimensionless state (w, theta L, M L^2 / EI, Q L^3 / EI) over s = x / L the system
+    # is well scaled (its entries O(1) to O(100)); y = D^-1 z
+    A = np.array([[0.0, 1.0, 0.0, EI / (kGA * L * L)],
+                  [0.0, 0.0, 1.0, 0.0],
+                  [0.0, -rI * w2 * L * L / EI, 0.0, -1.0],
+                  [-m * w2 * L ** 4 / EI, 0.0, 0.0, 0.0]])
+    D = np.array([1.0, L, L * L / EI, L ** 3 / EI])
+    T = _expm(A) * D[None, :] / D[:, None]
     Tuu, Tus, Tsu, Tss = T[:2, :2], T[:2, 2:], T[2:, :2], T[2:, 2:]
     # s0 = Tus^-1 (uL - Tuu u0), sL = Tsu u0 + Tss s0; s = (M, Q), forces ordered (Q, M)
     inv = np.linalg.inv(Tus)
