@@ -61,9 +61,10 @@ def main() -> None:
         st = make_stepper(system, 2.5e-5, HarmonicPointLoad(model.n_dofs, model.load_dof, 1.0,
                                                             500.0))
         st.advance(10, record_dofs=model.load_dof)
-        t_step = best(lambda: st.advance(steps, record_dofs=model.load_dof)) / steps
-        t_freq = best(lambda: fe_receptance(lin.system, lin.load_dof, freqs,
-                                            ends=lin.end_band), 2) / freqs.size
+        # the lambdas are called at once, inside this iteration (B023 does not apply)
+        t_step = best(lambda: st.advance(steps, record_dofs=model.load_dof)) / steps  # noqa: B023
+        t_freq = best(lambda: fe_receptance(lin.system, lin.load_dof, freqs,  # noqa: B023
+                                            ends=lin.end_band), 2) / freqs.size  # noqa: B023
         base_step = base_step or t_step
         base_freq = base_freq or t_freq
         print(f"  {name:26s} {type(st).__name__:22s} {t_step * 1e6:8.1f} us/step "
@@ -82,7 +83,8 @@ def main() -> None:
                    BatheStepper(lin.system, 2.5e-5, force)):
             st.advance(5, record_dofs=model.load_dof)
             n_b = steps // 4
-            t_b = best(lambda: st.advance(n_b, record_dofs=model.load_dof)) / n_b / fb.size
+            t_b = best(lambda st=st, n_b=n_b, dof=model.load_dof: st.advance(
+                n_b, record_dofs=dof)) / n_b / fb.size
             base_b = base_b or t_b
             print(f"  {name:26s} {type(st).__name__:22s} {t_b * 1e6:8.1f} us/step/case "
                   f"(x{t_b / base_b:4.2f})")

@@ -10,6 +10,7 @@ import json
 import math
 import sys
 import time
+from typing import TypedDict
 
 import numpy as np
 
@@ -52,7 +53,13 @@ def _finite(name: str, low: float | None = None, low_open: bool = False,
 #: most time steps of one ``response`` run
 MAX_RESPONSE_STEPS = 10_000_000
 #: the bounds of a static load given on the command line (N)
-LOAD_BOUNDS = {"low": -LOAD_LIMIT_N, "high": LOAD_LIMIT_N}
+class Bounds(TypedDict):
+    """Keyword bounds of :func:`_finite`."""
+    low: float
+    high: float
+
+
+LOAD_BOUNDS: Bounds = {"low": -LOAD_LIMIT_N, "high": LOAD_LIMIT_N}
 
 
 def parse_frequencies(spec: list[str]) -> np.ndarray:
@@ -125,6 +132,7 @@ def cmd_static(args) -> int:
 def _track_config(args):
     """The track config of ``--config``, with ``--pad-model`` (if given) in force."""
     import dataclasses
+
     from .config import load_track_config
     config = load_track_config(args.config)
     if getattr(args, "pad_model", None):
@@ -188,9 +196,9 @@ def cmd_transfer(args, config, freqs) -> int:
 
 
 def cmd_receptance(args) -> int:
+    from . import report
     from .api import Track
     from .config import load_settling
-    from . import report
     freqs = parse_frequencies(args.freq)
     if len(freqs) * len(args.load) > MAX_POINTS:
         raise UsageError(f"arguments --load x --freq: {len(freqs) * len(args.load)} points are "
@@ -220,9 +228,8 @@ def cmd_receptance(args) -> int:
         config = refine(config, float(np.max(freqs)))
     progress = _progress(f"receptance ({args.method})") if args.method == "time" else None
     if nonlinear:
-        table = Track(config).nonlinear_receptance(freqs, args.load, args.amplitude, settling,
-                                                   progress)
-        return _report_nonlinear(args, config, table)
+        return _report_nonlinear(args, config, Track(config).nonlinear_receptance(
+            freqs, args.load, args.amplitude, settling, progress))
     try:
         table = Track(config).receptance(freqs, args.load, args.method, settling=settling,
                                          progress=progress)
@@ -236,8 +243,10 @@ def cmd_receptance(args) -> int:
         for row in zip(*cols):
             print(",".join(repr(float(x)) for x in row))
     if args.plot:
-        report.plot(args.plot, report.curves_by_load(*cols),
-                    title=f"load-point receptance ({args.method})")
+        report.plot(args.plot, report.curves_by_load(*cols, settled=table.settled),
+                    title=f"load-point receptance ({args.method})",
+                    caption=report.track_caption(config, args.amplitude
+                                                 if args.method == "time" else ()))
     if not table.settled.all():
         n = int((~table.settled).sum())
         print(f"warning: {n} time-domain point(s) did not settle within max_periods",
@@ -247,6 +256,7 @@ def cmd_receptance(args) -> int:
 
 def _report_nonlinear(args, config, table) -> int:
     import dataclasses
+
     from . import report
     from .receptance import compute
     columns = table.columns()
@@ -256,7 +266,8 @@ def _report_nonlinear(args, config, table) -> int:
             config.pad_dynamics, dynamic_model="linearised"))
         freqs = np.unique(table.frequency_Hz)
         ref = compute(linear, sorted(set(table.static_load_N.tolist())), freqs, "frequency")
-        reference = [(f"linearised, P0 = {p0 / 1e3:g} kN", ref.frequency_Hz[ref.static_load_N == p0],
+        reference = [(f"linearised, P0 = {p0 / 1e3:g} kN",
+                      ref.frequency_Hz[ref.static_load_N == p0],
                       ref.receptance_m_per_N[ref.static_load_N == p0])
                      for p0 in dict.fromkeys(ref.static_load_N.tolist())]
         g = config.geometry
@@ -296,8 +307,8 @@ def cmd_response(args) -> int:
             f"response (pads {config.pad_dynamics.dynamic_model})", "rows"))
     except ValueError as exc:
         raise UsageError(f"argument --duration/--dt/--output-every: {exc}") from None
-    near = np.argsort(np.abs(th.pad_x_m), kind="stable")[:2 * args.pads + 1]
-    near = sorted(near, key=lambda j: th.pad_x_m[j])
+    near = sorted(np.argsort(np.abs(th.pad_x_m), kind="stable")[:2 * args.pads + 1],
+                  key=lambda j: th.pad_x_m[j])
     names = list(report.RESPONSE_CSV_COLUMNS) + [f"pad_force_N@{th.pad_x_m[j]:+.3f}m"
                                                  for j in near]
     cols = [th.time_s, th.load_N, th.load_point_displacement_m, th.separated_pads] + \
@@ -355,8 +366,8 @@ def add_config_option(parser) -> None:
 
 
 def cmd_repair(args) -> int:
-    from .recording import repair
     from . import report
+    from .recording import repair
     if args.out:
         report.check_output_path(args.out, "--out", overwrite=False)
     rec = repair(args.file, args.out)

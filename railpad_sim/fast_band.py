@@ -95,21 +95,21 @@ if AVAILABLE:
                 c_lo += Cr[ok] * bv[i - k]
             r = f[i] - ((m_up + m_lo) + (c_up + c_lo))
             for t in range(_u0, bu):
-                k = bu - t
-                r -= Lr[(i - k) * w + k] * z[i - k]
+                kb = bu - t
+                r -= Lr[(i - kb) * w + kb] * z[i - kb]
             z[i] = r * invd[i]
         for t in range(_u0, hi - lo):
-            i = hi - _u1 - t
-            o = i * w
-            r = z[i]
+            ib = hi - _u1 - t
+            ob = ib * w
+            r = z[ib]
             for s in range(_u0, bu):
-                k = bu - s
-                r -= Lr[o + k] * u[i + k]
-            ui = r * invd[i]
-            u[i] = ui
-            vi = alpha * ui + bv[i]
-            v[i] = vi
-            a[i] = alpha * vi + ba[i]
+                kb = bu - s
+                r -= Lr[ob + kb] * u[ib + kb]
+            ui = r * invd[ib]
+            u[ib] = ui
+            vi = alpha * ui + bv[ib]
+            v[ib] = vi
+            a[ib] = alpha * vi + ba[ib]
 
     @jit()
     def _advance(nsteps, n0, t0, dt, g, b, rules, Mr, Cr, L1, d1, L2, d2, S, dof, amp, omega,
@@ -185,24 +185,24 @@ if AVAILABLE:
                     acc[j] -= (mu * X[qu + j] + ml * X[ql + j]) + (cu * bv[qu + j]
                                                                   + cl * bv[ql + j])
             for t in range(_u0, bu):
-                k = bu - t
-                lk = Lr[(i - k) * w + k]
-                ql = q0 - k * _uMB
+                kb = bu - t
+                lk = Lr[(i - kb) * w + kb]
+                ql = q0 - kb * _uMB
                 for j in range(_u0, _uMB):
                     acc[j] -= lk * z[ql + j]
             for j in range(_u0, _uMB):
                 z[q0 + j] = acc[j] * d
         for t in range(_u0, hi - lo):
-            i = hi - _u1 - t
-            o = i * w
-            d = invd[i]
-            q0 = i * _uMB
+            ib = hi - _u1 - t
+            ob = ib * w
+            d = invd[ib]
+            q0 = ib * _uMB
             for j in range(_u0, _uMB):
                 acc[j] = z[q0 + j]
             for s in range(_u0, bu):
-                k = bu - s
-                lk = Lr[o + k]
-                qu = q0 + k * _uMB
+                kb = bu - s
+                lk = Lr[ob + kb]
+                qu = q0 + kb * _uMB
                 for j in range(_u0, _uMB):
                     acc[j] -= lk * u[qu + j]
             for j in range(_u0, _uMB):

@@ -32,14 +32,15 @@ import dataclasses
 
 import numpy as np
 
+from . import nonlinear
+from .bathe import BatheStepper
 from .config import TrackConfig
 from .errors import ConfigError, LoadRejected, RailpadSimError
-from . import nonlinear
 from .linear import LinearTrack, linearise
+from .loads import HarmonicPointLoad
+from .pad_dynamics import NonlinearPads
 from .params import check_number
 from .static import solve_static
-from .bathe import BatheStepper
-from .loads import HarmonicPointLoad
 from .stepper import make_stepper
 
 
@@ -156,7 +157,8 @@ class TrackSimulation:
                                      self.config.pad_dynamics.relaxation_time_s)
         u0 = linear.static.u_m if w is None else linear.static.u_m + w
         return make_stepper(self.track.system(self.command.frequency_Hz), self.dt_s, force,
-                            u0=u0, v0=v, t0_s=self.t_s, gamma=self.gamma, **self.config.stepping.kwargs())
+                            u0=u0, v0=v, t0_s=self.t_s, gamma=self.gamma,
+                            **self.config.stepping.kwargs())
 
     # -- public -----------------------------------------------------------------------------
     @property
@@ -218,6 +220,7 @@ class TrackSimulation:
         before = self.stepper.n_steps
         try:
             w = self.stepper.advance(n, record_dofs=dof)
+            assert w is not None        # recorded: record_dofs given
         finally:
             self.step += self.stepper.n_steps - before
         return w if self.nonlinear else w + self.linear.static.u_m[dof]
@@ -234,10 +237,10 @@ class TrackSimulation:
         """Total force (N) in every pad: linearised, preload plus gamma k_t w + c w'; nonlinear,
         from the pad law itself (0 where separated)."""
         if self.nonlinear:
-            return self.track.pad_forces_N(self.stepper.system.internal)
+            return self.track.pad_forces_N(self.track.pads(self.stepper.system))
         return self.linear.pad_forces_N(self.stepper.u, self.stepper.v)
 
     @property
-    def pads(self):
+    def pads(self) -> NonlinearPads | None:
         """The nonlinear pads' state (separations, extremes), None when linearised."""
-        return self.stepper.system.internal if self.nonlinear else None
+        return self.track.pads(self.stepper.system) if self.nonlinear else None

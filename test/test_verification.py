@@ -9,8 +9,15 @@ import pytest
 
 from railpad_sim.verification import registry, runner
 from railpad_sim.verification.case import SIZES, Case
-from railpad_sim.verification.pages import continuous_beam, nonlinear_pads, \
-    static_load_effect, static_tables, time_domain, timoshenko, track_models
+from railpad_sim.verification.pages import (
+    continuous_beam,
+    nonlinear_pads,
+    static_load_effect,
+    static_tables,
+    time_domain,
+    timoshenko,
+    track_models,
+)
 
 
 @pytest.fixture(scope="module")
@@ -95,7 +102,8 @@ def test_timoshenko_reference_static_limit_is_the_exact_element():
         D = span_dynamic_stiffness(rail, L, 1e-3)
         assert np.max(np.abs(D - K)) < 1e-9 * np.max(np.abs(K))
     # and it is dynamic: at 1 kHz the span differs from the static one by far more
-    assert np.max(np.abs(span_dynamic_stiffness(rail, 0.6, 2e3 * np.pi) - K)) > 0.01 * np.abs(K).max()
+    D1k = span_dynamic_stiffness(rail, 0.6, 2e3 * np.pi)
+    assert np.max(np.abs(D1k - K)) > 0.01 * np.abs(K).max()
 
 
 def test_a_case_that_raises_is_a_failure_that_says_why():

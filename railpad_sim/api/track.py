@@ -2,15 +2,21 @@
 from __future__ import annotations
 
 import dataclasses
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from ..config import TRACK_GROUPS, TrackConfig, load_track_config
 from ..errors import ConfigError
 from ..track import TrackModel
-from .results import (DecayResult, NonlinearReceptanceResult, PassResult, ReceptanceResult,
-                      Response, StaticResult)
+from .results import (
+    DecayResult,
+    NonlinearReceptanceResult,
+    PassResult,
+    ReceptanceResult,
+    Response,
+    StaticResult,
+)
 
 #: the receptance methods: the linearised FE model solved directly (``frequency``), stepped to
 #: steady state (``time``), or the continuous-beam closed form (``ftm``, zero load only)
@@ -83,7 +89,7 @@ class Track:
         self._model = config.model()
 
     @classmethod
-    def from_config(cls, path: str | None = None, **parameters) -> "Track":
+    def from_config(cls, path: str | None = None, **parameters) -> Track:
         """The track of the ``track_node`` section of a parameters YAML (default: the packaged
         ``config/track.yaml``), keywords overriding it.
 

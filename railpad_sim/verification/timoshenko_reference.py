@@ -65,11 +65,10 @@ def point_receptance(rail, pad_spacing_m: float, bays: int, pad_N_per_m, frequen
     (the end pads on the rigid end supports), the load over the middle pad or
     ``load_offset_m`` (0 < offset < d) to its right, exact between the pads."""
     d = float(pad_spacing_m)
-    xs = list(np.arange(bays + 1) * d)
     x_load = bays // 2 * d + load_offset_m
+    xs = np.arange(bays + 1) * d
     if load_offset_m:
-        xs.append(x_load)
-    xs = np.array(sorted(xs))
+        xs = np.sort(np.append(xs, x_load))
     pad_node = np.isclose(np.mod(xs + 1e-9, d), 0.0, atol=1e-6) | np.isclose(
         np.mod(xs + 1e-9, d), d, atol=1e-6)
     n = xs.size

@@ -176,6 +176,6 @@ PAGE = Page(
              run_pinned_pinned),
         Case("continuous", "Pads every 25 mm against the continuous-foundation closed form",
              "closed form: infinite Timoshenko beam on a Kelvin-Voigt foundation (both "
-             "wavenumbers), 20-3000 Hz", f"{100 * CONTINUOUS_RTOL:g} % at every frequency", CONTINUOUS_WHY,
-             run_continuous),
+             "wavenumbers), 20-3000 Hz", f"{100 * CONTINUOUS_RTOL:g} % at every frequency",
+             CONTINUOUS_WHY, run_continuous),
     ))

@@ -73,7 +73,9 @@ def run_absorbing(size: str) -> Outcome:
     f = np.arange(50.0, 2001.0, 50.0 if size == "tiny" else 10.0)
     rails = (("Euler-Bernoulli", Rail()),) if size == "tiny" else (
         ("Euler-Bernoulli", Rail()), ("Timoshenko", Rail(theory="timoshenko")))
-    rows, ok, curves = [], True, []
+    rows: list = []
+    curves: list = []
+    ok = True
     for name, rail in rails:
         for p0 in (0.0, 100e3):
             Hl = _receptance(TrackModel(rail=rail, geometry=Geometry(bays=800)), f, p0)
@@ -105,8 +107,13 @@ def run_decay(size: str) -> Outcome:
     from ...config import TrackConfig
     from ...frequency import continuous_receptance
     from ...track import Geometry
-    from ...transfer import (POSITIONS_SPANS, band_frequencies, decay_rate_dB_per_m,
-                             decay_rates, third_octave_bands)
+    from ...transfer import (
+        POSITIONS_SPANS,
+        band_frequencies,
+        decay_rate_dB_per_m,
+        decay_rates,
+        third_octave_bands,
+    )
     d = 0.05
     cfg = TrackConfig(rail=Rail(), pad=_linear_pads(KF * d, CF * d),
                       geometry=Geometry(pad_spacing_m=d, elements_per_bay=2, bays=1000))
@@ -131,7 +138,8 @@ def run_decay(size: str) -> Outcome:
     return Outcome(bool(ok), f"{len(rows)} bands, FE against the closed form's EN sum and the far "
                              f"field against 8.686 Im(k), each within {100 * DECAY_RTOL:g} %",
                    Table(["band (Hz)", "FE decay (dB/m)", "closed form, EN sum (dB/m)",
-                          "relative deviation", "8.686 Im(k) (dB/m)", "far-field EN sum off by"], rows))
+                          "relative deviation", "8.686 Im(k) (dB/m)",
+                          "far-field EN sum off by"], rows))
 
 
 PAGE = Page(
