@@ -102,6 +102,7 @@ def _chain_frequency_error(rail, L, f):
     (kGA k^2 - m w^2)(EI k^2 + kGA - rho I w^2) = (kGA k)^2, smallest root w^2)."""
     from scipy.linalg import eigvals
     from scipy.optimize import brentq
+
     from railpad_sim.components import rail_element
     EI, m = rail.bending_stiffness_N_m2, rail.mass_per_length_kg_per_m
     kGA, rI = rail.shear_stiffness_N, rail.rotary_inertia
