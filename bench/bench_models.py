@@ -75,9 +75,9 @@ def main() -> None:
               f"(x{t_freq / base_freq:4.2f})")
         if t_step is not base_step:
             summary_row(f"{name}, {bays} bays: time step ({type(st).__name__})",
-                        t_step * 1e6, "us/step", "EB slab", t_step / base_step)
+                        t_step * 1e6, "us/step", "cost over the EB slab", t_step / base_step)
             summary_row(f"{name}, {bays} bays: frequency (direct solve)", t_freq * 1e3, "ms",
-                        "EB slab", t_freq / base_freq)
+                        "cost over the EB slab", t_freq / base_freq)
     # m frequencies at once (a batched sweep octave; simply supported ends: one system)
     fb = np.array([100.0, 150.0, 200.0, 300.0, 400.0, 600.0, 800.0, 1000.0])
     print(f"batched: {fb.size} frequencies in one state, per step and case")
@@ -98,7 +98,8 @@ def main() -> None:
                   f"(x{t_b / base_b:4.2f})")
             if t_b is not base_b:
                 summary_row(f"{name}, {fb.size} frequencies batched ({type(st).__name__})",
-                            t_b * 1e6, "us/step/case", "EB slab, fused kernel", t_b / base_b)
+                            t_b * 1e6, "us/step/case", "cost over the EB slab (fused kernel)",
+                            t_b / base_b)
     loads = [0.0, 25e3, 50e3, 75e3, 100e3]
     t0 = time.perf_counter()
     table = decay_rates(TrackConfig(), loads, 100.0, 500.0 if args.tiny else 5000.0)

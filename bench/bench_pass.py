@@ -73,7 +73,7 @@ def main() -> None:
               f"({us / us_fixed:.2f} x the fixed-load cost; full pass ~{us * full_steps / 1e6:.0f}"
               f" s wall)")
         summary_row(f"pass, {label}, {V * 3.6:g} km/h", us, "us/step",
-                    "fixed harmonic load, nonlinear pads", us / us_fixed)
+                    "cost over a fixed harmonic load, nonlinear pads", us / us_fixed)
 
 
 if __name__ == "__main__":

@@ -184,7 +184,8 @@ def bench_size(bays: int, steps: int, batch_steps: int, n_cases: int, repeats: i
               f"{t * 1e3 / n:12.2f}  {agree}")
     if "CompiledBatheStepper" in us:
         summary_row(f"compiled stepper, {bays} bays, one case", us["CompiledBatheStepper"],
-                    "us/step", "splu baseline", t_base / us["CompiledBatheStepper"])
+                    "us/step", "speed-up over the splu baseline",
+                    t_base / us["CompiledBatheStepper"])
 
     # many cases: one column per frequency
     freqs = np.linspace(50.0, 1000.0, n_cases)
@@ -220,7 +221,8 @@ def bench_size(bays: int, steps: int, batch_steps: int, n_cases: int, repeats: i
               f"one Python iteration per case-step): "
               f"{rates['CompiledBatheStepper'] / one_case_base:.1f}x (target >= 50x)")
         summary_row(f"compiled stepper, {bays} bays, {n_cases} frequencies batched",
-                    rates["CompiledBatheStepper"], "case-steps/s", "splu baseline, one case",
+                    rates["CompiledBatheStepper"], "case-steps/s",
+                    "speed-up over the splu baseline, one case",
                     rates["CompiledBatheStepper"] / one_case_base)
         # for comparison: the compiled stepper taking the cases one at a time
         rate = 1e6 / us["CompiledBatheStepper"]
@@ -269,7 +271,7 @@ def bench_band(bays: int, steps: int, rounds: int, dt: float = 2.5e-5, P0: float
     for name, load in (("band, nonlinear pads", f"{P0 / 1e3:g} kN + {P1 / 1e3:g} kN"),
                        ("band, nonlinear, P1 1 N", f"{P0 / 1e3:g} kN + 1 N")):
         summary_row(f"band stepper, nonlinear pads, {bays} bays, {load} at {f0:g} Hz",
-                    best[name], "us/step", "fused linear kernel", best[name] / ref)
+                    best[name], "us/step", "cost over the fused linear kernel", best[name] / ref)
     for name in ("band, nonlinear pads", "band, nonlinear, P1 1 N"):
         st = runs[name][0]
         print(f"  {name}: {st.n_iterations / (2 * st.n_steps):.2f} Newton iterations and "

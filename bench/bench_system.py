@@ -100,9 +100,10 @@ def figure5(bays: int, freqs: np.ndarray, loads=LOADS_N) -> None:
           f"max phase error {err_p:.3f} deg (40 steps per period)")
     print(f"  peak traced memory         {peak / 2**20:8.2f} MiB (batched time-domain run)")
     case = f"Figure 5 ({len(loads)} x {freqs.size} points), {bays} bays"
-    summary_row(f"{case}, time domain", t_time, "s", "splu baseline, same steps",
+    summary_row(f"{case}, time domain", t_time, "s", "speed-up over the splu baseline, same steps",
                 steps * us_base * 1e-6 / t_time)
-    summary_row(f"{case}, frequency domain", t_freq, "s", "time domain", t_time / t_freq)
+    summary_row(f"{case}, frequency domain", t_freq, "s", "speed-up over the time domain",
+                t_time / t_freq)
     print(f"  JIT compile (cold, cached on disk afterwards): see bench_stepper.py; "
           f"cache load here {fast.COMPILE_SECONDS or 0:.2f} s")
 
@@ -234,9 +235,9 @@ def parallel_scaling(bays: int, steps: int, rounds: int = 4, tiny: bool = False)
         if key == "work":
             summary_row(f"sweep of {points} points, one track node (work)", t[1], "s")
             summary_row(f"sweep of {points} points, two track nodes (work)", t[2], "s",
-                        "one track node", speedup)
+                        "speed-up over one track node", speedup)
             summary_row("two-node speed-up against the two-process kernel ratio",
-                        100 * speedup / ratio, "%", f"kernel ratio {ratio:.2f}")
+                        100 * speedup / ratio, "%", f"of the kernel ratio {ratio:.2f}")
         line += f", {100 * speedup / ratio:.0f} % of the kernel ratio {ratio:.2f}"
         if key == "work":
             line += " (runs: " + ", ".join(f"{r[key]:.1f}" for r in runs[1]) + " vs " + \

@@ -20,8 +20,9 @@ ENV = "RAILPAD_BENCH_SUMMARY"
 
 def row(figure: str, value: float, unit: str, baseline: str = "", ratio: float | None = None,
         ratio_unit: str = "x") -> None:
-    """Record one headline figure: ``value`` in ``unit``; ``ratio`` against ``baseline`` (a
-    figure measured in the same run), in ``ratio_unit`` (``x`` or ``%``)."""
+    """Record one headline figure: ``value`` in ``unit``; ``ratio`` (in ``ratio_unit``, ``x``
+    or ``%``) against a figure measured in the same run, which ``baseline`` names with the
+    ratio's direction (``speed-up over ...``, ``cost over ...``)."""
     path = os.environ.get(ENV)
     if not path:
         return
@@ -43,17 +44,17 @@ def _cpu() -> str:
 
 
 def _number(x: float) -> str:
-    return f"{x:.3g}" if abs(x) < 1e5 else f"{x:,.0f}"
+    return f"{x:.3g}" if abs(x) < 1e4 else f"{x:,.0f}"
 
 
 def table(rows: list[dict]) -> str:
-    """The rows as a Markdown table (figure, value, baseline, ratio)."""
-    lines = ["| figure | value | against (same run) | ratio |", "|---|---|---|---|"]
+    """The rows as a Markdown table: figure, value, ratio and what the ratio is."""
+    lines = ["| figure | value | ratio | the ratio (same run) |", "|---|---|---|---|"]
     for r in rows:
         ratio = "" if r["ratio"] is None else (
             f"{r['ratio']:.0f} %" if r["ratio_unit"] == "%" else f"{r['ratio']:.3g}x")
-        lines.append(f"| {r['figure']} | {_number(r['value'])} {r['unit']} | {r['baseline']} "
-                     f"| {ratio} |")
+        lines.append(f"| {r['figure']} | {_number(r['value'])} {r['unit']} | {ratio} "
+                     f"| {r['baseline']} |")
     return "\n".join(lines)
 
 
