@@ -2,7 +2,7 @@
 
 A sweep recording (MCAP, ROS 2 profile, see :mod:`railpad_sim.recording`) holds, per track
 namespace ``<ns>``, the load commands and the load-point samples the track node published
-(``<ns>/load_point/samples``, layout in :mod:`railpad_sim.ros.convert`), the online results of
+(``<ns>/load_point/samples``, layout in :mod:`railpad_sim.wire.samples`), the online results of
 the sweep (``/sweep/results``) and a ``railpad_sim`` metadata record with the configuration.
 
 The analysis trusts only the raw samples:
@@ -40,12 +40,12 @@ from typing import Any, Optional
 import numpy as np
 
 from .errors import RailpadSimError
-from .layouts import META_FIELDS, RESULT_FIELDS
 from .steady import ReceptanceView
+from .wire import results as wire_results, samples as wire_samples
 
-SAMPLES = "load_point/samples"
+SAMPLES = wire_samples.TOPIC
 COMMAND = "load_command"
-RESULTS = "sweep/results"
+RESULTS = wire_results.TOPIC
 #: topic suffixes (after ``<ns>/``) a railpad_sim recording may hold
 TRACK_TOPICS = (SAMPLES, COMMAND, "rail/displacement", "pads/force", "rail/node_positions",
                 "pads/positions")
@@ -61,24 +61,6 @@ class AnalysisError(RailpadSimError):
 
 
 # --------------------------------------------------------------------------- data
-
-
-@dataclasses.dataclass(frozen=True)
-class Batch:
-    """One decoded load-point sample batch."""
-
-    namespace: str
-    first_step: int
-    dt_s: float
-    load_start_step: int
-    static_load_N: float
-    amplitude_N: float
-    frequency_Hz: float
-    displacement_m: np.ndarray
-
-    @property
-    def command(self) -> tuple:
-        return (self.static_load_N, self.amplitude_N, self.frequency_Hz)
 
 
 @dataclasses.dataclass
@@ -242,40 +224,16 @@ def _num(x):
 # --------------------------------------------------------------------------- decoding
 
 
-def _field(obj: Any, name: str) -> Any:
-    return obj[name] if isinstance(obj, dict) else getattr(obj, name)
-
-
-def parse_batch(namespace: str, msg: Any) -> Batch:
-    """A sample batch from a decoded Float64MultiArray (object with ``layout``/``data``, or a
-    dict); ValueError if the message is not laid out as one."""
+def _decode(stream, m, read_cdr, read_msg):
+    """A recorded message read by a wire module: from its CDR bytes, else (another
+    encoding) from mcap_ros2's decoding of it; ValueError if neither reads it."""
     try:
-        dims = list(_field(_field(msg, "layout"), "dim"))
-        labels = [str(_field(d, "label")) for d in dims]
-        sizes = [int(_field(d, "size")) for d in dims]
-        data = np.asarray(_field(msg, "data"), dtype=float)
-    except (AttributeError, KeyError, TypeError, ValueError) as exc:
-        raise ValueError(f"not a Float64MultiArray ({exc})") from None
-    if len(dims) != 2 or labels[0] != "meta" or sizes[0] != len(META_FIELDS):
-        raise ValueError(f"layout {list(zip(labels, sizes))} is not [meta(6), displacement_m(n)]")
-    if data.size != len(META_FIELDS) + sizes[1]:
-        raise ValueError(f"holds {data.size} values, its layout says {6 + sizes[1]}")
-    first, dt, start, p0, p1, f0 = data[:6]
-    if not (np.all(np.isfinite(data[:6])) and dt > 0):
-        raise ValueError(f"bad meta values {data[:6].tolist()}")
-    return Batch(namespace, int(round(first)), float(dt), int(round(start)), float(p0),
-                 float(p1), float(f0), data[6:])
-
-
-def parse_result(msg: Any) -> dict:
-    """One ``sweep/results`` entry as a dict of :data:`RESULT_FIELDS`."""
-    try:
-        data = np.asarray(_field(msg, "data"), dtype=float)
-    except (AttributeError, KeyError, TypeError, ValueError) as exc:
-        raise ValueError(f"not a Float64MultiArray ({exc})") from None
-    if data.size < len(RESULT_FIELDS):
-        raise ValueError(f"holds {data.size} values, expected {len(RESULT_FIELDS)}")
-    return dict(zip(RESULT_FIELDS, (float(v) for v in data[:len(RESULT_FIELDS)])))
+        return read_cdr(m.data)
+    except ValueError as exc:
+        msg = stream.decoded(m)
+        if msg is None:
+            raise ValueError(str(exc)) from None
+        return read_msg(msg)
 
 
 def _namespace_of(topic: str, suffix: str) -> Optional[str]:
@@ -368,178 +326,310 @@ def _settling_from_metadata(metadata: dict, warnings: list) -> tuple[int, float]
 # --------------------------------------------------------------------------- steady state
 
 
-def steady_point(batches: list, window_periods: int = DEFAULT_WINDOW_PERIODS,
-                 tolerance: float = DEFAULT_TOLERANCE, criteria=None,
-                 wait_periods: float = 0.0) -> tuple[Optional[Point], Optional[str]]:
-    """Receptance of one group of batches (same namespace, command and load_start_step).
+class PointSamples:
+    """The samples of one point (namespace, command, ``load_start_step``) as they stream in.
 
     With the sweep's ``criteria`` (SettlingCriteria, from the recording) and the track's end
-    reflection wait, the point is decided exactly as the sweep decided it: the same checks at
-    the same steps (:class:`railpad_sim.streaming.PointEstimator`), so a point the sweep
-    settled is settled here, with the same numbers. Without them, or where the samples end
-    before a decision (an interrupted run), it fits over the last ``window_periods`` whole
-    periods of load time and over the same window one period earlier. Returns (point, None) or
-    (None, reason it cannot be fitted).
+    reflection wait, the samples go batch by batch into the sweep's own estimator
+    (:class:`railpad_sim.streaming.PointEstimator`), so that a point the sweep settled is
+    settled here, with the same numbers. Without them, or where the samples end before a
+    decision (an interrupted run), :meth:`point` fits over the last ``window_periods`` whole
+    periods of load time and over the same window one period earlier, from the tail of
+    samples kept for it: the memory is bounded by the windows, not by the point's length.
+    Steps at or before the latest one seen are taken as re-sent and dropped; steps missing
+    are counted (``gaps``).
     """
-    from .steady import fit_harmonic
-    b0 = batches[0]
-    f0, p1, dt = b0.frequency_Hz, b0.amplitude_N, b0.dt_s
-    steps = np.concatenate([b.first_step + np.arange(b.displacement_m.size) for b in batches])
-    y = np.concatenate([b.displacement_m for b in batches])
-    order = np.argsort(steps, kind="stable")
-    steps, y = steps[order], y[order]
-    keep = np.ones(steps.size, dtype=bool)
-    keep[1:] = np.diff(steps) != 0          # duplicates (re-sent batches): keep the first
-    steps, y = steps[keep], y[keep]
-    steps_rel = steps - b0.load_start_step
-    sel = steps_rel >= 0
-    steps_rel, y = steps_rel[sel], y[sel]
-    if steps_rel.size < 8:
-        return None, f"only {steps_rel.size} samples"
-    gaps = int(np.sum(np.diff(steps_rel) - 1))
-    t = steps_rel * dt
-    period = 1.0 / f0
-    eps = 1e-6 * dt
-    t_end = t[-1]
-    periods = t_end / period
-    win = window_periods * period
-    spp = period / dt
-    if t_end + eps < win or spp * window_periods < 4:
-        return None, (f"only {periods:.3g} load periods recorded, a fit needs "
-                      f"{window_periods}" if spp * window_periods >= 4 else
-                      f"only {spp:.3g} samples per period")
-    last = t > t_end - win + eps
-    z1, _ = fit_harmonic(t[last], y[last], f0)
-    if t_end + eps >= win + period:
-        prev = (t > t_end - win - period + eps) & (t <= t_end - period + eps)
-        z0, _ = fit_harmonic(t[prev], y[prev], f0)
-        change = abs(z1 - z0) / max(abs(z1), 1e-300)
-    else:
-        change = math.nan
-    receptance, settled = z1 / p1, bool(change <= tolerance)
-    if criteria is not None:
-        from .streaming import PointEstimator
-        ss = PointEstimator(f0, p1, dt, b0.load_start_step, criteria, wait_periods).add(
-            steps_rel + b0.load_start_step, y)
+
+    def __init__(self, namespace: str, batch, window_periods: int = DEFAULT_WINDOW_PERIODS,
+                 tolerance: float = DEFAULT_TOLERANCE, criteria=None,
+                 wait_periods: float = 0.0):
+        self.namespace, self.batch0 = namespace, batch
+        self.window_periods, self.tolerance = window_periods, tolerance
+        f0, p1, dt = batch.frequency_Hz, batch.amplitude_N, batch.dt_s
+        harmonic = p1 != 0 and f0 > 0
+        self.estimator = None
+        if criteria is not None and harmonic:
+            from .streaming import PointEstimator
+            self.estimator = PointEstimator(f0, p1, dt, batch.load_start_step, criteria,
+                                            wait_periods)
+        # relative steps the end-of-samples fit reaches back from the last one
+        self.reach = int(math.ceil((window_periods + 1) / (f0 * dt))) + 2 if harmonic else 0
+        self.steps = np.empty(0, dtype=np.int64)
+        self.y = np.empty(0)
+        self.count = 0
+        self.first: Optional[int] = None
+        self.last: Optional[int] = None
+        self.result = None
+
+    def add(self, batch) -> None:
+        r = batch.steps - self.batch0.load_start_step
+        keep = r >= 0 if self.last is None else r > self.last
+        if not keep.all():
+            r, y = r[keep], batch.displacement_m[keep]
+        else:
+            y = batch.displacement_m
+        if r.size == 0:
+            return
+        if self.first is None:
+            self.first = int(r[0])
+        self.last = int(r[-1])
+        self.count += int(r.size)
+        if self.estimator is not None and self.result is None:
+            self.result = self.estimator.add(r + self.batch0.load_start_step, y)
+            if self.result is not None:     # decided: the end-of-samples fit is not needed
+                self.estimator, self.reach = None, 0
+        if self.result is not None:
+            self.steps, self.y = self.steps[-8:], self.y[-8:]
+            return
+        steps, ys = np.concatenate([self.steps, r]), np.concatenate([self.y, y])
+        cut = np.searchsorted(steps, self.last - self.reach)
+        self.steps, self.y = steps[cut:], ys[cut:]
+
+    @property
+    def gaps(self) -> int:
+        return 0 if self.first is None else self.last - self.first + 1 - self.count
+
+    def point(self) -> tuple[Optional[Point], Optional[str]]:
+        """(point, None), or (None, the reason it cannot be fitted)."""
+        b0 = self.batch0
+        f0, p1, dt = b0.frequency_Hz, b0.amplitude_N, b0.dt_s
+        if p1 == 0 or f0 <= 0:
+            return None, "not a harmonic point"
+        if self.count < 8:
+            return None, f"only {self.count} samples"
+        ss = self.result
         if ss is not None:          # decided where (and as) the sweep decided
             receptance, change, settled = ss.receptance_m_per_N, ss.change, ss.settled
             periods = float(ss.periods)
-    return Point(namespace=b0.namespace, static_load_N=b0.static_load_N, amplitude_N=p1,
-                 frequency_Hz=f0, load_start_step=b0.load_start_step, dt_s=dt,
-                 receptance_m_per_N=receptance, change=change, periods=periods,
-                 settled=settled, n_samples=int(steps_rel.size), gaps=gaps), None
+        else:
+            fitted = self._fit_end()
+            if isinstance(fitted, str):
+                return None, fitted
+            receptance, change, settled, periods = fitted
+        return Point(namespace=self.namespace, static_load_N=b0.static_load_N, amplitude_N=p1,
+                     frequency_Hz=f0, load_start_step=b0.load_start_step, dt_s=dt,
+                     receptance_m_per_N=receptance, change=change, periods=periods,
+                     settled=settled, n_samples=self.count, gaps=self.gaps), None
+
+    def _fit_end(self):
+        """(receptance, change, settled, periods) of the end-of-samples fit, or why not."""
+        from .steady import fit_harmonic
+        b0 = self.batch0
+        f0, p1, dt = b0.frequency_Hz, b0.amplitude_N, b0.dt_s
+        t, y = self.steps * dt, self.y
+        period = 1.0 / f0
+        eps = 1e-6 * dt
+        t_end = t[-1]
+        periods = t_end / period
+        window_periods = self.window_periods
+        win = window_periods * period
+        spp = period / dt
+        if t_end + eps < win or spp * window_periods < 4:
+            return (f"only {periods:.3g} load periods recorded, a fit needs "
+                    f"{window_periods}" if spp * window_periods >= 4 else
+                    f"only {spp:.3g} samples per period")
+        last = t > t_end - win + eps
+        z1, _ = fit_harmonic(t[last], y[last], f0)
+        if t_end + eps >= win + period:
+            prev = (t > t_end - win - period + eps) & (t <= t_end - period + eps)
+            z0, _ = fit_harmonic(t[prev], y[prev], f0)
+            change = abs(z1 - z0) / max(abs(z1), 1e-300)
+        else:
+            change = math.nan
+        return z1 / p1, change, bool(change <= self.tolerance), periods
+
+
+def steady_point(namespace: str, batches: list, window_periods: int = DEFAULT_WINDOW_PERIODS,
+                 tolerance: float = DEFAULT_TOLERANCE, criteria=None,
+                 wait_periods: float = 0.0) -> tuple[Optional[Point], Optional[str]]:
+    """Receptance of one group of sample batches (same namespace, command and
+    load_start_step; :class:`railpad_sim.wire.samples.SampleBatch`), taken in step order:
+    :class:`PointSamples` fed with them."""
+    batches = sorted(batches, key=lambda b: b.first_step)
+    acc = PointSamples(namespace, batches[0], window_periods, tolerance, criteria,
+                       wait_periods)
+    for b in batches:
+        acc.add(b)
+    return acc.point()
 
 
 # --------------------------------------------------------------------------- analysis
 
 
+class _Settings:
+    """The track configurations, settling criteria and reflection waits of a recording, from
+    its metadata (known from its first record on), made per namespace as namespaces appear."""
+
+    def __init__(self, metadata: dict, config_path: Optional[str], warnings: list,
+                 notes: list):
+        self.metadata, self.config_path = metadata, config_path
+        self.warnings, self.notes = warnings, notes
+        self.configs: dict = {}
+        self.waits: dict = {}
+        self.source = ""
+        self.window, self.tolerance = _settling_from_metadata(metadata, warnings)
+        self.criteria = _criteria_from_metadata(metadata, warnings)
+        if self.criteria is None:       # as for the track: the packaged (or --config) file's
+            from .config import load_settling
+            self.criteria = load_settling(config_path)
+            self.window, self.tolerance = self.criteria.window_periods, self.criteria.tolerance
+            notes.append("the recording has no settling.* criteria; points are decided by "
+                         f"those of {'--config ' + config_path if config_path else 'the packaged config'}")
+
+    def config(self, namespace: str):
+        """The namespace's TrackConfig (AnalysisError if the recording's is not usable)."""
+        if namespace not in self.configs:
+            notes: list = []
+            configs, self.source = _configs_from_metadata(self.metadata, [namespace],
+                                                          self.config_path, notes)
+            self.notes.extend(n for n in notes if n not in self.notes)
+            self.configs.update(configs)
+            from .steady import ReflectionWaits
+            try:
+                self.waits[namespace] = ReflectionWaits(configs[namespace].model(),
+                                                        self.criteria)
+            except RailpadSimError:
+                pass
+        return self.configs[namespace]
+
+    def wait(self, namespace: str, frequency_Hz: float) -> float:
+        """Periods to wait for the end reflections of the namespace's track (0 if unknown)."""
+        self.config(namespace)
+        waits = self.waits.get(namespace)
+        return waits(frequency_Hz) if waits is not None else 0.0
+
+
 def analyze_recording(path, config_path: Optional[str] = None, pads: int = 6) -> RunAnalysis:
-    """Read and analyse one recording (see module docstring). Raises RecordingError /
-    AnalysisError (RailpadSimError) with a one-line message for anything unusable."""
-    from .recording import read_recording
-    rec = read_recording(path)
-    warnings = list(rec.warnings)
+    """Read and analyse one recording (see module docstring) as a stream: the memory needed
+    is that of one chunk and of the points' windows, whatever the file's length. Raises
+    RecordingError / AnalysisError (RailpadSimError) with a one-line message for anything
+    unusable."""
+    from .recording import RecordingStream
+    stream = RecordingStream(path, decode=False)
     notes: list = []
+    own_warnings: list = []
+    settings: Optional[_Settings] = None
+    gaps = wire_samples.GapCheck()
+
+    groups: dict = {}             # (namespace, command, load_start_step) -> PointSamples
+    current: dict = {}            # namespace -> key of the group its batches go to now
+    done: dict = {}               # key -> (point, why) of a group no more batches go to
+    damaged: set = set()
+    damage_after: list = []       # per damaged chunk: namespaces whose next batch is marked
+    n_damaged = 0
+    bad: dict = {}
+    commands_P0 = set()
+    results = []
+    loads_by_ns: dict = {}
+    n_batches = 0
+    sample_topics: set = set()
+    for m in stream:
+        if len(stream.damaged_chunks) > n_damaged:      # a damaged chunk just went by
+            n_damaged = len(stream.damaged_chunks)
+            damaged.update(current.values())
+            damage_after.append(set())
+        ns = _namespace_of(m.topic, SAMPLES)
+        if ns is not None:
+            sample_topics.add(m.topic)
+            try:
+                b = _decode(stream, m, wire_samples.from_cdr, wire_samples.from_msg)
+            except ValueError as exc:
+                bad.setdefault(m.topic, [0, str(exc)])[0] += 1
+                continue
+            if settings is None:
+                settings = _Settings(stream.metadata, config_path, own_warnings, notes)
+            n_batches += 1
+            gaps.add(m.topic, b)
+            loads_by_ns.setdefault(ns, set()).add(b.static_load_N)
+            key = (ns, b.command, b.load_start_step)
+            if key in done:         # the point was over (its namespace moved on): late samples
+                continue
+            group = groups.get(key)
+            if group is None:
+                group = groups[key] = PointSamples(
+                    ns, b, settings.window, settings.tolerance, settings.criteria,
+                    settings.wait(ns, b.frequency_Hz) if b.frequency_Hz > 0 else 0.0)
+            if current.get(ns) != key:
+                old = current.get(ns)
+                if old is not None and old not in done:     # that point's samples are over
+                    done[old] = groups[old].point()
+                    groups[old] = None
+                current[ns] = key
+            for seen in damage_after:
+                if ns not in seen:
+                    seen.add(ns)
+                    damaged.add(key)
+            group.add(b)
+        elif _namespace_of(m.topic, RESULTS) is not None:
+            try:
+                results.append(_decode(stream, m, wire_results.from_cdr,
+                                       wire_results.from_msg))
+            except ValueError as exc:
+                bad.setdefault(m.topic, [0, str(exc)])[0] += 1
+        elif _namespace_of(m.topic, COMMAND) is not None:
+            from .wire import command as wire_command
+            try:
+                cmd = _decode(stream, m, wire_command.from_cdr, wire_command.from_msg)
+                commands_P0.add((_namespace_of(m.topic, COMMAND), cmd.static_load_N))
+            except ValueError:
+                bad.setdefault(m.topic, [0, "not a geometry_msgs/msg/Vector3"])[0] += 1
+    warnings = list(stream.warnings) + own_warnings
+    for topic, (n, why) in bad.items():
+        warnings.append(f"{n} message(s) on {topic} skipped: {why}")
+    if gaps.gaps:
+        warnings.append(f"{gaps.lost} sample(s) missing from the recording in {gaps.gaps} "
+                        f"gap(s) of the step numbers")
 
     # ---- which topics
-    sample_topics, track_ns, result_topics = {}, set(), []
-    for topic in rec.topics:
+    track_ns, result_topics = set(), []
+    for topic in stream.topics:
         for suffix in TRACK_TOPICS:
             ns = _namespace_of(topic, suffix)
             if ns is not None:
                 track_ns.add(ns)
                 if suffix == SAMPLES:
-                    sample_topics[topic] = ns
+                    sample_topics.add(topic)
         if _namespace_of(topic, RESULTS) is not None:
             result_topics.append(topic)
-    cut = f" ({rec.warning})" if rec.truncated else ""
+    cut = f" ({stream.warning})" if stream.truncated else ""
     if not track_ns and not result_topics:
-        found = ", ".join(sorted(rec.topics)) or "no topics at all"
-        raise AnalysisError(f"{rec.path} has none of the railpad_sim topics "
+        found = ", ".join(sorted(stream.topics)) or "no topics at all"
+        raise AnalysisError(f"{stream.path} has none of the railpad_sim topics "
                             f"(<ns>/{SAMPLES}, <ns>/{COMMAND}, /{RESULTS}); found: {found}{cut}")
     if not sample_topics:
-        raise AnalysisError(f"{rec.path} has no <ns>/{SAMPLES} topic: nothing to recompute "
-                            f"the receptance from (topics: {', '.join(sorted(rec.topics))}){cut}")
-
-    # ---- decode batches and results
-    batches, bad = [], {}
-    commands_P0 = set()
-    results = []
-    times = []                    # log time (ns) of each batch
-    for m in rec.messages:
-        if m.message is None:
-            continue
-        if m.topic in sample_topics:
-            try:
-                batches.append(parse_batch(sample_topics[m.topic], m.message))
-                times.append(m.log_time_ns)
-            except ValueError as exc:
-                bad.setdefault(m.topic, [0, str(exc)])[0] += 1
-        elif m.topic in result_topics:
-            try:
-                results.append(parse_result(m.message))
-            except ValueError as exc:
-                bad.setdefault(m.topic, [0, str(exc)])[0] += 1
-        elif _namespace_of(m.topic, COMMAND) is not None:
-            try:
-                commands_P0.add((_namespace_of(m.topic, COMMAND), float(_field(m.message, "x"))))
-            except (AttributeError, KeyError, TypeError, ValueError):
-                bad.setdefault(m.topic, [0, "not a geometry_msgs/msg/Vector3"])[0] += 1
-    for topic, (n, why) in bad.items():
-        warnings.append(f"{n} message(s) on {topic} skipped: {why}")
-    if not batches:
-        raise AnalysisError(f"{rec.path} has no readable load-point sample batches on "
+        raise AnalysisError(f"{stream.path} has no <ns>/{SAMPLES} topic: nothing to recompute "
+                            f"the receptance from (topics: {', '.join(sorted(stream.topics))})"
+                            f"{cut}")
+    if not n_batches:
+        raise AnalysisError(f"{stream.path} has no readable load-point sample batches on "
                             f"{', '.join(sorted(sample_topics))}{cut}")
+    namespaces = sorted(loads_by_ns)
+    for ns in namespaces:
+        settings.config(ns)
+    configs, source = settings.configs, settings.source
+    window, tol = settings.window, settings.tolerance
 
-    namespaces = sorted({b.namespace for b in batches})
-    configs, source = _configs_from_metadata(rec.metadata, namespaces, config_path, notes)
-    window, tol = _settling_from_metadata(rec.metadata, warnings)
-    criteria = _criteria_from_metadata(rec.metadata, warnings)
-    if criteria is None:            # as for the track: the packaged (or --config) file's
-        from .config import load_settling
-        criteria = load_settling(config_path)
-        window, tol = criteria.window_periods, criteria.tolerance
-        notes.append("the recording has no settling.* criteria; points are decided by those "
-                     f"of {'--config ' + config_path if config_path else 'the packaged config'}")
-    waits = {}                      # namespace -> ReflectionWaits of its track
-    if criteria is not None:
-        from .steady import ReflectionWaits
-        for ns, cfg in configs.items():
-            try:
-                waits[ns] = ReflectionWaits(cfg.model(), criteria)
-            except RailpadSimError:
-                pass
-
-    # ---- group and fit
-    groups: dict = {}
-    for b in batches:
-        groups.setdefault((b.namespace, b.command, b.load_start_step), []).append(b)
-    damaged = _damaged_groups(batches, times, rec.damaged_chunks)
+    # ---- the points
     points = []
     superseded = 0
     # in order of arrival: a restarted track_node counts steps from 0 again, so a later run of
     # the same command can have a smaller load_start_step than the one it supersedes
     keys = sorted(groups, key=lambda k: k[0])      # stable: arrival order within a namespace
     last = {(k[0], k[1]): i for i, k in enumerate(keys)}
-    for i, (ns, cmd, start) in enumerate(keys):
-        group = groups[(ns, cmd, start)]
-        p0, p1, f0 = cmd
+    for i, key in enumerate(keys):
+        ns, cmd, start = key
+        p0, p1, f0 = cmd.static_load_N, cmd.amplitude_N, cmd.frequency_Hz
         if p1 == 0 or f0 <= 0:
             continue
         if last[(ns, cmd)] != i:
             superseded += 1          # the same command sent again: the last run counts
             continue
-        if (ns, cmd, start) in damaged:
+        if key in damaged:
             warnings.append(f"{ns or '/'}: point P0 {p0:g} N, P1 {p1:g} N, f0 {f0:g} Hz "
                             f"(from step {start}) excluded: some of its samples were in a "
                             "damaged chunk")
             continue
-        dts = {b.dt_s for b in group}
-        if len(dts) > 1:
-            warnings.append(f"{ns or '/'}: P0 {p0:g} N, f0 {f0:g} Hz: batches disagree on dt_s "
-                            f"({sorted(dts)}); using {group[0].dt_s:g} s")
-        point, why = steady_point(group, window, tol, criteria,
-                                  waits[ns](f0) if ns in waits else 0.0)
+        point, why = done[key] if key in done else groups[key].point()
         if point is None:
             warnings.append(f"{ns or '/'}: point P0 {p0:g} N, P1 {p1:g} N, f0 {f0:g} Hz "
                             f"(from step {start}) skipped: {why}")
@@ -562,9 +652,6 @@ def analyze_recording(path, config_path: Optional[str] = None, pads: int = 6) ->
     unmatched = _match_online(points, results)
     _add_fe(points, configs, warnings)
 
-    loads_by_ns: dict = {}
-    for b in batches:
-        loads_by_ns.setdefault(b.namespace, set()).add(b.static_load_N)
     never = sorted({(ns, p0) for ns, p0 in commands_P0
                     if ns in loads_by_ns and p0 not in loads_by_ns[ns]})
     for ns, p0 in never:
@@ -573,31 +660,13 @@ def analyze_recording(path, config_path: Optional[str] = None, pads: int = 6) ->
     if len(namespaces) == 1:        # results carry no namespace
         loads_by_ns[namespaces[0]].update(r["static_load_N"] for r in results)
     tables = _static_tables(configs, loads_by_ns, pads)
-    counts = {t: info.message_count for t, info in sorted(rec.topics.items())}
-    return RunAnalysis(path=rec.path, config_source=source, configs=configs,
+    counts = {t: info.message_count for t, info in sorted(stream.topics.items())}
+    return RunAnalysis(path=stream.path, config_source=source, configs=configs,
                        window_periods=window, tolerance=tol, namespaces=namespaces,
                        points=points, static_tables=tables, online_results=results,
                        unmatched_online=unmatched, warnings=warnings, notes=notes,
-                       truncated=rec.truncated, message_counts=counts,
-                       damaged=bool(rec.damaged_chunks))
-
-
-def _damaged_groups(batches, times, damaged_chunks) -> set:
-    """Keys (namespace, command, load_start_step) of the points that may have had samples in
-    a damaged chunk: per namespace, those of the last batch before and the first after it
-    (a namespace's batches are consecutive, so a point reaching into it is one of them)."""
-    out: set = set()
-    for _, t0, t1 in damaged_chunks:
-        before: dict = {}
-        after: dict = {}
-        for b, t in zip(batches, times):
-            if t < t0 and (b.namespace not in before or t >= before[b.namespace][0]):
-                before[b.namespace] = (t, b)
-            if t > t1 and (b.namespace not in after or t < after[b.namespace][0]):
-                after[b.namespace] = (t, b)
-        for _, b in list(before.values()) + list(after.values()):
-            out.add((b.namespace, b.command, b.load_start_step))
-    return out
+                       truncated=stream.truncated, message_counts=counts,
+                       damaged=bool(stream.damaged_chunks))
 
 
 def _same(a: float, b: float) -> bool:

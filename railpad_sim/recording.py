@@ -657,48 +657,91 @@ def read_recording(path: Union[str, Path], *, decode: bool = True) -> Recording:
     Messages come in log-time order, decoded with mcap_ros2 unless ``decode=False``.
     A file cut short (crash) yields the messages of all complete records,
     ``truncated=True`` and a warning; a file that is not an MCAP raises RecordingError.
+    For a file of any length read it as a stream instead (:class:`RecordingStream`).
     """
-    file = _resolve(path)
-    rec = Recording(path=file)
-    try:
-        with open(file, 'rb') as f:
-            head = f.read(len(MCAP_MAGIC))
-            if head != MCAP_MAGIC:
-                # what the file holds is not echoed: it may be anything the user points at
-                what = 'it is empty' if not head else 'it does not start with the MCAP magic'
-                raise RecordingError(f'{file} is not an MCAP file ({what})')
-            f.seek(0)
-            _Scanner(rec, decode).run(_StrictStream(f))
-    except OSError as exc:
-        raise RecordingError(f'cannot read recording {file}: {exc}') from None
-    rec.messages.sort(key=lambda m: m.log_time_ns)
-    cfg = rec.mcap_metadata.get(METADATA_NAME, {}).get(METADATA_KEY)
-    if cfg is not None:
+    stream = RecordingStream(path, decode=decode)
+    messages = sorted(stream, key=lambda m: m.log_time_ns)
+    return stream.recording(messages)
+
+
+class RecordingStream:
+    """A recording's messages one at a time, in file order (for railpad_sim's recorder, log
+    time order), holding one chunk in memory: the memory of a read does not grow with the
+    file's length. Iterate it (once; a new stream reads the file again); what the file says
+    about itself is filled in as it is read and complete once the iteration ends:
+    ``profile``, ``library``, ``metadata`` (the ``railpad_sim`` record, written first, so
+    known from the first message on), ``mcap_metadata``, ``topics`` (with message counts),
+    ``truncated``, ``has_summary``, ``warnings`` and ``damaged_chunks`` as in
+    :class:`Recording`. Messages are decoded with mcap_ros2 when ``decode`` is true;
+    :meth:`decoded` decodes one on demand. A file that is not an MCAP raises RecordingError
+    when the stream is made."""
+
+    def __init__(self, path: Union[str, Path], *, decode: bool = True) -> None:
+        self.path = _resolve(path)
+        self.rec = Recording(path=self.path)
+        self.decode = decode
         try:
-            rec.metadata = json.loads(cfg)
-        except ValueError as exc:
-            rec.warnings.append(f'metadata {METADATA_NAME!r} is not valid JSON: {exc}')
-    return rec
+            with open(self.path, 'rb') as f:
+                head = f.read(len(MCAP_MAGIC))
+        except OSError as exc:
+            raise RecordingError(f'cannot read recording {self.path}: {exc}') from None
+        if head != MCAP_MAGIC:
+            # what the file holds is not echoed: it may be anything the user points at
+            what = 'it is empty' if not head else 'it does not start with the MCAP magic'
+            raise RecordingError(f'{self.path} is not an MCAP file ({what})')
+        self._scanner = _Scanner(self.rec, decode)
+        self._used = False
+
+    def __getattr__(self, name: str) -> Any:
+        if name in ('profile', 'library', 'metadata', 'mcap_metadata', 'topics', 'truncated',
+                    'has_summary', 'warnings', 'damaged_chunks', 'warning'):
+            return getattr(self.__dict__['rec'], name)
+        raise AttributeError(name)
+
+    def __iter__(self):
+        if self._used:
+            raise RecordingError(f'{self.path}: a RecordingStream is read once; make another')
+        self._used = True
+        try:
+            with open(self.path, 'rb') as f:
+                yield from self._scanner.run(_StrictStream(f))
+        except OSError as exc:
+            raise RecordingError(f'cannot read recording {self.path}: {exc}') from None
+
+    def decoded(self, message: 'RecordedMessage') -> Any:
+        """``message`` decoded with mcap_ros2 (its ``message`` if already decoded); None, with a
+        warning once per topic, where it cannot be."""
+        if message.message is not None:
+            return message.message
+        return self._scanner.decode_data(self._scanner.by_topic.get(message.topic), message.data)
+
+    def recording(self, messages: list) -> Recording:
+        """A :class:`Recording` of what was read and ``messages``."""
+        self.rec.messages = messages
+        return self.rec
 
 
 class _Scanner:
-    """Linear walk over all records of one file, filling a :class:`Recording`."""
+    """Linear walk over all records of one file, filling a :class:`Recording`'s description
+    and yielding its messages."""
 
     def __init__(self, rec: Recording, decode: bool) -> None:
         self.rec, self.decode = rec, decode
         self.schemas: dict[int, Schema] = {}
         self.channels: dict[int, Channel] = {}
+        self.by_topic: dict[str, Channel] = {}
         self.counts: dict[str, int] = {}
         self.decoders = DecoderFactory()
         self.warned: set = set()
         self.ended = False  # Footer seen
+        self.read = 0
 
-    def run(self, stream: _StrictStream) -> None:
+    def run(self, stream: _StrictStream):
         """Errors raised while *parsing* records mean a cut-off or corrupt tail; a chunk whose
         CRC does not match is named and skipped (the chunks after it are read)."""
         records = iter(StreamReader(stream, emit_chunks=True).records)
         self.n_chunks = 0
-        self.orphans: list = []   # messages before their channel (its chunk was damaged)
+        self.orphans: Optional[list] = []   # messages before their channel (damaged chunk)
         while True:
             try:
                 record = next(records)
@@ -711,26 +754,26 @@ class _Scanner:
             except Exception as exc:  # corrupt bytes surface as struct/decompression errors
                 self._cut(f'is corrupt ({type(exc).__name__}: {exc})')
                 break
-            self._handle(record)
+            yield from self._handle(record)
         if not self.rec.truncated and not self.ended:
             self._cut('is truncated: no footer')
         orphans, self.orphans = self.orphans, None
-        for msg in orphans:        # their channel came later, in the summary
-            self._add_message(msg)
+        for msg in orphans or ():   # their channel came later, in the summary
+            yield from self._add_message(msg)
         for channel in self.channels.values():
             self._add_topic(channel)
 
     def _cut(self, what: str) -> None:
         self.rec.truncated = True
         self.rec.warnings.append(f'{self.rec.path} {what}; read '
-                                 f'{len(self.rec.messages)} messages before that point')
+                                 f'{self.read} messages before that point')
 
     def _warn_once(self, key: tuple, text: str) -> None:
         if key not in self.warned:
             self.warned.add(key)
             self.rec.warnings.append(text)
 
-    def _chunk(self, chunk: Chunk) -> None:
+    def _chunk(self, chunk: Chunk):
         index = self.n_chunks
         self.n_chunks += 1
         try:
@@ -745,14 +788,14 @@ class _Scanner:
                 f"{chunk.message_start_time} to {chunk.message_end_time} ns, are excluded")
             return
         for record in inner:
-            self._handle(record)
+            yield from self._handle(record)
 
-    def _handle(self, record: Any) -> None:
+    def _handle(self, record: Any):
         rec = self.rec
         if isinstance(record, Chunk):
-            self._chunk(record)
+            yield from self._chunk(record)
         elif isinstance(record, Message):
-            self._add_message(record)
+            yield from self._add_message(record)
         elif isinstance(record, Header):
             rec.profile, rec.library = record.profile, record.library
             if record.profile != 'ros2':
@@ -761,13 +804,33 @@ class _Scanner:
             self.schemas[record.id] = record
         elif isinstance(record, Channel):
             self.channels[record.id] = record
+            self.by_topic[record.topic] = record
         elif isinstance(record, Metadata):
             rec.mcap_metadata[record.name] = dict(record.metadata)
+            if record.name == METADATA_NAME and METADATA_KEY in record.metadata:
+                try:
+                    rec.metadata = json.loads(record.metadata[METADATA_KEY])
+                except ValueError as exc:
+                    rec.warnings.append(f'metadata {METADATA_NAME!r} is not valid JSON: {exc}')
         elif isinstance(record, Footer):
             self.ended = True
             rec.has_summary = record.summary_start != 0
 
-    def _add_message(self, msg: Message) -> None:
+    def decode_data(self, channel: Optional[Channel], data: bytes) -> Any:
+        if channel is None:
+            return None
+        schema = self.schemas.get(channel.schema_id)
+        try:
+            decoder = self.decoders.decoder_for(channel.message_encoding, schema)
+            if decoder is None:
+                raise RecordingError(f'encoding {channel.message_encoding!r} unsupported')
+            return decoder(data)
+        except Exception as exc:  # undecodable foreign data must not abort the read
+            self._warn_once(('decode', channel.id),
+                            f'cannot decode messages on {channel.topic}: {exc}')
+            return None
+
+    def _add_message(self, msg: Message):
         channel = self.channels.get(msg.channel_id)
         if channel is None and self.orphans is not None:
             self.orphans.append(msg)
@@ -777,20 +840,12 @@ class _Scanner:
                             f'messages on unknown channel {msg.channel_id} skipped')
             return
         schema = self.schemas.get(channel.schema_id)
-        decoded = None
-        if self.decode:
-            try:
-                decoder = self.decoders.decoder_for(channel.message_encoding, schema)
-                if decoder is None:
-                    raise RecordingError(f'encoding {channel.message_encoding!r} unsupported')
-                decoded = decoder(msg.data)
-            except Exception as exc:  # undecodable foreign data must not abort the read
-                self._warn_once(('decode', channel.id),
-                                f'cannot decode messages on {channel.topic}: {exc}')
+        data = bytes(msg.data)
+        decoded = self.decode_data(channel, data) if self.decode else None
         self.counts[channel.topic] = self.counts.get(channel.topic, 0) + 1
-        self.rec.messages.append(RecordedMessage(
-            channel.topic, schema.name if schema else '', msg.log_time, msg.publish_time,
-            bytes(msg.data), decoded))
+        self.read += 1
+        yield RecordedMessage(channel.topic, schema.name if schema else '', msg.log_time,
+                              msg.publish_time, data, decoded)
 
     def _add_topic(self, channel: Channel) -> None:
         schema = self.schemas.get(channel.schema_id)

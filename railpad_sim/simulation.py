@@ -28,7 +28,6 @@ state with the pads relaxed there.
 """
 from __future__ import annotations
 
-import dataclasses
 
 import numpy as np
 
@@ -41,15 +40,7 @@ from .static import solve_static
 from .bathe import BatheStepper
 from .loads import HarmonicPointLoad
 from .stepper import make_stepper
-
-
-@dataclasses.dataclass(frozen=True)
-class LoadCommand:
-    """Static load P0 (N, downwards), harmonic amplitude P1 (N) and frequency f0 (Hz, >= 0)."""
-
-    static_load_N: float = 0.0
-    amplitude_N: float = 0.0
-    frequency_Hz: float = 0.0
+from .wire.command import LoadCommand  # noqa: F401  (the command type lives with its message)
 
 
 #: largest static load |P0| and harmonic amplitude |P1| of a command (N): 10 MN, far above any

@@ -9,7 +9,7 @@ import time
 
 import numpy as np
 
-from railpad_sim.ros.convert import command_to_msg, msg_to_batch
+from railpad_sim.wire import command as wire_command, samples as wire_samples
 from railpad_sim.simulation import LoadCommand
 
 
@@ -81,7 +81,7 @@ class Client:
 
     def _on_batch(self, msg):
         with self.lock:
-            self.batches.append(msg_to_batch(msg))
+            self.batches.append(wire_samples.from_msg(msg))
 
     def _on_clock(self, msg):
         with self.lock:
@@ -109,7 +109,7 @@ class Client:
         raise AssertionError("track_node did not connect")
 
     def send(self, cmd: LoadCommand):
-        self.pub.publish(command_to_msg(cmd))
+        self.pub.publish(wire_command.to_msg(cmd))
 
     def call(self, name: str, timeout=20.0):
         cli = self.srv[name]

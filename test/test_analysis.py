@@ -24,6 +24,8 @@ from railpad_sim.report import CSV_COLUMNS, read_csv
 from railpad_sim.simulation import LoadCommand, TrackSimulation
 from railpad_sim.static import solve_static
 from railpad_sim.steady import fit_harmonic
+from railpad_sim.wire.results import LABEL as RESULTS_LABEL
+from railpad_sim.wire.samples import SampleBatch
 
 REPO = Path(__file__).resolve().parents[1]
 DT = 2.5e-5
@@ -53,13 +55,18 @@ def array(label, values):
                        "data_offset": 0}, "data": values}
 
 
-def batch(first, start, cmd, y):
+def batch(first, start, cmd, y, version=2):
+    """A sample batch as a dict, in layout version 2 (or the old version 1)."""
     n = y.size
-    return {"layout": {"dim": [{"label": "meta", "size": 6, "stride": 6 + n},
-                               {"label": "displacement_m", "size": n, "stride": n}],
-                       "data_offset": 0},
-            "data": np.concatenate([[first, DT, start, cmd.static_load_N, cmd.amplitude_N,
-                                     cmd.frequency_Hz], y])}
+    head = [first, DT, start, cmd.static_load_N, cmd.amplitude_N, cmd.frequency_Hz]
+    if version == 1:
+        layout = {"dim": [{"label": "meta", "size": 6, "stride": 6 + n},
+                          {"label": "displacement_m", "size": n, "stride": n}],
+                  "data_offset": 0}
+    else:
+        layout = {"dim": [{"label": "displacement_m", "size": n, "stride": n}],
+                  "data_offset": 6}
+    return {"layout": layout, "data": np.concatenate([head, y])}
 
 
 class FakeSweep:
@@ -132,7 +139,7 @@ class FakeSweep:
             if change <= self.tolerance:
                 break
         h = z1 / P1
-        self.write("/sweep/results", array("result", [
+        self.write("/sweep/results", array(RESULTS_LABEL, [
             p0, f0, P1, abs(h), math.degrees(np.angle(h)), len(steps), change,
             float(change <= self.tolerance)]))
         # a little more runs under this command before the next one lands, as over DDS
@@ -194,22 +201,6 @@ def default_run(tmp_path_factory):
 # --------------------------------------------------------------------------- core
 
 
-def test_analysis_reads_what_the_nodes_publish():
-    # the node side (convert) and the ROS-free reader (analysis) share railpad_sim.layouts
-    convert = pytest.importorskip("railpad_sim.ros.convert")
-    from railpad_sim.simulation import LoadCommand
-    batch = convert.SampleBatch(first_step=41, dt_s=2.5e-5, load_start_step=40,
-                                command=LoadCommand(50e3, 2.0, 210.0),
-                                displacement_m=np.array([1e-3, 1.1e-3, 1.2e-3]))
-    b = analysis.parse_batch("/ns", convert.batch_to_msg(batch))
-    assert (b.first_step, b.dt_s, b.load_start_step) == (41, 2.5e-5, 40)
-    assert (b.static_load_N, b.amplitude_N, b.frequency_Hz) == (50e3, 2.0, 210.0)
-    np.testing.assert_array_equal(b.displacement_m, batch.displacement_m)
-    values = [50e3, 210.0, 2.0, 3e-9, -40.0, 12.0, 1e-5, 1.0]
-    r = analysis.parse_result(convert.result_to_msg(values))
-    assert [r[k] for k in analysis.RESULT_FIELDS] == values
-
-
 def test_recording_matches_frequency_domain(default_run):
     path, online = default_run
     run = analysis.analyze_recording(path)
@@ -248,15 +239,16 @@ def test_fit_uses_whole_periods_with_non_integer_samples_per_period():
     t = (steps - 10) * DT
     h = 3e-9 * np.exp(-0.7j)
     y = 1e-3 + p1 * (h.real * np.sin(2 * np.pi * f0 * t) + h.imag * np.cos(2 * np.pi * f0 * t))
-    b = analysis.Batch("/x", 10, DT, 10, 5.0, p1, f0, y[:1])
-    rest = analysis.Batch("/x", 11, DT, 10, 5.0, p1, f0, y[1:])
-    point, why = analysis.steady_point([rest, b], window_periods=2)
+    cmd = LoadCommand(5.0, p1, f0)
+    b = SampleBatch(10, DT, 10, cmd, y[:1])
+    rest = SampleBatch(11, DT, 10, cmd, y[1:])
+    point, why = analysis.steady_point("/x", [rest, b], window_periods=2)
     assert why is None
     assert point.receptance_m_per_N == pytest.approx(h, rel=1e-9)
     assert point.change < 1e-9 and point.settled
     assert point.periods == pytest.approx(4989 * DT * f0)
     # too short: fewer than window_periods periods
-    point, why = analysis.steady_point([analysis.Batch("/x", 11, DT, 10, 5, p1, f0, y[1:200])])
+    point, why = analysis.steady_point("/x", [SampleBatch(11, DT, 10, cmd, y[1:200])])
     assert point is None and "load periods" in why
 
 

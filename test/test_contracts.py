@@ -9,7 +9,8 @@ import re
 import pytest
 
 import railpad_sim as rs
-from railpad_sim import api, layouts, report
+from railpad_sim import api, report
+from railpad_sim.wire import results as wire_results, samples as wire_samples
 from railpad_sim.analysis import COMPARE_COLUMNS, RESULTS, TRACK_TOPICS
 from railpad_sim.recording import METADATA_KEY, METADATA_NAME
 
@@ -44,8 +45,8 @@ def code_listings() -> dict:
         "static_json_entry": list(st),
         "static_json_pad": list(st["pads"][0]),
         "track_topics": list(TRACK_TOPICS),
-        "sample_meta": list(layouts.META_FIELDS),
-        "result_fields": list(layouts.RESULT_FIELDS),
+        "sample_meta": list(wire_samples.HEADER_FIELDS),
+        "result_fields": list(wire_results.FIELDS),
         "mcap_metadata": [METADATA_NAME, METADATA_KEY],
         "api_names": list(api.API_NAMES),
         "StaticResult": _fields(api.StaticResult),

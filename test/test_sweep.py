@@ -144,8 +144,8 @@ def fe(p0, freqs):
 
 
 def results_of(rec, topic="/sweep/results"):
-    from railpad_sim.ros.convert import msg_to_result
-    return [msg_to_result(m.message) for m in rec.messages_on(topic)]
+    from railpad_sim.wire import results
+    return [results.from_msg(m.message) for m in rec.messages_on(topic)]
 
 
 def by_point(results):
@@ -217,8 +217,7 @@ def test_lost_samples_are_counted_and_reported(tmp_path, capfd):
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
     from rclpy.parameter import Parameter
-    from rclpy.serialization import serialize_message
-    from railpad_sim.ros.convert import SampleBatch, batch_to_msg
+    from railpad_sim.wire.samples import SampleBatch, to_cdr
     from railpad_sim.ros.sweep_node import SweepNode
     from railpad_sim.simulation import LoadCommand
     ctx = rclpy.Context()
@@ -238,7 +237,7 @@ def test_lost_samples_are_counted_and_reported(tmp_path, capfd):
         cmd = LoadCommand(0.0, 0.0, 0.0)
         for first, n in ((1, 100), (101, 100), (206, 95), (301, 50), (1, 30)):
             batch = SampleBatch(first, DT, 0, cmd, np.full(n, 1e-3))
-            node._on_samples(link, topic, serialize_message(batch_to_msg(batch)))
+            node._on_samples(link, topic, to_cdr(batch))
         assert node.lost_samples == 5 and link.restarts == 1
         code = node.finish()
     finally:
@@ -300,68 +299,6 @@ def test_sweep_node_refuses_bad_parameters_in_one_line(arg, field):
     line = one_line_error("sweep_node", arg, 2)
     assert line.startswith(f"sweep_node: error: {field} = "), line
     assert "is not allowed:" in line
-
-
-def test_result_message_round_trip():
-    from railpad_sim.ros.convert import RESULT_FIELDS, msg_to_result, result_to_msg
-    values = dict(zip(RESULT_FIELDS, [25e3, 210.0, 1.0, 1.6e-8, -57.0, 11, 3e-5, True]))
-    msg = result_to_msg(values)
-    assert msg.layout.dim[0].label == "result" and msg.layout.dim[0].size == len(RESULT_FIELDS)
-    assert msg_to_result(msg) == values
-
-
-@pytest.mark.parametrize("label, n", [("result", 8), ("x", 0), ("ab", 1), ("abc", 3),
-                                      ("node_displacement_m", 5), ("pad_force_N", 2)])
-def test_hand_written_cdr_is_what_rclpy_serialises(label, n):
-    """The sweep_node publishes commands and results as bytes it writes itself: byte for byte
-    rclpy's serialisation of the same message (labels of every length modulo 4 and 8)."""
-    from rclpy.serialization import deserialize_message, serialize_message
-    from std_msgs.msg import Float64MultiArray
-    from railpad_sim.ros.convert import (RESULT_FIELDS, array_cdr, array_msg, command_to_cdr,
-                                         command_to_msg, msg_to_result, result_to_cdr)
-    values = np.linspace(-1.5, 2e5, n)
-    mine, theirs = array_cdr(label, values), serialize_message(array_msg(label, values))
-    # rclpy leaves its alignment padding as it finds it: equal but there, where ours is zero
-    assert len(mine) == len(theirs)
-    assert all(a == b or a == 0 for a, b in zip(mine, theirs))
-    assert deserialize_message(mine, Float64MultiArray) == array_msg(label, values)
-    cmd = LoadCommand(-25e3 + n, 1.0 / 3.0, 217.5)
-    assert command_to_cdr(cmd) == serialize_message(command_to_msg(cmd))
-    result = dict(zip(RESULT_FIELDS, [25e3, 210.0, 1.0, 1.6e-8, -57.0, 11, 3e-5, False]))
-    msg = deserialize_message(result_to_cdr(result), Float64MultiArray)
-    assert msg_to_result(msg) == result
-    with pytest.raises(ValueError, match="a result holds 8 values, got 7"):
-        result_to_cdr(list(result.values())[:-1])
-
-
-@pytest.mark.parametrize("n", [0, 1, 7, 500])
-def test_batch_read_straight_from_cdr_equals_the_deserialised_message(n):
-    from rclpy.serialization import deserialize_message, serialize_message
-    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
-    from railpad_sim.ros.convert import SampleBatch, batch_from_cdr, batch_to_msg, msg_to_batch
-    from railpad_sim.simulation import LoadCommand
-    rng = np.random.default_rng(n)
-    batch = SampleBatch(987654321, DT, 987000000, LoadCommand(75e3, 1.5, 1234.5),
-                        1e-3 + 1e-9 * rng.standard_normal(n))
-    raw = serialize_message(batch_to_msg(batch))
-    fast, full = batch_from_cdr(raw), msg_to_batch(deserialize_message(raw, Float64MultiArray))
-    for b in (fast, full):
-        assert (b.first_step, b.dt_s, b.load_start_step, b.command) == \
-            (batch.first_step, batch.dt_s, batch.load_start_step, batch.command)
-        np.testing.assert_array_equal(b.displacement_m, batch.displacement_m)
-    # other layouts and other bytes are refused, not misread
-    other = Float64MultiArray()
-    other.layout.dim = [MultiArrayDimension(label="metadata", size=6, stride=6)]
-    other.data = [1.0] * 6
-    for bad in (serialize_message(other), b"\x01\x00\x00\x00" + raw[4:], raw[:20], b"",
-                raw[:-8]):
-        with pytest.raises(ValueError, match="not a load-point sample batch"):
-            batch_from_cdr(bad)
-    # track_node's labels, but a displacement size that is not the data's
-    wrong = batch_to_msg(batch)
-    wrong.layout.dim[1].size = n + 1
-    with pytest.raises(ValueError, match=f"holds {6 + n} values, layout says {7 + n}"):
-        batch_from_cdr(serialize_message(wrong))
 
 
 def test_fast_log_lines_look_like_rclpy_ones_and_respect_the_level():

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..layouts import RESULT_FIELDS
+from ..wire.results import FIELDS as RESULT_FIELDS
 from .results import ReceptanceResult, _pandas
 
 
@@ -38,7 +38,7 @@ class LoadPointSamples:
 @dataclasses.dataclass(frozen=True)
 class SweepResults:
     """The sweep's online results (``/sweep/results``), one entry per point; field names are
-    the message layout's (:data:`railpad_sim.layouts.RESULT_FIELDS`)."""
+    the message layout's (:data:`railpad_sim.wire.results.FIELDS`)."""
 
     static_load_N: np.ndarray
     frequency_Hz: np.ndarray
@@ -96,22 +96,22 @@ def read_recording(path) -> RecordedRun:
     >>> run = rs.read_recording("out/sweep.mcap")            # doctest: +SKIP
     >>> run.samples.to_pandas().groupby("frequency_Hz").size()  # doctest: +SKIP
     """
-    from ..analysis import SAMPLES, RESULTS, _namespace_of, parse_batch, parse_result
-    from ..recording import read_recording as read_mcap
-    rec = read_mcap(path)
-    warnings = list(rec.warnings)
+    from ..analysis import RESULTS, SAMPLES, _decode, _namespace_of
+    from ..recording import RecordingStream
+    from ..wire import results as wire_results, samples as wire_samples
+    stream = RecordingStream(path, decode=False)
     cols: dict[str, list] = {f.name: [] for f in dataclasses.fields(LoadPointSamples)}
     rows = []
     skipped: dict[str, int] = {}
-    for m in rec.messages:
-        if m.message is None:
-            continue
+    gaps = wire_samples.GapCheck()
+    for m in stream:
         ns = _namespace_of(m.topic, SAMPLES)
         try:
             if ns is not None:
-                b = parse_batch(ns, m.message)
+                b = _decode(stream, m, wire_samples.from_cdr, wire_samples.from_msg)
+                gaps.add(m.topic, b)
                 n = b.displacement_m.size
-                step = b.first_step + np.arange(n)
+                step = b.steps
                 for name, value in (("namespace", np.full(n, ns, dtype=object)), ("step", step),
                                     ("time_s", step * b.dt_s),
                                     ("displacement_m", b.displacement_m),
@@ -121,11 +121,15 @@ def read_recording(path) -> RecordedRun:
                                     ("load_start_step", np.full(n, b.load_start_step))):
                     cols[name].append(value)
             elif _namespace_of(m.topic, RESULTS) is not None:
-                rows.append(parse_result(m.message))
+                rows.append(_decode(stream, m, wire_results.from_cdr, wire_results.from_msg))
         except ValueError:
             skipped[m.topic] = skipped.get(m.topic, 0) + 1
+    warnings = list(stream.warnings)
     for topic, n in skipped.items():
         warnings.append(f"{n} message(s) on {topic} are not laid out as railpad_sim's; skipped")
+    if gaps.gaps:
+        warnings.append(f"{gaps.lost} sample(s) missing in {gaps.gaps} gap(s) of the step "
+                        "numbers")
     kinds = {"namespace": object, "step": np.int64, "load_start_step": np.int64}
     samples = LoadPointSamples(**{
         k: np.concatenate(v).astype(kinds.get(k, float)) if v
@@ -133,8 +137,9 @@ def read_recording(path) -> RecordedRun:
     results = SweepResults(**{k: np.array([r[k] for r in rows], dtype=float)
                               for k in RESULT_FIELDS})
     results = dataclasses.replace(results, settled=results.settled.astype(bool))
-    return RecordedRun(path=rec.path, samples=samples, results=results,
-                       metadata=dict(rec.metadata),
-                       topics={t: i.msg_type for t, i in sorted(rec.topics.items())},
-                       message_counts={t: i.message_count for t, i in sorted(rec.topics.items())},
-                       truncated=rec.truncated, warnings=warnings)
+    topics = sorted(stream.topics.items())
+    return RecordedRun(path=stream.path, samples=samples, results=results,
+                       metadata=dict(stream.metadata),
+                       topics={t: i.msg_type for t, i in topics},
+                       message_counts={t: i.message_count for t, i in topics},
+                       truncated=stream.truncated, warnings=warnings)

@@ -45,7 +45,7 @@ from .. import streaming
 from ..streaming import PointEstimator
 from . import logs, qos
 from .domain import init_rclpy
-from .convert import RESULT_FIELDS, batch_from_cdr, command_to_cdr, msg_to_batch, result_to_cdr
+from ..wire import command as wire_command, results as wire_results, samples as wire_samples
 from .params import declare_groups, flat_values
 
 EXIT_OK, EXIT_FAILED, EXIT_CONFIG, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -547,7 +547,7 @@ class SweepNode(Node):
                 "track_nodes": {l.name: {"source": l.source, "track": l.track,
                                          "track_node": l.node_params} for l in self.links},
                 "sweep": self.cfg.to_flat(),
-                "result_fields": list(RESULT_FIELDS),
+                "result_fields": list(wire_results.FIELDS),
                 "started_unix_s": time.time()}
 
     def _open_recording(self):
@@ -654,9 +654,9 @@ class SweepNode(Node):
             return
         try:
             try:
-                b = batch_from_cdr(raw)
+                b = wire_samples.from_cdr(raw)
             except ValueError:              # another encoding: the full deserialisation
-                b = msg_to_batch(deserialize_message(raw, Float64MultiArray))
+                b = wire_samples.from_msg(deserialize_message(raw, Float64MultiArray))
         except ValueError as exc:
             self.warn(f"{topic}: {exc}")
             return
@@ -664,7 +664,7 @@ class SweepNode(Node):
         n = int(b.displacement_m.size)
         if link.last_step is None:
             link.publishers = self._publisher_ids(topic)
-        elif b.first_step != link.last_step + 1:
+        elif wire_samples.step_gap(link.last_step, b) != 0:
             expected = link.last_step + 1
             # a new publisher (restarted track_node) starts its own step count; its first
             # batches may have gone out before it discovered us: that is no loss
@@ -677,7 +677,7 @@ class SweepNode(Node):
                     link.last_y = float(b.displacement_m[-1])
                     self._start_point(link, link.point, now)
             else:
-                gap = b.first_step - expected
+                gap = wire_samples.step_gap(link.last_step, b)
                 link.lost_samples += gap
                 self.lost_samples += gap
                 self.warn(f"{topic}: {gap} sample(s) lost (steps {expected}..{b.first_step - 1}"
@@ -762,7 +762,7 @@ class SweepNode(Node):
 
     # -- points -------------------------------------------------------------------------------
     def _send(self, link: TrackLink, now: float):
-        raw = command_to_cdr(link.command)
+        raw = wire_command.to_cdr(link.command)
         link.pub.publish(raw)
         self._write(link.cmd_topic, raw)
         self.published[link.cmd_topic] += 1
@@ -849,7 +849,7 @@ class SweepNode(Node):
         self.results[point.index] = (result, link.name)
         self.t_last_result = time.monotonic()
         self.cpu_last_result = time.process_time()
-        raw = result_to_cdr(result)
+        raw = wire_results.to_cdr(result)
         self.pub_results.publish(raw)
         self._write(self.results_topic, raw)
         self.published[self.results_topic] += 1

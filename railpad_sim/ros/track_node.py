@@ -35,7 +35,7 @@ from .. import streaming
 from ..private_api import take_message
 from . import logs, qos
 from .domain import init_rclpy
-from .convert import SampleBatch, array_msg, batch_to_msg, msg_to_command
+from ..wire import arrays as wire_arrays, command as wire_command, samples as wire_samples
 from .params import declare_groups, flat_values
 
 
@@ -239,8 +239,8 @@ class TrackNode(Node):
         return self.create_timer(period_s, callback, clock=self._wall_clock)
 
     def _publish_positions(self):
-        self.pub_nodes.publish(array_msg("node_x_m", self.sim.model.node_x_m))
-        self.pub_pads.publish(array_msg("pad_x_m", self.sim.model.pad_x_m))
+        self.pub_nodes.publish(wire_arrays.to_msg("node_x_m", self.sim.model.node_x_m))
+        self.pub_pads.publish(wire_arrays.to_msg("pad_x_m", self.sim.model.pad_x_m))
 
     def _reanchor(self):
         self._anchor_wall, self._anchor_step = time.monotonic(), self.sim.step
@@ -383,7 +383,7 @@ class TrackNode(Node):
         if not pieces:
             return
         y = pieces[0] if len(pieces) == 1 else np.concatenate(pieces)
-        self.pub_samples.publish(batch_to_msg(SampleBatch(
+        self.pub_samples.publish(wire_samples.to_msg(wire_samples.SampleBatch(
             first_step=first, dt_s=self.sim.dt_s, load_start_step=self.sim.load_start_step,
             command=self.sim.command, displacement_m=y)))
 
@@ -396,8 +396,8 @@ class TrackNode(Node):
         rate = self.publishing.array_rate_Hz
         if force or (rate > 0 and now - self._last_array >= 1.0 / rate):
             self._last_array = now
-            self.pub_disp.publish(array_msg("node_displacement_m", self.sim.node_displacement_m()))
-            self.pub_force.publish(array_msg("pad_force_N", self.sim.pad_force_N()))
+            self.pub_disp.publish(wire_arrays.to_msg("node_displacement_m", self.sim.node_displacement_m()))
+            self.pub_force.publish(wire_arrays.to_msg("pad_force_N", self.sim.pad_force_N()))
 
     def _publish_status(self):
         now = time.monotonic()
@@ -494,7 +494,7 @@ class TrackNode(Node):
             return taken_all
 
     def _on_command(self, msg: Vector3):
-        cmd = msg_to_command(msg)
+        cmd = wire_command.from_msg(msg)
         try:
             refactored = self.sim.apply(cmd)
         except LoadRejected as exc:
