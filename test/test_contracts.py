@@ -46,6 +46,7 @@ def code_listings() -> dict:
         "static_json_pad": list(st["pads"][0]),
         "track_topics": list(TRACK_TOPICS),
         "sample_meta": list(wire_samples.HEADER_FIELDS),
+        "sample_dims": [wire_samples.LABEL],
         "result_fields": list(wire_results.FIELDS),
         "mcap_metadata": [METADATA_NAME, METADATA_KEY],
         "api_names": list(api.API_NAMES),

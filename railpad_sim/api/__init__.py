@@ -9,10 +9,10 @@ from .results import ReceptanceResult, Response, StaticResult  # noqa: F401
 from .track import METHODS, Track  # noqa: F401
 
 #: version of the contracts of docs/contracts.md (columns, JSON keys, MCAP layout, API names)
-CONTRACTS_VERSION = 1
+CONTRACTS_VERSION = 2
 #: fingerprint of docs/contracts.md's listings per version (test/test_contracts.py computes it):
 #: a listing that changes without a new version fails the test
-CONTRACTS_FINGERPRINTS = {1: "93acba2139091588"}
+CONTRACTS_FINGERPRINTS = {1: "93acba2139091588", 2: "27782afe28e6e94b"}
 
 API_NAMES = ("Track", "StaticResult", "ReceptanceResult", "LoadHistory", "Response",
              "read_recording", "RecordedRun", "LoadPointSamples", "SweepResults",

@@ -41,7 +41,8 @@ from rcl_interfaces.msg import ParameterDescriptor
 from ..errors import ConfigError, RailpadSimError
 from ..params import check_number
 from .domain import init_rclpy
-from ..recording import INFINITE_DURATION, read_recording
+from ..recording import INFINITE_DURATION, RecordingStream
+from ..wire import samples as wire_samples
 
 EXIT_ERROR = 1
 #: longest wait for the acknowledgement of the last reliable messages before exiting; DDS
@@ -155,7 +156,7 @@ class ReplayNode(Node):
                                    ParameterDescriptor(description=text, dynamic_typing=True))
         p = {name: self.get_parameter(name).value for name, _, _ in _PARAMS}
         self.settings = self._check(p)
-        self.entries, self.publishers_ = self._load(self.settings)
+        self.count, self.publishers_ = self._load(self.settings)
         self.finished = threading.Event()
         self.stop = threading.Event()
         self.published = 0
@@ -195,19 +196,39 @@ class ReplayNode(Node):
                 "loop": loop, "topics": topics, "delay_s": delay, "wait_for_subscribers": wait}
 
     def _load(self, s: dict):
-        rec = read_recording(s["bag"], decode=False)
-        for w in rec.warnings:
+        """Read the bag through once as a stream (its topics, times and sample gaps; nothing
+        kept): the memory of a replay does not grow with the file's length."""
+        stream = RecordingStream(s["bag"], decode=False)
+        times: dict = {}              # topic -> [count, first, last] log time (ns)
+        gaps = wire_samples.GapCheck()
+        for m in stream:
+            t = times.get(m.topic)
+            if t is None:
+                times[m.topic] = [1, m.log_time_ns, m.log_time_ns]
+            else:
+                t[0] += 1
+                t[1], t[2] = min(t[1], m.log_time_ns), max(t[2], m.log_time_ns)
+            if m.topic.endswith("/" + wire_samples.TOPIC):
+                try:
+                    gaps.add(m.topic, wire_samples.from_cdr(m.data))
+                except ValueError:
+                    pass
+        for w in stream.warnings:
             self.get_logger().warning(w)
-        if not rec.messages:
-            raise ReplayError(f"{rec.path} holds no messages to replay")
-        wanted = set(s["topics"]) if s["topics"] else set(rec.topics)
-        missing = sorted(wanted - set(rec.topics))
+        if gaps.gaps:
+            self.get_logger().warning(
+                f"{stream.path} misses {gaps.lost} load-point sample(s) in {gaps.gaps} gap(s) "
+                "of the step numbers: they are not replayed")
+        if not times:
+            raise ReplayError(f"{stream.path} holds no messages to replay")
+        wanted = set(s["topics"]) if s["topics"] else set(stream.topics)
+        missing = sorted(wanted - set(stream.topics))
         if missing:
-            raise ReplayError(f"parameter topics: {', '.join(missing)} not in {rec.path} (it "
-                              f"has {', '.join(sorted(rec.topics))})")
+            raise ReplayError(f"parameter topics: {', '.join(missing)} not in {stream.path} "
+                              f"(it has {', '.join(sorted(stream.topics))})")
         publishers = {}
         for topic in sorted(wanted):
-            info = rec.topics[topic]
+            info = stream.topics[topic]
             try:
                 cls = message_class(info.msg_type)
             except ReplayError as exc:
@@ -215,25 +236,44 @@ class ReplayNode(Node):
                 continue
             publishers[topic] = self.create_publisher(cls, topic, qos_profile(info.replay_qos))
         if not publishers:
-            raise ReplayError(f"none of the topics of {rec.path} can be replayed (message "
+            raise ReplayError(f"none of the topics of {stream.path} can be replayed (message "
                               "types not installed)")
-        t0 = rec.messages[0].log_time_ns
+        t0 = min(t[1] for t in times.values())
         lo = t0 + round(s["start_offset_s"] * 1e9)
         hi = t0 + round(s["end_offset_s"] * 1e9) if s["end_offset_s"] > 0 else None
-        sel = [m for m in rec.messages if m.topic in publishers and m.log_time_ns >= lo
-               and (hi is None or m.log_time_ns <= hi)]
-        if not sel:
-            raise ReplayError(f"no message of {rec.path} lies between start_offset_s "
+        self.bag, self.lo, self.hi = stream.path, lo, hi
+        if lo == t0 and hi is None:
+            sel = [times[t] for t in publishers if t in times]
+            count = sum(t[0] for t in sel)
+            first = min((t[1] for t in sel), default=None)
+            last = max((t[2] for t in sel), default=None)
+        else:                   # a second pass for the messages between the offsets
+            count, first, last = 0, None, None
+            for _, _, t in self._selected(publishers):
+                count += 1
+                first = t if first is None else min(first, t)
+                last = t if last is None else max(last, t)
+        if not count:
+            raise ReplayError(f"no message of {stream.path} lies between start_offset_s "
                               f"{s['start_offset_s']:g} and end_offset_s {s['end_offset_s']:g}")
-        first = sel[0].log_time_ns
-        entries = [((m.log_time_ns - first) / 1e9 / s["rate"], publishers[m.topic], m.data)
-                   for m in sel]
-        span = (sel[-1].log_time_ns - first) / 1e9
+        self.first_ns = first
+        span = (last - first) / 1e9
+        self.span_s = span / s["rate"]
         self.get_logger().info(
-            f"replaying {rec.path}: {len(entries)} messages on {len(publishers)} topics, "
+            f"replaying {stream.path}: {count} messages on {len(publishers)} topics, "
             f"{span:.3f} s of log time at rate {s['rate']:g} ({span / s['rate']:.3f} s)"
             + (", looping" if s["loop"] else ""))
-        return entries, publishers
+        return count, publishers
+
+    def _selected(self, publishers=None):
+        """``(publisher, data, log time ns)`` of the messages to replay, in file order, read
+        from the bag as a stream."""
+        publishers = publishers if publishers is not None else self.publishers_
+        for m in RecordingStream(self.bag, decode=False):
+            pub = publishers.get(m.topic)
+            if pub is not None and m.log_time_ns >= self.lo and \
+                    (self.hi is None or m.log_time_ns <= self.hi):
+                yield pub, m.data, m.log_time_ns
 
     # -- playback (own thread) -------------------------------------------------------------
     def _wait(self, seconds: float) -> bool:
@@ -258,11 +298,11 @@ class ReplayNode(Node):
                     return
         if self._wait(s["delay_s"]):
             return
-        span = self.entries[-1][0]
+        span, rate = self.span_s, s["rate"]
         start = time.monotonic()
         while True:
-            for offset, pub, data in self.entries:
-                if self._wait(start + offset - time.monotonic()):
+            for pub, data, t_ns in self._selected():
+                if self._wait(start + (t_ns - self.first_ns) / 1e9 / rate - time.monotonic()):
                     return
                 pub.publish(data)
                 self.published += 1

@@ -66,7 +66,7 @@ def multiarray_from_cdr(raw: bytes) -> MultiArray:
     little-endian CDR Float64MultiArray."""
     try:
         if bytes(raw[:2]) != b"\x00\x01":
-            raise ValueError("not little-endian CDR")
+            raise ValueError("not a Float64MultiArray: not little-endian CDR")
         pos = 4
 
         def u32():
@@ -80,7 +80,7 @@ def multiarray_from_cdr(raw: bytes) -> MultiArray:
         for _ in range(u32()):
             n = u32()
             if n == 0 or pos + n > len(raw):
-                raise ValueError("a label runs past the end")
+                raise ValueError("not a Float64MultiArray: a label runs past the end")
             label = bytes(raw[pos:pos + n - 1]).decode("utf-8")
             pos += n
             size = u32()
@@ -89,7 +89,7 @@ def multiarray_from_cdr(raw: bytes) -> MultiArray:
         count = u32()
         pos += -(pos - 4) % 8
         if pos + 8 * count > len(raw):
-            raise ValueError(f"{count} doubles run past the end")
+            raise ValueError(f"not a Float64MultiArray: {count} doubles run past the end")
         data = np.frombuffer(raw, dtype="<f8", count=count, offset=pos)
     except (struct.error, UnicodeDecodeError) as exc:
         raise ValueError(f"not a Float64MultiArray: {exc}") from None
@@ -146,7 +146,7 @@ def vector3_to_cdr(x: float, y: float, z: float) -> bytes:
 def vector3_from_cdr(raw: bytes) -> tuple:
     """``(x, y, z)`` of a Vector3's CDR bytes; ValueError otherwise."""
     if bytes(raw[:2]) != b"\x00\x01" or len(raw) < 4 + _VECTOR3.size:
-        raise ValueError("not a little-endian CDR geometry_msgs/msg/Vector3")
+        raise ValueError("not a geometry_msgs/msg/Vector3 (little-endian CDR)")
     return _VECTOR3.unpack_from(raw, 4)
 
 
