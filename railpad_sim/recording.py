@@ -721,6 +721,24 @@ class RecordingStream:
         return self.rec
 
 
+def iter_log_time_order(path: Union[str, Path]):
+    """The raw messages (:class:`RecordedMessage`, ``message`` None) of a complete recording
+    (footer, summary and chunk indexes: what :class:`RecordingStream` reports as
+    ``has_summary`` and not ``truncated``) in log-time order, read chunk by chunk through its
+    index by mcap's seeking reader: the memory is that of the chunks whose times overlap.
+    RecordingError where the file has no chunk index."""
+    from mcap.reader import SeekingReader
+    file = _resolve(path)
+    with open(file, 'rb') as f:
+        reader = SeekingReader(f, validate_crcs=True)
+        summary = reader.get_summary()
+        if summary is None or not summary.chunk_indexes:
+            raise RecordingError(f'{file} has no chunk index: read it as a stream')
+        for schema, channel, msg in reader.iter_messages(log_time_order=True):
+            yield RecordedMessage(channel.topic, schema.name if schema else '', msg.log_time,
+                                  msg.publish_time, bytes(msg.data), None)
+
+
 class _Scanner:
     """Linear walk over all records of one file, filling a :class:`Recording`'s description
     and yielding its messages."""

@@ -24,6 +24,7 @@ line on stderr and exit code 1.
 from __future__ import annotations
 
 import importlib
+import itertools
 import re
 import sys
 import threading
@@ -41,7 +42,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from ..errors import ConfigError, RailpadSimError
 from ..params import check_number
 from .domain import init_rclpy
-from ..recording import INFINITE_DURATION, RecordingStream
+from ..recording import INFINITE_DURATION, RecordingStream, iter_log_time_order
 from ..wire import samples as wire_samples
 
 EXIT_ERROR = 1
@@ -242,6 +243,12 @@ class ReplayNode(Node):
         lo = t0 + round(s["start_offset_s"] * 1e9)
         hi = t0 + round(s["end_offset_s"] * 1e9) if s["end_offset_s"] > 0 else None
         self.bag, self.lo, self.hi = stream.path, lo, hi
+        # in log-time order through the chunk index; a file cut short or damaged has none
+        # that can be trusted: its messages go out in the order they were written
+        self.indexed = stream.has_summary and not stream.truncated and not stream.damaged_chunks
+        if not self.indexed:
+            self.get_logger().warning(f"{stream.path} is incomplete: its messages are replayed "
+                                      "in the order they were written")
         if lo == t0 and hi is None:
             sel = [times[t] for t in publishers if t in times]
             count = sum(t[0] for t in sel)
@@ -266,14 +273,25 @@ class ReplayNode(Node):
         return count, publishers
 
     def _selected(self, publishers=None):
-        """``(publisher, data, log time ns)`` of the messages to replay, in file order, read
-        from the bag as a stream."""
+        """``(publisher, data, log time ns)`` of the messages to replay, read from the bag as a
+        stream, in log-time order where it has an index."""
         publishers = publishers if publishers is not None else self.publishers_
-        for m in RecordingStream(self.bag, decode=False):
+        messages = iter_log_time_order(self.bag) if self.indexed else \
+            RecordingStream(self.bag, decode=False)
+        for m in messages:
             pub = publishers.get(m.topic)
             if pub is not None and m.log_time_ns >= self.lo and \
                     (self.hi is None or m.log_time_ns <= self.hi):
                 yield pub, m.data, m.log_time_ns
+
+    def _primed(self):
+        """:meth:`_selected` with its first message already read (a burst of late messages
+        at the start would overflow a best-effort subscriber's queue)."""
+        messages = self._selected()
+        first = next(messages, None)
+        if first is None:
+            return iter(())
+        return itertools.chain([first], messages)
 
     # -- playback (own thread) -------------------------------------------------------------
     def _wait(self, seconds: float) -> bool:
@@ -299,9 +317,10 @@ class ReplayNode(Node):
         if self._wait(s["delay_s"]):
             return
         span, rate = self.span_s, s["rate"]
+        messages = self._primed()       # the first chunk read before the clock starts
         start = time.monotonic()
         while True:
-            for pub, data, t_ns in self._selected():
+            for pub, data, t_ns in messages:
                 if self._wait(start + (t_ns - self.first_ns) / 1e9 / rate - time.monotonic()):
                     return
                 pub.publish(data)
@@ -310,6 +329,7 @@ class ReplayNode(Node):
                 break
             # next pass starts where this one ended: deadlines stay on the same wall grid
             start += span
+            messages = self._primed()
             if span <= 0 and self._wait(0.01):
                 return
         end = time.monotonic() + ACK_TIMEOUT_S
