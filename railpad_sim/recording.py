@@ -713,7 +713,8 @@ class RecordingStream:
         warning once per topic, where it cannot be."""
         if message.message is not None:
             return message.message
-        return self._scanner.decode_data(self._scanner.by_topic.get(message.topic), message.data)
+        channel = self._scanner.by_topic.get(message.topic)
+        return self._scanner.decode_data(channel, message.data)
 
     def recording(self, messages: list) -> Recording:
         """A :class:`Recording` of what was read and ``messages``."""

@@ -19,6 +19,7 @@ from .linear import LinearTrack
 from .params import ParamGroup, param
 from .loads import HarmonicPointLoad
 from .stepper import make_stepper
+from .settling import CheckSchedule, scan
 
 
 def fit_harmonic(t_s: np.ndarray, y: np.ndarray, frequency_Hz: float):
@@ -143,15 +144,12 @@ def batched_steady_state(linear: LinearTrack, frequencies_Hz, dt_s: float,
         raise ValueError(f"frequencies_Hz up to {f.max():g} are not allowed with dt_s = "
                          f"{dt_s:g}: at most {1 / (8 * dt_s):g} Hz (>= 8 steps per period)")
     n_dofs, dof = linear.system.n_dofs, linear.load_dof
-    window = np.rint(criteria.window_periods * spp).astype(int)
-    shift = np.rint(spp).astype(int)
-    first = max(criteria.min_periods, criteria.window_periods + 1)
-    waits = [reflection_wait_periods(linear.model, fj, criteria) for fj in f]
-    # a wait beyond max_periods: decided there, and unsettled whatever the fits say
-    beyond = [w > criteria.max_periods for w in waits]
-    periods = np.array([first_check(s, w, h, max(first, min(wt, criteria.max_periods)))
-                        for s, w, h, wt in zip(spp, window, shift, waits)])
-    next_check = np.rint(periods * spp).astype(int)
+    # one schedule per column: the settling engine's checks, from rest (load start: step 0)
+    checks = [CheckSchedule.of(float(fj), dt_s, criteria,
+                               reflection_wait_periods(linear.model, fj, criteria)) for fj in f]
+    span = np.array([c.window + c.shift for c in checks])
+    shift = np.array([c.shift for c in checks])
+    next_n = [c.first for c in checks]
     results: list[SteadyState | None] = [None] * f.size
     active = np.arange(f.size)
     # one frequency runs as a one-case stepper (scalar load; the compiled one-case kernel)
@@ -166,28 +164,24 @@ def batched_steady_state(linear: LinearTrack, frequencies_Hz, dt_s: float,
         y = stepper.advance(chunk, record_dofs=dof)
         buf = np.concatenate([buf, y[:, None] if one else y])
         step += chunk
+        r_first = step - buf.shape[0] + 1
         keep = []
         for col, j in enumerate(active):
-            while next_check[j] <= step:
-                end = buf.shape[0] - (step - next_check[j])
-                span = window[j] + shift[j]
-                t = (next_check[j] - span + 1 + np.arange(span)) * dt_s
-                h, change = _estimate(t, buf[end - span:end, col], f[j], amplitude_N,
-                                      window[j], shift[j])
-                settled = change <= criteria.tolerance and not beyond[j]
-                if settled or periods[j] >= criteria.max_periods:
-                    results[j] = SteadyState(float(f[j]), h, change, int(periods[j]), settled)
-                    break
-                periods[j] += 1
-                next_check[j] = int(np.rint(periods[j] * spp[j]))
-            else:
-                keep.append(col)
+            n, nxt, z, change = scan(np.ascontiguousarray(buf[:, col]), r_first, checks[j],
+                                     next_n[j])
+            if n >= 0:
+                results[j] = SteadyState(float(f[j]), z / amplitude_N, change, n,
+                                         checks[j].settled(change))
+                continue
+            if n == -1:
+                next_n[j] = nxt
+            keep.append(col)
         if len(keep) < active.size and keep:
             stepper = _subset(stepper, linear, dt_s, keep, f[active[keep]], amplitude_N, step,
                               gamma)
         active, buf = active[keep], buf[:, keep]
         if active.size:
-            buf = buf[-int((window[active] + shift[active]).max()):]
+            buf = buf[-int(span[active].max()):]
     return results
 
 
@@ -250,17 +244,6 @@ class ReflectionWaits:
             wait = self._waits[frequency_Hz] = reflection_wait_periods(
                 self.model, frequency_Hz, self.criteria)
         return wait
-
-
-def first_check(spp: float, window: int, shift: int, first: int) -> int:
-    """The first check, a period count ``n >= first``, at which both windows hold samples: the
-    earlier one, ``window`` samples up to step ``rint(n spp) - shift``, must start after step 0
-    (the start, where no sample is taken). ``first`` itself unless rounding puts that window's
-    first sample at step 0."""
-    n = int(first)
-    while int(np.rint(n * spp)) - shift - window < 0:
-        n += 1
-    return n
 
 
 def _estimate(t, y, frequency_Hz, amplitude_N, n_window: int, shift: int):

@@ -3,7 +3,7 @@ run; its compiled and numpy checks against each other."""
 import numpy as np
 import pytest
 
-from railpad_sim import streaming
+from railpad_sim import settling, streaming
 from railpad_sim.linear import linearise
 from railpad_sim.static import solve_static
 from railpad_sim.steady import SettlingCriteria, estimate
@@ -105,7 +105,8 @@ def test_estimator_same_numbers_in_any_batching_and_with_gaps(f, compiled):
 def test_estimator_and_batched_run_agree_where_rounding_moves_the_first_check(compiled):
     """min_periods = window_periods + 1 and a frequency whose rounding puts the earlier window's
     first sample at step 0 (no sample there): both start one check later, with equal numbers."""
-    from railpad_sim.steady import batched_steady_state, first_check
+    from railpad_sim.settling import first_check
+    from railpad_sim.steady import batched_steady_state
     from railpad_sim.track import Geometry
     from railpad_sim.config import TrackConfig
     f = 981.35
@@ -254,12 +255,12 @@ def test_prepare_computes_the_projections_the_estimators_then_use(monkeypatch):
     estimators of those frequencies to compute: their projections are the prepared ones."""
     crit = SettlingCriteria(window_periods=3)
     freqs = [10.0, 123.4, 217.0, 999.0]          # 1 / (f dt) not an integer for most
-    streaming._window_projection.cache_clear()
+    settling.window_projection.cache_clear()
     streaming.prepare(freqs, DT, crit)
-    assert streaming._window_projection.cache_info().currsize == len(freqs)
+    assert settling.window_projection.cache_info().currsize == len(freqs)
     monkeypatch.setattr(np.linalg, "pinv", lambda *a: pytest.fail("computed again"))
     for f in freqs:
         est = PointEstimator(f, 1.0, DT, 0, crit)
         est._window_projection()
-    info = streaming._window_projection.cache_info()
+    info = settling.window_projection.cache_info()
     assert (info.hits, info.misses) == (len(freqs), len(freqs))

@@ -23,7 +23,6 @@ from railpad_sim.frequency import fe_receptance
 from railpad_sim.linear import linearise
 from railpad_sim.recording import read_recording
 from railpad_sim.report import CSV_COLUMNS, read_csv
-from railpad_sim.simulation import LoadCommand
 from railpad_sim.static import solve_static
 from railpad_sim.steady import SettlingCriteria
 
