@@ -553,7 +553,8 @@ def test_results_agree_with_frequency_domain(one_node_sweep):
 
 def test_analyze_decides_every_point_as_the_sweep_did(one_node_sweep):
     """railpad-sim analyze recomputes each point from the raw samples by the sweep's own
-    decision: the same "settled" and the same numbers, though the track node's batches run on
+    decision (the one settling engine, fed batch by batch as the sweep fed it): the same
+    "settled" and the same numbers (rounding only), though the track node's batches run on
     up to 100 steps past the deciding step (a fit of the batch's last periods would differ)."""
     import json
     from conftest import executable
@@ -569,6 +570,8 @@ def test_analyze_decides_every_point_as_the_sweep_did(one_node_sweep):
         assert point["settled"] == bool(online["settled"]), point
         assert point["amplitude_m_per_N"] == pytest.approx(online["amplitude_m_per_N"],
                                                            rel=1e-12)
+        assert point["phase_deg"] == pytest.approx(online["phase_deg"], abs=1e-9)
+        assert point["change"] == pytest.approx(online["change"], rel=1e-9)
         assert point["periods"] == online["periods"]
     assert "not settled" not in p.stderr
 
