@@ -25,6 +25,7 @@ from railpad_sim.recording import read_recording
 from railpad_sim.report import CSV_COLUMNS, read_csv
 from railpad_sim.static import solve_static
 from railpad_sim.steady import SettlingCriteria
+from railpad_sim.wire import samples
 
 REPO = Path(__file__).resolve().parents[1]
 DT = 2.5e-5
@@ -165,9 +166,11 @@ def batches_by_ns(rec):
         if not m.topic.endswith("/load_point/samples"):
             continue
         ns = m.topic[:-len("/load_point/samples")]
-        d = np.asarray(m.message.data)
-        n = m.message.layout.dim[1].size
-        out.setdefault(ns, []).append((int(d[0]), int(d[2]), tuple(d[3:6]), int(n)))
+        b = samples.from_msg(m.message)
+        c = b.command
+        out.setdefault(ns, []).append((b.first_step, b.load_start_step,
+                                       (c.static_load_N, c.amplitude_N, c.frequency_Hz),
+                                       int(b.displacement_m.size)))
     return out
 
 
