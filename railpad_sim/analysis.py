@@ -5,19 +5,23 @@ namespace ``<ns>``, the load commands and the load-point samples the track node 
 (``<ns>/load_point/samples``, layout in :mod:`railpad_sim.wire.samples`), the online results of
 the sweep (``/sweep/results``) and a ``railpad_sim`` metadata record with the configuration.
 
-The analysis trusts only the raw samples:
+The analysis trusts only the raw samples, read as a stream (:class:`railpad_sim.recording.
+RecordingStream`: the memory of one chunk and of the points' windows, whatever the file's
+length) and decoded by :mod:`railpad_sim.wire` (message layouts 2 and 1):
 
 1. samples are grouped by (namespace, load command, ``load_start_step``): one group per driven
-   point; groups with ``P1 != 0`` and ``f0 > 0`` are harmonic points;
-2. on each, the sweep's own decision (:class:`railpad_sim.streaming.PointEstimator` with the
-   recording's ``settling.*`` and the track's end-reflection wait: the same checks at the same
-   steps, so the same numbers and the same "settled"); where that is not possible (no
-   criteria in the metadata, or samples that end before a decision), as follows:
-   :func:`railpad_sim.steady.fit_harmonic` over the last ``settling.window_periods``
-   whole periods (metadata, default 2) on times ``(step - load_start_step) dt`` gives the
-   receptance ``H = (A + i B) / P1``; the same fit one period earlier gives the settledness
-   ``change = |z1 - z0| / |z1|`` (settled when ``<= settling.tolerance``). Windows are chosen in
-   time, so a non-integer number of samples per period is fine;
+   point; groups with ``P1 != 0`` and ``f0 > 0`` are harmonic points; gaps in the step numbers
+   are counted (:class:`railpad_sim.wire.samples.GapCheck`) and warned about;
+2. on each, the sweep's own decision: the samples go batch by batch, as the sweep fed them,
+   into :class:`railpad_sim.streaming.PointEstimator` (the one settling engine,
+   :mod:`railpad_sim.settling`) with the recording's ``settling.*`` (or the packaged or
+   ``--config`` file's) and the track's end-reflection wait: the same checks at the same
+   steps, so the same numbers and the same "settled". Where the samples end before a decision
+   (an interrupted run): :func:`railpad_sim.steady.fit_harmonic` over the last
+   ``settling.window_periods`` whole periods on times ``(step - load_start_step) dt`` gives
+   the receptance ``H = (A + i B) / P1``; the same fit one period earlier gives the
+   settledness ``change = |z1 - z0| / |z1|`` (settled when ``<= settling.tolerance``). Windows
+   are chosen in time, so a non-integer number of samples per period is fine;
 3. the recomputed points are compared with the online results (differences beyond a
    tolerance are reported) and with the frequency-domain solution of the linearised FE model of
    the stored track configuration (:func:`railpad_sim.frequency.fe_receptance`);
@@ -473,8 +477,9 @@ class _Settings:
             from .config import load_settling
             self.criteria = load_settling(config_path)
             self.window, self.tolerance = self.criteria.window_periods, self.criteria.tolerance
+            where = f"--config {config_path}" if config_path else "the packaged config"
             notes.append("the recording has no settling.* criteria; points are decided by "
-                         f"those of {'--config ' + config_path if config_path else 'the packaged config'}")
+                         f"those of {where}")
 
     def config(self, namespace: str):
         """The namespace's TrackConfig (AnalysisError if the recording's is not usable)."""

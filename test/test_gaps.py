@@ -4,8 +4,6 @@ a subscriber of the user's own, over DDS against the real track_node."""
 import threading
 import time
 
-import pytest
-
 from railpad_sim.config import default_config_path
 from railpad_sim.wire import samples
 from ros_helpers import private_namespace, start_node, stop_node

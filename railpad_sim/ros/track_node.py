@@ -396,7 +396,8 @@ class TrackNode(Node):
         rate = self.publishing.array_rate_Hz
         if force or (rate > 0 and now - self._last_array >= 1.0 / rate):
             self._last_array = now
-            self.pub_disp.publish(wire_arrays.to_msg("node_displacement_m", self.sim.node_displacement_m()))
+            self.pub_disp.publish(wire_arrays.to_msg("node_displacement_m",
+                                                     self.sim.node_displacement_m()))
             self.pub_force.publish(wire_arrays.to_msg("pad_force_N", self.sim.pad_force_N()))
 
     def _publish_status(self):
