@@ -232,6 +232,37 @@ def test_recording_matches_frequency_domain(default_run):
     assert table.stiffness_N_per_m[0][0] == pytest.approx(20e6, rel=1e-3)
 
 
+def test_a_recording_in_the_old_layout_gives_the_same_points(tmp_path, default_run):
+    """Message layout 1 (contracts 1 and 2: [meta, displacement_m] samples, results labelled
+    'result') is still read: the same points as the file in layout 2."""
+    from railpad_sim.wire import results as wire_results, samples as wire_samples
+    src, _ = default_run
+    rec = read_recording(src, decode=False)
+    path = tmp_path / "v1.mcap"
+    with McapRecorder(path, rec.metadata) as out:
+        for info in rec.topics.values():
+            out.add_topic(info.topic, info.msg_type, info.qos_profiles)
+        for m in rec.messages:
+            if m.topic.endswith("/load_point/samples"):
+                b = wire_samples.from_cdr(m.data)
+                out.write(m.topic, batch(b.first_step, b.load_start_step, b.command,
+                                         np.asarray(b.displacement_m), version=1), m.log_time_ns)
+            elif m.topic == "/sweep/results":
+                r = wire_results.from_cdr(m.data)
+                out.write(m.topic, array("result", [r[k] for k in wire_results.FIELDS]),
+                          m.log_time_ns)
+            else:
+                out.write_raw(m.topic, m.data, m.log_time_ns, m.publish_time_ns)
+    new, old = analysis.analyze_recording(src), analysis.analyze_recording(path)
+    assert len(old.points) == len(new.points) == len(LOADS) * len(FREQS)
+    for a, b in zip(new.points, old.points):
+        assert (a.static_load_N, a.frequency_Hz, a.settled, a.periods) == \
+            (b.static_load_N, b.frequency_Hz, b.settled, b.periods)
+        assert a.receptance_m_per_N == b.receptance_m_per_N
+        assert b.online is not None and b.online == a.online
+    assert old.online_differences() == [] and not any("skipped" in w for w in old.warnings)
+
+
 def test_fit_uses_whole_periods_with_non_integer_samples_per_period():
     # a pure harmonic on top of a constant, 173.9 samples per period, any window phase
     f0, p1 = 230.0, 2.0
