@@ -692,11 +692,21 @@ class RecordingStream:
         self._scanner = _Scanner(self.rec, decode)
         self._used = False
 
-    def __getattr__(self, name: str) -> Any:
-        if name in ('profile', 'library', 'metadata', 'mcap_metadata', 'topics', 'truncated',
-                    'has_summary', 'warnings', 'damaged_chunks', 'warning'):
-            return getattr(self.__dict__['rec'], name)
-        raise AttributeError(name)
+    def _of_rec(name: str):      # noqa: N805  (a property reading the Recording's field)
+        return property(lambda self: getattr(self.rec, name),
+                        doc=f'the ``{name}`` read so far (see :class:`Recording`)')
+
+    profile = _of_rec('profile')
+    library = _of_rec('library')
+    metadata = _of_rec('metadata')
+    mcap_metadata = _of_rec('mcap_metadata')
+    topics = _of_rec('topics')
+    truncated = _of_rec('truncated')
+    has_summary = _of_rec('has_summary')
+    warnings = _of_rec('warnings')
+    damaged_chunks = _of_rec('damaged_chunks')
+    warning = _of_rec('warning')
+    del _of_rec
 
     def __iter__(self):
         if self._used:
