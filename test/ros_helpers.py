@@ -9,8 +9,9 @@ import time
 
 import numpy as np
 
-from railpad_sim.wire import command as wire_command, samples as wire_samples
 from railpad_sim.simulation import LoadCommand
+from railpad_sim.wire import command as wire_command
+from railpad_sim.wire import samples as wire_samples
 
 
 def private_namespace(tag: str = "rp") -> str:
@@ -44,11 +45,12 @@ class Client:
 
     def __init__(self, ns: str = "", clock_topic: str = "/clock"):
         import rclpy
-        from rclpy.executors import SingleThreadedExecutor
         from geometry_msgs.msg import Vector3
+        from rclpy.executors import SingleThreadedExecutor
         from rosgraph_msgs.msg import Clock
         from std_msgs.msg import Float64MultiArray
         from std_srvs.srv import Trigger
+
         from railpad_sim.ros import qos
 
         if not rclpy.ok():

@@ -235,7 +235,8 @@ def test_recording_matches_frequency_domain(default_run):
 def test_a_recording_in_the_old_layout_gives_the_same_points(tmp_path, default_run):
     """Message layout 1 (contracts 1 and 2: [meta, displacement_m] samples, results labelled
     'result') is still read: the same points as the file in layout 2."""
-    from railpad_sim.wire import results as wire_results, samples as wire_samples
+    from railpad_sim.wire import results as wire_results
+    from railpad_sim.wire import samples as wire_samples
     src, _ = default_run
     rec = read_recording(src, decode=False)
     path = tmp_path / "v1.mcap"

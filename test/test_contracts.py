@@ -10,9 +10,10 @@ import pytest
 
 import railpad_sim as rs
 from railpad_sim import api, report
-from railpad_sim.wire import results as wire_results, samples as wire_samples
 from railpad_sim.analysis import COMPARE_COLUMNS, RESULTS, TRACK_TOPICS
 from railpad_sim.recording import METADATA_KEY, METADATA_NAME
+from railpad_sim.wire import results as wire_results
+from railpad_sim.wire import samples as wire_samples
 
 DOC = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "docs",
                    "contracts.md")

@@ -18,8 +18,9 @@ def test_a_slow_subscriber_sees_every_lost_sample_as_a_gap():
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import Float64MultiArray
-    from railpad_sim.ros import qos
+
     from conftest import executable
+    from railpad_sim.ros import qos
     proc = start_node(executable("track_node"), "--params-file", default_config_path(),
                       "-p", "real_time_factor:=0.0", "-p", "publish.samples_per_message:=100",
                       "-p", "publish.qos_depth:=5", ns=NS)

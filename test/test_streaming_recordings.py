@@ -12,8 +12,7 @@ import pytest
 
 from railpad_sim import analysis
 from railpad_sim.config import load_track_config
-from railpad_sim.recording import McapRecorder, RecordingStream, iter_log_time_order, \
-    read_recording
+from railpad_sim.recording import McapRecorder, RecordingStream, iter_log_time_order, read_recording
 from railpad_sim.wire import command, results, samples
 from railpad_sim.wire.command import LoadCommand
 from railpad_sim.wire.samples import SampleBatch

@@ -103,8 +103,8 @@ def test_cdr_is_what_rclpy_serialises(label, n):
     """Every message's bytes: rclpy's serialisation of the same message (labels of every
     length modulo 4 and 8), and rclpy's deserialisation of ours is the message."""
     serialization = pytest.importorskip("rclpy.serialization")
-    from std_msgs.msg import Float64MultiArray
     from geometry_msgs.msg import Vector3
+    from std_msgs.msg import Float64MultiArray
 
     def same(mine, msg, cls):
         theirs = serialization.serialize_message(msg)

@@ -98,7 +98,8 @@ def read_recording(path) -> RecordedRun:
     """
     from ..analysis import RESULTS, SAMPLES, _decode, _namespace_of
     from ..recording import RecordingStream
-    from ..wire import results as wire_results, samples as wire_samples
+    from ..wire import results as wire_results
+    from ..wire import samples as wire_samples
     stream = RecordingStream(path, decode=False)
     cols: dict[str, list] = {f.name: [] for f in dataclasses.fields(LoadPointSamples)}
     rows = []

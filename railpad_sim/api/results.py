@@ -6,7 +6,7 @@ imported only there, and its absence is a one-line error naming what to install)
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -118,7 +118,7 @@ class ReceptanceResult(ReceptanceView):
         """The distinct static loads (N), in the order of the rows."""
         return list(dict.fromkeys(np.asarray(self.static_load_N, dtype=float).tolist()))
 
-    def at_load(self, static_load_N: float) -> "ReceptanceResult":
+    def at_load(self, static_load_N: float) -> ReceptanceResult:
         """The rows of one static load (N)."""
         sel = np.asarray(self.static_load_N) == float(static_load_N)
         if not sel.any():
@@ -144,7 +144,8 @@ class ReceptanceResult(ReceptanceView):
     @property
     def peak_amplitude_dB_re_1m_per_N(self) -> float:
         """Largest amplitude (dB re 1 m/N) (rows of one static load)."""
-        return float(self.amplitude_dB_re_1m_per_N[self._single_load("peak_amplitude_dB_re_1m_per_N")])
+        i = self._single_load("peak_amplitude_dB_re_1m_per_N")
+        return float(self.amplitude_dB_re_1m_per_N[i])
 
     def columns(self) -> dict[str, np.ndarray]:
         """The CSV columns (docs/contracts.md): ``static_load_N, frequency_Hz,
@@ -161,7 +162,9 @@ class ReceptanceResult(ReceptanceView):
         """A Figure 4/5 style PNG: amplitude (dB re 1 m/N) and phase against frequency, one
         line per static load."""
         from .. import report
-        report.plot(path, report.curves_by_load(*self.columns().values()),
+        report.plot(path, report.curves_by_load(self.static_load_N, self.frequency_Hz,
+                                                self.amplitude_m_per_N, self.phase_deg,
+                                                settled=self.settled),
                     title=title or f"receptance ({self.method})")
 
     def to_pandas(self):
@@ -178,7 +181,13 @@ def _response_base():
     return TimeHistory
 
 
-class Response(_response_base()):
+if TYPE_CHECKING:
+    from ..response import TimeHistory as _ResponseBase
+else:
+    _ResponseBase = _response_base()
+
+
+class Response(_ResponseBase):
     """A time history (:class:`railpad_sim.response.TimeHistory`): per output row ``time_s``,
     ``load_N``, ``load_point_displacement_m`` and ``pad_force_N[row, pad]`` (pads at
     ``pad_x_m`` from the load), ``separated_pads``; the static state under the final load
@@ -203,8 +212,14 @@ def _nonlinear_base():
     return NonlinearReceptanceTable
 
 
+if TYPE_CHECKING:
+    from ..receptance import NonlinearReceptanceTable as _NonlinearBase
+else:
+    _NonlinearBase = _nonlinear_base()
+
+
 @dataclasses.dataclass(frozen=True)
-class NonlinearReceptanceResult(_nonlinear_base()):
+class NonlinearReceptanceResult(_NonlinearBase):
     """Rows of the nonlinear time method, one per (static load, amplitude, frequency):
     ``receptance_m_per_N`` of the fundamental (complex, m/N), ``harmonic2_ratio`` and
     ``harmonic3_ratio`` (amplitudes of the 2nd/3rd harmonic of the displacement over the
@@ -236,8 +251,14 @@ def _decay_base():
     return DecayTable
 
 
+if TYPE_CHECKING:
+    from ..transfer import DecayTable as _DecayBase
+else:
+    _DecayBase = _decay_base()
+
+
 @dataclasses.dataclass(frozen=True)
-class DecayResult(_decay_base()):
+class DecayResult(_DecayBase):
     """EN 15461 decay rates: ``decay_rate_dB_per_m[load, band]`` for ``static_load_N`` and the
     nominal one-third-octave centres ``band_Hz``; the mesh used (``elements_per_bay``) and the
     response positions from the excitation (``positions_m``)."""
@@ -265,8 +286,14 @@ def _pass_base():
     return PassResult
 
 
+if TYPE_CHECKING:
+    from ..vehicle_pass import PassResult as _PassBase
+else:
+    _PassBase = _pass_base()
+
+
 @dataclasses.dataclass(frozen=True)
-class PassResult(_pass_base()):
+class PassResult(_PassBase):
     """A vehicle pass (:class:`railpad_sim.vehicle_pass.PassResult`): per output row
     ``time_s``, ``speed_m_s`` and per wheel ``wheel_x_m``, ``contact_force_N``,
     ``wheel_displacement_m``, ``rail_displacement_m`` (``[row, wheel]``); per pad ``pad_force_N``

@@ -9,8 +9,14 @@ from __future__ import annotations
 
 from typing import Any
 
-from .cdr import Dim, MultiArray, multiarray_fields, multiarray_from_cdr, multiarray_msg, \
-    multiarray_to_cdr
+from .cdr import (
+    Dim,
+    MultiArray,
+    multiarray_fields,
+    multiarray_from_cdr,
+    multiarray_msg,
+    multiarray_to_cdr,
+)
 
 TOPIC = "sweep/results"
 MSG_TYPE = "std_msgs/msg/Float64MultiArray"

@@ -24,12 +24,19 @@ from __future__ import annotations
 import dataclasses
 import math
 import struct
-from typing import Any, Hashable, NamedTuple, Optional
+from collections.abc import Hashable
+from typing import Any, NamedTuple
 
 import numpy as np
 
-from .cdr import Dim, MultiArray, multiarray_fields, multiarray_from_cdr, multiarray_head, \
-    multiarray_msg
+from .cdr import (
+    Dim,
+    MultiArray,
+    multiarray_fields,
+    multiarray_from_cdr,
+    multiarray_head,
+    multiarray_msg,
+)
 from .command import LoadCommand
 
 TOPIC = "load_point/samples"
@@ -123,7 +130,7 @@ def from_msg(msg: Any) -> SampleBatch:
     return _from_array(multiarray_fields(msg))
 
 
-def layout_version(array: MultiArray) -> Optional[int]:
+def layout_version(array: MultiArray) -> int | None:
     """2 or 1 for a sample batch of that layout, None for anything else."""
     dims = array.dims
     if len(dims) == 1 and dims[0].label == LABEL and array.data_offset == _H \
@@ -179,7 +186,7 @@ class Gap(NamedTuple):
                 f"{self.expected}: the track node was reset or restarted)")
 
 
-def step_gap(last_step: Optional[int], batch: SampleBatch) -> int:
+def step_gap(last_step: int | None, batch: SampleBatch) -> int:
     """Steps missing between a batch that ended at ``last_step`` and ``batch`` (0: they follow
     on; negative: the steps went back); 0 for the first batch (``last_step`` None)."""
     return 0 if last_step is None else batch.first_step - (last_step + 1)
@@ -197,9 +204,11 @@ class GapCheck:
         self.restarts = 0
         self.gaps = 0
 
-    def add(self, stream: Hashable, batch: SampleBatch) -> Optional[Gap]:
+    def add(self, stream: Hashable, batch: SampleBatch) -> Gap | None:
         last = self.last.get(stream)
         self.last[stream] = batch.last_step
+        if last is None:
+            return None
         jump = step_gap(last, batch)
         if jump == 0:
             return None
