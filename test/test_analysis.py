@@ -232,28 +232,40 @@ def test_recording_matches_frequency_domain(default_run):
     assert table.stiffness_N_per_m[0][0] == pytest.approx(20e6, rel=1e-3)
 
 
+def rewrite(src, path, edit):
+    """A copy of the recording ``src`` at ``path``, each message replaced by ``edit(message)``
+    where that is not None (a dict written through the recorder)."""
+    rec = read_recording(src, decode=True)
+    with McapRecorder(path, rec.metadata) as out:
+        for info in rec.topics.values():
+            out.add_topic(info.topic, info.msg_type, info.qos_profiles)
+        for m in rec.messages:
+            msg = edit(m)
+            if msg is None:
+                out.write_raw(m.topic, m.data, m.log_time_ns, m.publish_time_ns)
+            else:
+                out.write(m.topic, msg, m.log_time_ns)
+    return path
+
+
 def test_a_recording_in_the_old_layout_gives_the_same_points(tmp_path, default_run):
     """Message layout 1 (contracts 1 and 2: [meta, displacement_m] samples, results labelled
     'result') is still read: the same points as the file in layout 2."""
     from railpad_sim.wire import results as wire_results
     from railpad_sim.wire import samples as wire_samples
     src, _ = default_run
-    rec = read_recording(src, decode=False)
-    path = tmp_path / "v1.mcap"
-    with McapRecorder(path, rec.metadata) as out:
-        for info in rec.topics.values():
-            out.add_topic(info.topic, info.msg_type, info.qos_profiles)
-        for m in rec.messages:
-            if m.topic.endswith("/load_point/samples"):
-                b = wire_samples.from_cdr(m.data)
-                out.write(m.topic, batch(b.first_step, b.load_start_step, b.command,
-                                         np.asarray(b.displacement_m), version=1), m.log_time_ns)
-            elif m.topic == "/sweep/results":
-                r = wire_results.from_cdr(m.data)
-                out.write(m.topic, array("result", [r[k] for k in wire_results.FIELDS]),
-                          m.log_time_ns)
-            else:
-                out.write_raw(m.topic, m.data, m.log_time_ns, m.publish_time_ns)
+
+    def old_layout(m):
+        if m.topic.endswith("/load_point/samples"):
+            b = wire_samples.from_cdr(m.data)
+            return batch(b.first_step, b.load_start_step, b.command,
+                         np.asarray(b.displacement_m), version=1)
+        if m.topic == "/sweep/results":
+            r = wire_results.from_cdr(m.data)
+            return array("result", [r[k] for k in wire_results.FIELDS])
+        return None
+
+    path = rewrite(src, tmp_path / "v1.mcap", old_layout)
     new, old = analysis.analyze_recording(src), analysis.analyze_recording(path)
     assert len(old.points) == len(new.points) == len(LOADS) * len(FREQS)
     for a, b in zip(new.points, old.points):
@@ -287,20 +299,17 @@ def test_fit_uses_whole_periods_with_non_integer_samples_per_period():
 def test_reports_online_results_that_differ(tmp_path, default_run):
     # rewrite the recording with one online result off by 5 %
     src, _ = default_run
-    rec = read_recording(src, decode=True)
-    path = tmp_path / "edited.mcap"
-    with McapRecorder(path, rec.metadata) as out:
-        for info in rec.topics.values():
-            out.add_topic(info.topic, info.msg_type, info.qos_profiles)
-        edited = False
-        for m in rec.messages:
-            if m.topic == "/sweep/results" and not edited:
-                data = list(m.message.data)
-                data[3] *= 1.05
-                out.write(m.topic, array("result", data), m.log_time_ns)
-                edited = data
-            else:
-                out.write_raw(m.topic, m.data, m.log_time_ns, m.publish_time_ns)
+    edited = []
+
+    def one_result_off(m):
+        if m.topic == "/sweep/results" and not edited:
+            data = list(m.message.data)
+            data[3] *= 1.05
+            edited.extend(data)
+            return array("result", data)
+        return None
+
+    path = rewrite(src, tmp_path / "edited.mcap", one_result_off)
     run = analysis.analyze_recording(path)
     (bad,) = run.online_differences()
     assert (bad.static_load_N, bad.frequency_Hz) == (edited[0], edited[1])
