@@ -9,8 +9,9 @@ import time
 
 import numpy as np
 
-from railpad_sim.ros.convert import command_to_msg, msg_to_batch
 from railpad_sim.simulation import LoadCommand
+from railpad_sim.wire import command as wire_command
+from railpad_sim.wire import samples as wire_samples
 
 
 def private_namespace(tag: str = "rp") -> str:
@@ -82,7 +83,7 @@ class Client:
 
     def _on_batch(self, msg):
         with self.lock:
-            self.batches.append(msg_to_batch(msg))
+            self.batches.append(wire_samples.from_msg(msg))
 
     def _on_clock(self, msg):
         with self.lock:
@@ -110,7 +111,7 @@ class Client:
         raise AssertionError("track_node did not connect")
 
     def send(self, cmd: LoadCommand):
-        self.pub.publish(command_to_msg(cmd))
+        self.pub.publish(wire_command.to_msg(cmd))
 
     def call(self, name: str, timeout=20.0):
         cli = self.srv[name]
