@@ -44,7 +44,7 @@ def _cpu() -> str:
 
 
 def _number(x: float) -> str:
-    return f"{x:.3g}" if abs(x) < 1e4 else f"{x:,.0f}"
+    return f"{x:.3g}" if abs(x) < 1e3 else f"{x:,.0f}"
 
 
 def table(rows: list[dict]) -> str:
