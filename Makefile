@@ -7,10 +7,10 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
 .PHONY: install run test lint verify verify-tiny bench bench-tiny figure-nonlinear clean
 
-$(VENV)/.requirements: requirements.txt
+$(VENV)/.requirements: requirements.txt constraints.txt
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -r requirements.txt
+	$(BIN)/pip install --quiet -r requirements.txt -c constraints.txt
 	touch $@
 
 install: $(VENV)/.requirements

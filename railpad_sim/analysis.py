@@ -922,7 +922,7 @@ def plot_comparison(path: str, cmp: Comparison) -> None:
 
 
 def _output(kind: str, path: str, write) -> None:
-    from .cli import UsageError
+    from .cli_args import UsageError
     try:
         write()
     except OSError as exc:
@@ -949,7 +949,7 @@ EXIT_DAMAGED = 1
 
 
 def cmd_analyze(args) -> int:
-    from .cli import UsageError
+    from .cli_args import UsageError
     from . import report
     if args.top < 0:
         raise UsageError(f"argument --top: {args.top} is not allowed: an integer >= 0")
@@ -1032,7 +1032,7 @@ def register(sub):
                                        f"reported (default {DEFAULT_ONLINE_TOLERANCE:g})")
     a.add_argument("--top", type=int, default=5, metavar="N",
                    help="largest frequency-domain deviations listed (default 5)")
-    from .cli import add_config_option
+    from .cli_args import add_config_option
     add_config_option(a)
     a.set_defaults(func=cmd_analyze)
 

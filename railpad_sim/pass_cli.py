@@ -126,7 +126,7 @@ def plot(path: str, result, title: str = "") -> None:
 
 
 def cmd_pass(args) -> int:
-    from .cli import UsageError, _progress, _track_config
+    from .cli_args import UsageError, progress as _progress, track_config as _track_config
     from .moving import WheelSet
     from .roughness import parse as parse_roughness
     from .vehicle_pass import PassSpec, plan, run
@@ -183,7 +183,7 @@ def cmd_pass(args) -> int:
 
 def register(sub):
     """Add the ``pass`` subcommand to ``railpad-sim``'s subparsers."""
-    from .cli import _finite
+    from .cli_args import finite as _finite
     from .wheels import DEFAULT_WHEEL_RADIUS_M
     p = sub.add_parser(
         "pass", help="a vehicle pass: wheels rolling over the pads (moving loads)",

@@ -7,8 +7,9 @@ function with a fallback or a clear error, so that a new release breaks one plac
   requirements.txt); another release is an error naming the installed and the supported ones.
 - ``rclpy.impl.implementation_singleton`` (rcutils' log call without rclpy's per-call caller
   lookup, :mod:`railpad_sim.ros.logs`): ``None`` where absent, the logger is used then.
-- a subscription's ``handle.take_message`` (take a waiting message between two pieces of a
-  chunk, :mod:`railpad_sim.ros.track_node`): the caller falls back on the executor.
+
+The releases these were tested on are pinned in ``constraints.txt`` (used by ``make install``
+and CI); :data:`PINNED` names the distributions it must pin.
 
 Nothing here imports rclpy at import time: the ROS-free core (recording) uses this module.
 """
@@ -16,6 +17,8 @@ from __future__ import annotations
 
 #: the mcap-ros2-support releases whose private ``_dynamic`` module this package was tested on
 MCAP_ROS2_SUPPORTED = ">=0.5,<0.7"
+#: the distributions whose private APIs are used here: constraints.txt pins each
+PINNED = ("mcap-ros2-support", "ros-rclpy")
 
 
 def mcap_serializer(msg_type: str, definition: str):
@@ -43,11 +46,3 @@ def rcutils_log_function():
     except ImportError:
         return None
     return getattr(impl, "rclpy_logging_rcutils_log", None)
-
-
-def take_message(subscription):
-    """``(message, info)`` waiting on an rclpy subscription, or None when there is none.
-    Raises rclpy's InvalidHandle while shutting down, AttributeError / TypeError where this
-    rclpy takes messages otherwise (the caller then leaves them to the executor)."""
-    with subscription.handle:
-        return subscription.handle.take_message(subscription.msg_type, subscription.raw)

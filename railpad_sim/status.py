@@ -28,6 +28,9 @@ NONLINEAR_KEYS = ("pad_separations", "pads_separated_now", "newton_iterations_pe
                   "newton_max_substep_iterations", "newton_last_residual_N",
                   "refactorizations", "pad_law_extrapolation")
 KEYS = COMMON_KEYS + NONLINEAR_KEYS
+#: the load-command counters (:class:`railpad_sim.commands.CommandInbox`), last, where given
+COMMAND_KEYS = ("commands_received", "commands_superseded", "commands_lost", "command_floods",
+                "command_flood_now")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -40,7 +43,7 @@ class Status:
         return dict(self.values)
 
 
-def _fmt(x) -> str:
+def format_value(x) -> str:
     if isinstance(x, bool):
         return "true" if x else "false"
     if isinstance(x, float):
@@ -57,11 +60,13 @@ class StatusTracker:
 
     def update(self, sim, *, paused: bool, holding: bool, real_time_factor: float,
                wanted_real_time_factor: float, rtf_measured: bool = True,
-               failure: str | None = None, failed: bool = False) -> Status:
+               failure: str | None = None, failed: bool = False,
+               commands: dict | None = None) -> Status:
         """The status now. ``real_time_factor``: achieved over the last window;
         ``rtf_measured`` False where that window is no measure (the first one, or one with a
         hold); ``failure``: the last convergence failure's text, if any; ``failed``: stepping is
-        paused because of it (ERROR)."""
+        paused because of it (ERROR); ``commands``: the load-command counters (a flood or a
+        loss of commands warns)."""
         st = sim.stepper
         n_steps = int(getattr(st, "n_steps", 0))
         n_iter = int(getattr(st, "n_iterations", 0))
@@ -105,6 +110,12 @@ class StatusTracker:
                 warnings.append(f"{pads.separated} pad(s) separated")
             if extra:
                 warnings.append("pad law extrapolated")
+        if commands is not None:
+            values += [(k, commands[k]) for k in COMMAND_KEYS]
+            if commands["command_flood_now"]:
+                warnings.append("load_command flood")
+            if commands["commands_lost"]:
+                warnings.append(f"{commands['commands_lost']} load command(s) lost")
         if warnings and level == OK:
             level = WARN
         problems += warnings
@@ -113,4 +124,4 @@ class StatusTracker:
         else:
             message = "paused" if paused else "holding (settled)" if holding else "running"
         return Status(level, message.replace("\n", " "),
-                      tuple((k, _fmt(v)) for k, v in values))
+                      tuple((k, format_value(v)) for k, v in values))

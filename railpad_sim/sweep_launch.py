@@ -49,7 +49,7 @@ DEFAULT_FILES = {"mcap": "sweep.mcap", "plot": "receptance.png", "csv": "recepta
 
 
 def register(sub) -> None:
-    from .cli import LOAD_BOUNDS, _finite, add_config_option
+    from .cli_args import LOAD_BOUNDS, add_config_option, finite
     s = sub.add_parser(
         "sweep", help="receptance sweep over ROS 2: track_node + sweep_node, recorded to MCAP",
         description="Run track_node and sweep_node as separate processes on one parameters file "
@@ -62,14 +62,14 @@ def register(sub) -> None:
                    "output.mcap_path, or DIR/sweep.mcap with --out)")
     s.add_argument("--plot", metavar="PATH", help="receptance plot (PNG)")
     s.add_argument("--csv", metavar="PATH", help="receptance CSV")
-    s.add_argument("--load", nargs="+", type=_finite("load", **LOAD_BOUNDS), metavar="N",
+    s.add_argument("--load", nargs="+", type=finite("load", **LOAD_BOUNDS), metavar="N",
                    help="static loads (N) (default: the YAML's static_loads_N)")
     s.add_argument("--freq", nargs="+", metavar="SPEC",
                    help="START:STOP:STEP (Hz, stop included) or a list of frequencies (Hz)")
-    s.add_argument("--amplitude", type=_finite("amplitude", 0.0, True, LOAD_BOUNDS["high"]),
+    s.add_argument("--amplitude", type=finite("amplitude", 0.0, True, LOAD_BOUNDS["high"]),
                    metavar="N", help="harmonic amplitude P1 (N) (default: the YAML's "
                    "amplitude_N)")
-    s.add_argument("--timeout", type=_finite("timeout", 0.0, True, 86400.0), metavar="S",
+    s.add_argument("--timeout", type=finite("timeout", 0.0, True, 86400.0), metavar="S",
                    help="per-point timeout (s) (default: the YAML's point_timeout_s)")
     s.add_argument("--pad-model", choices=("linearised", "nonlinear"),
                    help="the track nodes' pad.dynamic_model (default: the YAML's)")
@@ -159,8 +159,8 @@ def track_node_overrides(sweep_flat: dict) -> dict:
 
 def sweep_overrides(args, flat: dict) -> dict:
     """The ``sweep_node`` parameters the command line sets (validated with the YAML's)."""
-    from .cli import UsageError, parse_frequencies
-    from .ros.sweep_node import SweepConfig
+    from .cli_args import UsageError, parse_frequencies
+    from .sweep.config import SweepConfig
     over: dict = {}
     if args.load:
         over["static_loads_N"] = [float(v) for v in args.load]
@@ -197,14 +197,14 @@ def launch_list(name: str, text: str, frequencies: bool = False) -> list:
     """A launch argument's numbers (separated by spaces or commas; frequencies also as
     START:STOP:STEP, as ``--freq``); [] for an empty one. ValueError naming the argument, the
     value and what is allowed, for anything else."""
-    from .cli import UsageError, _finite, parse_frequencies
+    from .cli_args import UsageError, finite, parse_frequencies
     items = [t for t in text.replace(",", " ").split() if t]
     if not items:
         return []
     try:
         if frequencies:
             return [float(f) for f in parse_frequencies(items)]
-        return [_finite(name)(t) for t in items]
+        return [finite(name)(t) for t in items]
     except (UsageError, argparse.ArgumentTypeError) as exc:
         raise ValueError(f"{name} = {text!r} is not allowed: {exc}") from None
 

@@ -41,7 +41,7 @@ def test_bad_values_in_the_file(tmp_path, text, field):
 
 
 def test_every_track_node_parameter_is_in_the_file():
-    from railpad_sim.ros.track_node import ALL_GROUPS
+    from railpad_sim.track_settings import ALL_GROUPS
     flat = load_section(default_config_path(), "track_node")
     declared = {g.qualified(f) for g in ALL_GROUPS for f in g.__dataclass_fields__}
     assert declared <= set(flat), declared - set(flat)
@@ -56,8 +56,8 @@ def test_section_forms_are_layered_like_ros(tmp_path):
 
 
 def _all_groups():
-    from railpad_sim.ros.sweep_node import GROUPS
-    from railpad_sim.ros.track_node import ALL_GROUPS
+    from railpad_sim.sweep.config import GROUPS
+    from railpad_sim.track_settings import ALL_GROUPS
     return dict.fromkeys(ALL_GROUPS + GROUPS)
 
 
@@ -89,7 +89,7 @@ def test_extreme_values_in_the_file_are_refused(tmp_path, text, field):
     p = tmp_path / "c.yaml"
     p.write_text("/**/track_node:\n  ros__parameters:\n    " + text + "\n")
     if field is None:
-        from railpad_sim.ros.track_node import Integration
+        from railpad_sim.track_settings import Integration
         with pytest.raises(ConfigError, match=r"integration\.dt_s = 1e-300 is not allowed"):
             Integration.from_flat(load_section(str(p), "track_node"))
         return

@@ -91,6 +91,25 @@ def test_every_imported_distribution_is_declared():
     assert mcap_ros2.__version__ in SpecifierSet(MCAP_ROS2_SUPPORTED)
 
 
+def test_private_apis_are_pinned_to_the_tested_releases():
+    """constraints.txt pins each distribution whose private API private_api.py uses, to the
+    release installed (and tested) here, inside the supported range; make install uses it."""
+    from packaging.specifiers import SpecifierSet
+    from railpad_sim.private_api import MCAP_ROS2_SUPPORTED, PINNED
+    pins = {}
+    for line in open(os.path.join(ROOT, "constraints.txt")):
+        line = line.split("#", 1)[0].strip()
+        if line:
+            name, _, version = line.partition("==")
+            pins[name.strip().lower()] = version.strip()
+    assert set(PINNED) <= set(pins), pins
+    for name in PINNED:
+        assert importlib.metadata.version(name) == pins[name], name
+    assert pins["mcap-ros2-support"] in SpecifierSet(MCAP_ROS2_SUPPORTED)
+    makefile = open(os.path.join(ROOT, "Makefile")).read()
+    assert "-c constraints.txt" in makefile
+
+
 # ------------------------------------------------------------------------- colcon workspace
 def shadow_venv(venv: str, dst: str) -> str:
     """A virtual environment at ``dst`` that holds everything ``venv`` holds (symbolic links)

@@ -153,7 +153,7 @@ def test_track_node_publishes_status_and_diagnostics(status_node):
                         f"{kind} with the new load")
     for kind in ("status", "diagnostics"):
         v = latest(kind)
-        assert tuple(v) == status.KEYS
+        assert tuple(v) == status.KEYS + status.COMMAND_KEYS
         assert v["pad_model"] == "nonlinear" and v["paused"] == "false"
         assert float(v["sim_time_s"]) == pytest.approx(int(v["step"]) * 2.5e-5)
         assert int(v["step"]) > 0 and float(v["real_time_factor"]) >= 0

@@ -191,7 +191,7 @@ def assert_contiguous(batches, where):
 
 # =============================================================================== pure parts
 def test_static_settler_waits_for_the_ringing_of_a_load_step():
-    from railpad_sim.ros.sweep_node import StaticSettler
+    from railpad_sim.sweep.static_settle import StaticSettler
     start, step_N, y0, y1 = 500, 50e3, 4e-4, 7e-4       # secant compliance 6e-9 m/N
     steps = start + 1 + np.arange(int(2.0 / DT))
     t = (steps - start) * DT
@@ -233,13 +233,13 @@ def test_lost_samples_are_counted_and_reported(tmp_path, capfd):
     executor.add_node(node)
     try:
         node.start(executor)
-        link = node.links[0]
+        track = node.sweep.tracks[0]
         topic = "/gaptest/load_point/samples"
         cmd = LoadCommand(0.0, 0.0, 0.0)
         for first, n in ((1, 100), (101, 100), (206, 95), (301, 50), (1, 30)):
             batch = SampleBatch(first, DT, 0, cmd, np.full(n, 1e-3))
-            node._on_samples(link, topic, serialize_message(batch_to_msg(batch)))
-        assert node.lost_samples == 5 and link.restarts == 1
+            node._on_samples(track, serialize_message(batch_to_msg(batch)))
+        assert node.sweep.lost_samples == 5 and track.restarts == 1
         code = node.finish()
     finally:
         executor.shutdown()
@@ -255,7 +255,7 @@ def test_lost_samples_are_counted_and_reported(tmp_path, capfd):
 
 def test_packaged_yaml_default_sweep_is_the_papers():
     from railpad_sim.config import load_section
-    from railpad_sim.ros.sweep_node import SweepConfig
+    from railpad_sim.sweep.config import SweepConfig
     cfg = SweepConfig.from_flat(load_section(CONFIG, "sweep_node"))
     assert cfg.static_loads_N == (0.0, 25e3, 50e3, 75e3, 100e3)
     assert cfg.frequencies_Hz[0] == 10.0 and cfg.frequencies_Hz[-1] == 1000.0
@@ -282,7 +282,7 @@ def test_packaged_yaml_default_sweep_is_the_papers():
 ])
 def test_bad_sweep_parameters_name_field_and_range(flat, field):
     from railpad_sim.errors import ConfigError
-    from railpad_sim.ros.sweep_node import SweepConfig
+    from railpad_sim.sweep.config import SweepConfig
     with pytest.raises(ConfigError) as info:
         SweepConfig.from_flat(flat)
     assert info.value.field == field
@@ -400,39 +400,23 @@ rclpy.shutdown()
 def test_progress_lines_at_info_at_most_every_half_second():
     """A finished point's line is at INFO for the first point, then at most every
     PROGRESS_EVERY_S, and always for an unsettled or failed point and the last one; at DEBUG
-    otherwise (shown with the sweep_node logger at debug)."""
-    script = r"""
-import sys, time
-import rclpy
-from rclpy.logging import LoggingSeverity
-from railpad_sim.ros import sweep_node as sn
-rclpy.init()
-node = sn.SweepNode()
-node.points = node.points[:8]
-total = len(node.points)
-if sys.argv[1] == "debug":
-    node.get_logger().set_level(LoggingSeverity.DEBUG)
-for k in range(total):
-    node.results[k] = ({}, "/")
-    node._progress(f"point {k + 1}", always=(k == 3))
-    if k == 5:
-        time.sleep(sn.PROGRESS_EVERY_S + 0.05)
-node.destroy_node()
-rclpy.shutdown()
-"""
-    env = dict(os.environ, RCUTILS_CONSOLE_OUTPUT_FORMAT="[{severity}] {message}")
-    seen = {}
-    for level in ("info", "debug"):
-        p = subprocess.run([sys.executable, "-c", script, level], capture_output=True,
-                           text=True, env=env, timeout=60)
-        assert p.returncode == 0, p.stderr
-        seen[level] = re.findall(r"\[(INFO|DEBUG)\] \[(\d)/8\] point (\d)", p.stdout + p.stderr)
+    otherwise (the scheduler on a fake clock)."""
+    from railpad_sim.sweep import scheduler as sc
+    from test_scheduler import FakeClock, FakePort, config
+    clock, port = FakeClock(), FakePort()
+    sweep = sc.Sweep(config(freqs=tuple(100.0 + 10 * k for k in range(8))), port, clock)
+    for k in range(8):
+        sweep.results[k] = ({}, "/")
+        sweep.progress(f"point {k + 1}", always=(k == 3))
+        clock.t += 0.01
+        if k == 5:
+            clock.t += sc.PROGRESS_EVERY_S
+    seen = [(sev, re.match(r"\[(\d)/8\]", text).group(1)) for sev, text in port.lines
+            if "] point" in text]
+    I, D = sc.INFO, sc.DEBUG
     # 1: first; 4: always (unsettled/failed); 7: 0.5 s after the last INFO one; 8: the last
-    assert seen["info"] == [("INFO", "1", "1"), ("INFO", "4", "4"), ("INFO", "7", "7"),
-                            ("INFO", "8", "8")], seen["info"]
-    assert [(n, sev) for sev, n, _ in seen["debug"]] == [
-        ("1", "INFO"), ("2", "DEBUG"), ("3", "DEBUG"), ("4", "INFO"), ("5", "DEBUG"),
-        ("6", "DEBUG"), ("7", "INFO"), ("8", "INFO")], seen["debug"]
+    assert seen == [(I, "1"), (D, "2"), (D, "3"), (I, "4"), (D, "5"), (D, "6"), (I, "7"),
+                    (I, "8")], seen
 
 
 class _LaunchConfiguration:

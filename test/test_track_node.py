@@ -226,7 +226,7 @@ def test_setting_parameters_to_their_values_rebuilds_nothing(node):
     """``ros2 param load`` of an unchanged dump sets every parameter to the value it has: the
     model is not rebuilt, time runs on (no sample batch starts again at step 1)."""
     from railpad_sim.config import load_section
-    from railpad_sim.ros.track_node import MODEL_GROUPS
+    from railpad_sim.track_settings import MODEL_GROUPS
     import dataclasses
     _, client = node
     names = [g.qualified(f.name) for g in MODEL_GROUPS for f in dataclasses.fields(g)

@@ -5,17 +5,18 @@ from __future__ import annotations
 import sys
 
 
-def init_rclpy(node: str, args=None) -> bool:
-    """Check the ``--params-file`` arguments, confine discovery and ``rclpy.init``; False after
-    one line on stderr when any of it fails (a file rcl could not parse, say)."""
+def init_rclpy(node: str, args=None):
+    """Check the ``--params-file`` arguments, confine discovery and ``rclpy.init``: rclpy's
+    init context manager (``with init_rclpy(...):``, the ros2/demos idiom, shuts rclpy down at
+    the end), or None after one line on stderr when any of it fails (a file rcl could not
+    parse, say)."""
     import rclpy
     from ..config import check_params_files
     from . import default_environment
     try:
         check_params_files(sys.argv if args is None else args)
         default_environment()
-        rclpy.init(args=args)
+        return rclpy.init(args=args)
     except Exception as exc:
         print(f"{node}: error: {exc}", file=sys.stderr)
-        return False
-    return True
+        return None

@@ -281,18 +281,18 @@ class ReplayNode(Node):
 
 
 def main(args=None) -> int:
-    if not init_rclpy("replay_node", args):
+    init = init_rclpy("replay_node", args)
+    if init is None:
         return EXIT_ERROR
-    try:
-        node = ReplayNode()
-    except RailpadSimError as exc:
-        print(f"replay_node: error: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return EXIT_ERROR
-    except (KeyboardInterrupt, ExternalShutdownException):
-        rclpy.try_shutdown()
-        return 0
-    return run(node)
+    with init:
+        try:
+            node = ReplayNode()
+        except RailpadSimError as exc:
+            print(f"replay_node: error: {exc}", file=sys.stderr)
+            return EXIT_ERROR
+        except (KeyboardInterrupt, ExternalShutdownException):
+            return 0
+        return run(node)
 
 
 def run(node: ReplayNode) -> int:
@@ -314,7 +314,6 @@ def run(node: ReplayNode) -> int:
         player.join(timeout=10.0)
         executor.shutdown(timeout_sec=1.0)
         node.destroy_node()
-        rclpy.try_shutdown()
     if node.error is not None:
         print(f"replay_node: error: playback failed: {node.error}", file=sys.stderr)
         return EXIT_ERROR

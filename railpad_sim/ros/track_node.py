@@ -5,15 +5,15 @@ out. Topics, services, parameters and QoS are listed in the README.
 """
 from __future__ import annotations
 
-import dataclasses
 import sys
 import time
 
 import numpy as np
 import rclpy
 from rclpy.clock import Clock as SteadyClock, ClockType
-from rclpy.executors import ExternalShutdownException
-from rclpy.exceptions import InvalidHandle
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rcl_interfaces.msg import SetParametersResult
@@ -23,104 +23,27 @@ from std_srvs.srv import Trigger
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3
 
-from ..config import TRACK_GROUPS, TrackConfig, check_known
+from ..config import TrackConfig, check_known
 from ..bathe import StepConvergenceError
 from ..errors import LoadRejected, RailpadSimError
-from ..params import ParamGroup, param
-from ..simulation import LOAD_LIMIT_N, LoadCommand, TrackSimulation, check_command
+from ..simulation import LoadCommand, TrackSimulation, check_command
 from ..static import solve_static
 from ..status import StatusTracker
+from ..track_settings import (ALL_GROUPS, LOAD_PARAMS, MODEL_GROUPS, NODE_GROUPS,  # noqa: F401
+                              Commands, InitialLoad, Integration, Pacing, Publishing,
+                              Stepping)
 from ..steady import ReflectionWaits, SettlingCriteria
 from .. import streaming
-from ..private_api import take_message
+from ..commands import CommandInbox
 from . import logs, qos
 from .domain import init_rclpy
 from .convert import SampleBatch, array_msg, batch_to_msg, msg_to_command
 from .params import declare_groups, flat_values
 
 
-@dataclasses.dataclass(frozen=True)
-class Integration(ParamGroup):
-    section = "integration"
-    dt_s: float = param(2.5e-5, "time step (s); 40 steps per period of 1000 Hz",
-                        low=1e-7, high=0.1)
-    min_steps_per_period: int = param(20, "fewest steps per load period a command may ask for",
-                                      low=4, high=100000)
-
-
-@dataclasses.dataclass(frozen=True)
-class Pacing(ParamGroup):
-    section = ""
-    real_time_factor: float = param(1.0, "simulated s per wall s; 0 = as fast as possible",
-                                    low=0.0, high=1e6)
-    chunk_period_s: float = param(0.05, "wall time between stepping chunks (s)",
-                                  low=1e-4, high=1.0)
-
-
-@dataclasses.dataclass(frozen=True)
-class Publishing(ParamGroup):
-    section = "publish"
-    samples_per_message: int = param(2000, "most load-point samples in one message",
-                                     low=1, high=1000000)
-    array_rate_Hz: float = param(20.0, "wall rate of displacement / pad-force arrays (Hz)",
-                                 low=0.0, high=1000.0)
-    clock_rate_Hz: float = param(100.0, "highest wall rate of /clock (Hz); 0 = no /clock at "
-                                 "all (another node owns the simulated time)",
-                                 low=0.0, high=10000.0)
-    status_rate_Hz: float = param(1.0, "wall rate of the achieved real-time factor (Hz)",
-                                  low=0.01, high=100.0)
-    qos_depth: int = param(1000, "history depth of the load-point sample stream",
-                           low=1, high=100000)
-    end_batch_when_settled: bool = param(
-        False, "true: under a harmonic command a sample batch also ends (within 100 steps) "
-        "where the settling.* checks, the sweep_node's, find the load point's response steady, "
-        "so that a sweep learns it without waiting for a full batch; the motion is unchanged")
-
-
-@dataclasses.dataclass(frozen=True)
-class InitialLoad(ParamGroup):
-    section = "load"
-    static_N: float = param(0.0, "static load P0 (N) at start-up", low=-LOAD_LIMIT_N,
-                            high=LOAD_LIMIT_N)
-    amplitude_N: float = param(0.0, "harmonic amplitude P1 (N) at start-up", low=-LOAD_LIMIT_N,
-                               high=LOAD_LIMIT_N)
-    frequency_Hz: float = param(0.0, "harmonic frequency f0 (Hz) at start-up; 0 or within "
-                                "the limits of integration.dt_s", low=0.0, high=1e5)
-
-
-@dataclasses.dataclass(frozen=True)
-class Commands(ParamGroup):
-    section = "command"
-    restart_from_rest: bool = param(
-        False, "true: every accepted load command restarts the track at rest in the static "
-        "equilibrium of its P0, harmonic at phase zero (a repeatable experiment per command, as "
-        "sweeps use); false: the motion carries over from the previous command (live use)")
-    hold_when_settled_s: float = param(
-        0.0, "wall s: once the load-point response to a harmonic command is steady by the "
-        "settling.* checks, stepping stops (simulated time stands still) for up to this long "
-        "or until the next load command, whichever comes first, then goes on (a sweep's node "
-        "spends no steps on a finished point); 0 = never stop", low=0.0, high=60.0)
-
-
-@dataclasses.dataclass(frozen=True)
-class Stepping(ParamGroup):
-    section = "step"
-    count: int = param(100, "steps taken by one call of the step service (in pieces of a "
-                       "chunk, the node answering in between)", low=1, high=10000000)
-
-
-#: the fields of a load command and the load.* parameters that set them
-LOAD_PARAMS = {"static_load_N": "load.static_N", "amplitude_N": "load.amplitude_N",
-               "frequency_Hz": "load.frequency_Hz"}
-
 #: steps between two looks for a waiting load command inside a chunk: a command takes effect
 #: within this many steps of its arrival (a sample batch under the old load is cut short there)
 COMMAND_POLL_STEPS = 100
-
-MODEL_GROUPS = TRACK_GROUPS + (Integration,)
-NODE_GROUPS = (Pacing, Publishing, InitialLoad, Commands, Stepping, SettlingCriteria)
-ALL_GROUPS = MODEL_GROUPS + NODE_GROUPS
-
 
 class TrackNode(Node):
     def __init__(self, **kwargs):
@@ -160,9 +83,15 @@ class TrackNode(Node):
         self._status = StatusTracker()
         self._failure: str | None = None    # the last step that did not converge, if any
         self._failed = False                # paused because of it (until reset or resume)
-        self._command_sub = self.create_subscription(Vector3, "load_command", self._on_command,
-                                                     qos.COMMAND)
-        self._take_direct = True
+        # commands arrive on a thread of their own (callback group) into the inbox, and are
+        # applied in the default group: between two pieces of a chunk, or at once (guard
+        # condition) when the node is not stepping
+        self._inbox = CommandInbox()
+        self._apply_waiting = self.create_guard_condition(self._apply_commands)
+        self._command_sub = self.create_subscription(
+            Vector3, "load_command", self._on_command_msg, qos.COMMAND,
+            callback_group=MutuallyExclusiveCallbackGroup(),
+            event_callbacks=SubscriptionEventCallbacks(message_lost=self._on_commands_lost))
         # private names (<ns>/track_node/pause ...): two track nodes never share a service
         self.create_service(Trigger, "~/reset", self._srv_reset)
         self.create_service(Trigger, "~/pause", self._srv_pause)
@@ -327,13 +256,11 @@ class TrackNode(Node):
         filled = 0                # samples in it
         first = self.sim.step + 1
         while (n is None or done < n) and (deadline is None or time.perf_counter() < deadline):
-            waiting = self._take_commands()
-            if waiting:
+            if self._inbox:
                 # the samples so far were taken under the old load: they go out first
                 self._publish_batch(first, batch)
                 batch, filled, first = [], 0, self.sim.step + 1
-                for msg in waiting:
-                    self._on_command(msg)
+                self._apply_commands()
             k = min(poll, poll if n is None else n - done, chunk - filled)
             batch.append(self.sim.advance(k))
             done += k
@@ -407,6 +334,9 @@ class TrackNode(Node):
         held, self._held_in_window = self._held_in_window, self._held_at is not None
         self._report_pads()
         self._check_clock_owner()
+        flood = self._inbox.flood_report(now)
+        if flood:
+            self.get_logger().warning(flood)
         wanted = self.pacing.real_time_factor
         first, self._status_windows = self._status_windows == 0, self._status_windows + 1
         self._publish_health(achieved, measured=not (held or first))
@@ -425,7 +355,8 @@ class TrackNode(Node):
         st = self._status.update(
             self.sim, paused=self.paused, holding=self._held_at is not None,
             real_time_factor=achieved, wanted_real_time_factor=self.pacing.real_time_factor,
-            rtf_measured=measured, failure=self._failure, failed=self._failed)
+            rtf_measured=measured, failure=self._failure, failed=self._failed,
+            commands=self._inbox.counts(time.monotonic()))
         msg = DiagnosticStatus(level=bytes([st.level]), name=self.get_fully_qualified_name(),
                                message=st.message, hardware_id="railpad_sim",
                                values=[KeyValue(key=k, value=v) for k, v in st.values])
@@ -467,46 +398,46 @@ class TrackNode(Node):
         self._clock_publishers = n
 
     # -- commands ----------------------------------------------------------------------------
-    def _take_commands(self) -> list:
-        """The load commands waiting on the subscription now (taken off it), to be applied
-        between two pieces of a chunk.
+    def _on_command_msg(self, msg: Vector3):
+        """The subscription's callback (its own thread): into the inbox, and the default group
+        told (a command arriving during a chunk is taken between two of its pieces)."""
+        self._inbox.put(msg_to_command(msg), time.monotonic())
+        self._apply_waiting.trigger()
 
-        Left to the executor, a command that arrives during a chunk waits for the end of that
-        chunk and often of the next one too (ready timers are served before subscriptions):
-        for a sweep, stepping under a finished point's load. This takes them as the executor
-        itself does; should that API differ in some rclpy, the executor's delivery alone remains
-        (correct, only later)."""
-        taken_all: list = []
-        if not self._take_direct:
-            return taken_all
-        sub = self._command_sub
-        try:
-            while True:
-                taken = take_message(sub)
-                if taken is None:
-                    return taken_all
-                taken_all.append(taken[0])
-        except InvalidHandle:       # shutting down
-            return taken_all
-        except (AttributeError, TypeError) as exc:
-            self._take_direct = False
-            self.get_logger().warning(f"commands are applied between chunks only ({exc})")
-            return taken_all
+    def _on_commands_lost(self, info):
+        """The middleware lost commands (a flood overran the subscription's queue)."""
+        self._inbox.lost(int(info.total_count_change))
 
-    def _on_command(self, msg: Vector3):
-        cmd = msg_to_command(msg)
+    def _apply_commands(self) -> bool:
+        """Apply the waiting commands (the last one accepted wins: those before it would be in
+        force for zero steps); True if any were waiting. A flood is logged here."""
+        waiting = self._inbox.take()
+        flood = self._inbox.flood_report(time.monotonic())
+        if flood:
+            self.get_logger().warning(flood)
+        if not waiting:
+            return False
+        for k in range(len(waiting) - 1, -1, -1):
+            if self._on_command(waiting[k]):
+                self._inbox.superseded(k)
+                break
+        return True
+
+    def _on_command(self, cmd: LoadCommand) -> bool:
+        """Apply one load command; False if it is rejected (the previous load stays)."""
         try:
             refactored = self.sim.apply(cmd)
         except LoadRejected as exc:
             self.get_logger().error(f"load command rejected, previous load stays: {exc}")
-            return
+            return False
         except Exception as exc:    # no command may end the node (apply changes nothing then)
             self.get_logger().error(f"load command rejected, previous load stays: {cmd}: the "
                                     f"solve failed ({type(exc).__name__}: {exc})")
-            return
+            return False
         self._log_load(cmd, refactored, "load_command")
         self._mirror_load()
         self._release_hold()
+        return True
 
     def _log_load(self, cmd: LoadCommand, refactored: bool, source: str):
         """A new load in force: at INFO when it re-linearises (a new P0: a few per sweep), at
@@ -690,32 +621,37 @@ def clock_msg(step: int, dt_s: float) -> Clock:
 
 
 def main(args=None) -> int:
-    if not init_rclpy("track_node", args):
+    init = init_rclpy("track_node", args)
+    if init is None:
         return 1
-    try:
-        node = TrackNode()
-    except RailpadSimError as exc:
-        print(f"track_node: error: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 1
-    except (KeyboardInterrupt, ExternalShutdownException):   # a signal while starting up
-        rclpy.try_shutdown()
-        return 0
-    return spin_until_shutdown(node)
+    with init:
+        try:
+            node = TrackNode()
+        except RailpadSimError as exc:
+            print(f"track_node: error: {exc}", file=sys.stderr)
+            return 1
+        except (KeyboardInterrupt, ExternalShutdownException):   # a signal while starting up
+            return 0
+        return spin_until_shutdown(node)
 
 
 def spin_until_shutdown(node) -> int:
-    """Spin until SIGINT / SIGTERM; a clean exit (0) even when a signal lands mid-callback."""
+    """Spin until SIGINT / SIGTERM; a clean exit (0) even when a signal lands mid-callback.
+    Two threads: the load-command subscription has its own callback group (see
+    :meth:`TrackNode._on_command_msg`), everything else runs one at a time in the node's
+    default group."""
+    executor = MultiThreadedExecutor(num_threads=2)
+    executor.add_node(node)
     try:
-        rclpy.spin(node)
+        executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:
         if rclpy.ok():      # a real error, not a publish cut short by shutdown
             raise
     finally:
+        executor.shutdown(timeout_sec=1.0)
         node.destroy_node()
-        rclpy.try_shutdown()
     return 0
 
 

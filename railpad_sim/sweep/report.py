@@ -1,0 +1,102 @@
+"""The end of a sweep: its closing lines, its exit code and the receptance CSV / plot."""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from .scheduler import ERROR, INFO, WARN, Sweep
+
+EXIT_OK, EXIT_FAILED, EXIT_CONFIG, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+
+@dataclasses.dataclass(frozen=True)
+class RecordingState:
+    """What the recorder says at the end (None fields: no recording)."""
+
+    path: str
+    message_counts: dict
+    dropped: int
+    error: object | None
+    published: dict                # topic -> messages the sweep published
+
+
+def closing(sweep: Sweep, now: float, interrupted: bool,
+            recording: RecordingState | None) -> tuple[list, int]:
+    """The closing lines ``[(severity, text)]`` of the sweep and its exit code."""
+    lines = []
+    points = sweep.points
+    done, total = len(sweep.results), len(points)
+    unfinished = [p for p in points if p.index not in sweep.results
+                  and p.index not in sweep.failed]
+    unsettled = [p for p in points if p.index in sweep.results
+                 and not sweep.results[p.index][0]["settled"]]
+    state = "interrupted" if interrupted else "finished"
+    working = ""
+    if sweep.t_first_command is not None and sweep.t_last_result is not None:
+        working = (f" ({sweep.t_last_result - sweep.t_first_command:.1f} s from the first "
+                   "command to the last result, "
+                   f"{sweep.cpu_last_result - sweep.cpu_first_command:.2f} s of sweep_node CPU)")
+    lines.append((INFO, f"sweep {state}: {done} of {total} points done in "
+                        f"{now - sweep.t_start:.1f} s{working}, {len(sweep.failed)} failed"
+                        + (f", {len(unfinished)} not run" if unfinished else "")))
+    lines.append((INFO, "points per track_node: "
+                        + ", ".join(f"{t.name}: {t.done}" for t in sweep.tracks)))
+    if sweep.retries or sweep.foreign_commands:
+        lines.append((WARN, f"{sweep.retries} point attempt(s) repeated; "
+                            f"{sweep.foreign_commands} load command(s) from another participant"))
+    if recording is not None:
+        counts = recording.message_counts
+        lines.append((INFO, f"recording {recording.path}: {sum(counts.values())} messages on "
+                            f"{len(counts)} topics; published by the sweep: " + ", ".join(
+                                f"{t} {n}" for t, n in recording.published.items())))
+        problems = []
+        if sweep.lost_samples:
+            problems.append(f"{sweep.lost_samples} load-point sample(s) never arrived ("
+                            + ", ".join(f"{t.name}: {t.lost_samples}" for t in sweep.tracks
+                                        if t.lost_samples) + ")")
+        if recording.dropped:
+            problems.append(f"{recording.dropped} message(s) dropped by the recorder")
+        if recording.error is not None:
+            problems.append(f"the recorder failed: {recording.error}")
+        if problems:
+            lines.append((ERROR, "recording is incomplete: " + "; ".join(problems)))
+        else:
+            lines.append((INFO, "recording complete: no samples lost, nothing dropped"))
+    if unsettled:
+        lines.append((WARN, f"{len(unsettled)} point(s) did not settle within "
+                            f"settling.max_periods = {sweep.cfg.settling.max_periods}: "
+                            + "; ".join(p.label() for p in unsettled)))
+    if sweep.failed:
+        lines.append((ERROR, f"{len(sweep.failed)} point(s) failed: " + "; ".join(
+            f"{points[i].label()} ({why})" for i, why in sorted(sweep.failed.items()))))
+    if interrupted:
+        code = EXIT_INTERRUPTED
+    elif sweep.failed or unfinished or (recording is not None and recording.error is not None):
+        code = EXIT_FAILED
+    else:
+        code = EXIT_OK
+    return lines, code
+
+
+def write_outputs(sweep: Sweep) -> list:
+    """The receptance CSV and plot of ``sweep.cfg`` (where set); the lines to log."""
+    cfg = sweep.cfg
+    if not (cfg.csv_path or cfg.plot_path) or not sweep.results:
+        return []
+    from .. import report
+    rows = [sweep.results[i][0] for i in sorted(sweep.results)]
+    cols = [np.array([r[k] for r in rows]) for k in
+            ("static_load_N", "frequency_Hz", "amplitude_m_per_N", "phase_deg")]
+    lines = []
+    try:
+        if cfg.csv_path:
+            report.write_csv(cfg.csv_path, *cols)
+            lines.append((INFO, f"wrote {cfg.csv_path}"))
+        if cfg.plot_path:
+            report.plot(cfg.plot_path, report.curves_by_load(*cols),
+                        title="load-point receptance (sweep_node, time domain)")
+            lines.append((INFO, f"wrote {cfg.plot_path}"))
+    except (OSError, ValueError) as exc:
+        lines.append((ERROR, f"cannot write the report: {exc}"))
+    return lines
