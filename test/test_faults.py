@@ -322,3 +322,112 @@ def test_a_stalled_sweep_node_does_not_fail_its_points(tmp_path):
     lost = "no samples lost" not in sw.text
     record_fault("SIGSTOP of the sweep_node for 8 s with point_timeout_s 3", True,
                  "samples counted as lost, reported" if lost else "nothing")
+
+
+def test_a_foreign_command_mid_sweep_is_seen_and_the_point_resent(tmp_path):
+    """Another participant publishing on load_command used to stall the sweep for
+    point_timeout_s (30 s) before the point was handed on: the next sample batch now shows a
+    command the sweep never sent, the sweep says so and sends the point again at once."""
+    from test_sweep import DT, RESTART, by_point, results_of, sweep_node, track_node
+    from railpad_sim.config import load_track_config
+    from railpad_sim.linear import linearise
+    from railpad_sim.recording import read_recording
+    from railpad_sim.static import solve_static
+    from railpad_sim.steady import SettlingCriteria, batched_steady_state
+    ns = private_namespace("foreign")
+    mcap = tmp_path / "foreign.mcap"
+    freqs = tuple(float(f) for f in range(150, 450, 10))
+    tn = track_node(ns, RESTART)
+    sw = sweep_node(mcap, [ns], loads=(0.0,), freqs=freqs, timeout=120.0)
+    client = Client(ns, clock_topic=ns + "/clock")
+    try:
+        sw.wait_for(rf"\[([3-9]|[1-9][0-9])/{len(freqs)}\]", timeout=120)
+        client.send(LoadCommand(0.0, 3.0, 77.0))
+        code = sw.wait(110)              # a wait for the timeout would take 120 s
+    finally:
+        client.close()
+        sw.stop()
+        tn.stop()
+    assert code == 0, sw.text
+    assert "a load command this sweep did not send took effect" in sw.text, sw.text
+    assert "f0 77 Hz" in sw.text and "not answering" not in sw.text
+    res = by_point(results_of(read_recording(mcap)))
+    assert len(res) == len(freqs)
+    # every point, the repeated one too, has the numbers of the core's batched run (as in
+    # test_sweep: the same samples, so to rounding)
+    cfg = load_track_config()
+    lin = linearise(cfg.model(), solve_static(cfg.model(), 0.0, cfg.newton))
+    for f, ss in zip(freqs, batched_steady_state(lin, freqs, DT, SettlingCriteria())):
+        r = res[(0.0, f)]
+        assert r["periods"] == ss.periods and r["settled"] == ss.settled, f
+        assert r["amplitude_m_per_N"] == pytest.approx(ss.amplitude_m_per_N, rel=1e-8), f
+        assert r["phase_deg"] == pytest.approx(ss.phase_deg, abs=1e-7), f
+    record_fault("a foreign load command mid-sweep (seen in the next batch, point resent)", True)
+
+
+def test_a_lift_off_static_load_fails_fast_with_the_reason(tmp_path):
+    """A static load lifting the rail off its pads used to be sent three times per attempt and
+    failed after point_attempts attempts (18.7 s a point): it now fails before any command,
+    refused on the track_node's own model with the node's reason."""
+    from test_sweep import RESTART, by_point, results_of, sweep_node, track_node
+    from railpad_sim.recording import read_recording
+    ns = private_namespace("lift")
+    mcap = tmp_path / "lift.mcap"
+    tn = track_node(ns, RESTART)
+    sw = sweep_node(mcap, [ns], loads=(-1e6, 0.0), freqs=(200.0, 300.0), timeout=30.0)
+    try:
+        code = sw.wait(120)
+    finally:
+        sw.stop()
+        tn.stop()
+    assert code == 1, sw.text
+    assert sw.text.count("would reject it: static_load_N = -1000000.0 is not allowed") >= 2
+    assert "ignores the command" not in sw.text and "goes back to the queue" not in sw.text
+    assert sorted(by_point(results_of(read_recording(mcap)))) == [(0.0, 200.0), (0.0, 300.0)]
+    record_fault("a lift-off static load in a sweep (failed at once, named)", True)
+
+
+def test_a_command_flood_is_counted_logged_and_in_diagnostics():
+    """10 000 commands in 0.4 s used to lose 99 % without a word: the node now reports the
+    flood (log, ~/status and /diagnostics counters) and obeys the next command."""
+    import threading
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from railpad_sim.ros import qos
+    ns = private_namespace("flood")
+
+    def logged(out):
+        assert "load_command flood:" in out, out
+    gen = running_track_node(executable("track_node"), ns, "--params-file",
+                             default_config_path(), "-p", "real_time_factor:=0.0",
+                             "-p", "publish.status_rate_Hz:=5.0", check_output=logged)
+    proc, client = next(gen)
+    got, lock = [], threading.Lock()
+
+    def on_status(msg):
+        with lock:
+            got.append({kv.key: kv.value for kv in msg.values})
+    client.node.create_subscription(DiagnosticStatus, ns + "/track_node/status", on_status,
+                                    qos.STATUS)
+    try:
+        start = time.monotonic()
+        for k in range(10000):
+            client.send(LoadCommand(0.0, 1.0, 100.0 + (k % 500) * 0.5))
+        spent = time.monotonic() - start
+
+        def counts():
+            with lock:
+                return got[-1] if got else {}
+        client.wait_for(lambda: int(counts().get("command_floods", 0)) >= 1, 60, "flood count")
+        v = counts()
+        assert int(v["commands_received"]) + int(v["commands_lost"]) >= 101
+        _alive_and_obeying(proc, client, 0.25)
+    finally:
+        try:
+            next(gen)
+        except StopIteration:
+            pass
+    received, lost = int(v["commands_received"]), int(v["commands_lost"])
+    record_fault(f"10 000 load commands in {spent:.2f} s ({received} received, {lost} reported "
+                 "lost by the middleware, the flood in ~/status and /diagnostics)", True,
+                 "nothing" if received + lost >= 10000 else
+                 f"{10000 - received - lost} commands dropped unreported by the middleware")

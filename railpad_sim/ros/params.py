@@ -36,6 +36,13 @@ def declare_groups(node, groups) -> None:
             node.declare_parameter(group.qualified(f.name), f.default, desc)
 
 
+def declare_plain(node, specs: dict, dynamic_typing: bool = False) -> None:
+    """Declare parameters that are no ParamGroup field: ``{name: (default, description)}``."""
+    for name, (default, description) in specs.items():
+        node.declare_parameter(name, default, ParameterDescriptor(
+            description=description, dynamic_typing=dynamic_typing))
+
+
 def flat_values(node, groups, overrides: dict | None = None) -> dict:
     """Current values of the groups' parameters, with pending ``overrides`` applied."""
     out = {}

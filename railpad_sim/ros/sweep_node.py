@@ -11,20 +11,15 @@ Exit code: 0 all points done (unsettled ones are listed as warnings), 1 points f
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
-import signal
 import sys
 import time
 
-import rclpy
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.clock import Clock as SteadyClock, ClockType
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
 from rclpy.serialization import deserialize_message
-from rcl_interfaces.msg import ParameterDescriptor, ParameterEvent
+from rcl_interfaces.msg import ParameterEvent
 from rclpy.qos import qos_profile_parameter_events
 from rcl_interfaces.srv import GetParameters
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -32,26 +27,24 @@ from geometry_msgs.msg import Vector3
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, Float64MultiArray
 
-from ..config import check_known, default_config_path, load_section
-from ..errors import ConfigError, RailpadSimError
+from ..config import check_known, default_config_path
 from .. import streaming
 from ..sweep.config import GROUPS, LIST_PARAMS, STRING_PARAMS, Output, SweepConfig
-from ..sweep.report import EXIT_CONFIG, EXIT_FAILED, EXIT_INTERRUPTED, RecordingState, closing, \
-    write_outputs
-from ..sweep.scheduler import DEBUG, Sweep
+from ..sweep.report import RecordingState, closing, recording_metadata, write_outputs
+from ..sweep.scheduler import DEBUG, INFO, WARN, Sweep
 from ..sweep.status import sweep_status
 from ..track_settings import ALL_GROUPS, MODEL_GROUPS
 from . import logs, qos
-from .domain import init_rclpy
+from .entry import run_to_the_end
 from .convert import RESULT_FIELDS, batch_from_cdr, command_to_cdr, msg_to_batch, result_to_cdr
-from .params import declare_groups, flat_values
+from .params import declare_groups, declare_plain, flat_values
 
 PARAMETER_EVENTS = "/parameter_events"
 #: the recorded topics of each track_node besides its samples: (name, QoS, type, class)
-TRACK_TOPICS = (("rail/displacement", qos.SNAPSHOT, "std_msgs/msg/Float64MultiArray", Float64MultiArray),
-                ("pads/force", qos.SNAPSHOT, "std_msgs/msg/Float64MultiArray", Float64MultiArray),
-                ("rail/node_positions", qos.LATCHED, "std_msgs/msg/Float64MultiArray", Float64MultiArray),
-                ("pads/positions", qos.LATCHED, "std_msgs/msg/Float64MultiArray", Float64MultiArray),
+ARRAY = ("std_msgs/msg/Float64MultiArray", Float64MultiArray)
+TRACK_TOPICS = (("rail/displacement", qos.SNAPSHOT, *ARRAY), ("pads/force", qos.SNAPSHOT, *ARRAY),
+                ("rail/node_positions", qos.LATCHED, *ARRAY),
+                ("pads/positions", qos.LATCHED, *ARRAY),
                 ("status/real_time_factor", qos.STATUS, "std_msgs/msg/Float64", Float64))
 
 
@@ -73,22 +66,13 @@ class SweepNode(Node):
         SweepConfig.from_flat({k: v for k, v in given.items()
                                if k in known or k in LIST_PARAMS or k in STRING_PARAMS})
         declare_groups(self, GROUPS)
-        for name, (default, description) in LIST_PARAMS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(
-                description=description, dynamic_typing=True))
-        for name, (default, description) in STRING_PARAMS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=description))
+        declare_plain(self, LIST_PARAMS, dynamic_typing=True)
+        declare_plain(self, STRING_PARAMS)
         check_known({n: v for n, v in sorted(given.items()) if not self.has_parameter(n)}, None)
-        flat = flat_values(self, GROUPS)
-        for name in list(LIST_PARAMS) + list(STRING_PARAMS):
-            flat[name] = self.get_parameter(name).value
+        flat = flat_values(self, GROUPS, {n: self.get_parameter(n).value
+                                          for n in list(LIST_PARAMS) + list(STRING_PARAMS)})
         self.cfg = cfg = SweepConfig.from_flat(flat)
-        from ..report import check_output_path
-        check_output_path(cfg.mcap_path, "output.mcap_path",
-                          overwrite=Output.from_flat(flat).overwrite, create_dir=True)
-        for path, name in ((cfg.plot_path, "output.plot_path"), (cfg.csv_path, "output.csv_path")):
-            if path:
-                check_output_path(path, name, plot=name == "output.plot_path", create_dir=True)
+        cfg.check_outputs(Output.from_flat(flat).overwrite)
         self.sweep = Sweep(cfg, self)
         self.rec = None
         self.recording = False
@@ -99,10 +83,11 @@ class SweepNode(Node):
         self.exit_code: int | None = None
         self._last_flush = time.monotonic()
         self.results_topic = self.resolve_topic_name("sweep/results")
-        self.info(f"sweep of {len(self.sweep.points)} points ({len(cfg.static_loads_N)} static "
-                  f"loads x {len(cfg.frequencies_Hz)} frequencies, P1 "
-                  f"{cfg.settings.amplitude_N:g} N) on {len(self.sweep.tracks)} track_node(s) "
-                  f"{[t.name for t in self.sweep.tracks]}; recording to {cfg.mcap_path}")
+        self.log(INFO, self.sweep.describe())
+
+    @property
+    def complete(self) -> bool:
+        return self.sweep.complete
 
     # -- the scheduler's port, and logging that survives the context's shutdown -------------
     def send(self, track, command):
@@ -132,20 +117,14 @@ class SweepNode(Node):
         if severity != DEBUG:
             print(f"[{severity.name}] [sweep_node]: {text}", file=sys.stderr, flush=True)
 
-    def info(self, text):
-        self.log(logs.INFO, text)
-
-    def warn(self, text):
-        self.log(logs.WARN, text)
-
     # -- start-up: discover the track_nodes, read their parameters, open the recording --------
     def start(self, executor) -> None:
         # compiled while the track_nodes come up; the timeouts count from its end
         seconds = streaming.warmup()
         if seconds is None:
-            self.info(f"settling checks run on numpy ({streaming.REASON})")
+            self.log(INFO, f"settling checks run on numpy ({streaming.REASON})")
         elif seconds > 1.0:
-            self.info(f"settling checks compiled in {seconds:.1f} s (cached on disk from now on)")
+            self.log(INFO, f"settling checks compiled in {seconds:.1f} s (cached on disk from now on)")
         self.sweep.ready()
         tracks, timeout = self.sweep.tracks, self.sweep.timeout
         names = [g.qualified(f.name) for g in ALL_GROUPS for f in dataclasses.fields(g)
@@ -153,7 +132,7 @@ class SweepNode(Node):
         clients = {t.ns: self.create_client(GetParameters, t.topic("track_node/get_parameters"))
                    for t in tracks}
         deadline = time.monotonic() + timeout
-        self.info(f"waiting up to {timeout:g} s for the track_node(s) {[t.name for t in tracks]}")
+        self.log(INFO, f"waiting up to {timeout:g} s for the track_node(s) {[t.name for t in tracks]}")
         while time.monotonic() < deadline:
             ready = [c.service_is_ready() for c in clients.values()]
             if all(ready):
@@ -166,41 +145,25 @@ class SweepNode(Node):
         answer_deadline = max(deadline, time.monotonic() + min(timeout, 5.0))
         while time.monotonic() < answer_deadline and not all(f.done() for f in futures.values()):
             executor.spin_once(timeout_sec=0.05)
-        yaml_path = self.cfg.track_config or default_config_path()
-        for track in tracks:
-            fut = futures.get(track.ns)
+        answers = {}
+        for ns, fut in futures.items():
             got = [parameter_value_to_python(v) for v in fut.result().values] \
-                if fut is not None and fut.done() and fut.result() is not None else []
-            if len(got) == len(names) and all(v is not None for v in got):
-                values, source = dict(zip(names, got)), "live"
-            else:
-                values, source = load_section(yaml_path, "track_node"), "yaml"
-                why = "did not answer" if fut is None or not fut.done() else "answered oddly"
-                self.warn(f"track_node {track.name}: get_parameters {why}; the recording's "
-                          f"track description comes from {yaml_path}")
-            for text in track.describe(values, source, self.cfg.settling):
-                self.warn(text)
+                if fut.done() and fut.result() is not None else []
+            answers[ns] = dict(zip(names, got)) if len(got) == len(names) and \
+                all(v is not None for v in got) else ("answered oddly" if fut.done() else None)
+        self.sweep.describe_tracks(answers, self.cfg.track_config or default_config_path())
+        for track in tracks:
             if track.dt_s is not None:     # the estimator's projections, before the first point
                 streaming.prepare(self.cfg.frequencies_Hz, track.dt_s, self.cfg.settling)
-            self.destroy_client(clients[track.ns])
-        if len({json.dumps(t.track, sort_keys=True, default=str) for t in tracks}) > 1:
-            self.warn("the track_nodes do not all model the same track: results from different "
-                      "namespaces are not comparable")
+        for client in clients.values():
+            self.destroy_client(client)
         self._open_recording()
-
-    def _metadata(self) -> dict:
-        tracks, first = self.sweep.tracks, self.sweep.tracks[0]
-        return {"track": first.track, "track_node": first.node_params,
-                "tracks": {t.name: t.track for t in tracks},
-                "track_nodes": {t.name: {"source": t.source, "track": t.track,
-                                         "track_node": t.node_params} for t in tracks},
-                "sweep": self.cfg.to_flat(), "result_fields": list(RESULT_FIELDS),
-                "started_unix_s": time.time()}
 
     def _open_recording(self):
         from ..recording import McapRecorder
         os.makedirs(os.path.dirname(os.path.abspath(self.cfg.mcap_path)), exist_ok=True)
-        self.rec = rec = McapRecorder(self.cfg.mcap_path, self._metadata())
+        self.rec = rec = McapRecorder(self.cfg.mcap_path, recording_metadata(
+            self.sweep, list(RESULT_FIELDS)))
         tracks = self.sweep.tracks
         for track in tracks:
             depth = int(track.node_params.get("publish.qos_depth", 1000))
@@ -267,7 +230,7 @@ class SweepNode(Node):
         try:
             batch = decode_batch(raw)
         except ValueError as exc:
-            return self.warn(f"{topic}: {exc}")
+            return self.log(WARN, f"{topic}: {exc}")
         if track.last_step is None:
             self.publishers_of[topic] = self._publisher_ids(topic)
         self.sweep.on_batch(track, batch, lambda: self._new_publisher(topic))
@@ -324,70 +287,8 @@ class SweepNode(Node):
         return self.exit_code
 
 
-def _ignore_signals():
-    """Once interrupted, a second SIGINT / SIGTERM must not cut the closing of the file short."""
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        try:
-            signal.signal(sig, signal.SIG_IGN)
-        except (ValueError, OSError):
-            pass
-
-
-def make_executor():
-    """rclpy's EventsExecutor where it exists (several times fewer CPU cycles per received
-    message: the sample streams of several track_nodes arrive here), else the
-    SingleThreadedExecutor."""
-    try:
-        from rclpy.experimental import EventsExecutor
-        return EventsExecutor()
-    except (ImportError, AttributeError, RuntimeError):
-        return SingleThreadedExecutor()
-
-
 def main(args=None) -> int:
-    init = init_rclpy("sweep_node", args)
-    if init is None:
-        return EXIT_CONFIG
-    with init:
-        return _run()
-
-
-def _run() -> int:
-    node = None
-    executor = make_executor()
-    try:
-        node = SweepNode()
-        executor.add_node(node)
-        node.start(executor)
-        while not node.sweep.complete:
-            executor.spin_once(timeout_sec=0.1)
-        return node.finish()
-    except (ConfigError, InvalidParameterTypeException, InvalidParameterValueException) as exc:
-        print(f"sweep_node: error: {exc}", file=sys.stderr)
-        if node is not None:
-            node.finish()
-        return EXIT_CONFIG
-    except RailpadSimError as exc:
-        print(f"sweep_node: error: {exc}", file=sys.stderr)
-        return (node.finish() if node is not None else EXIT_FAILED) or EXIT_FAILED
-    except (KeyboardInterrupt, ExternalShutdownException):
-        _ignore_signals()
-        return node.finish(interrupted=True) if node is not None else EXIT_INTERRUPTED
-    except BaseException:
-        if node is not None and not rclpy.ok():   # cut short by SIGTERM / shutdown mid-call
-            _ignore_signals()
-            return node.finish(interrupted=True)
-        if node is not None:
-            node.finish()
-        raise
-    finally:
-        if node is not None:
-            node.finish(interrupted=True)         # no-op unless something above escaped
-            try:
-                executor.shutdown(timeout_sec=0.5)
-                node.destroy_node()
-            except Exception:
-                pass
+    return run_to_the_end("sweep_node", SweepNode, args)
 
 
 if __name__ == "__main__":

@@ -197,6 +197,17 @@ class SweepConfig:
                 for i, p0 in enumerate(self.static_loads_N)
                 for j, f in enumerate(self.frequencies_Hz)]
 
+    def check_outputs(self, overwrite: bool) -> None:
+        """The output files can be written (their folders made); an existing MCAP file only
+        with ``overwrite``. ConfigError / RailpadSimError naming the parameter otherwise."""
+        from ..report import check_output_path
+        check_output_path(self.mcap_path, "output.mcap_path", overwrite=overwrite,
+                          create_dir=True)
+        for path, name in ((self.plot_path, "output.plot_path"),
+                           (self.csv_path, "output.csv_path")):
+            if path:
+                check_output_path(path, name, plot=name == "output.plot_path", create_dir=True)
+
     def to_flat(self) -> dict:
         """All sweep parameters (as resolved) for the recording's metadata."""
         out = {}

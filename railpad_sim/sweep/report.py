@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import dataclasses
+import time
 
 import numpy as np
 
@@ -19,6 +20,17 @@ class RecordingState:
     dropped: int
     error: object | None
     published: dict                # topic -> messages the sweep published
+
+
+def recording_metadata(sweep: Sweep, result_fields: list) -> dict:
+    """The recording's metadata: each track_node's description and the sweep's parameters."""
+    tracks, first = sweep.tracks, sweep.tracks[0]
+    return {"track": first.track, "track_node": first.node_params,
+            "tracks": {t.name: t.track for t in tracks},
+            "track_nodes": {t.name: {"source": t.source, "track": t.track,
+                                     "track_node": t.node_params} for t in tracks},
+            "sweep": sweep.cfg.to_flat(), "result_fields": list(result_fields),
+            "started_unix_s": time.time()}
 
 
 def closing(sweep: Sweep, now: float, interrupted: bool,

@@ -24,6 +24,7 @@ What it decides:
 """
 from __future__ import annotations
 
+import json
 import math
 import time
 from typing import Callable, Protocol
@@ -87,6 +88,33 @@ class Sweep:
         self.cpu_first_command = self.cpu_last_result = 0.0
         self._last_tick: float | None = None
         self._progress_at = -math.inf
+
+    def describe(self) -> str:
+        cfg = self.cfg
+        return (f"sweep of {len(self.points)} points ({len(cfg.static_loads_N)} static loads x "
+                f"{len(cfg.frequencies_Hz)} frequencies, P1 {cfg.settings.amplitude_N:g} N) on "
+                f"{len(self.tracks)} track_node(s) {[t.name for t in self.tracks]}; recording to "
+                f"{cfg.mcap_path}")
+
+    def describe_tracks(self, answers: dict, yaml_path: str) -> None:
+        """What each track_node models: ``answers[ns]`` its parameters (get_parameters), or
+        why there are none (None: no answer); those without fall back on ``yaml_path``."""
+        from ..config import load_section
+        yaml_values = None
+        for track in self.tracks:
+            values, source = answers.get(track.ns), "live"
+            if not isinstance(values, dict):
+                if yaml_values is None:
+                    yaml_values = load_section(yaml_path, "track_node")
+                self.port.log(WARN, f"track_node {track.name}: get_parameters "
+                                    f"{values or 'did not answer'}; the recording's track "
+                                    f"description comes from {yaml_path}")
+                values, source = yaml_values, "yaml"
+            for text in track.describe(values, source, self.cfg.settling):
+                self.port.log(WARN, text)
+        if len({json.dumps(t.track, sort_keys=True, default=str) for t in self.tracks}) > 1:
+            self.port.log(WARN, "the track_nodes do not all model the same track: results from "
+                                "different namespaces are not comparable")
 
     # -- counts ------------------------------------------------------------------------------
     @property
