@@ -4,7 +4,7 @@
 thread takes all that wait. It counts what it sees - received, superseded (a later command
 arrived before they could take effect, so they were in force for zero steps), lost (reported by
 the middleware: the subscription's queue overran) - and detects a flood: more than
-:data:`FLOOD_COMMANDS` commands within :data:`FLOOD_WINDOW_S`. A command stream that fast
+:data:`FLOOD_COMMANDS` commands within :data:`FLOOD_WINDOW_S`, or any loss reported. A command stream that fast
 cannot be meant as a sequence of loads (each is in force for microseconds), and a reliable
 queue of depth 10 loses most of it; the node says so instead of dropping them without a word.
 """
@@ -57,9 +57,16 @@ class CommandInbox:
         with self._lock:
             self.superseded_count += int(n)
 
-    def lost(self, n: int) -> None:
+    def lost(self, n: int, now: float) -> None:
+        """``n`` commands the middleware reports lost: they came faster than the node took
+        them, which is a flood whatever the received count says."""
         with self._lock:
-            self.lost_count += max(0, int(n))
+            if n <= 0:
+                return
+            self.lost_count += int(n)
+            if now - self._flood_at > FLOOD_WINDOW_S:
+                self.floods += 1
+            self._flood_at = now
 
     def flooding(self, now: float) -> bool:
         """Whether commands came at flood rate within the last window."""

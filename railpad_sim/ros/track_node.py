@@ -11,9 +11,8 @@ import time
 import numpy as np
 import rclpy
 from rclpy.clock import Clock as SteadyClock, ClockType
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rcl_interfaces.msg import SetParametersResult
@@ -41,8 +40,8 @@ from .convert import SampleBatch, array_msg, batch_to_msg, msg_to_command
 from .params import declare_groups, flat_values
 
 
-#: steps between two looks for a waiting load command inside a chunk: a command takes effect
-#: within this many steps of its arrival (a sample batch under the old load is cut short there)
+#: steps in one piece of a chunk: the settle watch, the deadline and the publishing rates are
+#: looked at between pieces (load commands are taken between chunks, by the executor)
 COMMAND_POLL_STEPS = 100
 
 class TrackNode(Node):
@@ -83,14 +82,11 @@ class TrackNode(Node):
         self._status = StatusTracker()
         self._failure: str | None = None    # the last step that did not converge, if any
         self._failed = False                # paused because of it (until reset or resume)
-        # commands arrive on a thread of their own (callback group) into the inbox, and are
-        # applied in the default group: between two pieces of a chunk, or at once (guard
-        # condition) when the node is not stepping
+        # commands through the executor's callback (between two chunks: a chunk is at most
+        # chunk_period_s), counted by the inbox, which also tells a flood
         self._inbox = CommandInbox()
-        self._apply_waiting = self.create_guard_condition(self._apply_commands)
         self._command_sub = self.create_subscription(
             Vector3, "load_command", self._on_command_msg, qos.COMMAND,
-            callback_group=MutuallyExclusiveCallbackGroup(),
             event_callbacks=SubscriptionEventCallbacks(message_lost=self._on_commands_lost))
         # private names (<ns>/track_node/pause ...): two track nodes never share a service
         self.create_service(Trigger, "~/reset", self._srv_reset)
@@ -256,11 +252,6 @@ class TrackNode(Node):
         filled = 0                # samples in it
         first = self.sim.step + 1
         while (n is None or done < n) and (deadline is None or time.perf_counter() < deadline):
-            if self._inbox:
-                # the samples so far were taken under the old load: they go out first
-                self._publish_batch(first, batch)
-                batch, filled, first = [], 0, self.sim.step + 1
-                self._apply_commands()
             k = min(poll, poll if n is None else n - done, chunk - filled)
             batch.append(self.sim.advance(k))
             done += k
@@ -399,18 +390,18 @@ class TrackNode(Node):
 
     # -- commands ----------------------------------------------------------------------------
     def _on_command_msg(self, msg: Vector3):
-        """The subscription's callback (its own thread): into the inbox, and the default group
-        told (a command arriving during a chunk is taken between two of its pieces)."""
+        """The subscription's callback: counted in the inbox and applied."""
         self._inbox.put(msg_to_command(msg), time.monotonic())
-        self._apply_waiting.trigger()
+        self._apply_commands()
 
     def _on_commands_lost(self, info):
         """The middleware lost commands (a flood overran the subscription's queue)."""
-        self._inbox.lost(int(info.total_count_change))
+        self._inbox.lost(int(info.total_count_change), time.monotonic())
 
     def _apply_commands(self) -> bool:
         """Apply the waiting commands (the last one accepted wins: those before it would be in
-        force for zero steps); True if any were waiting. A flood is logged here."""
+        force for zero steps); True if any were waiting. A flood is logged here (at most every
+        few seconds)."""
         waiting = self._inbox.take()
         flood = self._inbox.flood_report(time.monotonic())
         if flood:
@@ -636,11 +627,8 @@ def main(args=None) -> int:
 
 
 def spin_until_shutdown(node) -> int:
-    """Spin until SIGINT / SIGTERM; a clean exit (0) even when a signal lands mid-callback.
-    Two threads: the load-command subscription has its own callback group (see
-    :meth:`TrackNode._on_command_msg`), everything else runs one at a time in the node's
-    default group."""
-    executor = MultiThreadedExecutor(num_threads=2)
+    """Spin until SIGINT / SIGTERM; a clean exit (0) even when a signal lands mid-callback."""
+    executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
         executor.spin()
