@@ -1,16 +1,16 @@
 """The sweep's scheduler without DDS: a fake clock, a fake port and synthetic sample batches.
 
-The batches are exact sines, ``y = y0 + (A / P1)... ``: the estimator's least-squares fit of
+The batches are exact sines, ``y = y0 + P1 A sin(2 pi f0 t + phi)``: the estimator's least-squares fit of
 ``y0 + a sin + b cos`` reproduces a sine of the fitted frequency to rounding, so the results'
 amplitude and phase are checked to 1e-9 relative (a few hundred samples of float64 sums).
 """
-import dataclasses
 import math
 
 import numpy as np
 import pytest
 
 from railpad_sim.config import default_config_path, load_section
+from railpad_sim.ros.convert import SampleBatch as Batch   # the batch type (no DDS used)
 from railpad_sim.simulation import LoadCommand
 from railpad_sim.sweep import scheduler as sc
 from railpad_sim.sweep.config import SweepConfig
@@ -50,19 +50,6 @@ class FakePort:
 
     def text(self):
         return "\n".join(t for _, t in self.lines)
-
-
-@dataclasses.dataclass
-class Batch:
-    first_step: int
-    dt_s: float
-    load_start_step: int
-    command: LoadCommand
-    displacement_m: np.ndarray
-
-    @property
-    def steps(self):
-        return self.first_step + np.arange(self.displacement_m.size)
 
 
 def config(loads=(0.0,), freqs=(200.0,), namespaces=("/a",), **flat):

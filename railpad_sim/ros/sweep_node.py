@@ -19,7 +19,7 @@ from rclpy.clock import Clock as SteadyClock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
 from rclpy.serialization import deserialize_message
-from rcl_interfaces.msg import ParameterEvent
+from rcl_interfaces.msg import ParameterEvent, SetParametersResult
 from rclpy.qos import qos_profile_parameter_events
 from rcl_interfaces.srv import GetParameters
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -74,6 +74,8 @@ class SweepNode(Node):
         self.cfg = cfg = SweepConfig.from_flat(flat)
         cfg.check_outputs(Output.from_flat(flat).overwrite)
         self.sweep = Sweep(cfg, self)
+        self.add_on_set_parameters_callback(lambda params: SetParametersResult(
+            successful=False, reason="sweep_node reads its parameters once, at start-up"))
         self.rec = None
         self.recording = False
         self.published: dict = {}            # topic -> messages published by this node
