@@ -340,6 +340,16 @@ def test_a_foreign_command_mid_sweep_is_seen_and_the_point_resent(tmp_path):
     tn = track_node(ns, RESTART)
     sw = sweep_node(mcap, [ns], loads=(0.0,), freqs=freqs, timeout=120.0)
     client = Client(ns, clock_topic=ns + "/clock")
+    import threading
+    from diagnostic_msgs.msg import DiagnosticArray
+    from railpad_sim.ros import qos
+    diagnostics, lock = [], threading.Lock()
+
+    def on_diagnostics(msg):
+        with lock:
+            diagnostics.extend({kv.key: kv.value for kv in st.values} | {"level": st.level[0]}
+                               for st in msg.status if st.name == "/sweep_node")
+    client.node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, qos.STATUS)
     try:
         sw.wait_for(rf"\[([3-9]|[1-9][0-9])/{len(freqs)}\]", timeout=120)
         client.send(LoadCommand(0.0, 3.0, 77.0))
@@ -351,6 +361,10 @@ def test_a_foreign_command_mid_sweep_is_seen_and_the_point_resent(tmp_path):
     assert code == 0, sw.text
     assert "a load command this sweep did not send took effect" in sw.text, sw.text
     assert "f0 77 Hz" in sw.text and "not answering" not in sw.text
+    with lock:                           # the sweep_node's /diagnostics (about once a second)
+        assert diagnostics and diagnostics[0]["points"] == str(len(freqs))
+        later = [d for d in diagnostics if d["foreign_commands"] == "1"]
+    assert later and all(d["level"] == 1 and d["retries"] == "1" for d in later), diagnostics
     res = by_point(results_of(read_recording(mcap)))
     assert len(res) == len(freqs)
     # every point, the repeated one too, has the numbers of the core's batched run (as in

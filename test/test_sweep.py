@@ -787,7 +787,9 @@ def test_refused_points_fail_and_the_rest_completes(tmp_path):
     finally:
         stop_all(sw, tn)
     assert code == 1, sw.text
-    assert "ignores the command (rejected? see the track_node's log)" in sw.text
+    # refused on the node's own model before any command: no resends, no retries (issue 16)
+    assert "would reject it: static_load_N = -1000000.0 is not allowed" in sw.text
+    assert "ignores the command" not in sw.text and "goes back to the queue" not in sw.text
     assert "3 point(s) failed" in sw.text
     for label in ("P0 -1000 kN, 200 Hz", "P0 -1000 kN, 2500 Hz", "P0 0 kN, 2500 Hz"):
         assert label in sw.text.split("3 point(s) failed")[1]

@@ -87,9 +87,7 @@ class SweepNode(Node):
         self.results_topic = self.resolve_topic_name("sweep/results")
         self.log(INFO, self.sweep.describe())
 
-    @property
-    def complete(self) -> bool:
-        return self.sweep.complete
+    complete = property(lambda self: self.sweep.complete)
 
     # -- the scheduler's port, and logging that survives the context's shutdown -------------
     def send(self, track, command):
@@ -218,9 +216,12 @@ class SweepNode(Node):
         for track in self.sweep.tracks:
             if event.node != f"{track.ns}/track_node":
                 continue
-            changes = [f"{p.name} = {parameter_value_to_python(p.value)!r}"
-                       for p in list(event.changed_parameters) + list(event.new_parameters)
-                       if p.name.startswith(prefixes)]
+            # a new value, not a (re)declaration of the recorded one (a restarted node)
+            recorded = {**track.track, **track.node_params}
+            values = {p.name: parameter_value_to_python(p.value) for p in
+                      list(event.changed_parameters) + list(event.new_parameters)}
+            changes = [f"{n} = {v!r}" for n, v in values.items() if n.startswith(prefixes)
+                       and (n not in recorded or recorded[n] != v)]
             changes += [f"{p.name} deleted" for p in event.deleted_parameters
                         if p.name.startswith(prefixes)]
             if changes:
