@@ -11,7 +11,6 @@ import time
 import numpy as np
 import rclpy
 from rclpy.clock import Clock as SteadyClock, ClockType
-from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -36,12 +35,13 @@ from .. import streaming
 from ..commands import CommandInbox
 from . import logs, qos
 from .domain import init_rclpy
+from .listener import Listener
 from .convert import SampleBatch, array_msg, batch_to_msg, msg_to_command
 from .params import declare_groups, flat_values
 
 
-#: steps in one piece of a chunk: the settle watch, the deadline and the publishing rates are
-#: looked at between pieces (load commands are taken between chunks, by the executor)
+#: steps between two looks for a waiting load command inside a chunk: a command takes effect
+#: within this many steps of its arrival (a sample batch under the old load is cut short there)
 COMMAND_POLL_STEPS = 100
 
 class TrackNode(Node):
@@ -82,12 +82,13 @@ class TrackNode(Node):
         self._status = StatusTracker()
         self._failure: str | None = None    # the last step that did not converge, if any
         self._failed = False                # paused because of it (until reset or resume)
-        # commands through the executor's callback (between two chunks: a chunk is at most
-        # chunk_period_s), counted by the inbox, which also tells a flood
+        # commands are received by a worker thread (ros.listener) into the inbox, which counts
+        # them and tells a flood; they are applied here: between two pieces of a chunk, or at
+        # once (guard condition) when the node is not stepping
         self._inbox = CommandInbox()
-        self._command_sub = self.create_subscription(
-            Vector3, "load_command", self._on_command_msg, qos.COMMAND,
-            event_callbacks=SubscriptionEventCallbacks(message_lost=self._on_commands_lost))
+        self._apply_waiting = self.create_guard_condition(self._apply_commands)
+        self._listener = Listener(self, Vector3, "load_command", qos.COMMAND,
+                                  self._on_command_msg, message_lost=self._on_commands_lost)
         # private names (<ns>/track_node/pause ...): two track nodes never share a service
         self.create_service(Trigger, "~/reset", self._srv_reset)
         self.create_service(Trigger, "~/pause", self._srv_pause)
@@ -121,6 +122,10 @@ class TrackNode(Node):
             f"track_node ready: {self.sim.model.n_dofs} dofs, dt {self.sim.dt_s:g} s, "
             f"real_time_factor {self.pacing.real_time_factor:g}, pads "
             f"{self.sim.config.pad_dynamics.dynamic_model}")
+
+    def destroy_node(self):
+        self._listener.close()
+        super().destroy_node()
 
     # -- set-up ------------------------------------------------------------------------------
     def _read_node_settings(self, flat):
@@ -252,6 +257,11 @@ class TrackNode(Node):
         filled = 0                # samples in it
         first = self.sim.step + 1
         while (n is None or done < n) and (deadline is None or time.perf_counter() < deadline):
+            if self._inbox:
+                # the samples so far were taken under the old load: they go out first
+                self._publish_batch(first, batch)
+                batch, filled, first = [], 0, self.sim.step + 1
+                self._apply_commands()
             k = min(poll, poll if n is None else n - done, chunk - filled)
             batch.append(self.sim.advance(k))
             done += k
@@ -395,9 +405,9 @@ class TrackNode(Node):
 
     # -- commands ----------------------------------------------------------------------------
     def _on_command_msg(self, msg: Vector3):
-        """The subscription's callback: counted in the inbox and applied."""
+        """The listener's callback (its worker thread): into the inbox, and this node woken."""
         self._inbox.put(msg_to_command(msg), time.monotonic())
-        self._apply_commands()
+        self._apply_waiting.trigger()
 
     def _on_commands_lost(self, info):
         """The middleware lost commands (a flood overran the subscription's queue)."""
