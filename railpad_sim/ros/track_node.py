@@ -638,6 +638,10 @@ def main(args=None) -> int:
             return 1
         except (KeyboardInterrupt, ExternalShutdownException):   # a signal while starting up
             return 0
+        except Exception:
+            if rclpy.ok():
+                raise
+            return 0        # a signal while starting up shut the context down mid-call
         return spin_until_shutdown(node)
 
 
