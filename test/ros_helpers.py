@@ -152,6 +152,6 @@ def running_track_node(exe_path: str, ns: str, *ros_args: str, check_output=None
     yield proc, client
     client.close()
     code, out = stop_node(proc)
-    assert code == 0 and "Traceback" not in out, out
+    assert code == 0 and "Traceback" not in out, f"exit {code}:\n{out}"
     if check_output is not None:
         check_output(out)
