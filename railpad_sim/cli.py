@@ -11,10 +11,19 @@ import sys
 
 import numpy as np
 
-from .cli_args import (CONFIG_HELP, EXIT_USAGE, LOAD_BOUNDS, MAX_RESPONSE_STEPS,
-                       ArgumentParser as _Parser, UsageError, add_config_option,
-                       finite as _finite, parse_frequencies, progress as _progress,
-                       track_config as _track_config)
+from .cli_args import (
+    CONFIG_HELP,
+    EXIT_USAGE,
+    LOAD_BOUNDS,
+    MAX_RESPONSE_STEPS,
+    UsageError,
+    add_config_option,
+    parse_frequencies,
+)
+from .cli_args import ArgumentParser as _Parser
+from .cli_args import finite as _finite
+from .cli_args import progress as _progress
+from .cli_args import track_config as _track_config
 from .errors import RailpadSimError
 from .simulation import FREQUENCY_RANGE_HZ, LOAD_LIMIT_N, MAX_POINTS
 from .track import MAX_BAYS
@@ -90,9 +99,9 @@ def cmd_transfer(args, config, freqs) -> int:
 
 
 def cmd_receptance(args) -> int:
+    from . import report
     from .api import Track
     from .config import load_settling
-    from . import report
     freqs = parse_frequencies(args.freq)
     if len(freqs) * len(args.load) > MAX_POINTS:
         raise UsageError(f"arguments --load x --freq: {len(freqs) * len(args.load)} points are "
@@ -122,9 +131,8 @@ def cmd_receptance(args) -> int:
         config = refine(config, float(np.max(freqs)))
     progress = _progress(f"receptance ({args.method})") if args.method == "time" else None
     if nonlinear:
-        table = Track(config).nonlinear_receptance(freqs, args.load, args.amplitude, settling,
-                                                   progress)
-        return _report_nonlinear(args, config, table)
+        return _report_nonlinear(args, config, Track(config).nonlinear_receptance(
+            freqs, args.load, args.amplitude, settling, progress))
     try:
         table = Track(config).receptance(freqs, args.load, args.method, settling=settling,
                                          progress=progress)
@@ -138,8 +146,10 @@ def cmd_receptance(args) -> int:
         for row in zip(*cols):
             print(",".join(repr(float(x)) for x in row))
     if args.plot:
-        report.plot(args.plot, report.curves_by_load(*cols),
-                    title=f"load-point receptance ({args.method})")
+        report.plot(args.plot, report.curves_by_load(*cols, settled=table.settled),
+                    title=f"load-point receptance ({args.method})",
+                    caption=report.track_caption(config, args.amplitude
+                                                 if args.method == "time" else ()))
     if not table.settled.all():
         n = int((~table.settled).sum())
         print(f"warning: {n} time-domain point(s) did not settle within max_periods",
@@ -149,6 +159,7 @@ def cmd_receptance(args) -> int:
 
 def _report_nonlinear(args, config, table) -> int:
     import dataclasses
+
     from . import report
     from .receptance import compute
     columns = table.columns()
@@ -158,7 +169,8 @@ def _report_nonlinear(args, config, table) -> int:
             config.pad_dynamics, dynamic_model="linearised"))
         freqs = np.unique(table.frequency_Hz)
         ref = compute(linear, sorted(set(table.static_load_N.tolist())), freqs, "frequency")
-        reference = [(f"linearised, P0 = {p0 / 1e3:g} kN", ref.frequency_Hz[ref.static_load_N == p0],
+        reference = [(f"linearised, P0 = {p0 / 1e3:g} kN",
+                      ref.frequency_Hz[ref.static_load_N == p0],
                       ref.receptance_m_per_N[ref.static_load_N == p0])
                      for p0 in dict.fromkeys(ref.static_load_N.tolist())]
         g = config.geometry
@@ -198,8 +210,8 @@ def cmd_response(args) -> int:
             f"response (pads {config.pad_dynamics.dynamic_model})", "rows"))
     except ValueError as exc:
         raise UsageError(f"argument --duration/--dt/--output-every: {exc}") from None
-    near = np.argsort(np.abs(th.pad_x_m), kind="stable")[:2 * args.pads + 1]
-    near = sorted(near, key=lambda j: th.pad_x_m[j])
+    near = sorted(np.argsort(np.abs(th.pad_x_m), kind="stable")[:2 * args.pads + 1],
+                  key=lambda j: th.pad_x_m[j])
     names = list(report.RESPONSE_CSV_COLUMNS) + [f"pad_force_N@{th.pad_x_m[j]:+.3f}m"
                                                  for j in near]
     cols = [th.time_s, th.load_N, th.load_point_displacement_m, th.separated_pads] + \
@@ -248,8 +260,8 @@ def cmd_decay(args) -> int:
 
 
 def cmd_repair(args) -> int:
-    from .recording import repair
     from . import report
+    from .recording import repair
     if args.out:
         report.check_output_path(args.out, "--out", overwrite=False)
     rec = repair(args.file, args.out)

@@ -10,6 +10,7 @@ import argparse
 import math
 import sys
 import time
+from typing import TypedDict
 
 import numpy as np
 
@@ -51,7 +52,13 @@ def finite(name: str, low: float | None = None, low_open: bool = False,
 #: most time steps of one ``response`` run
 MAX_RESPONSE_STEPS = 10_000_000
 #: the bounds of a static load given on the command line (N)
-LOAD_BOUNDS = {"low": -LOAD_LIMIT_N, "high": LOAD_LIMIT_N}
+class Bounds(TypedDict):
+    """Keyword bounds of :func:`finite`."""
+    low: float
+    high: float
+
+
+LOAD_BOUNDS: Bounds = {"low": -LOAD_LIMIT_N, "high": LOAD_LIMIT_N}
 
 
 def parse_frequencies(spec: list[str]) -> np.ndarray:
@@ -109,6 +116,7 @@ def progress(label: str, unit: str = "points", every_s: float = 0.25):
 def track_config(args):
     """The track config of ``--config``, with ``--pad-model`` (if given) in force."""
     import dataclasses
+
     from .config import load_track_config
     config = load_track_config(args.config)
     if getattr(args, "pad_model", None):

@@ -4,9 +4,10 @@
 thread takes all that wait. It counts what it sees - received, superseded (a later command
 arrived before they could take effect, so they were in force for zero steps), lost (reported by
 the middleware: the subscription's queue overran) - and detects a flood: more than
-:data:`FLOOD_COMMANDS` commands within :data:`FLOOD_WINDOW_S`, or any loss reported. A command stream that fast
-cannot be meant as a sequence of loads (each is in force for microseconds), and a reliable
-queue of depth 10 loses most of it; the node says so instead of dropping them without a word.
+:data:`FLOOD_COMMANDS` commands within :data:`FLOOD_WINDOW_S`, or any loss reported. A command
+stream that fast cannot be meant as a sequence of loads (each is in force for microseconds), and
+a reliable queue of depth 10 loses most of it; the node says so instead of dropping them without
+a word.
 """
 from __future__ import annotations
 

@@ -8,20 +8,21 @@ from __future__ import annotations
 
 import os
 import warnings
+from types import ModuleType
 
 AVAILABLE = False
 REASON = ""
-numba = None
+numba: ModuleType | None = None     # the module where it imports
 if os.environ.get("RAILPAD_SIM_NO_JIT", "").strip() not in ("", "0"):
     REASON = "RAILPAD_SIM_NO_JIT is set"
 else:
     try:
-        import numba
+        import numba as _numba
         from numba import njit
     except Exception as exc:  # ImportError, or a broken llvmlite
-        numba = None
         REASON = f"numba cannot be imported: {exc}"
     else:
+        numba = _numba
         if numba.config.DISABLE_JIT:
             REASON = "NUMBA_DISABLE_JIT is set"
         else:
@@ -48,11 +49,11 @@ if AVAILABLE:
         vectorised column loops gain nothing from it. Without the on-disk cache where numba finds no
         writable cache directory (it refuses ``cache=True`` then), compiling once per process."""
         def decorate(func):
+            fastmath = {"contract"} if contract else False
             try:
-                return njit(cache=True, fastmath={"contract"} if contract else False, **options)(func)
+                return njit(cache=True, fastmath=fastmath, **options)(func)
             except RuntimeError:    # "cannot cache function ...: no locator available"
-                return njit(cache=False, fastmath={"contract"} if contract else False,
-                            **options)(func)
+                return njit(cache=False, fastmath=fastmath, **options)(func)
         return decorate
 else:
     def jit(contract=True, **options):

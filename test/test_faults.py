@@ -93,7 +93,7 @@ def test_a_long_step_request_does_not_block_the_node(node):
 def _one_line(args, code=2, cwd=None, timeout=120):
     p = subprocess.run([executable(args[0]), *args[1:]], capture_output=True, text=True,
                        timeout=timeout, cwd=cwd)
-    lines = [l for l in p.stderr.splitlines() if l.strip()]
+    lines = [line for line in p.stderr.splitlines() if line.strip()]
     assert p.returncode == code and len(lines) == 1 and "Traceback" not in p.stderr, \
         (p.returncode, p.stdout[-2000:], p.stderr[-3000:])
     return lines[0]
@@ -160,7 +160,7 @@ def test_nodes_bad_parameter_is_one_line(tmp_path, node, arg, field):
     args = ["-p", "bag:=/nonexistent.mcap"] if node == "replay_node" else []
     p = subprocess.run([executable(node), "--ros-args", *args, "-p", arg], capture_output=True,
                        text=True, timeout=60)
-    lines = [l for l in p.stderr.splitlines() if l.strip()]
+    lines = [line for line in p.stderr.splitlines() if line.strip()]
     assert p.returncode != 0 and len(lines) == 1 and "Traceback" not in p.stderr, p.stderr
     assert field in lines[0], lines[0]
     record_fault(f"{node} -p {arg}", True)
@@ -172,7 +172,7 @@ def test_nodes_refuse_a_params_file_they_cannot_parse(tmp_path, node):
     for f in (files["binary"], files["misspelt"]):
         p = subprocess.run([executable(node), "--ros-args", "--params-file", str(f)],
                            capture_output=True, text=True, timeout=60)
-        lines = [l for l in p.stderr.splitlines() if l.strip()]
+        lines = [line for line in p.stderr.splitlines() if line.strip()]
         assert p.returncode != 0 and len(lines) == 1 and "Traceback" not in p.stderr, p.stderr
         record_fault(f"{node} --params-file {f.name}", True)
 
@@ -264,9 +264,9 @@ def test_a_model_change_mid_sweep_fails_its_points_and_is_recorded(tmp_path):
     """set_parameters rail.bending_stiffness_N_m2 = 3.2e6 from another participant mid-sweep
     used to end with exit 0, 'recording complete' and results 25 % off under metadata that
     still said 6.4e6: the sweep now sees the change, fails the points it touches, records it."""
+    from railpad_sim.recording import read_recording
     from test_sweep import RESTART, results_of, sweep_node, track_node
     from test_track_node import _set_params
-    from railpad_sim.recording import read_recording
     ns = private_namespace("chg")
     mcap = tmp_path / "changed.mcap"
     tn = track_node(ns, RESTART)
@@ -300,8 +300,8 @@ def test_a_stalled_sweep_node_does_not_fail_its_points(tmp_path):
     """SIGSTOP of the sweep_node for longer than point_timeout_s used to fail every pending
     point at once on resumption: the sweep's timeouts now count only what it could observe,
     and samples that its stall cost are counted (never 'no samples lost' when some were)."""
-    from test_sweep import RESTART, results_of, sweep_node, track_node
     from railpad_sim.recording import read_recording
+    from test_sweep import RESTART, results_of, sweep_node, track_node
     ns = private_namespace("stall")
     mcap = tmp_path / "stalled.mcap"
     tn = track_node(ns, RESTART)
@@ -328,12 +328,12 @@ def test_a_foreign_command_mid_sweep_is_seen_and_the_point_resent(tmp_path):
     """Another participant publishing on load_command used to stall the sweep for
     point_timeout_s (30 s) before the point was handed on: the next sample batch now shows a
     command the sweep never sent, the sweep says so and sends the point again at once."""
-    from test_sweep import DT, RESTART, by_point, results_of, sweep_node, track_node
     from railpad_sim.config import load_track_config
     from railpad_sim.linear import linearise
     from railpad_sim.recording import read_recording
     from railpad_sim.static import solve_static
     from railpad_sim.steady import SettlingCriteria, batched_steady_state
+    from test_sweep import DT, RESTART, by_point, results_of, sweep_node, track_node
     ns = private_namespace("foreign")
     mcap = tmp_path / "foreign.mcap"
     freqs = tuple(float(f) for f in range(150, 450, 10))
@@ -341,7 +341,9 @@ def test_a_foreign_command_mid_sweep_is_seen_and_the_point_resent(tmp_path):
     sw = sweep_node(mcap, [ns], loads=(0.0,), freqs=freqs, timeout=120.0)
     client = Client(ns, clock_topic=ns + "/clock")
     import threading
+
     from diagnostic_msgs.msg import DiagnosticArray
+
     from railpad_sim.ros import qos
     diagnostics, lock = [], threading.Lock()
 
@@ -383,8 +385,8 @@ def test_a_lift_off_static_load_fails_fast_with_the_reason(tmp_path):
     """A static load lifting the rail off its pads used to be sent three times per attempt and
     failed after point_attempts attempts (18.7 s a point): it now fails before any command,
     refused on the track_node's own model with the node's reason."""
-    from test_sweep import RESTART, by_point, results_of, sweep_node, track_node
     from railpad_sim.recording import read_recording
+    from test_sweep import RESTART, by_point, results_of, sweep_node, track_node
     ns = private_namespace("lift")
     mcap = tmp_path / "lift.mcap"
     tn = track_node(ns, RESTART)
@@ -405,7 +407,9 @@ def test_a_command_flood_is_counted_logged_and_in_diagnostics():
     """10 000 commands in 0.4 s used to lose 99 % without a word: the node now reports the
     flood (log, ~/status and /diagnostics counters) and obeys the next command."""
     import threading
+
     from diagnostic_msgs.msg import DiagnosticStatus
+
     from railpad_sim.ros import qos
     ns = private_namespace("flood")
 

@@ -1,8 +1,9 @@
 """The sweep's scheduler without DDS: a fake clock, a fake port and synthetic sample batches.
 
-The batches are exact sines, ``y = y0 + P1 A sin(2 pi f0 t + phi)``: the estimator's least-squares fit of
-``y0 + a sin + b cos`` reproduces a sine of the fitted frequency to rounding, so the results'
-amplitude and phase are checked to 1e-9 relative (a few hundred samples of float64 sums).
+The batches are exact sines, ``y = y0 + P1 A sin(2 pi f0 t + phi)``: the estimator's least-
+squares fit of ``y0 + a sin + b cos`` reproduces a sine of the fitted frequency to rounding, so
+the results' amplitude and phase are checked to 1e-9 relative (a few hundred samples of float64
+sums).
 """
 import math
 
@@ -10,7 +11,7 @@ import numpy as np
 import pytest
 
 from railpad_sim.config import default_config_path, load_section
-from railpad_sim.ros.convert import SampleBatch as Batch   # the batch type (no DDS used)
+from railpad_sim.ros.convert import SampleBatch as Batch  # the batch type (no DDS used)
 from railpad_sim.simulation import LoadCommand
 from railpad_sim.sweep import scheduler as sc
 from railpad_sim.sweep.config import SweepConfig
@@ -122,7 +123,7 @@ def test_queue_results_and_eta_on_one_node():
     sweep, port, clock, nodes = setup(config(loads=(0.0, 50e3), freqs=(200.0, 300.0)))
     drive(sweep, port, clock, nodes)
     assert sorted(i for _, i, _ in port.results) == [0, 1, 2, 3]
-    for _, i, r in port.results:
+    for _, _, r in port.results:
         assert r["settled"] and r["amplitude_m_per_N"] == pytest.approx(AMPLITUDE_M, rel=1e-9)
         # the phase of the displacement relative to the load's sine
         assert r["phase_deg"] == pytest.approx(PHASE_DEG, abs=1e-6)

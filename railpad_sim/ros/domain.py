@@ -11,6 +11,7 @@ def init_rclpy(node: str, args=None):
     the end), or None after one line on stderr when any of it fails (a file rcl could not
     parse, say)."""
     import rclpy
+
     from ..config import check_params_files
     from . import default_environment
     try:

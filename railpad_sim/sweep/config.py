@@ -18,6 +18,7 @@ from ..simulation import FREQUENCY_RANGE_HZ, LOAD_LIMIT_N, MAX_POINTS, frequency
 from ..steady import SettlingCriteria
 from .points import HarmonicPoint
 
+
 @dataclasses.dataclass(frozen=True)
 class FrequencyRange(ParamGroup):
     """Frequencies ``start, start + step, ...`` up to ``stop`` (included), used when
@@ -136,7 +137,7 @@ class SweepConfig:
     track_config: str
 
     @classmethod
-    def from_flat(cls, flat: dict) -> "SweepConfig":
+    def from_flat(cls, flat: dict) -> SweepConfig:
         """From ``{"name": value}`` as in the YAML's sweep_node section or the node's params;
         absent names take their defaults. Raises ConfigError naming field and allowed range."""
         known = {g.qualified(f.name) for g in GROUPS for f in dataclasses.fields(g)}

@@ -17,6 +17,7 @@ import enum
 from ..simulation import LoadCommand
 from ..steady import SettlingCriteria, SteadyState
 from ..streaming import PointEstimator
+from .static_settle import StaticSettler
 
 
 @dataclasses.dataclass(frozen=True)
@@ -28,6 +29,21 @@ class Point:
 
     def label(self) -> str:
         return f"P0 {self.static_load_N / 1e3:g} kN"
+
+    # what each kind of point defines: its command, its measurement and its result
+    def command(self) -> LoadCommand:
+        raise NotImplementedError
+
+    def estimator(self, dt_s: float, load_start_step: int, settling: SettlingCriteria,
+                  wait_periods: float) -> PointEstimator:
+        raise NotImplementedError
+
+    def result(self, ss: SteadyState) -> dict:
+        raise NotImplementedError
+
+    def reflection_wait(self, waits) -> float:
+        """Periods the track's end reflections take (``waits``: ReflectionWaits); 0 here."""
+        return 0.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -49,6 +65,9 @@ class HarmonicPoint(Point):
         """The steady-state estimator of this point's samples from ``load_start_step`` on."""
         return PointEstimator(self.frequency_Hz, self.amplitude_N, dt_s, load_start_step,
                               settling, wait_periods)
+
+    def reflection_wait(self, waits) -> float:
+        return waits(self.frequency_Hz)
 
     def result(self, ss: SteadyState) -> dict:
         """The point's result (the fields of ``sweep/results``)."""
@@ -80,8 +99,8 @@ class PointRun:
     last_match: float | None = None  # clock s of the last batch under ``command``
     matched_start: int | None = None  # its load_start_step in those batches
     settle_from: tuple = (0.0, 0.0)  # (P0, displacement) before a static step
-    settler: object | None = None    # StaticSettler of the SETTLE phase
-    estimator: object | None = None  # the point's estimator in the MEASURE phase
+    settler: StaticSettler | None = None     # of the SETTLE phase
+    estimator: PointEstimator | None = None  # the point's, in the MEASURE phase
 
     def expect(self, command: LoadCommand, phase: Phase) -> None:
         """From now on ``command`` is expected (not yet sent)."""

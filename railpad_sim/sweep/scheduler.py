@@ -1,9 +1,10 @@
 """The sweep's scheduler: a queue of points shared by track_nodes, driven by events and a clock.
 
 ROS-free. The node feeds it events - :meth:`Sweep.on_batch` (a decoded sample batch of one
-track_node), :meth:`Sweep.on_model_change` and :meth:`Sweep.tick` (supervision, every ~0.1 s) - and it acts through a :class:`Port`: send a
-command to a track_node, publish a result, log a line. Time is the ``clock`` it is given
-(monotonic seconds), so that the tests drive it with a fake clock and no DDS.
+track_node), :meth:`Sweep.on_model_change` and :meth:`Sweep.tick` (supervision, every ~0.1 s) -
+and it acts through a :class:`Port`: send a command to a track_node, publish a result, log a
+line. Time is the ``clock`` it is given (monotonic seconds), so that the tests drive it with a
+fake clock and no DDS.
 
 What it decides:
 
@@ -27,7 +28,8 @@ from __future__ import annotations
 import json
 import math
 import time
-from typing import Callable, Protocol
+from collections.abc import Callable
+from typing import Protocol
 
 from ..simulation import LoadCommand
 from .config import STATIC_MARGIN, SweepConfig
@@ -274,6 +276,7 @@ class Sweep:
     def _watch(self, track: Track, now: float) -> None:
         """Re-send a command that shows no effect; hand a point on when its node goes quiet."""
         run = track.run
+        assert run is not None
         if run.last_match is None:
             since_send = now - run.sent_at
             flowing = track.last_sample is not None and track.last_sample > run.sent_at + 0.1
@@ -335,6 +338,7 @@ class Sweep:
     # -- points -------------------------------------------------------------------------------
     def _send(self, track: Track, now: float) -> None:
         run = track.run
+        assert run is not None
         track.sent.add(run.command)
         self.port.send(track, run.command)
         run.sent_at, run.sends = now, run.sends + 1
@@ -356,6 +360,7 @@ class Sweep:
 
     def _settle(self, track: Track, b, now: float) -> None:
         run = track.run
+        assert run is not None
         st = run.settler
         if st is None or st.load_start_step != b.load_start_step:
             p0_before, y_before = run.settle_from
@@ -405,6 +410,7 @@ class Sweep:
         return group[0] if track.direction > 0 else group[-1]
 
     def _complete(self, track: Track, ss) -> None:
+        assert track.run is not None
         point, track.run = track.run.point, None
         track.done += 1
         result = point.result(ss)
@@ -425,6 +431,7 @@ class Sweep:
         self.progress(f"{point.label()}: failed", always=True)
 
     def _requeue(self, track: Track, why: str) -> None:
+        assert track.run is not None
         point, track.run = track.run.point, None
         if self.attempts[point.index] >= self.settings.point_attempts:
             self._fail(point, f"{why}; tried {self.attempts[point.index]} time(s)")
@@ -441,7 +448,7 @@ class Sweep:
         warned about, its point will be reported unsettled."""
         if track.waits is None:
             return 0
-        wait = track.waits(point.frequency_Hz)
+        wait = point.reflection_wait(track.waits)
         if wait > self.cfg.settling.max_periods and point.index not in self.beyond_warned:
             self.beyond_warned.add(point.index)
             self.port.log(WARN, f"{point.label()}: the track's end reflections take {wait:g} "

@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 
+
 class StaticSettler:
     """Waits out the transient of a static load step (see :class:`StaticSettling`)."""
 
@@ -16,7 +17,7 @@ class StaticSettler:
         self.step_N, self.y_before, self.scale = abs(step_N), y_before_m, scale_N
         self.r = np.empty(0, dtype=np.int64)
         self.y = np.empty(0)
-        self.prev_mean = None
+        self.prev_mean: float | None = None
         self.amplitude_m = math.inf
         self.threshold_m = math.nan
         self.t_s = 0.0

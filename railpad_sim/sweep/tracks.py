@@ -10,6 +10,7 @@ from ..errors import RailpadSimError
 from ..simulation import LoadCommand, check_command
 from ..static import solve_static
 from ..steady import ReflectionWaits, SettlingCriteria
+from ..track import TrackModel
 from ..track_settings import NODE_GROUPS, Integration
 from .points import PointRun
 
@@ -47,7 +48,7 @@ class Track:
         self.min_steps_per_period: int | None = None
         self.restart_from_rest = False
         self.config: TrackConfig | None = None      # its model (None: not valid)
-        self.model = None
+        self.model: TrackModel | None = None
         self.waits: ReflectionWaits | None = None
         self._static: dict = {}                  # P0 -> why the node refuses it ('' : it does not)
 
@@ -66,7 +67,8 @@ class Track:
             self.track = {k: v for k, v in values.items()
                           if any(k.startswith(g.section + ".") for g in TRACK_GROUPS)}
         node = {"namespace": self.name, "source": source}
-        for g in (Integration,) + tuple(NODE_GROUPS):
+        groups: tuple = (Integration, *NODE_GROUPS)
+        for g in groups:
             for f in dataclasses.fields(g):
                 key = g.qualified(f.name)
                 node[key] = values.get(key, f.default)
@@ -120,7 +122,7 @@ class Track:
             if reason:
                 return reason
         p0 = command.static_load_N
-        if self.model is None:
+        if self.model is None or self.config is None:
             return ""
         if p0 not in self._static:
             try:
