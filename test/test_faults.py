@@ -363,10 +363,11 @@ def test_a_foreign_command_mid_sweep_is_seen_and_the_point_resent(tmp_path):
     assert code == 0, sw.text
     assert "a load command this sweep did not send took effect" in sw.text, sw.text
     assert "f0 77 Hz" in sw.text and "not answering" not in sw.text
-    with lock:                           # the sweep_node's /diagnostics (about once a second)
+    with lock:          # the sweep_node's /diagnostics: about once a second, and at the end
         assert diagnostics and diagnostics[0]["points"] == str(len(freqs))
-        later = [d for d in diagnostics if d["foreign_commands"] == "1"]
-    assert later and all(d["level"] == 1 and d["retries"] == "1" for d in later), diagnostics
+        last = diagnostics[-1]
+    assert (last["level"], last["foreign_commands"], last["retries"], last["points_done"]) == \
+        (1, "1", "1", str(len(freqs))), diagnostics
     res = by_point(results_of(read_recording(mcap)))
     assert len(res) == len(freqs)
     # every point, the repeated one too, has the numbers of the core's batched run (as in

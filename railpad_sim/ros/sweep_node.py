@@ -16,13 +16,14 @@ import sys
 import time
 
 from rclpy.clock import Clock as SteadyClock, ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
 from rclpy.serialization import deserialize_message
 from rcl_interfaces.msg import ParameterEvent, SetParametersResult
 from rclpy.qos import qos_profile_parameter_events
 from rcl_interfaces.srv import GetParameters
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, Float64MultiArray
@@ -36,6 +37,7 @@ from ..sweep.status import sweep_status
 from ..track_settings import ALL_GROUPS, MODEL_GROUPS
 from . import logs, qos
 from .entry import run_to_the_end
+from .diagnostics import diagnostic_array
 from .convert import RESULT_FIELDS, batch_from_cdr, command_to_cdr, msg_to_batch, result_to_cdr
 from .params import declare_groups, declare_plain, flat_values
 
@@ -81,7 +83,6 @@ class SweepNode(Node):
         self.published: dict = {}            # topic -> messages published by this node
         self.pubs: dict = {}                 # namespace -> load_command publisher
         self.publishers_of: dict = {}        # samples topic -> DDS ids of its publishers
-        self.finished = False
         self.exit_code: int | None = None
         self._last_flush = time.monotonic()
         self.results_topic = self.resolve_topic_name("sweep/results")
@@ -246,10 +247,9 @@ class SweepNode(Node):
             return frozenset()
 
     def _new_publisher(self, topic: str) -> bool:
-        ids = self._publisher_ids(topic)
-        new = bool(ids - self.publishers_of.get(topic, frozenset()))
+        old, ids = self.publishers_of.get(topic, frozenset()), self._publisher_ids(topic)
         self.publishers_of[topic] = ids
-        return new
+        return bool(ids - old)
 
     def _tick(self):
         self.sweep.tick()
@@ -260,19 +260,15 @@ class SweepNode(Node):
 
     def _publish_diagnostics(self):
         st = sweep_status(self.sweep, time.monotonic(), self.rec.dropped, self.rec.error)
-        msg = DiagnosticStatus(level=bytes([st.level]), name=self.get_fully_qualified_name(),
-                               message=st.message, hardware_id="railpad_sim",
-                               values=[KeyValue(key=k, value=v) for k, v in st.values])
-        array = DiagnosticArray(status=[msg])
-        array.header.stamp = self.get_clock().now().to_msg()
-        self.pub_diagnostics.publish(array)
+        self.pub_diagnostics.publish(diagnostic_array(
+            st, self.get_fully_qualified_name(), self.get_clock().now().to_msg()))
 
     # -- the end --------------------------------------------------------------------------------
     def finish(self, interrupted: bool = False) -> int:
         """Close the recording, report, write plot/CSV; idempotent; returns the exit code."""
         if self.exit_code is not None:
             return self.exit_code
-        self.finished = self.sweep.complete = True
+        self.sweep.complete = True
         self.recording = False
         state = None
         if self.rec is not None:
@@ -285,6 +281,9 @@ class SweepNode(Node):
             state = RecordingState(self.rec.path, self.rec.message_counts, self.rec.dropped,
                                    self.rec.error, self.published)
         lines, self.exit_code = closing(self.sweep, time.monotonic(), interrupted, state)
+        if self.rec is not None and self.context.ok():     # the final /diagnostics, delivered
+            self._publish_diagnostics()
+            self.pub_diagnostics.wait_for_all_acked(Duration(seconds=1.0))
         for severity, text in lines + write_outputs(self.sweep):
             self.log(severity, text)
         return self.exit_code
