@@ -127,7 +127,8 @@ def plot(path: str, result, title: str = "") -> None:
 
 def cmd_pass(args) -> int:
     from .api import Track
-    from .cli import _progress, _track_config
+    from .cli_args import progress as _progress
+    from .cli_args import track_config as _track_config
     pad_model = args.pad_model
     if pad_model == "none":
         args.pad_model = None
@@ -168,7 +169,7 @@ def cmd_pass(args) -> int:
 
 def register(sub):
     """Add the ``pass`` subcommand to ``railpad-sim``'s subparsers."""
-    from .cli import _finite
+    from .cli_args import finite as _finite
     from .wheels import DEFAULT_WHEEL_RADIUS_M
     p = sub.add_parser(
         "pass", help="a vehicle pass: wheels rolling over the pads (moving loads)",

@@ -228,7 +228,7 @@ def test_setting_parameters_to_their_values_rebuilds_nothing(node):
     import dataclasses
 
     from railpad_sim.config import load_section
-    from railpad_sim.ros.track_node import MODEL_GROUPS
+    from railpad_sim.track_settings import MODEL_GROUPS
     _, client = node
     names = [g.qualified(f.name) for g in MODEL_GROUPS for f in dataclasses.fields(g)
              if "description" in f.metadata]
