@@ -293,20 +293,25 @@ class BatheStepper:
                                                _predict(u1, v1, a1, h2))
         self.n_steps += 1
 
-    def advance(self, n: int, record_dofs=None) -> np.ndarray | None:
-        """Take ``n`` steps; with ``record_dofs`` return ``u[record_dofs]`` after every step.
+    def advance(self, n: int, record_dofs=None, record_rates: bool = False):
+        """Take ``n`` steps; with ``record_dofs`` return ``u[record_dofs]`` after every step,
+        and with ``record_rates`` the pair ``(u[record_dofs], v[record_dofs])``.
 
-        The returned array has shape ``(n,) + u[record_dofs].shape``; sample k belongs to time
+        The returned arrays have shape ``(n,) + u[record_dofs].shape``; sample k belongs to time
         ``t_s_before + (k + 1) dt_s``.
         """
-        out = None
+        out = outv = None
         if record_dofs is not None:
             out = np.empty((n,) + self.u[record_dofs].shape)
+            if record_rates:
+                outv = np.empty_like(out)
         for k in range(n):
             self.step()
             if out is not None:
                 out[k] = self.u[record_dofs]
-        return out
+            if outv is not None:
+                outv[k] = self.v[record_dofs]
+        return out if outv is None else (out, outv)
 
     def reset(self, u0=None, v0=None, t0_s: float = 0.0) -> None:
         """Restart from ``(u0, v0)`` at ``t0_s`` (zeros by default); the step count restarts."""

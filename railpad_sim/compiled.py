@@ -61,9 +61,10 @@ import numpy as np
 
 from .bathe import REFACTOR_RATIO, BatheStepper, StepConvergenceError
 from .jit import AVAILABLE, REASON, jit
-from .loads import Harmonic, HarmonicPointLoad, PointLoad, Ramp, Step, SumLoad
+from .loads import ConstantLoad, Harmonic, HarmonicPointLoad, PointLoad, Ramp, Step, SumLoad
 from .pad_dynamics import DAMPING_BETA_MIN, NonlinearPads
 from .system import DynamicSystem
+from .wheels import HertzWheels
 
 #: law ids of the kernel's pad laws
 LAW_NONE, LAW_SLS = 0, 1
@@ -84,6 +85,10 @@ def _load_terms(force, n: int):
         p = parts.pop(0)
         if isinstance(p, SumLoad):
             parts[:0] = p.parts
+            continue
+        if isinstance(p, ConstantLoad):     # the constant part: :func:`_constant_part`
+            if p.f.shape != (n,):
+                return f"a constant load part has shape {p.f.shape}, the system ({n},)"
             continue
         g = getattr(p, "g", None)
         if isinstance(p, HarmonicPointLoad):
@@ -113,6 +118,18 @@ def _load_terms(force, n: int):
     return terms
 
 
+def _constant_part(force, n: int) -> np.ndarray:
+    """The sum (N) of the load's :class:`~railpad_sim.loads.ConstantLoad` parts, in order."""
+    parts, out = [force], np.zeros(n)
+    while parts:
+        p = parts.pop(0)
+        if isinstance(p, SumLoad):
+            parts[:0] = p.parts
+        elif isinstance(p, ConstantLoad):
+            out = out + p.f
+    return out
+
+
 def _pack_sls(pads: NonlinearPads) -> np.ndarray:
     """Kernel parameters of :class:`NonlinearPads` (law :data:`LAW_SLS`), SI units."""
     law = pads.law
@@ -129,8 +146,9 @@ def unsupported_reason(system: DynamicSystem, force) -> str | None:
     """Why :class:`CompiledBandStepper` cannot take this system and load, or None if it can."""
     if not AVAILABLE:
         return REASON
-    if getattr(system, "attached", None) is not None:
-        return "the system has attached bodies (wheels), which the kernel does not step"
+    W = getattr(system, "attached", None)
+    if W is not None and type(W) is not HertzWheels:
+        return f"the attached bodies are {type(W).__name__}, which the kernel does not step"
     F = system.internal
     if F is not None and type(F) not in _PACKERS:
         return f"the internal force is a {type(F).__name__}, which the kernel has no law for"
@@ -154,10 +172,10 @@ def _rows(ab: np.ndarray, n: int, P: int) -> np.ndarray:
 
 if AVAILABLE:
     @jit(inline="always")
-    def _load(t, ldof, lkind, lpar, F):  # pragma: no cover - compiled
-        """``F = force.nodal(t)`` at the load dofs (F is zero elsewhere and stays so)."""
+    def _load(t, ldof, lkind, lpar, F0, F):  # pragma: no cover - compiled
+        """``F = force.nodal(t)`` at the load dofs (F is the constant part F0 elsewhere)."""
         for q in range(ldof.shape[0]):
-            F[ldof[q]] = 0.0
+            F[ldof[q]] = F0[ldof[q]]
         for q in range(ldof.shape[0]):
             kind = lkind[q]
             if kind == 0:       # HarmonicPointLoad: static + amp sin(omega (t - t_start))
@@ -296,6 +314,98 @@ if AVAILABLE:
             w[top[p]] = 0.0
             w[bot[p]] = 0.0
 
+    # -- attached wheels (HertzWheels): rows (k, 4) of padded dofs (constrained: row 0, weight 0)
+    @jit(inline="always")
+    def _row_values(u, dofs, wts, out):  # pragma: no cover - compiled
+        """``out = N u`` (:func:`railpad_sim.system.row_values`)."""
+        for j in range(dofs.shape[0]):
+            acc = wts[j, 0] * u[dofs[j, 0]]
+            for q in range(1, dofs.shape[1]):
+                acc += wts[j, q] * u[dofs[j, q]]
+            out[j] = acc
+
+    @jit(inline="always")
+    def _row_scatter(w, dofs, wts, g, sign):  # pragma: no cover - compiled
+        """``w += sign N^T g`` (:func:`railpad_sim.system.row_scatter`)."""
+        for j in range(dofs.shape[0]):
+            for q in range(dofs.shape[1]):
+                w[dofs[j, q]] += sign * (wts[j, q] * g[j])
+
+    @jit(inline="always")
+    def _row_clear(w, dofs):  # pragma: no cover - compiled
+        for j in range(dofs.shape[0]):
+            for q in range(dofs.shape[1]):
+                w[dofs[j, q]] = 0.0
+
+    @jit(inline="always")
+    def _row_tangent(G, dofs, wts, kk, clear):  # pragma: no cover - compiled
+        """``G += sum_j k_j N_j^T N_j`` (lower band, :func:`railpad_sim.system.add_row_tangent`),
+        or zero those entries (``clear``); the padding row 0 is left out."""
+        for j in range(dofs.shape[0]):
+            for a in range(dofs.shape[1]):
+                for b in range(dofs.shape[1]):
+                    da, db = dofs[j, a], dofs[j, b]
+                    if db > 0 and da >= db:
+                        if clear:
+                            G[da, da - db] = 0.0
+                        else:
+                            G[da, da - db] += (kk[j] * wts[j, a]) * wts[j, b]
+
+    @jit(inline="always")
+    def _wheels_trial(wv, off, rg, wm, wP, C, ws, alpha, w0, wd0, w1, tg, tk, ty, tyd, tydd,
+                      tdel, tb, tv, ta, tsv):  # pragma: no cover - compiled
+        """:meth:`railpad_sim.wheels.HertzWheels.evaluate` for the trial ``wv = N u`` (m): each
+        wheel's ``s delta + C delta^1.5 = b`` solved by the same Newton iteration (all wheels
+        together, the same stopping rule), then ``tg = G`` (N), ``tk = dG/dw`` (N/m) and the
+        trial state ``ty, tyd, tydd, tdel``. ``ws`` rows: committed y, y', y'', y_mid, y'_mid;
+        ``off``, ``rg``: rail offset and roughness under each wheel (m); tb, tv, ta, tsv: work."""
+        kw = wv.shape[0]
+        a = alpha
+        for j in range(kw):
+            bv = w0 * ws[0, j]                              # y' = a y + bv
+            ba = w0 * ws[1, j]                              # y'' = a y' + ba
+            if wd0 != 0.0:
+                bv = bv + wd0 * ws[1, j]
+                ba = ba + wd0 * ws[2, j]
+            if w1 != 0.0:
+                bv = bv + w1 * ws[3, j]
+                ba = ba + w1 * ws[4, j]
+            sj = wm[j] * a * a
+            g = wP[j] - wm[j] * (a * bv + ba)
+            b = g - sj * ((wv[j] + off[j]) - rg[j])         # s delta + C delta^1.5 = b
+            if b > 0:
+                tdel[j] = min(b / sj, (b / C) ** (2.0 / 3.0))
+            else:
+                tdel[j] = b / sj
+            tb[j] = b
+            tv[j] = bv
+            ta[j] = ba
+            tsv[j] = sj
+        for _ in range(60):
+            done = True
+            for j in range(kw):
+                if tb[j] > 0:
+                    d = tdel[j]
+                    sq = math.sqrt(d)
+                    step = ((tsv[j] * d + C * d * sq) - tb[j]) / (tsv[j] + 1.5 * C * sq)
+                    d = d - step
+                    tdel[j] = d
+                    if not abs(step) <= 1e-15 * d:
+                        done = False
+            if done:
+                break
+        for j in range(kw):
+            d = tdel[j]
+            dp = max(d, 0.0)
+            sj = tsv[j]
+            kc = 1.5 * C * math.sqrt(dp)
+            y = ((d + wv[j]) + off[j]) - rg[j]
+            ty[j] = y
+            tyd[j] = a * y + tv[j]
+            tydd[j] = a * tyd[j] + ta[j]
+            tg[j] = -(C * dp * math.sqrt(dp))
+            tk[j] = kc * sj / (sj + kc)
+
 
 @functools.lru_cache(maxsize=None)
 def _kernels(bw: int, bwm: int, bwc: int):
@@ -326,8 +436,9 @@ def _kernels(bw: int, bwm: int, bwc: int):
     # IEEE division (numpy's error model): no zero test per division, so the pad loops vectorise
     @jit(error_model="numpy")
     def advance(nsteps, n0, t0, dt, g, rules, Mb, Cb, A, Lf, G, U, V, Acc, ldof, lkind, lpar,
-                top, bot, law, prm, ps, have, Dt, tol, rtol, fref, maxit, counts, stats, rec,
-                out, info):  # pragma: no cover - compiled
+                F0, top, bot, law, prm, ps, have, Dt, tol, rtol, fref, maxit, counts, stats,
+                wd, ww, wr, wo, wm, wP, wC, ws, wloss, fd, fw, fk, pmax, rec, out, outv,
+                info):  # pragma: no cover - compiled
         """``nsteps`` Bathe steps in place (padded row-wise arrays, see the module notes).
 
         rules[i] = (alpha, w0, wd0, w1) of sub-step i; A[i] its linear effective band, Lf[i]
@@ -337,13 +448,20 @@ def _kernels(bw: int, bwm: int, bwc: int):
         ``fref`` their committed local force (the relative tolerance's reference, updated at
         every step's end). counts: n_solves, n_factorizations, n_iterations,
         max_substep_iterations, separations; stats: last_residual_N, max_elastic_N,
-        min_elastic_N, the failing residual. out[s] = U[rec] after step s. info = (status,
-        failing step, sub-step, pivot row).
+        min_elastic_N, the failing residual; pmax the pads' largest total force at a step's
+        end. F0: the load's constant part. Wheels (:func:`_wheels_trial`): per step s and
+        sub-step i their rows ``wd[s, i], ww[s, i]``, roughness ``wr[s, i]`` and rail offset
+        ``wo[s, i]``; masses ``wm``, static loads ``wP``, Hertz constant ``wC``, committed state
+        ``ws`` (y, y', y'', y_mid, y'_mid, delta, contact), losses of contact ``wloss``; fd[i],
+        fw[i], fk[i] the rows and tangents in factor i. out[s] = U[rec] after step s (outv[s]
+        = V[rec] if outv has rows). info = (status, failing step, sub-step, pivot row).
         """
         N = U.shape[0]
         lo = bw
         hi = N - bw
         k = top.shape[0]
+        kw = wm.shape[0]
+        nl = k > 0 or kw > 0    # Newton (else linear: one solve a sub-step)
         W = np.zeros(bw + 1)
         S = np.zeros((3, 3, N))     # state buffers (u, v, a): current, next, first sub-step
         for j in range(N):
@@ -357,7 +475,22 @@ def _kernels(bw: int, bwm: int, bwc: int):
         X = np.zeros(N)
         rhs = np.zeros(N)
         y = np.zeros(N)
-        F = np.zeros(N)
+        F = F0.copy()
+        wv = np.zeros(kw)       # N u at the trial
+        tg = np.zeros(kw)
+        tgo = np.zeros(kw)
+        tk = np.zeros(kw)
+        ty = np.zeros(kw)
+        tyd = np.zeros(kw)
+        tydd = np.zeros(kw)
+        tdel = np.zeros(kw)
+        twb = np.zeros(kw)
+        twv = np.zeros(kw)
+        twa = np.zeros(kw)
+        tws = np.zeros(kw)
+        fu = np.zeros(kw)       # N' u of the iterate in the right-hand side
+        fu2 = np.zeros(kw)
+        fku = np.zeros(kw)
         w = np.zeros(N)
         xl = np.zeros(k)
         lbv = np.zeros(k)
@@ -412,7 +545,9 @@ def _kernels(bw: int, bwm: int, bwc: int):
                         ba[j] = c_
                         X[j] = alpha * b_ + c_
                 ready = False
-                _load(t_new, ldof, lkind, lpar, F)
+                _load(t_new, ldof, lkind, lpar, F0, F)
+                dW, wW, rW, oW = wd[s, i], ww[s, i], wr[s, i], wo[s, i]
+                fdi, fwi, fki = fd[i], fw[i], fk[i]
                 # the pads at the guess (u_0, then u_1); w = B^T (D x - f)
                 refac = have[i] == 0
                 # Newton's start: the Taylor prediction of bathe._predict, at the pads' dofs only
@@ -430,14 +565,37 @@ def _kernels(bw: int, bwm: int, bwc: int):
                     txd[p] = alpha * xl[p] + lbv[p]
                 _pads_trial(law, prm, ps, xl, txd, alpha, w0, wd0, w1, f, kt, ct, tfe, tc, tz,
                             tb, tcw, tdc)
+                if kw > 0:      # the wheels at the guess
+                    for j in range(kw):
+                        acc = 0.0
+                        for q in range(dW.shape[1]):
+                            jj = dW[j, q]
+                            acc += wW[j, q] * (gu[jj] + h * gv[jj] + hh * ga[jj])
+                        wv[j] = acc
+                    _wheels_trial(wv, oW, rW, wm, wP, wC, ws, alpha, w0, wd0, w1, tg, tk, ty,
+                                  tyd, tydd, tdel, twb, twv, twa, tws)
                 if refac:
                     counts[1] += 1
                     for p in range(k):
                         Dti[p] = kt[p] + alpha * ct[p]
                     _add_tangent(G, top, bot, Dti)
+                    fdi[:] = dW
+                    fwi[:] = wW
+                    fki[:] = tk
+                    _row_tangent(G, fdi, fwi, fki, False)
                 for p in range(k):
                     r[p] = Dti[p] * xl[p] - f[p]
                 _scatter(w, top, bot, r)
+                if kw > 0:      # w += N'^T k N' u - N^T G at the guess
+                    for j in range(kw):
+                        acc = 0.0
+                        for q in range(fdi.shape[1]):
+                            jj = fdi[j, q]
+                            acc += fwi[j, q] * (gu[jj] + h * gv[jj] + hh * ga[jj])
+                        fu[j] = acc
+                        fku[j] = fki[j] * acc
+                    _row_scatter(w, fdi, fwi, fku, 1.0)
+                    _row_scatter(w, dW, wW, tg, -1.0)
                 previous = np.inf
                 residual = np.inf
                 it = 0
@@ -525,7 +683,7 @@ def _kernels(bw: int, bwm: int, bwc: int):
                                     q_ += Cb[j, kk] * bv[j - kk]
                                     q_ += Cb[j + kk, kk] * bv[j + kk]
                                 r_ = r_ - q_
-                            if k > 0:       # kept for the later iterations (linear: none)
+                            if nl:          # kept for the later iterations (linear: none)
                                 rhs[j] = r_
                                 r_ = r_ + w[j]
                         else:
@@ -541,6 +699,7 @@ def _kernels(bw: int, bwm: int, bwc: int):
                         y[j] = r_
                     if refac:
                         _clear_tangent(G, top, bot)
+                        _row_tangent(G, fdi, fwi, fki, True)
                         have[i] = 1
                     if status:
                         break
@@ -548,6 +707,8 @@ def _kernels(bw: int, bwm: int, bwc: int):
                         status = 1
                         break
                     _clear(w, top, bot)
+                    _row_clear(w, fdi)
+                    _row_clear(w, dW)
                     # descending: back substitution, v, a; then the pads' trials, tangents and
                     # local residuals D (x_new - x) - (f_new - f)
                     y1 = y2 = y3 = 0.0
@@ -559,13 +720,13 @@ def _kernels(bw: int, bwm: int, bwc: int):
                             y3 = y2
                             y2 = y1
                             y1 = r_
-                            if k > 0:   # the pads read it (linear: u goes to uo only)
+                            if nl:      # the pads read it (linear: u goes to uo only)
                                 y[j] = r_
                         else:
                             for kk in range(bw, 0, -1):
                                 r_ -= Lfi[j + kk, kk] * y[j + kk]
                             y[j] = r_
-                        if k == 0:      # linear: final now; v, a and the next bv, ba, X
+                        if not nl:      # linear: final now; v, a and the next bv, ba, X
                             vo[j], ao[j], bv[j], ba[j], X[j] = _finish_row(
                                 r_, alpha, bv[j], ba[j], first, cu[j], cv[j], ca[j], an, nw0, nwd0,
                                 nw1)
@@ -581,14 +742,31 @@ def _kernels(bw: int, bwm: int, bwc: int):
                         f[p] = fn[p]
                         txd[p] = xdn[p]
                     counts[0] += 1
-                    if k == 0:
+                    if not nl:
                         ready = True
                         break
                     _scatter(w, top, bot, r)
+                    if kw > 0:  # the wheels at the new iterate; N'^T k N' du - N^T dG
+                        for j in range(kw):
+                            tgo[j] = tg[j]
+                        _row_values(y, dW, wW, wv)
+                        _wheels_trial(wv, oW, rW, wm, wP, wC, ws, alpha, w0, wd0, w1, tg, tk,
+                                      ty, tyd, tydd, tdel, twb, twv, twa, tws)
+                        _row_values(y, fdi, fwi, fu2)
+                        for j in range(kw):
+                            fku[j] = fki[j] * (fu2[j] - fu[j])
+                            tgo[j] = tg[j] - tgo[j]
+                        _row_scatter(w, fdi, fwi, fku, 1.0)
+                        _row_scatter(w, dW, wW, tgo, -1.0)
                     residual = 0.0
                     for p in range(k):
                         residual = max(residual, abs(w[top[p]]), abs(w[bot[p]]))
+                    for j in range(kw):
+                        for q in range(dW.shape[1]):
+                            residual = max(residual, abs(w[dW[j, q]]), abs(w[fdi[j, q]]))
                     _clear(w, top, bot)
+                    _row_clear(w, fdi)
+                    _row_clear(w, dW)
                     change = 0.0        # the pads' largest force change over the step
                     for p in range(k):
                         change = max(change, abs(f[p] - fref[p]))
@@ -610,14 +788,26 @@ def _kernels(bw: int, bwm: int, bwc: int):
                         for p in range(k):
                             Dti[p] = kt[p] + alpha * ct[p]
                         _add_tangent(G, top, bot, Dti)
+                        fdi[:] = dW
+                        fwi[:] = wW
+                        fki[:] = tk
+                        _row_tangent(G, fdi, fwi, fki, False)
                     elif it == maxit:
                         status = 1
                         break
                     for p in range(k):
                         r[p] = Dti[p] * xl[p] - f[p]
                     _scatter(w, top, bot, r)
+                    if kw > 0:
+                        _row_values(y, fdi, fwi, fu)
+                        for j in range(kw):
+                            fku[j] = fki[j] * fu[j]
+                        _row_scatter(w, fdi, fwi, fku, 1.0)
+                        _row_scatter(w, dW, wW, tg, -1.0)
                 if status:
                     _clear(w, top, bot)
+                    _row_clear(w, fdi)
+                    _row_clear(w, dW)
                     info[0] = status
                     info[1] = s
                     info[2] = i
@@ -627,7 +817,20 @@ def _kernels(bw: int, bwm: int, bwc: int):
                 if i == 0:
                     for p in range(k):
                         ps[3, p] = tz[p]
+                    for j in range(kw):     # HertzWheels.commit
+                        ws[3, j] = ty[j]
+                        ws[4, j] = tyd[j]
                 else:
+                    for j in range(kw):
+                        on = tdel[j] > 0
+                        if ws[6, j] != 0.0 and not on:
+                            wloss[j] += 1
+                        ws[0, j] = ty[j]
+                        ws[1, j] = tyd[j]
+                        ws[2, j] = tydd[j]
+                        ws[5, j] = tdel[j]
+                        ws[6, j] = 1.0 if on else 0.0
+                    pclip = prm[4] if k > 0 else 0.0
                     emax = stats[1]
                     emin = stats[2]
                     for p in range(k):
@@ -638,6 +841,7 @@ def _kernels(bw: int, bwm: int, bwc: int):
                         ps[2, p] = tz[p]
                         ps[4, p] = tc[p]
                         fref[p] = f[p]
+                        pmax[p] = max(pmax[p], f[p] + pclip)
                         if tc[p] != 0.0:
                             emax = max(emax, tfe[p])
                             emin = min(emin, tfe[p])
@@ -648,6 +852,9 @@ def _kernels(bw: int, bwm: int, bwc: int):
             cur = 1 - cur           # the new state becomes the current one
             for q in range(rec.shape[0]):
                 out[s, q] = S[cur, 0, rec[q]]
+            if outv.shape[0] > 0:
+                for q in range(rec.shape[0]):
+                    outv[s, q] = S[cur, 1, rec[q]]
         for j in range(N):
             U[j] = S[cur, 0, j]
             V[j] = S[cur, 1, j]
@@ -706,6 +913,11 @@ class CompiledBandStepper(BatheStepper):
         self._bot = np.ascontiguousarray(bot, dtype=np.int64)
         self._Dt = np.zeros((2, self._top.size))
         self._rules = np.array([(r.alpha, r.w0, r.wd0, r.w1) for r in self.rules])
+        W = system.attached
+        kw = 0 if W is None else W.wheels.n_wheels
+        self._fd = np.zeros((2, kw, 4), dtype=np.int64)   # rows and tangents in each factor
+        self._fw = np.zeros((2, kw, 4))
+        self._fk = np.zeros((2, kw))
 
     def _factor(self, ab: np.ndarray):
         """The kernel's ``L D L^T`` factor (padded rows) of a linear effective band."""
@@ -740,16 +952,39 @@ class CompiledBandStepper(BatheStepper):
         dofs = np.array([t[0] + P for t in terms], dtype=np.int64)
         kinds = np.array([t[1] for t in terms], dtype=np.int64)
         par = np.array([t[2] for t in terms], dtype=float).reshape(len(terms), 4)
-        return dofs, kinds, par
+        base = np.zeros(self.system.n_dofs + 2 * P)
+        base[P:P + self.system.n_dofs] = _constant_part(self._force, self.system.n_dofs)
+        return dofs, kinds, par, base
+
+    def _wheel_table(self, n: int):
+        """The wheels' rows (padded dofs), weights, roughness and rail offset at both sub-step
+        times of the next n steps (the times :meth:`BatheStepper.step` uses), and their state."""
+        W, P = self.system.attached, self.system.bandwidth
+        if W is None:
+            z = np.zeros((n, 2, 0))
+            return (np.zeros((n, 2, 0, 4), dtype=np.int64), np.zeros((n, 2, 0, 4)), z, z,
+                    np.zeros(0), np.zeros(0), 1.0, np.zeros((7, 0)), np.zeros(0, dtype=np.int64))
+        t = self._t0_s + (self.n_steps + np.arange(n)) * self.dt_s
+        times = np.stack([t + self.gamma * self.dt_s, t + self.dt_s], axis=1)
+        dofs, weights, r, off = W.table(times.reshape(-1))
+        k = W.wheels.n_wheels
+        dofs = np.where(dofs >= 0, dofs + P, 0).reshape(n, 2, k, 4)
+        state = np.array([W.y, W.yd, W.ydd, W.y_mid, W.yd_mid, W.delta_m, W.in_contact],
+                         dtype=float).reshape(7, k)
+        return (np.ascontiguousarray(dofs), np.ascontiguousarray(weights.reshape(n, 2, k, 4)),
+                np.ascontiguousarray(r.reshape(n, 2, k)), np.ascontiguousarray(off.reshape(n, 2, k)),
+                W.mass_kg, np.ascontiguousarray(W.P, dtype=float), float(W.C), state,
+                W.losses_of_contact.astype(np.int64))
 
     # -- stepping -----------------------------------------------------------------------------
     def step(self) -> None:
         """Advance one step of ``dt_s``."""
         self.advance(1)
 
-    def advance(self, n: int, record_dofs=None) -> np.ndarray | None:
+    def advance(self, n: int, record_dofs=None, record_rates: bool = False):
         """Take ``n`` steps in one compiled call; with ``record_dofs`` return ``u[record_dofs]``
-        after every step, shape ``(n,) + u[record_dofs].shape`` (as :meth:`BatheStepper.advance`).
+        after every step, shape ``(n,) + u[record_dofs].shape``, and with ``record_rates`` also
+        ``v[record_dofs]`` (as :meth:`BatheStepper.advance`).
         """
         n = int(n)
         if n < 0:
@@ -780,15 +1015,18 @@ class CompiledBandStepper(BatheStepper):
             fref = np.ascontiguousarray(F.current_force(), dtype=float)
             stats[1], stats[2] = F.max_elastic_N, F.min_elastic_N
             counts[4] = F.separations
+        pmax = np.full(k, -np.inf) if F is None else np.array(F.peak_N, dtype=float)
         out = np.empty((n, rec.size))
+        outv = np.empty((n if record_rates else 0, rec.size))
         info = np.zeros(4, dtype=np.int64)
+        wheels = self._wheel_table(n)
         self._advance(n, int(self.n_steps), float(self._t0_s), float(self.dt_s),
                       float(self.gamma), self._rules, self._Mb, self._Cb, self._A, self._Lf,
                       self._G, *state, *self._load_table(), self._top, self._bot, self._law,
                       self._prm, ps,
                       self._have, self._Dt, float(self.residual_tolerance_N),
                       float(self.relative_tolerance), fref, int(self.max_iterations), counts,
-                      stats, rec, out, info)
+                      stats, *wheels, self._fd, self._fw, self._fk, pmax, rec, out, outv, info)
         done = n if info[0] == _OK else int(info[1])
         self.u, self.v = state[0][inner].copy(), state[1][inner].copy()
         if done:
@@ -807,6 +1045,14 @@ class CompiledBandStepper(BatheStepper):
             F.contact = ps[4] != 0.0
             F.separations = int(counts[4])
             F.max_elastic_N, F.min_elastic_N = float(stats[1]), float(stats[2])
+            F.peak_N = pmax
+        W = self.system.attached
+        if W is not None:
+            ws = wheels[7]
+            W.y, W.yd, W.ydd, W.y_mid, W.yd_mid, W.delta_m = (ws[q].copy() for q in range(6))
+            W.in_contact = ws[6] != 0.0
+            W.losses_of_contact = wheels[8]
+            W._trial = None
         if info[0] == _NOT_CONVERGED:
             t, i = self.t_s, int(info[2])
             raise StepConvergenceError(self.n_steps + 1, t + self.gamma * self.dt_s if i == 0
@@ -818,6 +1064,8 @@ class CompiledBandStepper(BatheStepper):
                                         f"definite (time step {self.n_steps + 1})")
         if idx is None:
             return None
+        if record_rates:
+            return out.reshape((n,) + idx.shape), outv.reshape((n,) + idx.shape)
         return out.reshape((n,) + idx.shape)
 
 

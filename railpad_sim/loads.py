@@ -42,6 +42,17 @@ def as_load(force) -> Load:
     return force if isinstance(force, Load) else FunctionLoad(force)
 
 
+class ConstantLoad(Load):
+    """A constant force vector ``f`` (N, N m): ``(n,)``, or ``(n, m)`` for m cases."""
+
+    def __init__(self, f):
+        self.f = np.asarray(f, dtype=float)
+        self.n_dofs = self.f.shape[0]
+
+    def nodal(self, t: float) -> np.ndarray:
+        return self.f
+
+
 class PointLoad(Load):
     """A force ``g(t)`` (N) on one dof: ``g`` returns a scalar, or an (m,) array for m cases."""
 

@@ -152,6 +152,20 @@ class SpeedProfile:
         acc = (v[i + 1] - v[i]) / (t[i + 1] - t[i])
         return float(s[i] + v[i] * tau + 0.5 * acc * tau * tau)
 
+    def distances(self, t_s: np.ndarray) -> np.ndarray:
+        """:meth:`distance` at every time of an array (the same arithmetic, element by element)."""
+        t, v, s = self._t, self._v, self._s
+        ts = np.asarray(t_s, dtype=float)
+        out = s[-1] + v[-1] * (ts - t[-1])
+        i = np.searchsorted(t, ts, side="right") - 1
+        within = i < t.size - 1
+        if within.any():
+            j = np.clip(i, 0, t.size - 2)
+            tau = ts - t[j]
+            acc = (v[j + 1] - v[j]) / (t[j + 1] - t[j])
+            out = np.where(within, s[j] + v[j] * tau + 0.5 * acc * tau * tau, out)
+        return out
+
     def time_to(self, distance_m: float) -> float:
         """Time (s) at which ``distance_m`` (>= 0) has been travelled."""
         t, v, s = self._t, self._v, self._s
@@ -204,6 +218,12 @@ class WheelSet:
     def positions(self, t_s: float) -> np.ndarray:
         """Every wheel's position (m from the rail's left end) at time ``t_s``."""
         return self.start_m + self.speed.distance(t_s) - self._offsets
+
+    def positions_at(self, times_s: np.ndarray) -> np.ndarray:
+        """Every wheel's position (m) at every time of ``times_s`` (m,): ``(m, k)``, as
+        :meth:`positions` row by row."""
+        d = self.speed.distances(np.asarray(times_s, dtype=float))
+        return (self.start_m + d)[:, None] - self._offsets[None, :]
 
 
 class MovingForces(Load):

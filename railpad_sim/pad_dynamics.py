@@ -80,7 +80,8 @@ class NonlinearPads:
     The local force is ``F - P_clip`` (N): the equation of motion is written about the
     clip-preload equilibrium, where the clip force and the pad's preload cancel.
     Counters: ``separations`` (contact -> separated events, all pads, over the run), ``separated``
-    (pads separated now), ``max_elastic_N`` / ``min_elastic_N`` (extremes of ``F_e`` in contact).
+    (pads separated now), ``max_elastic_N`` / ``min_elastic_N`` (extremes of ``F_e`` in contact),
+    ``peak_N`` (every pad's largest total force at the end of a step, over the run).
     """
 
     def __init__(self, law: PadLaw, top_dofs, tau_s: float, bottom_dofs=None):
@@ -102,6 +103,7 @@ class NonlinearPads:
         self.separations = 0
         self.max_elastic_N = -np.inf
         self.min_elastic_N = np.inf
+        self.peak_N = np.full(k, -np.inf)
         self._trial = None
 
     # -- the law ----------------------------------------------------------------------------
@@ -149,14 +151,15 @@ class NonlinearPads:
         f, kt, ct, fe, contact = self._forces(x, xd, z, self.inv_tau / denom)
         # separated: z is held (rate 0), so an unloaded pad neither stores nor returns energy
         z = np.where(contact, z, -bz / rule.alpha)
-        self._trial = (np.array(x), np.array(xd), z, fe, contact)
+        self._trial = (np.array(x), np.array(xd), z, fe, contact, f)
         return f, kt, ct
 
     def commit(self, rule: SubStep) -> None:
-        x, xd, z, fe, contact = self._trial
+        x, xd, z, fe, contact, f = self._trial
         if rule.index == 0:
             self.z_mid = z
             return
+        self.peak_N = np.maximum(self.peak_N, f + self.law.clip_preload_N)
         self.separations += int(np.count_nonzero(self.contact & ~contact))
         self.x, self.xd, self.z, self.contact = x, xd, z, contact
         if contact.any():

@@ -2,7 +2,8 @@
 contact sees.
 
 A profile is a callable ``profile(x, t) -> r``: ``x`` (k,) the wheels' rail positions (m from the
-left end, wheel j at index j), ``t`` (s), ``r`` (k,) in m. Kinds:
+left end, wheel j at index j), ``t`` (s), ``r`` (k,) in m. The kinds here also take ``x`` (m, k)
+with ``t`` (m,), many times at once (:func:`table`). Kinds:
 
 - :class:`Smooth`: none.
 - :class:`Sinusoid`: ``a sin(2 pi x / lambda)``.
@@ -104,11 +105,10 @@ class WheelFlat:
     def __call__(self, x, t):
         x = np.asarray(x, dtype=float)
         out = np.zeros(x.shape)
-        if self.wheel < x.size:
-            s = x[self.wheel] - self.position_m
-            if s >= 0:
-                out[self.wheel] = _cosine_dip(np.asarray(s % self.circumference_m),
-                                              self.depth_m, self.length_m)
+        if self.wheel < x.shape[-1]:
+            s = x[..., self.wheel] - self.position_m
+            out[..., self.wheel] = np.where(s >= 0, _cosine_dip(s % self.circumference_m,
+                                                                self.depth_m, self.length_m), 0.0)
         return out
 
     @property
@@ -153,6 +153,15 @@ class RandomRoughness:
     @property
     def describe(self):
         return f"random from {self.name} (seed {self.seed})"
+
+
+def table(profile, x: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """``profile`` at positions ``x`` (m, k) and times ``t`` (m,): (m, k) m, row i as
+    ``profile(x[i], t[i])`` (the kinds here in one call, any other callable row by row)."""
+    if isinstance(profile, (Smooth, Sinusoid, Dip, WheelFlat, RandomRoughness)):
+        return np.asarray(profile(x, t), dtype=float).reshape(x.shape)
+    return np.array([np.asarray(profile(xi, ti), dtype=float) for xi, ti in zip(x, t)]
+                    ).reshape(x.shape)
 
 
 def check_spectrum(wavelengths_m, levels_dB, name: str = "spectrum"):

@@ -6,11 +6,11 @@ fast paths behind it, each tested equal to it, tried in this order:
 - :mod:`railpad_sim.fast`: the fused linear-harmonic kernel (a linear system of half-bandwidth
   <= 3, diagonal damping, a :class:`~railpad_sim.loads.HarmonicPointLoad` without static part);
 - :mod:`railpad_sim.compiled`: the compiled band stepper (any half-bandwidth, linear or with
-  :class:`~railpad_sim.pad_dynamics.NonlinearPads`, one case, point loads the kernel evaluates).
+  :class:`~railpad_sim.pad_dynamics.NonlinearPads`, with or without wheels on Hertz springs
+  (:class:`~railpad_sim.wheels.HertzWheels`), one case, constant and point loads the kernel
+  evaluates).
 
-Nothing else imports the fast paths. A system with attached bodies (wheels on Hertz springs,
-:class:`~railpad_sim.system.AttachedBodies`) always runs on :class:`BatheStepper`: no fast path
-knows them.
+Nothing else imports the fast paths.
 """
 from __future__ import annotations
 
@@ -25,8 +25,6 @@ def make_stepper(system: DynamicSystem, dt_s: float, force, **kw) -> BatheSteppe
     nonlinear systems ``residual_tolerance_N, relative_tolerance, max_iterations``) go to the
     stepper. When a
     compiled stepper is unavailable it says so once per process (a RuntimeWarning)."""
-    if system.attached is not None:
-        return BatheStepper(system, dt_s, force, **kw)
     if isinstance(force, HarmonicPointLoad) and system.linear:
         if fast.unsupported_reason(system, force) is None:
             for name in ("residual_tolerance_N", "relative_tolerance", "max_iterations"):

@@ -30,7 +30,7 @@ from . import nonlinear
 from .config import TrackConfig
 from .errors import ConfigError
 from .linear import linearise
-from .loads import Load
+from .loads import ConstantLoad
 from .moving import MovingForces, RailPoints, WheelSet
 from .roughness import RandomRoughness, Smooth
 from .static import solve_static
@@ -172,7 +172,7 @@ def run(config: TrackConfig, spec: PassSpec,
         W = HertzWheels(wheels, points, spec.wheel_mass_kg, spec.hertz_constant_N_per_m15,
                         None if isinstance(roughness, Smooth) else roughness, offset)
         system = dataclasses.replace(system, attached=W)
-        load = _Constant(np.zeros(n) if offset is None else -f0)
+        load = ConstantLoad(np.zeros(n) if offset is None else -f0)
     else:
         load = MovingForces(points, wheels, f0 if offset is not None else None)
     stepper = make_stepper(system, spec.dt_s, load, u0=None if offset is not None else u0,
@@ -217,15 +217,3 @@ def run(config: TrackConfig, spec: PassSpec,
         newton_iterations_per_substep=float(iters), wall_s=wall,
         roughness=getattr(roughness, "describe", type(roughness).__name__))
 
-
-class _Constant(Load):
-    """A constant load vector (N) as a load."""
-
-    def __init__(self, f: np.ndarray):
-        self.f = f
-        self.n_dofs = f.size
-
-    def nodal(self, t: float) -> np.ndarray:
-        return self.f
-
-    __call__ = nodal

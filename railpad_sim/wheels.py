@@ -28,6 +28,7 @@ import numpy as np
 from scipy.optimize import brentq
 from scipy.special import ellipe, ellipk
 
+from .roughness import table as roughness_table
 from .system import SubStep
 
 #: a common wheel rolling radius (m) and the 60E1 rail's crown radius (m)
@@ -117,14 +118,24 @@ class HertzWheels:
         self._rows_t = None
 
     # -- geometry at time t -------------------------------------------------------------------
+    def table(self, times_s: np.ndarray):
+        """The geometry at every time of ``times_s`` (m,): rows ``dofs, weights`` (m, k, 4),
+        roughness ``r`` (m, k) and rail offset ``off`` (m, k) under each wheel (m)."""
+        t = np.asarray(times_s, dtype=float)
+        x = self.wheels.positions_at(t)
+        m, k = x.shape
+        dofs, weights = self.points.rows(x.reshape(-1))
+        dofs, weights = dofs.reshape(m, k, -1), weights.reshape(m, k, -1)
+        r = np.zeros((m, k)) if self.roughness is None else \
+            roughness_table(self.roughness, x, t)
+        off = np.zeros((m, k)) if self.rail_offset is None else \
+            np.sum(weights * self.rail_offset[np.maximum(dofs, 0)], axis=-1)
+        return dofs, weights, r, off
+
     def rows(self, t: float):
         if self._rows_t is None or self._rows_t[0] != t:
-            x = self.wheels.positions(t)
-            dofs, weights = self.points.rows(x)
-            r = np.zeros(x.size) if self.roughness is None else self.roughness(x, t)
-            off = 0.0 if self.rail_offset is None else \
-                np.sum(weights * self.rail_offset[np.maximum(dofs, 0)], axis=1)
-            self._rows_t = (t, dofs, weights, r, off)
+            dofs, weights, r, off = self.table(np.array([t]))
+            self._rows_t = (t, dofs[0], weights[0], r[0], off[0])
         return self._rows_t[1], self._rows_t[2]
 
     def _geometry(self, t: float):
