@@ -74,6 +74,8 @@ _K_HPL, _K_HARM, _K_STEP, _K_RAMP = 0, 1, 2, 3
 _OK, _NOT_CONVERGED, _NOT_POSITIVE_DEFINITE = 0, 1, 2
 
 COMPILE_SECONDS: float | None = None  # set by warmup()
+#: steps of wheel geometry (rows, roughness) tabulated at once
+WHEEL_TABLE_STEPS = 2048
 
 
 # -- what the kernel takes ---------------------------------------------------------------------
@@ -918,6 +920,7 @@ class CompiledBandStepper(BatheStepper):
         self._fd = np.zeros((2, kw, 4), dtype=np.int64)   # rows and tangents in each factor
         self._fw = np.zeros((2, kw, 4))
         self._fk = np.zeros((2, kw))
+        self._table_cache = None
 
     def _factor(self, ab: np.ndarray):
         """The kernel's ``L D L^T`` factor (padded rows) of a linear effective band."""
@@ -964,16 +967,24 @@ class CompiledBandStepper(BatheStepper):
             z = np.zeros((n, 2, 0))
             return (np.zeros((n, 2, 0, 4), dtype=np.int64), np.zeros((n, 2, 0, 4)), z, z,
                     np.zeros(0), np.zeros(0), 1.0, np.zeros((7, 0)), np.zeros(0, dtype=np.int64))
-        t = self._t0_s + (self.n_steps + np.arange(n)) * self.dt_s
-        times = np.stack([t + self.gamma * self.dt_s, t + self.dt_s], axis=1)
-        dofs, weights, r, off = W.table(times.reshape(-1))
         k = W.wheels.n_wheels
-        dofs = np.where(dofs >= 0, dofs + P, 0).reshape(n, 2, k, 4)
+        key = (self._t0_s, self.dt_s, self.gamma)
+        c = self._table_cache
+        if c is None or c[0] != key or not c[1] <= self.n_steps <= self.n_steps + n <= c[2]:
+            # a block of steps at once (the geometry is a function of time only)
+            m = max(n, WHEEL_TABLE_STEPS)
+            t = self._t0_s + (self.n_steps + np.arange(m)) * self.dt_s
+            times = np.stack([t + self.gamma * self.dt_s, t + self.dt_s], axis=1)
+            dofs, weights, r, off = W.table(times.reshape(-1))
+            dofs = np.where(dofs >= 0, dofs + P, 0).reshape(m, 2, k, 4)
+            c = self._table_cache = (key, self.n_steps, self.n_steps + m, dofs,
+                                     weights.reshape(m, 2, k, 4), r.reshape(m, 2, k),
+                                     off.reshape(m, 2, k))
+        a = slice(self.n_steps - c[1], self.n_steps - c[1] + n)
         state = np.array([W.y, W.yd, W.ydd, W.y_mid, W.yd_mid, W.delta_m, W.in_contact],
                          dtype=float).reshape(7, k)
-        return (np.ascontiguousarray(dofs), np.ascontiguousarray(weights.reshape(n, 2, k, 4)),
-                np.ascontiguousarray(r.reshape(n, 2, k)), np.ascontiguousarray(off.reshape(n, 2, k)),
-                W.mass_kg, np.ascontiguousarray(W.P, dtype=float), float(W.C), state,
+        return (c[3][a], c[4][a], c[5][a], c[6][a], W.mass_kg,
+                np.ascontiguousarray(W.P, dtype=float), float(W.C), state,
                 W.losses_of_contact.astype(np.int64))
 
     # -- stepping -----------------------------------------------------------------------------
@@ -1012,7 +1023,7 @@ class CompiledBandStepper(BatheStepper):
         fref = np.zeros(k)
         if F is not None:
             ps[0], ps[1], ps[2], ps[3], ps[4] = F.x, F.xd, F.z, F.z_mid, F.contact
-            fref = np.ascontiguousarray(F.current_force(), dtype=float)
+            fref = np.array(F.current_force(), dtype=float)     # a copy: written
             stats[1], stats[2] = F.max_elastic_N, F.min_elastic_N
             counts[4] = F.separations
         pmax = np.full(k, -np.inf) if F is None else np.array(F.peak_N, dtype=float)

@@ -81,7 +81,8 @@ class NonlinearPads:
     clip-preload equilibrium, where the clip force and the pad's preload cancel.
     Counters: ``separations`` (contact -> separated events, all pads, over the run), ``separated``
     (pads separated now), ``max_elastic_N`` / ``min_elastic_N`` (extremes of ``F_e`` in contact),
-    ``peak_N`` (every pad's largest total force at the end of a step, over the run).
+    ``peak_N`` (every pad's largest total force at the end of a step, over the run: the accepted
+    trial's, 0 where separated).
     """
 
     def __init__(self, law: PadLaw, top_dofs, tau_s: float, bottom_dofs=None):
@@ -105,6 +106,7 @@ class NonlinearPads:
         self.min_elastic_N = np.inf
         self.peak_N = np.full(k, -np.inf)
         self._trial = None
+        self._committed = None
 
     # -- the law ----------------------------------------------------------------------------
     def _damping(self, fe):
@@ -168,7 +170,11 @@ class NonlinearPads:
 
     def current_force(self) -> np.ndarray:
         """Local force (N, ``F - P_clip``) at the committed state."""
-        return self._forces(self.x, self.xd, self.z, 0.0)[0]
+        c, key = self._committed, (self.x, self.xd, self.z)
+        if c is None or any(a is not b for a, b in zip(c[0], key)):
+            # computed once per committed state (assigning x, xd or z makes a new one)
+            c = self._committed = (key, self._forces(self.x, self.xd, self.z, 0.0)[0])
+        return c[1]
 
     def force_at_rest(self, x) -> np.ndarray:
         return self.law.force_N(x)

@@ -14,7 +14,8 @@ rail on its two end supports: a simply supported beam). Wheels (``wheel_model``)
 
 Outputs every ``output_every`` steps (:class:`PassResult`): contact force, wheel and rail
 displacement under every wheel, every pad's force and compression; the envelope of each pad's
-peak force is taken over those samples.
+peak force is taken over every step, not only the output rows (nonlinear pads: their own
+``peak_N``; linearised: from ``u, v`` recorded at every step).
 """
 from __future__ import annotations
 
@@ -183,9 +184,14 @@ def run(config: TrackConfig, spec: PassSpec,
     t_out, v_out = np.empty(rows), np.empty(rows)
     pf = np.full((rows, model.n_pads), np.nan)
     pc = np.empty((rows, model.n_pads))
+    peak = np.full(model.n_pads, -np.inf)
     wall = time.perf_counter()
     for r in range(rows):
-        stepper.advance(spec.output_every)
+        if pads is None and offset is not None:     # linearised: the envelope at every step
+            U, V = stepper.advance(spec.output_every, slice(None), record_rates=True)
+            peak = np.maximum(peak, lin.pad_forces_N(U.T, V.T).max(axis=1))
+        else:
+            stepper.advance(spec.output_every)
         t = stepper.t_s
         u = stepper.u if offset is None else stepper.u + offset
         x = wheels.positions(t)
@@ -209,7 +215,7 @@ def run(config: TrackConfig, spec: PassSpec,
         spec=spec, time_s=t_out, speed_m_s=v_out, wheel_x_m=out["x"], contact_force_N=out["F"],
         wheel_displacement_m=out["y"], rail_displacement_m=out["w"], pad_x_m=model.pad_x_m,
         pad_force_N=pf, pad_compression_m=pc,
-        pad_peak_force_N=np.max(pf, axis=0) if rows else np.full(model.n_pads, np.nan),
+        pad_peak_force_N=_envelope(model, pads, peak, pf, rows),
         static_pad_force_N=static_pad,
         losses_of_contact=W.losses_of_contact.copy() if hertz else np.zeros(k, dtype=int),
         pad_separations=pads.separations if pads is not None else 0,
@@ -217,3 +223,13 @@ def run(config: TrackConfig, spec: PassSpec,
         newton_iterations_per_substep=float(iters), wall_s=wall,
         roughness=getattr(roughness, "describe", type(roughness).__name__))
 
+
+def _envelope(model, pads, peak, pf, rows) -> np.ndarray:
+    """Every pad's peak force (N) over every step of the pass (NaN without pads or steps)."""
+    if not rows or pads is None and not np.isfinite(peak).any():
+        return np.full(model.n_pads, np.nan)
+    if pads is None:
+        return peak
+    out = np.full(model.n_pads, model.pad.clip_preload_N)    # the end pads, as pad_forces_N
+    out[model.supported_pads] = pads.peak_N
+    return out
