@@ -22,7 +22,17 @@ What it runs (:func:`unsupported_reason` says why not otherwise):
   a :class:`~railpad_sim.loads.HarmonicPointLoad` (scalar amplitude and frequency, any
   ``static_N``), a :class:`~railpad_sim.loads.PointLoad` whose time function is a
   :class:`~railpad_sim.loads.Harmonic`, :class:`~railpad_sim.loads.Step` or
-  :class:`~railpad_sim.loads.Ramp` (scalar), and :class:`~railpad_sim.loads.SumLoad` s of these.
+  :class:`~railpad_sim.loads.Ramp` (scalar), a :class:`~railpad_sim.loads.ConstantLoad`, and
+  :class:`~railpad_sim.loads.SumLoad` s of these; prescribed moving wheel forces
+  (:class:`~railpad_sim.moving.MovingForces`), their rows tabulated at both sub-step times of
+  every step before the kernel runs;
+- no attached bodies, or wheels on Hertz springs (:class:`~railpad_sim.wheels.HertzWheels`,
+  any number, any roughness): the same condensation as the specification (:mod:`railpad_sim.
+  bathe`), the wheel's scalar equation solved by the same Newton iteration
+  (:func:`_wheels_trial`), the rows ``N'`` and tangents of each factor kept beside it. The
+  wheels' geometry (rows, roughness, rail offset) depends on time only: :meth:`HertzWheels.table
+  <railpad_sim.wheels.HertzWheels.table>` tabulates it for :data:`WHEEL_TABLE_STEPS` steps at a
+  time, by the same formulas the specification evaluates per sub-step.
 
 Kernel layout: every band is held row-wise, ``B[P + j, k] = A[j, j - k]`` (``0 <= k <= bw_B``),
 with ``P = bw`` rows of zeros before and after (vectors likewise padded), so that matvecs,
@@ -63,6 +73,7 @@ from .bathe import REFACTOR_RATIO, BatheStepper, StepConvergenceError
 from .jit import AVAILABLE, REASON, jit
 from .loads import ConstantLoad, Harmonic, HarmonicPointLoad, PointLoad, Ramp, Step, SumLoad
 from .pad_dynamics import DAMPING_BETA_MIN, NonlinearPads
+from .moving import MovingForces
 from .system import DynamicSystem
 from .wheels import HertzWheels
 
@@ -91,6 +102,10 @@ def _load_terms(force, n: int):
         if isinstance(p, ConstantLoad):     # the constant part: :func:`_constant_part`
             if p.f.shape != (n,):
                 return f"a constant load part has shape {p.f.shape}, the system ({n},)"
+            continue
+        if isinstance(p, MovingForces):     # tabulated per sub-step: :meth:`_moving_table`
+            if p.n_dofs != n:
+                return f"a moving-force part has n_dofs = {p.n_dofs}, the system {n}"
             continue
         g = getattr(p, "g", None)
         if isinstance(p, HarmonicPointLoad):
@@ -129,6 +144,20 @@ def _constant_part(force, n: int) -> np.ndarray:
             parts[:0] = p.parts
         elif isinstance(p, ConstantLoad):
             out = out + p.f
+        elif isinstance(p, MovingForces) and p.offset is not None:
+            out = out - p.offset
+    return out
+
+
+def _moving_parts(force) -> list:
+    """The load's :class:`~railpad_sim.moving.MovingForces` parts."""
+    parts, out = [force], []
+    while parts:
+        p = parts.pop(0)
+        if isinstance(p, SumLoad):
+            parts[:0] = p.parts
+        elif isinstance(p, MovingForces):
+            out.append(p)
     return out
 
 
@@ -438,8 +467,8 @@ def _kernels(bw: int, bwm: int, bwc: int):
     # IEEE division (numpy's error model): no zero test per division, so the pad loops vectorise
     @jit(error_model="numpy")
     def advance(nsteps, n0, t0, dt, g, rules, Mb, Cb, A, Lf, G, U, V, Acc, ldof, lkind, lpar,
-                F0, top, bot, law, prm, ps, have, Dt, tol, rtol, fref, maxit, counts, stats,
-                wd, ww, wr, wo, wm, wP, wC, ws, wloss, fd, fw, fk, pmax, rec, out, outv,
+                F0, md, mf, top, bot, law, prm, ps, have, Dt, tol, rtol, fref, maxit, counts,
+                stats, wd, ww, wr, wo, wm, wP, wC, ws, wloss, fd, fw, fk, pmax, rec, out, outv,
                 info):  # pragma: no cover - compiled
         """``nsteps`` Bathe steps in place (padded row-wise arrays, see the module notes).
 
@@ -451,7 +480,8 @@ def _kernels(bw: int, bwm: int, bwc: int):
         every step's end). counts: n_solves, n_factorizations, n_iterations,
         max_substep_iterations, separations; stats: last_residual_N, max_elastic_N,
         min_elastic_N, the failing residual; pmax the pads' largest total force at a step's
-        end. F0: the load's constant part. Wheels (:func:`_wheels_trial`): per step s and
+        end. F0: the load's constant part; md[s, i], mf[s, i]: the dofs and nodal forces of
+        prescribed moving wheel forces at sub-step i of step s. Wheels (:func:`_wheels_trial`): per step s and
         sub-step i their rows ``wd[s, i], ww[s, i]``, roughness ``wr[s, i]`` and rail offset
         ``wo[s, i]``; masses ``wm``, static loads ``wP``, Hertz constant ``wC``, committed state
         ``ws`` (y, y', y'', y_mid, y'_mid, delta, contact), losses of contact ``wloss``; fd[i],
@@ -547,7 +577,16 @@ def _kernels(bw: int, bwm: int, bwc: int):
                         ba[j] = c_
                         X[j] = alpha * b_ + c_
                 ready = False
+                if s > 0 or i > 0:      # the previous sub-step's moving forces off
+                    mp = md[s, 0] if i == 1 else md[s - 1, 1]
+                    for j in range(mp.shape[0]):
+                        for q in range(mp.shape[1]):
+                            F[mp[j, q]] = F0[mp[j, q]]
                 _load(t_new, ldof, lkind, lpar, F0, F)
+                mp = md[s, i]
+                for j in range(mp.shape[0]):
+                    for q in range(mp.shape[1]):
+                        F[mp[j, q]] += mf[s, i, j, q]
                 dW, wW, rW, oW = wd[s, i], ww[s, i], wr[s, i], wo[s, i]
                 fdi, fwi, fki = fd[i], fw[i], fk[i]
                 # the pads at the guess (u_0, then u_1); w = B^T (D x - f)
@@ -959,6 +998,29 @@ class CompiledBandStepper(BatheStepper):
         base[P:P + self.system.n_dofs] = _constant_part(self._force, self.system.n_dofs)
         return dofs, kinds, par, base
 
+    def _times(self, m: int) -> np.ndarray:
+        """(m, 2): both sub-step end times of the next m steps, as :meth:`BatheStepper.step`."""
+        t = self._t0_s + (self.n_steps + np.arange(m)) * self.dt_s
+        return np.stack([t + self.gamma * self.dt_s, t + self.dt_s], axis=1)
+
+    def _moving_table(self, n: int):
+        """Padded dofs and nodal forces ``N^T P`` (n, 2, k, 4) of the load's moving forces."""
+        parts = _moving_parts(self._force)
+        P = self.system.bandwidth
+        if not parts:
+            return np.zeros((n, 2, 0, 4), dtype=np.int64), np.zeros((n, 2, 0, 4))
+        times = self._times(n).reshape(-1)
+        dofs, forces = [], []
+        for p in parts:
+            x = p.wheels.positions_at(times)
+            d, w = p.points.rows(x.reshape(-1))
+            k = p.wheels.n_wheels
+            dofs.append(np.where(d >= 0, d + P, 0).reshape(n, 2, k, 4))
+            forces.append((w * np.repeat(p.wheels.loads[None, :], 2 * n, axis=0).reshape(-1)[
+                :, None]).reshape(n, 2, k, 4))
+        return (np.ascontiguousarray(np.concatenate(dofs, axis=2)),
+                np.ascontiguousarray(np.concatenate(forces, axis=2)))
+
     def _wheel_table(self, n: int):
         """The wheels' rows (padded dofs), weights, roughness and rail offset at both sub-step
         times of the next n steps (the times :meth:`BatheStepper.step` uses), and their state."""
@@ -973,9 +1035,7 @@ class CompiledBandStepper(BatheStepper):
         if c is None or c[0] != key or not c[1] <= self.n_steps <= self.n_steps + n <= c[2]:
             # a block of steps at once (the geometry is a function of time only)
             m = max(n, WHEEL_TABLE_STEPS)
-            t = self._t0_s + (self.n_steps + np.arange(m)) * self.dt_s
-            times = np.stack([t + self.gamma * self.dt_s, t + self.dt_s], axis=1)
-            dofs, weights, r, off = W.table(times.reshape(-1))
+            dofs, weights, r, off = W.table(self._times(m).reshape(-1))
             dofs = np.where(dofs >= 0, dofs + P, 0).reshape(m, 2, k, 4)
             c = self._table_cache = (key, self.n_steps, self.n_steps + m, dofs,
                                      weights.reshape(m, 2, k, 4), r.reshape(m, 2, k),
@@ -1033,7 +1093,8 @@ class CompiledBandStepper(BatheStepper):
         wheels = self._wheel_table(n)
         self._advance(n, int(self.n_steps), float(self._t0_s), float(self.dt_s),
                       float(self.gamma), self._rules, self._Mb, self._Cb, self._A, self._Lf,
-                      self._G, *state, *self._load_table(), self._top, self._bot, self._law,
+                      self._G, *state, *self._load_table(), *self._moving_table(n), self._top,
+                      self._bot, self._law,
                       self._prm, ps,
                       self._have, self._Dt, float(self.residual_tolerance_N),
                       float(self.relative_tolerance), fref, int(self.max_iterations), counts,

@@ -133,3 +133,16 @@ def test_make_stepper_picks_the_kernel_for_hertz_wheels_only():
                            model.beam_stiffness_band, attached=Other())
     reason = compiled.unsupported_reason(system, ConstantLoad(np.zeros(model.n_dofs)))
     assert reason and "Other" in reason
+
+
+@needs_jit
+def test_prescribed_moving_forces_match_the_spec(monkeypatch):
+    wheels = WheelSet((0.0, 1.8), (100e3, 60e3), 12.0, SpeedProfile.constant(V))
+    for pad_model in ("nonlinear", "linearised"):
+        spec = vehicle_pass.PassSpec(wheels, pad_model=pad_model, wheel_model="force",
+                                     end_m=12.2, output_every=4)
+        a, b, stepper = both(monkeypatch, config(), spec)
+        assert isinstance(stepper, compiled.CompiledBandStepper)
+        for name in OUTPUTS[2:]:
+            x, y = getattr(a, name), getattr(b, name)
+            assert np.nanmax(np.abs(x - y)) <= TOL * np.nanmax(np.abs(x)), (pad_model, name)
