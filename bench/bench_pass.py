@@ -3,15 +3,22 @@
 
 Case: one wheel (100 kN, 600 kg, Hertz contact, smooth rail) rolling at 100 km/h over nonlinear
 pads, dt = 25 us, on the default 120 m track; the full case is a 60 m pass (86 400 steps). The
-benchmark times a slice of it (``--distance``, default 1 m) and extrapolates per step, beside
-(a) the same track and pads under a fixed harmonic load at the middle pad (the nonlinear-pad
-stepping cost without a moving wheel) and (b) the prescribed moving force without wheel mass.
-Prints microseconds per step and the ratio simulated / wall time (> 1: faster than real time);
-asserts nothing. Run from the repository: ``python bench/bench_pass.py [--distance M] [--tiny]``.
+benchmark times a slice of it (``--distance``, default 6 m; ``--full`` for all 60 m) with the
+output spacing ``railpad-sim pass`` picks for the full pass (at most 5000 rows), and extrapolates
+per step, beside (a) the same track and pads under a fixed harmonic load at the middle pad (the
+nonlinear-pad stepping cost without a moving wheel), (b) the prescribed moving force without
+wheel mass and (c) the case on the shortest track a 60 m pass fits on (60 m plus the 10-bay
+margins). All run in this process after a warm-up (compilation is not timed), each timed by
+wall clock and by this process's CPU time (the machine is shared: the CPU figure is what an
+idle core would take). Prints microseconds per step and the ratio simulated / time (> 1: faster
+than real time); asserts nothing. Run from the repository: ``python bench/bench_pass.py
+[--distance M | --full] [--tiny]``.
 """
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import math
 import os
 import sys
 import time
@@ -26,13 +33,24 @@ from railpad_sim.moving import SpeedProfile, WheelSet  # noqa: E402
 from railpad_sim.pad_dynamics import PadDynamics  # noqa: E402
 from railpad_sim.static import solve_static  # noqa: E402
 from railpad_sim.stepper import make_stepper  # noqa: E402
+from railpad_sim.track import Geometry  # noqa: E402
 from railpad_sim.vehicle_pass import PassSpec, run  # noqa: E402
 
 DT = 25e-6
 V = 100 / 3.6
+PASS_M = 60.0
+MARGIN_BAYS = 10
 
 
-def fixed_load_us_per_step(config, steps: int) -> float:
+def timed(fn):
+    """(result, wall s, CPU s) of ``fn()``."""
+    w, c = time.perf_counter(), time.process_time()
+    out = fn()
+    return out, time.perf_counter() - w, time.process_time() - c
+
+
+def fixed_load(config, steps: int) -> tuple[float, float]:
+    """(wall, CPU) us per step of the nonlinear track under a fixed harmonic load."""
     model = config.model()
     st0 = solve_static(model, 100e3, config.newton)
     track = nonlinear.build(model, st0, config.pad_dynamics.relaxation_time_s)
@@ -40,35 +58,54 @@ def fixed_load_us_per_step(config, steps: int) -> float:
                            HarmonicPointLoad(model.n_dofs, model.load_dof, 10e3, 100.0,
                                              static_N=100e3),
                            u0=st0.u_m, **config.stepping.kwargs())
-    t = time.perf_counter()
-    stepper.advance(steps)
-    return (time.perf_counter() - t) / steps * 1e6
+    stepper.advance(20)                                     # compiled (or loaded) here
+    _, wall, cpu = timed(lambda: stepper.advance(steps))
+    return wall / steps * 1e6, cpu / steps * 1e6
+
+
+def a_pass(config, wheel_model: str, dist: float, every: int):
+    d = config.model().geometry.pad_spacing_m
+    start = MARGIN_BAYS * d + 1.0
+    wheels = WheelSet((0.0,), (100e3,), start, SpeedProfile.constant(V))
+    spec = PassSpec(wheels, pad_model="nonlinear", wheel_model=wheel_model, dt_s=DT,
+                    end_m=start + dist, output_every=every, margin_bays=MARGIN_BAYS)
+    return timed(lambda: run(config, spec))
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--distance", type=float, default=1.0, help="m of the pass timed")
-    ap.add_argument("--tiny", action="store_true", help="0.1 m, for CI")
+    ap.add_argument("--distance", type=float, default=6.0, help="m of the pass timed")
+    ap.add_argument("--full", action="store_true", help=f"the whole {PASS_M:g} m pass")
+    ap.add_argument("--tiny", action="store_true", help="0.3 m, for CI")
     args = ap.parse_args()
-    dist = 0.1 if args.tiny else args.distance
+    dist = PASS_M if args.full else 0.3 if args.tiny else args.distance
     config = TrackConfig(pad_dynamics=PadDynamics(dynamic_model="nonlinear"))
-    full_steps = int(round(60.0 / V / DT))
+    g = config.geometry
+    bays = 2 * math.ceil((PASS_M + 1.0 + 2 * MARGIN_BAYS * g.pad_spacing_m) / g.pad_spacing_m
+                         / 2 + 1e-9)
+    short = dataclasses.replace(config, geometry=dataclasses.replace(g, bays=bays))
+    full_steps = int(round(PASS_M / V / DT))
+    every = max(1, full_steps // 5000)          # railpad-sim pass's output spacing
     steps = int(round(dist / V / DT))
-    print(f"dt {DT * 1e6:g} us, {V:.2f} m/s; full case: 60 m = {full_steps} steps "
-          f"({60 / V:.3f} s simulated); timing {dist:g} m = {steps} steps")
-    us_fixed = fixed_load_us_per_step(config, steps)
-    print(f"  fixed harmonic load, nonlinear pads        : {us_fixed:9.1f} us/step, "
-          f"{DT * 1e6 / us_fixed:8.4f} x real time")
-    for label, wheel_model in (("moving prescribed force, nonlinear pads", "force"),
-                               ("wheel mass + Hertz, nonlinear pads (case)", "hertz")):
-        wheels = WheelSet((0.0,), (100e3,), 30.0, SpeedProfile.constant(V))
-        spec = PassSpec(wheels, pad_model="nonlinear", wheel_model=wheel_model, dt_s=DT,
-                        end_m=30.0 + dist, output_every=max(1, steps // 10))
-        res = run(config, spec)
-        us = res.wall_s / res.n_steps * 1e6
-        print(f"  {label:43s}: {us:9.1f} us/step, {res.real_time_ratio:8.4f} x real time "
-              f"({us / us_fixed:.2f} x the fixed-load cost; full pass ~{us * full_steps / 1e6:.0f}"
-              f" s wall)")
+    print(f"dt {DT * 1e6:g} us, {V:.2f} m/s; full case: {PASS_M:g} m = {full_steps} steps "
+          f"({PASS_M / V:.3f} s simulated), a row every {every} steps; timing {dist:g} m = "
+          f"{steps} steps; wall and CPU time (this process)")
+    for cfg in (config, short):
+        a_pass(cfg, "hertz", 0.02, 1)                       # warm-up: compile or load
+        a_pass(cfg, "force", 0.02, 1)
+    us_w, us_c = fixed_load(config, steps)
+    print(f"  {'fixed harmonic load, nonlinear pads':48s}: {us_w:7.1f} us/step wall "
+          f"({DT * 1e6 / us_w:5.2f} x real time), {us_c:7.1f} CPU ({DT * 1e6 / us_c:5.2f} x)")
+    cases = (("moving prescribed force, nonlinear pads", config, "force"),
+             (f"wheel mass + Hertz, nonlinear pads (CASE)", config, "hertz"),
+             (f"the case on {bays * g.pad_spacing_m:g} m (shortest for {PASS_M:g} m)", short,
+              "hertz"))
+    for label, cfg, wheel_model in cases:
+        res, wall, cpu = a_pass(cfg, wheel_model, dist, every)
+        w, c = wall / res.n_steps * 1e6, cpu / res.n_steps * 1e6
+        print(f"  {label:48s}: {w:7.1f} us/step wall ({DT * 1e6 / w:5.2f} x real time), "
+              f"{c:7.1f} CPU ({DT * 1e6 / c:5.2f} x); {w / us_w:.2f} x the fixed-load step; "
+              f"{PASS_M:g} m ~{w * full_steps / 1e6:.0f} s wall")
 
 
 if __name__ == "__main__":

@@ -925,6 +925,7 @@ class CompiledBandStepper(BatheStepper):
         if reason:
             raise TypeError(f"CompiledBandStepper cannot run this case: {reason}")
         n, P = system.n_dofs, system.bandwidth
+        self._P = P             # the padding (a property that scans the pads: read once)
         C = system.damping_band
         bwc = -1 if not np.any(C) else C.shape[0] - 1
         self._advance, self._ldl = _kernels(P, system.mass_band.shape[0] - 1, bwc)
@@ -963,7 +964,7 @@ class CompiledBandStepper(BatheStepper):
 
     def _factor(self, ab: np.ndarray):
         """The kernel's ``L D L^T`` factor (padded rows) of a linear effective band."""
-        P = self.system.bandwidth
+        P = self._P
         T = _rows(ab, ab.shape[1], P)
         Lf = np.zeros_like(T)
         row = self._ldl(T, Lf, P, T.shape[0] - P)
@@ -990,7 +991,7 @@ class CompiledBandStepper(BatheStepper):
         terms = _load_terms(self._force, self.system.n_dofs)
         if isinstance(terms, str):
             raise TypeError(f"CompiledBandStepper cannot take this load: {terms}")
-        P = self.system.bandwidth
+        P = self._P
         dofs = np.array([t[0] + P for t in terms], dtype=np.int64)
         kinds = np.array([t[1] for t in terms], dtype=np.int64)
         par = np.array([t[2] for t in terms], dtype=float).reshape(len(terms), 4)
@@ -1006,7 +1007,7 @@ class CompiledBandStepper(BatheStepper):
     def _moving_table(self, n: int):
         """Padded dofs and nodal forces ``N^T P`` (n, 2, k, 4) of the load's moving forces."""
         parts = _moving_parts(self._force)
-        P = self.system.bandwidth
+        P = self._P
         if not parts:
             return np.zeros((n, 2, 0, 4), dtype=np.int64), np.zeros((n, 2, 0, 4))
         times = self._times(n).reshape(-1)
@@ -1024,7 +1025,7 @@ class CompiledBandStepper(BatheStepper):
     def _wheel_table(self, n: int):
         """The wheels' rows (padded dofs), weights, roughness and rail offset at both sub-step
         times of the next n steps (the times :meth:`BatheStepper.step` uses), and their state."""
-        W, P = self.system.attached, self.system.bandwidth
+        W, P = self.system.attached, self._P
         if W is None:
             z = np.zeros((n, 2, 0))
             return (np.zeros((n, 2, 0, 4), dtype=np.int64), np.zeros((n, 2, 0, 4)), z, z,
@@ -1062,7 +1063,7 @@ class CompiledBandStepper(BatheStepper):
             raise ValueError(f"n = {n!r} is not allowed: >= 0")
         if COMPILE_SECONDS is None:
             warmup()
-        nd, P = self.system.n_dofs, self.system.bandwidth
+        nd, P = self.system.n_dofs, self._P
         inner = slice(P, P + nd)
         if record_dofs is None:
             idx = None
@@ -1115,6 +1116,8 @@ class CompiledBandStepper(BatheStepper):
         if F is not None:
             F.x, F.xd, F.z, F.z_mid = ps[0].copy(), ps[1].copy(), ps[2].copy(), ps[3].copy()
             F.contact = ps[4] != 0.0
+            if done:
+                F.remember_force(fref)      # the accepted trial's, as NonlinearPads.commit
             F.separations = int(counts[4])
             F.max_elastic_N, F.min_elastic_N = float(stats[1]), float(stats[2])
             F.peak_N = pmax

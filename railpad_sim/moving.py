@@ -31,10 +31,11 @@ def hermite(xi: np.ndarray, L: float) -> tuple[np.ndarray, np.ndarray]:
     element of length ``L`` (m): both ``(k, 4)``, columns ``w1, theta1, w2, theta2``."""
     xi = np.asarray(xi, dtype=float)
     x2, x3 = xi * xi, xi * xi * xi
-    N = np.stack([1 - 3 * x2 + 2 * x3, L * (xi - 2 * x2 + x3), 3 * x2 - 2 * x3,
-                  L * (x3 - x2)], axis=-1)
-    dN = np.stack([(-6 * xi + 6 * x2) / L, 1 - 4 * xi + 3 * x2, (6 * xi - 6 * x2) / L,
-                   3 * x2 - 2 * xi], axis=-1)
+    N, dN = np.empty(xi.shape + (4,)), np.empty(xi.shape + (4,))
+    N[..., 0], N[..., 1] = 1 - 3 * x2 + 2 * x3, L * (xi - 2 * x2 + x3)
+    N[..., 2], N[..., 3] = 3 * x2 - 2 * x3, L * (x3 - x2)
+    dN[..., 0], dN[..., 1] = (-6 * xi + 6 * x2) / L, 1 - 4 * xi + 3 * x2
+    dN[..., 2], dN[..., 3] = (6 * xi - 6 * x2) / L, 3 * x2 - 2 * xi
     return N, dN
 
 

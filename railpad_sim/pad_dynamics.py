@@ -164,17 +164,24 @@ class NonlinearPads:
         self.peak_N = np.maximum(self.peak_N, f + self.law.clip_preload_N)
         self.separations += int(np.count_nonzero(self.contact & ~contact))
         self.x, self.xd, self.z, self.contact = x, xd, z, contact
+        self.remember_force(f)
         if contact.any():
             self.max_elastic_N = max(self.max_elastic_N, float(fe[contact].max()))
             self.min_elastic_N = min(self.min_elastic_N, float(fe[contact].min()))
 
     def current_force(self) -> np.ndarray:
-        """Local force (N, ``F - P_clip``) at the committed state."""
+        """Local force (N, ``F - P_clip``) at the committed state: the accepted trial's (0 total
+        where it separated), or computed from ``x, xd, z`` once they are set otherwise (start,
+        or assigned)."""
         c, key = self._committed, (self.x, self.xd, self.z)
         if c is None or any(a is not b for a, b in zip(c[0], key)):
-            # computed once per committed state (assigning x, xd or z makes a new one)
             c = self._committed = (key, self._forces(self.x, self.xd, self.z, 0.0)[0])
         return c[1]
+
+    def remember_force(self, f: np.ndarray) -> None:
+        """Take ``f`` (N) as the local force of the present ``x, xd, z`` (an integrator's
+        accepted trial); assigning any of the three makes :meth:`current_force` compute again."""
+        self._committed = ((self.x, self.xd, self.z), np.array(f, dtype=float))
 
     def force_at_rest(self, x) -> np.ndarray:
         return self.law.force_N(x)
