@@ -143,6 +143,10 @@ class SpeedProfile:
         """Speed (m/s) at time ``t_s``."""
         return float(np.interp(t_s, self._t, self._v))
 
+    def speeds(self, t_s: np.ndarray) -> np.ndarray:
+        """:meth:`speed` at every time of an array (m/s)."""
+        return np.interp(np.asarray(t_s, dtype=float), self._t, self._v)
+
     def distance(self, t_s: float) -> float:
         """Distance (m) travelled from t = 0 to ``t_s`` (>= 0)."""
         t, v, s = self._t, self._v, self._s

@@ -186,18 +186,21 @@ def run(config: TrackConfig, spec: PassSpec,
     pc = np.empty((rows, model.n_pads))
     peak = np.full(model.n_pads, -np.inf)
     wall = time.perf_counter()
+    # the rows' times, speeds and wheel positions, and the rail rows under the wheels, at once
+    t_out[:] = (np.arange(1, rows + 1) * spec.output_every) * spec.dt_s
+    v_out[:] = wheels.speed.speeds(t_out)
+    out["x"][:] = wheels.positions_at(t_out)
+    dofs, weights = points.rows(out["x"].reshape(-1))
+    dofs, weights = dofs.reshape(rows, k, -1), weights.reshape(rows, k, -1)
     for r in range(rows):
         if pads is None and offset is not None:     # linearised: the envelope at every step
             U, V = stepper.advance(spec.output_every, slice(None), record_rates=True)
             peak = np.maximum(peak, lin.pad_forces_N(U.T, V.T).max(axis=1))
         else:
             stepper.advance(spec.output_every)
-        t = stepper.t_s
         u = stepper.u if offset is None else stepper.u + offset
-        x = wheels.positions(t)
-        w_rail = points.displacement(u, x)
-        t_out[r], v_out[r] = t, wheels.speed.speed(t)
-        out["x"][r], out["w"][r] = x, w_rail
+        w_rail = np.sum(weights[r] * u[np.maximum(dofs[r], 0)], axis=1)   # points.displacement
+        out["w"][r] = w_rail
         if hertz:
             out["F"][r], out["y"][r] = W.contact_force_N, W.y
         else:
