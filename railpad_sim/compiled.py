@@ -911,9 +911,11 @@ class CompiledBandStepper(BatheStepper):
     (:class:`~railpad_sim.bathe.StepConvergenceError`) as the plain stepper, to rounding; one
     case only. The state ``u, v, a``, the load and the internal force's state (for
     :class:`NonlinearPads`: ``x, xd, z, z_mid, contact`` and its counters ``separations``,
-    ``max_elastic_N``, ``min_elastic_N``) are read at every :meth:`advance` and written back
-    after it, so assigning them between calls is honoured and callers read them as with the
-    plain stepper. ``force`` may be replaced by any load :func:`unsupported_reason` accepts.
+    ``max_elastic_N``, ``min_elastic_N``, ``peak_N``; for :class:`HertzWheels`: ``y, yd, ydd,
+    y_mid, yd_mid, delta_m, in_contact, losses_of_contact``) are read at every :meth:`advance`
+    and written back after it, so assigning them between calls is honoured and callers read
+    them as with the plain stepper. The wheels' geometry is tabulated ahead (a function of time
+    only: their positions, the rail rows and the roughness must not be changed during a run). ``force`` may be replaced by any load :func:`unsupported_reason` accepts.
     """
 
     def __init__(self, system: DynamicSystem, dt_s: float, force, *, u0=None, v0=None,
