@@ -33,7 +33,6 @@ from railpad_sim.moving import SpeedProfile, WheelSet  # noqa: E402
 from railpad_sim.pad_dynamics import PadDynamics  # noqa: E402
 from railpad_sim.static import solve_static  # noqa: E402
 from railpad_sim.stepper import make_stepper  # noqa: E402
-from railpad_sim.track import Geometry  # noqa: E402
 from railpad_sim.vehicle_pass import PassSpec, run  # noqa: E402
 
 DT = 25e-6
@@ -97,7 +96,7 @@ def main() -> None:
     print(f"  {'fixed harmonic load, nonlinear pads':48s}: {us_w:7.1f} us/step wall "
           f"({DT * 1e6 / us_w:5.2f} x real time), {us_c:7.1f} CPU ({DT * 1e6 / us_c:5.2f} x)")
     cases = (("moving prescribed force, nonlinear pads", config, "force"),
-             (f"wheel mass + Hertz, nonlinear pads (CASE)", config, "hertz"),
+             ("wheel mass + Hertz, nonlinear pads (CASE)", config, "hertz"),
              (f"the case on {bays * g.pad_spacing_m:g} m (shortest for {PASS_M:g} m)", short,
               "hertz"))
     for label, cfg, wheel_model in cases:
