@@ -356,6 +356,16 @@ if AVAILABLE:
             out[j] = acc
 
     @jit(inline="always")
+    def _row_predicted(u, v, a, h, hh, dofs, wts, out):  # pragma: no cover - compiled
+        """``out = N (u + h v + hh a)``: the rows at Newton's start (:func:`bathe._predict`)."""
+        for j in range(dofs.shape[0]):
+            acc = 0.0
+            for q in range(dofs.shape[1]):
+                jj = dofs[j, q]
+                acc += wts[j, q] * (u[jj] + h * v[jj] + hh * a[jj])
+            out[j] = acc
+
+    @jit(inline="always")
     def _row_scatter(w, dofs, wts, g, sign):  # pragma: no cover - compiled
         """``w += sign N^T g`` (:func:`railpad_sim.system.row_scatter`)."""
         for j in range(dofs.shape[0]):
@@ -607,12 +617,7 @@ def _kernels(bw: int, bwm: int, bwc: int):
                 _pads_trial(law, prm, ps, xl, txd, alpha, w0, wd0, w1, f, kt, ct, tfe, tc, tz,
                             tb, tcw, tdc)
                 if kw > 0:      # the wheels at the guess
-                    for j in range(kw):
-                        acc = 0.0
-                        for q in range(dW.shape[1]):
-                            jj = dW[j, q]
-                            acc += wW[j, q] * (gu[jj] + h * gv[jj] + hh * ga[jj])
-                        wv[j] = acc
+                    _row_predicted(gu, gv, ga, h, hh, dW, wW, wv)
                     _wheels_trial(wv, oW, rW, wm, wP, wC, ws, alpha, w0, wd0, w1, tg, tk, ty,
                                   tyd, tydd, tdel, twb, twv, twa, tws)
                 if refac:
@@ -628,13 +633,9 @@ def _kernels(bw: int, bwm: int, bwc: int):
                     r[p] = Dti[p] * xl[p] - f[p]
                 _scatter(w, top, bot, r)
                 if kw > 0:      # w += N'^T k N' u - N^T G at the guess
+                    _row_predicted(gu, gv, ga, h, hh, fdi, fwi, fu)
                     for j in range(kw):
-                        acc = 0.0
-                        for q in range(fdi.shape[1]):
-                            jj = fdi[j, q]
-                            acc += fwi[j, q] * (gu[jj] + h * gv[jj] + hh * ga[jj])
-                        fu[j] = acc
-                        fku[j] = fki[j] * acc
+                        fku[j] = fki[j] * fu[j]
                     _row_scatter(w, fdi, fwi, fku, 1.0)
                     _row_scatter(w, dW, wW, tg, -1.0)
                 previous = np.inf
