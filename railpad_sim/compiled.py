@@ -85,7 +85,7 @@ _K_HPL, _K_HARM, _K_STEP, _K_RAMP = 0, 1, 2, 3
 _OK, _NOT_CONVERGED, _NOT_POSITIVE_DEFINITE = 0, 1, 2
 
 COMPILE_SECONDS: float | None = None  # set by warmup()
-#: steps of wheel geometry (rows, roughness) tabulated at once
+#: steps of wheel geometry (rows, roughness, moving forces) tabulated at once
 WHEEL_TABLE_STEPS = 2048
 
 
@@ -963,7 +963,7 @@ class CompiledBandStepper(BatheStepper):
         self._fd = np.zeros((2, kw, 4), dtype=np.int64)   # rows and tangents in each factor
         self._fw = np.zeros((2, kw, 4))
         self._fk = np.zeros((2, kw))
-        self._table_cache = None
+        self._tables: dict = {}     # time-only tables: _ahead
 
     def _factor(self, ab: np.ndarray):
         """The kernel's ``L D L^T`` factor (padded rows) of a linear effective band."""
@@ -1013,17 +1013,32 @@ class CompiledBandStepper(BatheStepper):
         P = self._P
         if not parts:
             return np.zeros((n, 2, 0, 4), dtype=np.int64), np.zeros((n, 2, 0, 4))
-        times = self._times(n).reshape(-1)
-        dofs, forces = [], []
-        for p in parts:
-            x = p.wheels.positions_at(times)
-            d, w = p.points.rows(x.reshape(-1))
-            k = p.wheels.n_wheels
-            dofs.append(np.where(d >= 0, d + P, 0).reshape(n, 2, k, 4))
-            forces.append((w * np.repeat(p.wheels.loads[None, :], 2 * n, axis=0).reshape(-1)[
-                :, None]).reshape(n, 2, k, 4))
-        return (np.ascontiguousarray(np.concatenate(dofs, axis=2)),
-                np.ascontiguousarray(np.concatenate(forces, axis=2)))
+
+        def build(m):
+            times = self._times(m).reshape(-1)
+            dofs, forces = [], []
+            for p in parts:
+                x = p.wheels.positions_at(times)
+                d, w = p.points.rows(x.reshape(-1))
+                k = p.wheels.n_wheels
+                dofs.append(np.where(d >= 0, d + P, 0).reshape(m, 2, k, 4))
+                forces.append((w * np.repeat(p.wheels.loads[None, :], 2 * m, axis=0).reshape(
+                    -1)[:, None]).reshape(m, 2, k, 4))
+            return np.concatenate(dofs, axis=2), np.concatenate(forces, axis=2)
+        return self._ahead("moving", n, build)
+
+    def _ahead(self, name: str, n: int, build):
+        """Steps ``n_steps .. n_steps + n`` of a table of time alone (``build(m)``: arrays
+        ``(m, ...)`` from the present step on), built :data:`WHEEL_TABLE_STEPS` steps at a time
+        and kept while the times (``t0_s, dt_s, gamma``) and the load stay."""
+        key = (self._t0_s, self.dt_s, self.gamma, self._force)
+        c = self._tables.get(name)
+        if c is None or c[0] != key or not c[1] <= self.n_steps <= self.n_steps + n <= c[2]:
+            m = max(n, WHEEL_TABLE_STEPS)
+            c = self._tables[name] = (key, self.n_steps, self.n_steps + m,
+                                      tuple(np.ascontiguousarray(x) for x in build(m)))
+        a = slice(self.n_steps - c[1], self.n_steps - c[1] + n)
+        return tuple(x[a] for x in c[3])
 
     def _wheel_table(self, n: int):
         """The wheels' rows (padded dofs), weights, roughness and rail offset at both sub-step
@@ -1034,20 +1049,15 @@ class CompiledBandStepper(BatheStepper):
             return (np.zeros((n, 2, 0, 4), dtype=np.int64), np.zeros((n, 2, 0, 4)), z, z,
                     np.zeros(0), np.zeros(0), 1.0, np.zeros((7, 0)), np.zeros(0, dtype=np.int64))
         k = W.wheels.n_wheels
-        key = (self._t0_s, self.dt_s, self.gamma)
-        c = self._table_cache
-        if c is None or c[0] != key or not c[1] <= self.n_steps <= self.n_steps + n <= c[2]:
-            # a block of steps at once (the geometry is a function of time only)
-            m = max(n, WHEEL_TABLE_STEPS)
+
+        def build(m):
             dofs, weights, r, off = W.table(self._times(m).reshape(-1))
-            dofs = np.where(dofs >= 0, dofs + P, 0).reshape(m, 2, k, 4)
-            c = self._table_cache = (key, self.n_steps, self.n_steps + m, dofs,
-                                     weights.reshape(m, 2, k, 4), r.reshape(m, 2, k),
-                                     off.reshape(m, 2, k))
-        a = slice(self.n_steps - c[1], self.n_steps - c[1] + n)
+            return (np.where(dofs >= 0, dofs + P, 0).reshape(m, 2, k, 4),
+                    weights.reshape(m, 2, k, 4), r.reshape(m, 2, k), off.reshape(m, 2, k))
+        rows = self._ahead("wheels", n, build)
         state = np.array([W.y, W.yd, W.ydd, W.y_mid, W.yd_mid, W.delta_m, W.in_contact],
                          dtype=float).reshape(7, k)
-        return (c[3][a], c[4][a], c[5][a], c[6][a], W.mass_kg,
+        return (*rows, W.mass_kg,
                 np.ascontiguousarray(W.P, dtype=float), float(W.C), state,
                 W.losses_of_contact.astype(np.int64))
 
