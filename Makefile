@@ -5,7 +5,7 @@ OUT ?= out
 BIN := $(VENV)/bin
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: install run test lint verify verify-tiny bench bench-tiny figure-nonlinear clean
+.PHONY: install run test lint typecheck verify verify-tiny bench bench-tiny figure-nonlinear clean
 
 $(VENV)/.requirements: requirements.txt
 	$(PY) -m venv $(VENV)
@@ -36,9 +36,13 @@ verify: install
 verify-tiny: install
 	$(BIN)/railpad-sim verify --out $(OUT)/verification --size tiny
 
-# pyflakes' checks and syntax errors over the tree (ruff.toml)
+# ruff over the tree: pyflakes, pycodestyle, import order, bugbear, pyupgrade (ruff.toml)
 lint: install
 	$(BIN)/ruff check .
+
+# mypy over the package (mypy.ini: check_untyped_defs; third-party packages without types as Any)
+typecheck: install
+	$(BIN)/mypy
 
 # Prints figures and ratios against a baseline measured in the same run; asserts nothing.
 bench: install

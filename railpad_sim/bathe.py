@@ -17,9 +17,9 @@ The iteration matrix ``T = A + B^T diag(D) B`` holds the consistent tangent
 reduces the residual by less than :data:`REFACTOR_RATIO` (the next iteration is a full Newton step)
 and after a first iteration that has not converged. Each sub-step's iteration starts from
 the Taylor prediction ``u + h v + h^2 a / 2`` of its end state (:func:`_predict`). Small motions
-thus run on one factorisation, one iteration per sub-step; large ones converge quadratically. Because
-``T u_{k+1} = T u_k + R(u_k)``, the iterate is ``T^-1 (rhs + B^T (D x_k - F_k))`` and the new
-residual is ``B^T (D (x_{k+1} - x_k) - (F_{k+1} - F_k))``: no product with A is formed, and
+thus run on one factorisation, one iteration per sub-step; large ones converge quadratically.
+Because ``T u_{k+1} = T u_k + R(u_k)``, the iterate is ``T^-1 (rhs + B^T (D x_k - F_k))`` and
+the new residual is ``B^T (D (x_{k+1} - x_k) - (F_{k+1} - F_k))``: no product with A is formed, and
 the residual is exact up to the solve's rounding. Convergence: the largest residual force at
 most ``residual_tolerance_N + relative_tolerance * dF``, ``dF`` the largest change of a local
 (pad) force over the step so far; else :class:`StepConvergenceError` after ``max_iterations``.
@@ -59,8 +59,16 @@ from .banded import matvec
 from .errors import RailpadSimError
 from .loads import Load, as_load
 from .params import ParamGroup, param
-from .system import (DynamicSystem, SubStep, add_pair_tangent, add_row_tangent, local,
-                     row_scatter, row_values, scatter)
+from .system import (
+    DynamicSystem,
+    SubStep,
+    add_pair_tangent,
+    add_row_tangent,
+    local,
+    row_scatter,
+    row_values,
+    scatter,
+)
 
 #: refactor the iteration matrix after a first iteration that has not converged, and after any
 #: later one that leaves more than this share of the previous residual
@@ -152,7 +160,7 @@ class BatheStepper:
         self._t0_s = float(t0_s)
         self.rules = substeps(self.dt_s, self.gamma)
         self._linear = [system.effective_band(r.alpha ** 2, r.alpha) for r in self.rules]
-        self._chol_m = None
+        self._chol_m: tuple[np.ndarray, bool] | None = None     # M's Cholesky factor
         self._chol: list = [None, None]
         self._d: list = [None, None]
         self._rows: list = [None, None]   # attached bodies: (dofs, weights, k) factored in
@@ -274,7 +282,7 @@ class BatheStepper:
         raise StepConvergenceError(self.n_steps + 1, t_new, i, residual, self.max_iterations,
                                    self.residual_tolerance_N, self.relative_tolerance)
 
-    def _refactor(self, i: int, pads: "_PadTerm", bodies: "_BodyTerm") -> None:
+    def _refactor(self, i: int, pads: _PadTerm, bodies: _BodyTerm) -> None:
         ab = self._linear[i].copy()
         self._d[i] = pads.add_tangent(ab)
         self._rows[i] = bodies.add_tangent(ab)
@@ -293,25 +301,30 @@ class BatheStepper:
                                                _predict(u1, v1, a1, h2))
         self.n_steps += 1
 
-    def advance(self, n: int, record_dofs=None, record_rates: bool = False):
-        """Take ``n`` steps; with ``record_dofs`` return ``u[record_dofs]`` after every step,
-        and with ``record_rates`` the pair ``(u[record_dofs], v[record_dofs])``.
+    def advance(self, n: int, record_dofs=None) -> np.ndarray | None:
+        """Take ``n`` steps; with ``record_dofs`` return ``u[record_dofs]`` after every step.
 
-        The returned arrays have shape ``(n,) + u[record_dofs].shape``; sample k belongs to time
+        The returned array has shape ``(n,) + u[record_dofs].shape``; sample k belongs to time
         ``t_s_before + (k + 1) dt_s``.
         """
-        out = outv = None
+        out = None
         if record_dofs is not None:
             out = np.empty((n,) + self.u[record_dofs].shape)
-            if record_rates:
-                outv = np.empty_like(out)
         for k in range(n):
             self.step()
             if out is not None:
                 out[k] = self.u[record_dofs]
-            if outv is not None:
-                outv[k] = self.v[record_dofs]
-        return out if outv is None else (out, outv)
+        return out
+
+    def advance_with_rates(self, n: int, record_dofs) -> tuple[np.ndarray, np.ndarray]:
+        """Take ``n`` steps; return ``(u[record_dofs], v[record_dofs])`` after every step, each
+        shaped as :meth:`advance` returns it."""
+        out = np.empty((n,) + self.u[record_dofs].shape)
+        outv = np.empty_like(out)
+        for k in range(n):
+            self.step()
+            out[k], outv[k] = self.u[record_dofs], self.v[record_dofs]
+        return out, outv
 
     def reset(self, u0=None, v0=None, t0_s: float = 0.0) -> None:
         """Restart from ``(u0, v0)`` at ``t0_s`` (zeros by default); the step count restarts."""

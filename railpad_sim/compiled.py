@@ -1066,11 +1066,17 @@ class CompiledBandStepper(BatheStepper):
         """Advance one step of ``dt_s``."""
         self.advance(1)
 
-    def advance(self, n: int, record_dofs=None, record_rates: bool = False):
+    def advance(self, n: int, record_dofs=None) -> np.ndarray | None:
         """Take ``n`` steps in one compiled call; with ``record_dofs`` return ``u[record_dofs]``
-        after every step, shape ``(n,) + u[record_dofs].shape``, and with ``record_rates`` also
-        ``v[record_dofs]`` (as :meth:`BatheStepper.advance`).
+        after every step, shape ``(n,) + u[record_dofs].shape`` (as :meth:`BatheStepper.advance`).
         """
+        return self._run(n, record_dofs, False)
+
+    def advance_with_rates(self, n: int, record_dofs) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`BatheStepper.advance_with_rates` in one compiled call."""
+        return self._run(n, record_dofs, True)
+
+    def _run(self, n: int, record_dofs, record_rates: bool):
         n = int(n)
         if n < 0:
             raise ValueError(f"n = {n!r} is not allowed: >= 0")

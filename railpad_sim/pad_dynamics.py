@@ -104,9 +104,11 @@ class NonlinearPads:
         self.separations = 0
         self.max_elastic_N = -np.inf
         self.min_elastic_N = np.inf
+        #: the last evaluate()'s (x, x', z, elastic force, contact, force), committed by commit()
+        self._trial: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                           np.ndarray] | None = None
         self.peak_N = np.full(k, -np.inf)
-        self._trial = None
-        self._committed = None
+        self._committed: tuple | None = None
 
     # -- the law ----------------------------------------------------------------------------
     def _damping(self, fe):
@@ -157,6 +159,7 @@ class NonlinearPads:
         return f, kt, ct
 
     def commit(self, rule: SubStep) -> None:
+        assert self._trial is not None, "commit() without evaluate()"
         x, xd, z, fe, contact, f = self._trial
         if rule.index == 0:
             self.z_mid = z

@@ -8,13 +8,15 @@ fast paths behind it, each tested equal to it, tried in this order:
 - :mod:`railpad_sim.compiled`: the compiled band stepper (any half-bandwidth, linear or with
   :class:`~railpad_sim.pad_dynamics.NonlinearPads`, with or without wheels on Hertz springs
   (:class:`~railpad_sim.wheels.HertzWheels`), one case, constant and point loads the kernel
-  evaluates).
+  evaluates, prescribed moving wheel forces);
+- :mod:`railpad_sim.fast_band`: the compiled linear-harmonic stepper for m cases at once (any
+  half-bandwidth up to 8, banded damping: the ballasted track's batched frequencies).
 
 Nothing else imports the fast paths.
 """
 from __future__ import annotations
 
-from . import compiled, fast, jit
+from . import compiled, fast, fast_band, jit
 from .bathe import BatheStepper
 from .loads import HarmonicPointLoad
 from .system import DynamicSystem
@@ -33,6 +35,8 @@ def make_stepper(system: DynamicSystem, dt_s: float, force, **kw) -> BatheSteppe
     reason = compiled.unsupported_reason(system, force)
     if reason is None:
         return compiled.CompiledBandStepper(system, dt_s, force, **kw)
+    if fast_band.unsupported_reason(system, force) is None:
+        return fast_band.BandBatheStepper(system, dt_s, force, **kw)
     if not jit.AVAILABLE:
         jit.warn_once(reason)
     return BatheStepper(system, dt_s, force, **kw)

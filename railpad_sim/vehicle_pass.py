@@ -22,7 +22,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 from scipy.linalg import cho_solve_banded, cholesky_banded
@@ -31,8 +31,9 @@ from . import nonlinear
 from .config import TrackConfig
 from .errors import ConfigError
 from .linear import linearise
-from .loads import ConstantLoad
+from .loads import ConstantLoad, Load
 from .moving import MovingForces, RailPoints, WheelSet
+from .pad_dynamics import NonlinearPads
 from .roughness import RandomRoughness, Smooth
 from .static import solve_static
 from .stepper import make_stepper
@@ -146,7 +147,7 @@ def run(config: TrackConfig, spec: PassSpec,
     f0 = points.load_vector(x0, wheels.loads)
     hertz = spec.wheel_model == "hertz"
     n = model.n_dofs
-    pads = None
+    pads: NonlinearPads | None = None
     offset = None                       # the static displacement a linearised track is about
     if spec.pad_model == "none":
         K = model.beam_stiffness_band
@@ -159,7 +160,7 @@ def run(config: TrackConfig, spec: PassSpec,
         if spec.pad_model == "nonlinear":
             track = nonlinear.build(model, static, config.pad_dynamics.relaxation_time_s)
             system = track.system()
-            pads = system.internal
+            pads = track.pads(system)
         else:
             lin = linearise(model, static)
             system, offset = lin.system, u0
@@ -173,7 +174,7 @@ def run(config: TrackConfig, spec: PassSpec,
         W = HertzWheels(wheels, points, spec.wheel_mass_kg, spec.hertz_constant_N_per_m15,
                         None if isinstance(roughness, Smooth) else roughness, offset)
         system = dataclasses.replace(system, attached=W)
-        load = ConstantLoad(np.zeros(n) if offset is None else -f0)
+        load: Load = ConstantLoad(np.zeros(n) if offset is None else -f0)
     else:
         load = MovingForces(points, wheels, f0 if offset is not None else None)
     stepper = make_stepper(system, spec.dt_s, load, u0=None if offset is not None else u0,
@@ -194,14 +195,14 @@ def run(config: TrackConfig, spec: PassSpec,
     dofs, weights = dofs.reshape(rows, k, -1), weights.reshape(rows, k, -1)
     for r in range(rows):
         if pads is None and offset is not None:     # linearised: the envelope at every step
-            U, V = stepper.advance(spec.output_every, slice(None), record_rates=True)
+            U, V = stepper.advance_with_rates(spec.output_every, slice(None))
             peak = np.maximum(peak, lin.pad_forces_N(U.T, V.T).max(axis=1))
         else:
             stepper.advance(spec.output_every)
         u = stepper.u if offset is None else stepper.u + offset
         w_rail = np.sum(weights[r] * u[np.maximum(dofs[r], 0)], axis=1)   # points.displacement
         out["w"][r] = w_rail
-        if hertz:
+        if W is not None:
             out["F"][r], out["y"][r] = W.contact_force_N, W.y
         else:
             out["F"][r], out["y"][r] = wheels.loads, w_rail
@@ -220,7 +221,7 @@ def run(config: TrackConfig, spec: PassSpec,
         pad_force_N=pf, pad_compression_m=pc,
         pad_peak_force_N=_envelope(model, pads, peak, pf, rows),
         static_pad_force_N=static_pad,
-        losses_of_contact=W.losses_of_contact.copy() if hertz else np.zeros(k, dtype=int),
+        losses_of_contact=W.losses_of_contact.copy() if W is not None else np.zeros(k, dtype=int),
         pad_separations=pads.separations if pads is not None else 0,
         pad_spacing_m=model.geometry.pad_spacing_m, n_steps=stepper.n_steps,
         newton_iterations_per_substep=float(iters), wall_s=wall,
