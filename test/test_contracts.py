@@ -9,9 +9,11 @@ import re
 import pytest
 
 import railpad_sim as rs
-from railpad_sim import api, layouts, report
+from railpad_sim import api, report
 from railpad_sim.analysis import COMPARE_COLUMNS, RESULTS, TRACK_TOPICS
 from railpad_sim.recording import METADATA_KEY, METADATA_NAME
+from railpad_sim.wire import results as wire_results
+from railpad_sim.wire import samples as wire_samples
 
 DOC = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "docs",
                    "contracts.md")
@@ -44,8 +46,9 @@ def code_listings() -> dict:
         "static_json_entry": list(st),
         "static_json_pad": list(st["pads"][0]),
         "track_topics": list(TRACK_TOPICS),
-        "sample_meta": list(layouts.META_FIELDS),
-        "result_fields": list(layouts.RESULT_FIELDS),
+        "sample_meta": list(wire_samples.HEADER_FIELDS),
+        "sample_dims": [wire_samples.LABEL],
+        "result_fields": list(wire_results.FIELDS),
         "mcap_metadata": [METADATA_NAME, METADATA_KEY],
         "api_names": list(api.API_NAMES),
         "StaticResult": _fields(api.StaticResult),

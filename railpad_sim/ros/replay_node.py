@@ -24,6 +24,7 @@ line on stderr and exit code 1.
 from __future__ import annotations
 
 import importlib
+import itertools
 import re
 import sys
 import threading
@@ -45,7 +46,8 @@ from rclpy.qos import (
 
 from ..errors import ConfigError, RailpadSimError
 from ..params import check_number
-from ..recording import INFINITE_DURATION, read_recording
+from ..recording import INFINITE_DURATION, RecordingStream, iter_log_time_order
+from ..wire import samples as wire_samples
 from .domain import init_rclpy
 
 EXIT_ERROR = 1
@@ -160,7 +162,7 @@ class ReplayNode(Node):
                                    ParameterDescriptor(description=text, dynamic_typing=True))
         p = {name: self.get_parameter(name).value for name, _, _ in _PARAMS}
         self.settings = self._check(p)
-        self.entries, self.publishers_ = self._load(self.settings)
+        self.count, self.publishers_ = self._load(self.settings)
         self.finished = threading.Event()
         self.stop = threading.Event()
         self.published = 0
@@ -200,19 +202,39 @@ class ReplayNode(Node):
                 "loop": loop, "topics": topics, "delay_s": delay, "wait_for_subscribers": wait}
 
     def _load(self, s: dict):
-        rec = read_recording(s["bag"], decode=False)
-        for w in rec.warnings:
+        """Read the bag through once as a stream (its topics, times and sample gaps; nothing
+        kept): the memory of a replay does not grow with the file's length."""
+        stream = RecordingStream(s["bag"], decode=False)
+        times: dict = {}              # topic -> [count, first, last] log time (ns)
+        gaps = wire_samples.GapCheck()
+        for m in stream:
+            t = times.get(m.topic)
+            if t is None:
+                times[m.topic] = [1, m.log_time_ns, m.log_time_ns]
+            else:
+                t[0] += 1
+                t[1], t[2] = min(t[1], m.log_time_ns), max(t[2], m.log_time_ns)
+            if m.topic.endswith("/" + wire_samples.TOPIC):
+                try:
+                    gaps.add(m.topic, wire_samples.from_cdr(m.data))
+                except ValueError:
+                    pass
+        for w in stream.warnings:
             self.get_logger().warning(w)
-        if not rec.messages:
-            raise ReplayError(f"{rec.path} holds no messages to replay")
-        wanted = set(s["topics"]) if s["topics"] else set(rec.topics)
-        missing = sorted(wanted - set(rec.topics))
+        if gaps.gaps:
+            self.get_logger().warning(
+                f"{stream.path} misses {gaps.lost} load-point sample(s) in {gaps.gaps} gap(s) "
+                "of the step numbers: they are not replayed")
+        if not times:
+            raise ReplayError(f"{stream.path} holds no messages to replay")
+        wanted = set(s["topics"]) if s["topics"] else set(stream.topics)
+        missing = sorted(wanted - set(stream.topics))
         if missing:
-            raise ReplayError(f"parameter topics: {', '.join(missing)} not in {rec.path} (it "
-                              f"has {', '.join(sorted(rec.topics))})")
+            raise ReplayError(f"parameter topics: {', '.join(missing)} not in {stream.path} "
+                              f"(it has {', '.join(sorted(stream.topics))})")
         publishers = {}
         for topic in sorted(wanted):
-            info = rec.topics[topic]
+            info = stream.topics[topic]
             try:
                 cls = message_class(info.msg_type)
             except ReplayError as exc:
@@ -220,25 +242,61 @@ class ReplayNode(Node):
                 continue
             publishers[topic] = self.create_publisher(cls, topic, qos_profile(info.replay_qos))
         if not publishers:
-            raise ReplayError(f"none of the topics of {rec.path} can be replayed (message "
+            raise ReplayError(f"none of the topics of {stream.path} can be replayed (message "
                               "types not installed)")
-        t0 = rec.messages[0].log_time_ns
+        t0 = min(t[1] for t in times.values())
         lo = t0 + round(s["start_offset_s"] * 1e9)
         hi = t0 + round(s["end_offset_s"] * 1e9) if s["end_offset_s"] > 0 else None
-        sel = [m for m in rec.messages if m.topic in publishers and m.log_time_ns >= lo
-               and (hi is None or m.log_time_ns <= hi)]
-        if not sel:
-            raise ReplayError(f"no message of {rec.path} lies between start_offset_s "
+        self.bag, self.lo, self.hi = stream.path, lo, hi
+        # in log-time order through the chunk index; a file cut short or damaged has none
+        # that can be trusted: its messages go out in the order they were written
+        self.indexed = stream.has_summary and not stream.truncated and not stream.damaged_chunks
+        if not self.indexed:
+            self.get_logger().warning(f"{stream.path} is incomplete: its messages are replayed "
+                                      "in the order they were written")
+        if lo == t0 and hi is None:
+            sel = [times[t] for t in publishers if t in times]
+            count = sum(t[0] for t in sel)
+            first = min((t[1] for t in sel), default=None)
+            last = max((t[2] for t in sel), default=None)
+        else:                   # a second pass for the messages between the offsets
+            count, first, last = 0, None, None
+            for _, _, t in self._selected(publishers):
+                count += 1
+                first = t if first is None else min(first, t)
+                last = t if last is None else max(last, t)
+        if not count or first is None or last is None:
+            raise ReplayError(f"no message of {stream.path} lies between start_offset_s "
                               f"{s['start_offset_s']:g} and end_offset_s {s['end_offset_s']:g}")
-        first = sel[0].log_time_ns
-        entries = [((m.log_time_ns - first) / 1e9 / s["rate"], publishers[m.topic], m.data)
-                   for m in sel]
-        span = (sel[-1].log_time_ns - first) / 1e9
+        self.first_ns = first
+        span = (last - first) / 1e9
+        self.span_s = span / s["rate"]
         self.get_logger().info(
-            f"replaying {rec.path}: {len(entries)} messages on {len(publishers)} topics, "
+            f"replaying {stream.path}: {count} messages on {len(publishers)} topics, "
             f"{span:.3f} s of log time at rate {s['rate']:g} ({span / s['rate']:.3f} s)"
             + (", looping" if s["loop"] else ""))
-        return entries, publishers
+        return count, publishers
+
+    def _selected(self, publishers=None):
+        """``(publisher, data, log time ns)`` of the messages to replay, read from the bag as a
+        stream, in log-time order where it has an index."""
+        publishers = publishers if publishers is not None else self.publishers_
+        messages = iter_log_time_order(self.bag) if self.indexed else \
+            RecordingStream(self.bag, decode=False)
+        for m in messages:
+            pub = publishers.get(m.topic)
+            if pub is not None and m.log_time_ns >= self.lo and \
+                    (self.hi is None or m.log_time_ns <= self.hi):
+                yield pub, m.data, m.log_time_ns
+
+    def _primed(self):
+        """:meth:`_selected` with its first message already read (a burst of late messages
+        at the start would overflow a best-effort subscriber's queue)."""
+        messages = self._selected()
+        first = next(messages, None)
+        if first is None:
+            return iter(())
+        return itertools.chain([first], messages)
 
     # -- playback (own thread) -------------------------------------------------------------
     def _wait(self, seconds: float) -> bool:
@@ -263,11 +321,12 @@ class ReplayNode(Node):
                     return
         if self._wait(s["delay_s"]):
             return
-        span = self.entries[-1][0]
+        span, rate = self.span_s, s["rate"]
+        messages = self._primed()       # the first chunk read before the clock starts
         start = time.monotonic()
         while True:
-            for offset, pub, data in self.entries:
-                if self._wait(start + offset - time.monotonic()):
+            for pub, data, t_ns in messages:
+                if self._wait(start + (t_ns - self.first_ns) / 1e9 / rate - time.monotonic()):
                     return
                 pub.publish(data)
                 self.published += 1
@@ -275,6 +334,7 @@ class ReplayNode(Node):
                 break
             # next pass starts where this one ended: deadlines stay on the same wall grid
             start += span
+            messages = self._primed()
             if span <= 0 and self._wait(0.01):
                 return
         end = time.monotonic() + ACK_TIMEOUT_S
