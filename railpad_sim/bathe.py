@@ -316,6 +316,16 @@ class BatheStepper:
                 out[k] = self.u[record_dofs]
         return out
 
+    def advance_with_rates(self, n: int, record_dofs) -> tuple[np.ndarray, np.ndarray]:
+        """Take ``n`` steps; return ``(u[record_dofs], v[record_dofs])`` after every step, each
+        shaped as :meth:`advance` returns it."""
+        out = np.empty((n,) + self.u[record_dofs].shape)
+        outv = np.empty_like(out)
+        for k in range(n):
+            self.step()
+            out[k], outv[k] = self.u[record_dofs], self.v[record_dofs]
+        return out, outv
+
     def reset(self, u0=None, v0=None, t0_s: float = 0.0) -> None:
         """Restart from ``(u0, v0)`` at ``t0_s`` (zeros by default); the step count restarts."""
         self._t0_s = float(t0_s)

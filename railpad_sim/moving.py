@@ -31,10 +31,11 @@ def hermite(xi: np.ndarray, L: float) -> tuple[np.ndarray, np.ndarray]:
     element of length ``L`` (m): both ``(k, 4)``, columns ``w1, theta1, w2, theta2``."""
     xi = np.asarray(xi, dtype=float)
     x2, x3 = xi * xi, xi * xi * xi
-    N = np.stack([1 - 3 * x2 + 2 * x3, L * (xi - 2 * x2 + x3), 3 * x2 - 2 * x3,
-                  L * (x3 - x2)], axis=-1)
-    dN = np.stack([(-6 * xi + 6 * x2) / L, 1 - 4 * xi + 3 * x2, (6 * xi - 6 * x2) / L,
-                   3 * x2 - 2 * xi], axis=-1)
+    N, dN = np.empty(xi.shape + (4,)), np.empty(xi.shape + (4,))
+    N[..., 0], N[..., 1] = 1 - 3 * x2 + 2 * x3, L * (xi - 2 * x2 + x3)
+    N[..., 2], N[..., 3] = 3 * x2 - 2 * x3, L * (x3 - x2)
+    dN[..., 0], dN[..., 1] = (-6 * xi + 6 * x2) / L, 1 - 4 * xi + 3 * x2
+    dN[..., 2], dN[..., 3] = (6 * xi - 6 * x2) / L, 3 * x2 - 2 * xi
     return N, dN
 
 
@@ -146,6 +147,10 @@ class SpeedProfile:
         """Speed (m/s) at time ``t_s``."""
         return float(np.interp(t_s, self._t, self._v))
 
+    def speeds(self, t_s: np.ndarray) -> np.ndarray:
+        """:meth:`speed` at every time of an array (m/s)."""
+        return np.interp(np.asarray(t_s, dtype=float), self._t, self._v)
+
     def distance(self, t_s: float) -> float:
         """Distance (m) travelled from t = 0 to ``t_s`` (>= 0)."""
         t, v, s = self._t, self._v, self._s
@@ -155,6 +160,20 @@ class SpeedProfile:
         tau = t_s - t[i]
         acc = (v[i + 1] - v[i]) / (t[i + 1] - t[i])
         return float(s[i] + v[i] * tau + 0.5 * acc * tau * tau)
+
+    def distances(self, t_s: np.ndarray) -> np.ndarray:
+        """:meth:`distance` at every time of an array (the same arithmetic, element by element)."""
+        t, v, s = self._t, self._v, self._s
+        ts = np.asarray(t_s, dtype=float)
+        out = s[-1] + v[-1] * (ts - t[-1])
+        i = np.searchsorted(t, ts, side="right") - 1
+        within = i < t.size - 1
+        if within.any():
+            j = np.clip(i, 0, t.size - 2)
+            tau = ts - t[j]
+            acc = (v[j + 1] - v[j]) / (t[j + 1] - t[j])
+            out = np.where(within, s[j] + v[j] * tau + 0.5 * acc * tau * tau, out)
+        return out
 
     def time_to(self, distance_m: float) -> float:
         """Time (s) at which ``distance_m`` (>= 0) has been travelled."""
@@ -208,6 +227,12 @@ class WheelSet:
     def positions(self, t_s: float) -> np.ndarray:
         """Every wheel's position (m from the rail's left end) at time ``t_s``."""
         return self.start_m + self.speed.distance(t_s) - self._offsets
+
+    def positions_at(self, times_s: np.ndarray) -> np.ndarray:
+        """Every wheel's position (m) at every time of ``times_s`` (m,): ``(m, k)``, as
+        :meth:`positions` row by row."""
+        d = self.speed.distances(np.asarray(times_s, dtype=float))
+        return (self.start_m + d)[:, None] - self._offsets[None, :]
 
 
 class MovingForces(Load):

@@ -80,7 +80,9 @@ class NonlinearPads:
     The local force is ``F - P_clip`` (N): the equation of motion is written about the
     clip-preload equilibrium, where the clip force and the pad's preload cancel.
     Counters: ``separations`` (contact -> separated events, all pads, over the run), ``separated``
-    (pads separated now), ``max_elastic_N`` / ``min_elastic_N`` (extremes of ``F_e`` in contact).
+    (pads separated now), ``max_elastic_N`` / ``min_elastic_N`` (extremes of ``F_e`` in contact),
+    ``peak_N`` (every pad's largest total force at the end of a step, over the run: the accepted
+    trial's, 0 where separated).
     """
 
     def __init__(self, law: PadLaw, top_dofs, tau_s: float, bottom_dofs=None):
@@ -102,9 +104,11 @@ class NonlinearPads:
         self.separations = 0
         self.max_elastic_N = -np.inf
         self.min_elastic_N = np.inf
-        #: the last evaluate()'s (x, x', z, elastic force, contact), committed by commit()
-        self._trial: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None \
-            = None
+        #: the last evaluate()'s (x, x', z, elastic force, contact, force), committed by commit()
+        self._trial: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                           np.ndarray] | None = None
+        self.peak_N = np.full(k, -np.inf)
+        self._committed: tuple | None = None
 
     # -- the law ----------------------------------------------------------------------------
     def _damping(self, fe):
@@ -151,24 +155,36 @@ class NonlinearPads:
         f, kt, ct, fe, contact = self._forces(x, xd, z, self.inv_tau / denom)
         # separated: z is held (rate 0), so an unloaded pad neither stores nor returns energy
         z = np.where(contact, z, -bz / rule.alpha)
-        self._trial = (np.array(x), np.array(xd), z, fe, contact)
+        self._trial = (np.array(x), np.array(xd), z, fe, contact, f)
         return f, kt, ct
 
     def commit(self, rule: SubStep) -> None:
         assert self._trial is not None, "commit() without evaluate()"
-        x, xd, z, fe, contact = self._trial
+        x, xd, z, fe, contact, f = self._trial
         if rule.index == 0:
             self.z_mid = z
             return
+        self.peak_N = np.maximum(self.peak_N, f + self.law.clip_preload_N)
         self.separations += int(np.count_nonzero(self.contact & ~contact))
         self.x, self.xd, self.z, self.contact = x, xd, z, contact
+        self.remember_force(f)
         if contact.any():
             self.max_elastic_N = max(self.max_elastic_N, float(fe[contact].max()))
             self.min_elastic_N = min(self.min_elastic_N, float(fe[contact].min()))
 
     def current_force(self) -> np.ndarray:
-        """Local force (N, ``F - P_clip``) at the committed state."""
-        return self._forces(self.x, self.xd, self.z, 0.0)[0]
+        """Local force (N, ``F - P_clip``) at the committed state: the accepted trial's (0 total
+        where it separated), or computed from ``x, xd, z`` once they are set otherwise (start,
+        or assigned)."""
+        c, key = self._committed, (self.x, self.xd, self.z)
+        if c is None or any(a is not b for a, b in zip(c[0], key)):
+            c = self._committed = (key, self._forces(self.x, self.xd, self.z, 0.0)[0])
+        return c[1]
+
+    def remember_force(self, f: np.ndarray) -> None:
+        """Take ``f`` (N) as the local force of the present ``x, xd, z`` (an integrator's
+        accepted trial); assigning any of the three makes :meth:`current_force` compute again."""
+        self._committed = ((self.x, self.xd, self.z), np.array(f, dtype=float))
 
     def force_at_rest(self, x) -> np.ndarray:
         return self.law.force_N(x)
