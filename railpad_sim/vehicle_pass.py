@@ -14,7 +14,8 @@ rail on its two end supports: a simply supported beam). Wheels (``wheel_model``)
 
 Outputs every ``output_every`` steps (:class:`PassResult`): contact force, wheel and rail
 displacement under every wheel, every pad's force and compression; the envelope of each pad's
-peak force is taken over those samples.
+peak force is taken over every step, not only the output rows (nonlinear pads: their own
+``peak_N``; linearised: from ``u, v`` recorded at every step).
 """
 from __future__ import annotations
 
@@ -30,7 +31,7 @@ from . import nonlinear
 from .config import TrackConfig
 from .errors import ConfigError
 from .linear import linearise
-from .loads import Load
+from .loads import ConstantLoad, Load
 from .moving import MovingForces, RailPoints, WheelSet
 from .pad_dynamics import NonlinearPads
 from .roughness import RandomRoughness, Smooth
@@ -173,7 +174,7 @@ def run(config: TrackConfig, spec: PassSpec,
         W = HertzWheels(wheels, points, spec.wheel_mass_kg, spec.hertz_constant_N_per_m15,
                         None if isinstance(roughness, Smooth) else roughness, offset)
         system = dataclasses.replace(system, attached=W)
-        load: Load = _Constant(np.zeros(n) if offset is None else -f0)
+        load: Load = ConstantLoad(np.zeros(n) if offset is None else -f0)
     else:
         load = MovingForces(points, wheels, f0 if offset is not None else None)
     stepper = make_stepper(system, spec.dt_s, load, u0=None if offset is not None else u0,
@@ -184,15 +185,23 @@ def run(config: TrackConfig, spec: PassSpec,
     t_out, v_out = np.empty(rows), np.empty(rows)
     pf = np.full((rows, model.n_pads), np.nan)
     pc = np.empty((rows, model.n_pads))
+    peak = np.full(model.n_pads, -np.inf)
     wall = time.perf_counter()
+    # the rows' times, speeds and wheel positions, and the rail rows under the wheels, at once
+    t_out[:] = (np.arange(1, rows + 1) * spec.output_every) * spec.dt_s
+    v_out[:] = wheels.speed.speeds(t_out)
+    out["x"][:] = wheels.positions_at(t_out)
+    dofs, weights = points.rows(out["x"].reshape(-1))
+    dofs, weights = dofs.reshape(rows, k, -1), weights.reshape(rows, k, -1)
     for r in range(rows):
-        stepper.advance(spec.output_every)
-        t = stepper.t_s
+        if pads is None and offset is not None:     # linearised: the envelope at every step
+            U, V = stepper.advance_with_rates(spec.output_every, slice(None))
+            peak = np.maximum(peak, lin.pad_forces_N(U.T, V.T).max(axis=1))
+        else:
+            stepper.advance(spec.output_every)
         u = stepper.u if offset is None else stepper.u + offset
-        x = wheels.positions(t)
-        w_rail = points.displacement(u, x)
-        t_out[r], v_out[r] = t, wheels.speed.speed(t)
-        out["x"][r], out["w"][r] = x, w_rail
+        w_rail = np.sum(weights[r] * u[np.maximum(dofs[r], 0)], axis=1)   # points.displacement
+        out["w"][r] = w_rail
         if W is not None:
             out["F"][r], out["y"][r] = W.contact_force_N, W.y
         else:
@@ -210,7 +219,7 @@ def run(config: TrackConfig, spec: PassSpec,
         spec=spec, time_s=t_out, speed_m_s=v_out, wheel_x_m=out["x"], contact_force_N=out["F"],
         wheel_displacement_m=out["y"], rail_displacement_m=out["w"], pad_x_m=model.pad_x_m,
         pad_force_N=pf, pad_compression_m=pc,
-        pad_peak_force_N=np.max(pf, axis=0) if rows else np.full(model.n_pads, np.nan),
+        pad_peak_force_N=_envelope(model, pads, peak, pf, rows),
         static_pad_force_N=static_pad,
         losses_of_contact=W.losses_of_contact.copy() if W is not None else np.zeros(k, dtype=int),
         pad_separations=pads.separations if pads is not None else 0,
@@ -219,14 +228,12 @@ def run(config: TrackConfig, spec: PassSpec,
         roughness=getattr(roughness, "describe", type(roughness).__name__))
 
 
-class _Constant(Load):
-    """A constant load vector (N) as a load."""
-
-    def __init__(self, f: np.ndarray):
-        self.f = f
-        self.n_dofs = f.size
-
-    def nodal(self, t: float) -> np.ndarray:
-        return self.f
-
-    __call__ = nodal
+def _envelope(model, pads, peak, pf, rows) -> np.ndarray:
+    """Every pad's peak force (N) over every step of the pass (NaN without pads or steps)."""
+    if not rows or pads is None and not np.isfinite(peak).any():
+        return np.full(model.n_pads, np.nan)
+    if pads is None:
+        return peak
+    out = np.full(model.n_pads, model.pad.clip_preload_N)    # the end pads, as pad_forces_N
+    out[model.supported_pads] = pads.peak_N
+    return out
