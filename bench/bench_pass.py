@@ -98,6 +98,8 @@ def main() -> None:
     us_w, us_c = fixed_load(config, steps)
     print(f"  {'fixed harmonic load, nonlinear pads':48s}: {us_w:7.1f} us/step wall "
           f"({DT * 1e6 / us_w:5.2f} x real time), {us_c:7.1f} CPU ({DT * 1e6 / us_c:5.2f} x)")
+    summary_row("fixed harmonic load, nonlinear pads, 200 bays (the pass rows' baseline)", us_w,
+                "us/step", "x real time", DT * 1e6 / us_w)
     cases = (("moving prescribed force, nonlinear pads", config, "force"),
              ("wheel mass + Hertz, nonlinear pads (CASE)", config, "hertz"),
              (f"the case on {bays * g.pad_spacing_m:g} m (shortest for {PASS_M:g} m)", short,
