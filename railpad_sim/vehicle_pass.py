@@ -133,89 +133,195 @@ def plan(config: TrackConfig, spec: PassSpec) -> tuple[float, int]:
     return end, n
 
 
+class WheelPass:
+    """One pass, stepped on demand: the engine of :func:`run` and of a live session
+    (:mod:`railpad_sim.pass_session`). Built in the static equilibrium with the wheels at their
+    start positions; :meth:`advance` steps it towards the planned end (``n_steps`` steps of
+    ``spec.dt_s``), recording the wheel channels; the rail and pad state can be read between.
+
+    Raises ConfigError for bad input, ConvergenceError/LiftOffError for the static start;
+    :meth:`advance` raises StepConvergenceError when a step does not converge (the state is
+    then that after the last completed step)."""
+
+    def __init__(self, config: TrackConfig, spec: PassSpec):
+        self.spec = spec
+        self.end_m, self.n_steps = plan(config, spec)
+        model = self.model = config.model()
+        self.points = points = RailPoints(model)
+        wheels = spec.wheels
+        x0 = wheels.positions(0.0)
+        f0 = points.load_vector(x0, wheels.loads)
+        self.hertz = spec.wheel_model == "hertz"
+        n = model.n_dofs
+        self.pads = self.track = self.lin = None
+        self.offset = None              # the static displacement a linearised track is about
+        if spec.pad_model == "none":
+            K = model.beam_stiffness_band
+            u0 = cho_solve_banded((cholesky_banded(K, lower=True), True), f0)
+            self.static_pad_force_N = np.full(model.n_pads, np.nan)
+            system = DynamicSystem(model.mass_band, np.zeros((1, n)), K)
+        else:
+            static = solve_static(model, float(wheels.loads.sum()), config.newton,
+                                  load_vector=f0)
+            u0, self.static_pad_force_N = static.u_m, static.preload_N
+            if spec.pad_model == "nonlinear":
+                self.track = nonlinear.build(model, static,
+                                             config.pad_dynamics.relaxation_time_s)
+                system = self.track.system()
+                self.pads = system.internal
+            else:
+                self.lin = linearise(model, static)
+                system, self.offset = self.lin.system, u0
+        roughness = spec.roughness
+        if isinstance(roughness, RandomRoughness):
+            # components faster than 1 / (10 dt) at the top speed are not resolved: left out
+            vmax = float(np.max(wheels.speed.speeds_m_s))
+            roughness = roughness.limited_to(10 * spec.dt_s * vmax)
+        self.roughness = roughness
+        self.W = None
+        if self.hertz:
+            self.W = HertzWheels(wheels, points, spec.wheel_mass_kg,
+                                 spec.hertz_constant_N_per_m15,
+                                 None if isinstance(roughness, Smooth) else roughness,
+                                 self.offset)
+            system = dataclasses.replace(system, attached=self.W)
+            load = _Constant(np.zeros(n) if self.offset is None else -f0)
+        else:
+            load = MovingForces(points, wheels, f0 if self.offset is not None else None)
+        self.stepper = make_stepper(system, spec.dt_s, load,
+                                    u0=None if self.offset is not None else u0,
+                                    **({} if system.linear else config.stepping.kwargs()))
+        self.wall_s = 0.0
+
+    # -- progress -------------------------------------------------------------------------
+    @property
+    def step(self) -> int:
+        """Steps taken since the start (simulated time ``step * dt_s``)."""
+        return self.stepper.n_steps
+
+    @property
+    def dt_s(self) -> float:
+        return self.spec.dt_s
+
+    @property
+    def t_s(self) -> float:
+        return self.stepper.t_s
+
+    @property
+    def finished(self) -> bool:
+        """The leading wheel has reached the planned end."""
+        return self.step >= self.n_steps
+
+    def advance(self, n: int, every: int = 1) -> dict:
+        """Up to ``n`` steps (fewer at the planned end); the wheel channels after every step
+        whose number is a multiple of ``every``: ``{"step": (r,), "x_m", "contact_force_N",
+        "wheel_displacement_m", "rail_displacement_m": (r, wheels)}``."""
+        n = max(0, min(int(n), self.n_steps - self.step))
+        stop = self.step + n
+        first = -(-(self.step + 1) // every) * every          # next multiple of every
+        steps = list(range(first, stop + 1, every))
+        k = self.spec.wheels.n_wheels
+        out = {name: np.empty((len(steps), k)) for name in WHEEL_CHANNELS}
+        wall = time.perf_counter()
+        for r, s in enumerate(steps):
+            self.stepper.advance(s - self.step)
+            for name, value in self.wheel_state().items():
+                out[name][r] = value
+        if self.step < stop:
+            self.stepper.advance(stop - self.step)
+        self.wall_s += time.perf_counter() - wall
+        out["step"] = np.asarray(steps, dtype=np.int64)
+        return out
+
+    # -- state now ------------------------------------------------------------------------
+    @property
+    def total_displacement(self) -> np.ndarray:
+        """Free-dof displacement (m, rad) from the clip-preload equilibrium (pads) or the
+        unloaded beam (no pads)."""
+        u = self.stepper.u
+        return u if self.offset is None else u + self.offset
+
+    def wheel_state(self) -> dict:
+        """Every wheel's position (m), contact force (N), wheel and rail displacement (m,
+        downwards) now."""
+        x = self.spec.wheels.positions(self.t_s)
+        w = self.points.displacement(self.total_displacement, x)
+        if self.hertz:
+            F, y = self.W.contact_force_N.copy(), self.W.y.copy()
+        else:
+            F, y = self.spec.wheels.loads, w
+        return {"x_m": x, "contact_force_N": F, "wheel_displacement_m": y,
+                "rail_displacement_m": w}
+
+    def pad_force_N(self) -> np.ndarray:
+        """Total force (N) in every pad now; NaN without pads."""
+        if self.pads is not None:
+            return self.track.pad_forces_N(self.pads)
+        if self.lin is not None:
+            return self.lin.pad_forces_N(self.stepper.u, self.stepper.v)
+        return np.full(self.model.n_pads, np.nan)
+
+    def pad_compression_m(self) -> np.ndarray:
+        return self.model.pad_displacements_m(self.total_displacement)
+
+    def node_displacement_m(self) -> np.ndarray:
+        """Vertical displacement (m) of every rail node now."""
+        return self.model.node_displacements_m(self.total_displacement)
+
+    @property
+    def losses_of_contact(self) -> np.ndarray:
+        """Per wheel (hertz; zeros for prescribed forces)."""
+        if self.hertz:
+            return self.W.losses_of_contact.copy()
+        return np.zeros(self.spec.wheels.n_wheels, dtype=int)
+
+    @property
+    def pad_separations(self) -> int:
+        return self.pads.separations if self.pads is not None else 0
+
+    @property
+    def newton_iterations_per_substep(self) -> float:
+        st = self.stepper
+        return float(getattr(st, "n_iterations", 0) / max(1, 2 * st.n_steps))
+
+
+#: the wheel channels of :meth:`WheelPass.advance`, each ``[row, wheel]``
+WHEEL_CHANNELS = ("x_m", "contact_force_N", "wheel_displacement_m", "rail_displacement_m")
+
+
 def run(config: TrackConfig, spec: PassSpec,
         progress: Callable[[int, int], None] | None = None) -> PassResult:
-    """Integrate the pass; raises ConfigError for bad input, StepConvergenceError when a step
-    does not converge, ConvergenceError/LiftOffError for the static start."""
-    _, n_steps = plan(config, spec)
-    model = config.model()
-    points = RailPoints(model)
-    wheels = spec.wheels
-    x0 = wheels.positions(0.0)
-    f0 = points.load_vector(x0, wheels.loads)
-    hertz = spec.wheel_model == "hertz"
-    n = model.n_dofs
-    pads = None
-    offset = None                       # the static displacement a linearised track is about
-    if spec.pad_model == "none":
-        K = model.beam_stiffness_band
-        u0 = cho_solve_banded((cholesky_banded(K, lower=True), True), f0)
-        static_pad = np.full(model.n_pads, np.nan)
-        system = DynamicSystem(model.mass_band, np.zeros((1, n)), K)
-    else:
-        static = solve_static(model, float(wheels.loads.sum()), config.newton, load_vector=f0)
-        u0, static_pad = static.u_m, static.preload_N
-        if spec.pad_model == "nonlinear":
-            track = nonlinear.build(model, static, config.pad_dynamics.relaxation_time_s)
-            system = track.system()
-            pads = system.internal
-        else:
-            lin = linearise(model, static)
-            system, offset = lin.system, u0
-    roughness = spec.roughness
-    if isinstance(roughness, RandomRoughness):
-        # components faster than 1 / (10 dt) at the top speed are not resolved: left out
-        vmax = float(np.max(wheels.speed.speeds_m_s))
-        roughness = roughness.limited_to(10 * spec.dt_s * vmax)
-    W = None
-    if hertz:
-        W = HertzWheels(wheels, points, spec.wheel_mass_kg, spec.hertz_constant_N_per_m15,
-                        None if isinstance(roughness, Smooth) else roughness, offset)
-        system = dataclasses.replace(system, attached=W)
-        load = _Constant(np.zeros(n) if offset is None else -f0)
-    else:
-        load = MovingForces(points, wheels, f0 if offset is not None else None)
-    stepper = make_stepper(system, spec.dt_s, load, u0=None if offset is not None else u0,
-                           **({} if system.linear else config.stepping.kwargs()))
+    """Integrate the pass (a :class:`WheelPass` to its end, a row every ``output_every``
+    steps); raises as :class:`WheelPass` does."""
+    wp = WheelPass(config, spec)
+    model, wheels = wp.model, spec.wheels
+    rows = wp.n_steps // spec.output_every
     k = wheels.n_wheels
-    rows = n_steps // spec.output_every
-    out = {name: np.empty((rows, k)) for name in ("x", "F", "y", "w")}
+    out = {name: np.empty((rows, k)) for name in WHEEL_CHANNELS}
     t_out, v_out = np.empty(rows), np.empty(rows)
     pf = np.full((rows, model.n_pads), np.nan)
     pc = np.empty((rows, model.n_pads))
-    wall = time.perf_counter()
     for r in range(rows):
-        stepper.advance(spec.output_every)
-        t = stepper.t_s
-        u = stepper.u if offset is None else stepper.u + offset
-        x = wheels.positions(t)
-        w_rail = points.displacement(u, x)
+        got = wp.advance(spec.output_every, spec.output_every)
+        t = wp.t_s
         t_out[r], v_out[r] = t, wheels.speed.speed(t)
-        out["x"][r], out["w"][r] = x, w_rail
-        if hertz:
-            out["F"][r], out["y"][r] = W.contact_force_N, W.y
-        else:
-            out["F"][r], out["y"][r] = wheels.loads, w_rail
-        pc[r] = model.pad_displacements_m(u)
-        if pads is not None:
-            pf[r] = track.pad_forces_N(pads)
-        elif offset is not None:
-            pf[r] = lin.pad_forces_N(stepper.u, stepper.v)
+        for name in WHEEL_CHANNELS:
+            out[name][r] = got[name][0]
+        pc[r] = wp.pad_compression_m()
+        pf[r] = wp.pad_force_N()
         if progress:
             progress(r + 1, rows)
-    wall = time.perf_counter() - wall
-    iters = getattr(stepper, "n_iterations", 0) / max(1, 2 * stepper.n_steps)
     return PassResult(
-        spec=spec, time_s=t_out, speed_m_s=v_out, wheel_x_m=out["x"], contact_force_N=out["F"],
-        wheel_displacement_m=out["y"], rail_displacement_m=out["w"], pad_x_m=model.pad_x_m,
+        spec=spec, time_s=t_out, speed_m_s=v_out, wheel_x_m=out["x_m"],
+        contact_force_N=out["contact_force_N"], wheel_displacement_m=out["wheel_displacement_m"],
+        rail_displacement_m=out["rail_displacement_m"], pad_x_m=model.pad_x_m,
         pad_force_N=pf, pad_compression_m=pc,
         pad_peak_force_N=np.max(pf, axis=0) if rows else np.full(model.n_pads, np.nan),
-        static_pad_force_N=static_pad,
-        losses_of_contact=W.losses_of_contact.copy() if hertz else np.zeros(k, dtype=int),
-        pad_separations=pads.separations if pads is not None else 0,
-        pad_spacing_m=model.geometry.pad_spacing_m, n_steps=stepper.n_steps,
-        newton_iterations_per_substep=float(iters), wall_s=wall,
-        roughness=getattr(roughness, "describe", type(roughness).__name__))
+        static_pad_force_N=wp.static_pad_force_N, losses_of_contact=wp.losses_of_contact,
+        pad_separations=wp.pad_separations, pad_spacing_m=model.geometry.pad_spacing_m,
+        n_steps=wp.step, newton_iterations_per_substep=wp.newton_iterations_per_substep,
+        wall_s=wp.wall_s,
+        roughness=getattr(wp.roughness, "describe", type(wp.roughness).__name__))
 
 
 class _Constant(Load):
