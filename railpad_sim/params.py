@@ -17,14 +17,15 @@ from .errors import ConfigError
 
 
 def param(default, description: str, *, low=None, high=None, low_open=False, high_open=False,
-          choices: tuple[str, ...] | None = None):
+          choices: tuple[str, ...] | None = None, text: str | None = None):
     """Declare a numeric field (``low``/``high`` bound it, ``*_open`` excludes the bound), a
-    boolean one (a ``bool`` default; no bounds), or a choice among strings (``choices``)."""
+    boolean one (a ``bool`` default; no bounds), a choice among strings (``choices``), or a
+    free string (``text``: what it may hold, for messages; the group checks its content)."""
     if choices is not None and default not in choices:
         raise ValueError(f"default {default!r} is not one of {choices}")
     return dataclasses.field(default=default, metadata={
         "description": description, "low": low, "high": high,
-        "low_open": low_open, "high_open": high_open, "choices": choices})
+        "low_open": low_open, "high_open": high_open, "choices": choices, "text": text})
 
 
 def range_text(low=None, high=None, low_open=False, high_open=False,
@@ -76,6 +77,8 @@ def allowed_range(f: dataclasses.Field) -> str:
         return "true or false"
     if f.metadata.get("choices"):
         return "one of " + ", ".join(f.metadata["choices"])
+    if f.metadata.get("text"):
+        return f.metadata["text"]
     return range_text(**_bounds(f))
 
 
@@ -88,6 +91,10 @@ def check_value(f: dataclasses.Field, value, qualified: str):
     md = f.metadata
     if md.get("choices"):
         if not isinstance(value, str) or value not in md["choices"]:
+            raise ConfigError(qualified, value, allowed_range(f))
+        return value
+    if md.get("text"):
+        if not isinstance(value, str):
             raise ConfigError(qualified, value, allowed_range(f))
         return value
     return check_number(qualified, value, **_bounds(f))

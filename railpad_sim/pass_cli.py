@@ -41,13 +41,9 @@ def _number(name, text):
 def spectrum(result):
     """(frequency Hz, one-sided amplitude N) of the leading wheel's contact force over the pass
     (mean removed, Hann window), for the sleeper-passing check v/d."""
+    from .pass_analysis import contact_spectrum
     t, F = result.time_s, result.contact_force_N[:, 0]
-    if F.size < 8:
-        return np.zeros(0), np.zeros(0)
-    dt = float(np.mean(np.diff(t)))
-    win = np.hanning(F.size)
-    amp = np.abs(np.fft.rfft((F - F.mean()) * win)) * 2 / win.sum()
-    return np.fft.rfftfreq(F.size, dt), amp
+    return contact_spectrum(float(np.mean(np.diff(t))) if t.size > 1 else 1.0, F)
 
 
 def summary(result) -> dict:

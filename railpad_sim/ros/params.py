@@ -24,7 +24,7 @@ def declare_groups(node, groups) -> None:
             is_bool = isinstance(f.default, bool)
             is_int = isinstance(f.default, int) and not is_bool
             lo, hi = md.get("low"), md.get("high")
-            if is_bool or md.get("choices"):
+            if is_bool or md.get("choices") or md.get("text"):
                 pass
             elif is_int and lo is not None and hi is not None:
                 desc.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
