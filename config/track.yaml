@@ -73,6 +73,18 @@
                                            # sweep: 0.25); 0: never stops
     step:
       count: 100                           # steps per call of the step service
+    wheel:                                 # moving wheels: a command on wheel_command (static
+                                           # load N, speed m/s, start m) rolls these wheels
+      model: hertz                         # hertz (unsprung mass on a Hertz spring) | force
+      mass_kg: 600.0                       # unsprung mass per wheel (hertz)
+      radius_m: 0.46                       # rolling radius: Hertz constant, wheel-flat repeat
+      hertz_constant_N_per_m15: 0.0        # 0 = Hertz theory for radius_m on a 60E1 head
+      count: 1                             # wheels, one behind the other
+      axle_spacing_m: 2.5                  # between consecutive wheels
+      distance_m: 0.0                      # 0 = until margin_bays before the far end
+      margin_bays: 10                      # bays kept free at each rail end
+      roughness: none                      # as railpad-sim pass --roughness (sine:..., dip:...,
+                                           # flat:..., random:iso3095[:SEED[:OFFSET_DB]])
 
 /**/sweep_node:
   ros__parameters:

@@ -24,6 +24,11 @@ The analysis trusts only the raw samples:
 4. the static state of each static load of the run (pad preloads and stiffnesses against pad
    position, the paper's Tables 1 and 2) is recomputed with :func:`solve_static`.
 
+Wheel passes (``<ns>/wheel_pass/samples``, :mod:`railpad_sim.wire_wheels`) are reported per
+pass by :mod:`railpad_sim.pass_analysis`: peak and RMS contact force, dynamic amplification,
+losses of contact, the contact-force spectrum's peak beside the sleeper-passing frequency v/d
+(``--plot``: the spectra with v/d marked). A recording of passes alone is analysed as that.
+
 ``--compare A B`` analyses two runs and prints their differences (dB, degrees) at the common
 (static load, frequency) points. Everything here is ROS-free (no rclpy, no message packages).
 """
@@ -42,13 +47,14 @@ import numpy as np
 from .errors import RailpadSimError
 from .layouts import META_FIELDS, RESULT_FIELDS
 from .steady import ReceptanceView
+from .wire_wheels import COMMAND_TOPIC as WHEEL_COMMAND, SAMPLES_TOPIC as WHEEL_SAMPLES
 
 SAMPLES = "load_point/samples"
 COMMAND = "load_command"
 RESULTS = "sweep/results"
 #: topic suffixes (after ``<ns>/``) a railpad_sim recording may hold
 TRACK_TOPICS = (SAMPLES, COMMAND, "rail/displacement", "pads/force", "rail/node_positions",
-                "pads/positions")
+                "pads/positions", WHEEL_COMMAND, WHEEL_SAMPLES)
 
 DEFAULT_WINDOW_PERIODS = 2
 DEFAULT_TOLERANCE = 1e-4
@@ -179,6 +185,7 @@ class RunAnalysis:
     truncated: bool
     message_counts: dict
     damaged: bool = False         # a chunk failed its CRC: the points it touched are excluded
+    passes: list = dataclasses.field(default_factory=list)   # pass_analysis.PassStatistics
 
     # ---- derived
     def online_differences(self, tolerance: float = DEFAULT_ONLINE_TOLERANCE) -> list:
@@ -220,6 +227,7 @@ class RunAnalysis:
                                      for r in self.unmatched_online],
                 "max_fe_deviation": self.max_fe_deviation(),
                 "static": [t.to_json() for t in self.static_tables],
+                "passes": [p.to_json() for p in self.passes],
                 "warnings": self.warnings, "notes": self.notes}
 
 
@@ -457,6 +465,16 @@ def analyze_recording(path, config_path: Optional[str] = None, pads: int = 6) ->
         found = ", ".join(sorted(rec.topics)) or "no topics at all"
         raise AnalysisError(f"{rec.path} has none of the railpad_sim topics "
                             f"(<ns>/{SAMPLES}, <ns>/{COMMAND}, /{RESULTS}); found: {found}{cut}")
+    from .pass_analysis import passes_in_recording
+    passes = passes_in_recording(rec, warnings)
+    if not sample_topics and passes:         # wheel passes only: no receptance to recompute
+        counts = {t: info.message_count for t, info in sorted(rec.topics.items())}
+        return RunAnalysis(path=rec.path, config_source="", configs={}, window_periods=0,
+                           tolerance=0.0, namespaces=sorted({p.namespace for p in passes}),
+                           points=[], static_tables=[], online_results=[],
+                           unmatched_online=[], warnings=warnings, notes=notes,
+                           truncated=rec.truncated, message_counts=counts,
+                           damaged=bool(rec.damaged_chunks), passes=passes)
     if not sample_topics:
         raise AnalysisError(f"{rec.path} has no <ns>/{SAMPLES} topic: nothing to recompute "
                             f"the receptance from (topics: {', '.join(sorted(rec.topics))}){cut}")
@@ -579,7 +597,7 @@ def analyze_recording(path, config_path: Optional[str] = None, pads: int = 6) ->
                        points=points, static_tables=tables, online_results=results,
                        unmatched_online=unmatched, warnings=warnings, notes=notes,
                        truncated=rec.truncated, message_counts=counts,
-                       damaged=bool(rec.damaged_chunks))
+                       damaged=bool(rec.damaged_chunks), passes=passes)
 
 
 def _damaged_groups(batches, times, damaged_chunks) -> set:
@@ -770,7 +788,10 @@ def format_static(table: StaticTable) -> list:
 
 def format_run(run: RunAnalysis, online_tolerance: float = DEFAULT_ONLINE_TOLERANCE,
                top: int = 5) -> str:
+    from .pass_analysis import format_passes
     lines = [f"recording {run.path}" + (" (truncated)" if run.truncated else "")]
+    if run.passes and not run.points and not run.online_results:
+        return "\n".join(lines + format_passes(run.passes))
     lines.append(f"  track configuration: {run.config_source}")
     lines.append(f"  namespaces: {', '.join(_ns(n) for n in run.namespaces)}; "
                  f"{len(run.points)} harmonic point(s); fit over the last "
@@ -829,6 +850,8 @@ def format_run(run: RunAnalysis, online_tolerance: float = DEFAULT_ONLINE_TOLERA
     for t in run.static_tables:
         lines.append("")
         lines += format_static(t)
+    if run.passes:
+        lines += [""] + format_passes(run.passes)
     return "\n".join(lines)
 
 
@@ -992,11 +1015,18 @@ def cmd_analyze(args) -> int:
     if args.csv:
         _output("csv", args.csv, lambda: report.write_csv(args.csv, *cols))
     if args.plot:
+        from .pass_analysis import plot_passes
         curves = _run_curves(run)
-        if not curves:
-            raise UsageError(f"argument --plot: {run.path} has no harmonic point to plot")
-        _output("plot", args.plot, lambda: report.plot(
-            args.plot, curves, title=f"load-point receptance from {Path(run.path).name}"))
+        if not curves and not run.passes:
+            raise UsageError(f"argument --plot: {run.path} has no harmonic point or wheel "
+                             "pass to plot")
+        if curves:
+            _output("plot", args.plot, lambda: report.plot(
+                args.plot, curves, title=f"load-point receptance from {Path(run.path).name}"))
+        if run.passes:      # beside the receptance plot, or in its place
+            stem, ext = os.path.splitext(args.plot)
+            where = f"{stem}_passes{ext or '.png'}" if curves else args.plot
+            _output("plot", where, lambda: plot_passes(where, run.passes))
     if args.json:
         _print(json.dumps(run.to_json(args.tolerance)))
     else:
@@ -1011,7 +1041,9 @@ def register(sub):
         description="Recompute amplitude and phase of every (static load, frequency) point of a "
                     "sweep recording from its raw load-point samples, compare them with the "
                     "online results and the frequency-domain solution, and report the static "
-                    "state (pad preloads and stiffnesses, paper Tables 1 and 2).",
+                    "state (pad preloads and stiffnesses, paper Tables 1 and 2); per recorded "
+                    "wheel pass, the peak and RMS contact force, the dynamic amplification "
+                    "and the contact-force spectrum against the sleeper-passing frequency v/d.",
         usage="railpad-sim analyze RUN.mcap [--csv FILE] [--plot FILE] [--json] [--pads K]\n"
               "                          [--tolerance REL] [--top N]\n"
               "       railpad-sim analyze --compare A.mcap B.mcap [--csv FILE] [--plot FILE] "
@@ -1023,7 +1055,9 @@ def register(sub):
     a.add_argument("--csv", metavar="FILE",
                    help="write the recomputed points (columns as 'receptance'; with --compare: "
                         "both runs and their differences)")
-    a.add_argument("--plot", metavar="FILE", help="write a PNG plot here")
+    a.add_argument("--plot", metavar="FILE", help="write a PNG plot here (wheel passes: their "
+                   "contact-force spectra with v/d marked, in *_passes.png beside a "
+                   "receptance plot)")
     a.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     a.add_argument("--pads", type=int, default=6, metavar="K",
                    help="pads from the load in the static tables (default 6)")

@@ -6,6 +6,9 @@ pacing state into a :class:`Status`: a level (OK / WARN / ERROR, the values of
 track_node publishes it as ``~/status`` (a DiagnosticStatus) and inside ``/diagnostics`` (a
 DiagnosticArray); the keys are listed in :data:`KEYS` and in the README.
 
+A node that has run a wheel pass adds the pass's keys
+(:data:`railpad_sim.pass_session.STATUS_KEYS`, from its ``status_values()``) after these.
+
 Windowed values (Newton iterations per sub-step) cover the steps since the previous
 :meth:`StatusTracker.update`; counters of a stepper replaced since (a reset, a new static load of
 linearised pads) count from that stepper's start.
@@ -57,11 +60,13 @@ class StatusTracker:
 
     def update(self, sim, *, paused: bool, holding: bool, real_time_factor: float,
                wanted_real_time_factor: float, rtf_measured: bool = True,
-               failure: str | None = None, failed: bool = False) -> Status:
+               failure: str | None = None, failed: bool = False,
+               wheel_pass=None) -> Status:
         """The status now. ``real_time_factor``: achieved over the last window;
         ``rtf_measured`` False where that window is no measure (the first one, or one with a
         hold); ``failure``: the last convergence failure's text, if any; ``failed``: stepping is
-        paused because of it (ERROR)."""
+        paused because of it (ERROR); ``wheel_pass``: the node's running or last pass
+        (:class:`~railpad_sim.pass_session.PassSession`), or None."""
         st = sim.stepper
         n_steps = int(getattr(st, "n_steps", 0))
         n_iter = int(getattr(st, "n_iterations", 0))
@@ -105,6 +110,12 @@ class StatusTracker:
                 warnings.append(f"{pads.separated} pad(s) separated")
             if extra:
                 warnings.append("pad law extrapolated")
+        if wheel_pass is not None:
+            values += wheel_pass.status_values()
+            if wheel_pass.state == "failed":         # a step did not converge: ERROR
+                level = ERROR
+                problems.append(f"wheel pass {wheel_pass.pass_id} failed: "
+                                f"{wheel_pass.end_reason}")
         if warnings and level == OK:
             level = WARN
         problems += warnings
@@ -112,5 +123,7 @@ class StatusTracker:
             message = "; ".join(problems)
         else:
             message = "paused" if paused else "holding (settled)" if holding else "running"
+            if wheel_pass is not None and wheel_pass.running:
+                message += f", wheel pass {wheel_pass.pass_id}"
         return Status(level, message.replace("\n", " "),
                       tuple((k, _fmt(v)) for k, v in values))

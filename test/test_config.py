@@ -70,7 +70,7 @@ def test_every_number_has_a_documented_physical_range():
     for g in _all_groups():
         for f in dataclasses.fields(g):
             if "description" not in f.metadata or isinstance(f.default, bool) or \
-                    f.metadata.get("choices"):
+                    f.metadata.get("choices") or f.metadata.get("text"):
                 continue
             if f.metadata.get("low") is None or f.metadata.get("high") is None:
                 unbounded.append(g.qualified(f.name))

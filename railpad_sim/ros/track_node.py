@@ -30,6 +30,8 @@ from ..params import ParamGroup, param
 from ..simulation import LOAD_LIMIT_N, LoadCommand, TrackSimulation, check_command
 from ..static import solve_static
 from ..status import StatusTracker
+from ..pass_session import PassSession, WheelParams
+from .. import wire_wheels
 from ..steady import ReflectionWaits, SettlingCriteria
 from .. import streaming
 from ..private_api import take_message
@@ -118,7 +120,7 @@ LOAD_PARAMS = {"static_load_N": "load.static_N", "amplitude_N": "load.amplitude_
 COMMAND_POLL_STEPS = 100
 
 MODEL_GROUPS = TRACK_GROUPS + (Integration,)
-NODE_GROUPS = (Pacing, Publishing, InitialLoad, Commands, Stepping, SettlingCriteria)
+NODE_GROUPS = (Pacing, Publishing, InitialLoad, Commands, Stepping, SettlingCriteria, WheelParams)
 ALL_GROUPS = MODEL_GROUPS + NODE_GROUPS
 
 
@@ -162,6 +164,13 @@ class TrackNode(Node):
         self._failed = False                # paused because of it (until reset or resume)
         self._command_sub = self.create_subscription(Vector3, "load_command", self._on_command,
                                                      qos.COMMAND)
+        # moving wheels (railpad_sim.pass_session): a pass runs instead of the fixed load
+        self._pass: PassSession | None = None      # the pass running or the last one
+        self._passes = 0                           # wheel commands accepted
+        self.pub_wheel = self.create_publisher(Float64MultiArray, wire_wheels.SAMPLES_TOPIC,
+                                               qos.samples(self.publishing.qos_depth))
+        self.create_subscription(Vector3, wire_wheels.COMMAND_TOPIC, self._on_wheel_command,
+                                 qos.COMMAND)
         self._take_direct = True
         # private names (<ns>/track_node/pause ...): two track nodes never share a service
         self.create_service(Trigger, "~/reset", self._srv_reset)
@@ -179,6 +188,7 @@ class TrackNode(Node):
         self._reanchor()
         self._last_array = self._last_clock = 0.0
         self._status_wall, self._status_step = time.monotonic(), self.sim.step
+        self._status_of = None          # id of what was stepped in the last status window
         self._steps_per_s = 2000.0      # running estimate of the stepping speed
         self._status_windows = 0        # status windows measured
         # this node owns simulated time (it publishes /clock): its timers run on the wall clock,
@@ -205,6 +215,7 @@ class TrackNode(Node):
         self.stepping = Stepping.from_flat(flat)
         self.initial_load = InitialLoad.from_flat(flat)
         self.commands = Commands.from_flat(flat)
+        self.wheel_params = WheelParams.from_flat(flat)
         if self._watching:
             streaming.warmup()
         if getattr(self, "sim", None) is not None:
@@ -243,7 +254,13 @@ class TrackNode(Node):
         self.pub_pads.publish(array_msg("pad_x_m", self.sim.model.pad_x_m))
 
     def _reanchor(self):
-        self._anchor_wall, self._anchor_step = time.monotonic(), self.sim.step
+        self._anchor_wall, self._anchor_step = time.monotonic(), self._stepped.step
+
+    @property
+    def _stepped(self):
+        """What the node steps now: the running wheel pass, else the fixed-load track."""
+        p = self._pass
+        return p if p is not None and p.running else self.sim
 
     # -- stepping ----------------------------------------------------------------------------
     def _held(self) -> bool:
@@ -281,10 +298,11 @@ class TrackNode(Node):
                     self._publish_due(force=True)
             n = 0
         elif self.pacing.real_time_factor > 0:
+            stepped = self._stepped
             elapsed = time.monotonic() - self._anchor_wall
             target = self._anchor_step + int(
-                elapsed * self.pacing.real_time_factor / self.sim.dt_s)
-            n = target - self.sim.step
+                elapsed * self.pacing.real_time_factor / stepped.dt_s)
+            n = target - stepped.step
             most = max(1, int(self._steps_per_s * budget))
             if n > 50 * most:      # hopelessly behind: run flat out, never skip physics
                 self._reanchor()
@@ -306,6 +324,8 @@ class TrackNode(Node):
         Returns the steps taken."""
         self._stepping = True
         try:
+            if self._stepped is not self.sim:
+                return self._advance_pass(n, deadline)
             return self._advance_pieces(n, deadline)
         except StepConvergenceError as exc:
             # the state is that after the last completed step; nothing is stepped past it
@@ -353,6 +373,76 @@ class TrackNode(Node):
             self._steps_per_s = max(1000.0, 0.7 * self._steps_per_s + 0.3 * (done / spent))
         return done
 
+    def _advance_pass(self, n: int | None, deadline: float | None) -> int:
+        """The wheel pass's share of :meth:`_advance`: its samples in batches of
+        ``publish.samples_per_message`` (the rest at the chunk's end); at the pass's end (or a
+        step that does not converge: the pass fails, the fixed load goes on) the final batch
+        and the report."""
+        wp = self._pass
+        chunk = self.publishing.samples_per_message
+        poll = min(chunk, COMMAND_POLL_STEPS)
+        start, done = time.perf_counter(), 0
+        try:
+            while wp.running and (n is None or done < n) and \
+                    (deadline is None or time.perf_counter() < deadline):
+                done += wp.advance(min(poll, poll if n is None else n - done,
+                                       chunk - wp.pending))
+                if wp.pending >= chunk:
+                    self._publish_wheel_batch()
+                self._publish_due()
+        except StepConvergenceError as exc:
+            self._failure = f"{exc} (at wheel pass {wp.pass_id} step {wp.step})"
+            wp.fail(self._failure)
+        self._publish_wheel_batch()
+        if not wp.running:
+            self._end_pass()
+        spent = time.perf_counter() - start
+        if spent > 0 and done:
+            self._steps_per_s = max(1000.0, 0.7 * self._steps_per_s + 0.3 * (done / spent))
+        return done
+
+    def _publish_wheel_batch(self):
+        batch = self._pass.take_batch() if self._pass is not None else None
+        if batch is not None:
+            self.pub_wheel.publish(wire_wheels.samples_to_msg(batch))
+
+    def _end_pass(self):
+        """The pass is over (finished, aborted, failed): its final batch out, reported; the
+        fixed-load track steps on from where it stood."""
+        self._publish_wheel_batch()
+        wp = self._pass
+        logs.log(self.get_logger(), logs.ERROR if wp.state == "failed" else logs.INFO,
+                 wp.describe_end())
+        self._reanchor()
+        self._publish_health(0.0, measured=False)
+
+    def _on_wheel_command(self, msg: Vector3):
+        cmd = wire_wheels.command_from_msg(msg)
+        try:
+            session = PassSession(self.sim.config, self.sim.dt_s, self.wheel_params, cmd,
+                                  self._passes + 1)
+        except RailpadSimError as exc:
+            self.get_logger().error(f"wheel command rejected: {exc}")
+            return
+        except Exception as exc:    # no command may end the node
+            self.get_logger().error(f"wheel command rejected: {cmd}: the pass cannot be "
+                                    f"built ({type(exc).__name__}: {exc})")
+            return
+        old = self._pass
+        if old is not None and old.running:
+            old.abort(f"replaced by wheel pass {session.pass_id}")
+            self._end_pass()
+        self._passes += 1
+        self._pass = session
+        self._held_at = None
+        self._reanchor()
+        w = session.spec.wheels
+        self.get_logger().info(
+            f"wheel pass {session.pass_id}: {w.n_wheels} wheel(s) x {cmd.static_load_N:g} N "
+            f"at {cmd.speed_m_s:g} m/s from {w.start_m:g} m to {session.engine.end_m:g} m, "
+            f"{session.n_steps} steps ({self.wheel_params.model} wheels, "
+            f"{session.spec.pad_model} pads, roughness {self.wheel_params.roughness})")
+
     def _settled_in(self, y: np.ndarray) -> bool:
         """Whether the steps just taken (``y``, the last ``y.size`` of them) bring the harmonic
         command in force to its steady state by the ``settling.*`` checks (once per command;
@@ -396,15 +486,22 @@ class TrackNode(Node):
         rate = self.publishing.array_rate_Hz
         if force or (rate > 0 and now - self._last_array >= 1.0 / rate):
             self._last_array = now
-            self.pub_disp.publish(array_msg("node_displacement_m", self.sim.node_displacement_m()))
-            self.pub_force.publish(array_msg("pad_force_N", self.sim.pad_force_N()))
+            stepped = self._stepped
+            self.pub_disp.publish(array_msg("node_displacement_m",
+                                            stepped.node_displacement_m()))
+            self.pub_force.publish(array_msg("pad_force_N", stepped.pad_force_N()))
 
     def _publish_status(self):
         now = time.monotonic()
         dt_wall = now - self._status_wall
-        achieved = (self.sim.step - self._status_step) * self.sim.dt_s / dt_wall if dt_wall else 0.0
-        self._status_wall, self._status_step = now, self.sim.step
-        held, self._held_in_window = self._held_in_window, self._held_at is not None
+        stepped = self._stepped
+        # a window in which a pass started or ended measures neither of the two
+        switched = self._status_of not in (None, id(stepped))
+        self._status_of = id(stepped)
+        achieved = (stepped.step - self._status_step) * stepped.dt_s / dt_wall \
+            if dt_wall and not switched else 0.0
+        self._status_wall, self._status_step = now, stepped.step
+        held, self._held_in_window = self._held_in_window or switched, self._held_at is not None
         self._report_pads()
         self._check_clock_owner()
         wanted = self.pacing.real_time_factor
@@ -425,7 +522,8 @@ class TrackNode(Node):
         st = self._status.update(
             self.sim, paused=self.paused, holding=self._held_at is not None,
             real_time_factor=achieved, wanted_real_time_factor=self.pacing.real_time_factor,
-            rtf_measured=measured, failure=self._failure, failed=self._failed)
+            rtf_measured=measured, failure=self._failure, failed=self._failed,
+            wheel_pass=self._pass)
         msg = DiagnosticStatus(level=bytes([st.level]), name=self.get_fully_qualified_name(),
                                message=st.message, hardware_id="railpad_sim",
                                values=[KeyValue(key=k, value=v) for k, v in st.values])
@@ -526,6 +624,9 @@ class TrackNode(Node):
             self._tick()
 
     def _srv_reset(self, request, response):
+        if self._pass is not None and self._pass.running:
+            self._pass.abort("reset")
+            self._end_pass()
         self.sim.reset()
         self._failed = False
         self._watch = None        # the same command from step 0 again: a new watch
