@@ -498,14 +498,18 @@ class TrackNode(Node):
         # a window in which a pass started or ended measures neither of the two
         switched = self._status_of not in (None, id(stepped))
         self._status_of = id(stepped)
-        achieved = (stepped.step - self._status_step) * stepped.dt_s / dt_wall \
-            if dt_wall and not switched else 0.0
+        # a reset or rebuild in the window restarted time at step 0: count from there (a lower
+        # bound, the rebuild's wall time included) and do not judge the window
+        restarted = not switched and stepped.step < self._status_step
+        steps = stepped.step - (0 if restarted else self._status_step)
+        achieved = steps * stepped.dt_s / dt_wall if dt_wall and not switched else 0.0
         self._status_wall, self._status_step = now, stepped.step
         held, self._held_in_window = self._held_in_window or switched, self._held_at is not None
         self._report_pads()
         self._check_clock_owner()
         wanted = self.pacing.real_time_factor
-        first, self._status_windows = self._status_windows == 0, self._status_windows + 1
+        first = self._status_windows == 0 or restarted
+        self._status_windows += 1
         self._publish_health(achieved, measured=not (held or first))
         if self.paused:
             return
