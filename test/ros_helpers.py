@@ -155,3 +155,53 @@ def running_track_node(exe_path: str, ns: str, *ros_args: str, check_output=None
     assert code == 0 and "Traceback" not in out, out
     if check_output is not None:
         check_output(out)
+
+
+class WheelChannel:
+    """The moving-wheel side of a track_node for a :class:`Client`: publishes on
+    ``wheel_command``, keeps every ``wheel_pass/samples`` batch (raw CDR, arrival time) and the
+    last ``~/status`` values; ``record`` (a McapRecorder) also gets every batch, as a recorder
+    subscribed to the topic would write it."""
+
+    def __init__(self, client: Client, ns: str, record=None):
+        from diagnostic_msgs.msg import DiagnosticStatus
+        from geometry_msgs.msg import Vector3
+        from std_msgs.msg import Float64MultiArray
+        from railpad_sim import wire_wheels as ww
+        from railpad_sim.ros import qos
+        self.client, self.ww, self.record = client, ww, record
+        p = ns.rstrip("/") + "/"
+        self.samples_topic = p + ww.SAMPLES_TOPIC
+        self.raw, self.arrivals, self.status = [], [], {}
+        node = client.node
+        self.pub = node.create_publisher(Vector3, p + ww.COMMAND_TOPIC, qos.COMMAND)
+        node.create_subscription(Float64MultiArray, self.samples_topic, self._on_samples,
+                                 qos.samples(1000), raw=True)
+        node.create_subscription(DiagnosticStatus, p + "track_node/status", self._on_status,
+                                 qos.STATUS)
+
+    def _on_samples(self, raw: bytes):
+        with self.client.lock:
+            self.raw.append(bytes(raw))
+            self.arrivals.append(time.monotonic())
+            if self.record is not None:
+                self.record.write_raw(self.samples_topic, raw, time.time_ns())
+
+    def _on_status(self, msg):
+        with self.client.lock:
+            self.status = {kv.key: kv.value for kv in msg.values}
+            self.status["_message"] = msg.message
+
+    def send(self, cmd) -> None:
+        self.pub.publish(self.ww.command_to_msg(cmd))
+
+    def batches(self, pass_id=None) -> list:
+        with self.client.lock:
+            out = [self.ww.samples_from_cdr(r) for r in self.raw]
+        return [b for b in out if pass_id is None or b.pass_id == pass_id]
+
+    def wait_final(self, pass_id: int, timeout=120.0) -> list:
+        """The batches of pass ``pass_id`` once its final batch is in."""
+        self.client.wait_for(lambda: any(b.final for b in self.batches(pass_id)), timeout,
+                             f"the final batch of wheel pass {pass_id}")
+        return self.batches(pass_id)

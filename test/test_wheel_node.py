@@ -1,0 +1,164 @@
+"""Moving wheels on a live track_node over DDS (the installed executable): the wheel command,
+the contact-force stream against the in-process pass, pacing, status, a recording of the stream
+and its analysis, and bad commands."""
+import time
+
+import numpy as np
+import pytest
+
+from conftest import executable
+from railpad_sim.config import load_track_config
+from railpad_sim.pass_analysis import assemble_passes, pass_statistics
+from railpad_sim.pass_session import WheelParams, pass_spec
+from railpad_sim.simulation import LoadCommand
+from railpad_sim.vehicle_pass import run
+from railpad_sim.wire_wheels import WheelCommand
+from ros_helpers import WheelChannel, private_namespace, running_track_node
+
+NS = private_namespace("wheels")
+DT = 1e-4
+CONFIG = """\
+/**/track_node:
+  ros__parameters:
+    track: {bays: 40}
+    pad: {dynamic_model: nonlinear}
+    integration: {dt_s: 1.0e-4}
+    publish: {samples_per_message: 200}
+    wheel: {distance_m: 3.0}
+"""
+#: one-line errors the node must have logged (checked on its output when it stops)
+EXPECTED_LOG: list = []
+
+
+def _check_output(out: str):
+    for text in EXPECTED_LOG:
+        assert text in out, f"{text!r} not in the node's output"
+    assert "wheel pass 1 finished after 1000 steps" in out
+
+
+@pytest.fixture(scope="module")
+def config_path(tmp_path_factory):
+    p = tmp_path_factory.mktemp("wheels") / "track.yaml"
+    p.write_text(CONFIG)
+    return str(p)
+
+
+@pytest.fixture(scope="module")
+def node(config_path, tmp_path_factory):
+    from railpad_sim.recording import McapRecorder
+    from railpad_sim import wire_wheels as ww
+    path = tmp_path_factory.mktemp("rec") / "wheels.mcap"
+    rec = McapRecorder(path, {"test": "wheel stream"})
+    gen = running_track_node(executable("track_node"), NS, "--params-file", config_path,
+                             "-p", "real_time_factor:=0.0", check_output=_check_output)
+    proc, client = next(gen)
+    rec.add_topic(f"{NS}/{ww.SAMPLES_TOPIC}", ww.SAMPLES_TYPE)
+    wheels = WheelChannel(client, NS, record=rec)
+    time.sleep(1.0)                     # discovery of the new endpoints
+    yield proc, client, wheels, rec, path
+    rec.close()
+    next(gen, None)
+
+
+def _in_process(config_path, cmd, **wheel):
+    cfg = load_track_config(config_path)
+    return run(cfg, pass_spec(cfg, DT, WheelParams(distance_m=3.0, **wheel), cmd))
+
+
+def test_node_pass_equals_the_in_process_pass(node, config_path):
+    # The node's PassSession and railpad-sim pass drive one engine (vehicle_pass.WheelPass)
+    # with the same configuration, dt and command, one stepper.advance per step; the stream
+    # carries float64 unchanged. So the contact force is the same to the last bit (asserted:
+    # a difference would mean the stepping depends on how it is cut into pieces); the
+    # displacements to 1e-12 (relative), room for a library change of summation order.
+    proc, client, wheels, rec, _ = node
+    cmd = WheelCommand(80e3, 30.0, 0.0)
+    wheels.send(cmd)
+    batches = wheels.wait_final(1)
+    (p,) = assemble_passes([("", b) for b in batches])
+    assert p.complete and p.missing_steps == 0
+    assert all(b.n_steps <= 200 for b in batches) and len(batches) >= 5
+    ref = _in_process(config_path, cmd)
+    assert p.steps.size == ref.n_steps == 1000
+    np.testing.assert_array_equal(p.contact_force_N, ref.contact_force_N)
+    np.testing.assert_allclose(p.rail_displacement_m, ref.rail_displacement_m, rtol=1e-12)
+    np.testing.assert_allclose(p.wheel_displacement_m, ref.wheel_displacement_m, rtol=1e-12)
+    np.testing.assert_array_equal(p.x_m, ref.wheel_x_m)
+    # the node reports the pass's end in its status
+    st = pass_statistics(p)
+    client.wait_for(lambda: wheels.status.get("wheel_pass") == "finished", 10, "the status")
+    s = wheels.status
+    assert s["wheel_pass_id"] == "1" and s["wheel_pass_step"] == s["wheel_pass_steps"] == "1000"
+    assert float(s["wheel_peak_contact_force_N"]) == st.peak_contact_force_N
+    assert "reached" in s["wheel_pass_end"]
+    # and the fixed load runs on where it stood
+    good = LoadCommand(0.0, 1.0, 150.0)
+    client.send(good)
+    client.wait_for(lambda: client.samples_for(good)[0].size > 0, what="load samples after")
+
+
+def test_pass_is_paced_by_the_real_time_factor(node):
+    # 1000 steps of 1e-4 s at real_time_factor 0.1: 1 s of wall time, 5 batches of 200 steps
+    # each 0.2 s apart. The node may fall behind (a loaded machine), never run ahead: the first
+    # to the last batch take at least 4 x 0.2 s less a chunk period (0.05 s) each side.
+    from test_track_node import _set_params
+    proc, client, wheels, rec, _ = node
+    (ok,) = _set_params(client, NS, real_time_factor=0.1)
+    assert ok.successful, ok.reason
+    try:
+        wheels.send(WheelCommand(80e3, 30.0, 0.0))
+        client.wait_for(lambda: wheels.batches(2), 30, "the first batch of pass 2")
+        with client.lock:
+            i0 = len(wheels.arrivals) - 1
+        wheels.wait_final(2, timeout=60)
+        with client.lock:
+            span = wheels.arrivals[-1] - wheels.arrivals[i0]
+        assert span >= 0.8 - 0.1, span
+    finally:
+        _set_params(client, NS, real_time_factor=0.0)
+
+
+def test_recorded_stream_is_analysed_per_pass(node, config_path, exe):
+    import subprocess
+    proc, client, wheels, rec, path = node
+    cmd = WheelCommand(60e3, 40.0, 8.0)
+    wheels.send(cmd)
+    wheels.wait_final(3)
+    assert rec.flush()
+    from railpad_sim.analysis import analyze_recording
+    got = {s.pass_id: s for s in analyze_recording(path).passes}
+    ref = _in_process(config_path, cmd)
+    s = got[3]
+    assert s.complete and s.missing_steps == 0
+    assert s.peak_contact_force_N == pytest.approx(ref.contact_force_N.max(), rel=1e-12)
+    assert s.rms_contact_force_N == pytest.approx(
+        np.sqrt(np.mean(ref.contact_force_N ** 2)), rel=1e-12)
+    assert s.dynamic_amplification == pytest.approx(ref.contact_force_N.max() / 60e3, rel=1e-12)
+    assert s.sleeper_passing_Hz == pytest.approx(40.0 / 0.6)
+    p = subprocess.run([exe("railpad-sim"), "analyze", str(path)], capture_output=True,
+                       text=True, timeout=120)
+    assert p.returncode == 0 and "wheel passes" in p.stdout, p.stderr
+
+
+@pytest.mark.parametrize("cmd, text", [
+    (WheelCommand(80e3, -5.0), "speed_m_s = -5.0 is not allowed"),
+    (WheelCommand(80e3, 0.0), "speed_m_s = 0.0 is not allowed"),
+    (WheelCommand(80e3, float("nan")), "speed_m_s = nan is not allowed"),
+    (WheelCommand(80e3, 5e-324), "speed_m_s = 5e-324 is not allowed"),
+    (WheelCommand(80e3, 1e308), "speed_m_s = 1e+308 is not allowed"),
+    (WheelCommand(2e6, 30.0), "static_load_N = 2000000.0 is not allowed"),
+    (WheelCommand(5e-324, 30.0), "static_load_N = 5e-324 is not allowed"),
+    (WheelCommand(1e308, 30.0), "static_load_N = 1e+308 is not allowed"),
+    (WheelCommand(float("nan"), 30.0), "static_load_N = nan is not allowed"),
+    (WheelCommand(80e3, 30.0, 1e308), "start_m = 1e+308 is not allowed"),
+])
+def test_bad_wheel_commands_are_rejected_and_the_node_runs_on(node, cmd, text):
+    proc, client, wheels, rec, _ = node
+    before = len(wheels.batches())
+    wheels.send(cmd)
+    EXPECTED_LOG.append("wheel command rejected: " + text)
+    time.sleep(0.3)
+    assert proc.poll() is None and len(wheels.batches()) == before, "accepted"
+    good = LoadCommand(0.0, 1.0, 160.0 + len(EXPECTED_LOG))
+    client.send(good)
+    client.wait_for(lambda: client.samples_for(good)[0].size > 0, what="the next command")
