@@ -79,8 +79,10 @@ class WheelParams(ParamGroup):
         try:
             return parse(self.roughness, self.radius_m)
         except ConfigError as exc:
-            raise ConfigError(self.qualified("roughness"), self.roughness,
-                              str(exc).replace("--roughness", "wheel.roughness")) from None
+            field = exc.field.replace("--roughness", self.qualified("roughness"))
+            if not field.startswith(self.qualified("roughness")):
+                field = f"{self.qualified('roughness')} {field}"
+            raise ConfigError(field, exc.value, exc.allowed) from None
 
     def hertz_constant(self) -> float:
         if self.hertz_constant_N_per_m15 > 0:

@@ -54,6 +54,42 @@ def test_no_load_command_kills_the_node_or_poisons_its_samples(node, i, cmd):
     record_fault(f"track_node load_command {cmd}", True)
 
 
+@pytest.fixture(scope="module")
+def wheels(node):
+    from ros_helpers import WheelChannel
+    channel = WheelChannel(node[1], NS)
+    time.sleep(1.0)                     # discovery of the new endpoints
+    return channel
+
+
+@pytest.mark.parametrize("i, cmd", list(enumerate([
+    (80e3, -5.0, 0.0), (80e3, 0.0, 0.0), (80e3, float("nan"), 0.0), (80e3, 5e-324, 0.0),
+    (80e3, 1e308, 0.0), (float("nan"), 30.0, 0.0), (5e-324, 30.0, 0.0), (1e308, 30.0, 0.0),
+    (-80e3, 30.0, 0.0), (80e3, 30.0, 1e308), (80e3, 30.0, 1.0),
+])))
+def test_no_wheel_command_kills_the_node_or_starts_a_pass(node, wheels, i, cmd):
+    from railpad_sim.wire_wheels import WheelCommand
+    proc, client = node
+    wheels.send(WheelCommand(*cmd))
+    time.sleep(0.5)
+    assert not wheels.batches() and "wheel_pass" not in wheels.status, "accepted"
+    _alive_and_obeying(proc, client, 50 + i)
+    record_fault(f"track_node wheel_command {WheelCommand(*cmd)}", True)
+
+
+@pytest.mark.parametrize("name, value", [
+    ("wheel.roughness", "sine:0.1"), ("wheel.roughness", "random:/nonexistent.csv"),
+    ("wheel.hertz_constant_N_per_m15", 5e-324), ("wheel.mass_kg", 1e308),
+    ("wheel.distance_m", float("nan")),
+])
+def test_no_wheel_parameter_kills_the_node(node, name, value):
+    proc, client = node
+    (res,) = _set_params(client, **{name: value})
+    assert not res.successful and name in res.reason and "\n" not in res.reason, res.reason
+    _alive_and_obeying(proc, client, len(name) + 0.25)
+    record_fault(f"track_node set_parameters {name} = {value!r}", True)
+
+
 @pytest.mark.parametrize("name, value", [
     ("rail.bending_stiffness_N_m2", 1e308), ("track.pad_spacing_m", 1e-300),
     ("integration.dt_s", 1e-300), ("load.frequency_Hz", 5e-324),

@@ -579,6 +579,12 @@ class SweepNode(Node):
                      Float64MultiArray),
                     ("status/real_time_factor", qos.STATUS, "std_msgs/msg/Float64", Float64)):
                 self._record_topic(link.topic(name), msg_type, cls, q)
+            # moving wheels (railpad_sim.wire_wheels): recorded once a pass runs
+            for name, q, msg_type, cls in (
+                    ("wheel_command", qos.COMMAND, "geometry_msgs/msg/Vector3", Vector3),
+                    ("wheel_pass/samples", qos.samples(depth), "std_msgs/msg/Float64MultiArray",
+                     Float64MultiArray)):
+                self._record_topic(link.topic(name), msg_type, cls, q, when_present=True)
         # one track node publishes /clock; of several, each one in a namespace publishes its
         # own <ns>/clock (the launchers remap it so that their simulated times do not
         # interleave on one topic) and one in the root namespace /clock: only those are
@@ -602,10 +608,17 @@ class SweepNode(Node):
         self.create_timer(0.1, self._supervise,
                           clock=SteadyClock(clock_type=ClockType.STEADY_TIME))
 
-    def _record_topic(self, topic, msg_type, cls, profile):
-        self.rec.add_topic(topic, msg_type, profile)
-        self.create_subscription(cls, topic, lambda raw, t=topic: self._write(t, raw),
-                                 profile, raw=True)
+    def _record_topic(self, topic, msg_type, cls, profile, when_present: bool = False):
+        """Record ``topic``; ``when_present``: its channel is added with its first message (no
+        empty channel in a recording without it)."""
+        if not when_present:
+            self.rec.add_topic(topic, msg_type, profile)
+
+        def write(raw, t=topic):
+            if when_present and self.recording:
+                self.rec.add_topic(t, msg_type, profile)     # again: a no-op
+            self._write(t, raw)
+        self.create_subscription(cls, topic, write, profile, raw=True)
 
     def _write(self, topic: str, raw: bytes, t_ns: int | None = None):
         if self.recording:

@@ -742,6 +742,9 @@ class TrackNode(Node):
         names, kind, flat, what = pending
         self._read_node_settings(flat)
         if kind == "rebuild":
+            if self._pass is not None and self._pass.running:    # it ran on the old model
+                self._pass.abort("the model was rebuilt from new parameters")
+                self._end_pass()
             self.sim = what
             self._watch = self._held_at = None
             self._publish_positions()
