@@ -110,11 +110,15 @@ class PassStatistics:
     spectrum_N: np.ndarray = dataclasses.field(repr=False)
 
     def to_json(self) -> dict:
+        """Every field but the spectrum arrays (:data:`SPECTRUM_FIELDS`); NaN as None."""
         out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
-               if not f.name.startswith("spectrum_")}
+               if f.name not in SPECTRUM_FIELDS}
         out["namespace"] = self.namespace or "/"
-        out["spectrum_peak_Hz"] = _num(self.spectrum_peak_Hz)
         return {k: _num(v) if isinstance(v, float) else v for k, v in out.items()}
+
+
+#: the fields of :class:`PassStatistics` left out of its JSON
+SPECTRUM_FIELDS = ("spectrum_Hz", "spectrum_N")
 
 
 def _num(x):

@@ -9,7 +9,8 @@ import re
 import pytest
 
 import railpad_sim as rs
-from railpad_sim import api, layouts, report
+from railpad_sim import api, layouts, report, wire_wheels
+from railpad_sim.pass_analysis import SPECTRUM_FIELDS, PassStatistics
 from railpad_sim.analysis import COMPARE_COLUMNS, RESULTS, TRACK_TOPICS
 from railpad_sim.recording import METADATA_KEY, METADATA_NAME
 
@@ -45,6 +46,10 @@ def code_listings() -> dict:
         "static_json_pad": list(st["pads"][0]),
         "track_topics": list(TRACK_TOPICS),
         "sample_meta": list(layouts.META_FIELDS),
+        "wheel_sample_meta": list(wire_wheels.SAMPLE_META),
+        "wheel_channels": list(wire_wheels.CHANNELS),
+        "pass_json": [f.name for f in dataclasses.fields(PassStatistics)
+                      if f.name not in SPECTRUM_FIELDS],
         "result_fields": list(layouts.RESULT_FIELDS),
         "mcap_metadata": [METADATA_NAME, METADATA_KEY],
         "api_names": list(api.API_NAMES),

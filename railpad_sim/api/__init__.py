@@ -10,10 +10,11 @@ from .results import (DecayResult, NonlinearReceptanceResult, PassResult,  # noq
 from .track import METHODS, Track  # noqa: F401
 
 #: version of the contracts of docs/contracts.md (columns, JSON keys, MCAP layout, API names)
-CONTRACTS_VERSION = 2
+CONTRACTS_VERSION = 3
 #: fingerprint of docs/contracts.md's listings per version (test/test_contracts.py computes it):
 #: a listing that changes without a new version fails the test
-CONTRACTS_FINGERPRINTS = {1: "93acba2139091588", 2: "115f64137c8ae4a5"}
+CONTRACTS_FINGERPRINTS = {1: "93acba2139091588", 2: "115f64137c8ae4a5",
+                          3: "cd3913d14816efd1"}
 
 API_NAMES = ("Track", "StaticResult", "ReceptanceResult", "NonlinearReceptanceResult",
              "LoadHistory", "Response", "DecayResult", "PassResult", "read_recording",
