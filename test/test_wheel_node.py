@@ -162,3 +162,53 @@ def test_bad_wheel_commands_are_rejected_and_the_node_runs_on(node, cmd, text):
     good = LoadCommand(0.0, 1.0, 160.0 + len(EXPECTED_LOG))
     client.send(good)
     client.wait_for(lambda: client.samples_for(good)[0].size > 0, what="the next command")
+
+
+def test_a_sweep_records_a_pass_on_its_track_node(tmp_path):
+    """The sweep_node's recording holds <ns>/wheel_command and <ns>/wheel_pass/samples once a
+    pass runs on a driven track node (the channels are added with their first message), and
+    analyze reports the pass beside the sweep's points. The pass (prescribed force, 0.3 m) halts
+    the fixed load for well under the point timeout."""
+    import rclpy
+    from geometry_msgs.msg import Vector3
+    from railpad_sim.analysis import analyze_recording
+    from railpad_sim.recording import read_recording
+    from railpad_sim.ros import qos
+    from railpad_sim import wire_wheels as ww
+    from test_sweep import RESTART, stop_all, sweep_node, track_node
+    ns = private_namespace("wsweep")
+    path = tmp_path / "sweep.mcap"
+    tn = track_node(ns, RESTART, "wheel.model:=force", "wheel.distance_m:=0.3")
+    sw = None
+    if not rclpy.ok():
+        rclpy.init()
+    node = rclpy.create_node(f"wheel_sender_{id(path) % 10000}")
+    try:
+        pub = node.create_publisher(Vector3, f"{ns}/{ww.COMMAND_TOPIC}", qos.COMMAND)
+        freqs = tuple(200.0 + 10.0 * i for i in range(24))       # a sweep long enough
+        sw = sweep_node(path, [ns], (0.0,), freqs, 10.0)
+        end = time.monotonic() + 60
+        samples = f"{ns}/{ww.SAMPLES_TOPIC}"
+        # the track node and the sweep's recorder on the command, the recorder on the samples
+        # (a reliable, volatile stream: a batch sent before the recorder matched is not its)
+        while (pub.get_subscription_count() < 2 or node.count_subscribers(samples) < 1) \
+                and time.monotonic() < end:
+            time.sleep(0.05)
+        assert pub.get_subscription_count() >= 2, sw.text
+        while "[2/24]" not in sw.text and time.monotonic() < end:
+            time.sleep(0.05)            # the sweep is under way: recording, points running
+        assert "[2/24]" in sw.text, sw.text
+        pub.publish(ww.command_to_msg(WheelCommand(80e3, 30.0, 0.0)))
+        code = sw.wait(120)
+    finally:
+        node.destroy_node()
+        stop_all(sw, tn)
+    assert code == 0, sw.text
+    rec = read_recording(path)
+    assert rec.topics[f"{ns}/{ww.COMMAND_TOPIC}"].message_count == 1
+    assert f"{ns}/{ww.SAMPLES_TOPIC}" in rec.topics, tn.text
+    run_ = analyze_recording(path)
+    (s,) = run_.passes
+    assert s.complete and s.missing_steps == 0 and s.static_load_N == 80e3
+    assert s.dynamic_amplification == 1.0            # a prescribed force
+    assert len(run_.points) == 24 and "[24/24]" in sw.text
