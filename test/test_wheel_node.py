@@ -33,7 +33,6 @@ EXPECTED_LOG: list = []
 def _check_output(out: str):
     for text in EXPECTED_LOG:
         assert text in out, f"{text!r} not in the node's output"
-    assert "wheel pass 1 finished after 1000 steps" in out
 
 
 @pytest.fixture(scope="module")
@@ -60,6 +59,11 @@ def node(config_path, tmp_path_factory):
     next(gen, None)
 
 
+def _next_id(wheels) -> int:
+    """The number the node gives the next accepted wheel command."""
+    return max((b.pass_id for b in wheels.batches()), default=0) + 1
+
+
 def _in_process(config_path, cmd, **wheel):
     cfg = load_track_config(config_path)
     return run(cfg, pass_spec(cfg, DT, WheelParams(distance_m=3.0, **wheel), cmd))
@@ -73,8 +77,10 @@ def test_node_pass_equals_the_in_process_pass(node, config_path):
     # displacements to 1e-12 (relative), room for a library change of summation order.
     proc, client, wheels, rec, _ = node
     cmd = WheelCommand(80e3, 30.0, 0.0)
+    pid = _next_id(wheels)
+    EXPECTED_LOG.append(f"wheel pass {pid} finished after 1000 steps")
     wheels.send(cmd)
-    batches = wheels.wait_final(1)
+    batches = wheels.wait_final(pid)
     (p,) = assemble_passes([("", b) for b in batches])
     assert p.complete and p.missing_steps == 0
     assert all(b.n_steps <= 200 for b in batches) and len(batches) >= 5
@@ -88,7 +94,7 @@ def test_node_pass_equals_the_in_process_pass(node, config_path):
     st = pass_statistics(p)
     client.wait_for(lambda: wheels.status.get("wheel_pass") == "finished", 10, "the status")
     s = wheels.status
-    assert s["wheel_pass_id"] == "1" and s["wheel_pass_step"] == s["wheel_pass_steps"] == "1000"
+    assert s["wheel_pass_id"] == str(pid) and s["wheel_pass_step"] == s["wheel_pass_steps"] == "1000"
     assert float(s["wheel_peak_contact_force_N"]) == st.peak_contact_force_N
     assert "reached" in s["wheel_pass_end"]
     # and the fixed load runs on where it stood
@@ -98,22 +104,38 @@ def test_node_pass_equals_the_in_process_pass(node, config_path):
 
 
 def test_pass_is_paced_by_the_real_time_factor(node):
-    # 1000 steps of 1e-4 s at real_time_factor 0.1: 1 s of wall time, 5 batches of 200 steps
-    # each 0.2 s apart. The node may fall behind (a loaded machine), never run ahead: the first
-    # to the last batch take at least 4 x 0.2 s less a chunk period (0.05 s) each side.
+    # 1000 steps of 1e-4 s at real_time_factor 0.02 (the pass steps at about 1 ms a step: 5 %
+    # of a core, kept on a loaded machine): 5 s of wall time, 5 batches of 200 steps each 1 s
+    # apart. The node may fall behind, never run ahead: the first to the last batch take at
+    # least 4 x 1 s less a chunk period (0.05 s) each side.
     from test_track_node import _set_params
     proc, client, wheels, rec, _ = node
-    (ok,) = _set_params(client, NS, real_time_factor=0.1)
+    (ok,) = _set_params(client, NS, real_time_factor=0.02)
     assert ok.successful, ok.reason
     try:
+        with client.lock:
+            last_step = max(b.steps[-1] for b in client.batches)
+        pid = _next_id(wheels)
         wheels.send(WheelCommand(80e3, 30.0, 0.0))
-        client.wait_for(lambda: wheels.batches(2), 30, "the first batch of pass 2")
+        client.wait_for(lambda: wheels.batches(pid), 30, "the first batch of the pass")
         with client.lock:
             i0 = len(wheels.arrivals) - 1
-        wheels.wait_final(2, timeout=60)
+        # a load command meanwhile waits for the pass: the fixed-load track stands still
+        good = LoadCommand(0.0, 1.0, 140.0)
+        client.send(good)
+        time.sleep(0.5)
+        assert not any(b.final for b in wheels.batches(pid))
+        assert client.samples_for(good)[0].size == 0
+        wheels.wait_final(pid, timeout=60)
         with client.lock:
             span = wheels.arrivals[-1] - wheels.arrivals[i0]
-        assert span >= 0.8 - 0.1, span
+        assert span >= 4.0 - 0.1, span
+        client.wait_for(lambda: client.samples_for(good)[0].size > 0, what="the load after")
+        with client.lock:
+            steps = np.concatenate([b.steps for b in client.batches])
+        # the load-point stream goes on from the step it stood at: no gap, nothing repeated
+        assert steps[steps > last_step][0] == last_step + 1
+        assert np.all(np.diff(steps) == 1)
     finally:
         _set_params(client, NS, real_time_factor=0.0)
 
@@ -122,13 +144,14 @@ def test_recorded_stream_is_analysed_per_pass(node, config_path, exe):
     import subprocess
     proc, client, wheels, rec, path = node
     cmd = WheelCommand(60e3, 40.0, 8.0)
+    pid = _next_id(wheels)
     wheels.send(cmd)
-    wheels.wait_final(3)
+    wheels.wait_final(pid)
     assert rec.flush()
     from railpad_sim.analysis import analyze_recording
     got = {s.pass_id: s for s in analyze_recording(path).passes}
     ref = _in_process(config_path, cmd)
-    s = got[3]
+    s = got[pid]
     assert s.complete and s.missing_steps == 0
     assert s.peak_contact_force_N == pytest.approx(ref.contact_force_N.max(), rel=1e-12)
     assert s.rms_contact_force_N == pytest.approx(
@@ -138,6 +161,27 @@ def test_recorded_stream_is_analysed_per_pass(node, config_path, exe):
     p = subprocess.run([exe("railpad-sim"), "analyze", str(path)], capture_output=True,
                        text=True, timeout=120)
     assert p.returncode == 0 and "wheel passes" in p.stdout, p.stderr
+
+
+def test_reset_ends_a_running_pass(node):
+    from test_track_node import _set_params
+    proc, client, wheels, rec, _ = node
+    (ok,) = _set_params(client, NS, real_time_factor=0.02)
+    assert ok.successful, ok.reason
+    try:
+        pid = _next_id(wheels)
+        wheels.send(WheelCommand(80e3, 30.0, 0.0))
+        client.wait_for(lambda: wheels.batches(pid), 30, "the first batch of the pass")
+        assert client.call("reset").success
+        batches = wheels.wait_final(pid, timeout=10)
+    finally:
+        _set_params(client, NS, real_time_factor=0.0)
+    (p,) = assemble_passes([("", b) for b in batches])
+    assert p.complete and p.missing_steps == 0 and 0 < p.steps.size < 1000
+    client.wait_for(lambda: wheels.status.get("wheel_pass_id") == str(pid) and
+                    wheels.status.get("wheel_pass") == "aborted", 10, "the status")
+    assert wheels.status["wheel_pass_end"] == "reset"
+    EXPECTED_LOG.append(f"wheel pass {pid} aborted after")
 
 
 @pytest.mark.parametrize("cmd, text", [
@@ -195,6 +239,7 @@ def test_a_sweep_records_a_pass_on_its_track_node(tmp_path):
                 and time.monotonic() < end:
             time.sleep(0.05)
         assert pub.get_subscription_count() >= 2, sw.text
+        time.sleep(1.0)                 # matched on the readers' side too (volatile QoS)
         while "[2/24]" not in sw.text and time.monotonic() < end:
             time.sleep(0.05)            # the sweep is under way: recording, points running
         assert "[2/24]" in sw.text, sw.text
@@ -205,6 +250,7 @@ def test_a_sweep_records_a_pass_on_its_track_node(tmp_path):
         stop_all(sw, tn)
     assert code == 0, sw.text
     rec = read_recording(path)
+    assert f"{ns}/{ww.COMMAND_TOPIC}" in rec.topics, (tn.text[-2000:], sw.text[-3000:])
     assert rec.topics[f"{ns}/{ww.COMMAND_TOPIC}"].message_count == 1
     assert f"{ns}/{ww.SAMPLES_TOPIC}" in rec.topics, tn.text
     run_ = analyze_recording(path)

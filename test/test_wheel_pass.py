@@ -208,3 +208,31 @@ def test_contact_spectrum_of_a_tone_has_its_amplitude():
     t = np.arange(4000) * 1e-4
     f, a = contact_spectrum(1e-4, 5.0 + 2.0 * np.sin(2 * np.pi * 50.0 * t))
     assert f[np.argmax(a)] == pytest.approx(50.0) and a.max() == pytest.approx(2.0, rel=1e-3)
+
+
+def test_status_carries_the_pass_and_a_failed_pass_is_an_error():
+    from railpad_sim import status
+    from railpad_sim.pass_session import STATUS_KEYS
+    from railpad_sim.simulation import TrackSimulation
+    sim = TrackSimulation(CFG, DT)
+    s = PassSession(CFG, DT, WheelParams(distance_m=0.3), WheelCommand(80e3, 30.0), 4)
+    s.advance(20)
+    tr = status.StatusTracker()
+    st = tr.update(sim, paused=False, holding=False, real_time_factor=1.0,
+                   wanted_real_time_factor=1.0, wheel_pass=s)
+    v = st.as_dict()
+    assert tuple(v)[-len(STATUS_KEYS):] == STATUS_KEYS
+    assert st.level == status.OK and st.message == "running, wheel pass 4"
+    assert v["wheel_pass"] == "running" and v["wheel_pass_step"] == "20"
+    assert float(v["wheel_x_m"]) == pytest.approx(s.spec.wheels.start_m + 20 * DT * 30.0)
+    s.advance(10_000)
+    v = tr.update(sim, paused=False, holding=False, real_time_factor=1.0,
+                  wanted_real_time_factor=1.0, wheel_pass=s).as_dict()
+    assert v["wheel_pass"] == "finished" and v["wheel_pass_step"] == v["wheel_pass_steps"]
+    assert "reached" in v["wheel_pass_end"]
+    s2 = PassSession(CFG, DT, WheelParams(distance_m=0.3), WheelCommand(80e3, 30.0), 5)
+    s2.fail("step 3 did not converge")
+    st = tr.update(sim, paused=False, holding=False, real_time_factor=1.0,
+                   wanted_real_time_factor=1.0, wheel_pass=s2)
+    assert st.level == status.ERROR and "wheel pass 5 failed: step 3" in st.message
+    assert s2.advance(10) == 0 and s2.take_batch().final
