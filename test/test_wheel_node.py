@@ -164,9 +164,12 @@ def test_recorded_stream_is_analysed_per_pass(node, config_path, exe):
 
 
 def test_reset_ends_a_running_pass(node):
+    # at real_time_factor 1 the pass (about 1 ms a step against 0.1 ms of simulated time) is
+    # behind and steps flat out, a chunk period at a time: services are answered between, so
+    # the reset lands long before the pass's 1000 steps are done
     from test_track_node import _set_params
     proc, client, wheels, rec, _ = node
-    (ok,) = _set_params(client, NS, real_time_factor=0.02)
+    (ok,) = _set_params(client, NS, real_time_factor=1.0)
     assert ok.successful, ok.reason
     try:
         pid = _next_id(wheels)

@@ -382,6 +382,8 @@ class TrackNode(Node):
         chunk = self.publishing.samples_per_message
         poll = min(chunk, COMMAND_POLL_STEPS)
         start, done = time.perf_counter(), 0
+        if deadline is None:        # paced: a chunk period at most, whatever the estimate says
+            deadline = start + self.pacing.chunk_period_s
         try:
             while wp.running and (n is None or done < n) and \
                     (deadline is None or time.perf_counter() < deadline):
@@ -413,6 +415,7 @@ class TrackNode(Node):
         wp = self._pass
         logs.log(self.get_logger(), logs.ERROR if wp.state == "failed" else logs.INFO,
                  wp.describe_end())
+        self._steps_per_s = 1000.0
         self._reanchor()
         self._publish_health(0.0, measured=False)
 
@@ -435,6 +438,7 @@ class TrackNode(Node):
         self._passes += 1
         self._pass = session
         self._held_at = None
+        self._steps_per_s = 1000.0      # the pass steps at its own speed: measured afresh
         self._reanchor()
         w = session.spec.wheels
         self.get_logger().info(
