@@ -16,8 +16,7 @@ import math
 
 import numpy as np
 
-from .wire_wheels import CHANNELS, SAMPLES_TOPIC, WheelSamples, samples_from_cdr, \
-    samples_from_msg
+from .wire_wheels import CHANNELS, SAMPLES_TOPIC, WheelSamples, samples_from_cdr, samples_from_msg
 
 #: zero padding of the spectrum (a factor on the number of samples): interpolates the peak
 #: between the 1 / T bins of a short pass
@@ -159,7 +158,8 @@ def passes_in_recording(rec, warnings: list) -> list:
     """:class:`PassStatistics` of every pass in a :class:`~railpad_sim.recording.Recording`
     (undecodable batches are skipped, counted in ``warnings``)."""
     suffix = "/" + SAMPLES_TOPIC
-    batches, bad = [], {}
+    batches: list = []
+    bad: dict = {}
     for m in rec.messages:
         if not (m.topic == suffix or m.topic.endswith(suffix)):
             continue

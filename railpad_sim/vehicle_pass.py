@@ -21,7 +21,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 from scipy.linalg import cho_solve_banded, cholesky_banded
@@ -29,9 +29,10 @@ from scipy.linalg import cho_solve_banded, cholesky_banded
 from . import nonlinear
 from .config import TrackConfig
 from .errors import ConfigError
-from .linear import linearise
+from .linear import LinearTrack, linearise
 from .loads import Load
 from .moving import MovingForces, RailPoints, WheelSet
+from .pad_dynamics import NonlinearPads
 from .roughness import RandomRoughness, Smooth
 from .static import solve_static
 from .stepper import make_stepper
@@ -153,8 +154,10 @@ class WheelPass:
         f0 = points.load_vector(x0, wheels.loads)
         self.hertz = spec.wheel_model == "hertz"
         n = model.n_dofs
-        self.pads = self.track = self.lin = None
-        self.offset = None              # the static displacement a linearised track is about
+        self.pads: NonlinearPads | None = None
+        self.track: nonlinear.NonlinearTrack | None = None
+        self.lin: LinearTrack | None = None
+        self.offset: np.ndarray | None = None    # the static state a linearised track is about
         if spec.pad_model == "none":
             K = model.beam_stiffness_band
             u0 = cho_solve_banded((cholesky_banded(K, lower=True), True), f0)
@@ -168,7 +171,7 @@ class WheelPass:
                 self.track = nonlinear.build(model, static,
                                              config.pad_dynamics.relaxation_time_s)
                 system = self.track.system()
-                self.pads = system.internal
+                self.pads = self.track.pads(system)
             else:
                 self.lin = linearise(model, static)
                 system, self.offset = self.lin.system, u0
@@ -178,14 +181,14 @@ class WheelPass:
             vmax = float(np.max(wheels.speed.speeds_m_s))
             roughness = roughness.limited_to(10 * spec.dt_s * vmax)
         self.roughness = roughness
-        self.W = None
+        self.W: HertzWheels | None = None
         if self.hertz:
             self.W = HertzWheels(wheels, points, spec.wheel_mass_kg,
                                  spec.hertz_constant_N_per_m15,
                                  None if isinstance(roughness, Smooth) else roughness,
                                  self.offset)
             system = dataclasses.replace(system, attached=self.W)
-            load = _Constant(np.zeros(n) if self.offset is None else -f0)
+            load: Load = _Constant(np.zeros(n) if self.offset is None else -f0)
         else:
             load = MovingForces(points, wheels, f0 if self.offset is not None else None)
         self.stepper = make_stepper(system, spec.dt_s, load,
@@ -246,7 +249,7 @@ class WheelPass:
         downwards) now."""
         x = self.spec.wheels.positions(self.t_s)
         w = self.points.displacement(self.total_displacement, x)
-        if self.hertz:
+        if self.W is not None:
             F, y = self.W.contact_force_N.copy(), self.W.y.copy()
         else:
             F, y = self.spec.wheels.loads, w
@@ -255,7 +258,7 @@ class WheelPass:
 
     def pad_force_N(self) -> np.ndarray:
         """Total force (N) in every pad now; NaN without pads."""
-        if self.pads is not None:
+        if self.track is not None and self.pads is not None:
             return self.track.pad_forces_N(self.pads)
         if self.lin is not None:
             return self.lin.pad_forces_N(self.stepper.u, self.stepper.v)
@@ -271,7 +274,7 @@ class WheelPass:
     @property
     def losses_of_contact(self) -> np.ndarray:
         """Per wheel (hertz; zeros for prescribed forces)."""
-        if self.hertz:
+        if self.W is not None:
             return self.W.losses_of_contact.copy()
         return np.zeros(self.spec.wheels.n_wheels, dtype=int)
 

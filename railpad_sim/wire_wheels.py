@@ -147,10 +147,11 @@ def samples_to_cdr(s: WheelSamples) -> bytes:
 def samples_to_msg(s: WheelSamples):
     """An rclpy ``std_msgs/msg/Float64MultiArray`` (imports std_msgs when called)."""
     import array
+
     from std_msgs.msg import Float64MultiArray, MultiArrayDimension
     msg = Float64MultiArray()
-    msg.layout.dim = [MultiArrayDimension(label=l, size=n, stride=st)
-                      for l, n, st in _layout(s.n_steps, s.n_wheels)]
+    msg.layout.dim = [MultiArrayDimension(label=label, size=n, stride=st)
+                      for label, n, st in _layout(s.n_steps, s.n_wheels)]
     msg.layout.data_offset = len(SAMPLE_META)
     msg.data = array.array("d", np.ascontiguousarray(_data(s), dtype=float).tobytes())
     return msg

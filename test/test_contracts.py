@@ -10,8 +10,8 @@ import pytest
 
 import railpad_sim as rs
 from railpad_sim import api, layouts, report, wire_wheels
-from railpad_sim.pass_analysis import SPECTRUM_FIELDS, PassStatistics
 from railpad_sim.analysis import COMPARE_COLUMNS, RESULTS, TRACK_TOPICS
+from railpad_sim.pass_analysis import SPECTRUM_FIELDS, PassStatistics
 from railpad_sim.recording import METADATA_KEY, METADATA_NAME
 
 DOC = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "docs",

@@ -7,17 +7,28 @@ import pytest
 
 from railpad_sim.components import Rail, Support, reflection_coefficient
 from railpad_sim.config import TrackConfig
-from railpad_sim.frequency import (continuous_beam_receptance, continuous_receptance,
-                                   fe_receptance, fe_response, timoshenko_beam_receptance,
-                                   timoshenko_wavenumbers, two_layer_foundation)
+from railpad_sim.frequency import (
+    continuous_beam_receptance,
+    continuous_receptance,
+    fe_receptance,
+    fe_response,
+    timoshenko_beam_receptance,
+    timoshenko_wavenumbers,
+    two_layer_foundation,
+)
 from railpad_sim.linear import linearise
 from railpad_sim.mesh import refine
 from railpad_sim.pad import PadLaw
 from railpad_sim.static import solve_static
 from railpad_sim.steady import SettlingCriteria, batched_steady_state, reflection_wait_periods
 from railpad_sim.track import Geometry, TrackModel
-from railpad_sim.transfer import (POSITIONS_SPANS, decay_rate_dB_per_m, decay_rates,
-                                  third_octave_bands, transfer)
+from railpad_sim.transfer import (
+    POSITIONS_SPANS,
+    decay_rate_dB_per_m,
+    decay_rates,
+    third_octave_bands,
+    transfer,
+)
 
 TIM = Rail(theory="timoshenko")
 KF, CF = 68e6 / 0.6, 5e5          # foundation per length (N/m^2, N s/m^2): the paper's dynamic
@@ -60,7 +71,7 @@ def test_timoshenko_closed_form_reduces_to_euler_bernoulli():
 
 
 def test_timoshenko_fe_matches_closed_form_on_continuous_foundation():
-    # pads every 25 mm: discreteness error O(d^2), measured 0.42 % at 3 kHz (1.7 % at 50 mm)
+    # pads every 25 mm: discreteness error O(d^2), measured 0.56 % at 3 kHz
     model = dense_track(TIM)
     H = receptance(model, F_T)
     ref = continuous_receptance(TIM, lambda w: KF + 1j * w * CF, F_T)
@@ -83,6 +94,37 @@ def test_timoshenko_wavenumbers_solve_the_dispersion_relation():
         xi2 = kk ** 2
         P = kGA * xi2 * (EI * xi2 - rI * w * w) + (KF - m * w * w) * (EI * xi2 + kGA - rI * w * w)
         assert np.all(np.abs(P) < 1e-9 * kGA * EI * np.abs(xi2) ** 2)
+
+
+def _chain_frequency_error(rail, L, f):
+    """Relative frequency error of the free rail's bending wave on an infinite chain of
+    elements of length L, at the exact wavenumber of frequency f (Timoshenko dispersion:
+    (kGA k^2 - m w^2)(EI k^2 + kGA - rho I w^2) = (kGA k)^2, smallest root w^2)."""
+    from scipy.linalg import eigvals
+    from scipy.optimize import brentq
+
+    from railpad_sim.components import rail_element
+    EI, m = rail.bending_stiffness_N_m2, rail.mass_per_length_kg_per_m
+    kGA, rI = rail.shear_stiffness_N, rail.rotary_inertia
+
+    def exact_w2(k):
+        a, b, c = m * rI, -(m * (EI * k * k + kGA) + rI * kGA * k * k), kGA * EI * k ** 4
+        return (-b - np.sqrt(b * b - 4 * a * c)) / (2 * a)
+    w2 = (2 * np.pi * f) ** 2
+    k = brentq(lambda k: exact_w2(k) - w2, 1e-3, 200.0)
+    K, M = rail_element(rail, L)
+    z = np.exp(1j * k * L)
+
+    def node(A):
+        return A[:2, :2] + A[2:, 2:] + A[:2, 2:] * z + A[2:, :2] / z
+    return np.sqrt(np.min(eigvals(node(K), node(M)).real) / w2) - 1
+
+
+def test_timoshenko_free_rail_dispersion_converges_as_L4():
+    # the mean of consistent and lumped mass cancels the (kL)^2 term of the shear-dominated
+    # element: halving L cuts the error ~16x (consistent mass alone: 4x, +3.5 % at q = 4)
+    e = [abs(_chain_frequency_error(TIM, 0.6 / q, 2000.0)) for q in (4, 8, 16)]
+    assert e[0] < 2.5e-3 and e[0] / e[1] > 12 and e[1] / e[2] > 12, e
 
 
 def test_pinned_pinned_moves_down_with_timoshenko():
@@ -221,7 +263,8 @@ def test_en15461_sum_gives_8686_im_k_for_one_wave():
 def test_decay_rate_of_a_long_continuous_track():
     """The FE decay rate equals the closed form's decay rate (same EN sum, same positions) in
     every band; the closed form's far field decays at 8.686 |Im k| dB/m (5 %). The EN sum over
-    the whole field is above 8.686 |Im k|: the near field at the excitation point (see the README)."""
+    the whole field is above 8.686 |Im k|: the near field at the excitation point (see the
+    README)."""
     d = 0.05
     cfg = TrackConfig(rail=Rail(), pad=linear_pads(KF * d, CF * d),
                       geometry=Geometry(pad_spacing_m=d, elements_per_bay=2, bays=1000))
@@ -257,7 +300,7 @@ def test_mesh_rule_within_half_a_percent_of_q16(rail):
     f = np.unique(np.round(np.geomspace(50, 2000, 120)))
     base = TrackConfig(rail=rail, geometry=Geometry(bays=40, ends="absorbing",
                                                     elements_per_bay=1))
-    top = 900.0 if rail.timoshenko else 2000.0
+    top = 2000.0
     fine = refine(base, top)
     q_ref = 64 if rail.timoshenko else 16
     assert fine.geometry.elements_per_bay < q_ref
@@ -275,7 +318,7 @@ def test_mesh_rule_within_half_a_percent_of_q16(rail):
 
 
 def test_mesh_rule_refuses_naming_the_limit():
-    with pytest.raises(ValueError, match=r"track.elements_per_bay .* frequencies up to 928 Hz"):
-        refine(TrackConfig(rail=TIM), 2000.0)
+    with pytest.raises(ValueError, match=r"track.elements_per_bay .* frequencies up to 2000 Hz"):
+        refine(TrackConfig(rail=TIM), 2500.0)
     with pytest.raises(ValueError, match=r"track.elements_per_bay .* frequencies up to \d+ Hz"):
         refine(TrackConfig(), 100000.0)

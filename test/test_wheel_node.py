@@ -44,8 +44,8 @@ def config_path(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def node(config_path, tmp_path_factory):
-    from railpad_sim.recording import McapRecorder
     from railpad_sim import wire_wheels as ww
+    from railpad_sim.recording import McapRecorder
     path = tmp_path_factory.mktemp("rec") / "wheels.mcap"
     rec = McapRecorder(path, {"test": "wheel stream"})
     gen = running_track_node(executable("track_node"), NS, "--params-file", config_path,
@@ -94,7 +94,8 @@ def test_node_pass_equals_the_in_process_pass(node, config_path):
     st = pass_statistics(p)
     client.wait_for(lambda: wheels.status.get("wheel_pass") == "finished", 10, "the status")
     s = wheels.status
-    assert s["wheel_pass_id"] == str(pid) and s["wheel_pass_step"] == s["wheel_pass_steps"] == "1000"
+    assert s["wheel_pass_id"] == str(pid)
+    assert s["wheel_pass_step"] == s["wheel_pass_steps"] == "1000"
     assert float(s["wheel_peak_contact_force_N"]) == st.peak_contact_force_N
     assert "reached" in s["wheel_pass_end"]
     # and the fixed load runs on where it stood
@@ -218,10 +219,11 @@ def test_a_sweep_records_a_pass_on_its_track_node(tmp_path):
     the fixed load for well under the point timeout."""
     import rclpy
     from geometry_msgs.msg import Vector3
+
+    from railpad_sim import wire_wheels as ww
     from railpad_sim.analysis import analyze_recording
     from railpad_sim.recording import read_recording
     from railpad_sim.ros import qos
-    from railpad_sim import wire_wheels as ww
     from test_sweep import RESTART, stop_all, sweep_node, track_node
     ns = private_namespace("wsweep")
     path = tmp_path / "sweep.mcap"

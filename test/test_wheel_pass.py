@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from railpad_sim import wire_wheels as ww
 from railpad_sim.config import TrackConfig
 from railpad_sim.errors import ConfigError, LoadRejected
 from railpad_sim.pad_dynamics import PadDynamics
@@ -13,7 +14,6 @@ from railpad_sim.pass_analysis import assemble_passes, contact_spectrum, pass_st
 from railpad_sim.pass_session import PassSession, WheelParams, pass_spec
 from railpad_sim.track import Geometry
 from railpad_sim.vehicle_pass import run
-from railpad_sim import wire_wheels as ww
 from railpad_sim.wire_wheels import WheelCommand
 
 CFG = TrackConfig(geometry=Geometry(bays=40), pad_dynamics=PadDynamics(dynamic_model="nonlinear"))
