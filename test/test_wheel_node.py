@@ -234,7 +234,9 @@ def test_a_sweep_records_a_pass_on_its_track_node(tmp_path):
     node = rclpy.create_node(f"wheel_sender_{id(path) % 10000}")
     try:
         pub = node.create_publisher(Vector3, f"{ns}/{ww.COMMAND_TOPIC}", qos.COMMAND)
-        freqs = tuple(200.0 + 10.0 * i for i in range(24))       # a sweep long enough
+        # long enough a sweep that the command lands while it runs (0 kN points from rest
+        # take 0.1 to 1 s each here); the pass itself stops the sweep's points while it runs
+        freqs = tuple(200.0 + 5.0 * i for i in range(60))
         sw = sweep_node(path, [ns], (0.0,), freqs, 10.0)
         end = time.monotonic() + 60
         samples = f"{ns}/{ww.SAMPLES_TOPIC}"
@@ -244,10 +246,7 @@ def test_a_sweep_records_a_pass_on_its_track_node(tmp_path):
                 and time.monotonic() < end:
             time.sleep(0.05)
         assert pub.get_subscription_count() >= 2, sw.text
-        time.sleep(1.0)                 # matched on the readers' side too (volatile QoS)
-        while "[2/24]" not in sw.text and time.monotonic() < end:
-            time.sleep(0.05)            # the sweep is under way: recording, points running
-        assert "[2/24]" in sw.text, sw.text
+        time.sleep(0.5)                 # matched on the readers' side too (volatile QoS)
         pub.publish(ww.command_to_msg(WheelCommand(80e3, 30.0, 0.0)))
         code = sw.wait(120)
     finally:
@@ -262,4 +261,4 @@ def test_a_sweep_records_a_pass_on_its_track_node(tmp_path):
     (s,) = run_.passes
     assert s.complete and s.missing_steps == 0 and s.static_load_N == 80e3
     assert s.dynamic_amplification == 1.0            # a prescribed force
-    assert len(run_.points) == 24 and "[24/24]" in sw.text
+    assert len(run_.points) == 60 and "[60/60]" in sw.text
