@@ -1,7 +1,7 @@
 """Per-pass statistics of moving wheels (ROS-free): from a pass run in process or recorded.
 
 A recorded pass is the sequence of ``<ns>/wheel_pass/samples`` batches of one ``pass_id``
-(layout in :mod:`railpad_sim.wire_wheels`), put together in order of arrival
+(layout in :mod:`railpad_sim.wire.wheels`), put together in order of arrival
 (:func:`assemble_passes`; steps missing between batches are counted, a pass without its final
 batch is marked incomplete). :func:`pass_statistics` gives, per pass: peak and RMS contact
 force (N, over every wheel and step), the dynamic amplification (peak over the static wheel
@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from .wire_wheels import CHANNELS, SAMPLES_TOPIC, WheelSamples, samples_from_cdr, samples_from_msg
+from .wire.wheels import CHANNELS, WheelSamples
 
 #: zero padding of the spectrum (a factor on the number of samples): interpolates the peak
 #: between the 1 / T bins of a short pass
@@ -38,7 +38,7 @@ def contact_spectrum(dt_s: float, force_N: np.ndarray, padding: int = 1):
 
 @dataclasses.dataclass
 class RecordedPass:
-    """The samples of one pass, rows ``[step, wheel]`` (see :mod:`railpad_sim.wire_wheels`)."""
+    """The samples of one pass, rows ``[step, wheel]`` (see :mod:`railpad_sim.wire.wheels`)."""
 
     namespace: str
     pass_id: int
@@ -154,24 +154,10 @@ def pass_statistics(p: RecordedPass) -> PassStatistics:
         spectrum_Hz=f, spectrum_N=a)
 
 
-def passes_in_recording(rec, warnings: list) -> list:
-    """:class:`PassStatistics` of every pass in a :class:`~railpad_sim.recording.Recording`
-    (undecodable batches are skipped, counted in ``warnings``)."""
-    suffix = "/" + SAMPLES_TOPIC
-    batches: list = []
-    bad: dict = {}
-    for m in rec.messages:
-        if not (m.topic == suffix or m.topic.endswith(suffix)):
-            continue
-        ns = m.topic[:-len(suffix)]
-        try:
-            b = samples_from_cdr(m.data) if m.data else samples_from_msg(m.message)
-        except ValueError as exc:
-            bad.setdefault(m.topic, [0, str(exc)])[0] += 1
-            continue
-        batches.append((ns, b))
-    for topic, (n, why) in bad.items():
-        warnings.append(f"{n} message(s) on {topic} skipped: {why}")
+def pass_statistics_of(batches, warnings: list) -> list:
+    """:class:`PassStatistics` of every pass in ``[(namespace, WheelSamples), ...]`` (arrival
+    order, as read from a recording); missing steps and passes without their final batch are
+    added to ``warnings``."""
     stats = [pass_statistics(p) for p in assemble_passes(batches)]
     for s in stats:
         what = f"{s.namespace or '/'}: wheel pass {s.pass_id}"

@@ -1,11 +1,11 @@
 """A live wheel pass, as a track node runs it (ROS-free): command checks, batching, status.
 
-A :class:`~railpad_sim.wire_wheels.WheelCommand` (static wheel load, speed, start) and the
+A :class:`~railpad_sim.wire.wheels.WheelCommand` (static wheel load, speed, start) and the
 ``wheel.*`` parameters (:class:`WheelParams`) make a :class:`~railpad_sim.vehicle_pass.PassSpec`
 on the node's track (its pad model, its ``integration.dt_s``); :class:`PassSession` steps that
 pass (:class:`~railpad_sim.vehicle_pass.WheelPass`, the same engine as ``railpad-sim pass``)
 a piece at a time, gathers the wheel channels of every step into
-:class:`~railpad_sim.wire_wheels.WheelSamples` batches, ends when the leading wheel reaches the
+:class:`~railpad_sim.wire.wheels.WheelSamples` batches, ends when the leading wheel reaches the
 planned end (``wheel.margin_bays`` before the rail's end, or ``wheel.distance_m`` on) and keeps
 what the node's status reports: state, position, running peak and RMS of the contact force,
 losses of contact.
@@ -22,7 +22,7 @@ from .errors import ConfigError, LoadRejected, RailpadSimError
 from .moving import SpeedProfile, WheelSet
 from .params import ParamGroup, check_number, param
 from .vehicle_pass import WHEEL_CHANNELS, PassSpec, WheelPass
-from .wire_wheels import WheelCommand, WheelSamples
+from .wire.wheels import WheelCommand, WheelSamples
 
 #: the wheel command's bounds: a static wheel load from 1 N (a wheel that carries nothing has
 #: no contact force to report) to 1 MN (five times the heaviest axle load), a speed from

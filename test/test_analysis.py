@@ -24,6 +24,8 @@ from railpad_sim.report import CSV_COLUMNS, read_csv
 from railpad_sim.simulation import LoadCommand, TrackSimulation
 from railpad_sim.static import solve_static
 from railpad_sim.steady import fit_harmonic
+from railpad_sim.wire.results import LABEL as RESULTS_LABEL
+from railpad_sim.wire.samples import SampleBatch
 
 REPO = Path(__file__).resolve().parents[1]
 DT = 2.5e-5
@@ -53,13 +55,18 @@ def array(label, values):
                        "data_offset": 0}, "data": values}
 
 
-def batch(first, start, cmd, y):
+def batch(first, start, cmd, y, version=2):
+    """A sample batch as a dict, in layout version 2 (or the old version 1)."""
     n = y.size
-    return {"layout": {"dim": [{"label": "meta", "size": 6, "stride": 6 + n},
-                               {"label": "displacement_m", "size": n, "stride": n}],
-                       "data_offset": 0},
-            "data": np.concatenate([[first, DT, start, cmd.static_load_N, cmd.amplitude_N,
-                                     cmd.frequency_Hz], y])}
+    head = [first, DT, start, cmd.static_load_N, cmd.amplitude_N, cmd.frequency_Hz]
+    if version == 1:
+        layout = {"dim": [{"label": "meta", "size": 6, "stride": 6 + n},
+                          {"label": "displacement_m", "size": n, "stride": n}],
+                  "data_offset": 0}
+    else:
+        layout = {"dim": [{"label": "displacement_m", "size": n, "stride": n}],
+                  "data_offset": 6}
+    return {"layout": layout, "data": np.concatenate([head, y])}
 
 
 class FakeSweep:
@@ -132,7 +139,7 @@ class FakeSweep:
             if change <= self.tolerance:
                 break
         h = z1 / P1
-        self.write("/sweep/results", array("result", [
+        self.write("/sweep/results", array(RESULTS_LABEL, [
             p0, f0, P1, abs(h), math.degrees(np.angle(h)), len(steps), change,
             float(change <= self.tolerance)]))
         # a little more runs under this command before the next one lands, as over DDS
@@ -194,22 +201,6 @@ def default_run(tmp_path_factory):
 # --------------------------------------------------------------------------- core
 
 
-def test_analysis_reads_what_the_nodes_publish():
-    # the node side (convert) and the ROS-free reader (analysis) share railpad_sim.layouts
-    convert = pytest.importorskip("railpad_sim.ros.convert")
-    from railpad_sim.simulation import LoadCommand
-    batch = convert.SampleBatch(first_step=41, dt_s=2.5e-5, load_start_step=40,
-                                command=LoadCommand(50e3, 2.0, 210.0),
-                                displacement_m=np.array([1e-3, 1.1e-3, 1.2e-3]))
-    b = analysis.parse_batch("/ns", convert.batch_to_msg(batch))
-    assert (b.first_step, b.dt_s, b.load_start_step) == (41, 2.5e-5, 40)
-    assert (b.static_load_N, b.amplitude_N, b.frequency_Hz) == (50e3, 2.0, 210.0)
-    np.testing.assert_array_equal(b.displacement_m, batch.displacement_m)
-    values = [50e3, 210.0, 2.0, 3e-9, -40.0, 12.0, 1e-5, 1.0]
-    r = analysis.parse_result(convert.result_to_msg(values))
-    assert [r[k] for k in analysis.RESULT_FIELDS] == values
-
-
 def test_recording_matches_frequency_domain(default_run):
     path, online = default_run
     run = analysis.analyze_recording(path)
@@ -241,6 +232,50 @@ def test_recording_matches_frequency_domain(default_run):
     assert table.stiffness_N_per_m[0][0] == pytest.approx(20e6, rel=1e-3)
 
 
+def rewrite(src, path, edit):
+    """A copy of the recording ``src`` at ``path``, each message replaced by ``edit(message)``
+    where that is not None (a dict written through the recorder)."""
+    rec = read_recording(src, decode=True)
+    with McapRecorder(path, rec.metadata) as out:
+        for info in rec.topics.values():
+            out.add_topic(info.topic, info.msg_type, info.qos_profiles)
+        for m in rec.messages:
+            msg = edit(m)
+            if msg is None:
+                out.write_raw(m.topic, m.data, m.log_time_ns, m.publish_time_ns)
+            else:
+                out.write(m.topic, msg, m.log_time_ns)
+    return path
+
+
+def test_a_recording_in_the_old_layout_gives_the_same_points(tmp_path, default_run):
+    """Message layout 1 (contracts 1 and 2: [meta, displacement_m] samples, results labelled
+    'result') is still read: the same points as the file in layout 2."""
+    from railpad_sim.wire import results as wire_results
+    from railpad_sim.wire import samples as wire_samples
+    src, _ = default_run
+
+    def old_layout(m):
+        if m.topic.endswith("/load_point/samples"):
+            b = wire_samples.from_cdr(m.data)
+            return batch(b.first_step, b.load_start_step, b.command,
+                         np.asarray(b.displacement_m), version=1)
+        if m.topic == "/sweep/results":
+            r = wire_results.from_cdr(m.data)
+            return array("result", [r[k] for k in wire_results.FIELDS])
+        return None
+
+    path = rewrite(src, tmp_path / "v1.mcap", old_layout)
+    new, old = analysis.analyze_recording(src), analysis.analyze_recording(path)
+    assert len(old.points) == len(new.points) == len(LOADS) * len(FREQS)
+    for a, b in zip(new.points, old.points):
+        assert (a.static_load_N, a.frequency_Hz, a.settled, a.periods) == \
+            (b.static_load_N, b.frequency_Hz, b.settled, b.periods)
+        assert a.receptance_m_per_N == b.receptance_m_per_N
+        assert b.online is not None and b.online == a.online
+    assert old.online_differences() == [] and not any("skipped" in w for w in old.warnings)
+
+
 def test_fit_uses_whole_periods_with_non_integer_samples_per_period():
     # a pure harmonic on top of a constant, 173.9 samples per period, any window phase
     f0, p1 = 230.0, 2.0
@@ -248,35 +283,33 @@ def test_fit_uses_whole_periods_with_non_integer_samples_per_period():
     t = (steps - 10) * DT
     h = 3e-9 * np.exp(-0.7j)
     y = 1e-3 + p1 * (h.real * np.sin(2 * np.pi * f0 * t) + h.imag * np.cos(2 * np.pi * f0 * t))
-    b = analysis.Batch("/x", 10, DT, 10, 5.0, p1, f0, y[:1])
-    rest = analysis.Batch("/x", 11, DT, 10, 5.0, p1, f0, y[1:])
-    point, why = analysis.steady_point([rest, b], window_periods=2)
+    cmd = LoadCommand(5.0, p1, f0)
+    b = SampleBatch(10, DT, 10, cmd, y[:1])
+    rest = SampleBatch(11, DT, 10, cmd, y[1:])
+    point, why = analysis.steady_point("/x", [rest, b], window_periods=2)
     assert why is None
     assert point.receptance_m_per_N == pytest.approx(h, rel=1e-9)
     assert point.change < 1e-9 and point.settled
     assert point.periods == pytest.approx(4989 * DT * f0)
     # too short: fewer than window_periods periods
-    point, why = analysis.steady_point([analysis.Batch("/x", 11, DT, 10, 5, p1, f0, y[1:200])])
+    point, why = analysis.steady_point("/x", [SampleBatch(11, DT, 10, cmd, y[1:200])])
     assert point is None and "load periods" in why
 
 
 def test_reports_online_results_that_differ(tmp_path, default_run):
     # rewrite the recording with one online result off by 5 %
     src, _ = default_run
-    rec = read_recording(src, decode=True)
-    path = tmp_path / "edited.mcap"
-    with McapRecorder(path, rec.metadata) as out:
-        for info in rec.topics.values():
-            out.add_topic(info.topic, info.msg_type, info.qos_profiles)
-        edited = False
-        for m in rec.messages:
-            if m.topic == "/sweep/results" and not edited:
-                data = list(m.message.data)
-                data[3] *= 1.05
-                out.write(m.topic, array("result", data), m.log_time_ns)
-                edited = data
-            else:
-                out.write_raw(m.topic, m.data, m.log_time_ns, m.publish_time_ns)
+    edited = []
+
+    def one_result_off(m):
+        if m.topic == "/sweep/results" and not edited:
+            data = list(m.message.data)
+            data[3] *= 1.05
+            edited.extend(data)
+            return array("result", data)
+        return None
+
+    path = rewrite(src, tmp_path / "edited.mcap", one_result_off)
     run = analysis.analyze_recording(path)
     (bad,) = run.online_differences()
     assert (bad.static_load_N, bad.frequency_Hz) == (edited[0], edited[1])

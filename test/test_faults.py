@@ -68,7 +68,7 @@ def wheels(node):
     (-80e3, 30.0, 0.0), (80e3, 30.0, 1e308), (80e3, 30.0, 1.0),
 ])))
 def test_no_wheel_command_kills_the_node_or_starts_a_pass(node, wheels, i, cmd):
-    from railpad_sim.wire_wheels import WheelCommand
+    from railpad_sim.wire.wheels import WheelCommand
     proc, client = node
     wheels.send(WheelCommand(*cmd))
     time.sleep(0.5)

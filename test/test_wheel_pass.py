@@ -6,7 +6,6 @@ import math
 import numpy as np
 import pytest
 
-from railpad_sim import wire_wheels as ww
 from railpad_sim.config import TrackConfig
 from railpad_sim.errors import ConfigError, LoadRejected
 from railpad_sim.pad_dynamics import PadDynamics
@@ -14,7 +13,8 @@ from railpad_sim.pass_analysis import assemble_passes, contact_spectrum, pass_st
 from railpad_sim.pass_session import PassSession, WheelParams, pass_spec
 from railpad_sim.track import Geometry
 from railpad_sim.vehicle_pass import run
-from railpad_sim.wire_wheels import WheelCommand
+from railpad_sim.wire import wheels as ww
+from railpad_sim.wire.wheels import WheelCommand
 
 CFG = TrackConfig(geometry=Geometry(bays=40), pad_dynamics=PadDynamics(dynamic_model="nonlinear"))
 DT = 1e-4
@@ -85,8 +85,8 @@ def test_samples_message_follows_the_multiarray_rules_and_equals_rclpy_serialisa
     assert ww.command_from_msg(ww.command_to_msg(cmd)) == cmd
     assert ww.command_from_cdr(ww.command_to_cdr(cmd)) == cmd
     with pytest.raises(ValueError, match="not a wheel sample batch"):
-        from railpad_sim.ros.convert import array_cdr
-        ww.samples_from_cdr(array_cdr("x", [1.0, 2.0]))
+        from railpad_sim.wire import arrays
+        ww.samples_from_cdr(arrays.to_cdr("x", [1.0, 2.0]))
 
 
 @pytest.mark.parametrize("cmd, field", [

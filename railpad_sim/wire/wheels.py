@@ -1,4 +1,5 @@
-"""Moving-wheel messages of ``track_node``: one definition each, ROS-free (CDR without rclpy).
+"""Moving-wheel messages of ``track_node``: one definition each, ROS-free (CDR without rclpy,
+through :mod:`.cdr`).
 
 Wheel command, ``geometry_msgs/msg/Vector3`` on ``<ns>/wheel_command`` (:class:`WheelCommand`):
     ``x`` = static wheel load P (N, downwards, per wheel), ``y`` = speed v (m/s, constant,
@@ -28,10 +29,21 @@ the rail under each wheel).
 from __future__ import annotations
 
 import dataclasses
-import struct
 from typing import Any
 
 import numpy as np
+
+from .cdr import (
+    Dim,
+    MultiArray,
+    multiarray_fields,
+    multiarray_from_cdr,
+    multiarray_msg,
+    multiarray_to_cdr,
+    vector3_fields,
+    vector3_from_cdr,
+    vector3_to_cdr,
+)
 
 COMMAND_TOPIC = "wheel_command"
 COMMAND_TYPE = "geometry_msgs/msg/Vector3"
@@ -94,14 +106,11 @@ class WheelSamples:
 
 # -- command -----------------------------------------------------------------------------------
 def command_to_cdr(cmd: WheelCommand) -> bytes:
-    return _CDR_LE + _VECTOR3.pack(float(cmd.static_load_N), float(cmd.speed_m_s),
-                                   float(cmd.start_m))
+    return vector3_to_cdr(cmd.static_load_N, cmd.speed_m_s, cmd.start_m)
 
 
 def command_from_cdr(raw: bytes) -> WheelCommand:
-    if bytes(raw[:2]) != b"\x00\x01" or len(raw) < 4 + _VECTOR3.size:
-        raise ValueError("not a little-endian CDR geometry_msgs/msg/Vector3")
-    return WheelCommand(*_VECTOR3.unpack_from(raw, 4))
+    return WheelCommand(*vector3_from_cdr(raw))
 
 
 def command_to_msg(cmd: WheelCommand):
@@ -112,16 +121,13 @@ def command_to_msg(cmd: WheelCommand):
 
 def command_from_msg(msg: Any) -> WheelCommand:
     """From a Vector3 message, a decoded object or a dict; ValueError otherwise."""
-    try:
-        return WheelCommand(*(float(_field(msg, k)) for k in ("x", "y", "z")))
-    except (AttributeError, KeyError, TypeError, ValueError) as exc:
-        raise ValueError(f"not a geometry_msgs/msg/Vector3 ({exc})") from None
+    return WheelCommand(*vector3_fields(msg))
 
 
 # -- samples -----------------------------------------------------------------------------------
-def _layout(n: int, k: int) -> list:
-    return [(DIM_LABELS[0], len(CHANNELS), len(CHANNELS) * n * k), (DIM_LABELS[1], n, n * k),
-            (DIM_LABELS[2], k, k)]
+def _layout(n: int, k: int) -> tuple:
+    return (Dim(DIM_LABELS[0], len(CHANNELS), len(CHANNELS) * n * k),
+            Dim(DIM_LABELS[1], n, n * k), Dim(DIM_LABELS[2], k, k))
 
 
 def _data(s: WheelSamples) -> np.ndarray:
@@ -131,84 +137,35 @@ def _data(s: WheelSamples) -> np.ndarray:
 
 def samples_to_cdr(s: WheelSamples) -> bytes:
     """CDR bytes of :func:`samples_to_msg`'s message (what ``serialize_message`` gives)."""
-    data = np.ascontiguousarray(_data(s), dtype="<f8")
-    head = bytearray(_CDR_LE)
-    dims = _layout(s.n_steps, s.n_wheels)
-    head += _U32.pack(len(dims))
-    for label, size, stride in dims:
-        name = label.encode() + b"\0"
-        head += bytes(-(len(head) - 4) % 4) + _U32.pack(len(name)) + name
-        head += bytes(-(len(head) - 4) % 4) + struct.pack("<II", size, stride)
-    head += bytes(-(len(head) - 4) % 4) + struct.pack("<II", len(SAMPLE_META), data.size)
-    head += bytes(-(len(head) - 4) % 8)
-    return bytes(head) + data.tobytes()
+    return multiarray_to_cdr(_layout(s.n_steps, s.n_wheels), _data(s), len(SAMPLE_META))
 
 
 def samples_to_msg(s: WheelSamples):
     """An rclpy ``std_msgs/msg/Float64MultiArray`` (imports std_msgs when called)."""
-    import array
-
-    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
-    msg = Float64MultiArray()
-    msg.layout.dim = [MultiArrayDimension(label=label, size=n, stride=st)
-                      for label, n, st in _layout(s.n_steps, s.n_wheels)]
-    msg.layout.data_offset = len(SAMPLE_META)
-    msg.data = array.array("d", np.ascontiguousarray(_data(s), dtype=float).tobytes())
-    return msg
+    return multiarray_msg(_layout(s.n_steps, s.n_wheels), _data(s), len(SAMPLE_META))
 
 
 def samples_from_cdr(raw: bytes) -> WheelSamples:
     """Read a batch from CDR bytes; ValueError for anything that is not one."""
     try:
-        if bytes(raw[:2]) != b"\x00\x01":
-            raise ValueError("not little-endian CDR")
-        pos = 4
-
-        def u32():
-            nonlocal pos
-            pos += -(pos - 4) % 4
-            (value,) = _U32.unpack_from(raw, pos)
-            pos += 4
-            return value
-
-        dims = []
-        for _ in range(u32()):
-            n = u32()
-            if n == 0 or pos + n > len(raw):
-                raise ValueError("a label runs past the end")
-            label = bytes(raw[pos:pos + n - 1]).decode("utf-8")
-            pos += n
-            size = u32()
-            dims.append((label, size, u32()))
-        offset, count = u32(), u32()
-        pos += -(pos - 4) % 8
-        if pos + 8 * count > len(raw):
-            raise ValueError(f"{count} doubles run past the end")
-        data = np.frombuffer(raw, dtype="<f8", count=count, offset=pos)
-    except (struct.error, UnicodeDecodeError) as exc:
+        array = multiarray_from_cdr(raw)
+    except ValueError as exc:
         raise ValueError(f"not a wheel sample batch: {exc}") from None
-    return _from_parts(dims, offset, data)
+    return _from_array(array)
 
 
 def samples_from_msg(msg: Any) -> WheelSamples:
     """From a Float64MultiArray message, an mcap_ros2 decoded object or a dict."""
-    try:
-        layout = _field(msg, "layout")
-        dims = [(str(_field(d, "label")), int(_field(d, "size")), int(_field(d, "stride")))
-                for d in _field(layout, "dim")]
-        offset = int(_field(layout, "data_offset"))
-        data = np.asarray(_field(msg, "data"), dtype=float)
-    except (AttributeError, KeyError, TypeError, ValueError) as exc:
-        raise ValueError(f"not a Float64MultiArray ({exc})") from None
-    return _from_parts(dims, offset, data)
+    return _from_array(multiarray_fields(msg))
 
 
-def _from_parts(dims, offset: int, data: np.ndarray) -> WheelSamples:
-    labels = tuple(d[0] for d in dims)
-    if labels != DIM_LABELS or offset != len(SAMPLE_META) or dims[0][1] != len(CHANNELS):
+def _from_array(array: MultiArray) -> WheelSamples:
+    dims, offset, data = array.dims, array.data_offset, array.data
+    labels = tuple(d.label for d in dims)
+    if labels != DIM_LABELS or offset != len(SAMPLE_META) or dims[0].size != len(CHANNELS):
         raise ValueError(f"not a wheel sample batch: layout must be channel({len(CHANNELS)}) x "
                          f"step x wheel after {len(SAMPLE_META)} meta values (data_offset)")
-    n, k = dims[1][1], dims[2][1]
+    n, k = dims[1].size, dims[2].size
     if data.size != offset + len(CHANNELS) * n * k:
         raise ValueError(f"wheel sample batch holds {data.size} values, layout says "
                          f"{offset + len(CHANNELS) * n * k}")
@@ -222,12 +179,3 @@ def _from_parts(dims, offset: int, data: np.ndarray) -> WheelSamples:
                         speed_m_s=meta["speed_m_s"], start_m=meta["start_m"],
                         pad_spacing_m=meta["pad_spacing_m"], final=meta["final"] != 0.0,
                         **{c: body[i] for i, c in enumerate(CHANNELS)})
-
-
-_CDR_LE = b"\x00\x01\x00\x00"
-_U32 = struct.Struct("<I")
-_VECTOR3 = struct.Struct("<3d")
-
-
-def _field(obj: Any, name: str) -> Any:
-    return obj[name] if isinstance(obj, dict) else getattr(obj, name)
