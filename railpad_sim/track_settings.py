@@ -7,6 +7,7 @@ import dataclasses
 
 from .config import TRACK_GROUPS
 from .params import ParamGroup, param
+from .pass_session import WheelParams
 from .simulation import LOAD_LIMIT_N
 from .steady import SettlingCriteria
 
@@ -88,5 +89,5 @@ LOAD_PARAMS = {"static_load_N": "load.static_N", "amplitude_N": "load.amplitude_
                "frequency_Hz": "load.frequency_Hz"}
 
 MODEL_GROUPS = TRACK_GROUPS + (Integration,)
-NODE_GROUPS = (Pacing, Publishing, InitialLoad, Commands, Stepping, SettlingCriteria)
+NODE_GROUPS = (Pacing, Publishing, InitialLoad, Commands, Stepping, SettlingCriteria, WheelParams)
 ALL_GROUPS = MODEL_GROUPS + NODE_GROUPS

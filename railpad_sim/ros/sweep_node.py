@@ -48,6 +48,9 @@ TRACK_TOPICS = (("rail/displacement", qos.SNAPSHOT, *ARRAY), ("pads/force", qos.
                 ("rail/node_positions", qos.LATCHED, *ARRAY),
                 ("pads/positions", qos.LATCHED, *ARRAY),
                 ("status/real_time_factor", qos.STATUS, "std_msgs/msg/Float64", Float64))
+#: a track_node's wheel topics (QoS None: its samples' depth)
+WHEEL_TOPICS = (("wheel_command", qos.COMMAND, "geometry_msgs/msg/Vector3", Vector3),
+                ("wheel_pass/samples", None, *ARRAY))
 
 
 def decode_batch(raw: bytes):
@@ -179,6 +182,11 @@ class SweepNode(Node):
                                      qos.samples(max(depth, 1000)), raw=True)
             for name, profile, msg_type, cls in TRACK_TOPICS:
                 self._record_topic(track.topic(name), msg_type, cls, profile)
+            # moving wheels (railpad_sim.wire.wheels): recorded once a pass runs
+            for name, profile, msg_type, cls in WHEEL_TOPICS:
+                self._record_topic(track.topic(name), msg_type, cls,
+                                   profile if profile is not None else qos.samples(depth),
+                                   when_present=True)
         # of several track nodes, each one in a namespace publishes its own <ns>/clock and one
         # in the root namespace /clock: only those are recorded (no empty /clock channel)
         clocks = ["/clock" if len(tracks) == 1 or not t.ns else t.topic("clock") for t in tracks]
@@ -200,10 +208,17 @@ class SweepNode(Node):
         self.create_timer(0.1, self._tick, clock=steady)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
 
-    def _record_topic(self, topic, msg_type, cls, profile):
-        self.rec.add_topic(topic, msg_type, profile)
-        self.create_subscription(cls, topic, lambda raw, t=topic: self._write(t, raw),
-                                 profile, raw=True)
+    def _record_topic(self, topic, msg_type, cls, profile, when_present: bool = False):
+        """Record ``topic``; ``when_present``: its channel is added with its first message (no
+        empty channel in a recording without it)."""
+        if not when_present:
+            self.rec.add_topic(topic, msg_type, profile)
+
+        def write(raw, t=topic):
+            if when_present and self.recording:
+                self.rec.add_topic(t, msg_type, profile)     # again: a no-op
+            self._write(t, raw)
+        self.create_subscription(cls, topic, write, profile, raw=True)
 
     def _write(self, topic: str, raw: bytes):
         if self.recording:
