@@ -28,6 +28,11 @@ length) and decoded by :mod:`railpad_sim.wire` (message layouts 2 and 1):
 4. the static state of each static load of the run (pad preloads and stiffnesses against pad
    position, the paper's Tables 1 and 2) is recomputed with :func:`solve_static`.
 
+Wheel passes (``<ns>/wheel_pass/samples``, :mod:`railpad_sim.wire.wheels`) are reported per
+pass by :mod:`railpad_sim.pass_analysis`: peak and RMS contact force, dynamic amplification,
+losses of contact, the contact-force spectrum's peak beside the sleeper-passing frequency v/d
+(``--plot``: the spectra with v/d marked). A recording of passes alone is analysed as that.
+
 ``--compare A B`` analyses two runs and prints their differences (dB, degrees) at the common
 (static load, frequency) points. Everything here is ROS-free (no rclpy, no message packages).
 """
@@ -46,13 +51,14 @@ import numpy as np
 from .errors import RailpadSimError
 from .steady import ReceptanceView
 from .wire import results as wire_results, samples as wire_samples
+from .wire.wheels import COMMAND_TOPIC as WHEEL_COMMAND, SAMPLES_TOPIC as WHEEL_SAMPLES
 
 SAMPLES = wire_samples.TOPIC
 COMMAND = "load_command"
 RESULTS = wire_results.TOPIC
 #: topic suffixes (after ``<ns>/``) a railpad_sim recording may hold
 TRACK_TOPICS = (SAMPLES, COMMAND, "rail/displacement", "pads/force", "rail/node_positions",
-                "pads/positions")
+                "pads/positions", WHEEL_COMMAND, WHEEL_SAMPLES)
 
 DEFAULT_WINDOW_PERIODS = 2
 DEFAULT_TOLERANCE = 1e-4
@@ -166,6 +172,7 @@ class RunAnalysis:
     message_counts: dict
     damaged: bool = False         # a chunk failed its CRC: the points it touched are excluded
     planned_points: Optional[int] = None  # the sweep's points (its metadata), if recorded
+    passes: list = dataclasses.field(default_factory=list)   # pass_analysis.PassStatistics
 
     # ---- derived
     def online_differences(self, tolerance: float = DEFAULT_ONLINE_TOLERANCE) -> list:
@@ -207,6 +214,7 @@ class RunAnalysis:
                                      for r in self.unmatched_online],
                 "max_fe_deviation": self.max_fe_deviation(),
                 "static": [t.to_json() for t in self.static_tables],
+                "passes": [p.to_json() for p in self.passes],
                 "warnings": self.warnings, "notes": self.notes}
 
 
@@ -529,6 +537,7 @@ def analyze_recording(path, config_path: Optional[str] = None, pads: int = 6) ->
     loads_by_ns: dict = {}
     n_batches = 0
     sample_topics: set = set()
+    wheel_batches: list = []      # (namespace, WheelSamples): a pass's batches, kept whole
     for m in stream:
         if len(stream.damaged_chunks) > n_damaged:      # a damaged chunk just went by
             n_damaged = len(stream.damaged_chunks)
@@ -566,6 +575,13 @@ def analyze_recording(path, config_path: Optional[str] = None, pads: int = 6) ->
                     seen.add(ns)
                     damaged.add(key)
             group.add(b)
+        elif _namespace_of(m.topic, WHEEL_SAMPLES) is not None:
+            from .wire import wheels as wire_wheels
+            try:
+                wheel_batches.append((_namespace_of(m.topic, WHEEL_SAMPLES), _decode(
+                    stream, m, wire_wheels.samples_from_cdr, wire_wheels.samples_from_msg)))
+            except ValueError as exc:
+                bad.setdefault(m.topic, [0, str(exc)])[0] += 1
         elif _namespace_of(m.topic, RESULTS) is not None:
             try:
                 results.append(_decode(stream, m, wire_results.from_cdr,
@@ -602,6 +618,16 @@ def analyze_recording(path, config_path: Optional[str] = None, pads: int = 6) ->
         found = ", ".join(sorted(stream.topics)) or "no topics at all"
         raise AnalysisError(f"{stream.path} has none of the railpad_sim topics "
                             f"(<ns>/{SAMPLES}, <ns>/{COMMAND}, /{RESULTS}); found: {found}{cut}")
+    from .pass_analysis import pass_statistics_of
+    passes = pass_statistics_of(wheel_batches, warnings)
+    if not sample_topics and passes:         # wheel passes only: no receptance to recompute
+        counts = {t: info.message_count for t, info in sorted(stream.topics.items())}
+        return RunAnalysis(path=stream.path, config_source="", configs={}, window_periods=0,
+                           tolerance=0.0, namespaces=sorted({p.namespace for p in passes}),
+                           points=[], static_tables=[], online_results=[],
+                           unmatched_online=[], warnings=warnings, notes=notes,
+                           truncated=stream.truncated, message_counts=counts,
+                           damaged=bool(stream.damaged_chunks), passes=passes)
     if not sample_topics:
         raise AnalysisError(f"{stream.path} has no <ns>/{SAMPLES} topic: nothing to recompute "
                             f"the receptance from (topics: {', '.join(sorted(stream.topics))})"
@@ -673,7 +699,7 @@ def analyze_recording(path, config_path: Optional[str] = None, pads: int = 6) ->
                        unmatched_online=unmatched, warnings=warnings, notes=notes,
                        truncated=stream.truncated, message_counts=counts,
                        damaged=bool(stream.damaged_chunks),
-                       planned_points=_planned_points(stream.metadata))
+                       planned_points=_planned_points(stream.metadata), passes=passes)
 
 
 def _same(a: float, b: float) -> bool:
@@ -846,7 +872,10 @@ def format_static(table: StaticTable) -> list:
 
 def format_run(run: RunAnalysis, online_tolerance: float = DEFAULT_ONLINE_TOLERANCE,
                top: int = 5) -> str:
+    from .pass_analysis import format_passes
     lines = [f"recording {run.path}" + (" (truncated)" if run.truncated else "")]
+    if run.passes and not run.points and not run.online_results:
+        return "\n".join(lines + format_passes(run.passes))
     lines.append(f"  track configuration: {run.config_source}")
     lines.append(f"  namespaces: {', '.join(_ns(n) for n in run.namespaces)}; "
                  f"{len(run.points)} harmonic point(s); fit over the last "
@@ -905,6 +934,8 @@ def format_run(run: RunAnalysis, online_tolerance: float = DEFAULT_ONLINE_TOLERA
     for t in run.static_tables:
         lines.append("")
         lines += format_static(t)
+    if run.passes:
+        lines += [""] + format_passes(run.passes)
     return "\n".join(lines)
 
 
@@ -1060,9 +1091,16 @@ def cmd_analyze(args) -> int:
     if args.csv:
         _output("csv", args.csv, lambda: report.write_csv(args.csv, *cols))
     if args.plot:
-        if not run.points:
-            raise UsageError(f"argument --plot: {run.path} has no harmonic point to plot")
-        _output("plot", args.plot, lambda: report.plot_run(args.plot, run))
+        from .pass_analysis import plot_passes
+        if not run.points and not run.passes:
+            raise UsageError(f"argument --plot: {run.path} has no harmonic point or wheel "
+                             "pass to plot")
+        if run.points:
+            _output("plot", args.plot, lambda: report.plot_run(args.plot, run))
+        if run.passes:      # beside the receptance plot, or in its place
+            stem, ext = os.path.splitext(args.plot)
+            where = f"{stem}_passes{ext or '.png'}" if run.points else args.plot
+            _output("plot", where, lambda: plot_passes(where, run.passes))
     if args.json:
         _print(json.dumps(run.to_json(args.tolerance)))
     else:
@@ -1077,7 +1115,9 @@ def register(sub):
         description="Recompute amplitude and phase of every (static load, frequency) point of a "
                     "sweep recording from its raw load-point samples, compare them with the "
                     "online results and the frequency-domain solution, and report the static "
-                    "state (pad preloads and stiffnesses, paper Tables 1 and 2).",
+                    "state (pad preloads and stiffnesses, paper Tables 1 and 2); per recorded "
+                    "wheel pass, the peak and RMS contact force, the dynamic amplification "
+                    "and the contact-force spectrum against the sleeper-passing frequency v/d.",
         usage="railpad-sim analyze RUN.mcap [--csv FILE] [--plot FILE] [--json] [--pads K]\n"
               "                          [--tolerance REL] [--top N]\n"
               "       railpad-sim analyze --compare A.mcap B.mcap [--csv FILE] [--plot FILE] "
@@ -1089,7 +1129,9 @@ def register(sub):
     a.add_argument("--csv", metavar="FILE",
                    help="write the recomputed points (columns as 'receptance'; with --compare: "
                         "both runs and their differences)")
-    a.add_argument("--plot", metavar="FILE", help="write a PNG plot here")
+    a.add_argument("--plot", metavar="FILE", help="write a PNG plot here (wheel passes: their "
+                   "contact-force spectra with v/d marked, in *_passes.png beside a "
+                   "receptance plot)")
     a.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     a.add_argument("--pads", type=int, default=6, metavar="K",
                    help="pads from the load in the static tables (default 6)")

@@ -11,9 +11,11 @@ import pytest
 import railpad_sim as rs
 from railpad_sim import api, report
 from railpad_sim.analysis import COMPARE_COLUMNS, RESULTS, TRACK_TOPICS
+from railpad_sim.pass_analysis import SPECTRUM_FIELDS, PassStatistics
 from railpad_sim.recording import METADATA_KEY, METADATA_NAME
 from railpad_sim.wire import results as wire_results
 from railpad_sim.wire import samples as wire_samples
+from railpad_sim.wire import wheels as wire_wheels
 
 DOC = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "docs",
                    "contracts.md")
@@ -49,6 +51,10 @@ def code_listings() -> dict:
         "sample_meta": list(wire_samples.HEADER_FIELDS),
         "sample_dims": [wire_samples.LABEL],
         "result_fields": list(wire_results.FIELDS),
+        "wheel_sample_meta": list(wire_wheels.SAMPLE_META),
+        "wheel_channels": list(wire_wheels.CHANNELS),
+        "pass_json": [f.name for f in dataclasses.fields(PassStatistics)
+                      if f.name not in SPECTRUM_FIELDS],
         "mcap_metadata": [METADATA_NAME, METADATA_KEY],
         "api_names": list(api.API_NAMES),
         "StaticResult": _fields(api.StaticResult),
