@@ -337,19 +337,26 @@ def test_a_namespaced_node_reads_the_parameters_file(tmp_path):
     assert code == 0, out
 
 
-def test_real_time_pacing_and_reported_factor():
-    # real_time_factor 0.5: simulated time advances at half the wall clock, and the node says so
+def _paced_node(ns: str, real_time_factor: float, status_rate_Hz: float):
+    """A track_node at ``real_time_factor`` in namespace ``ns`` (a name: made private), a
+    client, and the list its status/real_time_factor messages are appended to."""
     from std_msgs.msg import Float64
 
     from conftest import executable
     from railpad_sim.ros import qos
-    ns = private_namespace("rtf")
-    proc = start_node(executable("track_node"), "-p", "real_time_factor:=0.5",
-                      "-p", "publish.status_rate_Hz:=2.0", ns=ns)
+    ns = ns if ns.startswith("/") else private_namespace(ns)
+    proc = start_node(executable("track_node"), "-p", f"real_time_factor:={real_time_factor}",
+                      "-p", f"publish.status_rate_Hz:={status_rate_Hz}", ns=ns)
     client = Client(ns, clock_topic=ns + "/clock")
-    factors = []
+    factors: list = []
     client.node.create_subscription(Float64, ns + "/status/real_time_factor",
                                     lambda m: factors.append(m.data), qos.STATUS)
+    return proc, client, factors
+
+
+def test_real_time_pacing_and_reported_factor():
+    # real_time_factor 0.5: simulated time advances at half the wall clock, and the node says so
+    proc, client, factors = _paced_node("rtf", 0.5, 2.0)
     try:
         client.wait_for(lambda: len(client.batches) > 0, what="first samples")
         time.sleep(1.0)
@@ -608,17 +615,8 @@ def test_services_are_private_and_two_clocks_on_one_topic_are_warned_about():
 def test_achieved_factor_over_a_rebuild_is_not_negative():
     """A model rebuild restarts time at step 0: the status window that spans it must not
     report a negative real-time factor (steps now minus steps before) nor warn about it."""
-    from std_msgs.msg import Float64
-
-    from conftest import executable
-    from railpad_sim.ros import qos
     ns = private_namespace("rebuild_rtf")
-    proc = start_node(executable("track_node"), "-p", "real_time_factor:=1.0",
-                      "-p", "publish.status_rate_Hz:=4.0", ns=ns)
-    client = Client(ns, clock_topic=ns + "/clock")
-    factors = []
-    client.node.create_subscription(Float64, ns + "/status/real_time_factor",
-                                    lambda m: factors.append(m.data), qos.STATUS)
+    proc, client, factors = _paced_node(ns, 1.0, 4.0)
     try:
         client.wait_for(lambda: len(client.batches) > 0, what="first samples")
         time.sleep(2.0)              # ~80 000 steps at real time before the rebuild
