@@ -44,14 +44,16 @@ import math
 import os
 import sys
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
 
 from .errors import RailpadSimError
 from .steady import ReceptanceView
-from .wire import results as wire_results, samples as wire_samples
-from .wire.wheels import COMMAND_TOPIC as WHEEL_COMMAND, SAMPLES_TOPIC as WHEEL_SAMPLES
+from .wire import results as wire_results
+from .wire import samples as wire_samples
+from .wire.wheels import COMMAND_TOPIC as WHEEL_COMMAND
+from .wire.wheels import SAMPLES_TOPIC as WHEEL_SAMPLES
 
 SAMPLES = wire_samples.TOPIC
 COMMAND = "load_command"
@@ -89,14 +91,14 @@ class Point(ReceptanceView):
     settled: bool
     n_samples: int
     gaps: int = 0                 # missing steps inside the group
-    fe_receptance_m_per_N: Optional[complex] = None
-    online: Optional[dict] = None  # the matching /sweep/results entry, if any
+    fe_receptance_m_per_N: complex | None = None
+    online: dict | None = None  # the matching /sweep/results entry, if any
 
     @property
     def samples_per_period(self) -> float:
         return 1.0 / (self.frequency_Hz * self.dt_s)
 
-    def fe_deviation(self) -> Optional[dict]:
+    def fe_deviation(self) -> dict | None:
         """Amplitude ratio (relative, dB) and phase difference (deg) against the FE solution."""
         if self.fe_receptance_m_per_N is None:
             return None
@@ -105,7 +107,7 @@ class Point(ReceptanceView):
                 "phase_deg": float(np.degrees(np.angle(ratio))),
                 "complex_rel": abs(ratio - 1.0)}
 
-    def online_difference(self) -> Optional[dict]:
+    def online_difference(self) -> dict | None:
         if self.online is None:
             return None
         h_on = self.online["amplitude_m_per_N"] * np.exp(1j * np.radians(self.online["phase_deg"]))
@@ -171,7 +173,7 @@ class RunAnalysis:
     truncated: bool
     message_counts: dict
     damaged: bool = False         # a chunk failed its CRC: the points it touched are excluded
-    planned_points: Optional[int] = None  # the sweep's points (its metadata), if recorded
+    planned_points: int | None = None  # the sweep's points (its metadata), if recorded
     passes: list = dataclasses.field(default_factory=list)   # pass_analysis.PassStatistics
 
     # ---- derived
@@ -184,7 +186,7 @@ class RunAnalysis:
         pts = [p for p in self.points if p.fe_receptance_m_per_N is not None]
         return sorted(pts, key=lambda p: -p.fe_deviation()["complex_rel"])
 
-    def max_fe_deviation(self) -> Optional[dict]:
+    def max_fe_deviation(self) -> dict | None:
         devs = [p.fe_deviation() for p in self.points if p.fe_receptance_m_per_N is not None]
         if not devs:
             return None
@@ -249,7 +251,7 @@ def _decode(stream, m, read_cdr, read_msg):
         return read_msg(msg)
 
 
-def _namespace_of(topic: str, suffix: str) -> Optional[str]:
+def _namespace_of(topic: str, suffix: str) -> str | None:
     """``<ns>`` of ``<ns>/<suffix>`` ("" for the root namespace), or None."""
     if topic == "/" + suffix:
         return ""
@@ -270,7 +272,7 @@ def _flat(tree: Any) -> dict:
     return flatten(tree)
 
 
-def _configs_from_metadata(metadata: dict, namespaces: list, config_path: Optional[str],
+def _configs_from_metadata(metadata: dict, namespaces: list, config_path: str | None,
                            notes: list):
     """(namespace -> TrackConfig, description of where it came from)."""
     from .config import TrackConfig, default_config_path, load_track_config
@@ -370,8 +372,8 @@ class PointSamples:
         self.steps = np.empty(0, dtype=np.int64)
         self.y = np.empty(0)
         self.count = 0
-        self.first: Optional[int] = None
-        self.last: Optional[int] = None
+        self.first: int | None = None
+        self.last: int | None = None
         self.result = None
 
     def add(self, batch) -> None:
@@ -402,7 +404,7 @@ class PointSamples:
     def gaps(self) -> int:
         return 0 if self.first is None else self.last - self.first + 1 - self.count
 
-    def point(self) -> tuple[Optional[Point], Optional[str]]:
+    def point(self) -> tuple[Point | None, str | None]:
         """(point, None), or (None, the reason it cannot be fitted)."""
         b0 = self.batch0
         f0, p1, dt = b0.frequency_Hz, b0.amplitude_N, b0.dt_s
@@ -454,7 +456,7 @@ class PointSamples:
 
 def steady_point(namespace: str, batches: list, window_periods: int = DEFAULT_WINDOW_PERIODS,
                  tolerance: float = DEFAULT_TOLERANCE, criteria=None,
-                 wait_periods: float = 0.0) -> tuple[Optional[Point], Optional[str]]:
+                 wait_periods: float = 0.0) -> tuple[Point | None, str | None]:
     """Receptance of one group of sample batches (same namespace, command and
     load_start_step; :class:`railpad_sim.wire.samples.SampleBatch`), taken in step order:
     :class:`PointSamples` fed with them."""
@@ -473,7 +475,7 @@ class _Settings:
     """The track configurations, settling criteria and reflection waits of a recording, from
     its metadata (known from its first record on), made per namespace as namespaces appear."""
 
-    def __init__(self, metadata: dict, config_path: Optional[str], warnings: list,
+    def __init__(self, metadata: dict, config_path: str | None, warnings: list,
                  notes: list):
         self.metadata, self.config_path = metadata, config_path
         self.warnings, self.notes = warnings, notes
@@ -513,7 +515,7 @@ class _Settings:
         return waits(frequency_Hz) if waits is not None else 0.0
 
 
-def analyze_recording(path, config_path: Optional[str] = None, pads: int = 6) -> RunAnalysis:
+def analyze_recording(path, config_path: str | None = None, pads: int = 6) -> RunAnalysis:
     """Read and analyse one recording (see module docstring) as a stream: the memory needed
     is that of one chunk and of the points' windows, whatever the file's length. Raises
     RecordingError / AnalysisError (RailpadSimError) with a one-line message for anything
@@ -522,7 +524,7 @@ def analyze_recording(path, config_path: Optional[str] = None, pads: int = 6) ->
     stream = RecordingStream(path, decode=False)
     notes: list = []
     own_warnings: list = []
-    settings: Optional[_Settings] = None
+    settings: _Settings | None = None
     gaps = wire_samples.GapCheck()
 
     groups: dict = {}             # (namespace, command, load_start_step) -> PointSamples
@@ -969,7 +971,7 @@ def format_comparison(cmp: Comparison) -> str:
 # --------------------------------------------------------------------------- plots
 
 
-def _planned_points(metadata: dict) -> Optional[int]:
+def _planned_points(metadata: dict) -> int | None:
     """The number of points the recorded sweep planned (its metadata 'sweep.points')."""
     sweep = metadata.get("sweep")
     n = sweep.get("points") if isinstance(sweep, dict) else None
@@ -1048,8 +1050,8 @@ EXIT_DAMAGED = 1
 
 
 def cmd_analyze(args) -> int:
-    from .cli_args import UsageError
     from . import report
+    from .cli_args import UsageError
     if args.top < 0:
         raise UsageError(f"argument --top: {args.top} is not allowed: an integer >= 0")
     if args.pads < 1:

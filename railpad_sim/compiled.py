@@ -72,8 +72,8 @@ import numpy as np
 from .bathe import REFACTOR_RATIO, BatheStepper, StepConvergenceError
 from .jit import AVAILABLE, REASON, jit
 from .loads import ConstantLoad, Harmonic, HarmonicPointLoad, PointLoad, Ramp, Step, SumLoad
-from .pad_dynamics import DAMPING_BETA_MIN, NonlinearPads
 from .moving import MovingForces
+from .pad_dynamics import DAMPING_BETA_MIN, NonlinearPads
 from .system import DynamicSystem
 from .wheels import HertzWheels
 
@@ -448,7 +448,7 @@ if AVAILABLE:
             tk[j] = kc * sj / (sj + kc)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _kernels(bw: int, bwm: int, bwc: int):
     """(advance, ldl) compiled for effective half-bandwidth ``bw``, M's ``bwm`` and C's ``bwc``
     (-1: no damping); constants of the closures, so every band loop is unrolled. Each triple
@@ -491,11 +491,11 @@ def _kernels(bw: int, bwm: int, bwc: int):
         max_substep_iterations, separations; stats: last_residual_N, max_elastic_N,
         min_elastic_N, the failing residual; pmax the pads' largest total force at a step's
         end. F0: the load's constant part; md[s, i], mf[s, i]: the dofs and nodal forces of
-        prescribed moving wheel forces at sub-step i of step s. Wheels (:func:`_wheels_trial`): per step s and
-        sub-step i their rows ``wd[s, i], ww[s, i]``, roughness ``wr[s, i]`` and rail offset
-        ``wo[s, i]``; masses ``wm``, static loads ``wP``, Hertz constant ``wC``, committed state
-        ``ws`` (y, y', y'', y_mid, y'_mid, delta, contact), losses of contact ``wloss``; fd[i],
-        fw[i], fk[i] the rows and tangents in factor i. out[s] = U[rec] after step s (outv[s]
+        prescribed moving wheel forces at sub-step i of step s. Wheels (:func:`_wheels_trial`):
+        per step s and sub-step i their rows ``wd[s, i], ww[s, i]``, roughness ``wr[s, i]``
+        and rail offset ``wo[s, i]``; masses ``wm``, static loads ``wP``, Hertz constant
+        ``wC``, committed state ``ws`` (y, y', y'', y_mid, y'_mid, delta, contact), losses of
+        contact ``wloss``; fd[i], fw[i], fk[i] the rows and tangents in factor i. out[s] = U[rec] after step s (outv[s]
         = V[rec] if outv has rows). info = (status, failing step, sub-step, pivot row).
         """
         N = U.shape[0]
@@ -916,7 +916,8 @@ class CompiledBandStepper(BatheStepper):
     y_mid, yd_mid, delta_m, in_contact, losses_of_contact``) are read at every :meth:`advance`
     and written back after it, so assigning them between calls is honoured and callers read
     them as with the plain stepper. The wheels' geometry is tabulated ahead (a function of time
-    only: their positions, the rail rows and the roughness must not be changed during a run). ``force`` may be replaced by any load :func:`unsupported_reason` accepts.
+    only: their positions, the rail rows and the roughness must not be changed during a run).
+    ``force`` may be replaced by any load :func:`unsupported_reason` accepts.
     """
 
     def __init__(self, system: DynamicSystem, dt_s: float, force, *, u0=None, v0=None,

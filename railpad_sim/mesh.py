@@ -37,7 +37,8 @@ ELEMENTS_PER_WAVELENGTH = 16.0            # Euler-Bernoulli
 #: (m L^2 / 12) [w'] omega^2 there, which only a smooth field cancels. Adding it back as
 #: -omega^2 (m L^2 / 12 kappa G A) F_pad restores O(L^4) (q = 4 -> 8: 17x at 974 Hz), but it
 #: is a frequency-dependent complex term (the pad's damping enters F_pad) that the time-domain
-#: system cannot carry, so it is not applied: both domains step the same discrete model. Measured highest error over 50-2000 Hz against q = 64 (slab and
+#: system cannot carry, so it is not applied: both domains step the same discrete model. Measured
+#: highest error over 50-2000 Hz against q = 64 (slab and
 #: ballasted, 0 and 100 kN, load over a pad and at mid-span, at the load and 1.35 m and 3 m
 #: away): q = 8: first 0.5 % miss at 888 Hz, q = 12: 1445 Hz, q = 16: none (max 0.45 %),
 #: q = 20: max 0.28 %. Rule: q >= f / 100 Hz, so q = 20 at the limit, 1.8x inside 0.5 %; not

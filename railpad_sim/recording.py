@@ -31,9 +31,10 @@ import json
 import os
 import queue
 import threading
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Optional, Union
+from typing import Any
 
 import yaml
 from mcap.exceptions import EndOfFile
@@ -286,7 +287,7 @@ class McapRecorder:
     An unclosed recorder is closed at interpreter exit.  Thread-safe.
     """
 
-    def __init__(self, path: Union[str, Path], metadata: Optional[Mapping] = None, *,
+    def __init__(self, path: str | Path, metadata: Mapping | None = None, *,
                  chunk_size: int = 256 * 1024, compression: str = 'none') -> None:
         """Create ``path`` (overwritten) and write the header and the metadata record.
 
@@ -313,7 +314,7 @@ class McapRecorder:
         self.max_queued_bytes = MAX_QUEUED_BYTES
         self._queued_bytes = 0
         self._queued_lock = threading.Lock()
-        self.error: Optional[BaseException] = None  #: first failure of the writer thread
+        self.error: BaseException | None = None  #: first failure of the writer thread
         self._closing = False
         # work items, in order, for the writer thread; it is woken through _wake once per
         # WAKE_EVERY messages (and for anything else), not once per message
@@ -328,7 +329,7 @@ class McapRecorder:
 
     # -- caller side
     def add_topic(self, topic: str, msg_type: str, qos: Any = None, *,
-                  definition: Optional[str] = None, type_hash: Optional[str] = None) -> None:
+                  definition: str | None = None, type_hash: str | None = None) -> None:
         """Register ``topic`` (fully qualified, e.g. ``/clock``) with its type and QoS.
 
         ``qos`` is one QoS dict/object or a list of them (one per publisher);
@@ -359,7 +360,7 @@ class McapRecorder:
                    type_hash or TYPE_HASHES.get(msg_type, '')))
 
     def write(self, topic: str, message: Any, log_time_ns: int,
-              publish_time_ns: Optional[int] = None) -> bool:
+              publish_time_ns: int | None = None) -> bool:
         """Encode ``message`` (dict of fields, or an object with attributes) and record it.
 
         Missing fields take their defaults; numpy arrays are accepted.  Times are ns.
@@ -373,8 +374,8 @@ class McapRecorder:
                                  f'{exc}') from None
         return self.write_raw(topic, data, log_time_ns, publish_time_ns)
 
-    def write_raw(self, topic: str, cdr_bytes: Union[bytes, bytearray, memoryview],
-                  log_time_ns: int, publish_time_ns: Optional[int] = None) -> bool:
+    def write_raw(self, topic: str, cdr_bytes: bytes | bytearray | memoryview,
+                  log_time_ns: int, publish_time_ns: int | None = None) -> bool:
         """Record an already CDR-serialized message (e.g. from a ``raw=True`` subscription)."""
         self._topic(topic)
         log_time = _check_time(log_time_ns)
@@ -405,7 +406,7 @@ class McapRecorder:
         self._put(('flush', done))
         return done.wait(timeout)
 
-    def close(self, timeout: Optional[float] = None) -> None:
+    def close(self, timeout: float | None = None) -> None:
         """Finish the file (queued messages, summary, footer); idempotent, signal-safe.
 
         Never raises for I/O failures of the writer thread: check :attr:`error`.
@@ -427,7 +428,7 @@ class McapRecorder:
         """True once the file is complete and closed."""
         return self._closing and not self._thread.is_alive()
 
-    def __enter__(self) -> 'McapRecorder':
+    def __enter__(self) -> McapRecorder:
         return self
 
     def __exit__(self, *exc: Any) -> None:
@@ -451,7 +452,7 @@ class McapRecorder:
         self._wake.put(None)
 
     # -- writer thread
-    def _run(self, sink: '_Sink') -> None:
+    def _run(self, sink: _Sink) -> None:
         try:
             while True:
                 try:
@@ -606,7 +607,7 @@ class Recording:
     damaged_chunks: list = field(default_factory=list)
 
     @property
-    def warning(self) -> Optional[str]:
+    def warning(self) -> str | None:
         """All warnings joined, or None."""
         return '; '.join(self.warnings) or None
 
@@ -639,7 +640,7 @@ class _StrictStream:
         return data
 
 
-def _resolve(path: Union[str, Path]) -> Path:
+def _resolve(path: str | Path) -> Path:
     path = Path(path)
     if path.is_dir():  # a rosbag2 bag directory
         files = sorted(path.glob('*.mcap'))
@@ -651,7 +652,7 @@ def _resolve(path: Union[str, Path]) -> Path:
     return path
 
 
-def read_recording(path: Union[str, Path], *, decode: bool = True) -> Recording:
+def read_recording(path: str | Path, *, decode: bool = True) -> Recording:
     """Read a ROS 2 MCAP file (or a bag directory holding one) completely.
 
     Messages come in log-time order, decoded with mcap_ros2 unless ``decode=False``.
@@ -676,7 +677,7 @@ class RecordingStream:
     :meth:`decoded` decodes one on demand. A file that is not an MCAP raises RecordingError
     when the stream is made."""
 
-    def __init__(self, path: Union[str, Path], *, decode: bool = True) -> None:
+    def __init__(self, path: str | Path, *, decode: bool = True) -> None:
         self.path = _resolve(path)
         self.rec = Recording(path=self.path)
         self.decode = decode
@@ -718,7 +719,7 @@ class RecordingStream:
         except OSError as exc:
             raise RecordingError(f'cannot read recording {self.path}: {exc}') from None
 
-    def decoded(self, message: 'RecordedMessage') -> Any:
+    def decoded(self, message: RecordedMessage) -> Any:
         """``message`` decoded with mcap_ros2 (its ``message`` if already decoded); None, with a
         warning once per topic, where it cannot be."""
         if message.message is not None:
@@ -732,7 +733,7 @@ class RecordingStream:
         return self.rec
 
 
-def iter_log_time_order(path: Union[str, Path]):
+def iter_log_time_order(path: str | Path):
     """The raw messages (:class:`RecordedMessage`, ``message`` None) of a complete recording
     (footer, summary and chunk indexes: what :class:`RecordingStream` reports as
     ``has_summary`` and not ``truncated``) in log-time order, read chunk by chunk through its
@@ -770,7 +771,7 @@ class _Scanner:
         CRC does not match is named and skipped (the chunks after it are read)."""
         records = iter(StreamReader(stream, emit_chunks=True).records)
         self.n_chunks = 0
-        self.orphans: Optional[list] = []   # messages before their channel (damaged chunk)
+        self.orphans: list | None = []   # messages before their channel (damaged chunk)
         while True:
             try:
                 record = next(records)
@@ -845,7 +846,7 @@ class _Scanner:
             self.ended = True
             rec.has_summary = record.summary_start != 0
 
-    def decode_data(self, channel: Optional[Channel], data: bytes) -> Any:
+    def decode_data(self, channel: Channel | None, data: bytes) -> Any:
         if channel is None:
             return None
         schema = self.schemas.get(channel.schema_id)
@@ -890,7 +891,7 @@ class _Scanner:
             text)
 
 
-def repair(path: Union[str, Path], out: Optional[Union[str, Path]] = None) -> Recording:
+def repair(path: str | Path, out: str | Path | None = None) -> Recording:
     """Rewrite a recording that has no footer or summary (a hard kill) or damaged chunks into
     a complete file (rebuilt summary, statistics and ``rosbag2`` metadata) that every MCAP
     reader accepts: every readable message, its topic, QoS and our metadata. ``out`` defaults

@@ -16,10 +16,10 @@ import math
 import numpy as np
 
 from .linear import LinearTrack
-from .params import ParamGroup, param
 from .loads import HarmonicPointLoad
-from .stepper import make_stepper
+from .params import ParamGroup, param
 from .settling import CheckSchedule, scan
+from .stepper import make_stepper
 
 
 def fit_harmonic(t_s: np.ndarray, y: np.ndarray, frequency_Hz: float):

@@ -15,30 +15,33 @@ import os
 import sys
 import time
 
-from rclpy.clock import Clock as SteadyClock, ClockType
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Vector3
+from rcl_interfaces.msg import ParameterEvent, SetParametersResult
+from rcl_interfaces.srv import GetParameters
+from rclpy.clock import Clock as SteadyClock
+from rclpy.clock import ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
-from rclpy.serialization import deserialize_message
-from rcl_interfaces.msg import ParameterEvent, SetParametersResult
 from rclpy.qos import qos_profile_parameter_events
-from rcl_interfaces.srv import GetParameters
-from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import Vector3
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, Float64MultiArray
 
-from ..config import check_known, default_config_path
 from .. import streaming
+from ..config import check_known, default_config_path
 from ..sweep.config import GROUPS, LIST_PARAMS, STRING_PARAMS, Output, SweepConfig
 from ..sweep.report import RecordingState, closing, recording_metadata, write_outputs
 from ..sweep.scheduler import DEBUG, INFO, WARN, Sweep
 from ..sweep.status import sweep_status
 from ..track_settings import ALL_GROUPS, MODEL_GROUPS
+from ..wire import command as wire_command
+from ..wire import results as wire_results
+from ..wire import samples as wire_samples
 from . import logs, qos
-from .entry import run_to_the_end
 from .diagnostics import diagnostic_array
-from ..wire import command as wire_command, results as wire_results, samples as wire_samples
+from .entry import run_to_the_end
 from .params import declare_groups, declare_plain, flat_values
 
 PARAMETER_EVENTS = "/parameter_events"
@@ -128,7 +131,8 @@ class SweepNode(Node):
         if seconds is None:
             self.log(INFO, f"settling checks run on numpy ({streaming.REASON})")
         elif seconds > 1.0:
-            self.log(INFO, f"settling checks compiled in {seconds:.1f} s (cached on disk from now on)")
+            self.log(INFO, f"settling checks compiled in {seconds:.1f} s "
+                           "(cached on disk from now on)")
         self.sweep.ready()
         tracks, timeout = self.sweep.tracks, self.sweep.timeout
         names = [g.qualified(f.name) for g in ALL_GROUPS for f in dataclasses.fields(g)
@@ -136,7 +140,8 @@ class SweepNode(Node):
         clients = {t.ns: self.create_client(GetParameters, t.topic("track_node/get_parameters"))
                    for t in tracks}
         deadline = time.monotonic() + timeout
-        self.log(INFO, f"waiting up to {timeout:g} s for the track_node(s) {[t.name for t in tracks]}")
+        self.log(INFO, f"waiting up to {timeout:g} s for the track_node(s) "
+                       f"{[t.name for t in tracks]}")
         while time.monotonic() < deadline:
             ready = [c.service_is_ready() for c in clients.values()]
             if all(ready):

@@ -10,37 +10,48 @@ import time
 
 import numpy as np
 import rclpy
-from rclpy.clock import Clock as SteadyClock, ClockType
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Vector3
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock as SteadyClock
+from rclpy.clock import ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rcl_interfaces.msg import SetParametersResult
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import Trigger
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Vector3
 
-from ..config import TrackConfig, check_known
+from .. import streaming
 from ..bathe import StepConvergenceError
+from ..commands import CommandInbox
+from ..config import TrackConfig, check_known
 from ..errors import LoadRejected, RailpadSimError
+from ..pass_session import PassSession, WheelParams
 from ..simulation import LoadCommand, TrackSimulation, check_command
 from ..static import solve_static
 from ..status import StatusTracker
-from ..track_settings import (ALL_GROUPS, LOAD_PARAMS, MODEL_GROUPS, NODE_GROUPS,  # noqa: F401
-                              Commands, InitialLoad, Integration, Pacing, Publishing,
-                              Stepping)
-from ..pass_session import PassSession, WheelParams
-from ..wire import wheels as wire_wheels
 from ..steady import ReflectionWaits, SettlingCriteria
-from .. import streaming
-from ..commands import CommandInbox
+from ..track_settings import (  # noqa: F401
+    ALL_GROUPS,
+    LOAD_PARAMS,
+    MODEL_GROUPS,
+    NODE_GROUPS,
+    Commands,
+    InitialLoad,
+    Integration,
+    Pacing,
+    Publishing,
+    Stepping,
+)
+from ..wire import arrays as wire_arrays
+from ..wire import command as wire_command
+from ..wire import samples as wire_samples
+from ..wire import wheels as wire_wheels
 from . import logs, qos
 from .domain import init_rclpy
-from ..wire import arrays as wire_arrays, command as wire_command, samples as wire_samples
 from .listener import Listener
 from .params import declare_groups, flat_values
-
 
 #: steps between two looks for a waiting load command inside a chunk: a command takes effect
 #: within this many steps of its arrival (a sample batch under the old load is cut short there)
