@@ -495,8 +495,9 @@ def _kernels(bw: int, bwm: int, bwc: int):
         per step s and sub-step i their rows ``wd[s, i], ww[s, i]``, roughness ``wr[s, i]``
         and rail offset ``wo[s, i]``; masses ``wm``, static loads ``wP``, Hertz constant
         ``wC``, committed state ``ws`` (y, y', y'', y_mid, y'_mid, delta, contact), losses of
-        contact ``wloss``; fd[i], fw[i], fk[i] the rows and tangents in factor i. out[s] = U[rec] after step s (outv[s]
-        = V[rec] if outv has rows). info = (status, failing step, sub-step, pivot row).
+        contact ``wloss``; fd[i], fw[i], fk[i] the rows and tangents in factor i. out[s] =
+        U[rec] after step s (outv[s] = V[rec] if outv has rows). info = (status, failing step,
+        sub-step, pivot row).
         """
         N = U.shape[0]
         lo = bw
