@@ -308,6 +308,28 @@ class Track:
         result = run(self._config, dataclasses.replace(spec, output_every=every), progress)
         return PassResult(**{f.name: getattr(result, f.name) for f in dataclasses.fields(result)})
 
+    def simulation(self, dt_s: float = 2.5e-5, min_steps_per_period: int = 20,
+                   command=None, restart_from_rest: bool = False):
+        """A live track stepped on demand (:class:`railpad_sim.simulation.TrackSimulation`,
+        what ``track_node`` runs): ``advance(n)`` steps of ``dt_s`` (s) return the load-point
+        displacement (m) after each; ``apply(LoadCommand(P0, P1, f0))`` changes the load in
+        force from the next step (a new P0 re-linearises, or with nonlinear pads moves the
+        load; ``restart_from_rest``: the track restarts in the new static state); a load
+        period must hold at least ``min_steps_per_period`` steps. Raises LoadRejected (one
+        line) for a load it cannot take.
+
+        >>> import railpad_sim as rs
+        >>> from railpad_sim.simulation import LoadCommand
+        >>> sim = rs.Track(bays=40).simulation(command=LoadCommand(50e3, 1e3, 200.0))
+        >>> y = sim.advance(400)                      # 10 ms: two load periods
+        >>> y.shape, sim.step, round(float(sim.t_s), 4)
+        ((400,), 400, 0.01)
+        """
+        from ..simulation import LoadCommand, TrackSimulation
+        return TrackSimulation(self._config, dt_s, min_steps_per_period,
+                               command=command if command is not None else LoadCommand(),
+                               restart_from_rest=restart_from_rest)
+
     def _transfer(self, loads: np.ndarray, freqs: np.ndarray, at_m: float) -> ReceptanceResult:
         from ..frequency import fe_receptance
         from ..linear import linearise

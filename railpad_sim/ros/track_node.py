@@ -1,6 +1,6 @@
 """``track_node``: the FE track stepped in real or accelerated time, driven over ROS 2.
 
-Thin by design: parameters in, :class:`railpad_sim.simulation.TrackSimulation` calls, messages
+Thin by design: parameters in, :meth:`railpad_sim.Track.simulation` calls, messages
 out. Topics, services, parameters and QoS are listed in the README.
 """
 from __future__ import annotations
@@ -23,6 +23,7 @@ from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import Trigger
 
 from .. import streaming
+from ..api import Track
 from ..bathe import StepConvergenceError
 from ..commands import CommandInbox
 from ..config import TrackConfig, check_known
@@ -177,9 +178,9 @@ class TrackNode(Node):
         if command is None:
             load = InitialLoad.from_flat(flat)
             command = LoadCommand(load.static_N, load.amplitude_N, load.frequency_Hz)
-        return TrackSimulation(TrackConfig.from_flat(flat), integ.dt_s,
-                               integ.min_steps_per_period, command=command,
-                               restart_from_rest=Commands.from_flat(flat).restart_from_rest)
+        return Track(TrackConfig.from_flat(flat)).simulation(
+            integ.dt_s, integ.min_steps_per_period, command=command,
+            restart_from_rest=Commands.from_flat(flat).restart_from_rest)
 
     def _warm_up(self):
         """Compile (or load from numba's disk cache) the stepper's kernels now, before "ready":
