@@ -374,8 +374,12 @@ def test_a_foreign_command_mid_sweep_is_seen_and_the_point_resent(tmp_path):
     mcap = tmp_path / "foreign.mcap"
     freqs = tuple(float(f) for f in range(150, 450, 10))
     tn = track_node(ns, RESTART)
-    sw = sweep_node(mcap, [ns], loads=(0.0,), freqs=freqs, timeout=120.0)
     client = Client(ns, clock_topic=ns + "/clock")
+    # the foreign publisher is matched before the sweep starts: a sweep of these points takes
+    # about a second, less than a new publisher's discovery can take under load
+    client.wait_for(lambda: client.pub.get_subscription_count() > 0, timeout=60.0,
+                    what="the foreign publisher matched to the track_node")
+    sw = sweep_node(mcap, [ns], loads=(0.0,), freqs=freqs, timeout=120.0)
     import threading
 
     from diagnostic_msgs.msg import DiagnosticArray

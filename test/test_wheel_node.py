@@ -236,9 +236,13 @@ def test_a_sweep_records_a_pass_on_its_track_node(tmp_path):
         pub = node.create_publisher(Vector3, f"{ns}/{ww.COMMAND_TOPIC}", qos.COMMAND)
         # long enough a sweep that the command lands while it runs (0 kN points from rest
         # take 0.1 to 1 s each here); the pass itself stops the sweep's points while it runs
-        freqs = tuple(200.0 + 5.0 * i for i in range(60))
-        sw = sweep_node(path, [ns], (0.0,), freqs, 10.0)
+        freqs = tuple(200.0 + 1.25 * i for i in range(240))
         end = time.monotonic() + 60
+        # matched to the track node before the sweep starts: the sweep's points can take
+        # less time than a new publisher's discovery
+        while pub.get_subscription_count() < 1 and time.monotonic() < end:
+            time.sleep(0.05)
+        sw = sweep_node(path, [ns], (0.0,), freqs, 10.0)
         samples = f"{ns}/{ww.SAMPLES_TOPIC}"
         # the track node and the sweep's recorder on the command, the recorder on the samples
         # (a reliable, volatile stream: a batch sent before the recorder matched is not its)
@@ -261,4 +265,4 @@ def test_a_sweep_records_a_pass_on_its_track_node(tmp_path):
     (s,) = run_.passes
     assert s.complete and s.missing_steps == 0 and s.static_load_N == 80e3
     assert s.dynamic_amplification == 1.0            # a prescribed force
-    assert len(run_.points) == 60 and "[60/60]" in sw.text
+    assert len(run_.points) == len(freqs) and f"[{len(freqs)}/{len(freqs)}]" in sw.text

@@ -192,9 +192,24 @@ class TrackNode(Node):
             seconds = fast.warmup()
         except RuntimeError:        # unavailable after all: the plain stepper says so itself
             return
+        start = time.perf_counter()
+        self._warm_up_pass()
+        seconds += time.perf_counter() - start
         if seconds > 1.0:
             self.get_logger().info(f"compiled stepper built in {seconds:.1f} s (cached on disk "
                                    "from now on)")
+
+    def _warm_up_pass(self):
+        """The kernels of a wheel pass on this model (``wheel.model``, the pad model), compiled
+        too: else the first wheel command would block the executor for the seconds of a cold
+        compile (a throwaway pass of two steps; a model it cannot take is the command's to
+        report)."""
+        try:
+            session = PassSession(self.sim.config, self.sim.dt_s, self.wheel_params,
+                                  wire_wheels.WheelCommand(1e3, 10.0, 0.0), 0)
+            session.advance(2)
+        except Exception:       # noqa: BLE001 - a warm-up only: the real pass reports errors
+            return
 
     def _wall_timer(self, period_s: float, callback):
         """A timer on the steady (wall) clock, whatever ``use_sim_time`` says."""
