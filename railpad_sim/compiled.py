@@ -67,6 +67,8 @@ import functools
 import math
 import time
 
+from typing import Any, Callable
+
 import numpy as np
 
 from .bathe import REFACTOR_RATIO, BatheStepper, StepConvergenceError
@@ -108,6 +110,7 @@ def _load_terms(force, n: int):
                 return f"a moving-force part has n_dofs = {p.n_dofs}, the system {n}"
             continue
         g = getattr(p, "g", None)
+        values: tuple[object, ...]
         if isinstance(p, HarmonicPointLoad):
             values = (p.amplitude_N, p.omega_rad_s)
         elif isinstance(p, PointLoad) and isinstance(g, Harmonic):
@@ -126,6 +129,7 @@ def _load_terms(force, n: int):
         elif isinstance(g, Step):
             row = (_K_STEP, (g.value_N, g.t_start_s, 0.0, 0.0))
         else:
+            assert isinstance(g, Ramp)      # the only case left by the checks above
             row = (_K_RAMP, (g.value_N, g.duration_s, g.t_start_s, 0.0))
         if p.n_dofs != n:
             return f"a load part has n_dofs = {p.n_dofs}, the system {n}"
@@ -170,7 +174,7 @@ def _pack_sls(pads: NonlinearPads) -> np.ndarray:
 
 
 #: internal-force class -> (law id, parameter packer)
-_PACKERS = {NonlinearPads: (LAW_SLS, _pack_sls)}
+_PACKERS: dict[type, tuple[int, Callable[[Any], np.ndarray]]] = {NonlinearPads: (LAW_SLS, _pack_sls)}
 
 
 def unsupported_reason(system: DynamicSystem, force) -> str | None:
@@ -185,6 +189,22 @@ def unsupported_reason(system: DynamicSystem, force) -> str | None:
         return f"the internal force is a {type(F).__name__}, which the kernel has no law for"
     terms = _load_terms(force, system.n_dofs)
     return terms if isinstance(terms, str) else None
+
+
+def _pads(system: DynamicSystem) -> NonlinearPads | None:
+    """The system's internal force as the kernel's pad law (fenced by
+    :func:`unsupported_reason`)."""
+    F = system.internal
+    assert F is None or isinstance(F, NonlinearPads), type(F).__name__
+    return F
+
+
+def _wheels(system: DynamicSystem) -> HertzWheels | None:
+    """The system's attached bodies as the kernel's wheels (fenced by
+    :func:`unsupported_reason`)."""
+    W = system.attached
+    assert W is None or isinstance(W, HertzWheels), type(W).__name__
+    return W
 
 
 def supports(system: DynamicSystem, force) -> bool:
@@ -947,7 +967,7 @@ class CompiledBandStepper(BatheStepper):
             if chol is not None:
                 self._Lf[i] = chol
                 self._have[i] = 1
-        F = system.internal
+        F = _pads(system)
         if F is None:
             self._law, self._prm = LAW_NONE, np.zeros(0)
             top = bot = np.zeros(0, dtype=np.int64)
@@ -960,7 +980,7 @@ class CompiledBandStepper(BatheStepper):
         self._bot = np.ascontiguousarray(bot, dtype=np.int64)
         self._Dt = np.zeros((2, self._top.size))
         self._rules = np.array([(r.alpha, r.w0, r.wd0, r.w1) for r in self.rules])
-        W = system.attached
+        W = _wheels(system)
         kw = 0 if W is None else W.wheels.n_wheels
         self._fd = np.zeros((2, kw, 4), dtype=np.int64)   # rows and tangents in each factor
         self._fw = np.zeros((2, kw, 4))
@@ -1045,7 +1065,7 @@ class CompiledBandStepper(BatheStepper):
     def _wheel_table(self, n: int):
         """The wheels' rows (padded dofs), weights, roughness and rail offset at both sub-step
         times of the next n steps (the times :meth:`BatheStepper.step` uses), and their state."""
-        W, P = self.system.attached, self._P
+        W, P = _wheels(self.system), self._P
         if W is None:
             z = np.zeros((n, 2, 0))
             return (np.zeros((n, 2, 0, 4), dtype=np.int64), np.zeros((n, 2, 0, 4)), z, z,
@@ -1097,7 +1117,7 @@ class CompiledBandStepper(BatheStepper):
             xp = np.zeros(nd + 2 * P)
             xp[inner] = x
             state.append(xp)
-        F = self.system.internal
+        F = _pads(self.system)
         k = self._top.size
         ps = np.zeros((5, k))
         stats = np.array([self.last_residual_N, -np.inf, np.inf, 0.0])
@@ -1142,7 +1162,7 @@ class CompiledBandStepper(BatheStepper):
             F.separations = int(counts[4])
             F.max_elastic_N, F.min_elastic_N = float(stats[1]), float(stats[2])
             F.peak_N = pmax
-        W = self.system.attached
+        W = _wheels(self.system)
         if W is not None:
             ws = wheels[7]
             W.y, W.yd, W.ydd, W.y_mid, W.yd_mid, W.delta_m = (ws[q].copy() for q in range(6))

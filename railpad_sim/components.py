@@ -205,13 +205,13 @@ def bay_cell(rail: Rail, support: Support, q: int, d: float, omega: float,
         A[s, s] += De
     r = 2 * q     # right node's displacement
     if support.ballasted:
-        s = n - 1
+        z = n - 1     # the sleeper
         kb = support.ballast_stiffness_N_per_m + 1j * omega * support.ballast_damping_N_s_per_m \
             - omega * omega * support.sleeper_mass_kg
         A[r, r] += pad_stiffness
-        A[s, s] += pad_stiffness + kb
-        A[r, s] -= pad_stiffness
-        A[s, r] -= pad_stiffness
+        A[z, z] += pad_stiffness + kb
+        A[r, z] -= pad_stiffness
+        A[z, r] -= pad_stiffness
     else:
         A[r, r] += pad_stiffness
     b = np.array([0, 1, 2 * q, 2 * q + 1])

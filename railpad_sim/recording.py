@@ -34,7 +34,7 @@ import threading
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import IO, Any, cast
 
 import yaml
 from mcap.exceptions import EndOfFile
@@ -202,10 +202,10 @@ def normalize_qos(qos: Any = None) -> dict:
         unknown = set(qos) - set(DEFAULT_QOS)
         if unknown:
             raise RecordingError(f'unknown QoS keys {sorted(unknown)}')
-        get = qos.get
-    else:
-        def get(key):
-            return getattr(qos, key, None)
+
+    def get(key: str) -> Any:
+        return qos.get(key) if isinstance(qos, Mapping) else getattr(qos, key, None)
+
     for key in DEFAULT_QOS:
         value = get(key)
         if value is None:
@@ -493,7 +493,8 @@ class _Sink:
         self.schemas: dict[str, int] = {}
         self.channels: dict[str, int] = {}
         self.topics: list[dict] = []
-        self.t0, self.t1 = None, 0
+        self.t0: int | None = None
+        self.t1 = 0
 
     def add_topic(self, topic: str, msg_type: str, text: bytes, profiles: list,
                   type_hash: str) -> None:
@@ -640,6 +641,12 @@ class _StrictStream:
         return data
 
 
+def _of_rec(name: str) -> property:
+    """A property reading the field ``name`` of the object's ``rec`` (a :class:`Recording`)."""
+    return property(lambda self: getattr(self.rec, name),
+                    doc=f'the ``{name}`` read so far (see :class:`Recording`)')
+
+
 def _resolve(path: str | Path) -> Path:
     path = Path(path)
     if path.is_dir():  # a rosbag2 bag directory
@@ -693,10 +700,6 @@ class RecordingStream:
         self._scanner = _Scanner(self.rec, decode)
         self._used = False
 
-    def _of_rec(name: str):      # noqa: N805  (a property reading the Recording's field)
-        return property(lambda self: getattr(self.rec, name),
-                        doc=f'the ``{name}`` read so far (see :class:`Recording`)')
-
     profile = _of_rec('profile')
     library = _of_rec('library')
     metadata = _of_rec('metadata')
@@ -707,7 +710,6 @@ class RecordingStream:
     warnings = _of_rec('warnings')
     damaged_chunks = _of_rec('damaged_chunks')
     warning = _of_rec('warning')
-    del _of_rec
 
     def __iter__(self):
         if self._used:
@@ -769,7 +771,8 @@ class _Scanner:
     def run(self, stream: _StrictStream):
         """Errors raised while *parsing* records mean a cut-off or corrupt tail; a chunk whose
         CRC does not match is named and skipped (the chunks after it are read)."""
-        records = iter(StreamReader(stream, emit_chunks=True).records)
+        # StreamReader only calls read(n) on a stream that is not a RawIOBase
+        records = iter(StreamReader(cast(IO[bytes], stream), emit_chunks=True).records)
         self.n_chunks = 0
         self.orphans: list | None = []   # messages before their channel (damaged chunk)
         while True:

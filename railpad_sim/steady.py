@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any
 
 import numpy as np
 
@@ -47,6 +48,8 @@ def fit_harmonics(t_s: np.ndarray, y: np.ndarray, frequency_Hz: float, orders: i
 class ReceptanceView:
     """Amplitude (m/N) and phase (deg, in (-180, 180]) of a ``receptance_m_per_N`` attribute
     (complex, m/N): one value, or an array of them."""
+
+    receptance_m_per_N: Any     # declared by each subclass
 
     @property
     def amplitude_m_per_N(self):
@@ -162,6 +165,7 @@ def batched_steady_state(linear: LinearTrack, frequencies_Hz, dt_s: float,
         # one chunk of the longest active period, then every check that fell inside it, in order
         chunk = int(shift[active].max())
         y = stepper.advance(chunk, record_dofs=dof)
+        assert y is not None        # record_dofs given
         buf = np.concatenate([buf, y[:, None] if one else y])
         step += chunk
         r_first = step - buf.shape[0] + 1
@@ -182,7 +186,9 @@ def batched_steady_state(linear: LinearTrack, frequencies_Hz, dt_s: float,
         active, buf = active[keep], buf[:, keep]
         if active.size:
             buf = buf[-int(span[active].max()):]
-    return results
+    done = [r for r in results if r is not None]
+    assert len(done) == f.size      # a column leaves ``active`` only with its result
+    return done
 
 
 #: the estimated arrival time of an end reflection is stretched by this before it is waited for
