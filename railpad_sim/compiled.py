@@ -66,8 +66,8 @@ from __future__ import annotations
 import functools
 import math
 import time
-
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -174,7 +174,8 @@ def _pack_sls(pads: NonlinearPads) -> np.ndarray:
 
 
 #: internal-force class -> (law id, parameter packer)
-_PACKERS: dict[type, tuple[int, Callable[[Any], np.ndarray]]] = {NonlinearPads: (LAW_SLS, _pack_sls)}
+_PACKERS: dict[type, tuple[int, Callable[[Any], np.ndarray]]] = {
+    NonlinearPads: (LAW_SLS, _pack_sls)}
 
 
 def unsupported_reason(system: DynamicSystem, force) -> str | None:
