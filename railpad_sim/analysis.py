@@ -49,7 +49,7 @@ from typing import Any
 import numpy as np
 
 from .errors import RailpadSimError
-from .steady import ReceptanceView
+from .steady import ReceptanceView, SteadyState
 from .wire import results as wire_results
 from .wire import samples as wire_samples
 from .wire.wheels import COMMAND_TOPIC as WHEEL_COMMAND
@@ -127,12 +127,15 @@ class Point(ReceptanceView):
                "load_start_step": self.load_start_step, "dt_s": self.dt_s}
         fe = self.fe_deviation()
         if fe is not None:
+            assert self.fe_receptance_m_per_N is not None     # fe_deviation() needs it
             out["fe_amplitude_m_per_N"] = abs(self.fe_receptance_m_per_N)
             out["fe_phase_deg"] = float(np.degrees(np.angle(self.fe_receptance_m_per_N)))
             out["fe_deviation"] = {k: _num(v) for k, v in fe.items()}
         if self.online is not None:
+            diff = self.online_difference()
+            assert diff is not None                     # it is None only without online
             out["online"] = {k: _num(v) for k, v in self.online.items()}
-            out["online_difference"] = {k: _num(v) for k, v in self.online_difference().items()}
+            out["online_difference"] = {k: _num(v) for k, v in diff.items()}
         return out
 
 
@@ -277,7 +280,8 @@ def _configs_from_metadata(metadata: dict, namespaces: list, config_path: str | 
     """(namespace -> TrackConfig, description of where it came from)."""
     from .config import TrackConfig, default_config_path, load_track_config
     from .errors import ConfigError
-    per_ns = metadata.get("tracks") if isinstance(metadata.get("tracks"), dict) else {}
+    tracks = metadata.get("tracks")
+    per_ns = tracks if isinstance(tracks, dict) else {}
     track = metadata.get("track")
     if (isinstance(track, dict) and track) or per_ns:
         configs = {}
@@ -374,7 +378,7 @@ class PointSamples:
         self.count = 0
         self.first: int | None = None
         self.last: int | None = None
-        self.result = None
+        self.result: SteadyState | None = None
 
     def add(self, batch) -> None:
         r = batch.steps - self.batch0.load_start_step
@@ -402,7 +406,9 @@ class PointSamples:
 
     @property
     def gaps(self) -> int:
-        return 0 if self.first is None else self.last - self.first + 1 - self.count
+        if self.first is None or self.last is None:     # both set by the first samples
+            return 0
+        return self.last - self.first + 1 - self.count
 
     def point(self) -> tuple[Point | None, str | None]:
         """(point, None), or (None, the reason it cannot be fitted)."""
@@ -590,11 +596,11 @@ def analyze_recording(path, config_path: str | None = None, pads: int = 6) -> Ru
                                        wire_results.from_msg))
             except ValueError as exc:
                 bad.setdefault(m.topic, [0, str(exc)])[0] += 1
-        elif _namespace_of(m.topic, COMMAND) is not None:
+        elif (command_ns := _namespace_of(m.topic, COMMAND)) is not None:
             from .wire import command as wire_command
             try:
                 cmd = _decode(stream, m, wire_command.from_cdr, wire_command.from_msg)
-                commands_P0.add((_namespace_of(m.topic, COMMAND), cmd.static_load_N))
+                commands_P0.add((command_ns, cmd.static_load_N))
             except ValueError:
                 bad.setdefault(m.topic, [0, "not a geometry_msgs/msg/Vector3"])[0] += 1
     warnings = list(stream.warnings) + own_warnings
@@ -637,6 +643,7 @@ def analyze_recording(path, config_path: str | None = None, pads: int = 6) -> Ru
     if not n_batches:
         raise AnalysisError(f"{stream.path} has no readable load-point sample batches on "
                             f"{', '.join(sorted(sample_topics))}{cut}")
+    assert settings is not None         # made with the first batch
     namespaces = sorted(loads_by_ns)
     for ns in namespaces:
         settings.config(ns)
@@ -767,8 +774,8 @@ def _static_tables(configs: dict, loads_by_ns: dict, pads: int) -> list:
         mid = model.middle_pad
         rows = list(range(mid, min(mid + pads, model.n_pads)))
         loads = sorted(loads)
-        pre = [[None] * len(loads) for _ in rows]
-        stiff = [[None] * len(loads) for _ in rows]
+        pre: list[list[float | None]] = [[None] * len(loads) for _ in rows]
+        stiff: list[list[float | None]] = [[None] * len(loads) for _ in rows]
         errors = {}
         for c, p0 in enumerate(loads):
             try:

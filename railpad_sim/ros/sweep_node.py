@@ -14,6 +14,7 @@ import dataclasses
 import os
 import sys
 import time
+from typing import TYPE_CHECKING, Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3
@@ -43,6 +44,9 @@ from . import logs, qos
 from .diagnostics import diagnostic_array
 from .entry import run_to_the_end
 from .params import declare_groups, declare_plain, flat_values
+
+if TYPE_CHECKING:
+    from ..recording import McapRecorder
 
 PARAMETER_EVENTS = "/parameter_events"
 #: the recorded topics of each track_node besides its samples: (name, QoS, type, class)
@@ -84,7 +88,7 @@ class SweepNode(Node):
         self.sweep = Sweep(cfg, self)
         self.add_on_set_parameters_callback(lambda params: SetParametersResult(
             successful=False, reason="sweep_node reads its parameters once, at start-up"))
-        self.rec = None
+        self.rec: McapRecorder | None = None     # made by _open_recording
         self.recording = False
         self.published: dict = {}            # topic -> messages published by this node
         self.pubs: dict = {}                 # namespace -> load_command publisher
@@ -137,8 +141,9 @@ class SweepNode(Node):
         tracks, timeout = self.sweep.tracks, self.sweep.timeout
         names = [g.qualified(f.name) for g in ALL_GROUPS for f in dataclasses.fields(g)
                  if "description" in f.metadata]
-        clients = {t.ns: self.create_client(GetParameters, t.topic("track_node/get_parameters"))
-                   for t in tracks}
+        clients: dict[str, Any] = {
+            t.ns: self.create_client(GetParameters, t.topic("track_node/get_parameters"))
+            for t in tracks}
         deadline = time.monotonic() + timeout
         self.log(INFO, f"waiting up to {timeout:g} s for the track_node(s) "
                        f"{[t.name for t in tracks]}")
@@ -156,8 +161,9 @@ class SweepNode(Node):
             executor.spin_once(timeout_sec=0.05)
         answers = {}
         for ns, fut in futures.items():
-            got = [parameter_value_to_python(v) for v in fut.result().values] \
-                if fut.done() and fut.result() is not None else []
+            result = fut.result() if fut.done() else None
+            got = [parameter_value_to_python(v) for v in result.values] \
+                if result is not None else []
             answers[ns] = dict(zip(names, got)) if len(got) == len(names) and \
                 all(v is not None for v in got) else ("answered oddly" if fut.done() else None)
         self.sweep.describe_tracks(answers, self.cfg.track_config or default_config_path())
@@ -188,9 +194,9 @@ class SweepNode(Node):
             for name, profile, msg_type, cls in TRACK_TOPICS:
                 self._record_topic(track.topic(name), msg_type, cls, profile)
             # moving wheels (railpad_sim.wire.wheels): recorded once a pass runs
-            for name, profile, msg_type, cls in WHEEL_TOPICS:
+            for name, wheel_qos, msg_type, cls in WHEEL_TOPICS:
                 self._record_topic(track.topic(name), msg_type, cls,
-                                   profile if profile is not None else qos.samples(depth),
+                                   wheel_qos if wheel_qos is not None else qos.samples(depth),
                                    when_present=True)
         # of several track nodes, each one in a namespace publishes its own <ns>/clock and one
         # in the root namespace /clock: only those are recorded (no empty /clock channel)
@@ -213,21 +219,27 @@ class SweepNode(Node):
         self.create_timer(0.1, self._tick, clock=steady)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
 
+    @property
+    def _recorder(self) -> McapRecorder:
+        """The recorder, for what :meth:`_open_recording` sets up (after it made the recorder)."""
+        assert self.rec is not None
+        return self.rec
+
     def _record_topic(self, topic, msg_type, cls, profile, when_present: bool = False):
         """Record ``topic``; ``when_present``: its channel is added with its first message (no
         empty channel in a recording without it)."""
         if not when_present:
-            self.rec.add_topic(topic, msg_type, profile)
+            self._recorder.add_topic(topic, msg_type, profile)
 
         def write(raw, t=topic):
             if when_present and self.recording:
-                self.rec.add_topic(t, msg_type, profile)     # again: a no-op
+                self._recorder.add_topic(t, msg_type, profile)     # again: a no-op
             self._write(t, raw)
         self.create_subscription(cls, topic, write, profile, raw=True)
 
     def _write(self, topic: str, raw: bytes):
         if self.recording:
-            self.rec.write_raw(topic, raw, time.time_ns())
+            self._recorder.write_raw(topic, raw, time.time_ns())
 
     # -- events --------------------------------------------------------------------------------
     def _on_parameter_event(self, raw: bytes):
@@ -276,10 +288,11 @@ class SweepNode(Node):
         now = time.monotonic()
         if now - self._last_flush > 2.0 and self.recording:
             self._last_flush = now
-            self.rec.flush(timeout=0.0)
+            self._recorder.flush(timeout=0.0)
 
     def _publish_diagnostics(self):
-        st = sweep_status(self.sweep, time.monotonic(), self.rec.dropped, self.rec.error)
+        rec = self._recorder
+        st = sweep_status(self.sweep, time.monotonic(), rec.dropped, rec.error)
         self.pub_diagnostics.publish(diagnostic_array(
             st, self.get_fully_qualified_name(), self.get_clock().now().to_msg()))
 

@@ -106,7 +106,7 @@ class TrackNode(Node):
         # them and tells a flood; they are applied here: between two pieces of a chunk, or at
         # once (guard condition) when the node is not stepping
         self._inbox = CommandInbox()
-        self._apply_waiting = self.create_guard_condition(self._apply_commands)
+        self._apply_waiting = self.create_guard_condition(self._on_apply_waiting)
         self._listener = Listener(self, Vector3, "load_command", qos.COMMAND,
                                   self._on_command_msg, message_lost=self._on_commands_lost)
         try:        # a signal during the rest of the start-up must not leave the thread running
@@ -327,6 +327,7 @@ class TrackNode(Node):
         step that does not converge: the pass fails, the fixed load goes on) the final batch
         and the report."""
         wp = self._pass
+        assert wp is not None       # called while the pass runs (see _stepped)
         chunk = self.publishing.samples_per_message
         poll = min(chunk, COMMAND_POLL_STEPS)
         start, done = time.perf_counter(), 0
@@ -361,6 +362,7 @@ class TrackNode(Node):
         fixed-load track steps on from where it stood."""
         self._publish_wheel_batch()
         wp = self._pass
+        assert wp is not None       # called once a pass has ended
         logs.log(self.get_logger(), logs.ERROR if wp.state == "failed" else logs.INFO,
                  wp.describe_end())
         self._steps_per_s = 1000.0
@@ -533,6 +535,10 @@ class TrackNode(Node):
         """The middleware lost commands (a flood overran the subscription's queue)."""
         self._inbox.lost(int(info.total_count_change), time.monotonic())
 
+    def _on_apply_waiting(self) -> None:
+        """Guard-condition callback: :meth:`_apply_commands` (its result is not needed)."""
+        self._apply_commands()
+
     def _apply_commands(self) -> bool:
         """Apply the waiting commands (the last one accepted wins: those before it would be in
         force for zero steps); True if any were waiting. A flood is logged here (at most every
@@ -651,6 +657,7 @@ class TrackNode(Node):
             load_changed = any(n.startswith("load.") for n in changes)
             command = LoadCommand(il.static_N, il.amplitude_N, il.frequency_Hz)
             sim = self.sim
+            pending: tuple[str, dict, TrackSimulation | LoadCommand | None]
             if (config, integ.dt_s, integ.min_steps_per_period) != \
                     (sim.config, sim.dt_s, sim.min_steps_per_period):
                 # the rebuilt model, under the load in force (or the new load.* values)

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import dataclasses
+import os
 import time
 
 import numpy as np
@@ -15,7 +16,7 @@ EXIT_OK, EXIT_FAILED, EXIT_CONFIG, EXIT_INTERRUPTED = 0, 1, 2, 130
 class RecordingState:
     """What the recorder says at the end (None fields: no recording)."""
 
-    path: str
+    path: str | os.PathLike
     message_counts: dict
     dropped: int
     error: object | None
