@@ -5,19 +5,34 @@ from __future__ import annotations
 import sys
 
 
-def init_rclpy(node: str, args=None):
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def init_rclpy(node: str, args=None, own_signals: bool = False):
     """Check the ``--params-file`` arguments, confine discovery and ``rclpy.init``: rclpy's
     init context manager (``with init_rclpy(...):``, the ros2/demos idiom, shuts rclpy down at
     the end), or None after one line on stderr when any of it fails (a file rcl could not
-    parse, say)."""
+    parse, say). ``own_signals``: rclpy installs no signal handler; SIGINT and SIGTERM raise
+    KeyboardInterrupt in the main thread instead, so that the node closes its worker threads
+    before the context goes down (rclpy's handler shuts the context down at once, under a
+    thread still waiting on it)."""
+    import signal
+
     import rclpy
+    from rclpy.signals import SignalHandlerOptions
 
     from ..config import check_params_files
     from . import default_environment
     try:
         check_params_files(sys.argv if args is None else args)
         default_environment()
-        return rclpy.init(args=args)
+        if not own_signals:
+            return rclpy.init(args=args)
+        init = rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, _interrupt)
+        return init
     except Exception as exc:
         print(f"{node}: error: {exc}", file=sys.stderr)
         return None

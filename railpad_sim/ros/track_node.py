@@ -5,6 +5,7 @@ out. Topics, services, parameters and QoS are listed in the README.
 """
 from __future__ import annotations
 
+import signal
 import sys
 import time
 
@@ -776,7 +777,7 @@ def clock_msg(step: int, dt_s: float) -> Clock:
 
 
 def main(args=None) -> int:
-    init = init_rclpy("track_node", args)
+    init = init_rclpy("track_node", args, own_signals=True)
     if init is None:
         return 1
     with init:
@@ -806,6 +807,8 @@ def spin_until_shutdown(node) -> int:
         if rclpy.ok():      # a real error, not a publish cut short by shutdown
             raise
     finally:
+        for sig in (signal.SIGINT, signal.SIGTERM):     # a second signal: no cut-short close
+            signal.signal(sig, signal.SIG_IGN)
         executor.shutdown(timeout_sec=1.0)
         node.destroy_node()
     return 0
