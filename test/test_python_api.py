@@ -175,3 +175,12 @@ def test_nonlinear_receptance_is_the_cli_method_and_checks_amplitudes():
     for bad in (0.0, -1.0, float("inf"), []):
         with pytest.raises(ConfigError, match=r"^amplitude_N = .* is not allowed"):
             track.nonlinear_receptance([250.0], 30e3, bad)
+
+
+def test_simulation_refuses_time_steps_outside_track_nodes_range():
+    from railpad_sim.errors import ConfigError
+    track = rs.Track(bays=20)
+    for dt in (0.0, -1.0, float("nan"), 5e-324, 1e308):
+        with pytest.raises(ConfigError, match=r"^dt_s = .* is not allowed"):
+            track.simulation(dt_s=dt)
+    assert track.simulation(dt_s=1e-4).dt_s == 1e-4

@@ -325,7 +325,11 @@ class Track:
         >>> y.shape, sim.step, round(float(sim.t_s), 4)
         ((400,), 400, 0.01)
         """
+        from ..params import check_number
         from ..simulation import LoadCommand, TrackSimulation
+        from ..track_settings import Integration
+        bounds = {f.name: f.metadata for f in dataclasses.fields(Integration)}["dt_s"]
+        dt_s = check_number("dt_s", dt_s, bounds["low"], bounds["high"])   # track_node's range
         return TrackSimulation(self._config, dt_s, min_steps_per_period,
                                command=command if command is not None else LoadCommand(),
                                restart_from_rest=restart_from_rest)
