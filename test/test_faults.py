@@ -372,14 +372,11 @@ def test_a_foreign_command_mid_sweep_is_seen_and_the_point_resent(tmp_path):
     from test_sweep import DT, RESTART, by_point, results_of, sweep_node, track_node
     ns = private_namespace("foreign")
     mcap = tmp_path / "foreign.mcap"
-    freqs = tuple(float(f) for f in range(150, 450, 10))
+    # 150 points, some 5 s: long enough for the sweep_node's new /diagnostics publisher to be
+    # matched (discovery under load can take longer than a short sweep)
+    freqs = tuple(float(f) for f in range(150, 600, 3))
     tn = track_node(ns, RESTART)
     client = Client(ns, clock_topic=ns + "/clock")
-    # the foreign publisher is matched before the sweep starts: a sweep of these points takes
-    # about a second, less than a new publisher's discovery can take under load
-    client.wait_for(lambda: client.pub.get_subscription_count() > 0, timeout=60.0,
-                    what="the foreign publisher matched to the track_node")
-    sw = sweep_node(mcap, [ns], loads=(0.0,), freqs=freqs, timeout=120.0)
     import threading
 
     from diagnostic_msgs.msg import DiagnosticArray
@@ -391,8 +388,16 @@ def test_a_foreign_command_mid_sweep_is_seen_and_the_point_resent(tmp_path):
         with lock:
             diagnostics.extend({kv.key: kv.value for kv in st.values} | {"level": st.level[0]}
                                for st in msg.status if st.name == "/sweep_node")
-    client.node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, qos.STATUS)
+    sub = client.node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics,
+                                          qos.STATUS)
+    # the foreign publisher is matched before the sweep starts: a new publisher's discovery
+    # can take longer under load than the sweep
+    client.wait_for(lambda: client.pub.get_subscription_count() > 0, timeout=60.0,
+                    what="the foreign publisher matched to the track_node")
+    sw = sweep_node(mcap, [ns], loads=(0.0,), freqs=freqs, timeout=120.0)
     try:
+        client.wait_for(lambda: sub.get_publisher_count() > 0, timeout=60.0,
+                        what="the sweep_node's /diagnostics matched")
         sw.wait_for(rf"\[([3-9]|[1-9][0-9])/{len(freqs)}\]", timeout=120)
         client.send(LoadCommand(0.0, 3.0, 77.0))
         code = sw.wait(110)              # a wait for the timeout would take 120 s
@@ -467,6 +472,7 @@ def test_a_command_flood_is_counted_logged_and_in_diagnostics():
             got.append({kv.key: kv.value for kv in msg.values})
     client.node.create_subscription(DiagnosticStatus, ns + "/track_node/status", on_status,
                                     qos.STATUS)
+    from rclpy.duration import Duration
     try:
         start = time.monotonic()
         for k in range(10000):
@@ -476,6 +482,13 @@ def test_a_command_flood_is_counted_logged_and_in_diagnostics():
         def counts():
             with lock:
                 return got[-1] if got else {}
+        # DDS may drop that burst in the writer's KEEP_LAST history before the node hears of it
+        # (under load it got 10 of 10 000, no loss reported): a flood the node can see reaches
+        # it, so 2000 more, each five acknowledged (below the queue depth of 10) before the next
+        for k in range(2000):
+            client.send(LoadCommand(0.0, 1.0, 100.0 + (k % 500) * 0.5))
+            if k % 5 == 4:
+                client.pub.wait_for_all_acked(Duration(seconds=1.0))
         try:
             client.wait_for(lambda: int(counts().get("command_floods", 0)) >= 1, 30, "flood")
         except AssertionError:
@@ -489,10 +502,12 @@ def test_a_command_flood_is_counted_logged_and_in_diagnostics():
         except StopIteration:
             pass
     received, lost = int(v["commands_received"]), int(v["commands_lost"])
-    # DDS drops most of the flood in the writer's KEEP_LAST history before the reader hears of
+    sent = 12000
+    # DDS drops most of the burst in the writer's KEEP_LAST history before the reader hears of
     # it: the receiving node can count only what it got and what the middleware reports lost
-    record_fault(f"10 000 load commands in {spent:.2f} s ({received} received, {lost} reported "
-                 "lost by the middleware: the flood logged, in ~/status and /diagnostics)", True,
-                 "nothing" if received + lost >= 10000 else
-                 f"{10000 - received - lost} load commands dropped by DDS before the node "
+    record_fault(f"10 000 load commands in {spent:.2f} s, then 2000 five at a time ({received} "
+                 f"of {sent} received, {lost} reported lost by the middleware: the flood "
+                 "logged, in ~/status and /diagnostics)", True,
+                 "nothing" if received + lost >= sent else
+                 f"{sent - received - lost} load commands dropped by DDS before the node "
                  "could see them (reported as a flood)")

@@ -38,7 +38,7 @@ def run_to_the_end(name: str, make_node, args=None) -> int:
     """``with rclpy.init()``, make the node, ``node.start(executor)``, spin until
     ``node.complete``, and return ``node.finish()``: the exit code, also when interrupted
     (SIGINT / SIGTERM: ``finish(interrupted=True)``) or after an error (one line on stderr)."""
-    init = init_rclpy(name, args)
+    init = init_rclpy(name, args, own_signals=True)
     if init is None:
         return EXIT_CONFIG
     with init:
