@@ -124,11 +124,14 @@ def test_linearised_track_bandwidth_3(lin, static_N):
 
 
 @needs_jit
-@pytest.mark.parametrize("bw", [5, 8])
+@pytest.mark.parametrize("bw", [6])
 def test_wide_random_bands_and_summed_point_loads(bw):
+    """A band wider than the mass's (the mass's own bw 3 path beside the general effective
+    band) and damping narrower still; each (bw, mass bw, damping bw) compiles a kernel of its
+    own (some 20 s cold), so one such case (the ballasted track's tests take bw 4)."""
     rng = np.random.default_rng(bw)
     n = 60
-    system = DynamicSystem(random_band(rng, n, bw, 1.0), random_band(rng, n, 2, 30.0),
+    system = DynamicSystem(random_band(rng, n, 3, 1.0), random_band(rng, n, 2, 30.0),
                            random_band(rng, n, bw, 1e6))
     assert system.bandwidth == bw
     force = SumLoad(HarmonicPointLoad(n, 7, 3.0, 40.0, t_start_s=1e-3, static_N=0.5),
