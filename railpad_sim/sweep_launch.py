@@ -45,6 +45,8 @@ TRACK_NODE_OVERRIDES = {"real_time_factor": 0.0, "chunk_period_s": 0.05,
 #: the sweep_node's line once its last point is done (its reports follow): the track_nodes are
 #: stopped then rather than left stepping while the plot is drawn
 FINISHED_MARK = "sweep finished:"
+#: the longest a track_node may take to start (a first run compiles its kernels)
+READY_TIMEOUT_S = 600.0
 DEFAULT_FILES = {"mcap": "sweep.mcap", "plot": "receptance.png", "csv": "receptance.csv"}
 
 
@@ -316,6 +318,9 @@ def cmd_sweep(args) -> int:
             tracks.append((ns, log, subprocess.Popen(
                 cmd, stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True,
                 preexec_fn=_die_with_parent(os.getpid()))))
+        code = _wait_ready(tracks, READY_TIMEOUT_S)
+        if code:
+            return code
         # own sessions: a terminal's Ctrl-C reaches this process only, which passes
         # exactly one SIGINT on to each child; and each child dies with this process
         sweep = subprocess.Popen(sweep_cmd, env=env, start_new_session=True,
@@ -348,6 +353,45 @@ def cmd_sweep(args) -> int:
         if domain_lock is not None:
             domain_lock.close()
     return code
+
+
+def _wait_ready(tracks, timeout_s: float) -> int:
+    """Wait until every track_node has logged its ready line (a first run on a machine
+    compiles the stepper's kernels before it, about a minute: longer than the sweep_node's wait
+    for its track nodes). 0 when all are ready; a track_node that exits first, or is not ready
+    in ``timeout_s``, is reported with its log (exit code 1)."""
+    from .track_settings import READY_MARK
+    start = time.monotonic()
+    told = False
+    waiting = list(tracks)
+    while waiting:
+        for item in list(waiting):
+            ns, log, proc = item
+            log.flush()
+            with open(log.name, errors="replace") as f:
+                if READY_MARK in f.read():
+                    waiting.remove(item)
+                    continue
+            if proc.poll() is not None:
+                print(f"railpad-sim sweep: track_node {ns} exited with code {proc.returncode} "
+                      "before it was ready; its log:\n" + _tail(log), file=sys.stderr,
+                      flush=True)
+                return 1
+        if not waiting:
+            break
+        waited = time.monotonic() - start
+        if waited > timeout_s:
+            print(f"railpad-sim sweep: track_node {waiting[0][0]} not ready after "
+                  f"{timeout_s:g} s; its log:\n" + _tail(waiting[0][1]), file=sys.stderr,
+                  flush=True)
+            return 1
+        if waited > 5.0 and not told:
+            print(f"railpad-sim sweep: waiting for {len(waiting)} track_node(s) to start (a "
+                  "first run compiles their kernels: about a minute)", file=sys.stderr,
+                  flush=True)
+            told = True
+        time.sleep(0.1)
+    return 0
 
 
 def _raise_interrupt(signum, frame):

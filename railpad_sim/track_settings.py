@@ -11,6 +11,9 @@ from .pass_session import WheelParams
 from .simulation import LOAD_LIMIT_N
 from .steady import SettlingCriteria
 
+#: how track_node's log line begins once it steps and publishes (a launcher waits for it)
+READY_MARK = "track_node ready:"
+
 
 @dataclasses.dataclass(frozen=True)
 class Integration(ParamGroup):

@@ -376,11 +376,7 @@ def test_real_time_pacing_and_reported_factor():
 
 def test_cold_compile_happens_before_ready(tmp_path):
     """With an empty numba cache the stepper's kernels compile before "ready" (and it says
-    so), not in the first chunk, where they would block the executor for seconds; the wheel
-    pass's kernels (some 25 s cold) compile after "ready" on a worker thread, while the node
-    already publishes samples (a sweep starting beside it used to wait for them more than its
-    30 s point timeout)."""
-    import re
+    so), not in the first chunk, where they would block the executor for seconds."""
     import subprocess
 
     from conftest import executable
@@ -396,22 +392,14 @@ def test_cold_compile_happens_before_ready(tmp_path):
     client = Client(ns, clock_topic=ns + "/clock")
     try:
         client.wait_connected(timeout=120)
-        connected = time.time()         # the log's stamps are wall-clock seconds too
     finally:
         client.close()
-        code, out = stop_node(proc, timeout=120.0)    # waits for the worker's compile
+        code, out = stop_node(proc)
     assert code == 0, out
     lines = out.splitlines()        # (stdout, then stderr: rclpy logs to stderr)
-
-    def first(text):
-        found = [i for i, line in enumerate(lines) if text in line]
-        assert found, f"no {text!r} in:\n{out}"
-        return found[0]
-    built, ready = first("compiled stepper built in"), first("track_node ready")
-    assert built < ready, out
-    passes = lines[first("wheel pass kernels built in")]
-    stamp = float(re.search(r"\[(\d+\.\d+)\]", passes).group(1))
-    assert connected < stamp, (connected, out)
+    built = [i for i, line in enumerate(lines) if "compiled stepper built in" in line]
+    ready = [i for i, line in enumerate(lines) if "track_node ready" in line]
+    assert built and ready and built[0] < ready[0], out
 
 
 @pytest.mark.parametrize("per_message", [100000, 350])

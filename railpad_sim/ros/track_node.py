@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import signal
 import sys
-import threading
 import time
 
 import numpy as np
@@ -40,6 +39,7 @@ from ..track_settings import (  # noqa: F401
     LOAD_PARAMS,
     MODEL_GROUPS,
     NODE_GROUPS,
+    READY_MARK,
     Commands,
     InitialLoad,
     Integration,
@@ -152,14 +152,12 @@ class TrackNode(Node):
                 "use_sim_time is true: this node's ROS clock follows /clock, the simulated "
                 "time this node itself publishes; its stepping is paced on the wall clock")
         self.get_logger().info(
-            f"track_node ready: {self.sim.model.n_dofs} dofs, dt {self.sim.dt_s:g} s, "
+            f"{READY_MARK} {self.sim.model.n_dofs} dofs, dt {self.sim.dt_s:g} s, "
             f"real_time_factor {self.pacing.real_time_factor:g}, pads "
             f"{self.sim.config.pad_dynamics.dynamic_model}")
 
     def destroy_node(self):
         self._listener.close()
-        if getattr(self, "_pass_warm_up", None) is not None:
-            self._wait_for_pass_warm_up(60.0)
         super().destroy_node()
 
     # -- set-up ------------------------------------------------------------------------------
@@ -187,48 +185,33 @@ class TrackNode(Node):
             restart_from_rest=Commands.from_flat(flat).restart_from_rest)
 
     def _warm_up(self):
-        """Compile (or load from numba's disk cache) the fixed-load stepper's kernels now,
-        before "ready": else the first chunk would block the executor for the 3-5 s of a cold
-        compile. The wheel pass's kernels (some 25 s cold) compile on a worker thread after
-        "ready" (:meth:`_warm_up_pass`), so that a sweep sees samples at once."""
+        """Compile (or load from numba's disk cache) the stepper's kernels now, before "ready":
+        else the first chunk would block the executor for the 3-5 s of a cold compile."""
         from .. import fast
-        self._pass_warm_up: threading.Thread | None = None
         if not fast.AVAILABLE:
             return
         try:
             seconds = fast.warmup()
         except RuntimeError:        # unavailable after all: the plain stepper says so itself
             return
+        start = time.perf_counter()
+        self._warm_up_pass()
+        seconds += time.perf_counter() - start
         if seconds > 1.0:
             self.get_logger().info(f"compiled stepper built in {seconds:.1f} s (cached on disk "
                                    "from now on)")
-        args = (self.sim.config, self.sim.dt_s, self.wheel_params)
-        self._pass_warm_up = threading.Thread(target=self._warm_up_pass, args=args,
-                                              name="wheel-pass-warm-up", daemon=True)
-        self._pass_warm_up.start()
 
-    def _warm_up_pass(self, config, dt_s, wheel_params):
+    def _warm_up_pass(self):
         """The kernels of a wheel pass on this model (``wheel.model``, the pad model), compiled
-        by a throwaway pass of two steps (a worker thread; a model it cannot take is the
-        command's to report)."""
-        start = time.perf_counter()
+        too: else the first wheel command would block the executor for the seconds of a cold
+        compile (a throwaway pass of two steps; a model it cannot take is the command's to
+        report)."""
         try:
-            session = PassSession(config, dt_s, wheel_params,
+            session = PassSession(self.sim.config, self.sim.dt_s, self.wheel_params,
                                   wire_wheels.WheelCommand(1e3, 10.0, 0.0), 0)
             session.advance(2)
         except Exception:       # noqa: BLE001 - a warm-up only: the real pass reports errors
             return
-        seconds = time.perf_counter() - start
-        if seconds > 1.0:
-            self.get_logger().info(f"wheel pass kernels built in {seconds:.1f} s (cached on "
-                                   "disk from now on)")
-
-    def _wait_for_pass_warm_up(self, timeout_s: float | None = None):
-        """Join the wheel-pass warm-up (a wheel command, the node's end)."""
-        t = self._pass_warm_up
-        if t is not None and t.is_alive():
-            self.get_logger().info("waiting for the wheel pass's kernels to finish compiling")
-            t.join(timeout_s)
 
     def _wall_timer(self, period_s: float, callback):
         """A timer on the steady (wall) clock, whatever ``use_sim_time`` says."""
@@ -406,7 +389,6 @@ class TrackNode(Node):
 
     def _on_wheel_command(self, msg: Vector3):
         cmd = wire_wheels.command_from_msg(msg)
-        self._wait_for_pass_warm_up()
         try:
             session = PassSession(self.sim.config, self.sim.dt_s, self.wheel_params, cmd,
                                   self._passes + 1)
