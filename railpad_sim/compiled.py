@@ -500,7 +500,7 @@ def _kernels(bw: int, bwm: int, bwc: int):
     def advance(nsteps, n0, t0, dt, g, rules, Mb, Cb, A, Lf, G, U, V, Acc, ldof, lkind, lpar,
                 F0, md, mf, top, bot, law, prm, ps, have, Dt, tol, rtol, fref, maxit, counts,
                 stats, wd, ww, wr, wo, wm, wP, wC, ws, wloss, fd, fw, fk, pmax, rec, out, outv,
-                info):  # pragma: no cover - compiled
+                wout, info):  # pragma: no cover - compiled
         """``nsteps`` Bathe steps in place (padded row-wise arrays, see the module notes).
 
         rules[i] = (alpha, w0, wd0, w1) of sub-step i; A[i] its linear effective band, Lf[i]
@@ -517,7 +517,8 @@ def _kernels(bw: int, bwm: int, bwc: int):
         and rail offset ``wo[s, i]``; masses ``wm``, static loads ``wP``, Hertz constant
         ``wC``, committed state ``ws`` (y, y', y'', y_mid, y'_mid, delta, contact), losses of
         contact ``wloss``; fd[i], fw[i], fk[i] the rows and tangents in factor i. out[s] =
-        U[rec] after step s (outv[s] = V[rec] if outv has rows). info = (status, failing step,
+        U[rec] after step s (outv[s] = V[rec] if outv has rows; wout[s] = the wheels' y and
+        delta, as HertzWheels.recorded(), if wout has rows). info = (status, failing step,
         sub-step, pivot row).
         """
         N = U.shape[0]
@@ -919,6 +920,10 @@ def _kernels(bw: int, bwm: int, bwc: int):
             if outv.shape[0] > 0:
                 for q in range(rec.shape[0]):
                     outv[s, q] = S[cur, 1, rec[q]]
+            if wout.shape[0] > 0:
+                for j in range(kw):
+                    wout[s, 0, j] = ws[0, j]
+                    wout[s, 1, j] = ws[5, j]
         for j in range(N):
             U[j] = S[cur, 0, j]
             V[j] = S[cur, 1, j]
@@ -1099,7 +1104,13 @@ class CompiledBandStepper(BatheStepper):
         """:meth:`BatheStepper.advance_with_rates` in one compiled call."""
         return self._run(n, record_dofs, True)
 
-    def _run(self, n: int, record_dofs, record_rates: bool):
+    def advance_with_bodies(self, n: int, record_dofs) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`BatheStepper.advance_with_bodies` in one compiled call."""
+        if _wheels(self.system) is None:
+            raise ValueError("advance_with_bodies: the system has no attached bodies")
+        return self._run(n, record_dofs, False, bodies=True)
+
+    def _run(self, n: int, record_dofs, record_rates: bool, bodies: bool = False):
         n = int(n)
         if n < 0:
             raise ValueError(f"n = {n!r} is not allowed: >= 0")
@@ -1132,6 +1143,8 @@ class CompiledBandStepper(BatheStepper):
         pmax = np.full(k, -np.inf) if F is None else np.array(F.peak_N, dtype=float)
         out = np.empty((n, rec.size))
         outv = np.empty((n if record_rates else 0, rec.size))
+        W = _wheels(self.system)
+        wout = np.empty((n, 2, W.y.size) if bodies and W is not None else (0, 2, 0))
         info = np.zeros(4, dtype=np.int64)
         wheels = self._wheel_table(n)
         self._advance(n, int(self.n_steps), float(self._t0_s), float(self.dt_s),
@@ -1141,7 +1154,8 @@ class CompiledBandStepper(BatheStepper):
                       self._prm, ps,
                       self._have, self._Dt, float(self.residual_tolerance_N),
                       float(self.relative_tolerance), fref, int(self.max_iterations), counts,
-                      stats, *wheels, self._fd, self._fw, self._fk, pmax, rec, out, outv, info)
+                      stats, *wheels, self._fd, self._fw, self._fk, pmax, rec, out, outv, wout,
+                      info)
         done = n if info[0] == _OK else int(info[1])
         self.u, self.v = state[0][inner].copy(), state[1][inner].copy()
         if done:
@@ -1179,6 +1193,8 @@ class CompiledBandStepper(BatheStepper):
         if info[0] == _NOT_POSITIVE_DEFINITE:
             raise np.linalg.LinAlgError(f"{int(info[3]) + 1}-th leading minor not positive "
                                         f"definite (time step {self.n_steps + 1})")
+        if bodies and idx is not None:
+            return out.reshape((n,) + idx.shape), wout
         if idx is None:
             return None
         if record_rates:

@@ -104,6 +104,10 @@ class AttachedBodies(Protocol):
     def current_force(self) -> np.ndarray:
         """``G`` (N) at the committed state."""
 
+    def recorded(self) -> np.ndarray:
+        """The bodies' own outputs at the committed state, ``(q, k)``: what a stepper's
+        ``advance_with_bodies`` records after every step."""
+
     #: largest index difference between two dofs of any row the bodies can have (band width)
     span: int
 

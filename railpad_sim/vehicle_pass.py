@@ -224,19 +224,61 @@ class WheelPass:
         n = max(0, min(int(n), self.n_steps - self.step))
         stop = self.step + n
         first = -(-(self.step + 1) // every) * every          # next multiple of every
-        steps = list(range(first, stop + 1, every))
+        steps = np.arange(first, stop + 1, every, dtype=np.int64)
         k = self.spec.wheels.n_wheels
-        out = {name: np.empty((len(steps), k)) for name in WHEEL_CHANNELS}
+        out: dict[str, np.ndarray] = {name: np.empty((steps.size, k)) for name in WHEEL_CHANNELS}
         wall = time.perf_counter()
-        for r, s in enumerate(steps):
-            self._advance(s - self.step)
-            for name, value in self.wheel_state().items():
-                out[name][r] = value
-        if self.step < stop:
-            self._advance(stop - self.step)
+        if self.lin is not None:    # the envelope needs every dof at every step: row by row
+            for r, s in enumerate(steps):
+                self._advance(int(s) - self.step)
+                for name, value in self.wheel_state().items():
+                    out[name][r] = value
+            if self.step < stop:
+                self._advance(stop - self.step)
+        else:                       # rows recorded inside stepper calls of CHUNK_STEPS steps
+            r0 = 0
+            while self.step < stop:
+                s0 = self.step
+                m = min(stop - s0, CHUNK_STEPS)
+                rows = steps[(steps > s0) & (steps <= s0 + m)]
+                self._chunk(m, rows - s0 - 1, out, r0)
+                r0 += rows.size
         self.wall_s += time.perf_counter() - wall
-        out["step"] = np.asarray(steps, dtype=np.int64)
+        out["step"] = steps
         return out
+
+    def _chunk(self, m: int, idx: np.ndarray, out: dict, r0: int) -> None:
+        """``m`` steps in one stepper call, recording the rail dofs the wheels pass over (and
+        the wheels' own state); the wheel channels of the steps ``idx`` (0: the first of the
+        m) into ``out`` rows ``r0 ..``, as :meth:`wheel_state` gives them."""
+        wheels, points, dt = self.spec.wheels, self.points, self.spec.dt_s
+        s0 = self.step
+        # the wheels move forwards only, so the rows at both ends bound every dof between
+        ends = wheels.positions_at(np.array([s0, s0 + m], dtype=float) * dt)
+        d_end, _ = points.rows(ends.ravel())
+        lo, hi = int(d_end[d_end >= 0].min()), int(d_end.max())
+        rec = slice(lo, hi + 1)
+        bodies = None
+        if self.W is not None:
+            U, bodies = self.stepper.advance_with_bodies(m, rec)
+        else:
+            U = np.asarray(self.stepper.advance(m, rec))
+        if idx.size == 0:
+            return
+        k = wheels.n_wheels
+        x = wheels.positions_at((s0 + idx + 1) * dt)     # t0 = 0: t_s = n_steps dt_s
+        d, w = points.rows(x.ravel())
+        Ur = np.repeat(U[idx], k, axis=0)
+        rail = np.sum(w * np.take_along_axis(Ur, np.maximum(d - lo, 0), axis=1), axis=1)
+        r = slice(r0, r0 + idx.size)
+        out["x_m"][r] = x
+        out["rail_displacement_m"][r] = rail.reshape(idx.size, k)
+        if self.W is not None and bodies is not None:
+            out["wheel_displacement_m"][r] = bodies[idx, 0]
+            out["contact_force_N"][r] = self.W.force(bodies[idx, 1])
+        else:
+            out["wheel_displacement_m"][r] = out["rail_displacement_m"][r]
+            out["contact_force_N"][r] = wheels.loads
 
     def _advance(self, n: int) -> None:
         """``n`` steps; linearised pads: their peak force taken after every one of them (the
@@ -309,6 +351,8 @@ class WheelPass:
         return float(getattr(st, "n_iterations", 0) / max(1, 2 * st.n_steps))
 
 
+#: steps of one stepper call of :meth:`WheelPass.advance` (its rows recorded inside the call)
+CHUNK_STEPS = 2000
 #: the wheel channels of :meth:`WheelPass.advance`, each ``[row, wheel]``
 WHEEL_CHANNELS = ("x_m", "contact_force_N", "wheel_displacement_m", "rail_displacement_m")
 

@@ -205,6 +205,11 @@ class HertzWheels:
     def current_force(self) -> np.ndarray:
         return -self.force(self.delta_m)
 
+    def recorded(self) -> np.ndarray:
+        """``(2, k)``: each wheel's displacement ``y`` and contact compression ``delta`` (m),
+        committed (the contact force is :meth:`force` of ``delta``)."""
+        return np.array([self.y, self.delta_m])
+
     # -- outputs --------------------------------------------------------------------------------
     @property
     def contact_force_N(self) -> np.ndarray:

@@ -236,3 +236,41 @@ def test_status_carries_the_pass_and_a_failed_pass_is_an_error():
                    wanted_real_time_factor=1.0, wheel_pass=s2)
     assert st.level == status.ERROR and "wheel pass 5 failed: step 3" in st.message
     assert s2.advance(10) == 0 and s2.take_batch().final
+
+
+@pytest.mark.parametrize("wheel_model, pad_model", [("hertz", "nonlinear"), ("force", "none"),
+                                                    ("hertz", "linearised")])
+def test_rows_recorded_inside_the_stepper_equal_the_state_step_by_step(wheel_model, pad_model):
+    """WheelPass.advance records its rows inside stepper calls of up to CHUNK_STEPS steps (the
+    rail dofs the wheels pass over, the wheels' y and delta): equal to the wheel_state() read
+    after single steps, which interpolates the full displacement vector. The same stepping
+    (chunking does not change the kernel's operations) and the same interpolation sums, so
+    to the bit; contact force from delta by the same formula. Rows every 7 steps, a chunk
+    boundary inside (CHUNK_STEPS lowered to 50), two wheels crossing element boundaries."""
+    from railpad_sim import vehicle_pass
+    from railpad_sim.moving import SpeedProfile, WheelSet
+    from railpad_sim.vehicle_pass import PassSpec, WheelPass
+    d = CFG.model().geometry.pad_spacing_m
+    wheels = WheelSet((0.0, 1.3), (80e3, 60e3), 13 * d + 0.33, SpeedProfile.constant(40.0))
+    spec = PassSpec(wheels, pad_model=pad_model, wheel_model=wheel_model, dt_s=DT,
+                    end_m=13 * d + 1.5, output_every=7, margin_bays=10)
+    ref = WheelPass(CFG, spec)
+    rows = {name: [] for name in vehicle_pass.WHEEL_CHANNELS}
+    for s in range(1, 161):
+        ref.stepper.step()
+        if s % 7 == 0:
+            for name, value in ref.wheel_state().items():
+                rows[name].append(value)
+    chunk = vehicle_pass.CHUNK_STEPS
+    try:
+        vehicle_pass.CHUNK_STEPS = 50
+        wp = WheelPass(CFG, spec)
+        got = [wp.advance(13, 7), wp.advance(147, 7)]
+    finally:
+        vehicle_pass.CHUNK_STEPS = chunk
+    assert wp.step == 160 and np.array_equal(wp.stepper.u, ref.stepper.u)
+    assert np.array_equal(np.concatenate([g["step"] for g in got]), np.arange(7, 161, 7))
+    for name in vehicle_pass.WHEEL_CHANNELS:
+        col = np.concatenate([g[name] for g in got])
+        assert col.shape == (22, 2), name
+        assert np.array_equal(col, np.array(rows[name])), name
