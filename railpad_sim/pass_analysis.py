@@ -206,3 +206,64 @@ def plot_passes(path: str, stats: list, passes: list | None = None) -> None:
     ax.set_ylabel("contact force, leading wheel (N)")
     ax.legend(loc="best", fontsize="small")
     _save(fig, path)
+
+
+#: the columns of a speed sweep's table and CSV (the fields of its pass results)
+SPEED_COLUMNS = ("static_load_N", "speed_m_s", "peak_contact_force_N", "rms_contact_force_N",
+                 "dynamic_amplification", "losses_of_contact", "sleeper_passing_Hz",
+                 "spectrum_peak_Hz")
+
+
+def speed_rows(rows) -> list:
+    """One row per (static load, speed) of ``rows`` (mappings with :data:`SPEED_COLUMNS`, e.g.
+    pass results or :meth:`PassStatistics.to_json` of complete passes), the last of each pair
+    kept (a point run again), sorted by static load then speed."""
+    out: dict = {}
+    for r in rows:
+        out[(r["static_load_N"], r["speed_m_s"])] = r
+    return [out[k] for k in sorted(out)]
+
+
+def format_speed_table(rows, title: str = "speed sweep") -> list:
+    """Text lines of the table over speeds (:func:`speed_rows`), one block per static load."""
+    rows = speed_rows(rows)
+    if not rows:
+        return []
+    lines = [f"{title}: peak and RMS contact force and dynamic amplification over speed",
+             f"  {'P (kN)':>8} {'v (m/s)':>8} {'v (km/h)':>8} {'peak (kN)':>9} {'RMS (kN)':>9} "
+             f"{'DAF':>7} {'losses':>6} {'v/d (Hz)':>8} {'peak Hz':>8}"]
+    for r in rows:
+        num = {k: (math.nan if r[k] is None else float(r[k])) for k in SPEED_COLUMNS}
+        lines.append(
+            f"  {num['static_load_N'] / 1e3:8g} {num['speed_m_s']:8.4g} "
+            f"{num['speed_m_s'] * 3.6:8.4g} {num['peak_contact_force_N'] / 1e3:9.3f} "
+            f"{num['rms_contact_force_N'] / 1e3:9.3f} {num['dynamic_amplification']:7.4f} "
+            f"{int(num['losses_of_contact']):6d} {num['sleeper_passing_Hz']:8.2f} "
+            f"{num['spectrum_peak_Hz']:8.2f}")
+    return lines
+
+
+def write_speed_csv(path: str, rows) -> None:
+    """The table over speeds as a CSV (:data:`SPEED_COLUMNS`, full precision)."""
+    from .report import write_columns
+    rows = speed_rows(rows)
+    write_columns(path, SPEED_COLUMNS, [[math.nan if r[k] is None else r[k] for r in rows]
+                                        for k in SPEED_COLUMNS])
+
+
+def plot_speed_sweep(path: str, rows, title: str = "speed sweep (sweep_node)") -> None:
+    """Dynamic amplification (peak / static load) against speed, one line per static load."""
+    from .report import _pyplot, _save
+    plt = _pyplot()
+    fig, ax = plt.subplots(1, 1, figsize=(7, 4.5))
+    by_load: dict = {}
+    for r in speed_rows(rows):
+        by_load.setdefault(r["static_load_N"], []).append(r)
+    for p, rs in by_load.items():
+        ax.plot([r["speed_m_s"] for r in rs], [r["dynamic_amplification"] for r in rs], "o-",
+                label=f"{p / 1e3:g} kN")
+    ax.set_xlabel("speed (m/s)")
+    ax.set_ylabel("dynamic amplification, peak / static load")
+    ax.set_title(title)
+    ax.legend(loc="best", fontsize="small", title="static wheel load")
+    _save(fig, path)

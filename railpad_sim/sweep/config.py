@@ -5,6 +5,11 @@ section, the node's parameters, or the command line's overrides); every bad valu
 ConfigError naming the field, the value and the allowed range. Frequencies are either a list
 or the range ``frequency.start_Hz:stop_Hz:step_Hz`` (:func:`railpad_sim.simulation.frequency_range`,
 the one range rule the command line's ``--freq START:STOP:STEP`` uses too).
+
+A non-empty ``speeds_m_s`` makes the sweep a speed sweep: one moving-wheel pass per (static
+wheel load, speed) (:class:`~railpad_sim.sweep.passes.PassPoint`) instead of the receptance
+points; ``frequency.*`` and ``amplitude_N`` are then not used. One list switches the kind of
+sweep (rather than a ``mode`` beside it) so that no combination of the two can disagree.
 """
 from __future__ import annotations
 
@@ -14,8 +19,10 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..params import ParamGroup, check_number, param
+from ..pass_session import SPEED_RANGE_M_S, WHEEL_LOAD_RANGE_N
 from ..simulation import FREQUENCY_RANGE_HZ, LOAD_LIMIT_N, MAX_POINTS, frequency_range
 from ..steady import SettlingCriteria
+from .passes import PassPoint
 from .points import HarmonicPoint
 
 
@@ -70,6 +77,17 @@ class StaticSettling(ParamGroup):
 
 
 @dataclasses.dataclass(frozen=True)
+class PassSettings(ParamGroup):
+    """The wheel command's start of every pass of a speed sweep (the rest of a pass - wheel
+    model, wheels, roughness, distance - are the track_node's ``wheel.*`` parameters)."""
+
+    section = "pass"
+    start_m: float = param(0.0, "leading wheel's start of every pass (m from the rail's left "
+                           "end); 0 = the track_node's default (wheel.margin_bays from the end)",
+                           low=0.0, high=1e6)
+
+
+@dataclasses.dataclass(frozen=True)
 class Output(ParamGroup):
     section = "output"
     overwrite: bool = param(False, "true: an existing output.mcap_path is replaced; false: it "
@@ -87,6 +105,9 @@ LIST_PARAMS = {
                        "static loads P0 of the sweep (N); a list of distinct finite numbers"),
     "frequency.list_Hz": (None, "frequencies of the sweep (Hz), a list of finite numbers > 0; "
                                 "when set it replaces frequency.start_Hz/stop_Hz/step_Hz"),
+    "speeds_m_s": (None, "speeds of a speed sweep (m/s), a list of numbers from 0.1 to 150; "
+                         "when set (not empty) the sweep runs one moving-wheel pass per static "
+                         "load x speed instead of the receptance points"),
     "track_namespaces": (["/"], "namespaces of the track_nodes to drive, e.g. ['/a', '/b']; "
                                 "'/' is the root namespace"),
 }
@@ -97,7 +118,7 @@ STRING_PARAMS = {
     "track_config": ("", "parameters YAML describing the track when a track_node does not "
                          "answer its get_parameters service; '' = the packaged config"),
 }
-GROUPS = (SweepSettings, FrequencyRange, SettlingCriteria, StaticSettling, Output)
+GROUPS = (SweepSettings, FrequencyRange, SettlingCriteria, StaticSettling, PassSettings, Output)
 
 
 def _float_list(name: str, value, allowed: str, low: float, high: float) -> tuple:
@@ -130,6 +151,8 @@ class SweepConfig:
     frequency_range: FrequencyRange
     settling: SettlingCriteria
     static_settling: StaticSettling
+    speeds_m_s: tuple          # () : a receptance sweep
+    passes: PassSettings
     namespaces: tuple
     mcap_path: str
     plot_path: str
@@ -151,12 +174,23 @@ class SweepConfig:
         frange = FrequencyRange.from_flat(flat)
         settling = SettlingCriteria.from_flat(flat)
         static_settling = StaticSettling.from_flat(flat)
+        passes = PassSettings.from_flat(flat)
+        speeds: tuple = ()
+        given = flat.get("speeds_m_s")
+        if given is not None and not (hasattr(given, "__len__") and len(given) == 0):
+            speeds = _float_list("speeds_m_s", given, "a list of numbers from "
+                                 f"{SPEED_RANGE_M_S[0]:g} to {SPEED_RANGE_M_S[1]:g} (m/s)",
+                                 *SPEED_RANGE_M_S)
+        low, high = (WHEEL_LOAD_RANGE_N if speeds else (-LOAD_LIMIT_N, LOAD_LIMIT_N))
         loads = _float_list("static_loads_N", flat.get("static_loads_N",
                                                        LIST_PARAMS["static_loads_N"][0]),
-                            f"a non-empty list of numbers from {-LOAD_LIMIT_N:g} to "
-                            f"{LOAD_LIMIT_N:g} (N)", -LOAD_LIMIT_N, LOAD_LIMIT_N)
+                            f"a non-empty list of numbers from {low:g} to {high:g} (N)"
+                            + (" (static wheel loads of a speed sweep)" if speeds else ""),
+                            low, high)
         flist = flat.get("frequency.list_Hz")
-        if flist is None or (hasattr(flist, "__len__") and len(flist) == 0):
+        if speeds:
+            freqs, listed = (), False
+        elif flist is None or (hasattr(flist, "__len__") and len(flist) == 0):
             freqs, listed = tuple(float(f) for f in frange.values()), False
         else:
             freqs = _float_list("frequency.list_Hz", flist,
@@ -179,21 +213,31 @@ class SweepConfig:
             strings[name] = value
         if not strings["output.mcap_path"]:
             raise ConfigError("output.mcap_path", "", "a file path (not empty)")
-        n_points = len(set(loads)) * len(set(freqs))
+        n_points = len(set(loads)) * len(set(speeds or freqs))
         if n_points > MAX_POINTS:
-            raise ConfigError("static_loads_N x frequencies", n_points,
-                              f"at most {MAX_POINTS} points in one sweep")
+            raise ConfigError("static_loads_N x " + ("speeds_m_s" if speeds else "frequencies"),
+                              n_points, f"at most {MAX_POINTS} points in one sweep")
         return cls(static_loads_N=tuple(dict.fromkeys(loads)),
                    frequencies_Hz=tuple(dict.fromkeys(freqs)), frequency_list_set=listed,
                    settings=settings, frequency_range=frange, settling=settling,
-                   static_settling=static_settling,
-                   namespaces=namespaces, mcap_path=strings["output.mcap_path"],
+                   static_settling=static_settling, speeds_m_s=tuple(dict.fromkeys(speeds)),
+                   passes=passes, namespaces=namespaces, mcap_path=strings["output.mcap_path"],
                    plot_path=strings["output.plot_path"], csv_path=strings["output.csv_path"],
                    track_config=strings["track_config"])
 
+    @property
+    def kind(self) -> str:
+        return "speed" if self.speeds_m_s else "receptance"
+
     def points(self) -> list:
         """Every (P0, f0) as a :class:`~railpad_sim.sweep.points.HarmonicPoint`, static load by
-        static load, frequencies in the given order."""
+        static load, frequencies in the given order; of a speed sweep every (P, v) as a
+        :class:`~railpad_sim.sweep.passes.PassPoint`, speeds in the given order."""
+        if self.speeds_m_s:
+            n = len(self.speeds_m_s)
+            return [PassPoint(i * n + j, p, v, self.passes.start_m)
+                    for i, p in enumerate(self.static_loads_N)
+                    for j, v in enumerate(self.speeds_m_s)]
         return [HarmonicPoint(i * len(self.frequencies_Hz) + j, p0, f, self.settings.amplitude_N)
                 for i, p0 in enumerate(self.static_loads_N)
                 for j, f in enumerate(self.frequencies_Hz)]
@@ -212,14 +256,16 @@ class SweepConfig:
     def to_flat(self) -> dict:
         """All sweep parameters (as resolved) for the recording's metadata."""
         out = {}
-        for g in (self.settings, self.frequency_range, self.settling, self.static_settling):
+        for g in (self.settings, self.frequency_range, self.settling, self.static_settling,
+                  self.passes):
             out.update(g.to_flat())
         out.update({"static_loads_N": list(self.static_loads_N),
                     "frequency.list_Hz": list(self.frequencies_Hz) if self.frequency_list_set
                     else None,
                     "frequencies_Hz": list(self.frequencies_Hz),
+                    "speeds_m_s": list(self.speeds_m_s) or None, "kind": self.kind,
                     "track_namespaces": [n or "/" for n in self.namespaces],
                     "output.mcap_path": self.mcap_path, "output.plot_path": self.plot_path,
                     "output.csv_path": self.csv_path, "track_config": self.track_config,
-                    "points": len(self.static_loads_N) * len(self.frequencies_Hz)})
+                    "points": len(self.points())})
         return out

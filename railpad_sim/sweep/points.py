@@ -2,9 +2,11 @@
 
 A :class:`Point` is what the scheduler needs of any kind of sweep point: its place in the
 sweep (``index``), its static load (points of one P0 stay on one node while they last: no
-re-linearising) and a label. :class:`HarmonicPoint` is the receptance sweep's point (P0, f0
-under P1); a sweep of another kind (static loads x speeds of moving wheels) adds its own
-subclass with its own command and measurement, and the scheduler is unchanged.
+re-linearising), a label, its command, the sample stream that measures it (``stream``), the
+layout its result is published in (``results``) and whether a new static load is waited out
+before it (``static_settle``). :class:`HarmonicPoint` is the receptance sweep's point (P0, f0
+under P1, measured on the load-point samples); :class:`railpad_sim.sweep.passes.PassPoint` the
+speed sweep's (a wheel pass, measured on the wheel-pass samples).
 
 :class:`PointRun` is one attempt of a point on one track_node: its :class:`Phase`, the command
 expected in the samples, when it was sent, and the measurement in progress.
@@ -13,11 +15,16 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+from typing import Any
 
 from ..simulation import LoadCommand
 from ..steady import SettlingCriteria, SteadyState
 from ..streaming import PointEstimator
+from ..wire import results as wire_results
 from .static_settle import StaticSettler
+
+#: the sample streams a point is measured on (the node feeds both to the scheduler)
+LOAD_POINT, WHEEL_PASS = "load_point", "wheel_pass"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -27,12 +34,26 @@ class Point:
     index: int
     static_load_N: float
 
+    #: the stream of samples that measures the point, the layout of its result, and whether
+    #: the ringing of a new static load is waited out before its command
+    stream = LOAD_POINT
+    results = wire_results.RECEPTANCE
+    static_settle = True
+
     def label(self) -> str:
         return f"P0 {self.static_load_N / 1e3:g} kN"
 
     # what each kind of point defines: its command, its measurement and its result
-    def command(self) -> LoadCommand:
+    def command(self):
         raise NotImplementedError
+
+    def describe(self, result: dict) -> str:
+        """The result in a few words (the progress line)."""
+        raise NotImplementedError
+
+    def settled(self, result: dict) -> bool:
+        """Whether the result is a settled one (else it is listed at the end)."""
+        return True
 
     def estimator(self, dt_s: float, load_start_step: int, settling: SettlingCriteria,
                   wait_periods: float) -> PointEstimator:
@@ -76,6 +97,14 @@ class HarmonicPoint(Point):
                 "amplitude_m_per_N": ss.amplitude_m_per_N, "phase_deg": ss.phase_deg,
                 "periods": ss.periods, "change": ss.change, "settled": ss.settled}
 
+    def describe(self, result: dict) -> str:
+        return (f"{result['amplitude_m_per_N']:.5e} m/N, {result['phase_deg']:.2f} deg after "
+                f"{result['periods']} periods" + ("" if result["settled"] else
+                                                  f" (NOT settled: change {result['change']:.2g})"))
+
+    def settled(self, result: dict) -> bool:
+        return bool(result["settled"])
+
 
 class Phase(enum.Enum):
     """Where a point's attempt is."""
@@ -101,6 +130,7 @@ class PointRun:
     settle_from: tuple = (0.0, 0.0)  # (P0, displacement) before a static step
     settler: StaticSettler | None = None     # of the SETTLE phase
     estimator: PointEstimator | None = None  # the point's, in the MEASURE phase
+    collector: Any = None            # a wheel pass's (railpad_sim.sweep.passes.PassCollector)
 
     def expect(self, command: LoadCommand, phase: Phase) -> None:
         """From now on ``command`` is expected (not yet sent)."""

@@ -1,4 +1,5 @@
-"""The end of a sweep: its closing lines, its exit code and the receptance CSV / plot."""
+"""The end of a sweep: its closing lines, its exit code and the CSV / plot (receptance, or
+for a speed sweep the dynamic amplification over speed)."""
 from __future__ import annotations
 
 import dataclasses
@@ -43,7 +44,7 @@ def closing(sweep: Sweep, now: float, interrupted: bool,
     unfinished = [p for p in points if p.index not in sweep.results
                   and p.index not in sweep.failed]
     unsettled = [p for p in points if p.index in sweep.results
-                 and not sweep.results[p.index][0]["settled"]]
+                 and not p.settled(sweep.results[p.index][0])]
     state = "interrupted" if interrupted else "finished"
     working = ""
     if sweep.t_first_command is not None and sweep.t_last_result is not None:
@@ -93,23 +94,33 @@ def closing(sweep: Sweep, now: float, interrupted: bool,
 
 
 def write_outputs(sweep: Sweep) -> list:
-    """The receptance CSV and plot of ``sweep.cfg`` (where set); the lines to log."""
+    """The receptance CSV and plot of ``sweep.cfg`` (where set); of a speed sweep the table
+    over speeds and the dynamic amplification against speed. Returns the lines to log."""
     cfg = sweep.cfg
     if not (cfg.csv_path or cfg.plot_path) or not sweep.results:
         return []
     from .. import report
     rows = [sweep.results[i][0] for i in sorted(sweep.results)]
+    if cfg.speeds_m_s:
+        from .. import pass_analysis as pa
+        return _write(((cfg.csv_path, pa.write_speed_csv), (cfg.plot_path, pa.plot_speed_sweep)),
+                      rows)
     cols = [np.array([r[k] for r in rows]) for k in
             ("static_load_N", "frequency_Hz", "amplitude_m_per_N", "phase_deg")]
+    return _write(((cfg.csv_path, lambda path, _: report.write_csv(path, *cols)),
+                   (cfg.plot_path, lambda path, _: report.plot(
+                       path, report.curves_by_load(*cols),
+                       title="load-point receptance (sweep_node, time domain)"))), rows)
+
+
+def _write(outputs, rows) -> list:
+    """``writer(path, rows)`` for each ``(path, writer)`` with a path; the lines to log."""
     lines = []
     try:
-        if cfg.csv_path:
-            report.write_csv(cfg.csv_path, *cols)
-            lines.append((INFO, f"wrote {cfg.csv_path}"))
-        if cfg.plot_path:
-            report.plot(cfg.plot_path, report.curves_by_load(*cols),
-                        title="load-point receptance (sweep_node, time domain)")
-            lines.append((INFO, f"wrote {cfg.plot_path}"))
+        for path, writer in outputs:
+            if path:
+                writer(path, rows)
+                lines.append((INFO, f"wrote {path}"))
     except (OSError, ValueError) as exc:
         lines.append((ERROR, f"cannot write the report: {exc}"))
     return lines

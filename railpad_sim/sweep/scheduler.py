@@ -1,10 +1,16 @@
 """The sweep's scheduler: a queue of points shared by track_nodes, driven by events and a clock.
 
-ROS-free. The node feeds it events - :meth:`Sweep.on_batch` (a decoded sample batch of one
-track_node), :meth:`Sweep.on_model_change` and :meth:`Sweep.tick` (supervision, every ~0.1 s) -
+ROS-free. The node feeds it events - :meth:`Sweep.on_batch` (a decoded load-point sample
+batch of one track_node), :meth:`Sweep.on_wheel_batch` (a wheel-pass batch),
+:meth:`Sweep.on_model_change` and :meth:`Sweep.tick` (supervision, every ~0.1 s) -
 and it acts through a :class:`Port`: send a command to a track_node, publish a result, log a
 line. Time is the ``clock`` it is given (monotonic seconds), so that the tests drive it with a
 fake clock and no DDS.
+
+Each point says which stream measures it (:mod:`.points`): a receptance point the load-point
+samples (a steady-state estimator), a speed-sweep point its wheel pass's samples
+(:class:`~.passes.PassCollector`: done at the pass's final batch, run again when a batch of it
+was lost or the pass ended short). Both streams tell that a track_node is alive.
 
 What it decides:
 
@@ -13,8 +19,10 @@ What it decides:
 - **refusals**: a point its node would reject (a frequency its step cannot resolve, a static
   load that lifts the rail off its pads) fails at once with the reason, checked on the node's
   own model as the node would (no command sent, no resends, no timeout);
-- **retries**: a point whose node stops answering, rejects or loses its command goes back to
-  the queue, up to ``point_attempts`` attempts, then fails with the reason;
+- **retries**: a point whose node stops answering, rejects or loses its command, or whose
+  samples were lost, goes back to the queue, up to ``point_attempts`` attempts, then fails
+  with the reason; a wheel command is sent again only while the node still steps its fixed
+  load (it would replace a pass being built);
 - **hand-over**: a silent node's point goes to another one; a node that answers again takes
   points again; a restarted node (its steps start again) gets its point re-sent;
 - **interference**: a load command that takes effect on a node without this sweep having sent
@@ -34,7 +42,7 @@ from typing import Protocol
 from ..simulation import LoadCommand
 from ..wire.samples import step_gap
 from .config import STATIC_MARGIN, SweepConfig
-from .points import Phase, Point, PointRun
+from .points import LOAD_POINT, WHEEL_PASS, Phase, Point, PointRun
 from .static_settle import StaticSettler
 from .tracks import Track
 
@@ -52,7 +60,9 @@ MAX_SENDS = 3
 class Port(Protocol):
     """What the scheduler does to the world (the node implements it; tests fake it)."""
 
-    def send(self, track: Track, command: LoadCommand) -> None: ...
+    def send(self, track: Track, command) -> None:
+        """Send ``command`` (a LoadCommand or a WheelCommand) to the track_node."""
+        ...
 
     def result(self, track: Track, point: Point, result: dict) -> None: ...
 
@@ -94,8 +104,11 @@ class Sweep:
 
     def describe(self) -> str:
         cfg = self.cfg
-        return (f"sweep of {len(self.points)} points ({len(cfg.static_loads_N)} static loads x "
-                f"{len(cfg.frequencies_Hz)} frequencies, P1 {cfg.settings.amplitude_N:g} N) on "
+        what = (f"{len(cfg.static_loads_N)} static wheel loads x {len(cfg.speeds_m_s)} speeds "
+                "of a moving wheel" if cfg.speeds_m_s else
+                f"{len(cfg.static_loads_N)} static loads x {len(cfg.frequencies_Hz)} "
+                f"frequencies, P1 {cfg.settings.amplitude_N:g} N")
+        return (f"sweep of {len(self.points)} points ({what}) on "
                 f"{len(self.tracks)} track_node(s) {[t.name for t in self.tracks]}; recording to "
                 f"{cfg.mcap_path}")
 
@@ -155,6 +168,7 @@ class Sweep:
                 restarted = True
                 self.port.log(INFO, f"track_node {track.name}: steps start again at "
                                     f"{b.first_step} (restarted or reset)")
+                track.last_pass_id = 0                         # its passes count anew
                 if track.run is not None and b.command != track.run.command:
                     track.seen_p0 = b.command.static_load_N    # its start-up load
                     track.last_y = float(b.displacement_m[-1])
@@ -168,14 +182,12 @@ class Sweep:
         new_load = b.load_start_step != track.last_load_start
         track.last_step = b.first_step + n - 1
         track.last_load_start = b.load_start_step
-        track.last_sample = now
-        if track.silent and now > track.lost_at:
-            track.silent = False
-            self.port.log(INFO, f"track_node {track.name} is answering again")
+        track.last_load_sample = now
+        self._alive(track, now)
         track.seen_p0 = b.command.static_load_N
         track.last_y = float(b.displacement_m[-1])
         run = track.run
-        if run is None:
+        if run is None or run.point.stream != LOAD_POINT:
             return
         if b.command != run.command:
             if not restarted and new_load and self._foreign(track, run, b):
@@ -193,7 +205,34 @@ class Sweep:
                 self._reflection_wait(track, run.point))
         ss = est.add(b.steps, b.displacement_m)
         if ss is not None:
-            self._complete(track, ss)
+            self._complete(track, run.point.result(ss))
+
+    def on_wheel_batch(self, track: Track, b) -> None:
+        """A wheel-pass batch of ``track`` (:class:`~railpad_sim.wire.wheels.WheelSamples`):
+        taken by the pass of its point in progress if it is that pass's."""
+        if self.complete:
+            return
+        now = self.clock()
+        self._alive(track, now)
+        track.last_pass_id = max(track.last_pass_id, b.pass_id)
+        run = track.run
+        if run is None or run.collector is None:
+            return
+        got = run.collector.add(b)
+        if not got.matched:
+            return
+        run.last_match = now
+        if got.retry:
+            self._requeue(track, f"track_node {track.name}: {got.retry}")
+            self._assign_free(now)
+        elif got.result is not None:
+            self._complete(track, got.result)
+
+    def _alive(self, track: Track, now: float) -> None:
+        track.last_sample = now
+        if track.silent and now > track.lost_at:
+            track.silent = False
+            self.port.log(INFO, f"track_node {track.name} is answering again")
 
     def on_model_change(self, track: Track, changes: str) -> None:
         """A track_node's model changed during the sweep: its point in progress fails, it gets
@@ -278,18 +317,24 @@ class Sweep:
         """Re-send a command that shows no effect; hand a point on when its node goes quiet."""
         run = track.run
         assert run is not None
+        # the node steps its fixed load (not a pass, not busy building one)
+        flowing = track.last_load_sample > run.sent_at + 0.1
         if run.last_match is None:
             since_send = now - run.sent_at
-            flowing = track.last_sample is not None and track.last_sample > run.sent_at + 0.1
             if run.sends >= MAX_SENDS and flowing and since_send > self.resend_s:
                 self._requeue(track, f"track_node {track.name} keeps stepping under another "
                                      "load and ignores the command (rejected? see the "
                                      "track_node's log)")
                 return
             if since_send > self.resend_s and run.sends < MAX_SENDS and \
-                    self.port.subscribed(track):
+                    self.port.subscribed(track) and (flowing or run.point.stream == LOAD_POINT):
                 self._send(track, now)
                 return
+        elif run.point.stream == WHEEL_PASS and \
+                track.last_load_sample > run.last_match + self.resend_s:
+            self._requeue(track, f"track_node {track.name} steps its fixed load again and the "
+                                 "final batch of the point's wheel pass never arrived")
+            return
         last = max(run.sent_at, run.last_match or 0.0)
         if now - last > self.timeout:
             track.silent, track.lost_at = True, now
@@ -348,10 +393,15 @@ class Sweep:
             self.cpu_first_command = self.cpu()
 
     def _start(self, track: Track, point: Point, now: float) -> None:
-        """Send the point's command, after a static settle if its P0 is a new one."""
+        """Send the point's command, after a static settle if its P0 is a new one (and its
+        kind waits for that)."""
         own = point.command()
         run = PointRun(point, own, own, Phase.MEASURE)
-        if (self.cfg.static_settling.max_s > 0 and track.seen_p0 is not None
+        if point.stream == WHEEL_PASS:        # its pass: the first one after those seen
+            run.collector = point.collector(track.last_pass_id + 1,
+                                            track.planned_pass(own)[1])
+        elif (point.static_settle and self.cfg.static_settling.max_s > 0
+                and track.seen_p0 is not None
                 and point.static_load_N != track.seen_p0 and not track.restart_from_rest):
             run.expect(LoadCommand(point.static_load_N, 0.0, 0.0), Phase.SETTLE)
             run.settle_from = (track.seen_p0, track.last_y)
@@ -410,19 +460,17 @@ class Sweep:
         group = max(free or groups.values(), key=len)
         return group[0] if track.direction > 0 else group[-1]
 
-    def _complete(self, track: Track, ss) -> None:
+    def _complete(self, track: Track, result: dict) -> None:
         assert track.run is not None
         point, track.run = track.run.point, None
         track.done += 1
-        result = point.result(ss)
         self.results[point.index] = (result, track.name)
         self.t_last_result = self.clock()
         self.cpu_last_result = self.cpu()
         self.port.result(track, point, result)
-        self.progress(f"{point.label()}: {result['amplitude_m_per_N']:.5e} m/N, "
-                      f"{result['phase_deg']:.2f} deg after {ss.periods} periods"
-                      + ("" if ss.settled else f" (NOT settled: change {ss.change:.2g})")
-                      + f" on {track.name}", always=not ss.settled)
+        settled = point.settled(result)
+        self.progress(f"{point.label()}: {point.describe(result)} on {track.name}",
+                      always=not settled)
         if not self._assign(track, self.clock()):
             self._check_done()
 

@@ -17,7 +17,7 @@ KEYS = ("points", "points_done", "points_in_progress", "points_pending", "points
 
 def sweep_status(sweep: Sweep, now: float, recorder_dropped: int = 0,
                  recorder_error: object | None = None) -> Status:
-    unsettled = sum(not r["settled"] for r, _ in sweep.results.values())
+    unsettled = sum(not sweep.points[i].settled(r) for i, (r, _) in sweep.results.items())
     values = [("points", len(sweep.points)), ("points_done", len(sweep.results)),
               ("points_in_progress", sweep.in_progress), ("points_pending", len(sweep.pending)),
               ("points_failed", len(sweep.failed)), ("points_unsettled", unsettled),

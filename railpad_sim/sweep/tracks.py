@@ -12,6 +12,7 @@ from ..static import solve_static
 from ..steady import ReflectionWaits, SettlingCriteria
 from ..track import TrackModel
 from ..track_settings import NODE_GROUPS, Integration
+from ..wire.wheels import WheelCommand
 from .points import PointRun
 
 
@@ -23,7 +24,9 @@ class Track:
         self.name = ns or "/"
         self.run: PointRun | None = None
         # its sample stream
-        self.last_sample: float | None = None    # clock s of its latest batch
+        self.last_sample: float | None = None    # clock s of its latest batch (any stream)
+        self.last_load_sample = -1e300           # clock s of its latest load-point batch
+        self.last_pass_id = 0                    # highest wheel pass id it has sent
         self.last_step: int | None = None
         self.last_load_start: int | None = None  # load_start_step of its latest batch
         self.seen_p0: float | None = None        # P0 of its latest batch
@@ -51,6 +54,7 @@ class Track:
         self.model: TrackModel | None = None
         self.waits: ReflectionWaits | None = None
         self._static: dict = {}                  # P0 -> why the node refuses it ('' : it does not)
+        self._passes: dict = {}                  # wheel command -> (refusal, planned steps)
 
     def topic(self, name: str) -> str:
         return f"{self.ns}/{name}"
@@ -112,11 +116,13 @@ class Track:
                             f"parameters are not valid ({exc})")
         return warnings
 
-    def refusal(self, command: LoadCommand) -> str:
-        """Why the track_node would reject ``command`` ('' if it would not): the bounds and
-        step limits of :func:`~railpad_sim.simulation.check_command` and, on its model, the
-        static solve of the command's P0 (a P0 that lifts the rail off its pads), as the node
-        itself checks them."""
+    def refusal(self, command) -> str:
+        """Why the track_node would reject ``command`` ('' if it would not). A load command:
+        the bounds and step limits of :func:`~railpad_sim.simulation.check_command` and, on
+        its model, the static solve of the command's P0 (a P0 that lifts the rail off its
+        pads), as the node itself checks them. A wheel command: :meth:`planned_pass`."""
+        if isinstance(command, WheelCommand):
+            return self.planned_pass(command)[0]
         if self.dt_s is not None:
             reason = check_command(command, self.dt_s, self.min_steps_per_period or 1)
             if reason:
@@ -131,3 +137,22 @@ class Track:
             except RailpadSimError as exc:
                 self._static[p0] = f"static_load_N = {p0!r} is not allowed: {exc}"
         return self._static[p0]
+
+    def planned_pass(self, command: WheelCommand) -> tuple:
+        """(why the node would reject the wheel command, '' if it would not; the pass's steps,
+        None if not known): the command's bounds and the pass's plan on the node's model, its
+        ``integration.dt_s`` and ``wheel.*`` (:func:`railpad_sim.pass_session.pass_spec`, what
+        the node itself checks; the static solve under the wheels is left to the node)."""
+        if command not in self._passes:
+            from ..pass_session import WheelParams, check_wheel_command, pass_spec
+            from ..vehicle_pass import plan
+            reason, steps = check_wheel_command(command) or "", None
+            if not reason and self.config is not None and self.dt_s is not None:
+                try:
+                    spec = pass_spec(self.config, self.dt_s,
+                                     WheelParams.from_flat(self.node_params), command)
+                    steps = plan(self.config, spec)[1]
+                except RailpadSimError as exc:
+                    reason = str(exc)
+            self._passes[command] = (reason, steps)
+        return self._passes[command]

@@ -1,9 +1,16 @@
-"""Sweep point result, ``std_msgs/msg/Float64MultiArray`` on ``/sweep/results`` (one point a
-message).
+"""Sweep point results, ``std_msgs/msg/Float64MultiArray``, one point a message.
 
-Layout (version 2): ``layout.dim[0]`` of size and stride 8, labelled with the field names
-joined by commas (:data:`LABEL`), data_offset 0; ``data`` the :data:`FIELDS` in that order,
-``settled`` as 1.0 / 0.0. Version 1 labelled the dimension ``result``; both are read.
+Two layouts, one per kind of point (:class:`ResultLayout`), each on its own topic so that a
+reader of one never misreads the other:
+
+- :data:`RECEPTANCE` on ``/sweep/results`` (a receptance point, version 2): ``layout.dim[0]``
+  of size and stride 8, labelled with the field names joined by commas (:data:`LABEL`),
+  data_offset 0; ``data`` the :data:`FIELDS` in that order, ``settled`` as 1.0 / 0.0. Version
+  1 labelled the dimension ``result``; both are read.
+- :data:`PASS` on ``/sweep/pass_results`` (a wheel pass of a speed sweep): the same rules with
+  the :data:`PASS_FIELDS` (``complete`` as 1.0 / 0.0).
+
+The module-level functions are those of :data:`RECEPTANCE`.
 """
 from __future__ import annotations
 
@@ -18,52 +25,77 @@ from .cdr import (
     multiarray_to_cdr,
 )
 
-TOPIC = "sweep/results"
 MSG_TYPE = "std_msgs/msg/Float64MultiArray"
-FIELDS = ("static_load_N", "frequency_Hz", "amplitude_N", "amplitude_m_per_N", "phase_deg",
-          "periods", "change", "settled")
-LABEL = ",".join(FIELDS)
-_DIMS = (Dim(LABEL, len(FIELDS), len(FIELDS)),)
-_V1_LABEL = "result"
 
 
-def _values(values) -> list:
-    """The :data:`FIELDS` of a mapping (or sequence) as floats, ``settled`` 1.0 / 0.0."""
-    if isinstance(values, dict):
-        values = [values[k] for k in FIELDS]
-    data = [float(v) for v in values]
-    if len(data) != len(FIELDS):
-        raise ValueError(f"a result holds {len(FIELDS)} values, got {len(data)}")
-    return data
+class ResultLayout:
+    """One result layout: ``topic``, the ``fields`` in order, which of them are booleans,
+    and older labels still read."""
+
+    def __init__(self, name: str, topic: str, fields: tuple, bools: tuple = (),
+                 old_labels: tuple = ()):
+        self.name, self.topic, self.fields, self.bools = name, topic, tuple(fields), tuple(bools)
+        self.label = ",".join(self.fields)
+        self.labels = (self.label, *old_labels)
+        self._dims = (Dim(self.label, len(self.fields), len(self.fields)),)
+
+    def values(self, values) -> list:
+        """The fields of a mapping (or sequence) as floats, booleans 1.0 / 0.0."""
+        if isinstance(values, dict):
+            values = [values[k] for k in self.fields]
+        data = [float(v) for v in values]
+        if len(data) != len(self.fields):
+            raise ValueError(f"a result holds {len(self.fields)} values, got {len(data)}")
+        return data
+
+    def to_cdr(self, values) -> bytes:
+        """CDR bytes of one result from a mapping (or sequence) of the fields."""
+        return multiarray_to_cdr(self._dims, self.values(values))
+
+    def to_msg(self, values):
+        """An rclpy ``std_msgs/msg/Float64MultiArray`` (imports std_msgs when called)."""
+        return multiarray_msg(self._dims, self.values(values))
+
+    def from_cdr(self, raw: bytes) -> dict:
+        """``{field: value}`` of a result's CDR bytes; ValueError for anything else."""
+        return self._from_array(multiarray_from_cdr(raw))
+
+    def from_msg(self, msg: Any) -> dict:
+        """``{field: value}`` of a result message, decoded object or dict; ValueError
+        otherwise."""
+        return self._from_array(multiarray_fields(msg))
+
+    def _from_array(self, array: MultiArray) -> dict:
+        dims, n = array.dims, len(self.fields)
+        if len(dims) != 1 or dims[0].label not in self.labels or array.data_offset != 0 \
+                or dims[0].size != n or array.data.size != n:
+            raise ValueError(f"not a {self.name}: layout "
+                             f"{[(d.label, d.size) for d in dims]}, {array.data.size} values "
+                             f"(one dimension of {n}: {self.label})")
+        out = dict(zip(self.fields, array.data.tolist()))
+        for k in self.bools:
+            out[k] = bool(out[k])
+        return out
 
 
-def to_cdr(values) -> bytes:
-    """CDR bytes of one result from a mapping (or sequence) of :data:`FIELDS`."""
-    return multiarray_to_cdr(_DIMS, _values(values))
+RECEPTANCE = ResultLayout(
+    "sweep result", "sweep/results",
+    ("static_load_N", "frequency_Hz", "amplitude_N", "amplitude_m_per_N", "phase_deg", "periods",
+     "change", "settled"),
+    bools=("settled",), old_labels=("result",))
+#: a wheel pass's result: the pass's command (static wheel load N, speed m/s, start m actually
+#: used), its size (wheels, steps, distance m), the contact force's peak and RMS (N, over every
+#: wheel and step), the dynamic amplification (peak / static load), the losses of contact, the
+#: sleeper-passing frequency v/d and the leading wheel's contact-force spectrum peak (Hz), and
+#: ``complete`` (every step of the planned pass, none missing)
+PASS = ResultLayout(
+    "sweep pass result", "sweep/pass_results",
+    ("static_load_N", "speed_m_s", "start_m", "n_wheels", "steps", "distance_m",
+     "peak_contact_force_N", "rms_contact_force_N", "dynamic_amplification", "losses_of_contact",
+     "sleeper_passing_Hz", "spectrum_peak_Hz", "complete"),
+    bools=("complete",))
 
-
-def to_msg(values):
-    """An rclpy ``std_msgs/msg/Float64MultiArray`` (imports std_msgs when called)."""
-    return multiarray_msg(_DIMS, _values(values))
-
-
-def from_cdr(raw: bytes) -> dict:
-    """``{field: value}`` of a result's CDR bytes (``settled`` a bool); ValueError otherwise."""
-    return _from_array(multiarray_from_cdr(raw))
-
-
-def from_msg(msg: Any) -> dict:
-    """``{field: value}`` of a result message, decoded object or dict; ValueError otherwise."""
-    return _from_array(multiarray_fields(msg))
-
-
-def _from_array(array: MultiArray) -> dict:
-    dims = array.dims
-    if len(dims) != 1 or dims[0].label not in (LABEL, _V1_LABEL) or array.data_offset != 0 \
-            or dims[0].size != len(FIELDS) or array.data.size != len(FIELDS):
-        raise ValueError(f"not a sweep result: layout {[(d.label, d.size) for d in dims]}, "
-                         f"{array.data.size} values (one dimension of {len(FIELDS)}: "
-                         f"{LABEL})")
-    out = dict(zip(FIELDS, array.data.tolist()))
-    out["settled"] = bool(out["settled"])
-    return out
+TOPIC, FIELDS, LABEL = RECEPTANCE.topic, RECEPTANCE.fields, RECEPTANCE.label
+PASS_TOPIC, PASS_FIELDS = PASS.topic, PASS.fields
+to_cdr, to_msg = RECEPTANCE.to_cdr, RECEPTANCE.to_msg
+from_cdr, from_msg = RECEPTANCE.from_cdr, RECEPTANCE.from_msg

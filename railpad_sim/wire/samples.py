@@ -25,7 +25,7 @@ import dataclasses
 import math
 import struct
 from collections.abc import Hashable
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
@@ -186,16 +186,27 @@ class Gap(NamedTuple):
                 f"{self.expected}: the track node was reset or restarted)")
 
 
-def step_gap(last_step: int | None, batch: SampleBatch) -> int:
+class Stepped(Protocol):
+    """A step-numbered batch (a :class:`SampleBatch`, a wheel-pass batch)."""
+
+    @property
+    def first_step(self) -> int: ...
+
+    @property
+    def last_step(self) -> int: ...
+
+
+def step_gap(last_step: int | None, batch: Stepped) -> int:
     """Steps missing between a batch that ended at ``last_step`` and ``batch`` (0: they follow
     on; negative: the steps went back); 0 for the first batch (``last_step`` None)."""
     return 0 if last_step is None else batch.first_step - (last_step + 1)
 
 
 class GapCheck:
-    """Step continuity of any number of sample streams (one per topic, say), for every
-    receiver: :meth:`add` each batch as it arrives; a :class:`Gap` comes back where its steps do
-    not follow on from the stream's previous batch. ``lost`` counts the missing samples,
+    """Step continuity of any number of step-numbered streams (one per topic or per wheel pass,
+    say: any :class:`Stepped` batches), for every receiver: :meth:`add` each batch as it
+    arrives; a :class:`Gap` comes back where its steps do not follow on from the stream's
+    previous batch. ``lost`` counts the missing samples,
     ``restarts`` the times the steps went back."""
 
     def __init__(self) -> None:
@@ -204,7 +215,7 @@ class GapCheck:
         self.restarts = 0
         self.gaps = 0
 
-    def add(self, stream: Hashable, batch: SampleBatch) -> Gap | None:
+    def add(self, stream: Hashable, batch: Stepped) -> Gap | None:
         last = self.last.get(stream)
         self.last[stream] = batch.last_step
         if last is None:

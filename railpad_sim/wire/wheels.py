@@ -95,6 +95,12 @@ class WheelSamples:
         return self.first_step + np.arange(self.n_steps)
 
     @property
+    def last_step(self) -> int:
+        """The batch's last step (``first_step - 1`` for an empty final batch): what
+        :class:`railpad_sim.wire.samples.GapCheck` follows."""
+        return self.first_step + self.n_steps - 1
+
+    @property
     def t_s(self) -> np.ndarray:
         return self.steps * self.dt_s
 
