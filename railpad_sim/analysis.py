@@ -179,6 +179,13 @@ class RunAnalysis:
     planned_points: int | None = None  # the sweep's points (its metadata), if recorded
     passes: list = dataclasses.field(default_factory=list)   # pass_analysis.PassStatistics
 
+    def speed_rows(self) -> list:
+        """The table over speeds: per (static load, speed) the last complete pass without
+        missing steps (:func:`railpad_sim.pass_analysis.speed_rows`)."""
+        from .pass_analysis import speed_rows
+        return speed_rows(p.to_json() for p in self.passes
+                          if p.complete and not p.missing_steps)
+
     # ---- derived
     def online_differences(self, tolerance: float = DEFAULT_ONLINE_TOLERANCE) -> list:
         return [p for p in self.points
@@ -220,6 +227,7 @@ class RunAnalysis:
                 "max_fe_deviation": self.max_fe_deviation(),
                 "static": [t.to_json() for t in self.static_tables],
                 "passes": [p.to_json() for p in self.passes],
+                "speed_table": self.speed_rows(),
                 "warnings": self.warnings, "notes": self.notes}
 
 
@@ -881,10 +889,11 @@ def format_static(table: StaticTable) -> list:
 
 def format_run(run: RunAnalysis, online_tolerance: float = DEFAULT_ONLINE_TOLERANCE,
                top: int = 5) -> str:
-    from .pass_analysis import format_passes
+    from .pass_analysis import format_passes, format_speed_table
     lines = [f"recording {run.path}" + (" (truncated)" if run.truncated else "")]
     if run.passes and not run.points and not run.online_results:
-        return "\n".join(lines + format_passes(run.passes))
+        return "\n".join(lines + format_passes(run.passes) + [""]
+                         + format_speed_table(run.speed_rows()))
     lines.append(f"  track configuration: {run.config_source}")
     lines.append(f"  namespaces: {', '.join(_ns(n) for n in run.namespaces)}; "
                  f"{len(run.points)} harmonic point(s); fit over the last "
@@ -944,7 +953,7 @@ def format_run(run: RunAnalysis, online_tolerance: float = DEFAULT_ONLINE_TOLERA
         lines.append("")
         lines += format_static(t)
     if run.passes:
-        lines += [""] + format_passes(run.passes)
+        lines += [""] + format_passes(run.passes) + [""] + format_speed_table(run.speed_rows())
     return "\n".join(lines)
 
 

@@ -46,6 +46,8 @@ TRACK_NODE_OVERRIDES = {"real_time_factor": 0.0, "chunk_period_s": 0.05,
 #: stopped then rather than left stepping while the plot is drawn
 FINISHED_MARK = "sweep finished:"
 DEFAULT_FILES = {"mcap": "sweep.mcap", "plot": "receptance.png", "csv": "receptance.csv"}
+#: those of a speed sweep (--speeds): the dynamic amplification over speed
+SPEED_FILES = {"mcap": "sweep.mcap", "plot": "speed_sweep.png", "csv": "speed_sweep.csv"}
 
 
 def register(sub) -> None:
@@ -66,6 +68,13 @@ def register(sub) -> None:
                    help="static loads (N) (default: the YAML's static_loads_N)")
     s.add_argument("--freq", nargs="+", metavar="SPEC",
                    help="START:STOP:STEP (Hz, stop included) or a list of frequencies (Hz)")
+    s.add_argument("--speeds", nargs="+", metavar="V",
+                   help="a speed sweep instead: one moving-wheel pass per static load (--load, "
+                   "static wheel loads N) x speed (m/s), e.g. --speeds 10,20,30 (the track "
+                   "nodes' wheel.* parameters make the pass)")
+    s.add_argument("--pass-distance", type=finite("pass-distance", 0.0, True, 1e5),
+                   metavar="M", help="speed sweep: distance each pass rolls (m) (the track "
+                   "nodes' wheel.distance_m; default: the YAML's)")
     s.add_argument("--amplitude", type=finite("amplitude", 0.0, True, LOAD_BOUNDS["high"]),
                    metavar="N", help="harmonic amplitude P1 (N) (default: the YAML's "
                    "amplitude_N)")
@@ -166,22 +175,29 @@ def sweep_overrides(args, flat: dict) -> dict:
         over["static_loads_N"] = [float(v) for v in args.load]
     if args.freq:
         over["frequency.list_Hz"] = [float(v) for v in parse_frequencies(args.freq)]
+    if args.speeds:
+        try:
+            over["speeds_m_s"] = launch_list("--speeds", " ".join(args.speeds))
+        except ValueError as exc:
+            raise UsageError(str(exc)) from None
     if args.amplitude is not None:
         over["amplitude_N"] = float(args.amplitude)
     if args.timeout is not None:
         over["point_timeout_s"] = float(args.timeout)
     if args.force:
         over["output.overwrite"] = True
+    files = SPEED_FILES if over.get("speeds_m_s") or flat.get("speeds_m_s") else DEFAULT_FILES
     paths = {}
     if args.out:
-        paths = {k: os.path.join(args.out, v) for k, v in DEFAULT_FILES.items()}
+        paths = {k: os.path.join(args.out, v) for k, v in files.items()}
     for key in DEFAULT_FILES:
         if getattr(args, key):
             paths[key] = getattr(args, key)
     for key, name in (("mcap", "output.mcap_path"), ("plot", "output.plot_path"),
                       ("csv", "output.csv_path")):
         value = paths.get(key, flat.get(name))
-        if value:
+        if value and key not in paths and os.path.basename(value) == DEFAULT_FILES[key]:
+            value = os.path.join(os.path.dirname(value), files[key])   # the YAML's default
             over[name] = os.path.abspath(value)
     over["track_namespaces"] = namespaces(args.nodes)
     merged = dict(flat)
@@ -309,6 +325,8 @@ def cmd_sweep(args) -> int:
                 cmd += ["-p", f"{name}:={_yaml_value(value)}"]
             if args.pad_model:
                 cmd += ["-p", f"pad.dynamic_model:={args.pad_model}"]
+            if args.pass_distance:
+                cmd += ["-p", f"wheel.distance_m:={float(args.pass_distance)!r}"]
             if ns != "/":
                 cmd += ["-r", f"__ns:={ns}"]
                 if len(ns_list) > 1:      # one simulated time per node: <ns>/clock

@@ -39,3 +39,17 @@ def log(logger, severity: LoggingSeverity, text: str) -> None:
         logger.debug(text)
     else:
         logger.info(text)
+
+
+def log_or_print(node, severity: int, text: str) -> None:
+    """:func:`log` through ``node``'s logger while its context is up; after a signal has shut
+    it down (a node's closing report) on stderr in the same form (DEBUG lines dropped)."""
+    severity = LoggingSeverity(severity)
+    if node.context.ok():
+        try:
+            return log(node.get_logger(), severity, text)
+        except Exception:
+            pass
+    if severity != DEBUG:
+        import sys
+        print(f"[{severity.name}] [{node.get_name()}]: {text}", file=sys.stderr, flush=True)

@@ -53,3 +53,16 @@ def flat_values(node, groups, overrides: dict | None = None) -> dict:
                 out[name] = node.get_parameter(name).value
     out.update(overrides or {})
     return out
+
+
+def answers_of(futures: dict, names: list) -> dict:
+    """``{key: {name: value}}`` of GetParameters calls ``{key: future}``; for a call without a
+    full answer None (not answered) or "answered oddly"."""
+    from rclpy.parameter import parameter_value_to_python
+    out: dict = {}
+    for key, fut in futures.items():
+        result = fut.result() if fut.done() else None
+        got = [parameter_value_to_python(v) for v in result.values] if result is not None else []
+        full = len(got) == len(names) and all(v is not None for v in got)
+        out[key] = dict(zip(names, got)) if full else ("answered oddly" if fut.done() else None)
+    return out

@@ -1,9 +1,11 @@
-"""``sweep_node``: the paper's receptance experiment over live ``track_node`` processes.
+"""``sweep_node``: the paper's receptance experiment (or a speed sweep of moving wheels) over
+live ``track_node`` processes.
 
 The ROS side of :mod:`railpad_sim.sweep`: parameters in, the track_nodes discovered (their
-``get_parameters`` describe the recorded track), their sample batches decoded and handed to the
-scheduler, its commands and results published, every topic of the experiment recorded into one
-MCAP file, ``/diagnostics`` about once a second.
+``get_parameters`` describe the recorded track), their load-point and wheel-pass batches
+decoded and handed to the scheduler, its commands (``load_command`` or ``wheel_command``) and
+results (``/sweep/results`` or ``/sweep/pass_results``) published, every topic of the
+experiment recorded into one MCAP file, ``/diagnostics`` about once a second.
 
 Exit code: 0 all points done (unsettled ones are listed as warnings), 1 points failed (listed),
 2 bad parameters, 130 interrupted (SIGINT / SIGTERM; the MCAP is closed with what it holds).
@@ -14,7 +16,7 @@ import dataclasses
 import os
 import sys
 import time
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3
@@ -28,122 +30,83 @@ from rclpy.parameter import parameter_value_to_python
 from rclpy.qos import qos_profile_parameter_events
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Float64, Float64MultiArray
+from std_msgs.msg import Float64MultiArray
 
-from .. import streaming
-from ..config import check_known, default_config_path
-from ..sweep.config import GROUPS, LIST_PARAMS, STRING_PARAMS, Output, SweepConfig
+from ..config import default_config_path
 from ..sweep.report import RecordingState, closing, recording_metadata, write_outputs
-from ..sweep.scheduler import DEBUG, INFO, WARN, Sweep
+from ..sweep.scheduler import INFO, WARN, Sweep
 from ..sweep.status import sweep_status
 from ..track_settings import ALL_GROUPS, MODEL_GROUPS
-from ..wire import command as wire_command
-from ..wire import results as wire_results
-from ..wire import samples as wire_samples
+from ..wire import wheels as wire_wheels
 from . import logs, qos
 from .diagnostics import diagnostic_array
 from .entry import run_to_the_end
-from .params import declare_groups, declare_plain, flat_values
+from .params import answers_of
+from .sweep_io import (
+    ARRAY,
+    COMMANDS,
+    PARAMETER_EVENTS,
+    TRACK_TOPICS,
+    decode_batch,
+    decode_wheel_batch,
+    read_parameters,
+)
 
 if TYPE_CHECKING:
     from ..recording import McapRecorder
 
-PARAMETER_EVENTS = "/parameter_events"
-#: the recorded topics of each track_node besides its samples: (name, QoS, type, class)
-ARRAY = ("std_msgs/msg/Float64MultiArray", Float64MultiArray)
-TRACK_TOPICS = (("rail/displacement", qos.SNAPSHOT, *ARRAY), ("pads/force", qos.SNAPSHOT, *ARRAY),
-                ("rail/node_positions", qos.LATCHED, *ARRAY),
-                ("pads/positions", qos.LATCHED, *ARRAY),
-                ("status/real_time_factor", qos.STATUS, "std_msgs/msg/Float64", Float64))
-#: a track_node's wheel topics (QoS None: its samples' depth)
-WHEEL_TOPICS = (("wheel_command", qos.COMMAND, "geometry_msgs/msg/Vector3", Vector3),
-                ("wheel_pass/samples", None, *ARRAY))
-
-
-def decode_batch(raw: bytes):
-    """A sample batch from its CDR bytes (the one place the sweep reads the wire layout)."""
-    try:
-        return wire_samples.from_cdr(raw)
-    except ValueError:              # another encoding: the full deserialisation
-        return wire_samples.from_msg(deserialize_message(raw, Float64MultiArray))
-
-
 class SweepNode(Node):
     def __init__(self, **kwargs):
         super().__init__("sweep_node", **kwargs)
-        # the given values first: a bad one is named with its allowed range, before rclpy's
-        # own descriptor check can refuse it less clearly
-        given = {name: p.value for name, p in getattr(self, "_parameter_overrides", {}).items()}
-        known = {g.qualified(f.name) for g in GROUPS for f in dataclasses.fields(g)}
-        SweepConfig.from_flat({k: v for k, v in given.items()
-                               if k in known or k in LIST_PARAMS or k in STRING_PARAMS})
-        declare_groups(self, GROUPS)
-        declare_plain(self, LIST_PARAMS, dynamic_typing=True)
-        declare_plain(self, STRING_PARAMS)
-        check_known({n: v for n, v in sorted(given.items()) if not self.has_parameter(n)}, None)
-        flat = flat_values(self, GROUPS, {n: self.get_parameter(n).value
-                                          for n in list(LIST_PARAMS) + list(STRING_PARAMS)})
-        self.cfg = cfg = SweepConfig.from_flat(flat)
-        cfg.check_outputs(Output.from_flat(flat).overwrite)
+        self.cfg = cfg = read_parameters(self)
         self.sweep = Sweep(cfg, self)
+        # the sweep's kind of point: its command topic and its result layout
+        self.command_name = COMMANDS[type(self.sweep.points[0].command())][0]
+        self.layout = self.sweep.points[0].results
         self.add_on_set_parameters_callback(lambda params: SetParametersResult(
             successful=False, reason="sweep_node reads its parameters once, at start-up"))
         self.rec: McapRecorder | None = None     # made by _open_recording
         self.recording = False
         self.published: dict = {}            # topic -> messages published by this node
-        self.pubs: dict = {}                 # namespace -> load_command publisher
+        self.pubs: dict = {}                 # command topic -> its publisher
+        self.recorded: set = set()           # topics recorded through a subscription
         self.publishers_of: dict = {}        # samples topic -> DDS ids of its publishers
         self.exit_code: int | None = None
         self._last_flush = time.monotonic()
-        self.results_topic = self.resolve_topic_name("sweep/results")
+        self.results_topic = self.resolve_topic_name(self.layout.topic)
         self.log(INFO, self.sweep.describe())
 
     complete = property(lambda self: self.sweep.complete)
 
     # -- the scheduler's port, and logging that survives the context's shutdown -------------
     def send(self, track, command):
-        raw = wire_command.to_cdr(command)
-        self.pubs[track.ns].publish(raw)
-        self._write(track.topic("load_command"), raw)
-        self.published[track.topic("load_command")] += 1
+        name, encode = COMMANDS[type(command)]
+        topic, raw = track.topic(name), encode(command)
+        self.pubs[topic].publish(raw)
+        if topic not in self.recorded:     # else its subscription records it
+            self._write(topic, raw)
+        self.published[topic] += 1
 
     def result(self, track, point, result):
-        raw = wire_results.to_cdr(result)
+        raw = point.results.to_cdr(result)
         self.pub_results.publish(raw)
         self._write(self.results_topic, raw)
         self.published[self.results_topic] += 1
 
     def subscribed(self, track) -> bool:
-        return self.pubs[track.ns].get_subscription_count() > 0
+        return self.pubs[track.topic(self.command_name)].get_subscription_count() > 0
 
     def log(self, severity: int, text: str):
-        """Through the node's logger while the context is up; after a signal has shut it down
-        (the closing report of an interrupted sweep) on stderr in the same form."""
-        severity = logs.LoggingSeverity(severity)
-        if self.context.ok():
-            try:
-                return logs.log(self.get_logger(), severity, text)
-            except Exception:
-                pass
-        if severity != DEBUG:
-            print(f"[{severity.name}] [sweep_node]: {text}", file=sys.stderr, flush=True)
+        logs.log_or_print(self, severity, text)
 
     # -- start-up: discover the track_nodes, read their parameters, open the recording --------
     def start(self, executor) -> None:
-        # compiled while the track_nodes come up; the timeouts count from its end
-        seconds = streaming.warmup()
-        if seconds is None:
-            self.log(INFO, f"settling checks run on numpy ({streaming.REASON})")
-        elif seconds > 1.0:
-            self.log(INFO, f"settling checks compiled in {seconds:.1f} s "
-                           "(cached on disk from now on)")
-        self.sweep.ready()
+        self.sweep.warm_up()       # while the track_nodes come up; timeouts count from its end
         tracks, timeout = self.sweep.tracks, self.sweep.timeout
         names = [g.qualified(f.name) for g in ALL_GROUPS for f in dataclasses.fields(g)
                  if "description" in f.metadata]
-        clients: dict[str, Any] = {
-            t.ns: self.create_client(GetParameters, t.topic("track_node/get_parameters"))
-            for t in tracks}
+        clients = {t.ns: self.create_client(GetParameters, t.topic("track_node/get_parameters"))
+                   for t in tracks}
         deadline = time.monotonic() + timeout
         self.log(INFO, f"waiting up to {timeout:g} s for the track_node(s) "
                        f"{[t.name for t in tracks]}")
@@ -159,17 +122,8 @@ class SweepNode(Node):
         answer_deadline = max(deadline, time.monotonic() + min(timeout, 5.0))
         while time.monotonic() < answer_deadline and not all(f.done() for f in futures.values()):
             executor.spin_once(timeout_sec=0.05)
-        answers = {}
-        for ns, fut in futures.items():
-            result = fut.result() if fut.done() else None
-            got = [parameter_value_to_python(v) for v in result.values] \
-                if result is not None else []
-            answers[ns] = dict(zip(names, got)) if len(got) == len(names) and \
-                all(v is not None for v in got) else ("answered oddly" if fut.done() else None)
-        self.sweep.describe_tracks(answers, self.cfg.track_config or default_config_path())
-        for track in tracks:
-            if track.dt_s is not None:     # the estimator's projections, before the first point
-                streaming.prepare(self.cfg.frequencies_Hz, track.dt_s, self.cfg.settling)
+        self.sweep.describe_tracks(answers_of(futures, names),
+                                   self.cfg.track_config or default_config_path())
         for client in clients.values():
             self.destroy_client(client)
         self._open_recording()
@@ -178,26 +132,29 @@ class SweepNode(Node):
         from ..recording import McapRecorder
         os.makedirs(os.path.dirname(os.path.abspath(self.cfg.mcap_path)), exist_ok=True)
         self.rec = rec = McapRecorder(self.cfg.mcap_path, recording_metadata(
-            self.sweep, list(wire_results.FIELDS)))
+            self.sweep, list(self.layout.fields)))
         tracks = self.sweep.tracks
+        wheels = self.command_name == wire_wheels.COMMAND_TOPIC     # a speed sweep
+        vector3 = "geometry_msgs/msg/Vector3"
         for track in tracks:
             depth = int(track.node_params.get("publish.qos_depth", 1000))
-            topic = track.topic("load_command")
-            rec.add_topic(topic, "geometry_msgs/msg/Vector3", qos.COMMAND)
-            self.pubs[track.ns] = self.create_publisher(Vector3, topic, qos.COMMAND)
+            topic = track.topic(self.command_name)
+            self.pubs[topic] = self.create_publisher(Vector3, topic, qos.COMMAND)
             self.published[topic] = 0
-            topic = track.topic("load_point/samples")
-            rec.add_topic(topic, "std_msgs/msg/Float64MultiArray", qos.samples(depth))
-            self.create_subscription(Float64MultiArray, topic,
-                                     lambda raw, t=track: self._on_samples(t, raw),
-                                     qos.samples(max(depth, 1000)), raw=True)
+            if not wheels:
+                rec.add_topic(topic, vector3, qos.COMMAND)
+            self._record_topic(track.topic("load_point/samples"), *ARRAY, qos.samples(depth),
+                               then=lambda raw, t=track: self._on_samples(t, raw),
+                               subscribe_qos=qos.samples(max(depth, 1000)))
             for name, profile, msg_type, cls in TRACK_TOPICS:
                 self._record_topic(track.topic(name), msg_type, cls, profile)
-            # moving wheels (railpad_sim.wire.wheels): recorded once a pass runs
-            for name, wheel_qos, msg_type, cls in WHEEL_TOPICS:
-                self._record_topic(track.topic(name), msg_type, cls,
-                                   wheel_qos if wheel_qos is not None else qos.samples(depth),
-                                   when_present=True)
+            # moving wheels (railpad_sim.wire.wheels): recorded once a pass runs (a speed
+            # sweep's own commands too, through this subscription)
+            self._record_topic(track.topic(wire_wheels.COMMAND_TOPIC), vector3, Vector3,
+                               qos.COMMAND, when_present=not wheels)
+            self._record_topic(track.topic(wire_wheels.SAMPLES_TOPIC), *ARRAY,
+                               qos.samples(depth), when_present=not wheels,
+                               then=lambda raw, t=track: self._on_wheel_samples(t, raw))
         # of several track nodes, each one in a namespace publishes its own <ns>/clock and one
         # in the root namespace /clock: only those are recorded (no empty /clock channel)
         clocks = ["/clock" if len(tracks) == 1 or not t.ns else t.topic("clock") for t in tracks]
@@ -209,7 +166,8 @@ class SweepNode(Node):
         self.create_subscription(ParameterEvent, PARAMETER_EVENTS, self._on_parameter_event,
                                  qos_profile_parameter_events, raw=True)
         rec.add_topic(self.results_topic, "std_msgs/msg/Float64MultiArray", qos.STATUS)
-        self.pub_results = self.create_publisher(Float64MultiArray, "sweep/results", qos.STATUS)
+        self.pub_results = self.create_publisher(Float64MultiArray, self.layout.topic,
+                                                 qos.STATUS)
         self.published[self.results_topic] = 0
         self.pub_diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", qos.STATUS)
         self.recording = True
@@ -225,17 +183,21 @@ class SweepNode(Node):
         assert self.rec is not None
         return self.rec
 
-    def _record_topic(self, topic, msg_type, cls, profile, when_present: bool = False):
-        """Record ``topic``; ``when_present``: its channel is added with its first message (no
-        empty channel in a recording without it)."""
+    def _record_topic(self, topic, msg_type, cls, profile, when_present: bool = False,
+                      then=None, subscribe_qos=None):
+        """Record ``topic``, then hand each message to ``then``; ``when_present``: its channel
+        is added with its first message (no empty channel in a recording without it)."""
         if not when_present:
             self._recorder.add_topic(topic, msg_type, profile)
+        self.recorded.add(topic)
 
         def write(raw, t=topic):
             if when_present and self.recording:
                 self._recorder.add_topic(t, msg_type, profile)     # again: a no-op
             self._write(t, raw)
-        self.create_subscription(cls, topic, write, profile, raw=True)
+            if then is not None:
+                then(raw)
+        self.create_subscription(cls, topic, write, subscribe_qos or profile, raw=True)
 
     def _write(self, topic: str, raw: bytes):
         if self.recording:
@@ -245,24 +207,25 @@ class SweepNode(Node):
     def _on_parameter_event(self, raw: bytes):
         self._write(PARAMETER_EVENTS, raw)
         event = deserialize_message(raw, ParameterEvent)
-        prefixes = tuple(g.section + "." for g in MODEL_GROUPS)
         for track in self.sweep.tracks:
             if event.node != f"{track.ns}/track_node":
                 continue
-            # a new value, not a (re)declaration of the recorded one (a restarted node)
-            recorded = {**track.track, **track.node_params}
-            values = {p.name: parameter_value_to_python(p.value) for p in
-                      list(event.changed_parameters) + list(event.new_parameters)}
-            changes = [f"{n} = {v!r}" for n, v in values.items() if n.startswith(prefixes)
-                       and (n not in recorded or recorded[n] != v)]
-            changes += [f"{p.name} deleted" for p in event.deleted_parameters
-                        if p.name.startswith(prefixes)]
+            changes = track.model_changes(
+                {p.name: parameter_value_to_python(p.value) for p in
+                 list(event.changed_parameters) + list(event.new_parameters)},
+                [p.name for p in event.deleted_parameters],
+                tuple(g.section + "." for g in MODEL_GROUPS))
             if changes:
-                self.sweep.on_model_change(track, ", ".join(changes))
+                self.sweep.on_model_change(track, changes)
+
+    def _on_wheel_samples(self, track, raw: bytes):
+        try:
+            self.sweep.on_wheel_batch(track, decode_wheel_batch(raw))
+        except ValueError as exc:
+            self.log(WARN, f"{track.topic(wire_wheels.SAMPLES_TOPIC)}: {exc}")
 
     def _on_samples(self, track, raw: bytes):
         topic = track.topic("load_point/samples")
-        self._write(topic, raw)
         try:
             batch = decode_batch(raw)
         except ValueError as exc:
@@ -303,16 +266,7 @@ class SweepNode(Node):
             return self.exit_code
         self.sweep.complete = True
         self.recording = False
-        state = None
-        if self.rec is not None:
-            for _ in range(3):
-                try:
-                    self.rec.close()
-                    break
-                except KeyboardInterrupt:
-                    continue
-            state = RecordingState(self.rec.path, self.rec.message_counts, self.rec.dropped,
-                                   self.rec.error, self.published)
+        state = None if self.rec is None else RecordingState.closed(self.rec, self.published)
         lines, self.exit_code = closing(self.sweep, time.monotonic(), interrupted, state)
         if self.rec is not None and self.context.ok():     # the final /diagnostics, delivered
             self._publish_diagnostics()

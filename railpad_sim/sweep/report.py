@@ -23,6 +23,18 @@ class RecordingState:
     error: object | None
     published: dict                # topic -> messages the sweep published
 
+    @classmethod
+    def closed(cls, rec, published: dict) -> RecordingState:
+        """Close the recorder ``rec`` (McapRecorder; a second signal during the close does not
+        stop it) and take its final state."""
+        for _ in range(3):
+            try:
+                rec.close()
+                break
+            except KeyboardInterrupt:
+                continue
+        return cls(rec.path, rec.message_counts, rec.dropped, rec.error, published)
+
 
 def recording_metadata(sweep: Sweep, result_fields: list) -> dict:
     """The recording's metadata: each track_node's description and the sweep's parameters."""

@@ -39,6 +39,7 @@ import time
 from collections.abc import Callable
 from typing import Protocol
 
+from .. import streaming
 from ..simulation import LoadCommand
 from ..wire.samples import step_gap
 from .config import STATIC_MARGIN, SweepConfig
@@ -131,6 +132,9 @@ class Sweep:
         if len({json.dumps(t.track, sort_keys=True, default=str) for t in self.tracks}) > 1:
             self.port.log(WARN, "the track_nodes do not all model the same track: results from "
                                 "different namespaces are not comparable")
+        for track in self.tracks:
+            if track.dt_s is not None:     # the estimator's projections, before the first point
+                streaming.prepare(self.cfg.frequencies_Hz, track.dt_s, self.cfg.settling)
 
     # -- counts ------------------------------------------------------------------------------
     @property
@@ -147,6 +151,18 @@ class Sweep:
     def ready(self) -> None:
         """Timeouts count from now (after warm-up and discovery)."""
         self.t_ready = self.idle_since = self.clock()
+
+    def warm_up(self) -> None:
+        """Compile the settling checks a receptance sweep uses (a speed sweep has none; logged
+        when it took a while), then :meth:`ready`."""
+        if not self.cfg.speeds_m_s:
+            seconds = streaming.warmup()
+            if seconds is None:
+                self.port.log(INFO, f"settling checks run on numpy ({streaming.REASON})")
+            elif seconds > 1.0:
+                self.port.log(INFO, f"settling checks compiled in {seconds:.1f} s "
+                                    "(cached on disk from now on)")
+        self.ready()
 
     # -- events -------------------------------------------------------------------------------
     def on_batch(self, track: Track, b, publisher_changed: Callable[[], bool] = lambda: False):

@@ -7,7 +7,7 @@ import math
 
 from ..config import TRACK_GROUPS, TrackConfig
 from ..errors import RailpadSimError
-from ..simulation import LoadCommand, check_command
+from ..simulation import check_command
 from ..static import solve_static
 from ..steady import ReflectionWaits, SettlingCriteria
 from ..track import TrackModel
@@ -115,6 +115,16 @@ class Track:
             warnings.append(f"track_node {self.name}: no wait for end reflections, its track "
                             f"parameters are not valid ({exc})")
         return warnings
+
+    def model_changes(self, values: dict, deleted: list, prefixes: tuple) -> str:
+        """What a parameter event of this track_node (``values``: its new and changed
+        parameters, ``deleted``: names) changes of the recorded model ('' nothing: a
+        (re)declaration of the recorded value, as a restarted node makes)."""
+        recorded = {**self.track, **self.node_params}
+        changes = [f"{n} = {v!r}" for n, v in values.items() if n.startswith(prefixes)
+                   and (n not in recorded or recorded[n] != v)]
+        changes += [f"{n} deleted" for n in deleted if n.startswith(prefixes)]
+        return ", ".join(changes)
 
     def refusal(self, command) -> str:
         """Why the track_node would reject ``command`` ('' if it would not). A load command:
