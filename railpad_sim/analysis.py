@@ -691,7 +691,7 @@ def analyze_recording(path, config_path: str | None = None, pads: int = 6) -> Ru
     if superseded:
         notes.append(f"{superseded} run(s) of a command were cut short by the same command "
                      "sent again; only the last run of each is analysed")
-    if not points:
+    if not points and not passes:      # a speed sweep's recording has passes instead
         warnings.append("no harmonic load point (P1 != 0, f0 > 0) with enough samples")
     unsettled = [p for p in points if not p.settled]
     if unsettled:

@@ -198,6 +198,7 @@ def sweep_overrides(args, flat: dict) -> dict:
         value = paths.get(key, flat.get(name))
         if value and key not in paths and os.path.basename(value) == DEFAULT_FILES[key]:
             value = os.path.join(os.path.dirname(value), files[key])   # the YAML's default
+        if value:
             over[name] = os.path.abspath(value)
     over["track_namespaces"] = namespaces(args.nodes)
     merged = dict(flat)

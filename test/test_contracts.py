@@ -11,7 +11,7 @@ import pytest
 import railpad_sim as rs
 from railpad_sim import api, report
 from railpad_sim.analysis import COMPARE_COLUMNS, RESULTS, TRACK_TOPICS
-from railpad_sim.pass_analysis import SPECTRUM_FIELDS, PassStatistics
+from railpad_sim.pass_analysis import SPECTRUM_FIELDS, SPEED_COLUMNS, PassStatistics
 from railpad_sim.recording import METADATA_KEY, METADATA_NAME
 from railpad_sim.wire import results as wire_results
 from railpad_sim.wire import samples as wire_samples
@@ -51,6 +51,8 @@ def code_listings() -> dict:
         "sample_meta": list(wire_samples.HEADER_FIELDS),
         "sample_dims": [wire_samples.LABEL],
         "result_fields": list(wire_results.FIELDS),
+        "pass_result_fields": list(wire_results.PASS_FIELDS),
+        "speed_csv": list(SPEED_COLUMNS),
         "wheel_sample_meta": list(wire_wheels.SAMPLE_META),
         "wheel_channels": list(wire_wheels.CHANNELS),
         "pass_json": [f.name for f in dataclasses.fields(PassStatistics)

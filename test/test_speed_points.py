@@ -51,12 +51,13 @@ class PassNode(LoadNode):
         self.pass_id, self.running, self.wheel_batches = 0, None, 0
         self.drop, self.short = set(), set()
         self.silent_ticks = 0            # ticks without any batch after taking a command
+        self.steps = None                # the steps of its passes (None: its track's plan)
 
     def apply(self, cmd):
         if not isinstance(cmd, WheelCommand):
             return super().apply(cmd)
         self.pass_id += 1
-        n = self.track.planned_pass(cmd)[1]
+        n = self.steps or self.track.planned_pass(cmd)[1]
         if self.pass_id in self.short:
             n //= 2
         self.running = [cmd, self.pass_id, 0, n]
@@ -249,3 +250,20 @@ def test_collector_takes_only_the_pass_of_its_command():
     got = c.add(batch(4, 2, 1, True))
     assert got.result["steps"] == 2 and got.result["dynamic_amplification"] == 1.0
     assert got.result["peak_contact_force_N"] == 50e3 and got.result["complete"]
+
+
+def test_without_the_nodes_own_parameters_the_planned_steps_are_not_checked():
+    # a parameters file (no get_parameters answer) need not hold the node's wheel.distance_m:
+    # the pass the node runs is taken whatever its length
+    clock, port = FakeClock(), FakePort()
+    cfg = config(speeds=(20.0,))
+    sweep = sc.Sweep(cfg, port, clock)
+    values = dict(load_section(default_config_path(), "track_node"))
+    track = sweep.tracks[0]
+    track.describe(values, "yaml", cfg.settling)
+    assert track.planned_pass(WheelCommand(50e3, 20.0)) == ("", None)
+    sweep.ready()
+    node = PassNode(sweep, track)
+    node.steps = 600                                      # what the node itself runs
+    drive(sweep, port, clock, {"/a": node})
+    assert port.results and port.results[0][2]["steps"] == 600 and not sweep.failed

@@ -152,7 +152,8 @@ class Track:
         """(why the node would reject the wheel command, '' if it would not; the pass's steps,
         None if not known): the command's bounds and the pass's plan on the node's model, its
         ``integration.dt_s`` and ``wheel.*`` (:func:`railpad_sim.pass_session.pass_spec`, what
-        the node itself checks; the static solve under the wheels is left to the node)."""
+        the node itself checks; the static solve under the wheels is left to the node). The
+        steps only from the node's own parameters (a parameters file need not be its)."""
         if command not in self._passes:
             from ..pass_session import WheelParams, check_wheel_command, pass_spec
             from ..vehicle_pass import plan
@@ -161,7 +162,7 @@ class Track:
                 try:
                     spec = pass_spec(self.config, self.dt_s,
                                      WheelParams.from_flat(self.node_params), command)
-                    steps = plan(self.config, spec)[1]
+                    steps = plan(self.config, spec)[1] if self.source == "live" else None
                 except RailpadSimError as exc:
                     reason = str(exc)
             self._passes[command] = (reason, steps)
