@@ -4,6 +4,8 @@ and encoding per kind) and the decoding of the sample batches."""
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
+from typing import Any
 
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import Float64, Float64MultiArray
@@ -24,8 +26,9 @@ TRACK_TOPICS = (("rail/displacement", qos.SNAPSHOT, *ARRAY), ("pads/force", qos.
                 ("pads/positions", qos.LATCHED, *ARRAY),
                 ("status/real_time_factor", qos.STATUS, "std_msgs/msg/Float64", Float64))
 #: each kind of command the scheduler sends: its topic and encoding
-COMMANDS = {wire_command.LoadCommand: ("load_command", wire_command.to_cdr),
-            wire_wheels.WheelCommand: (wire_wheels.COMMAND_TOPIC, wire_wheels.command_to_cdr)}
+COMMANDS: dict[type, tuple[str, Callable[[Any], bytes]]] = {
+    wire_command.LoadCommand: ("load_command", wire_command.to_cdr),
+    wire_wheels.WheelCommand: (wire_wheels.COMMAND_TOPIC, wire_wheels.command_to_cdr)}
 
 
 def decoder(from_cdr, from_msg):

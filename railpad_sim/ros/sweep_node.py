@@ -105,8 +105,9 @@ class SweepNode(Node):
         tracks, timeout = self.sweep.tracks, self.sweep.timeout
         names = [g.qualified(f.name) for g in ALL_GROUPS for f in dataclasses.fields(g)
                  if "description" in f.metadata]
-        clients = {t.ns: self.create_client(GetParameters, t.topic("track_node/get_parameters"))
-                   for t in tracks}
+        clients: dict = {t.ns: self.create_client(GetParameters,
+                                                  t.topic("track_node/get_parameters"))
+                         for t in tracks}
         deadline = time.monotonic() + timeout
         self.log(INFO, f"waiting up to {timeout:g} s for the track_node(s) "
                        f"{[t.name for t in tracks]}")

@@ -188,6 +188,7 @@ class SweepConfig:
                             + (" (static wheel loads of a speed sweep)" if speeds else ""),
                             low, high)
         flist = flat.get("frequency.list_Hz")
+        freqs: tuple
         if speeds:
             freqs, listed = (), False
         elif flist is None or (hasattr(flist, "__len__") and len(flist) == 0):

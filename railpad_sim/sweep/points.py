@@ -51,6 +51,11 @@ class Point:
         """The result in a few words (the progress line)."""
         raise NotImplementedError
 
+    def collector(self, min_pass_id: int, planned_steps: int | None):
+        """A point measured on a wheel pass (``stream`` WHEEL_PASS): what takes its pass's
+        batches (:class:`railpad_sim.sweep.passes.PassCollector`)."""
+        raise NotImplementedError
+
     def settled(self, result: dict) -> bool:
         """Whether the result is a settled one (else it is listed at the end)."""
         return True
