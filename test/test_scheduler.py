@@ -83,7 +83,7 @@ class Node:
         self.sweep.on_batch(self.track, b)
 
 
-def setup(cfg, restart=True, **node_values):
+def setup(cfg, restart=True, node_class=None, **node_values):
     clock, port = FakeClock(), FakePort()
     sweep = sc.Sweep(cfg, port, clock)
     values = dict(load_section(default_config_path(), "track_node"))
@@ -91,7 +91,7 @@ def setup(cfg, restart=True, **node_values):
     for track in sweep.tracks:
         track.describe(values, "live", cfg.settling)
     sweep.ready()
-    nodes = {t.name: Node(sweep, t) for t in sweep.tracks}
+    nodes = {t.name: (node_class or Node)(sweep, t) for t in sweep.tracks}
     return sweep, port, clock, nodes
 
 

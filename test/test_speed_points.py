@@ -85,17 +85,9 @@ class PassNode(LoadNode):
         self.sweep.on_wheel_batch(self.track, b)
 
 
-def setup(cfg, **node_values):
-    clock, port = FakeClock(), FakePort()
-    sweep = sc.Sweep(cfg, port, clock)
-    values = dict(load_section(default_config_path(), "track_node"))
-    values.update({"command.restart_from_rest": True, "wheel.distance_m": DISTANCE_M,
-                   **node_values})
-    for track in sweep.tracks:
-        track.describe(values, "live", cfg.settling)
-    sweep.ready()
-    nodes = {t.name: PassNode(sweep, t) for t in sweep.tracks}
-    return sweep, port, clock, nodes
+def setup(cfg):
+    from test_scheduler import setup as setup_load
+    return setup_load(cfg, node_class=PassNode, **{"wheel.distance_m": DISTANCE_M})
 
 
 def drive(sweep, port, clock, nodes, until=lambda: False, ticks=4000, dt=0.05):

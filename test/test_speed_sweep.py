@@ -14,16 +14,8 @@ from railpad_sim.wire import wheels as ww
 from ros_helpers import private_namespace
 from test_sweep import CONFIG as PACKAGED
 from test_sweep import Proc, ros_list, stop_all
+from test_wheel_node import CONFIG as TRACK  # 40 bays, dt 1e-4 s, 3 m passes
 
-TRACK = """\
-/**/track_node:
-  ros__parameters:
-    track: {bays: 40}
-    pad: {dynamic_model: nonlinear}
-    integration: {dt_s: 1.0e-4}
-    publish: {samples_per_message: 200}
-    wheel: {distance_m: 3.0}
-"""
 LOAD_N, SPEEDS = 80e3, (30.0, 60.0)
 
 
