@@ -52,24 +52,34 @@ class PassNode(LoadNode):
         self.drop, self.short = set(), set()
         self.silent_ticks = 0            # ticks without any batch after taking a command
         self.steps = None                # the steps of its passes (None: its track's plan)
+        self.delay_ticks = 0             # ticks of fixed-load batches before the next pass
 
     def apply(self, cmd):
         if not isinstance(cmd, WheelCommand):
             return super().apply(cmd)
+        if self.running is not None:     # replaced: the old pass ends here (its final batch)
+            old, pid, done, _ = self.running
+            self.running = [old, pid, done, done]
+            self._emit_pass(0)
         self.pass_id += 1
         n = self.steps or self.track.planned_pass(cmd)[1]
         if self.pass_id in self.short:
             n //= 2
         self.running = [cmd, self.pass_id, 0, n]
+        self.waiting, self.delay_ticks = self.delay_ticks, 0
 
     def emit(self, n=400):
         if self.silent_ticks > 0:
             self.silent_ticks -= 1
             return
-        if self.running is None:
+        if self.running is None or self.waiting > 0:
+            self.waiting = max(0, getattr(self, "waiting", 0) - 1)
             return super().emit(n)
+        self._emit_pass(self.per_batch)
+
+    def _emit_pass(self, most):
         cmd, pid, done, total = self.running
-        k = min(self.per_batch, total - done)
+        k = min(most, total - done)
         steps = done + 1 + np.arange(k)
         final = done + k == total
         self.running = None if final else [cmd, pid, done + k, total]
@@ -172,7 +182,9 @@ def test_a_lost_batch_runs_the_pass_again():
 
 def test_a_lost_first_or_final_batch_runs_the_pass_again():
     sweep, port, clock, nodes = setup(config(speeds=(20.0, 40.0)))
-    nodes["/a"].drop = {1, 7}       # pass 1's first; pass 2 (3 batches) ok; pass 3's last
+    # pass 1's first batch (the second: a retry, the node ends pass 1: batch 3, empty, final);
+    # pass 2 (batches 4-6) complete; pass 3 (40 m/s, 300 steps: 7, 8) loses its last
+    nodes["/a"].drop = {1, 8}
     drive(sweep, port, clock, nodes)
     text = port.text()
     assert "wheel pass 1: its first 200 step(s) never arrived" in text
@@ -259,3 +271,16 @@ def test_without_the_nodes_own_parameters_the_planned_steps_are_not_checked():
     node.steps = 600                                      # what the node itself runs
     drive(sweep, port, clock, {"/a": node})
     assert port.results and port.results[0][2]["steps"] == 600 and not sweep.failed
+
+
+def test_a_resend_that_replaced_a_started_pass_waits_for_the_new_one():
+    # the node took the command but its first pass batch comes late while fixed-load batches
+    # (sent before it took it) still arrive: the sweep sends again, the node aborts the first
+    # pass for the second; the first's short end is no failure, the second pass is the result
+    sweep, port, clock, nodes = setup(config(speeds=(20.0,)))
+    nodes["/a"].delay_ticks = 60                    # 3 s of fixed-load batches first
+    drive(sweep, port, clock, nodes)
+    assert len(port.sent) == 2 and sweep.retries == 0 and not sweep.failed
+    (_, _, r), = port.results
+    check(r, WheelCommand(50e3, 20.0))
+    assert "ended after" not in port.text()

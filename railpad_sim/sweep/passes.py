@@ -73,6 +73,12 @@ class PassCollector:
         self.pass_id: int | None = None
         self.batches: list = []
         self.gaps = GapCheck()
+        self.resends = 0             # sends after the first, each of which replaces a pass
+
+    def resent(self) -> None:
+        """The command went out again (the scheduler's resend): the node, if it had taken the
+        first, aborts that pass and starts another (its short end is then no reason to retry)."""
+        self.resends += 1
 
     def _ours(self, b: WheelSamples) -> bool:
         c = self.command
@@ -99,6 +105,11 @@ class PassCollector:
             return Collected(True)
         (p,) = assemble_passes([("", x) for x in self.batches])
         steps = int(p.steps.size)
+        if self.planned_steps is not None and steps != self.planned_steps and self.resends:
+            # replaced by the pass of a resend: that one follows
+            self.resends -= 1
+            self.min_pass_id, self.pass_id, self.batches = b.pass_id + 1, None, []
+            return Collected(True)
         if self.planned_steps is not None and steps != self.planned_steps:
             return Collected(True, retry=f"wheel pass {self.pass_id} ended after {steps} of "
                                          f"{self.planned_steps} steps (aborted, replaced or "

@@ -402,6 +402,8 @@ class Sweep:
         run = track.run
         assert run is not None
         track.sent.add(run.command)
+        if run.collector is not None and run.sends:
+            run.collector.resent()
         self.port.send(track, run.command)
         run.sent_at, run.sends = now, run.sends + 1
         if self.t_first_command is None:
