@@ -3,6 +3,7 @@
     ros2 launch railpad_sim sweep.launch.py [config:=FILE] [nodes:=K] [mcap:=PATH]
                                             [plot:=PATH] [csv:=PATH] [out:=DIR]
                                             [loads:="0 50e3"] [frequencies:=10:1000:10]
+                                            [speeds:="20 40"]
 
 track_node runs with the settings of ``railpad-sim sweep`` (track_node_overrides: as fast as the
 machine allows, sample batches that end, and stepping that waits for the next command, where
@@ -13,8 +14,9 @@ exit code says whether points failed); Ctrl-C closes the MCAP file with what was
 ``out:=DIR`` writes DIR/sweep.mcap, DIR/receptance.png and DIR/receptance.csv, as
 ``railpad-sim sweep --out DIR``;
 ``loads`` (N) and ``frequencies`` (Hz: START:STOP:STEP or a list, as ``--freq``), separated by
-spaces or commas, replace the config's static_loads_N and frequencies. Without ros2 launch, the
-same is ``railpad-sim sweep``.
+spaces or commas, replace the config's static_loads_N and frequencies; ``speeds`` (m/s) makes it
+a speed sweep (one wheel pass per static load x speed: speed_sweep.png/.csv under ``out``).
+Without ros2 launch, the same is ``railpad-sim sweep``.
 """
 import os
 
@@ -27,7 +29,12 @@ from launch_ros.actions import Node
 
 from launch import LaunchDescription
 from railpad_sim.config import load_section
-from railpad_sim.sweep_launch import DEFAULT_FILES, launch_list, track_node_overrides
+from railpad_sim.sweep_launch import (
+    DEFAULT_FILES,
+    SPEED_FILES,
+    launch_list,
+    track_node_overrides,
+)
 
 PACKAGE = "railpad_sim"
 
@@ -45,11 +52,15 @@ def _nodes(context, *args, **kwargs):
                     remappings=[] if ns == "/" else [("/clock", f"{ns}/clock")])
                for ns in namespaces]
     overrides = {"track_config": config, "track_namespaces": namespaces}
+    speeds = launch_list("speeds", LaunchConfiguration("speeds").perform(context))
+    if speeds:
+        overrides["speeds_m_s"] = speeds
+    files = SPEED_FILES if speeds else DEFAULT_FILES
     out = LaunchConfiguration("out").perform(context)
     for arg, name in (("mcap", "output.mcap_path"), ("plot", "output.plot_path"),
                       ("csv", "output.csv_path")):
         value = LaunchConfiguration(arg).perform(context) or (
-            os.path.join(out, DEFAULT_FILES[arg]) if out else "")
+            os.path.join(out, files[arg]) if out else "")
         if value:
             overrides[name] = os.path.abspath(value)
     loads = launch_list("loads", LaunchConfiguration("loads").perform(context))
@@ -90,5 +101,9 @@ def generate_launch_description():
         DeclareLaunchArgument("frequencies", default_value="",
                               description="frequencies (Hz), START:STOP:STEP or a list; empty "
                                           "= the config's"),
+        DeclareLaunchArgument("speeds", default_value="",
+                              description="speeds (m/s), e.g. '20 40': a speed sweep of moving "
+                                          "wheels (loads: static wheel loads); empty = the "
+                                          "receptance sweep"),
         OpaqueFunction(function=_nodes),
     ])

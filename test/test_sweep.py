@@ -429,7 +429,8 @@ def test_track_launch_file(monkeypatch):
 def test_launch_file_builds_both_nodes(monkeypatch):
     """sweep.launch.py against stand-ins of launch / launch_ros (not installed here)."""
     values = {"config": "/x/track.yaml", "nodes": "2", "mcap": "out.mcap", "plot": "",
-              "csv": "", "out": "res", "loads": "0, 50e3", "frequencies": "100:300:100 450"}
+              "csv": "", "out": "res", "loads": "0, 50e3", "frequencies": "100:300:100 450",
+              "speeds": ""}
     scope, declared, opaque, LaunchConfiguration = _load_launch_file(
         monkeypatch, "sweep.launch.py", values)
     assert declared["config"] == "/share/railpad_sim/config/track.yaml"
@@ -462,6 +463,12 @@ def test_launch_file_builds_both_nodes(monkeypatch):
     params = [a for a in opaque.kwargs["function"](None)
               if a.kwargs.get("executable") == "sweep_node"][0].kwargs["parameters"]
     assert not {"static_loads_N", "frequency.list_Hz", "output.plot_path"} & set(params[1])
+    LaunchConfiguration.values.update(speeds="20, 40", loads="50e3", out="res")
+    params = [a for a in opaque.kwargs["function"](None)
+              if a.kwargs.get("executable") == "sweep_node"][0].kwargs["parameters"]
+    assert params[1]["speeds_m_s"] == [20.0, 40.0] and params[1]["static_loads_N"] == [50e3]
+    assert params[1]["output.plot_path"] == os.path.abspath("res/speed_sweep.png")
+    LaunchConfiguration.values.update(speeds="", out="")
     LaunchConfiguration.values["loads"] = "0 heavy"
     with pytest.raises(ValueError, match="loads = '0 heavy' is not allowed"):
         opaque.kwargs["function"](None)
