@@ -186,8 +186,9 @@ class SweepNode(Node):
 
     def _record_topic(self, topic, msg_type, cls, profile, when_present: bool = False,
                       then=None, subscribe_qos=None):
-        """Record ``topic``, then hand each message to ``then``; ``when_present``: its channel
-        is added with its first message (no empty channel in a recording without it)."""
+        """Record ``topic`` (``then``: the handler of its messages, which records them itself);
+        ``when_present``: its channel is added with its first message (no empty channel in a
+        recording without it)."""
         if not when_present:
             self._recorder.add_topic(topic, msg_type, profile)
         self.recorded.add(topic)
@@ -195,9 +196,7 @@ class SweepNode(Node):
         def write(raw, t=topic):
             if when_present and self.recording:
                 self._recorder.add_topic(t, msg_type, profile)     # again: a no-op
-            self._write(t, raw)
-            if then is not None:
-                then(raw)
+            (then or (lambda r: self._write(t, r)))(raw)
         self.create_subscription(cls, topic, write, subscribe_qos or profile, raw=True)
 
     def _write(self, topic: str, raw: bytes):
@@ -220,6 +219,7 @@ class SweepNode(Node):
                 self.sweep.on_model_change(track, changes)
 
     def _on_wheel_samples(self, track, raw: bytes):
+        self._write(track.topic(wire_wheels.SAMPLES_TOPIC), raw)
         try:
             self.sweep.on_wheel_batch(track, decode_wheel_batch(raw))
         except ValueError as exc:
@@ -227,6 +227,7 @@ class SweepNode(Node):
 
     def _on_samples(self, track, raw: bytes):
         topic = track.topic("load_point/samples")
+        self._write(topic, raw)
         try:
             batch = decode_batch(raw)
         except ValueError as exc:
