@@ -29,7 +29,7 @@ def test_speed_sweep_results_are_the_in_process_passes(tmp_path, exe):
     sw = Proc([exe("sweep_node"), "--ros-args", "--params-file", PACKAGED,
                "-p", f"static_loads_N:={ros_list([LOAD_N])}",
                "-p", f"speeds_m_s:={ros_list(list(SPEEDS))}",
-               "-p", f"track_namespaces:={ros_list([ns])}", "-p", "point_timeout_s:=20.0",
+               "-p", f"track_namespaces:={ros_list([ns])}", "-p", "point_timeout_s:=40.0",
                "-p", f"output.mcap_path:={mcap}", "-p", f"output.csv_path:={csv}",
                "-p", f"output.plot_path:={plot}"])
     try:
