@@ -927,6 +927,10 @@ def test_cli_sweep_ctrl_c_stops_both_and_leaves_a_valid_file(tmp_path):
     (["--nodes", "0"], "--nodes"),
     (["--amplitude", "-1"], "--amplitude"),
     (["--bogus"], "unrecognized"),
+    (["--speeds", "10,x"], "--speeds = '10,x' is not allowed"),
+    (["--speeds", "10", "200", "--load", "5e4"], "speeds_m_s = [10.0, 200.0] is not allowed"),
+    (["--speeds", "20"], "static_loads_N = [0.0, 25000.0"),      # 0 N: no wheel load
+    (["--speeds", "20", "--load", "5e4", "--pass-distance", "0"], "--pass-distance"),
 ])
 def test_cli_sweep_bad_args_exit_2_one_line(args, what, tmp_path):
     from conftest import executable
