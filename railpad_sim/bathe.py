@@ -326,19 +326,22 @@ class BatheStepper:
             out[k], outv[k] = self.u[record_dofs], self.v[record_dofs]
         return out, outv
 
-    def advance_with_bodies(self, n: int, record_dofs) -> tuple[np.ndarray, np.ndarray]:
-        """Take ``n`` steps; return ``u[record_dofs]`` (as :meth:`advance`) and the attached
-        bodies' :meth:`~railpad_sim.system.AttachedBodies.recorded` outputs, ``(n, q, k)``,
-        after every step."""
+    def advance_with_bodies(self, n: int, record_dofs
+                            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Take ``n`` steps; return ``u[record_dofs]``, ``v[record_dofs]`` (as
+        :meth:`advance_with_rates`) and the attached bodies'
+        :meth:`~railpad_sim.system.AttachedBodies.recorded` outputs, ``(n, q, k)``, after every
+        step."""
         W = self.system.attached
         if W is None:
             raise ValueError("advance_with_bodies: the system has no attached bodies")
         out = np.empty((n,) + self.u[record_dofs].shape)
+        outv = np.empty_like(out)
         bodies = np.empty((n,) + W.recorded().shape)
         for k in range(n):
             self.step()
-            out[k], bodies[k] = self.u[record_dofs], W.recorded()
-        return out, bodies
+            out[k], outv[k], bodies[k] = self.u[record_dofs], self.v[record_dofs], W.recorded()
+        return out, outv, bodies
 
     def reset(self, u0=None, v0=None, t0_s: float = 0.0) -> None:
         """Restart from ``(u0, v0)`` at ``t0_s`` (zeros by default); the step count restarts."""

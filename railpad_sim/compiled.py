@@ -1104,11 +1104,12 @@ class CompiledBandStepper(BatheStepper):
         """:meth:`BatheStepper.advance_with_rates` in one compiled call."""
         return self._run(n, record_dofs, True)
 
-    def advance_with_bodies(self, n: int, record_dofs) -> tuple[np.ndarray, np.ndarray]:
+    def advance_with_bodies(self, n: int, record_dofs
+                            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`BatheStepper.advance_with_bodies` in one compiled call."""
         if _wheels(self.system) is None:
             raise ValueError("advance_with_bodies: the system has no attached bodies")
-        return self._run(n, record_dofs, False, bodies=True)
+        return self._run(n, record_dofs, True, bodies=True)
 
     def _run(self, n: int, record_dofs, record_rates: bool, bodies: bool = False):
         n = int(n)
@@ -1194,7 +1195,7 @@ class CompiledBandStepper(BatheStepper):
             raise np.linalg.LinAlgError(f"{int(info[3]) + 1}-th leading minor not positive "
                                         f"definite (time step {self.n_steps + 1})")
         if bodies and idx is not None:
-            return out.reshape((n,) + idx.shape), wout
+            return (out.reshape((n,) + idx.shape), outv.reshape((n,) + idx.shape), wout)
         if idx is None:
             return None
         if record_rates:

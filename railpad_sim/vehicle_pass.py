@@ -228,47 +228,47 @@ class WheelPass:
         k = self.spec.wheels.n_wheels
         out: dict[str, np.ndarray] = {name: np.empty((steps.size, k)) for name in WHEEL_CHANNELS}
         wall = time.perf_counter()
-        if self.lin is not None:    # the envelope needs every dof at every step: row by row
-            for r, s in enumerate(steps):
-                self._advance(int(s) - self.step)
-                for name, value in self.wheel_state().items():
-                    out[name][r] = value
-            if self.step < stop:
-                self._advance(stop - self.step)
-        else:                       # rows recorded inside stepper calls of CHUNK_STEPS steps
-            r0 = 0
-            while self.step < stop:
-                s0 = self.step
-                m = min(stop - s0, CHUNK_STEPS)
-                rows = steps[(steps > s0) & (steps <= s0 + m)]
-                self._chunk(m, rows - s0 - 1, out, r0)
-                r0 += rows.size
+        # rows recorded inside stepper calls (linearised pads: every dof, for the envelope)
+        most = CHUNK_STEPS if self.lin is None else LINEARISED_CHUNK_STEPS
+        r0 = 0
+        while self.step < stop:
+            s0 = self.step
+            m = min(stop - s0, most)
+            rows = steps[(steps > s0) & (steps <= s0 + m)]
+            self._chunk(m, rows - s0 - 1, out, r0)
+            r0 += rows.size
         self.wall_s += time.perf_counter() - wall
         out["step"] = steps
         return out
 
     def _chunk(self, m: int, idx: np.ndarray, out: dict, r0: int) -> None:
-        """``m`` steps in one stepper call, recording the rail dofs the wheels pass over (and
-        the wheels' own state); the wheel channels of the steps ``idx`` (0: the first of the
-        m) into ``out`` rows ``r0 ..``, as :meth:`wheel_state` gives them."""
+        """``m`` steps in one stepper call, recording the rail dofs the wheels pass over (every
+        dof with linearised pads: their envelope) and the wheels' own state; the wheel channels
+        of the steps ``idx`` (0: the first of the m) into ``out`` rows ``r0 ..``, as
+        :meth:`wheel_state` gives them."""
         wheels, points, dt = self.spec.wheels, self.points, self.spec.dt_s
         s0 = self.step
-        # the wheels move forwards only, so the rows at both ends bound every dof between
-        ends = wheels.positions_at(np.array([s0, s0 + m], dtype=float) * dt)
-        d_end, _ = points.rows(ends.ravel())
-        lo, hi = int(d_end[d_end >= 0].min()), int(d_end.max())
-        rec = slice(lo, hi + 1)
+        if self.lin is not None:
+            lo, rec = 0, slice(None)
+        else:   # the wheels move forwards only: the rows at both ends bound every dof between
+            ends = wheels.positions_at(np.array([s0, s0 + m], dtype=float) * dt)
+            d_end, _ = points.rows(ends.ravel())
+            lo = int(d_end[d_end >= 0].min())
+            rec = slice(lo, int(d_end.max()) + 1)
         bodies = None
         if self.W is not None:
-            U, bodies = self.stepper.advance_with_bodies(m, rec)
+            U, V, bodies = self.stepper.advance_with_bodies(m, rec)
         else:
-            U = np.asarray(self.stepper.advance(m, rec))
+            U, V = self.stepper.advance_with_rates(m, rec)
+        if self.lin is not None and m > 0:
+            self._peak = np.maximum(self._peak, self.lin.pad_forces_N(U.T, V.T).max(axis=1))
         if idx.size == 0:
             return
         k = wheels.n_wheels
         x = wheels.positions_at((s0 + idx + 1) * dt)     # t0 = 0: t_s = n_steps dt_s
         d, w = points.rows(x.ravel())
-        Ur = np.repeat(U[idx], k, axis=0)
+        Ur = U[idx] if self.offset is None else U[idx] + self.offset
+        Ur = np.repeat(Ur, k, axis=0)
         rail = np.sum(w * np.take_along_axis(Ur, np.maximum(d - lo, 0), axis=1), axis=1)
         r = slice(r0, r0 + idx.size)
         out["x_m"][r] = x
@@ -279,15 +279,6 @@ class WheelPass:
         else:
             out["wheel_displacement_m"][r] = out["rail_displacement_m"][r]
             out["contact_force_N"][r] = wheels.loads
-
-    def _advance(self, n: int) -> None:
-        """``n`` steps; linearised pads: their peak force taken after every one of them (the
-        nonlinear pads keep their own, :attr:`NonlinearPads.peak_N`)."""
-        if self.lin is not None and n > 0:
-            U, V = self.stepper.advance_with_rates(n, slice(None))
-            self._peak = np.maximum(self._peak, self.lin.pad_forces_N(U.T, V.T).max(axis=1))
-        else:
-            self.stepper.advance(n)
 
     def pad_peak_force_N(self) -> np.ndarray:
         """Every pad's peak force (N) over every step so far (NaN without pads)."""
@@ -353,6 +344,8 @@ class WheelPass:
 
 #: steps of one stepper call of :meth:`WheelPass.advance` (its rows recorded inside the call)
 CHUNK_STEPS = 2000
+#: the same with linearised pads, whose envelope records every dof at every step
+LINEARISED_CHUNK_STEPS = 250
 #: the wheel channels of :meth:`WheelPass.advance`, each ``[row, wheel]``
 WHEEL_CHANNELS = ("x_m", "contact_force_N", "wheel_displacement_m", "rail_displacement_m")
 

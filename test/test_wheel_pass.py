@@ -242,11 +242,13 @@ def test_status_carries_the_pass_and_a_failed_pass_is_an_error():
                                                     ("hertz", "linearised")])
 def test_rows_recorded_inside_the_stepper_equal_the_state_step_by_step(wheel_model, pad_model):
     """WheelPass.advance records its rows inside stepper calls of up to CHUNK_STEPS steps (the
-    rail dofs the wheels pass over, the wheels' y and delta): equal to the wheel_state() read
+    rail dofs the wheels pass over, or every dof with linearised pads, and the wheels' y and
+    delta): equal to the wheel_state() read
     after single steps, which interpolates the full displacement vector. The same stepping
     (chunking does not change the kernel's operations) and the same interpolation sums, so
     to the bit; contact force from delta by the same formula. Rows every 7 steps, a chunk
-    boundary inside (CHUNK_STEPS lowered to 50), two wheels crossing element boundaries."""
+    boundary inside (the chunks lowered to 50 steps), two wheels crossing element boundaries;
+    the linearised pads' envelope as well."""
     from railpad_sim import vehicle_pass
     from railpad_sim.moving import SpeedProfile, WheelSet
     from railpad_sim.vehicle_pass import PassSpec, WheelPass
@@ -256,19 +258,25 @@ def test_rows_recorded_inside_the_stepper_equal_the_state_step_by_step(wheel_mod
                     end_m=13 * d + 1.5, output_every=7, margin_bays=10)
     ref = WheelPass(CFG, spec)
     rows = {name: [] for name in vehicle_pass.WHEEL_CHANNELS}
+    peak = np.full(CFG.model().n_pads, -np.inf)
     for s in range(1, 161):
         ref.stepper.step()
+        if pad_model == "linearised":
+            peak = np.maximum(peak, ref.pad_force_N())
         if s % 7 == 0:
             for name, value in ref.wheel_state().items():
                 rows[name].append(value)
-    chunk = vehicle_pass.CHUNK_STEPS
+    chunks = vehicle_pass.CHUNK_STEPS, vehicle_pass.LINEARISED_CHUNK_STEPS
     try:
-        vehicle_pass.CHUNK_STEPS = 50
+        vehicle_pass.CHUNK_STEPS = vehicle_pass.LINEARISED_CHUNK_STEPS = 50
         wp = WheelPass(CFG, spec)
         got = [wp.advance(13, 7), wp.advance(147, 7)]
     finally:
-        vehicle_pass.CHUNK_STEPS = chunk
+        vehicle_pass.CHUNK_STEPS, vehicle_pass.LINEARISED_CHUNK_STEPS = chunks
     assert wp.step == 160 and np.array_equal(wp.stepper.u, ref.stepper.u)
+    if pad_model == "linearised":       # the envelope over every single step (the pads'
+        # forces of all steps at once against one at a time: to rounding)
+        np.testing.assert_allclose(wp.pad_peak_force_N(), peak, rtol=1e-12, atol=0)
     assert np.array_equal(np.concatenate([g["step"] for g in got]), np.arange(7, 161, 7))
     for name in vehicle_pass.WHEEL_CHANNELS:
         col = np.concatenate([g[name] for g in got])
