@@ -79,7 +79,10 @@ def test_config_after_the_subcommand(exe, tmp_path):
     cfg = tmp_path / "bad.yaml"
     cfg.write_text("track_node:\n  ros__parameters:\n    track:\n      bays: 7\n")
     for args in (["static", "--config", str(cfg)], ["sweep", "--config", str(cfg), "--load", "0"],
-                 ["receptance", "--config", str(cfg)], ["--config", str(cfg), "sweep"]):
+                 ["receptance", "--config", str(cfg)], ["--config", str(cfg), "sweep"],
+                 ["pass", "--load", "8e4", "--speed", "20", "--config", str(cfg)],
+                 ["decay", "--config", str(cfg)],
+                 ["response", "--load-history", "step", "--load", "1e4", "--config", str(cfg)]):
         p = run(exe, *args, check=False)
         lines = p.stderr.strip().splitlines()
         assert p.returncode == 2 and len(lines) == 1 and "track.bays" in lines[0], (args, p.stderr)
