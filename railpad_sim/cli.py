@@ -283,7 +283,7 @@ def build_parser() -> argparse.ArgumentParser:
                    default=[0.0, 25e3, 50e3, 75e3, 100e3],
                    metavar="N", help="static wheel loads (N), default the paper's 0..100 kN")
     s.add_argument("--pads", type=_finite("pads", 0, high=MAX_BAYS, integer=True), default=6,
-                   help="pads to print from the load (text mode)")
+                   help="pads to print from the load (text mode), default 6")
     s.add_argument("--json", action="store_true", help="print one JSON object")
     add_config_option(s)
     s.set_defaults(func=cmd_static)
@@ -291,17 +291,21 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("receptance", help="load-point receptance against frequency")
     r.add_argument("--load", nargs="+", type=_finite("load", **LOAD_BOUNDS), default=[0.0],
                    metavar="N",
-                   help="static wheel loads (N)")
+                   help="static wheel loads (N), default 0")
     r.add_argument("--freq", nargs="+", default=["10:1000:10"], metavar="SPEC",
-                   help="START:STOP:STEP (Hz, stop included) or a list of frequencies (Hz)")
-    r.add_argument("--method", default="frequency", choices=("frequency", "time", "ftm"))
+                   help="START:STOP:STEP (Hz, stop included) or a list of frequencies (Hz); "
+                        "default 10:1000:10")
+    r.add_argument("--method", default="frequency", choices=("frequency", "time", "ftm"),
+                   help="frequency (default): the FE track solved per frequency; time: stepped "
+                        "to steady state; ftm: the continuous-beam closed form (zero load only)")
     r.add_argument("--pad-model", choices=("linearised", "nonlinear"),
                    help="pad.dynamic_model (default: the config's); nonlinear needs --method time")
     # 1 mN upwards: the response of the nonlinear track (total displacement ~1e-3 m) then stays
     # far above its rounding (~1e-19 m) in the fit
     r.add_argument("--amplitude", nargs="+",
                    type=_finite("amplitude", 1e-3, high=LOAD_LIMIT_N), default=[1.0],
-                   metavar="N", help="harmonic amplitude P1 (N); several with nonlinear pads")
+                   metavar="N", help="harmonic amplitude P1 (N), default 1; several with "
+                                     "nonlinear pads")
     r.add_argument("--at", nargs="+", type=_finite("position"), metavar="X_M",
                    help="response positions along the rail from the load (m): transfer "
                    "responses (frequency method); CSV columns static_load_N, x_m, ...")
@@ -323,36 +327,39 @@ def build_parser() -> argparse.ArgumentParser:
                                                     high=FREQUENCY_RANGE_HZ[1]),
                    default=[100.0, 5000.0],
                    metavar=("LOW_HZ", "HIGH_HZ"),
-                   help="nominal one-third-octave centres, lowest and highest (Hz)")
+                   help="nominal one-third-octave centres, lowest and highest (Hz), default "
+                        "100 5000")
     y.add_argument("--csv", help="write the CSV here (default: print it)")
     y.add_argument("--plot", help="write a PNG plot here")
     add_config_option(y)
     y.set_defaults(func=cmd_decay)
 
     h = sub.add_parser("response", help="time history under a load step, ramp or harmonic load")
-    h.add_argument("--load-history", required=True, choices=("step", "ramp", "harmonic"))
+    h.add_argument("--load-history", required=True, choices=("step", "ramp", "harmonic"),
+                   help="step: --initial-load to --load at t = 0; ramp: over --ramp-time; "
+                        "harmonic: --load plus --amplitude at --frequency (both default 0)")
     h.add_argument("--load", type=_finite("load", **LOAD_BOUNDS), required=True, metavar="N",
                    help="static load after the step or ramp, or under the harmonic part (N)")
     h.add_argument("--initial-load", type=_finite("initial load", **LOAD_BOUNDS), default=0.0,
                    metavar="N",
                    help="static load the track rests under before (N), default 0")
     h.add_argument("--ramp-time", type=_finite("ramp time", 1e-7, high=1e4), default=0.01,
-                   metavar="S", help="ramp duration (s)")
+                   metavar="S", help="ramp duration (s), default 0.01")
     h.add_argument("--amplitude", type=_finite("amplitude", **LOAD_BOUNDS), default=0.0,
                    metavar="N",
-                   help="harmonic amplitude P1 (N)")
+                   help="harmonic amplitude P1 (N), default 0")
     h.add_argument("--frequency", type=_finite("frequency", 0.0, high=FREQUENCY_RANGE_HZ[1]),
                    default=0.0, metavar="HZ",
-                   help="harmonic frequency (Hz)")
+                   help="harmonic frequency (Hz), default 0")
     h.add_argument("--duration", type=_finite("duration", 0.0, True, 1e4), default=0.05,
-                   metavar="S", help="simulated time (s)")
+                   metavar="S", help="simulated time (s), default 0.05")
     h.add_argument("--dt", type=_finite("dt", 1e-7, high=0.1), default=2.5e-5, metavar="S",
-                   help="time step (s)")
+                   help="time step (s), default 2.5e-5")
     h.add_argument("--output-every", type=_finite("output every", 0, high=MAX_RESPONSE_STEPS,
                                                   integer=True), default=0, metavar="STEPS",
                    help="steps between output rows (default: at most 2000 rows)")
     h.add_argument("--pads", type=_finite("pads", 0, high=MAX_BAYS, integer=True), default=2,
-                   help="pads each side of the load in the CSV")
+                   help="pads each side of the load in the CSV, default 2")
     h.add_argument("--pad-model", choices=("linearised", "nonlinear"),
                    help="pad.dynamic_model (default: the config's)")
     h.add_argument("--csv", help="write the CSV here (default: print it)")
