@@ -2,15 +2,15 @@
 
 Rule: the element length ``L = d / q`` must not exceed ``lambda(f_max) / N`` with ``lambda`` the
 shortest bending wavelength of the *free* rail at the highest frequency asked for (Euler-
-Bernoulli ``2 pi (EI / (m w^2))^(1/4)``) and ``N = ELEMENTS_PER_WAVELENGTH = 16``; Timoshenko:
+Bernoulli ``2 pi (EI / (m w^2))^(1/4)``) and ``N = ELEMENTS_PER_WAVELENGTH = 16``, and at least
+q = 14 from 0.95 of the pinned-pinned frequency on (:data:`PINNED_PINNED_ELEMENTS`); Timoshenko:
 ``q >= f / 100 Hz`` up to 2000 Hz, refused above (see :data:`TIMOSHENKO_HZ_PER_ELEMENT`). The
 free rail's wave is shorter than the supported one's, so the rule errs on the safe side of the
 foundation. Calibrated against a converged mesh (q = 32 Euler-Bernoulli, q = 64 Timoshenko),
 slab and ballasted, 0 and 100 kN, load over a pad and at mid-span, load point and 1.35 m and 3 m
-away: for Euler-Bernoulli N = 16 keeps every receptance within 0.5 % of the converged one up to
-the frequency allowed, the pinned-pinned resonance included (the lightly damped peak there is
-what needs the fine mesh: away from it N = 8 would do; measured N at the first 0.5 % miss:
-5.1-6.5 for q = 1-3, 8.1 for q = 4 and 8, 12.1 for q = 6 at the pinned-pinned peak). Timoshenko
+away: for Euler-Bernoulli N = 16 keeps every receptance within 0.5 % of the converged one below the
+pinned-pinned resonance; the lightly damped peak itself needs q >= 14
+(:data:`PINNED_PINNED_ELEMENTS`). Timoshenko
 elements converge as O(L^2) on the supported track (see :data:`TIMOSHENKO_HZ_PER_ELEMENT`),
 hence a frequency rule. Checked by test_mesh_rule against q = 16 (Euler-Bernoulli) and q = 64
 (Timoshenko).
@@ -29,6 +29,16 @@ import numpy as np
 from .errors import ConfigError
 
 ELEMENTS_PER_WAVELENGTH = 16.0            # Euler-Bernoulli
+#: Euler-Bernoulli near the pinned-pinned resonance (free wavelength 2 d there): its lightly
+#: damped peak needs q >= 14 (L = lambda / 28) once f_max reaches 0.95 f_pp. Measured against
+#: q = 32 and 64 (40 bays, absorbing ends, slab and ballasted, 0 and 100 kN, load over a pad
+#: and at mid-span, at the load and 1.35 m and 3 m away): the N = 16 rule's q = 8-10 misses
+#: 0.5 % first at the peak (1422 Hz: q = 8 2.1 %, q = 10 0.87 %), q = 12 0.55 %, q = 14 0.29 %
+#: (the verification page `timoshenko`, case `mesh_rule`), on whole-hertz frequencies: at f_pp
+#: itself a mid-span load drives an undamped mode (its nodes at the pads, which do not move),
+#: whose response is unbounded, so no mesh is within 0.5 % within a fraction of a hertz of it.
+PINNED_PINNED_ELEMENTS = 14
+PINNED_PINNED_FRACTION = 0.95
 #: Timoshenko (interdependent-interpolation stiffness, mean of consistent and lumped mass,
 #: :func:`railpad_sim.components.rail_element`): the free rail's waves converge as O(L^4), but
 #: the supported track's as O(L^2) (the complex Floquet wavenumber of a bay: q = 4 -> 16 cuts
@@ -57,18 +67,28 @@ def free_wavenumber(rail, frequency_Hz: float) -> float:
     return (rail.mass_per_length_kg_per_m * w * w / rail.bending_stiffness_N_m2) ** 0.25
 
 
+def pinned_pinned_Hz(rail, pad_spacing_m: float) -> float:
+    """The Euler-Bernoulli rail's pinned-pinned frequency (Hz): the free bending wave of
+    wavelength 2 d, ``(pi / d)^2 sqrt(EI / m) / 2 pi``."""
+    return (math.pi / pad_spacing_m) ** 2 * math.sqrt(
+        rail.bending_stiffness_N_m2 / rail.mass_per_length_kg_per_m) / (2 * math.pi)
+
+
 def max_frequency_Hz(rail, element_length_m: float, pad_spacing_m: float = 0.6) -> float:
     """Highest frequency (Hz) the rule allows for elements of ``element_length_m``."""
+    q = pad_spacing_m / element_length_m
     if rail.timoshenko:
-        q = pad_spacing_m / element_length_m
         return min(TIMOSHENKO_HZ_PER_ELEMENT * q, TIMOSHENKO_LIMIT_HZ)
     lo, hi = 1.0, 1e6
     k_max = 2 * math.pi / (ELEMENTS_PER_WAVELENGTH * element_length_m)
-    if free_wavenumber(rail, hi) <= k_max:
-        return hi
-    for _ in range(80):
-        mid = math.sqrt(lo * hi)
-        lo, hi = (mid, hi) if free_wavenumber(rail, mid) <= k_max else (lo, mid)
+    if free_wavenumber(rail, hi) > k_max:
+        for _ in range(80):
+            mid = math.sqrt(lo * hi)
+            lo, hi = (mid, hi) if free_wavenumber(rail, mid) <= k_max else (lo, mid)
+    else:
+        lo = hi
+    if q < PINNED_PINNED_ELEMENTS - 1e-9:
+        lo = min(lo, PINNED_PINNED_FRACTION * pinned_pinned_Hz(rail, pad_spacing_m))
     return lo
 
 
@@ -80,8 +100,10 @@ def required_elements_per_bay(rail, pad_spacing_m: float, frequency_Hz: float) -
             return MAX_ELEMENTS_PER_BAY + 1
         return max(1, math.ceil(frequency_Hz / TIMOSHENKO_HZ_PER_ELEMENT - 1e-9))
     k = free_wavenumber(rail, frequency_Hz)
-    return max(1, math.ceil(ELEMENTS_PER_WAVELENGTH * k * pad_spacing_m / (2 * math.pi)
-                            - 1e-9))
+    need = max(1, math.ceil(ELEMENTS_PER_WAVELENGTH * k * pad_spacing_m / (2 * math.pi) - 1e-9))
+    if frequency_Hz >= PINNED_PINNED_FRACTION * pinned_pinned_Hz(rail, pad_spacing_m):
+        need = max(need, PINNED_PINNED_ELEMENTS)
+    return need
 
 
 def refine(config, frequency_Hz: float, even: bool = False):

@@ -322,3 +322,24 @@ def test_mesh_rule_refuses_naming_the_limit():
         refine(TrackConfig(rail=TIM), 2500.0)
     with pytest.raises(ValueError, match=r"track.elements_per_bay .* frequencies up to \d+ Hz"):
         refine(TrackConfig(), 100000.0)
+
+
+def test_mesh_rule_resolves_the_pinned_pinned_peak():
+    # the lightly damped Euler-Bernoulli pinned-pinned peak (1422 Hz on 0.6 m bays) needs
+    # q >= 14 once f_max reaches 0.95 of it: q = 10 (the N = 16 rule alone) is 0.87 % off there
+    from railpad_sim.mesh import max_frequency_Hz, pinned_pinned_Hz, required_elements_per_bay
+    f_pp = pinned_pinned_Hz(Rail(), 0.6)
+    assert abs(f_pp - 1422.6) < 0.1
+    assert required_elements_per_bay(Rail(), 0.6, 0.94 * f_pp) == 8
+    assert required_elements_per_bay(Rail(), 0.6, 0.95 * f_pp) == 14
+    assert required_elements_per_bay(Rail(), 0.6, 2000.0) == 14
+    assert max_frequency_Hz(Rail(), 0.6 / 8) == pytest.approx(0.95 * f_pp)
+    assert max_frequency_Hz(Rail(), 0.6 / 14) > 2000.0
+    # whole hertz: at f_pp itself a mid-span load drives an undamped mode (nodes at the pads,
+    # which then do not move): the receptance is unbounded there, relative errors meaningless
+    f = np.arange(1402.0, 1444.0, 2.0)
+    mid = {q: receptance(TrackModel(geometry=Geometry(bays=40, ends="absorbing",
+                                                      elements_per_bay=q, load_offset_m=0.3)), f)
+           for q in (10, 14, 32)}
+    assert np.max(np.abs(mid[10] / mid[32] - 1)) > 0.006
+    assert np.max(np.abs(mid[14] / mid[32] - 1)) < 0.005

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 #: report sizes: ``tiny`` (CI, seconds: fewer frequencies and time-domain points) and ``full``
 #: (every number the README quotes)
@@ -20,13 +20,16 @@ class Table:
 @dataclasses.dataclass(frozen=True)
 class Outcome:
     """What a case's run found: ``passed``, the ``measured`` headline (one sentence with
-    numbers and units), an optional ``table`` (reference and model side by side) and an
-    optional ``figure``: a function that draws onto a matplotlib Figure it is given."""
+    numbers and units), an optional ``table`` (reference and model side by side), an
+    optional ``figure`` (a function that draws onto a matplotlib Figure it is given) and
+    ``metrics``: named computed values (the unit in the name) that the documentation's claims
+    cite (:mod:`railpad_sim.verification.claims`)."""
 
     passed: bool
     measured: str
     table: Table | None = None
     figure: Callable | None = None
+    metrics: Mapping[str, float] = dataclasses.field(default_factory=dict)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -31,8 +31,25 @@ def _save_figure(draw, path: str) -> None:
     fig.savefig(path, dpi=90)
 
 
-def write_report(run: Run, out_dir: str) -> str:
-    """Write the report of ``run`` into ``out_dir`` (created); returns the index's path."""
+def _claims_section(findings) -> list[str]:
+    if findings is None:
+        return []
+    rows = [[f"`{f.claim.path}`", f.claim.written,
+             f"{f.claim.case} `{f.claim.metric}`", f.claim.describe_rule(),
+             "-" if f.computed is None else f"{f.computed:.6g}", _mark(f.ok)]
+            for f in findings]
+    return ["", "## The documentation's claims", "",
+            f"{len(findings)} numbers of the documentation marked as claims "
+            "(`<!-- claim: page/case metric [max|min] -->`, railpad_sim/verification/claims.py), "
+            f"{sum(not f.ok for f in findings)} failed; at the tiny size only their case and "
+            "metric are checked.", "",
+            *_table(["file", "number", "case and metric", "rule", "computed", "result"], rows)]
+
+
+def write_report(run: Run, out_dir: str, findings=None) -> str:
+    """Write the report of ``run`` into ``out_dir`` (created), with the documentation's claims
+    checked (``findings``, :func:`railpad_sim.verification.claims.check_run`) if given;
+    returns the index's path."""
     os.makedirs(out_dir, exist_ok=True)
     by_page: dict = {}
     for r in run.results:
@@ -45,7 +62,8 @@ def write_report(run: Run, out_dir: str) -> str:
              "numbers are asserted by the test suite (`test/`).", "",
              *_table(["page", "case", "result", "measured"],
                      [[f"[{r.page.title}]({r.page.id}.md)", r.case.title, _mark(r.outcome.passed),
-                       r.outcome.measured] for r in run.results])]
+                       r.outcome.measured] for r in run.results]),
+             *_claims_section(findings)]
     for page_id, results in by_page.items():
         page = results[0].page
         lines = [f"# {page.title}", "", "[back to the index](index.md)", "", page.intro, ""]

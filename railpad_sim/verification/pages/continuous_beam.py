@@ -129,7 +129,9 @@ def run_fe_vs_ftm(size: str) -> Outcome:
     return Outcome(ok, f"largest amplitude deviation {percent(amp[i])} at {f[i]:g} Hz "
                        f"(allowed {FE_AMPLITUDE_RTOL:.0%}), largest phase difference "
                        f"{ph[j]:+.2f} deg at {f[j]:g} Hz (allowed {FE_PHASE_DEG:g})",
-                   table, figure)
+                   table, figure,
+                   {"max_amplitude_deviation_pct": float(100 * np.abs(amp).max()),
+                    "max_phase_difference_deg": float(np.abs(ph).max())})
 
 
 def fe_peak_frequency_Hz() -> float:
@@ -146,7 +148,8 @@ def run_cut_on(size: str) -> Outcome:
                        f"{peak:g} Hz, {percent(peak / f_co - 1)} from f_co",
                    Table(["quantity", "paper", "model"],
                          [["f_co = sqrt(gamma a1 / (m d)) / 2 pi (Hz)", f"{PAPER_CUT_ON_Hz:g}",
-                           f"{f_co:.2f}"], ["FE amplitude peak (Hz)", "near f_co", f"{peak:g}"]]))
+                           f"{f_co:.2f}"], ["FE amplitude peak (Hz)", "near f_co", f"{peak:g}"]]),
+                   metrics={"cut_on_Hz": float(f_co), "fe_peak_Hz": peak})
 
 
 def length_effect(static_load_N: float, size: str) -> tuple[float, float]:
@@ -160,16 +163,18 @@ def length_effect(static_load_N: float, size: str) -> tuple[float, float]:
 
 
 def run_length(size: str) -> Outcome:
-    rows, ok = [], True
+    rows, ok, worst, worst_ph = [], True, 0.0, 0.0
     for p0 in (0.0, 100e3):
         amp, ph = length_effect(p0, size)
         ok &= amp <= LENGTH_AMPLITUDE_RTOL and ph <= LENGTH_PHASE_DEG
+        worst, worst_ph = max(worst, 100 * amp), max(worst_ph, ph)
         rows.append([f"{p0 / 1e3:g}", f"{100 * amp:.4f} %", f"{ph:.4f}"])
-    worst = max(float(r[1][:-2]) for r in rows)
     return Outcome(bool(ok), f"largest amplitude change {worst:.4f} % (allowed "
                              f"{100 * LENGTH_AMPLITUDE_RTOL:g} %)",
                    Table(["static load (kN)", "largest amplitude change",
-                          "largest phase change (deg)"], rows))
+                          "largest phase change (deg)"], rows),
+                   metrics={"max_amplitude_change_pct": worst,
+                            "max_phase_change_deg": worst_ph})
 
 
 PAGE = Page(

@@ -69,7 +69,8 @@ def run_beam(size: str) -> Outcome:
                    f"static PL^3/48EI {static * 1e3:.4f} mm",
                    Table(["quantity", "modal series", "model"],
                          [["peak mid-span deflection (mm)", f"{exact.max() * 1e3:.5f}",
-                           f"{fe.max() * 1e3:.5f}"]]), figure)
+                           f"{fe.max() * 1e3:.5f}"]]), figure,
+                   {"peak_relative_error": float(abs(err)), "peak_mm": float(fe.max() * 1e3)})
 
 
 PAGE = Page(

@@ -245,7 +245,9 @@ def run_oscillator(size: str) -> Outcome:
                    f"at most {rich:.1%} of the finest error (allowed "
                    f"{OSC_RICHARDSON_FRACTION:.0%})",
                    Table(["case", "dt (us)", "error", "ratio", "Richardson's error",
-                          "reference's own error"], rows), figure)
+                          "reference's own error"], rows), figure,
+                   {"ratio_min": min(ratios), "ratio_max": max(ratios),
+                    "richardson_fraction_pct": 100 * rich})
 
 
 # -- 2. second-order convergence of the nonlinear track ---------------------------------------
@@ -302,7 +304,10 @@ def run_track_order(size: str) -> Outcome:
     return Outcome(bool(ok), f"error ratios {min(ratios):.3f} to {max(ratios):.3f} (order "
                              f"{np.log2(min(ratios)):.2f} to {np.log2(max(ratios)):.2f}); "
                              f"{max(e[0] for e in r.errors.values()):.1e} at 40 steps a period",
-                   Table(["history", "dt (us)", "error", "ratio", "order"], rows), figure)
+                   Table(["history", "dt (us)", "error", "ratio", "order"], rows), figure,
+                   {"order_min": float(np.log2(min(ratios))),
+                    "order_max": float(np.log2(max(ratios))),
+                    "error_40_steps": max(e[0] for e in r.errors.values())})
 
 
 # -- 3. energy --------------------------------------------------------------------------------
@@ -460,7 +465,8 @@ def run_energy(size: str) -> Outcome:
                    f"{UNDAMPED_DRIFT_MAX:g}); damped imbalance {d.imbalance:.1e} (allowed "
                    f"{DAMPED_IMBALANCE_MAX:g}) with dashpots {d.dashpot_share:.0%} and "
                    f"relaxation {d.relaxation_share:.0%} of the work",
-                   Table(["run", "input work W (J)", "measured", "allowed"], rows), figure)
+                   Table(["run", "input work W (J)", "measured", "allowed"], rows), figure,
+                   {"undamped_drift": float(u.drift), "damped_imbalance": float(d.imbalance)})
 
 
 # -- 4. the 0 -> 100 kN step in TrackSimulation ------------------------------------------------
@@ -558,7 +564,9 @@ def run_static_step(size: str) -> Outcome:
                    f"settled at {r.t_end_s * 1e3:.0f} ms to {max(r.u_error, r.force_error):.1e} "
                    f"of solve_static (allowed {STATIC_RTOL:g}); least pad force "
                    f"{r.min_force_N / 1e3:.2f} kN",
-                   Table(["quantity", "measured", "allowed"], rows), figure)
+                   Table(["quantity", "measured", "allowed"], rows), figure,
+                   {"settled_error": max(r.u_error, r.force_error),
+                    "min_pad_force_kN": r.min_force_N / 1e3})
 
 
 # -- 5. lift-off ------------------------------------------------------------------------------
@@ -923,7 +931,9 @@ def run_small_amplitude(size: str) -> Outcome:
                    f"tau: time against frequency domain {abs(s.measured - s.effect):.1e}; "
                    f"paper's receptances moved by {100 * r.worst_amplitude:.4f} % and "
                    f"{r.worst_phase_deg:.4f} deg", Table(["check", "measured", "allowed"], rows),
-                   figure)
+                   figure, {"off_deviation": float(s.off_deviation),
+                            "paper_amplitude_change_pct": float(100 * r.worst_amplitude),
+                            "paper_phase_change_deg": float(r.worst_phase_deg)})
 
 
 # -- 7. static limit --------------------------------------------------------------------------
@@ -997,7 +1007,8 @@ def run_slow_ramp(size: str) -> Outcome:
                    f"lag {min(r.lag_ratios):.2f} to {max(r.lag_ratios):.2f} of (gamma - 1) tau "
                    f"during the ramp; settled to {max(r.u_error, r.force_error):.1e} of "
                    f"solve_static", Table(["when", "lag / ((gamma - 1) tau), or error",
-                                           "allowed"], rows), figure)
+                                           "allowed"], rows), figure,
+                   {"settled_error": max(r.u_error, r.force_error)})
 
 
 PAGE = Page(

@@ -60,7 +60,8 @@ def run_peak_drop(size: str) -> Outcome:
                    f"0 to 100 kN: the peak drops by {drop:.2f} dB (paper: almost 15 dB; pinned "
                    f"{PEAK_DROP_dB:g} +- {PEAK_DROP_TOL_dB:g} dB)",
                    Table(["static load (kN)", "peak frequency (Hz)",
-                          "peak amplitude (dB re 1 m/N)"], rows))
+                          "peak amplitude (dB re 1 m/N)"], rows),
+                   metrics={"peak_drop_dB": float(drop)})
 
 
 def run_trend(size: str) -> Outcome:
@@ -78,9 +79,18 @@ def run_trend(size: str) -> Outcome:
                                "receptance_m_per_N": curves.at_load(p).receptance_m_per_N}
                               for p in LOADS_N],
                         title="Figure 5: load-point receptance under static loads")
+    top = int(np.argmin(np.abs(f - 1000.0)))
+    metrics = {"peak_shift_Hz": float(freq[-1] - freq[0]),
+               "phase_1000Hz_0kN_deg": float(np.angle(curves.at_load(0.0).receptance_m_per_N[top],
+                                                      deg=True)),
+               "phase_1000Hz_100kN_deg": float(np.angle(
+                   curves.at_load(100e3).receptance_m_per_N[top], deg=True))}
+    for p, fp, a in zip(LOADS_N, freq, amp):
+        metrics[f"peak_{p / 1e3:g}kN_Hz"] = float(fp)
+        metrics[f"peak_{p / 1e3:g}kN_dB"] = float(a)
     return Outcome(bool(ok), f"peaks at {', '.join(f'{x:g}' for x in freq)} Hz, "
                              f"{', '.join(f'{a:.1f}' for a in amp)} dB re 1 m/N "
-                             f"(0 to 100 kN)", None, figure)
+                             f"(0 to 100 kN)", None, figure, metrics)
 
 
 PAGE = Page(

@@ -86,7 +86,8 @@ def _table_case(paper: np.ndarray, quantity: str, scale: float, unit: str, rtol:
 
     measured = (f"largest deviation {percent(dev[worst])} (pad {PAD_X_m[worst[0]]:g} m, "
                 f"{LOADS_kN[worst[1]]} kN), allowed {rtol:.0%}")
-    return Outcome(bool(np.all(np.abs(dev) <= rtol)), measured, table, figure)
+    return Outcome(bool(np.all(np.abs(dev) <= rtol)), measured, table, figure,
+                   {"max_abs_deviation_pct": float(100 * np.abs(dev).max())})
 
 
 def run_table1(size: str) -> Outcome:
@@ -120,7 +121,8 @@ def run_equilibrium(size: str) -> Outcome:
     table = Table(["static load (kN)", "sum of pad reactions (kN)", "equilibrium error (rel.)",
                    "asymmetry (rel.)", "Newton iterations"], rows)
     return Outcome(worst <= EQUILIBRIUM_RTOL,
-                   f"largest relative error {worst:.1e}, allowed {EQUILIBRIUM_RTOL:g}", table)
+                   f"largest relative error {worst:.1e}, allowed {EQUILIBRIUM_RTOL:g}", table,
+                   metrics={"max_relative_error": worst})
 
 
 PAGE = Page(

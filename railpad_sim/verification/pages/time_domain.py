@@ -66,7 +66,9 @@ def run_harmonic_points(size: str) -> Outcome:
                              f"{worst_p:.3f} deg in phase",
                    Table(["static load (kN)", "frequency (Hz)", "frequency domain |H| (m/N)",
                           "time domain |H| (m/N)", "amplitude deviation",
-                          "phase difference (deg)", "periods", "settled"], rows))
+                          "phase difference (deg)", "periods", "settled"], rows),
+                   metrics={"max_amplitude_deviation_pct": 100 * worst_a,
+                            "max_phase_difference_deg": worst_p})
 
 
 def figure5_time_grid_Hz(size: str) -> np.ndarray:
@@ -104,7 +106,10 @@ def run_figure5_time(size: str) -> Outcome:
                        f"{100 * np.max(np.abs(amp)):.3f} % in amplitude, "
                        f"{np.max(np.abs(ph)):.3f} deg in phase",
                    Table(["static load (kN)", "largest amplitude deviation",
-                          "largest phase difference (deg)", "unsettled points"], rows), figure)
+                          "largest phase difference (deg)", "unsettled points"], rows), figure,
+                   {"max_amplitude_deviation_pct": float(100 * np.max(np.abs(amp))),
+                    "max_phase_difference_deg": float(np.max(np.abs(ph))),
+                    "points": float(ht.frequency_Hz.size)})
 
 
 def convergence(frequency_Hz: float, steps_per_period) -> list[float]:
@@ -129,7 +134,7 @@ def run_order(size: str) -> Outcome:
             ok &= lo < r < hi
             rows.append([f"{f:g}", f"{spp[k - 1]} -> {spp[k]}", f"{e[k - 1]:.3e} -> {e[k]:.3e}",
                          f"{r:.3f}", f"{np.log2(r):.3f}"])
-    orders = [float(r[4]) for r in rows]
+    orders = [float(np.log2(e[k - 1] / e[k])) for e in series.values() for k in range(1, len(spp))]
 
     def figure(fig):
         ax = fig.subplots()
@@ -146,7 +151,7 @@ def run_order(size: str) -> Outcome:
                              f"(error ratio {lo:g} to {hi:g} allowed, i.e. order "
                              f"{np.log2(lo):.2f} to {np.log2(hi):.2f})",
                    Table(["frequency (Hz)", "steps per period", "error", "ratio", "order"],
-                         rows), figure)
+                         rows), figure, {"order_min": min(orders), "order_max": max(orders)})
 
 
 def sdof_free_vibration():
@@ -169,7 +174,8 @@ def sdof_free_vibration():
 def run_sdof(size: str) -> Outcome:
     err, _ = sdof_free_vibration()
     return Outcome(err < SDOF_ERROR_REL, f"largest error {err:.2e} of the initial displacement "
-                                         f"(allowed {SDOF_ERROR_REL:g})")
+                                         f"(allowed {SDOF_ERROR_REL:g})",
+                   metrics={"max_error_rel": err})
 
 
 PAGE = Page(

@@ -2,6 +2,8 @@
 its convergence order, the pinned-pinned frequency and the continuous-foundation closed form."""
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from ..case import Case, Outcome, Page, Table
@@ -31,6 +33,28 @@ CONTINUOUS_RTOL = 0.01
 CONTINUOUS_WHY = ("Pads every 25 mm approximate a continuous foundation to O(d^2) (measured "
                   "0.56 % at 3 kHz); 1 % holds that, and both wavenumbers of the "
                   "closed form enter: a missing shear or rotary term is off by 30 % at 3 kHz.")
+#: the issue's independent model for the Euler-Bernoulli rail
+PINNED_PINNED_EB_Hz = (1420.0, 1475.0)
+THEORIES_WHY = ("The same track with either rail: the issue's independent model puts the "
+                "pinned-pinned peak at 1420-1475 Hz (Euler-Bernoulli) and 1063-1087 Hz "
+                "(Timoshenko); the Timoshenko peak must not move with the mesh (q = 8 to 64, "
+                "within 2 Hz: the mesh rule's claim that q = 8 is converged there). At 20 Hz "
+                "the shear flexibility raises the receptance; a continuous foundation spreads "
+                "the support evenly, so its closed forms' ratio must lie between the discrete "
+                "track's over a pad (support right under the load) and at mid-span (none): "
+                "a missing shear term gives 0 %, a wrong kappa G A moves all three.")
+#: the mesh rule against a converged mesh (q = 32 Euler-Bernoulli, q = 64 Timoshenko)
+MESH_RULE_WHY = ("The rule (railpad_sim/mesh.py) promises 0.5 % of a converged mesh up to the "
+                 "highest frequency asked. Checked where it was calibrated: 40 bays with "
+                 "absorbing ends, slab and ballasted, 0 and 100 kN, load over a pad and at "
+                 "mid-span (q rounded up to even there, as the CLI does), receptance at the load "
+                 "and 1.35 m and 3 m away, against q = 32 "
+                 "(Euler-Bernoulli: the rule's q for 500, 1000 and 2000 Hz) and q = 64 "
+                 "(Timoshenko: q = 16 and the rule's q = 20 for 2000 Hz); the pinned-pinned peak "
+                 "is where a coarse mesh misses first. Whole-hertz frequencies (2 Hz steps over "
+                 "the peak): at the pinned-pinned frequency itself (1422.6 Hz) a mid-span load "
+                 "drives an undamped mode (nodes at the pads), unbounded in every mesh.")
+MESH_RULE_RTOL_ALL = 0.005
 BAYS = 40
 
 
@@ -91,7 +115,7 @@ def run_exact(size: str) -> Outcome:
     return Outcome(ok, f"largest deviation {worst:.3f} % at the mesh rule's q = {q} for "
                        f"2000 Hz (allowed {100 * MESH_RULE_RTOL:g} %)",
                    Table(["load", "elements per bay", "largest deviation 50-2000 Hz",
-                          "at (Hz)"], rows), figure)
+                          "at (Hz)"], rows), figure, {"max_deviation_pct": worst, "q": float(q)})
 
 
 def run_order(size: str) -> Outcome:
@@ -108,7 +132,8 @@ def run_order(size: str) -> Outcome:
     return Outcome(ok, "observed orders " + ", ".join(f"{p:.2f}" for p in orders)
                    + f" (allowed {ORDER_LOW:g}-{ORDER_HIGH:g})",
                    Table(["elements per bay", "largest deviation 50-2000 Hz (mid-span load)",
-                          "order log2(e_q / e_2q)"], rows))
+                          "order log2(e_q / e_2q)"], rows),
+                   metrics={"order_min": float(min(orders)), "order_max": float(max(orders))})
 
 
 def run_pinned_pinned(size: str) -> Outcome:
@@ -122,7 +147,8 @@ def run_pinned_pinned(size: str) -> Outcome:
                        f"{lo:g}-{hi:g} Hz)",
                    Table(["solution", "pinned-pinned peak (Hz)"],
                          [["exact spans", f"{pr:g}"], [f"FE, q = {_rule_q()}", f"{pf:g}"],
-                          ["issue 14's independent model", f"{lo:g}-{hi:g}"]]))
+                          ["issue 14's independent model", f"{lo:g}-{hi:g}"]]),
+                   metrics={"exact_Hz": pr, "fe_Hz": pf})
 
 
 def run_continuous(size: str) -> Outcome:
@@ -148,8 +174,129 @@ def run_continuous(size: str) -> Outcome:
     return Outcome(bool(dev.max() <= CONTINUOUS_RTOL), f"largest deviation "
                    f"{100 * dev.max():.3f} % (allowed {100 * CONTINUOUS_RTOL:g} %)",
                    Table(["frequency (Hz)", "closed form |H| (m/N)", "FE |H| (m/N)",
-                          "deviation"], rows))
+                          "deviation"], rows),
+                   metrics={"max_deviation_pct": float(100 * dev.max())})
 
+def _mid_span_peak(rail, q: int, f) -> float:
+    """Peak frequency (Hz) of the load-point receptance, load at mid-span, 80 bays with
+    absorbing ends, zero load."""
+    from ...track import Geometry, TrackModel
+    from .track_models import _receptance
+    m = TrackModel(rail=rail, geometry=Geometry(elements_per_bay=q, bays=80, load_offset_m=0.3,
+                                                ends="absorbing"))
+    return float(f[np.argmax(np.abs(_receptance(m, f)))])
+
+
+def run_theories(size: str) -> Outcome:
+    from ...components import Rail
+    from ...frequency import continuous_receptance, smeared_foundation
+    from ...pad import PadLaw
+    from ...track import Geometry, TrackModel
+    from .track_models import _receptance
+    eb, tim = Rail(), Rail(theory="timoshenko")
+    step = 2.0 if size == "tiny" else 1.0
+    f_eb, f_t = np.arange(1380.0, 1480.0, step), np.arange(1030.0, 1110.0, step)
+    peak_eb = _mid_span_peak(eb, 8, f_eb)
+    qs = (8, 20) if size == "tiny" else (8, 20, 64)
+    peaks_t = {q: _mid_span_peak(tim, q, f_t) for q in qs}
+    shear = {}
+    for off, where in ((0.0, "over_pad"), (0.3, "mid_span")):
+        h = [_receptance(TrackModel(rail=r, geometry=Geometry(bays=80, elements_per_bay=8,
+                                                               load_offset_m=off,
+                                                               ends="absorbing")), [20.0])[0]
+             for r in (eb, tim)]
+        shear[where] = 100 * (abs(h[1] / h[0]) - 1)
+    k, c = smeared_foundation(PadLaw(), 0.6)
+    ratio = continuous_receptance(tim, lambda w: k + 1j * w * c, [20.0])[0] / \
+        continuous_receptance(eb, lambda w: k + 1j * w * c, [20.0])[0]
+    shear["continuous"] = 100 * (abs(ratio) - 1)
+    lo, hi = PINNED_PINNED_EB_Hz
+    ok = (lo <= peak_eb <= hi and all(PINNED_PINNED_Hz[0] <= p <= PINNED_PINNED_Hz[1]
+                                      for p in peaks_t.values())
+          and max(peaks_t.values()) - min(peaks_t.values()) <= PEAK_ABS_Hz
+          and shear["over_pad"] < shear["continuous"] < shear["mid_span"]
+          and shear["over_pad"] > 0)
+    rows = [["pinned-pinned peak, Euler-Bernoulli, q = 8 (Hz)", f"{peak_eb:g}", f"{lo:g}-{hi:g}"]]
+    rows += [[f"pinned-pinned peak, Timoshenko, q = {q} (Hz)", f"{p:g}",
+              f"{PINNED_PINNED_Hz[0]:g}-{PINNED_PINNED_Hz[1]:g}"] for q, p in peaks_t.items()]
+    rows += [["shear's effect at 20 Hz, load over a pad", f"{shear['over_pad']:.2f} %",
+              "below the continuous"],
+             ["the same, continuous foundation (closed forms)", f"{shear['continuous']:.2f} %",
+              "between"],
+             ["the same, load at mid-span", f"{shear['mid_span']:.2f} %", "above the continuous"]]
+    return Outcome(bool(ok), f"pinned-pinned {peak_eb:g} Hz (Euler-Bernoulli), "
+                             f"{', '.join(f'{p:g}' for p in peaks_t.values())} Hz (Timoshenko, "
+                             f"q = {', '.join(map(str, qs))}); shear at 20 Hz "
+                             f"+{shear['over_pad']:.1f} % over a pad, +{shear['mid_span']:.1f} % "
+                             f"at mid-span, +{shear['continuous']:.1f} % continuous",
+                   Table(["quantity", "model", "reference"], rows),
+                   metrics={"pinned_pinned_eb_Hz": peak_eb,
+                            "pinned_pinned_timoshenko_min_Hz": min(peaks_t.values()),
+                            "pinned_pinned_timoshenko_max_Hz": max(peaks_t.values()),
+                            "shear_20Hz_over_pad_pct": shear["over_pad"],
+                            "shear_20Hz_mid_span_pct": shear["mid_span"],
+                            "shear_20Hz_continuous_pct": shear["continuous"]})
+
+
+@functools.cache
+def _mesh_responses(theory: str, q: int, f: tuple) -> list:
+    """Receptances at the load and 1.35 m and 3 m away over the calibration set (see
+    MESH_RULE_WHY) on ``q`` elements per bay (rounded up to even for a mid-span load)."""
+    from ...components import Rail, Support
+    from ...frequency import fe_response
+    from ...linear import linearise
+    from ...static import solve_static
+    from ...track import Geometry, TrackModel
+    out = []
+    for support in (Support(), Support(type="ballasted")):
+        for off in (0.0, 0.3):
+            m = TrackModel(rail=Rail(theory=theory), support=support, geometry=Geometry(
+                bays=BAYS, elements_per_bay=q + (q % 2 if off else 0), load_offset_m=off,
+                ends="absorbing"))
+            load = np.zeros(m.n_dofs)
+            load[m.load_dof] = 1.0
+            ops = m.displacement_operator(m.load_x_m + np.array([0.0, 1.35, 3.0]))
+            for p0 in (0.0, 100e3):
+                lin = linearise(m, solve_static(m, p0))
+                out.append(fe_response(lin.system, load, ops, f, ends=lin.end_band))
+    return out
+
+
+def _mesh_deviation(theory: str, q: int, q_ref: int, f: np.ndarray, f_max: float) -> float:
+    """Largest |H_q / H_ref - 1| over the calibration set up to ``f_max``."""
+    sel = f <= f_max
+    return max(float(np.max(np.abs(a[sel] / b[sel] - 1))) for a, b in zip(
+        _mesh_responses(theory, q, tuple(f)), _mesh_responses(theory, q_ref, tuple(f))))
+
+
+def run_mesh_rule(size: str) -> Outcome:
+    from ...components import Rail
+    from ...mesh import pinned_pinned_Hz, required_elements_per_bay
+    # log-spaced, plus 2 Hz steps over the Euler-Bernoulli pinned-pinned peak (1422 Hz)
+    f_pp = pinned_pinned_Hz(Rail(), 0.6)
+    f = np.unique(np.concatenate([np.round(np.geomspace(50.0, 2000.0, 30 if size == "tiny"
+                                                        else 100)),
+                                  np.round(np.arange(f_pp - 30, f_pp + 30, 2.0))]))
+    rows, metrics, ok = [], {}, True
+    for fmax in ((2000.0,) if size == "tiny" else (500.0, 1000.0, 2000.0)):
+        q = required_elements_per_bay(Rail(), 0.6, fmax)
+        dev = _mesh_deviation("euler_bernoulli", q, 32, f, fmax)
+        ok &= dev <= MESH_RULE_RTOL_ALL
+        metrics[f"eb_{fmax:g}Hz_max_deviation_pct"] = 100 * dev
+        rows.append(["Euler-Bernoulli", f"{fmax:g}", f"{q} (rule)", "32", f"{100 * dev:.3f} %"])
+    rule_t = required_elements_per_bay(Rail(theory="timoshenko"), 0.6, 2000.0)
+    for q in ((rule_t,) if size == "tiny" else (16, rule_t)):
+        dev = _mesh_deviation("timoshenko", q, 64, f, 2000.0)
+        ok &= dev <= MESH_RULE_RTOL_ALL
+        metrics[f"timoshenko_q{q}_max_deviation_pct"] = 100 * dev
+        rows.append(["Timoshenko", "2000", f"{q}{' (rule)' if q == rule_t else ''}", "64",
+                     f"{100 * dev:.3f} %"])
+    metrics["eb_max_deviation_pct"] = max(v for k, v in metrics.items() if k.startswith("eb_"))
+    return Outcome(bool(ok), "largest deviation from the converged mesh: "
+                             + ", ".join(f"{r[0]} q = {r[2]} to {r[1]} Hz {r[4]}" for r in rows)
+                             + f" (allowed {100 * MESH_RULE_RTOL_ALL:g} %)",
+                   Table(["rail", "up to (Hz)", "elements per bay", "converged q",
+                          "largest deviation"], rows), metrics=metrics)
 
 
 PAGE = Page(
@@ -178,4 +325,14 @@ PAGE = Page(
              "closed form: infinite Timoshenko beam on a Kelvin-Voigt foundation (both "
              "wavenumbers), 20-3000 Hz", f"{100 * CONTINUOUS_RTOL:g} % at every frequency",
              CONTINUOUS_WHY, run_continuous),
+        Case("theories", "Euler-Bernoulli against Timoshenko: pinned-pinned peaks, shear at "
+             "20 Hz", "issue 14's independent model (pinned-pinned ranges); the continuous-"
+             "foundation closed forms of both theories (shear at 20 Hz)",
+             f"peaks in those ranges, Timoshenko's within {PEAK_ABS_Hz:g} Hz for q = 8-64; "
+             "the closed forms' shear effect between over-a-pad and mid-span", THEORIES_WHY,
+             run_theories),
+        Case("mesh_rule", "The mesh rule against a converged mesh",
+             "independent solution: the same tracks at q = 32 (Euler-Bernoulli) and q = 64 "
+             "(Timoshenko)", f"{100 * MESH_RULE_RTOL_ALL:g} % at every frequency and position",
+             MESH_RULE_WHY, run_mesh_rule),
     ))

@@ -20,11 +20,24 @@ ABSORBING_WHY = ("The issue's criterion: a 40-bay track with absorbing ends with
                  "track, so the difference left is the 800-bay track's own end reflections "
                  "(measured below 1e-4); without absorbing ends the 40-bay track is tens of "
                  "percent off.")
+#: reflection coefficient of the least attenuated wave at an end (components.reflection_coefficient)
+REFLECTION_FREQUENCIES_Hz = (300.0, 1000.0, 2000.0)
+REFLECTION_MAX = 1e-6
+REFLECTION_WHY = ("The absorbing end is the exact dynamic stiffness of the semi-infinite periodic "
+                  "track, so the propagating wave meets no change of impedance: |R| = 0 up to "
+                  "the Floquet eigenvectors' round-off (1e-6 allows it; a wrong sign or a "
+                  "missing pad term reflects percent). The simply supported end (w = 0, no "
+                  "moment) reflects the propagating wave fully: |R| = 1 to 1 %, as a "
+                  "loss-free end must.")
 DECAY_RTOL = 0.05
 DECAY_WHY = ("The issue's criterion: on a long track on a continuous foundation the FE decay rate "
              "(EN 15461 sum over the standard's positions) equals the closed form's under the "
              "same sum, and the closed form's far field gives 8.686 Im(k) dB/m, both within 5 %: "
-             "the sum is a trapezoid rule whose step error is about 1 % at the largest decay.")
+             "the sum is a trapezoid rule whose step error is about 1 % at the largest decay. On "
+             "the paper's lightly damped pads the sum exceeds 8.686 Im(k): the point "
+             "receptance's near field raises |A(x_0)|^2, by up to 2x for a beam, so the sum is "
+             "more than 1x and at most 2.2x (with the sum's step error) the far-field value.")
+NEAR_FIELD_MAX = 2.2
 
 
 def _linear_pads(k, c):
@@ -64,7 +77,8 @@ def run_ballast(size: str) -> Outcome:
                    f"largest relative deviation {dev.max():.1e} (allowed "
                    f"{100 * BALLAST_RTOL:g} %)",
                    Table(["frequency (Hz)", "two-layer closed form |H| (m/N)", "FE |H| (m/N)",
-                          "relative deviation", "slab closed form off by"], rows))
+                          "relative deviation", "slab closed form off by"], rows),
+                   metrics={"max_relative_deviation": float(dev.max())})
 
 
 def run_absorbing(size: str) -> Outcome:
@@ -75,7 +89,7 @@ def run_absorbing(size: str) -> Outcome:
         ("Euler-Bernoulli", Rail()), ("Timoshenko", Rail(theory="timoshenko")))
     rows: list = []
     curves: list = []
-    ok = True
+    ok, worst, plains = True, 0.0, []
     for name, rail in rails:
         for p0 in (0.0, 100e3):
             Hl = _receptance(TrackModel(rail=rail, geometry=Geometry(bays=800)), f, p0)
@@ -83,6 +97,7 @@ def run_absorbing(size: str) -> Outcome:
                              f, p0)
             Hp = _receptance(TrackModel(rail=rail, geometry=Geometry(bays=40)), f, p0)
             dev, plain = np.max(np.abs(Hs / Hl - 1)), np.max(np.abs(Hp / Hl - 1))
+            worst, plains = max(worst, float(dev)), plains + [100 * float(plain)]
             ok &= bool(dev <= ABSORBING_RTOL)
             rows.append([name, f"{p0 / 1e3:g}", f"{dev:.1e}", f"{100 * plain:.0f} %"])
             if not curves:
@@ -95,11 +110,34 @@ def run_absorbing(size: str) -> Outcome:
 
     def figure(fig):
         amplitude_phase(fig, curves, title="Absorbing ends, Euler-Bernoulli rail, P0 = 0")
-    worst = max(float(r[2]) for r in rows)
     return Outcome(ok, f"largest relative deviation {worst:.1e} from the 800-bay track (allowed "
                        f"{100 * ABSORBING_RTOL:g} %)",
                    Table(["rail", "static load (kN)", "40 absorbing vs 800 bays",
-                          "40 simply supported vs 800"], rows), figure)
+                          "40 simply supported vs 800"], rows), figure,
+                   {"max_relative_deviation": worst, "simply_supported_min_pct": min(plains),
+                    "simply_supported_max_pct": max(plains)})
+
+
+def run_reflection(size: str) -> Outcome:
+    from ...components import Rail, Support, reflection_coefficient
+    from ...track import Geometry, TrackModel
+    model = TrackModel(geometry=Geometry())
+    rows, absorbing, plain = [], [], []
+    for f in REFLECTION_FREQUENCIES_Hz:
+        w = 2 * np.pi * f
+        kp = model.end_pad_stiffness(w)
+        _, DR = model.end_impedances(w)
+        absorbing.append(abs(reflection_coefficient(Rail(), Support(), 2, 0.6, w, kp, DR)))
+        plain.append(abs(reflection_coefficient(Rail(), Support(), 2, 0.6, w, kp, None)))
+        rows.append([f"{f:g}", f"{absorbing[-1]:.1e}", f"{plain[-1]:.4f}"])
+    ok = max(absorbing) <= REFLECTION_MAX and all(abs(r - 1) <= 0.01 for r in plain)
+    return Outcome(bool(ok), f"|R| at most {max(absorbing):.1e} with absorbing ends "
+                             f"(allowed {REFLECTION_MAX:g}), {min(plain):.4f} to "
+                             f"{max(plain):.4f} simply supported",
+                   Table(["frequency (Hz)", "|R| absorbing end", "|R| simply supported end"],
+                         rows),
+                   metrics={"absorbing_max": max(absorbing), "simply_supported_min": min(plain),
+                            "simply_supported_max": max(plain)})
 
 
 def run_decay(size: str) -> Outcome:
@@ -135,11 +173,34 @@ def run_decay(size: str) -> Outcome:
         ok &= abs(e1) <= DECAY_RTOL and abs(e2) <= DECAY_RTOL
         rows.append([f"{table.band_Hz[j]:g}", f"{fe:.3f}", f"{closed:.3f}", f"{e1:+.1e}",
                      f"{8.686 * abs(k.imag):.3f}", f"{100 * e2:+.2f} %"])
-    return Outcome(bool(ok), f"{len(rows)} bands, FE against the closed form's EN sum and the far "
-                             f"field against 8.686 Im(k), each within {100 * DECAY_RTOL:g} %",
+    # the paper's unloaded pads smeared, at 1 kHz: the EN sum against the far-field wave's
+    # 8.686 Im(k): the near field at the excitation makes the sum larger, by at most ~2x
+    from ...frequency import smeared_foundation
+    from ...pad import PadLaw
+    kp, cp = smeared_foundation(PadLaw(), 0.6)
+    fc1 = third_octave_bands(1000.0, 1000.0)
+    A2 = np.mean([np.abs((2 * np.pi * fi) ** 2 * np.array(
+        [continuous_receptance(Rail(), lambda w: kp + 1j * w * cp, [fi], xi)[0]
+         for xi in x])) ** 2 for fi in band_frequencies(fc1)[0]], axis=0)
+    en_paper = float(decay_rate_dB_per_m(A2, x))
+    w1 = 2 * np.pi * fc1[0]
+    k1 = complex((60.21 * w1 * w1 - kp - 1j * w1 * cp) / 6.4e6) ** 0.25
+    far_paper = 8.686 * abs(k1.imag)
+    ok &= 1.0 < en_paper / far_paper <= NEAR_FIELD_MAX
+    rows.append([f"{fc1[0]:g} (paper's pads, closed form)", "-", f"{en_paper:.3f}", "-",
+                 f"{far_paper:.3f}", f"EN sum {en_paper / far_paper:.2f}x the far field"])
+    return Outcome(bool(ok), f"{len(rows) - 1} bands, FE against the closed form's EN sum and the "
+                             f"far field against 8.686 Im(k), each within {100 * DECAY_RTOL:g} %; "
+                             f"paper's pads at 1 kHz: EN sum {en_paper:.2f} dB/m against "
+                             f"8.686 Im(k) = {far_paper:.2f} dB/m",
                    Table(["band (Hz)", "FE decay (dB/m)", "closed form, EN sum (dB/m)",
                           "relative deviation", "8.686 Im(k) (dB/m)",
-                          "far-field EN sum off by"], rows))
+                          "far-field EN sum off by"], rows),
+                   metrics={"max_fe_deviation_pct": 100 * max(abs(float(r[3])) for r in rows[:-1]),
+                            "max_far_field_deviation_pct": max(abs(float(r[5][:-2]))
+                                                               for r in rows[:-1]),
+                            "paper_pads_1000Hz_en_sum_dB_per_m": en_paper,
+                            "paper_pads_1000Hz_far_field_dB_per_m": far_paper})
 
 
 PAGE = Page(
@@ -158,6 +219,11 @@ PAGE = Page(
         Case("absorbing_ends", "40 bays with absorbing ends against 800 bays, 50-2000 Hz",
              "independent solution: the same track 20 times longer (480 m)",
              f"{100 * ABSORBING_RTOL:g} % at every frequency", ABSORBING_WHY, run_absorbing),
+        Case("reflection", "Reflection coefficient at the end",
+             "closed form: 0 for the exact semi-infinite continuation, 1 for a loss-free "
+             "simply supported end (least attenuated Floquet wave)",
+             f"absorbing |R| <= {REFLECTION_MAX:g}; simply supported |R| = 1 +- 0.01",
+             REFLECTION_WHY, run_reflection),
         Case("decay_rate", "EN 15461 decay rate of a long track on a continuous foundation",
              "closed form: continuous beam's accelerances under the same EN sum; 8.686 Im(k) "
              "dB/m for its far-field wave", f"{100 * DECAY_RTOL:g} % per band", DECAY_WHY,
