@@ -52,6 +52,7 @@ def test_cases_state_reference_tolerance_and_why():
     assert {"timoshenko/exact_spans", "timoshenko/order", "timoshenko/pinned_pinned",
             "track_models/ballast", "track_models/absorbing_ends",
             "track_models/decay_rate"} <= ids
+    assert {"timoshenko/theories", "timoshenko/mesh_rule", "track_models/reflection"} <= ids
 
 
 def test_every_case_passes_at_the_tiny_size(tiny_run):
@@ -83,6 +84,10 @@ def test_every_case_passes_at_the_tiny_size(tiny_run):
     (track_models, "BALLAST_RTOL", 1e-7, ("track_models", "ballast")),
     (track_models, "ABSORBING_RTOL", 1e-9, ("track_models", "absorbing_ends")),
     (track_models, "DECAY_RTOL", 0.005, ("track_models", "decay_rate")),
+    (track_models, "NEAR_FIELD_MAX", 1.5, ("track_models", "decay_rate")),
+    (track_models, "REFLECTION_MAX", 1e-20, ("track_models", "reflection")),
+    (timoshenko, "PINNED_PINNED_EB_Hz", (1430.0, 1475.0), ("timoshenko", "theories")),
+    (timoshenko, "MESH_RULE_RTOL_ALL", 0.002, ("timoshenko", "mesh_rule")),
 ])
 def test_a_case_fails_when_its_reference_drifts(monkeypatch, module, name, drifted, case):
     page = registry.pages((case[0],))[0]
@@ -104,6 +109,20 @@ def test_timoshenko_reference_static_limit_is_the_exact_element():
     # and it is dynamic: at 1 kHz the span differs from the static one by far more
     D1k = span_dynamic_stiffness(rail, 0.6, 2e3 * np.pi)
     assert np.max(np.abs(D1k - K)) > 0.01 * np.abs(K).max()
+
+
+def test_every_claim_in_the_docs_names_a_case_and_a_metric(tiny_run):
+    # the tiny size cannot check the values (make verify does, at the full size), but every
+    # marker of README.md and docs/*.md must parse and name a case and a metric it computes
+    import pathlib
+
+    from railpad_sim.verification import claims
+    root = pathlib.Path(__file__).resolve().parents[1]
+    found = claims.check_run(tiny_run, str(root))
+    assert found is not None and len(found) >= 40
+    assert [f.message for f in found if not f.ok] == []
+    assert {f.claim.path for f in found} >= {"README.md", "docs/models.md"}
+    assert all(f.computed is not None for f in found)       # every case ran, every metric found
 
 
 def test_a_case_that_raises_is_a_failure_that_says_why():

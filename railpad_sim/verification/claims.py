@@ -17,7 +17,8 @@ naming ``page/case`` (a case of the report) and a metric (a key of its outcome's
 
 Several markers may follow one number (each checked). The number must stand right before the
 marker: digits, an optional decimal part and exponent, a leading minus only after a space or an
-opening bracket (so ``0.5-1`` is 1, not -1). Markers inside fenced code blocks are ignored.
+opening bracket (so ``0.5-1`` is 1, not -1). Markers inside code (fenced blocks, inline
+backticks) are ignored: that is how the documentation shows one.
 
 At the full size every claim is checked against its computed value; at the tiny size (CI) the
 values differ, so only that each claim names an existing case and a metric that case computes.
@@ -38,6 +39,7 @@ LOOSE_MARKER = re.compile(r"<!--\s*claim\b[^>]*-->")
 NUMBER_AT_END = re.compile(r"(?:(?<=^)|(?<=[\s(\[{]))(?P<sign>[-\u2212])?(?P<int>\d+)"
                            r"(?:\.(?P<frac>\d+))?(?:[eE](?P<exp>[-+]?\d+))?$|"
                            r"(?P<bare>\d+(?:\.\d+)?(?:[eE][-+]?\d+)?)$")
+INLINE_CODE = re.compile(r"`[^`]*`")
 RULES = ("=", "max", "min")
 
 
@@ -109,6 +111,8 @@ def parse(text: str, path: str = "<text>") -> list[Claim]:
             continue
         if fenced:
             continue
+        # inline code (`...`) shows a marker, it does not make a claim: blanked, columns kept
+        line = INLINE_CODE.sub(lambda m: " " * len(m.group(0)), line)
         good = list(MARKER.finditer(line))
         if len(good) != len(LOOSE_MARKER.findall(line)):
             raise ClaimError(f"{path}:{n}: malformed claim marker (the form is "

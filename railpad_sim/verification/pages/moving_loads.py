@@ -70,7 +70,8 @@ def run_beam(size: str) -> Outcome:
                    Table(["quantity", "modal series", "model"],
                          [["peak mid-span deflection (mm)", f"{exact.max() * 1e3:.5f}",
                            f"{fe.max() * 1e3:.5f}"]]), figure,
-                   {"peak_relative_error": float(abs(err)), "peak_mm": float(fe.max() * 1e3)})
+                   {"peak_relative_error": float(abs(err)), "peak_relative_error_pct":
+                    float(100 * abs(err)), "peak_mm": float(fe.max() * 1e3)})
 
 
 PAGE = Page(

@@ -239,16 +239,18 @@ def run_theories(size: str) -> Outcome:
 
 
 @functools.cache
-def _mesh_responses(theory: str, q: int, f: tuple) -> list:
+def _mesh_responses(theory: str, q: int, f: tuple, size: str) -> list:
     """Receptances at the load and 1.35 m and 3 m away over the calibration set (see
-    MESH_RULE_WHY) on ``q`` elements per bay (rounded up to even for a mid-span load)."""
+    MESH_RULE_WHY; tiny: the slab at zero load only) on ``q`` elements per bay (rounded up to
+    even for a mid-span load)."""
     from ...components import Rail, Support
     from ...frequency import fe_response
     from ...linear import linearise
     from ...static import solve_static
     from ...track import Geometry, TrackModel
     out = []
-    for support in (Support(), Support(type="ballasted")):
+    tiny = size == "tiny"
+    for support in (Support(),) if tiny else (Support(), Support(type="ballasted")):
         for off in (0.0, 0.3):
             m = TrackModel(rail=Rail(theory=theory), support=support, geometry=Geometry(
                 bays=BAYS, elements_per_bay=q + (q % 2 if off else 0), load_offset_m=off,
@@ -256,17 +258,17 @@ def _mesh_responses(theory: str, q: int, f: tuple) -> list:
             load = np.zeros(m.n_dofs)
             load[m.load_dof] = 1.0
             ops = m.displacement_operator(m.load_x_m + np.array([0.0, 1.35, 3.0]))
-            for p0 in (0.0, 100e3):
+            for p0 in (0.0,) if tiny else (0.0, 100e3):
                 lin = linearise(m, solve_static(m, p0))
                 out.append(fe_response(lin.system, load, ops, f, ends=lin.end_band))
     return out
 
 
-def _mesh_deviation(theory: str, q: int, q_ref: int, f: np.ndarray, f_max: float) -> float:
-    """Largest |H_q / H_ref - 1| over the calibration set up to ``f_max``."""
-    sel = f <= f_max
-    return max(float(np.max(np.abs(a[sel] / b[sel] - 1))) for a, b in zip(
-        _mesh_responses(theory, q, tuple(f)), _mesh_responses(theory, q_ref, tuple(f))))
+def _mesh_deviations(theory: str, q: int, q_ref: int, f: np.ndarray, size: str) -> np.ndarray:
+    """Largest |H_q / H_ref - 1| over the calibration set, per frequency."""
+    return np.max([np.max(np.abs(a / b - 1), axis=1) for a, b in zip(
+        _mesh_responses(theory, q, tuple(f), size),
+        _mesh_responses(theory, q_ref, tuple(f), size))], axis=0)
 
 
 def run_mesh_rule(size: str) -> Outcome:
@@ -274,26 +276,35 @@ def run_mesh_rule(size: str) -> Outcome:
     from ...mesh import pinned_pinned_Hz, required_elements_per_bay
     # log-spaced, plus 2 Hz steps over the Euler-Bernoulli pinned-pinned peak (1422 Hz)
     f_pp = pinned_pinned_Hz(Rail(), 0.6)
-    f = np.unique(np.concatenate([np.round(np.geomspace(50.0, 2000.0, 30 if size == "tiny"
-                                                        else 100)),
-                                  np.round(np.arange(f_pp - 30, f_pp + 30, 2.0))]))
+    tiny = size == "tiny"
+    f = np.unique(np.concatenate([np.round(np.geomspace(50.0, 2000.0, 20 if tiny else 100)),
+                                  np.round(np.arange(f_pp - 30, f_pp + 30, 6.0 if tiny
+                                                     else 2.0))]))
+    t_ref = 32 if tiny else 64
     rows, metrics, ok = [], {}, True
-    for fmax in ((2000.0,) if size == "tiny" else (500.0, 1000.0, 2000.0)):
+    for fmax in (500.0, 1000.0, 2000.0):
         q = required_elements_per_bay(Rail(), 0.6, fmax)
-        dev = _mesh_deviation("euler_bernoulli", q, 32, f, fmax)
+        dev = float(_mesh_deviations("euler_bernoulli", q, 32, f, size)[f <= fmax].max())
         ok &= dev <= MESH_RULE_RTOL_ALL
         metrics[f"eb_{fmax:g}Hz_max_deviation_pct"] = 100 * dev
         rows.append(["Euler-Bernoulli", f"{fmax:g}", f"{q} (rule)", "32", f"{100 * dev:.3f} %"])
+    for q in (2, 8):            # where the configured meshes first miss 0.5 % (whole hertz)
+        miss = f[_mesh_deviations("euler_bernoulli", q, 32, f, size) > MESH_RULE_RTOL_ALL]
+        metrics[f"eb_q{q}_first_miss_Hz"] = float(miss[0]) if miss.size else float("inf")
+        rows.append(["Euler-Bernoulli", f"first 0.5 % miss {metrics[f'eb_q{q}_first_miss_Hz']:g}",
+                     f"{q}", "32", "-"])
     rule_t = required_elements_per_bay(Rail(theory="timoshenko"), 0.6, 2000.0)
-    for q in ((rule_t,) if size == "tiny" else (16, rule_t)):
-        dev = _mesh_deviation("timoshenko", q, 64, f, 2000.0)
+    for q in (16, rule_t):
+        dev = float(_mesh_deviations("timoshenko", q, t_ref, f, size).max())
         ok &= dev <= MESH_RULE_RTOL_ALL
         metrics[f"timoshenko_q{q}_max_deviation_pct"] = 100 * dev
-        rows.append(["Timoshenko", "2000", f"{q}{' (rule)' if q == rule_t else ''}", "64",
+        rows.append(["Timoshenko", "2000", f"{q}{' (rule)' if q == rule_t else ''}", f"{t_ref}",
                      f"{100 * dev:.3f} %"])
-    metrics["eb_max_deviation_pct"] = max(v for k, v in metrics.items() if k.startswith("eb_"))
+    metrics["eb_max_deviation_pct"] = max(v for k, v in metrics.items()
+                                          if k.endswith("Hz_max_deviation_pct"))
     return Outcome(bool(ok), "largest deviation from the converged mesh: "
-                             + ", ".join(f"{r[0]} q = {r[2]} to {r[1]} Hz {r[4]}" for r in rows)
+                             + ", ".join(f"{r[0]} q = {r[2]} to {r[1]} Hz {r[4]}" for r in rows
+                                         if r[4] != "-")
                              + f" (allowed {100 * MESH_RULE_RTOL_ALL:g} %)",
                    Table(["rail", "up to (Hz)", "elements per bay", "converged q",
                           "largest deviation"], rows), metrics=metrics)

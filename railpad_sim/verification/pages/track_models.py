@@ -78,7 +78,8 @@ def run_ballast(size: str) -> Outcome:
                    f"{100 * BALLAST_RTOL:g} %)",
                    Table(["frequency (Hz)", "two-layer closed form |H| (m/N)", "FE |H| (m/N)",
                           "relative deviation", "slab closed form off by"], rows),
-                   metrics={"max_relative_deviation": float(dev.max())})
+                   metrics={"max_relative_deviation": float(dev.max()),
+                            "max_deviation_pct": float(100 * dev.max())})
 
 
 def run_absorbing(size: str) -> Outcome:
