@@ -90,7 +90,8 @@ def run_absorbing(size: str) -> Outcome:
         ("Euler-Bernoulli", Rail()), ("Timoshenko", Rail(theory="timoshenko")))
     rows: list = []
     curves: list = []
-    ok, worst, plains = True, 0.0, []
+    ok, worst = True, 0.0
+    plains: list[float] = []
     for name, rail in rails:
         for p0 in (0.0, 100e3):
             Hl = _receptance(TrackModel(rail=rail, geometry=Geometry(bays=800)), f, p0)
