@@ -224,28 +224,61 @@ class WheelPass:
         n = max(0, min(int(n), self.n_steps - self.step))
         stop = self.step + n
         first = -(-(self.step + 1) // every) * every          # next multiple of every
-        steps = list(range(first, stop + 1, every))
+        steps = np.arange(first, stop + 1, every, dtype=np.int64)
         k = self.spec.wheels.n_wheels
-        out = {name: np.empty((len(steps), k)) for name in WHEEL_CHANNELS}
+        out: dict[str, np.ndarray] = {name: np.empty((steps.size, k)) for name in WHEEL_CHANNELS}
         wall = time.perf_counter()
-        for r, s in enumerate(steps):
-            self._advance(s - self.step)
-            for name, value in self.wheel_state().items():
-                out[name][r] = value
-        if self.step < stop:
-            self._advance(stop - self.step)
+        # rows recorded inside stepper calls (linearised pads: every dof, for the envelope)
+        most = CHUNK_STEPS if self.lin is None else LINEARISED_CHUNK_STEPS
+        r0 = 0
+        while self.step < stop:
+            s0 = self.step
+            m = min(stop - s0, most)
+            rows = steps[(steps > s0) & (steps <= s0 + m)]
+            self._chunk(m, rows - s0 - 1, out, r0)
+            r0 += rows.size
         self.wall_s += time.perf_counter() - wall
-        out["step"] = np.asarray(steps, dtype=np.int64)
+        out["step"] = steps
         return out
 
-    def _advance(self, n: int) -> None:
-        """``n`` steps; linearised pads: their peak force taken after every one of them (the
-        nonlinear pads keep their own, :attr:`NonlinearPads.peak_N`)."""
-        if self.lin is not None and n > 0:
-            U, V = self.stepper.advance_with_rates(n, slice(None))
-            self._peak = np.maximum(self._peak, self.lin.pad_forces_N(U.T, V.T).max(axis=1))
+    def _chunk(self, m: int, idx: np.ndarray, out: dict, r0: int) -> None:
+        """``m`` steps in one stepper call, recording the rail dofs the wheels pass over (every
+        dof with linearised pads: their envelope) and the wheels' own state; the wheel channels
+        of the steps ``idx`` (0: the first of the m) into ``out`` rows ``r0 ..``, as
+        :meth:`wheel_state` gives them."""
+        wheels, points, dt = self.spec.wheels, self.points, self.spec.dt_s
+        s0 = self.step
+        if self.lin is not None:
+            lo, rec = 0, slice(None)
+        else:   # the wheels move forwards only: the rows at both ends bound every dof between
+            ends = wheels.positions_at(np.array([s0, s0 + m], dtype=float) * dt)
+            d_end, _ = points.rows(ends.ravel())
+            lo = int(d_end[d_end >= 0].min())
+            rec = slice(lo, int(d_end.max()) + 1)
+        bodies = None
+        if self.W is not None:
+            U, V, bodies = self.stepper.advance_with_bodies(m, rec)
         else:
-            self.stepper.advance(n)
+            U, V = self.stepper.advance_with_rates(m, rec)
+        if self.lin is not None and m > 0:
+            self._peak = np.maximum(self._peak, self.lin.pad_forces_N(U.T, V.T).max(axis=1))
+        if idx.size == 0:
+            return
+        k = wheels.n_wheels
+        x = wheels.positions_at((s0 + idx + 1) * dt)     # t0 = 0: t_s = n_steps dt_s
+        d, w = points.rows(x.ravel())
+        Ur = U[idx] if self.offset is None else U[idx] + self.offset
+        Ur = np.repeat(Ur, k, axis=0)
+        rail = np.sum(w * np.take_along_axis(Ur, np.maximum(d - lo, 0), axis=1), axis=1)
+        r = slice(r0, r0 + idx.size)
+        out["x_m"][r] = x
+        out["rail_displacement_m"][r] = rail.reshape(idx.size, k)
+        if self.W is not None and bodies is not None:
+            out["wheel_displacement_m"][r] = bodies[idx, 0]
+            out["contact_force_N"][r] = self.W.force(bodies[idx, 1])
+        else:
+            out["wheel_displacement_m"][r] = out["rail_displacement_m"][r]
+            out["contact_force_N"][r] = wheels.loads
 
     def pad_peak_force_N(self) -> np.ndarray:
         """Every pad's peak force (N) over every step so far (NaN without pads)."""
@@ -309,6 +342,10 @@ class WheelPass:
         return float(getattr(st, "n_iterations", 0) / max(1, 2 * st.n_steps))
 
 
+#: steps of one stepper call of :meth:`WheelPass.advance` (its rows recorded inside the call)
+CHUNK_STEPS = 2000
+#: the same with linearised pads, whose envelope records every dof at every step
+LINEARISED_CHUNK_STEPS = 250
 #: the wheel channels of :meth:`WheelPass.advance`, each ``[row, wheel]``
 WHEEL_CHANNELS = ("x_m", "contact_force_N", "wheel_displacement_m", "rail_displacement_m")
 

@@ -429,7 +429,8 @@ def test_track_launch_file(monkeypatch):
 def test_launch_file_builds_both_nodes(monkeypatch):
     """sweep.launch.py against stand-ins of launch / launch_ros (not installed here)."""
     values = {"config": "/x/track.yaml", "nodes": "2", "mcap": "out.mcap", "plot": "",
-              "csv": "", "out": "res", "loads": "0, 50e3", "frequencies": "100:300:100 450"}
+              "csv": "", "out": "res", "loads": "0, 50e3", "frequencies": "100:300:100 450",
+              "speeds": ""}
     scope, declared, opaque, LaunchConfiguration = _load_launch_file(
         monkeypatch, "sweep.launch.py", values)
     assert declared["config"] == "/share/railpad_sim/config/track.yaml"
@@ -462,6 +463,12 @@ def test_launch_file_builds_both_nodes(monkeypatch):
     params = [a for a in opaque.kwargs["function"](None)
               if a.kwargs.get("executable") == "sweep_node"][0].kwargs["parameters"]
     assert not {"static_loads_N", "frequency.list_Hz", "output.plot_path"} & set(params[1])
+    LaunchConfiguration.values.update(speeds="20, 40", loads="50e3", out="res")
+    params = [a for a in opaque.kwargs["function"](None)
+              if a.kwargs.get("executable") == "sweep_node"][0].kwargs["parameters"]
+    assert params[1]["speeds_m_s"] == [20.0, 40.0] and params[1]["static_loads_N"] == [50e3]
+    assert params[1]["output.plot_path"] == os.path.abspath("res/speed_sweep.png")
+    LaunchConfiguration.values.update(speeds="", out="")
     LaunchConfiguration.values["loads"] = "0 heavy"
     with pytest.raises(ValueError, match="loads = '0 heavy' is not allowed"):
         opaque.kwargs["function"](None)
@@ -920,6 +927,10 @@ def test_cli_sweep_ctrl_c_stops_both_and_leaves_a_valid_file(tmp_path):
     (["--nodes", "0"], "--nodes"),
     (["--amplitude", "-1"], "--amplitude"),
     (["--bogus"], "unrecognized"),
+    (["--speeds", "10,x"], "--speeds = '10,x' is not allowed"),
+    (["--speeds", "10", "200", "--load", "5e4"], "speeds_m_s = [10.0, 200.0] is not allowed"),
+    (["--speeds", "20"], "static_loads_N = [0.0, 25000.0"),      # 0 N: no wheel load
+    (["--speeds", "20", "--load", "5e4", "--pass-distance", "0"], "--pass-distance"),
 ])
 def test_cli_sweep_bad_args_exit_2_one_line(args, what, tmp_path):
     from conftest import executable
