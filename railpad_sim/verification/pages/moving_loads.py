@@ -7,7 +7,7 @@ import numpy as np
 
 from ..case import Case, Outcome, Page, Table
 
-#: the issue's case: 25 m beam, EI (N m^2), m (kg/m), 1 kN at 10 m/s
+#: the reference case: 25 m beam, EI (N m^2), m (kg/m), 1 kN at 10 m/s
 BEAM = dict(L=25.0, EI=2.1e7, m=78.5, P=1e3, v=10.0)
 PEAK_TOL = 0.01
 PEAK_WHY = ("The series solution of a simply supported Euler-Bernoulli beam under a constant "

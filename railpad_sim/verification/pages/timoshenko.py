@@ -23,19 +23,19 @@ ORDER_LOW, ORDER_HIGH = 1.8, 2.6
 ORDER_WHY = ("On the supported track the element converges as O(L^2) (railpad_sim/mesh.py): the "
              "observed order log2(e_q / e_2q) must be 2 within the pre-asymptotic spread; below "
              "1.8 the element would converge more slowly than the rule assumes.")
-#: the issue's independent model: 1063-1087 Hz for 60E1-like values
+#: an independent open-source model: 1063-1087 Hz for 60E1-like values
 PINNED_PINNED_Hz = (1063.0, 1087.0)
 PEAK_ABS_Hz = 2.0
-PEAK_WHY = ("The issue's independent open-source model puts the Timoshenko pinned-pinned peak at "
+PEAK_WHY = ("An independent open-source model puts the Timoshenko pinned-pinned peak at "
             "1063-1087 Hz for 60E1-like values; the exact solution and the FE (1 Hz grid) must "
             "both lie in that range and within 2 Hz of each other.")
 CONTINUOUS_RTOL = 0.01
 CONTINUOUS_WHY = ("Pads every 25 mm approximate a continuous foundation to O(d^2) (measured "
                   "0.56 % at 3 kHz); 1 % holds that, and both wavenumbers of the "
                   "closed form enter: a missing shear or rotary term is off by 30 % at 3 kHz.")
-#: the issue's independent model for the Euler-Bernoulli rail
+#: an independent open-source model for the Euler-Bernoulli rail
 PINNED_PINNED_EB_Hz = (1420.0, 1475.0)
-THEORIES_WHY = ("The same track with either rail: the issue's independent model puts the "
+THEORIES_WHY = ("The same track with either rail: an independent open-source model puts the "
                 "pinned-pinned peak at 1420-1475 Hz (Euler-Bernoulli) and 1063-1087 Hz "
                 "(Timoshenko); the Timoshenko peak must not move with the mesh (q = 8 to 64, "
                 "within 2 Hz: the mesh rule's claim that q = 8 is converged there). At 20 Hz "
@@ -143,11 +143,11 @@ def run_pinned_pinned(size: str) -> Outcome:
     pf, pr = float(f[np.argmax(np.abs(H))]), float(f[np.argmax(np.abs(ref))])
     lo, hi = PINNED_PINNED_Hz
     ok = lo <= pr <= hi and lo <= pf <= hi and abs(pf - pr) <= PEAK_ABS_Hz
-    return Outcome(ok, f"exact {pr:g} Hz, FE {pf:g} Hz (issue's independent model "
+    return Outcome(ok, f"exact {pr:g} Hz, FE {pf:g} Hz (independent open-source model "
                        f"{lo:g}-{hi:g} Hz)",
                    Table(["solution", "pinned-pinned peak (Hz)"],
                          [["exact spans", f"{pr:g}"], [f"FE, q = {_rule_q()}", f"{pf:g}"],
-                          ["issue 14's independent model", f"{lo:g}-{hi:g}"]]),
+                          ["independent open-source model", f"{lo:g}-{hi:g}"]]),
                    metrics={"exact_Hz": pr, "fe_Hz": pf})
 
 
@@ -329,7 +329,7 @@ PAGE = Page(
              f"observed order {ORDER_LOW:g}-{ORDER_HIGH:g} at each doubling", ORDER_WHY,
              run_order),
         Case("pinned_pinned", "Pinned-pinned frequency",
-             "issue 14: an independent model gives 1063-1087 Hz; the exact spans",
+             "an independent open-source model gives 1063-1087 Hz; the exact spans",
              f"in that range, FE within {PEAK_ABS_Hz:g} Hz of the exact", PEAK_WHY,
              run_pinned_pinned),
         Case("continuous", "Pads every 25 mm against the continuous-foundation closed form",
@@ -337,7 +337,7 @@ PAGE = Page(
              "wavenumbers), 20-3000 Hz", f"{100 * CONTINUOUS_RTOL:g} % at every frequency",
              CONTINUOUS_WHY, run_continuous),
         Case("theories", "Euler-Bernoulli against Timoshenko: pinned-pinned peaks, shear at "
-             "20 Hz", "issue 14's independent model (pinned-pinned ranges); the continuous-"
+             "20 Hz", "independent open-source model (pinned-pinned ranges); the continuous-"
              "foundation closed forms of both theories (shear at 20 Hz)",
              f"peaks in those ranges, Timoshenko's within {PEAK_ABS_Hz:g} Hz for q = 8-64; "
              "the closed forms' shear effect between over-a-pad and mid-span", THEORIES_WHY,

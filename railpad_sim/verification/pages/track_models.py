@@ -11,11 +11,11 @@ KF, CF = 68e6 / 0.6, 5e5      # foundation per length (N/m^2, N s/m^2): the pape
 BALLAST_RTOL = 0.01
 BALLAST_WHY = ("Sleepers every 50 mm (pad, sleeper and ballast values of a 0.6 m sleeper bay "
                "scaled by 50/600) approximate the continuous two-layer foundation to O(d^2) "
-               "(measured 1e-5 below 1 kHz with this damping). 1 % is the issue's criterion; "
+               "(measured 1e-5 below 1 kHz with this damping). 1 % is the acceptance criterion; "
                "leaving out the sleeper mass is off "
                "by more than 10 %.")
 ABSORBING_RTOL = 0.01
-ABSORBING_WHY = ("The issue's criterion: a 40-bay track with absorbing ends within 1 % of an "
+ABSORBING_WHY = ("The acceptance criterion: a 40-bay track with absorbing ends within 1 % of an "
                  "800-bay one from 50 to 2000 Hz. The ends are the exact semi-infinite periodic "
                  "track, so the difference left is the 800-bay track's own end reflections "
                  "(measured below 1e-4); without absorbing ends the 40-bay track is tens of "
@@ -30,13 +30,13 @@ REFLECTION_WHY = ("The absorbing end is the exact dynamic stiffness of the semi-
                   "moment) reflects the propagating wave fully: |R| = 1 to 1 %, as a "
                   "loss-free end must.")
 DECAY_RTOL = 0.05
-DECAY_WHY = ("The issue's criterion: on a long track on a continuous foundation the FE decay rate "
-             "(EN 15461 sum over the standard's positions) equals the closed form's under the "
-             "same sum, and the closed form's far field gives 8.686 Im(k) dB/m, both within 5 %: "
+DECAY_WHY = ("The acceptance criterion: on a long track on a continuous foundation the FE decay "
+             "rate (EN 15461 sum over the standard's positions) equals the closed form's under the"
+             " same sum, and the closed form's far field gives 8.686 Im(k) dB/m, both within 5 %: "
              "the sum is a trapezoid rule whose step error is about 1 % at the largest decay. On "
-             "the paper's lightly damped pads the sum exceeds 8.686 Im(k): the point "
-             "receptance's near field raises |A(x_0)|^2, by up to 2x for a beam, so the sum is "
-             "more than 1x and at most 2.2x (with the sum's step error) the far-field value.")
+             "the paper's lightly damped pads the sum exceeds 8.686 Im(k): the point receptance's "
+             "near field raises |A(x_0)|^2, by up to 2x for a beam, so the sum is more than 1x and"
+             " at most 2.2x (with the sum's step error) the far-field value.")
 NEAR_FIELD_MAX = 2.2
 
 
