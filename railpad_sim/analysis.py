@@ -553,7 +553,8 @@ def analyze_recording(path, config_path: str | None = None, pads: int = 6) -> Ru
     loads_by_ns: dict = {}
     n_batches = 0
     sample_topics: set = set()
-    wheel_batches: list = []      # (namespace, WheelSamples): a pass's batches, kept whole
+    from .pass_analysis import PassStream
+    wheel_passes = PassStream()   # a pass's batches kept until its final one
     for m in stream:
         if len(stream.damaged_chunks) > n_damaged:      # a damaged chunk just went by
             n_damaged = len(stream.damaged_chunks)
@@ -591,11 +592,11 @@ def analyze_recording(path, config_path: str | None = None, pads: int = 6) -> Ru
                     seen.add(ns)
                     damaged.add(key)
             group.add(b)
-        elif _namespace_of(m.topic, WHEEL_SAMPLES) is not None:
+        elif (wheel_ns := _namespace_of(m.topic, WHEEL_SAMPLES)) is not None:
             from .wire import wheels as wire_wheels
             try:
-                wheel_batches.append((_namespace_of(m.topic, WHEEL_SAMPLES), _decode(
-                    stream, m, wire_wheels.samples_from_cdr, wire_wheels.samples_from_msg)))
+                wheel_passes.add(wheel_ns, _decode(
+                    stream, m, wire_wheels.samples_from_cdr, wire_wheels.samples_from_msg))
             except ValueError as exc:
                 bad.setdefault(m.topic, [0, str(exc)])[0] += 1
         elif _namespace_of(m.topic, RESULTS) is not None:
@@ -634,8 +635,7 @@ def analyze_recording(path, config_path: str | None = None, pads: int = 6) -> Ru
         found = ", ".join(sorted(stream.topics)) or "no topics at all"
         raise AnalysisError(f"{stream.path} has none of the railpad_sim topics "
                             f"(<ns>/{SAMPLES}, <ns>/{COMMAND}, /{RESULTS}); found: {found}{cut}")
-    from .pass_analysis import pass_statistics_of
-    passes = pass_statistics_of(wheel_batches, warnings)
+    passes = wheel_passes.statistics(warnings)
     if not sample_topics and passes:         # wheel passes only: no receptance to recompute
         counts = {t: info.message_count for t, info in sorted(stream.topics.items())}
         return RunAnalysis(path=stream.path, config_source="", configs={}, window_periods=0,

@@ -154,18 +154,71 @@ def pass_statistics(p: RecordedPass) -> PassStatistics:
         spectrum_Hz=f, spectrum_N=a)
 
 
+class PassStream:
+    """The passes of a recording, batch by batch in arrival order (:meth:`add`): a pass's
+    batches are kept until its final batch, then only its :class:`PassStatistics`, so memory
+    holds the passes in progress, not the recording. A batch of a finished pass's
+    ``(namespace, pass_id)`` starts a new pass if it starts at step 1 (a restarted node counts
+    from 1 again, as :func:`assemble_passes` has it) and is counted as late otherwise."""
+
+    def __init__(self):
+        self._open: dict = {}       # (namespace, pass_id) -> (order, [WheelSamples])
+        self._done: list = []       # (order, PassStatistics)
+        self._finished: set = set()     # keys whose final batch went by
+        self._order = 0
+        self.late = 0               #: batches after their pass's final one, left out
+        self.most_open_batches = 0  #: the most batches held at once (memory)
+
+    def add(self, namespace: str, batch: WheelSamples) -> None:
+        key = (namespace, batch.pass_id)
+        item = self._open.get(key)
+        if item is None:
+            if key in self._finished and batch.first_step != 1:
+                self.late += 1
+                return
+            self._finished.discard(key)
+            batches: list[WheelSamples] = []
+            item = self._open[key] = (self._order, batches)
+            self._order += 1
+        item[1].append(batch)
+        self.most_open_batches = max(self.most_open_batches,
+                                     sum(len(b) for _, b in self._open.values()))
+        if batch.final:
+            self._close(key)
+
+    def _close(self, key) -> None:
+        order, batches = self._open.pop(key)
+        self._finished.add(key)
+        (p,) = assemble_passes([(key[0], b) for b in batches])
+        self._done.append((order, pass_statistics(p)))
+
+    def statistics(self, warnings: list) -> list:
+        """:class:`PassStatistics` of every pass (in the order their first batches came; a
+        pass without its final batch closed as it stands); missing steps, passes without
+        their final batch and late batches are added to ``warnings``."""
+        for key in list(self._open):
+            self._close(key)
+        stats = [st for _, st in sorted(self._done, key=lambda item: item[0])]
+        for st in stats:
+            what = f"{st.namespace or '/'}: wheel pass {st.pass_id}"
+            if st.missing_steps:
+                warnings.append(f"{what}: {st.missing_steps} step(s) missing")
+            if not st.complete:
+                warnings.append(f"{what}: no final batch (the pass did not end in the "
+                                "recording)")
+        if self.late:
+            warnings.append(f"{self.late} wheel-pass batch(es) after their pass's final batch "
+                            "left out")
+        return stats
+
+
 def pass_statistics_of(batches, warnings: list) -> list:
     """:class:`PassStatistics` of every pass in ``[(namespace, WheelSamples), ...]`` (arrival
-    order, as read from a recording); missing steps and passes without their final batch are
-    added to ``warnings``."""
-    stats = [pass_statistics(p) for p in assemble_passes(batches)]
-    for s in stats:
-        what = f"{s.namespace or '/'}: wheel pass {s.pass_id}"
-        if s.missing_steps:
-            warnings.append(f"{what}: {s.missing_steps} step(s) missing")
-        if not s.complete:
-            warnings.append(f"{what}: no final batch (the pass did not end in the recording)")
-    return stats
+    order, as read from a recording) through a :class:`PassStream`."""
+    stream = PassStream()
+    for ns, b in batches:
+        stream.add(ns, b)
+    return stream.statistics(warnings)
 
 
 def format_passes(stats: list) -> list:

@@ -282,3 +282,38 @@ def test_rows_recorded_inside_the_stepper_equal_the_state_step_by_step(wheel_mod
         col = np.concatenate([g[name] for g in got])
         assert col.shape == (22, 2), name
         assert np.array_equal(col, np.array(rows[name])), name
+
+
+def test_a_stream_of_passes_keeps_one_pass_at_a_time_and_equals_assembling_them_all():
+    """analyze reads wheel passes through PassStream: a pass's batches are dropped at its final
+    batch. Three passes (the second a restarted node's pass 1 again, from step 1), a late batch
+    after the first pass's end, a last pass without its final batch: the statistics equal those
+    of the passes assembled whole (the same arrays: to the bit), in order, and the stream never
+    held more than one pass's batches."""
+    from railpad_sim.pass_analysis import PassStream, pass_statistics_of
+    one = stepped(PassSession(CFG, DT, WheelParams(distance_m=0.6), WheelCommand(80e3, 30.0), 1),
+                  pieces=50, per_batch=50)
+    again = stepped(PassSession(CFG, DT, WheelParams(distance_m=0.6), WheelCommand(60e3, 20.0),
+                                1), pieces=50, per_batch=50)
+    cut = stepped(PassSession(CFG, DT, WheelParams(distance_m=0.6), WheelCommand(70e3, 25.0), 2),
+                  pieces=50, per_batch=50)[:-1]
+    assert min(len(one), len(again), len(cut)) >= 3
+    stream = PassStream()
+    for b in one + [one[1]] + again + cut:
+        stream.add("/a", b)
+    warnings: list = []
+    got = stream.statistics(warnings)
+    assert stream.most_open_batches == max(len(one), len(again), len(cut))
+    assert stream.late == 1 and any("after their pass's final batch" in w for w in warnings)
+    whole = [pass_statistics(p) for p in assemble_passes([("/a", b) for b in one])
+             + assemble_passes([("/a", b) for b in again])
+             + assemble_passes([("/a", b) for b in cut])]
+    assert [(s.pass_id, s.static_load_N, s.complete) for s in got] == \
+        [(1, 80e3, True), (1, 60e3, True), (2, 70e3, False)]
+    for a, b in zip(got, whole):
+        for f in ("steps", "peak_contact_force_N", "rms_contact_force_N", "spectrum_peak_Hz",
+                  "losses_of_contact", "missing_steps", "distance_m"):
+            assert getattr(a, f) == getattr(b, f), f
+        assert np.array_equal(a.spectrum_N, b.spectrum_N)
+    assert any("wheel pass 2: no final batch" in w for w in warnings)
+    assert [s.pass_id for s in pass_statistics_of([("/a", b) for b in one + again], [])] == [1, 1]
