@@ -449,6 +449,34 @@ def test_a_lift_off_static_load_fails_fast_with_the_reason(tmp_path):
     record_fault("a lift-off static load in a sweep (failed at once, named)", True)
 
 
+def test_a_failed_step_fails_its_point_at_once_and_the_sweep_goes_on(tmp_path):
+    """A track_node paused by a time step that did not converge used to cost the sweep
+    point_timeout_s per attempt of every point after it (the node stood paused): its ~/status
+    names the failure, the sweep fails that point at once with the reason, and the next
+    command restarts the node from rest. Nonlinear pads with one Newton iteration allowed and a
+    1e-12 N tolerance fail at the first step of every point (measured residual 1e-11 N)."""
+    from railpad_sim.recording import read_recording
+    from test_sweep import RESTART, results_of, sweep_node, track_node
+    ns = private_namespace("failstep")
+    mcap = tmp_path / "failstep.mcap"
+    tn = track_node(ns, RESTART, "pad.dynamic_model:=nonlinear", "integration.max_iterations:=1",
+                    "integration.residual_tolerance_N:=1e-12",
+                    "integration.relative_tolerance:=0.0")
+    sw = sweep_node(mcap, [ns], loads=(50e3,), freqs=(200.0, 300.0), timeout=120.0)
+    try:
+        code = sw.wait(100)             # a wait for the timeout would take 120 s a point
+    finally:
+        sw.stop()
+        tn.stop()
+    assert code == 1, sw.text
+    assert sw.text.count("did not converge in 1 Newton iterations") >= 2, sw.text
+    assert "not answering" not in sw.text and "goes back to the queue" not in sw.text
+    assert "stepping resumed after the failed step" in tn.text, tn.text
+    assert results_of(read_recording(mcap)) == []
+    record_fault("a time step that does not converge in a sweep (its point failed at once, "
+                 "named; the next point run)", True)
+
+
 def test_a_command_flood_is_counted_logged_and_in_diagnostics():
     """10 000 commands in 0.4 s used to lose 99 % without a word: the node now reports the
     flood (log, ~/status and /diagnostics counters) and obeys the next command."""

@@ -233,6 +233,46 @@ def test_a_lift_off_static_load_fails_at_once_without_a_command():
     assert all(c.static_load_N == 0.0 for _, c in port.sent) and sweep.retries == 0
 
 
+class FailingNode(Node):
+    """Stands paused, its ~/status naming the failed step, at the first step under 300 Hz; a
+    new command restarts it (command.restart_from_rest), as the real node does."""
+
+    failure = ""
+    reports = 0
+
+    def apply(self, cmd):
+        super().apply(cmd)
+        self.failure = ""
+        if cmd.frequency_Hz == 300.0:
+            self.reports += 1
+            self.failure = f"time step 1 did not converge (at step {self.step + 1})"
+
+    def emit(self, n=400):
+        self.sweep.on_step_failure(self.track, self.failure)     # the status, every tick
+        if not self.failure:
+            super().emit(n)
+
+
+def test_a_failed_step_fails_its_point_at_once_and_the_node_goes_on():
+    """Issue 16: a track_node paused by a time step that did not converge used to cost its
+    point point_timeout_s per attempt; its ~/status names the failure, the point fails at once
+    with it (no retry: the same command fails again) and the next point runs. A failure in the
+    first status seen (before the sweep) is a baseline, not a point's."""
+    cfg = config(freqs=(200.0, 300.0, 400.0), point_timeout_s=30.0)
+    sweep, port, clock, nodes = setup(cfg, node_class=FailingNode)
+    t0 = clock.t
+    drive(sweep, port, clock, nodes)
+    assert sorted(sweep.failed) == [1] and sorted(i for _, i, _ in port.results) == [0, 2]
+    assert "track_node /a: time step 1 did not converge" in sweep.failed[1]
+    assert nodes["/a"].reports == 1 and sweep.retries == 0
+    assert clock.t - t0 < 5.0                           # fake seconds: ticks, not a timeout
+    track = sweep.tracks[0]
+    fresh, fresh_port, _, _ = setup(cfg)
+    fresh.on_step_failure(fresh.tracks[0], "an old failure (at step 9)")   # the baseline
+    assert not fresh.failed and fresh.tracks[0].step_failure == "an old failure (at step 9)"
+    assert track.step_failure == ""
+
+
 def test_gaps_and_restarts_are_counted():
     sweep, port, clock, nodes = setup(config())
     track = sweep.tracks[0]

@@ -31,6 +31,18 @@ COMMANDS: dict[type, tuple[str, Callable[[Any], bytes]]] = {
     wire_wheels.WheelCommand: (wire_wheels.COMMAND_TOPIC, wire_wheels.command_to_cdr)}
 
 
+#: a track_node's status topic (diagnostic_msgs/DiagnosticStatus, railpad_sim.status)
+STATUS_TOPIC = "track_node/status"
+
+
+def step_failure(raw: bytes) -> str:
+    """The failed time step a track_node's ~/status reports while it stands paused by it
+    ('' otherwise: running, paused by hand, or a wheel pass that failed on its own)."""
+    from diagnostic_msgs.msg import DiagnosticStatus
+    values = {kv.key: kv.value for kv in deserialize_message(raw, DiagnosticStatus).values}
+    return values.get("last_convergence_failure", "") if values.get("paused") == "true" else ""
+
+
 def decoder(from_cdr, from_msg):
     """A batch from its CDR bytes, else (another encoding) by the full deserialisation: the
     one place the sweep reads a wire layout."""

@@ -18,7 +18,7 @@ import sys
 import time
 from typing import TYPE_CHECKING
 
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3
 from rcl_interfaces.msg import ParameterEvent, SetParametersResult
 from rcl_interfaces.srv import GetParameters
@@ -46,10 +46,12 @@ from .sweep_io import (
     ARRAY,
     COMMANDS,
     PARAMETER_EVENTS,
+    STATUS_TOPIC,
     TRACK_TOPICS,
     decode_batch,
     decode_wheel_batch,
     read_parameters,
+    step_failure,
 )
 
 if TYPE_CHECKING:
@@ -156,6 +158,9 @@ class SweepNode(Node):
             self._record_topic(track.topic(wire_wheels.SAMPLES_TOPIC), *ARRAY,
                                qos.samples(depth), when_present=not wheels,
                                then=lambda raw, t=track: self._on_wheel_samples(t, raw))
+            self.create_subscription(      # a failed step: its point fails at once
+                DiagnosticStatus, track.topic(STATUS_TOPIC), lambda raw, t=track:
+                self.sweep.on_step_failure(t, step_failure(raw)), qos.STATUS, raw=True)
         # of several track nodes, each one in a namespace publishes its own <ns>/clock and one
         # in the root namespace /clock: only those are recorded (no empty /clock channel)
         clocks = ["/clock" if len(tracks) == 1 or not t.ns else t.topic("clock") for t in tracks]

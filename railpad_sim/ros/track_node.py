@@ -585,6 +585,11 @@ class TrackNode(Node):
                                     f"solve failed ({type(exc).__name__}: {exc})")
             return False
         self._log_load(cmd, refactored, "load_command")
+        if self._failed and self.commands.restart_from_rest:
+            # a fresh experiment from rest: nothing of the failed step carries over
+            self._failed = self.paused = False
+            self.get_logger().info("stepping resumed after the failed step: the new command "
+                                   "starts from rest (command.restart_from_rest)")
         self._mirror_load()
         self._release_hold()
         return True

@@ -269,6 +269,22 @@ class Sweep:
                 self._fail(point, why)
         self._check_done()
 
+    def on_step_failure(self, track: Track, failure: str) -> None:
+        """A track_node's ~/status reports a time step that did not converge (``failure``, ''
+        when it is not paused by one): the point in progress fails at once with the node's
+        reason (the same command would fail again; the node used to stand paused for
+        point_timeout_s per attempt), and the node takes the next point (a new command
+        restarts it). The first report is a baseline: a failure from before is no point's."""
+        if failure == track.step_failure:
+            return
+        first, track.step_failure = track.step_failure is None, failure
+        if first or not failure or self.complete or track.run is None:
+            return
+        point, track.run = track.run.point, None
+        self._fail(point, f"track_node {track.name}: {failure}")
+        if not self._assign(track, self.clock()):
+            self._check_done()
+
     def tick(self) -> None:
         """Supervision: resends, timeouts, hand-over, idle waits."""
         if self.complete:

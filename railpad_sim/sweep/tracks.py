@@ -43,6 +43,7 @@ class Track:
         self.direction = 1
         self.done = 0
         self.changed: str | None = None          # its model changed mid-sweep: how (retired)
+        self.step_failure: str | None = None     # the failed step its ~/status reports ('')
         # what it models
         self.source = "yaml"
         self.track: dict = {}
