@@ -39,21 +39,6 @@ def _set_params(client, **values):
     return set_params(client, NS, **values)
 
 
-@pytest.mark.parametrize("i, cmd", list(enumerate([
-    LoadCommand(0.0, 1.0, 5e-324),       # ZeroDivisionError in check_command killed the node
-    LoadCommand(0.0, 1e308, 100.0),      # made every later sample NaN
-    LoadCommand(1e308, 1.0, 100.0),
-    LoadCommand(0.0, 1.0, 1e-3),         # 4e7 steps per period
-])))
-def test_no_load_command_kills_the_node_or_poisons_its_samples(node, i, cmd):
-    proc, client = node
-    client.send(cmd)
-    time.sleep(0.5)
-    assert client.samples_for(cmd)[0].size == 0, "accepted"
-    _alive_and_obeying(proc, client, i)
-    record_fault(f"track_node load_command {cmd}", True)
-
-
 @pytest.fixture(scope="module")
 def wheels(node):
     from ros_helpers import WheelChannel
@@ -62,70 +47,6 @@ def wheels(node):
     return channel
 
 
-@pytest.mark.parametrize("i, cmd", list(enumerate([
-    (80e3, -5.0, 0.0), (80e3, 0.0, 0.0), (80e3, float("nan"), 0.0), (80e3, 5e-324, 0.0),
-    (80e3, 1e308, 0.0), (float("nan"), 30.0, 0.0), (5e-324, 30.0, 0.0), (1e308, 30.0, 0.0),
-    (-80e3, 30.0, 0.0), (80e3, 30.0, 1e308), (80e3, 30.0, 1.0),
-])))
-def test_no_wheel_command_kills_the_node_or_starts_a_pass(node, wheels, i, cmd):
-    from railpad_sim.wire.wheels import WheelCommand
-    proc, client = node
-    wheels.send(WheelCommand(*cmd))
-    time.sleep(0.5)
-    assert not wheels.batches() and "wheel_pass" not in wheels.status, "accepted"
-    _alive_and_obeying(proc, client, 50 + i)
-    record_fault(f"track_node wheel_command {WheelCommand(*cmd)}", True)
-
-
-@pytest.mark.parametrize("name, value", [
-    ("wheel.roughness", "sine:0.1"), ("wheel.roughness", "random:/nonexistent.csv"),
-    ("wheel.hertz_constant_N_per_m15", 5e-324), ("wheel.mass_kg", 1e308),
-    ("wheel.distance_m", float("nan")),
-])
-def test_no_wheel_parameter_kills_the_node(node, name, value):
-    proc, client = node
-    (res,) = _set_params(client, **{name: value})
-    assert not res.successful and name in res.reason and "\n" not in res.reason, res.reason
-    _alive_and_obeying(proc, client, len(name) + 0.25)
-    record_fault(f"track_node set_parameters {name} = {value!r}", True)
-
-
-@pytest.mark.parametrize("name, value", [
-    ("rail.bending_stiffness_N_m2", 1e308), ("track.pad_spacing_m", 1e-300),
-    ("integration.dt_s", 1e-300), ("load.frequency_Hz", 5e-324),
-    ("rail.mass_per_length_kg_per_m", 1e-300), ("pad.a1_kN_per_mm", 1e308),
-    ("pad.damping_c0_N_s_per_m", 1e308), ("load.amplitude_N", 1e308),
-    ("track.bays", 100000),
-])
-def test_no_parameter_value_kills_the_node(node, name, value):
-    proc, client = node
-    (res,) = _set_params(client, **{name: value})
-    assert not res.successful and name in res.reason, res.reason
-    _alive_and_obeying(proc, client, len(name) + 0.5)
-    record_fault(f"track_node set_parameters {name} = {value!r}", True)
-
-
-def test_a_long_step_request_does_not_block_the_node(node):
-    """step.count 1e7 used to block the executor for minutes: now the steps are taken a chunk
-    at a time and every service answers meanwhile."""
-    proc, client = node
-    (ok,) = _set_params(client, **{"step.count": 10_000_000})
-    assert ok.successful, ok.reason
-    try:
-        assert client.call("pause").success
-        assert client.call("step", timeout=20).success
-        with client.lock:
-            n = len(client.batches)
-        client.wait_for(lambda: len(client.batches) > n + 2, what="stepping in pieces")
-        r = client.call("resume", timeout=20)      # answered while the steps are under way
-        assert r.success
-    finally:
-        _set_params(client, **{"step.count": 100})
-    _alive_and_obeying(proc, client, 0.25)
-    record_fault("track_node step service with step.count 1e7", True)
-
-
-# =============================================================================== command line
 def _one_line(args, code=2, cwd=None, timeout=120):
     p = subprocess.run([executable(args[0]), *args[1:]], capture_output=True, text=True,
                        timeout=timeout, cwd=cwd)
@@ -187,33 +108,6 @@ def test_analyze_does_not_echo_a_foreign_file(tmp_path):
     record_fault("railpad-sim analyze on a text file", True)
 
 
-@pytest.mark.parametrize("node, arg, field", [
-    ("replay_node", "start_offset_s:=1e308", "start_offset_s = 1e+308"),
-    ("track_node", "track.bayz:=100", "did you mean track.bays"),
-    ("sweep_node", "point_timeuot_s:=3.0", "did you mean point_timeout_s"),
-])
-def test_nodes_bad_parameter_is_one_line(tmp_path, node, arg, field):
-    args = ["-p", "bag:=/nonexistent.mcap"] if node == "replay_node" else []
-    p = subprocess.run([executable(node), "--ros-args", *args, "-p", arg], capture_output=True,
-                       text=True, timeout=60)
-    lines = [line for line in p.stderr.splitlines() if line.strip()]
-    assert p.returncode != 0 and len(lines) == 1 and "Traceback" not in p.stderr, p.stderr
-    assert field in lines[0], lines[0]
-    record_fault(f"{node} -p {arg}", True)
-
-
-@pytest.mark.parametrize("node", ["track_node", "sweep_node"])
-def test_nodes_refuse_a_params_file_they_cannot_parse(tmp_path, node):
-    files = _files(tmp_path)
-    for f in (files["binary"], files["misspelt"]):
-        p = subprocess.run([executable(node), "--ros-args", "--params-file", str(f)],
-                           capture_output=True, text=True, timeout=60)
-        lines = [line for line in p.stderr.splitlines() if line.strip()]
-        assert p.returncode != 0 and len(lines) == 1 and "Traceback" not in p.stderr, p.stderr
-        record_fault(f"{node} --params-file {f.name}", True)
-
-
-# =============================================================================== confinement
 def _children(pid):
     try:
         with open(f"/proc/{pid}/task/{pid}/children") as fh:
@@ -296,6 +190,8 @@ def test_replay_imports_message_modules_only(name):
 
 
 # =============================================================================== the sweep
+
+
 def test_a_model_change_mid_sweep_fails_its_points_and_is_recorded(tmp_path):
     """set_parameters rail.bending_stiffness_N_m2 = 3.2e6 from another participant mid-sweep
     used to end with exit 0, 'recording complete' and results 25 % off under metadata that
@@ -539,3 +435,113 @@ def test_a_command_flood_is_counted_logged_and_in_diagnostics():
                  "nothing" if received + lost >= sent else
                  f"{sent - received - lost} load commands dropped by DDS before the node "
                  "could see them (reported as a flood)")
+
+
+@pytest.mark.parametrize("i, cmd", list(enumerate([
+    LoadCommand(0.0, 1.0, 5e-324),       # ZeroDivisionError in check_command killed the node
+    LoadCommand(0.0, 1e308, 100.0),      # made every later sample NaN
+    LoadCommand(1e308, 1.0, 100.0),
+    LoadCommand(0.0, 1.0, 1e-3),         # 4e7 steps per period
+])))
+def test_no_load_command_kills_the_node_or_poisons_its_samples(node, i, cmd):
+    proc, client = node
+    client.send(cmd)
+    time.sleep(0.5)
+    assert client.samples_for(cmd)[0].size == 0, "accepted"
+    _alive_and_obeying(proc, client, i)
+    record_fault(f"track_node load_command {cmd}", True)
+
+
+@pytest.mark.parametrize("i, cmd", list(enumerate([
+    (80e3, -5.0, 0.0), (80e3, 0.0, 0.0), (80e3, float("nan"), 0.0), (80e3, 5e-324, 0.0),
+    (80e3, 1e308, 0.0), (float("nan"), 30.0, 0.0), (5e-324, 30.0, 0.0), (1e308, 30.0, 0.0),
+    (-80e3, 30.0, 0.0), (80e3, 30.0, 1e308), (80e3, 30.0, 1.0),
+])))
+def test_no_wheel_command_kills_the_node_or_starts_a_pass(node, wheels, i, cmd):
+    from railpad_sim.wire.wheels import WheelCommand
+    proc, client = node
+    wheels.send(WheelCommand(*cmd))
+    time.sleep(0.5)
+    assert not wheels.batches() and "wheel_pass" not in wheels.status, "accepted"
+    _alive_and_obeying(proc, client, 50 + i)
+    record_fault(f"track_node wheel_command {WheelCommand(*cmd)}", True)
+
+
+@pytest.mark.parametrize("name, value", [
+    ("wheel.roughness", "sine:0.1"), ("wheel.roughness", "random:/nonexistent.csv"),
+    ("wheel.hertz_constant_N_per_m15", 5e-324), ("wheel.mass_kg", 1e308),
+    ("wheel.distance_m", float("nan")),
+])
+def test_no_wheel_parameter_kills_the_node(node, name, value):
+    proc, client = node
+    (res,) = _set_params(client, **{name: value})
+    assert not res.successful and name in res.reason and "\n" not in res.reason, res.reason
+    _alive_and_obeying(proc, client, len(name) + 0.25)
+    record_fault(f"track_node set_parameters {name} = {value!r}", True)
+
+
+@pytest.mark.parametrize("name, value", [
+    ("rail.bending_stiffness_N_m2", 1e308), ("track.pad_spacing_m", 1e-300),
+    ("integration.dt_s", 1e-300), ("load.frequency_Hz", 5e-324),
+    ("rail.mass_per_length_kg_per_m", 1e-300), ("pad.a1_kN_per_mm", 1e308),
+    ("pad.damping_c0_N_s_per_m", 1e308), ("load.amplitude_N", 1e308),
+    ("track.bays", 100000),
+])
+def test_no_parameter_value_kills_the_node(node, name, value):
+    proc, client = node
+    (res,) = _set_params(client, **{name: value})
+    assert not res.successful and name in res.reason, res.reason
+    _alive_and_obeying(proc, client, len(name) + 0.5)
+    record_fault(f"track_node set_parameters {name} = {value!r}", True)
+
+
+def test_a_long_step_request_does_not_block_the_node(node):
+    """step.count 1e7 used to block the executor for minutes: now the steps are taken a chunk
+    at a time and every service answers meanwhile."""
+    proc, client = node
+    (ok,) = _set_params(client, **{"step.count": 10_000_000})
+    assert ok.successful, ok.reason
+    try:
+        assert client.call("pause").success
+        assert client.call("step", timeout=20).success
+        with client.lock:
+            n = len(client.batches)
+        client.wait_for(lambda: len(client.batches) > n + 2, what="stepping in pieces")
+        r = client.call("resume", timeout=20)      # answered while the steps are under way
+        assert r.success
+    finally:
+        _set_params(client, **{"step.count": 100})
+    _alive_and_obeying(proc, client, 0.25)
+    record_fault("track_node step service with step.count 1e7", True)
+
+
+# =============================================================================== command line
+
+
+@pytest.mark.parametrize("node, arg, field", [
+    ("replay_node", "start_offset_s:=1e308", "start_offset_s = 1e+308"),
+    ("track_node", "track.bayz:=100", "did you mean track.bays"),
+    ("sweep_node", "point_timeuot_s:=3.0", "did you mean point_timeout_s"),
+])
+def test_nodes_bad_parameter_is_one_line(tmp_path, node, arg, field):
+    args = ["-p", "bag:=/nonexistent.mcap"] if node == "replay_node" else []
+    p = subprocess.run([executable(node), "--ros-args", *args, "-p", arg], capture_output=True,
+                       text=True, timeout=60)
+    lines = [line for line in p.stderr.splitlines() if line.strip()]
+    assert p.returncode != 0 and len(lines) == 1 and "Traceback" not in p.stderr, p.stderr
+    assert field in lines[0], lines[0]
+    record_fault(f"{node} -p {arg}", True)
+
+
+@pytest.mark.parametrize("node", ["track_node", "sweep_node"])
+def test_nodes_refuse_a_params_file_they_cannot_parse(tmp_path, node):
+    files = _files(tmp_path)
+    for f in (files["binary"], files["misspelt"]):
+        p = subprocess.run([executable(node), "--ros-args", "--params-file", str(f)],
+                           capture_output=True, text=True, timeout=60)
+        lines = [line for line in p.stderr.splitlines() if line.strip()]
+        assert p.returncode != 0 and len(lines) == 1 and "Traceback" not in p.stderr, p.stderr
+        record_fault(f"{node} --params-file {f.name}", True)
+
+
+# =============================================================================== confinement

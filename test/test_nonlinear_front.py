@@ -98,30 +98,6 @@ def nonlinear_node():
                                   "-p", "publish.array_rate_Hz:=50.0")
 
 
-def test_track_node_steps_the_nonlinear_model(nonlinear_node):
-    # The node's samples after a 0 -> 100 kN command equal the same command applied at the same
-    # step in-process (TrackSimulation, same dt): the node runs the nonlinear pads, not the
-    # linearised ones; its pad-force snapshots stay in compression.
-    _, client = nonlinear_node
-    cmd = LoadCommand(100e3, 0.0, 0.0)
-    client.send(cmd)
-    client.wait_for(lambda: client.samples_for(cmd)[0].size >= 3000, timeout=120,
-                    what="3000 samples under the step")
-    steps, y, first = client.samples_for(cmd)
-    assert np.all(np.diff(steps) == 1)
-    start = first.load_start_step
-    sim = TrackSimulation(TrackConfig(geometry=Geometry(bays=BAYS),
-                                      pad_dynamics=PadDynamics(dynamic_model="nonlinear")), DT)
-    sim.advance(start)
-    sim.apply(cmd)
-    ref = sim.advance(int(steps[-1] - start))
-    np.testing.assert_allclose(y, ref[steps - start - 1], rtol=1e-9, atol=1e-15)
-    client.wait_for(lambda: "pads/force" in client.arrays, what="a pad-force snapshot")
-    with client.lock:
-        forces = client.arrays["pads/force"]
-    assert forces.min() > 0 and forces.max() < 150e3
-
-
 def test_bad_dynamic_model_is_a_one_line_error():
     line = one_line_error("track_node", "pad.dynamic_model:=nonlinearr", 1)
     assert "pad.dynamic_model" in line and "linearised, nonlinear" in line
@@ -163,3 +139,27 @@ def test_relaxation_time_out_of_range_is_refused(tau):
     from railpad_sim.errors import ConfigError
     with pytest.raises(ConfigError, match="pad.relaxation_time_s"):
         PadDynamics(relaxation_time_s=tau)
+
+
+def test_track_node_steps_the_nonlinear_model(nonlinear_node):
+    # The node's samples after a 0 -> 100 kN command equal the same command applied at the same
+    # step in-process (TrackSimulation, same dt): the node runs the nonlinear pads, not the
+    # linearised ones; its pad-force snapshots stay in compression.
+    _, client = nonlinear_node
+    cmd = LoadCommand(100e3, 0.0, 0.0)
+    client.send(cmd)
+    client.wait_for(lambda: client.samples_for(cmd)[0].size >= 3000, timeout=120,
+                    what="3000 samples under the step")
+    steps, y, first = client.samples_for(cmd)
+    assert np.all(np.diff(steps) == 1)
+    start = first.load_start_step
+    sim = TrackSimulation(TrackConfig(geometry=Geometry(bays=BAYS),
+                                      pad_dynamics=PadDynamics(dynamic_model="nonlinear")), DT)
+    sim.advance(start)
+    sim.apply(cmd)
+    ref = sim.advance(int(steps[-1] - start))
+    np.testing.assert_allclose(y, ref[steps - start - 1], rtol=1e-9, atol=1e-15)
+    client.wait_for(lambda: "pads/force" in client.arrays, what="a pad-force snapshot")
+    with client.lock:
+        forces = client.arrays["pads/force"]
+    assert forces.min() > 0 and forces.max() < 150e3

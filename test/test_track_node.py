@@ -46,96 +46,6 @@ def measure(client, cmd, periods_settle=12, periods_fit=4):
     return z / cmd.amplitude_N
 
 
-@pytest.mark.parametrize("load_N", [0.0, 100e3])
-def test_steady_state_matches_frequency_domain(node, load_N):
-    _, client = node
-    cfg = load_track_config()
-    model = cfg.model()
-    lin = linearise(model, solve_static(model, load_N))
-    f0 = 250.0
-    # settle first under the new static load with no harmonic part, then drive
-    client.send(LoadCommand(load_N, 0.0, 0.0))
-    time.sleep(0.3)
-    H = measure(client, LoadCommand(load_N, 1000.0, f0))
-    Hf = fe_receptance(lin.system, lin.load_dof, [f0])[0]
-    assert abs(H) == pytest.approx(abs(Hf), rel=0.01)
-    assert abs(np.degrees(np.angle(H / Hf))) < 1.0
-
-
-@pytest.mark.parametrize("bad, why", [
-    (LoadCommand(float("nan"), 1.0, 100.0), "NaN"),
-    (LoadCommand(0.0, float("inf"), 100.0), "infinite amplitude"),
-    (LoadCommand(0.0, 1.0, -5.0), "negative frequency"),
-    (LoadCommand(0.0, 1.0, 5000.0), "fewer than 20 steps per period"),
-    (LoadCommand(-1e6, 1.0, 100.0), "pad lift-off"),
-    (LoadCommand(1e9, 1.0, 100.0), "beyond the 10 MN bound"),
-])
-def test_bad_command_is_rejected_and_node_answers_next(node, bad, why):
-    proc, client = node
-    good = LoadCommand(20e3, 500.0, 120.0 + len(why))
-    client.send(good)
-    client.wait_for(lambda: client.samples_for(good)[0].size > 0, what="good command")
-    client.send(bad)
-    time.sleep(0.5)
-    assert proc.poll() is None, "node died"
-    assert client.samples_for(bad)[0].size == 0, f"{why} was accepted"
-    # samples still arrive under the previous command
-    n = client.samples_for(good)[0].size
-    client.wait_for(lambda: client.samples_for(good)[0].size > n, what="previous load kept")
-    after = LoadCommand(10e3, 400.0, 90.0 + len(why))
-    client.send(after)
-    client.wait_for(lambda: client.samples_for(after)[0].size > 0, what="next good command")
-
-
-def test_pause_step_reset_and_clock(node):
-    _, client = node
-    assert client.call("pause").success
-    time.sleep(0.3)
-    with client.lock:
-        last = client.batches[-1].steps[-1]
-        n_batches = len(client.batches)
-    time.sleep(0.3)
-    with client.lock:
-        assert len(client.batches) == n_batches, "stepping while paused"
-        # /clock equals step count times dt, exactly in nanoseconds
-        assert client.clocks[-1] == round(last * DT * 1e9)
-    r = client.call("step")
-    assert r.success, r.message
-    client.wait_for(lambda: client.batches[-1].steps[-1] == last + 50, what="50 steps")
-    client.wait_for(lambda: client.clocks[-1] == round((last + 50) * DT * 1e9), what="clock")
-    with client.lock:
-        new = [b for b in client.batches[n_batches:]]
-    assert sum(b.displacement_m.size for b in new) == 50 and new[0].steps[0] == last + 1
-    with client.lock:
-        p0 = client.batches[-1].command.static_load_N
-        client.arrays.pop("pads/force", None)
-        client.arrays.pop("rail/displacement", None)
-    r = client.call("reset")
-    assert r.success
-    client.wait_for(lambda: client.clocks[-1] == 0, what="clock at 0 after reset")
-    # at the static equilibrium the pads carry the clip preload plus, in all, the wheel load
-    client.wait_for(lambda: "pads/force" in client.arrays and "rail/displacement" in client.arrays,
-                    what="arrays after reset")
-    model = TrackModel()
-    with client.lock:
-        force, disp = client.arrays["pads/force"], client.arrays["rail/displacement"]
-    assert force.size == model.n_pads and disp.size == model.n_nodes
-    assert np.sum(force - 20.36e3) == pytest.approx(p0, rel=1e-6, abs=1e-3)
-    assert disp[0] == 0.0 and disp[-1] == 0.0
-    assert client.call("resume").success
-    client.wait_for(lambda: client.batches[-1].steps[0] == 1 or client.batches[-1].steps[-1]
-                    < last, what="steps restarting from 0")
-    # positions were published once, latched
-    client.wait_for(lambda: "pads/positions" in client.arrays, what="latched pad positions")
-    assert client.arrays["pads/positions"][1] == pytest.approx(0.6)
-
-
-def test_step_refused_while_running(node):
-    _, client = node
-    r = client.call("step")
-    assert not r.success and "paused" in r.message
-
-
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_signals_end_the_node_cleanly(sig):
     from conftest import executable
@@ -175,41 +85,6 @@ def _set_params(client, ns=NS, **values):
     return fut.result().results
 
 
-def test_parameter_changes_are_validated_and_rebuild_the_model(node):
-    proc, client = node
-    (bad,) = _set_params(client, **{"track.bays": 7})
-    assert not bad.successful and "track.bays" in bad.reason and "even" in bad.reason
-    (bad,) = _set_params(client, **{"pad.a1_kN_per_mm": -1.0})
-    assert not bad.successful and "pad.a1_kN_per_mm" in bad.reason
-    (bad,) = _set_params(client, **{"load.static_N": -1e6})
-    assert not bad.successful and "lifts the rail off" in bad.reason
-    assert proc.poll() is None
-    # a valid model change rebuilds under the load in force: new pad positions are latched,
-    # time restarts at 0 from the static equilibrium of that load
-    held = LoadCommand(100e3, 0.0, 0.0)
-    client.send(held)
-    client.wait_for(lambda: client.samples_for(held)[0].size > 0, what="100 kN in force")
-    with client.lock:
-        client.arrays.pop("pads/positions", None)
-        client.batches.clear()
-    (ok,) = _set_params(client, **{"track.bays": 100})
-    assert ok.successful, ok.reason
-    client.wait_for(lambda: client.arrays.get("pads/positions", np.zeros(0)).size == 101,
-                    what="rebuilt model's pad positions")
-    restarted = lambda: [b for b in client.batches if b.steps[0] == 1]  # noqa: E731
-    client.wait_for(lambda: restarted(), what="samples of the rebuilt model from step 1")
-    with client.lock:
-        first = restarted()[0]
-    assert first.command == held
-    model = TrackModel(geometry=Geometry(bays=100))
-    u0 = solve_static(model, 100e3).u_m[model.load_dof]
-    assert first.displacement_m[0] == pytest.approx(u0, rel=1e-9)
-    (bad,) = _set_params(client, **{"publish.qos_depth": 5})
-    assert not bad.successful and "start-up" in bad.reason
-    (ok,) = _set_params(client, **{"track.bays": 200})
-    assert ok.successful, ok.reason
-
-
 def _get_params(client, names, ns=NS):
     from rcl_interfaces.srv import GetParameters
     from rclpy.parameter import parameter_value_to_python
@@ -220,83 +95,6 @@ def _get_params(client, names, ns=NS):
     while not fut.done() and time.monotonic() < end:
         time.sleep(0.01)
     return dict(zip(names, (parameter_value_to_python(v) for v in fut.result().values)))
-
-
-def test_setting_parameters_to_their_values_rebuilds_nothing(node):
-    """``ros2 param load`` of an unchanged dump sets every parameter to the value it has: the
-    model is not rebuilt, time runs on (no sample batch starts again at step 1)."""
-    import dataclasses
-
-    from railpad_sim.config import load_section
-    from railpad_sim.track_settings import MODEL_GROUPS
-    _, client = node
-    names = [g.qualified(f.name) for g in MODEL_GROUPS for f in dataclasses.fields(g)
-             if "description" in f.metadata]
-    current = _get_params(client, names)
-    assert len(current) == len(names) >= 18
-    assert current["track.bays"] == load_section(default_config_path(), "track_node")[
-        "track.bays"]
-    client.wait_connected()
-    with client.lock:
-        before = client.batches[-1].steps[-1]
-        seen = len(client.batches)
-    results = _set_params(client, **current)
-    assert all(r.successful for r in results), [r.reason for r in results]
-    client.wait_for(lambda: client.batches[-1].steps[-1] > before + 4000, timeout=30,
-                    what="stepping on")
-    with client.lock:
-        assert all(b.first_step > before for b in client.batches[seen:]), "time restarted"
-    assert _get_params(client, names) == current
-
-
-def test_load_parameters_follow_the_load_in_force(node):
-    """After a load_command the load.* parameters read the load in force; setting one of them
-    changes that part of the load only."""
-    _, client = node
-    cmd = LoadCommand(20e3, 500.0, 150.0)
-    client.send(cmd)
-    client.wait_for(lambda: client.samples_for(cmd)[0].size > 0, what="the command in force")
-    names = ["load.static_N", "load.amplitude_N", "load.frequency_Hz"]
-    end = time.monotonic() + 10
-    while time.monotonic() < end and list(_get_params(client, names).values()) != \
-            [20e3, 500.0, 150.0]:
-        time.sleep(0.1)
-    assert list(_get_params(client, names).values()) == [20e3, 500.0, 150.0]
-    (ok,) = _set_params(client, **{"load.frequency_Hz": 170.0})
-    assert ok.successful, ok.reason
-    changed = LoadCommand(20e3, 500.0, 170.0)
-    client.wait_for(lambda: client.samples_for(changed)[0].size > 0, what="P0, P1 kept")
-    (bad,) = _set_params(client, **{"load.frequency_Hz": -1.0})
-    assert not bad.successful and "load.frequency_Hz" in bad.reason
-    assert _get_params(client, names)["load.frequency_Hz"] == 170.0
-
-
-def test_restart_from_rest_over_dds(node):
-    """command.restart_from_rest (a runtime parameter): each accepted command then starts from
-    rest in its P0's static equilibrium; the node's samples are those of a fresh simulation."""
-    from railpad_sim.simulation import TrackSimulation
-    proc, client = node
-    (bad,) = _set_params(client, **{"command.restart_from_rest": 1.0})
-    assert not bad.successful
-    (ok,) = _set_params(client, **{"command.restart_from_rest": True})
-    assert ok.successful, ok.reason
-    try:
-        before = LoadCommand(100e3, 2000.0, 170.0)
-        client.send(before)
-        client.wait_for(lambda: client.samples_for(before)[0].size > 3000, what="samples")
-        target = LoadCommand(50e3, 1000.0, 260.0)
-        client.send(target)
-        client.wait_for(lambda: client.samples_for(target)[0].size >= 2000, what="samples")
-        steps, y, first = client.samples_for(target)
-        assert steps[0] == first.load_start_step + 1 and np.all(np.diff(steps) == 1)
-        fresh = TrackSimulation(load_track_config(), DT, restart_from_rest=True)
-        fresh.apply(target)
-        expected = fresh.advance(2000)
-        dyn = expected - fresh.linear.static.u_m[fresh.linear.load_dof]
-        np.testing.assert_allclose(y[:2000], expected, rtol=0, atol=1e-9 * np.abs(dyn).max())
-    finally:
-        (ok,) = _set_params(client, **{"command.restart_from_rest": False})
-        assert ok.successful, ok.reason
 
 
 @pytest.mark.parametrize("arg, field", [
@@ -630,3 +428,205 @@ def test_achieved_factor_over_a_rebuild_is_not_negative():
         code, out = stop_node(proc)
     assert code == 0, out
     assert "achieved -" not in out, out
+
+
+@pytest.mark.parametrize("load_N", [0.0, 100e3])
+def test_steady_state_matches_frequency_domain(node, load_N):
+    _, client = node
+    cfg = load_track_config()
+    model = cfg.model()
+    lin = linearise(model, solve_static(model, load_N))
+    f0 = 250.0
+    # settle first under the new static load with no harmonic part, then drive
+    client.send(LoadCommand(load_N, 0.0, 0.0))
+    time.sleep(0.3)
+    H = measure(client, LoadCommand(load_N, 1000.0, f0))
+    Hf = fe_receptance(lin.system, lin.load_dof, [f0])[0]
+    assert abs(H) == pytest.approx(abs(Hf), rel=0.01)
+    assert abs(np.degrees(np.angle(H / Hf))) < 1.0
+
+
+@pytest.mark.parametrize("bad, why", [
+    (LoadCommand(float("nan"), 1.0, 100.0), "NaN"),
+    (LoadCommand(0.0, float("inf"), 100.0), "infinite amplitude"),
+    (LoadCommand(0.0, 1.0, -5.0), "negative frequency"),
+    (LoadCommand(0.0, 1.0, 5000.0), "fewer than 20 steps per period"),
+    (LoadCommand(-1e6, 1.0, 100.0), "pad lift-off"),
+    (LoadCommand(1e9, 1.0, 100.0), "beyond the 10 MN bound"),
+])
+def test_bad_command_is_rejected_and_node_answers_next(node, bad, why):
+    proc, client = node
+    good = LoadCommand(20e3, 500.0, 120.0 + len(why))
+    client.send(good)
+    client.wait_for(lambda: client.samples_for(good)[0].size > 0, what="good command")
+    client.send(bad)
+    time.sleep(0.5)
+    assert proc.poll() is None, "node died"
+    assert client.samples_for(bad)[0].size == 0, f"{why} was accepted"
+    # samples still arrive under the previous command
+    n = client.samples_for(good)[0].size
+    client.wait_for(lambda: client.samples_for(good)[0].size > n, what="previous load kept")
+    after = LoadCommand(10e3, 400.0, 90.0 + len(why))
+    client.send(after)
+    client.wait_for(lambda: client.samples_for(after)[0].size > 0, what="next good command")
+
+
+def test_pause_step_reset_and_clock(node):
+    _, client = node
+    assert client.call("pause").success
+    time.sleep(0.3)
+    with client.lock:
+        last = client.batches[-1].steps[-1]
+        n_batches = len(client.batches)
+    time.sleep(0.3)
+    with client.lock:
+        assert len(client.batches) == n_batches, "stepping while paused"
+        # /clock equals step count times dt, exactly in nanoseconds
+        assert client.clocks[-1] == round(last * DT * 1e9)
+    r = client.call("step")
+    assert r.success, r.message
+    client.wait_for(lambda: client.batches[-1].steps[-1] == last + 50, what="50 steps")
+    client.wait_for(lambda: client.clocks[-1] == round((last + 50) * DT * 1e9), what="clock")
+    with client.lock:
+        new = [b for b in client.batches[n_batches:]]
+    assert sum(b.displacement_m.size for b in new) == 50 and new[0].steps[0] == last + 1
+    with client.lock:
+        p0 = client.batches[-1].command.static_load_N
+        client.arrays.pop("pads/force", None)
+        client.arrays.pop("rail/displacement", None)
+    r = client.call("reset")
+    assert r.success
+    client.wait_for(lambda: client.clocks[-1] == 0, what="clock at 0 after reset")
+    # at the static equilibrium the pads carry the clip preload plus, in all, the wheel load
+    client.wait_for(lambda: "pads/force" in client.arrays and "rail/displacement" in client.arrays,
+                    what="arrays after reset")
+    model = TrackModel()
+    with client.lock:
+        force, disp = client.arrays["pads/force"], client.arrays["rail/displacement"]
+    assert force.size == model.n_pads and disp.size == model.n_nodes
+    assert np.sum(force - 20.36e3) == pytest.approx(p0, rel=1e-6, abs=1e-3)
+    assert disp[0] == 0.0 and disp[-1] == 0.0
+    assert client.call("resume").success
+    client.wait_for(lambda: client.batches[-1].steps[0] == 1 or client.batches[-1].steps[-1]
+                    < last, what="steps restarting from 0")
+    # positions were published once, latched
+    client.wait_for(lambda: "pads/positions" in client.arrays, what="latched pad positions")
+    assert client.arrays["pads/positions"][1] == pytest.approx(0.6)
+
+
+def test_step_refused_while_running(node):
+    _, client = node
+    r = client.call("step")
+    assert not r.success and "paused" in r.message
+
+
+def test_parameter_changes_are_validated_and_rebuild_the_model(node):
+    proc, client = node
+    (bad,) = _set_params(client, **{"track.bays": 7})
+    assert not bad.successful and "track.bays" in bad.reason and "even" in bad.reason
+    (bad,) = _set_params(client, **{"pad.a1_kN_per_mm": -1.0})
+    assert not bad.successful and "pad.a1_kN_per_mm" in bad.reason
+    (bad,) = _set_params(client, **{"load.static_N": -1e6})
+    assert not bad.successful and "lifts the rail off" in bad.reason
+    assert proc.poll() is None
+    # a valid model change rebuilds under the load in force: new pad positions are latched,
+    # time restarts at 0 from the static equilibrium of that load
+    held = LoadCommand(100e3, 0.0, 0.0)
+    client.send(held)
+    client.wait_for(lambda: client.samples_for(held)[0].size > 0, what="100 kN in force")
+    with client.lock:
+        client.arrays.pop("pads/positions", None)
+        client.batches.clear()
+    (ok,) = _set_params(client, **{"track.bays": 100})
+    assert ok.successful, ok.reason
+    client.wait_for(lambda: client.arrays.get("pads/positions", np.zeros(0)).size == 101,
+                    what="rebuilt model's pad positions")
+    restarted = lambda: [b for b in client.batches if b.steps[0] == 1]  # noqa: E731
+    client.wait_for(lambda: restarted(), what="samples of the rebuilt model from step 1")
+    with client.lock:
+        first = restarted()[0]
+    assert first.command == held
+    model = TrackModel(geometry=Geometry(bays=100))
+    u0 = solve_static(model, 100e3).u_m[model.load_dof]
+    assert first.displacement_m[0] == pytest.approx(u0, rel=1e-9)
+    (bad,) = _set_params(client, **{"publish.qos_depth": 5})
+    assert not bad.successful and "start-up" in bad.reason
+    (ok,) = _set_params(client, **{"track.bays": 200})
+    assert ok.successful, ok.reason
+
+
+def test_setting_parameters_to_their_values_rebuilds_nothing(node):
+    """``ros2 param load`` of an unchanged dump sets every parameter to the value it has: the
+    model is not rebuilt, time runs on (no sample batch starts again at step 1)."""
+    import dataclasses
+
+    from railpad_sim.config import load_section
+    from railpad_sim.track_settings import MODEL_GROUPS
+    _, client = node
+    names = [g.qualified(f.name) for g in MODEL_GROUPS for f in dataclasses.fields(g)
+             if "description" in f.metadata]
+    current = _get_params(client, names)
+    assert len(current) == len(names) >= 18
+    assert current["track.bays"] == load_section(default_config_path(), "track_node")[
+        "track.bays"]
+    client.wait_connected()
+    with client.lock:
+        before = client.batches[-1].steps[-1]
+        seen = len(client.batches)
+    results = _set_params(client, **current)
+    assert all(r.successful for r in results), [r.reason for r in results]
+    client.wait_for(lambda: client.batches[-1].steps[-1] > before + 4000, timeout=30,
+                    what="stepping on")
+    with client.lock:
+        assert all(b.first_step > before for b in client.batches[seen:]), "time restarted"
+    assert _get_params(client, names) == current
+
+
+def test_load_parameters_follow_the_load_in_force(node):
+    """After a load_command the load.* parameters read the load in force; setting one of them
+    changes that part of the load only."""
+    _, client = node
+    cmd = LoadCommand(20e3, 500.0, 150.0)
+    client.send(cmd)
+    client.wait_for(lambda: client.samples_for(cmd)[0].size > 0, what="the command in force")
+    names = ["load.static_N", "load.amplitude_N", "load.frequency_Hz"]
+    end = time.monotonic() + 10
+    while time.monotonic() < end and list(_get_params(client, names).values()) != \
+            [20e3, 500.0, 150.0]:
+        time.sleep(0.1)
+    assert list(_get_params(client, names).values()) == [20e3, 500.0, 150.0]
+    (ok,) = _set_params(client, **{"load.frequency_Hz": 170.0})
+    assert ok.successful, ok.reason
+    changed = LoadCommand(20e3, 500.0, 170.0)
+    client.wait_for(lambda: client.samples_for(changed)[0].size > 0, what="P0, P1 kept")
+    (bad,) = _set_params(client, **{"load.frequency_Hz": -1.0})
+    assert not bad.successful and "load.frequency_Hz" in bad.reason
+    assert _get_params(client, names)["load.frequency_Hz"] == 170.0
+
+
+def test_restart_from_rest_over_dds(node):
+    """command.restart_from_rest (a runtime parameter): each accepted command then starts from
+    rest in its P0's static equilibrium; the node's samples are those of a fresh simulation."""
+    from railpad_sim.simulation import TrackSimulation
+    proc, client = node
+    (bad,) = _set_params(client, **{"command.restart_from_rest": 1.0})
+    assert not bad.successful
+    (ok,) = _set_params(client, **{"command.restart_from_rest": True})
+    assert ok.successful, ok.reason
+    try:
+        before = LoadCommand(100e3, 2000.0, 170.0)
+        client.send(before)
+        client.wait_for(lambda: client.samples_for(before)[0].size > 3000, what="samples")
+        target = LoadCommand(50e3, 1000.0, 260.0)
+        client.send(target)
+        client.wait_for(lambda: client.samples_for(target)[0].size >= 2000, what="samples")
+        steps, y, first = client.samples_for(target)
+        assert steps[0] == first.load_start_step + 1 and np.all(np.diff(steps) == 1)
+        fresh = TrackSimulation(load_track_config(), DT, restart_from_rest=True)
+        fresh.apply(target)
+        expected = fresh.advance(2000)
+        dyn = expected - fresh.linear.static.u_m[fresh.linear.load_dof]
+        np.testing.assert_allclose(y[:2000], expected, rtol=0, atol=1e-9 * np.abs(dyn).max())
+    finally:
+        (ok,) = _set_params(client, **{"command.restart_from_rest": False})
+        assert ok.successful, ok.reason
