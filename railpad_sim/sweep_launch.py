@@ -74,9 +74,9 @@ def register(sub) -> None:
                    help="a speed sweep instead: one moving-wheel pass per static load (--load, "
                    "static wheel loads N) x speed (m/s), e.g. --speeds 10,20,30 (the track "
                    "nodes' wheel.* parameters make the pass)")
-    s.add_argument("--pass-distance", type=finite("pass-distance", 0.0, True, 1e5),
-                   metavar="M", help="speed sweep: distance each pass rolls (m) (the track "
-                   "nodes' wheel.distance_m; default: the YAML's)")
+    s.add_argument("--pass-distance", type=finite("pass-distance", 1e-3, False, 1e5),
+                   metavar="M", help="speed sweep: distance each pass rolls (m, >= 1 mm) (the "
+                   "track nodes' wheel.distance_m; default: the YAML's)")
     s.add_argument("--amplitude", type=finite("amplitude", 0.0, True, LOAD_BOUNDS["high"]),
                    metavar="N", help="harmonic amplitude P1 (N) (default: the YAML's "
                    "amplitude_N)")
@@ -156,7 +156,10 @@ def _yaml_value(value) -> str:
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(_yaml_value(v) for v in value) + "]"
     if isinstance(value, float):
-        return repr(value)
+        text = repr(value)      # YAML 1.1 reads 5e-324 or 1e-05 (no '.') as a string
+        if "e" in text and "." not in text:
+            text = text.replace("e", ".0e", 1)
+        return text
     return str(value)
 
 
@@ -329,7 +332,7 @@ def cmd_sweep(args) -> int:
             if args.pad_model:
                 cmd += ["-p", f"pad.dynamic_model:={args.pad_model}"]
             if args.pass_distance:
-                cmd += ["-p", f"wheel.distance_m:={float(args.pass_distance)!r}"]
+                cmd += ["-p", f"wheel.distance_m:={_yaml_value(float(args.pass_distance))}"]
             if ns != "/":
                 cmd += ["-r", f"__ns:={ns}"]
                 if len(ns_list) > 1:      # one simulated time per node: <ns>/clock
@@ -391,10 +394,7 @@ def _wait_ready(tracks, timeout_s: float) -> int:
                 if READY_MARK in f.read():
                     waiting.remove(item)
                     continue
-            if proc.poll() is not None:
-                print(f"railpad-sim sweep: track_node {ns} exited with code {proc.returncode} "
-                      "before it was ready; its log:\n" + _tail(log), file=sys.stderr,
-                      flush=True)
+            if proc.poll() is not None:     # reported with its log when the nodes stop
                 return 1
         if not waiting:
             break

@@ -931,6 +931,7 @@ def test_cli_sweep_ctrl_c_stops_both_and_leaves_a_valid_file(tmp_path):
     (["--speeds", "10", "200", "--load", "5e4"], "speeds_m_s = [10.0, 200.0] is not allowed"),
     (["--speeds", "20"], "static_loads_N = [0.0, 25000.0"),      # 0 N: no wheel load
     (["--speeds", "20", "--load", "5e4", "--pass-distance", "0"], "--pass-distance"),
+    (["--speeds", "20", "--load", "5e4", "--pass-distance", "5e-324"], "--pass-distance"),
 ])
 def test_cli_sweep_bad_args_exit_2_one_line(args, what, tmp_path):
     from conftest import executable
@@ -960,3 +961,14 @@ def test_cli_sweep_two_nodes_keep_their_own_clocks(tmp_path):
         ticks = [m.message.clock.sec * 10**9 + m.message.clock.nanosec
                  for m in rec.messages_on(f"{ns}/clock")]
         assert len(ticks) > 0 and all(b >= a for a, b in zip(ticks, ticks[1:])), ns
+
+
+
+def test_parameter_overrides_are_numbers_to_rcl():
+    """``-p name:=value`` is YAML 1.1 to rcl: an exponent without a '.' (1e-05) is a string
+    there, which the node refuses as not a number."""
+    from railpad_sim.sweep_launch import _yaml_value
+    assert [_yaml_value(v) for v in (1e-05, 2.5, 1e20, 3.0, -4e-7)] == \
+        ["1.0e-05", "2.5", "1.0e+20", "3.0", "-4.0e-07"]
+    import yaml
+    assert all(isinstance(yaml.safe_load(_yaml_value(v)), float) for v in (1e-05, 1e20, -4e-7))
