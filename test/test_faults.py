@@ -202,10 +202,13 @@ def test_a_model_change_mid_sweep_fails_its_points_and_is_recorded(tmp_path):
     ns = private_namespace("chg")
     mcap = tmp_path / "changed.mcap"
     tn = track_node(ns, RESTART)
-    sw = sweep_node(mcap, [ns], loads=(0.0,), freqs=tuple(range(100, 1000, 10)), timeout=20.0)
+    # 450 points, some 10 s: the change lands mid-sweep (90 points, 3 s on an idle machine,
+    # could end before the parameter service answered)
+    freqs = tuple(range(100, 1000, 2))
+    sw = sweep_node(mcap, [ns], loads=(0.0,), freqs=freqs, timeout=20.0)
     client = Client(ns, clock_topic=ns + "/clock")
     try:
-        sw.wait_for(r"\[([3-9]|[1-9][0-9])/90\]", timeout=120)
+        sw.wait_for(rf"\[([3-9]|[1-9][0-9])/{len(freqs)}\]", timeout=120)
         (ok,) = _set_params(client, ns, **{"rail.bending_stiffness_N_m2": 3.2e6})
         assert ok.successful, ok.reason
         code = sw.wait(120)
@@ -223,9 +226,9 @@ def test_a_model_change_mid_sweep_fails_its_points_and_is_recorded(tmp_path):
     assert any(p.name == "rail.bending_stiffness_N_m2" and p.value.double_value == 3.2e6
                for e in events for p in e.changed_parameters)
     done = len(results_of(rec))
-    assert 3 <= done < 90
-    record_fault(f"set_parameters rail.bending_stiffness_N_m2 = 3.2e6 mid-sweep ({90 - done} "
-                 "point(s) failed, named; the change recorded)", True)
+    assert 3 <= done < len(freqs)
+    record_fault(f"set_parameters rail.bending_stiffness_N_m2 = 3.2e6 mid-sweep "
+                 f"({len(freqs) - done} point(s) failed, named; the change recorded)", True)
 
 
 def test_a_stalled_sweep_node_does_not_fail_its_points(tmp_path):
