@@ -118,7 +118,8 @@ def time_domain_steady_state(linear: LinearTrack, frequency_Hz: float,
 
 def batched_steady_state(linear: LinearTrack, frequencies_Hz, dt_s: float,
                          criteria: SettlingCriteria = SettlingCriteria(),
-                         amplitude_N: float = 1.0, gamma: float = 0.5) -> list[SteadyState]:
+                         amplitude_N: float = 1.0, gamma: float = 0.5,
+                         reflection_wait: bool = True) -> list[SteadyState]:
     """Many frequencies advanced together at one step ``dt_s`` (one column each), from rest.
 
     Column j is estimated after every whole period of its own (``1 / (f_j dt_s)`` steps, rounded
@@ -129,6 +130,8 @@ def batched_steady_state(linear: LinearTrack, frequencies_Hz, dt_s: float,
     it, the others go on with their state (u, v, a) unchanged. Each column's result is that of
     running it alone at the same ``dt_s`` (one frequency alone runs as a one-case stepper).
     ``steps_per_period`` of the criteria is not used here: the step is given.
+    ``reflection_wait=False`` decides by the successive fits alone (what the wait prevents:
+    the verification report shows it).
 
     With absorbing ends (``track.ends: absorbing``) every frequency runs alone, its ends tuned
     to it (:meth:`~railpad_sim.linear.LinearTrack.system_at`), and there is no reflection
@@ -139,8 +142,8 @@ def batched_steady_state(linear: LinearTrack, frequencies_Hz, dt_s: float,
         raise ValueError(f"frequencies_Hz = {f.tolist()!r} is not allowed: finite numbers > 0")
     absorbing = getattr(linear.model, "absorbing", False)
     if absorbing and f.size > 1:
-        return [batched_steady_state(linear, [fj], dt_s, criteria, amplitude_N, gamma)[0]
-                for fj in f]
+        return [batched_steady_state(linear, [fj], dt_s, criteria, amplitude_N, gamma,
+                                     reflection_wait)[0] for fj in f]
     system = linear.system_at(float(f[0])) if absorbing else linear.system
     spp = 1.0 / (f * dt_s)
     if np.any(spp < 8):
@@ -149,7 +152,8 @@ def batched_steady_state(linear: LinearTrack, frequencies_Hz, dt_s: float,
     n_dofs, dof = linear.system.n_dofs, linear.load_dof
     # one schedule per column: the settling engine's checks, from rest (load start: step 0)
     checks = [CheckSchedule.of(float(fj), dt_s, criteria,
-                               reflection_wait_periods(linear.model, fj, criteria)) for fj in f]
+                               reflection_wait_periods(linear.model, fj, criteria)
+                               if reflection_wait else 0) for fj in f]
     span = np.array([c.window + c.shift for c in checks])
     shift = np.array([c.shift for c in checks])
     next_n = [c.first for c in checks]
@@ -206,7 +210,7 @@ def reflection_wait_periods(model, frequency_Hz: float, criteria: SettlingCriter
 
     A successive-fit test cannot see a reflection that has not arrived yet: on a short or
     lightly damped track the response looks settled before the waves sent out by the load come
-    back from the ends (at 100 bays, 100 kN and 950 Hz: settled after 15 periods, 0.8 % off the
+    back from the ends (at 100 bays, 100 kN and 950 Hz: settled after 15 periods, 0.9 % off the
     steady state in amplitude, against a round trip of 21 periods). A wave that has travelled a
     path x (to the ends and back, any number of times, either end) comes back with the size
     ``REFLECTION_SIZE_FACTOR exp(-attenuation x)``

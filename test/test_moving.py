@@ -9,24 +9,22 @@ import math
 import numpy as np
 import pytest
 
-from railpad_sim.bathe import BatheStepper
 from railpad_sim.config import TrackConfig
 from railpad_sim.errors import ConfigError
 from railpad_sim.moving import RailPoints, SpeedProfile, WheelSet, hermite
 from railpad_sim.pad_dynamics import PadDynamics
 from railpad_sim.roughness import (
     RandomRoughness,
-    Sinusoid,
-    WheelFlat,
     check_spectrum,
     iso3095_limit,
     parse,
 )
 from railpad_sim.static import solve_static
 from railpad_sim.track import Geometry, TrackModel
-from railpad_sim.vehicle_pass import PassSpec, plan, run
+from railpad_sim.vehicle_pass import PassSpec, plan
+from railpad_sim.verification.pages import moving_wheels as mw
 from railpad_sim.verification.pages.moving_loads import BEAM, PEAK_TOL, beam_pass
-from railpad_sim.wheels import DEFAULT_HERTZ_CONSTANT, HertzWheels, hertz_constant
+from railpad_sim.wheels import DEFAULT_HERTZ_CONSTANT, hertz_constant
 
 SHORT = Geometry(bays=40)                       # 24 m: fast, and the checks are self-consistent
 
@@ -123,7 +121,11 @@ def test_hertz_constant_reduces_to_the_sphere_and_default_is_documented_value():
     sphere = 4 / 3 * Estar * math.sqrt(0.46)
     assert hertz_constant(0.46, 0.46) == pytest.approx(sphere, rel=1e-12)
     assert hertz_constant(0.46, 0.46 * (1 + 1e-6)) == pytest.approx(sphere, rel=1e-5)
-    assert DEFAULT_HERTZ_CONSTANT == pytest.approx(9.41e10, rel=2e-3)
+    # and the default against Hertz's integrals by quadrature (the verification case)
+    assert DEFAULT_HERTZ_CONSTANT == pytest.approx(mw.hertz_by_quadrature(0.46, 0.30, 210e9, 0.3),
+                                                   rel=mw.HERTZ_RTOL)
+    assert hertz_constant(0.46, 0.2) == pytest.approx(mw.hertz_by_quadrature(0.46, 0.2, 210e9,
+                                                                             0.3), rel=1e-8)
 
 
 # -- moving force on a simply supported beam: the modal series --------------------------------
@@ -145,29 +147,12 @@ def test_moving_force_on_simply_supported_beam_matches_modal_series():
 # -- quasi-static pass against the static solve ---------------------------------------------
 @pytest.mark.parametrize("wheel_model", ["force", "hertz"])
 def test_quasi_static_pass_equals_static_solve_anywhere(wheel_model):
-    # 0.5 m/s over 1.2 bays with nonlinear pads relaxing fast (tau = 1 ms: the static law holds
-    # to tau * rate, ~0.1 %), pad damping c x' ~ 40 N and inertia negligible: the pad forces at
-    # every wheel position, on pads and between them, are the static solve's with the load
-    # there. 1 % is the issue's bound; the error measured is ~0.1 %.
-    cfg = config(dynamic_model="nonlinear", relaxation_time_s=1e-3)
-    model = cfg.model()
-    start = model.pad_x_m[20] - 0.1
-    wheels = WheelSet((0.0,), (90e3,), start, SpeedProfile.constant(0.5))
-    spec = PassSpec(wheels, pad_model="nonlinear", wheel_model=wheel_model, dt_s=1e-3,
-                    end_m=start + 0.72, output_every=120)
-    res = run(cfg, spec)
-    near = slice(16, 26)
-    worst = 0.0
-    for r in range(res.time_s.size):
-        x = res.wheel_x_m[r, 0]
-        st = solve_static(model, 90e3, load_vector=RailPoints(model).load_vector([x], [90e3]))
-        rel = np.abs(res.pad_force_N[r, near] / st.preload_N[near] - 1)
-        worst = max(worst, float(rel.max()))
-    assert res.time_s.size == 12
-    assert worst < 0.01, worst
+    # the verification case's pass (moving_wheels.QUASI_STATIC_WHY has the argument)
+    r = mw.quasi_static_pass(wheel_model)
+    assert r.rows == 12
+    assert r.worst < mw.QUASI_STATIC_RTOL, r.worst
     if wheel_model == "hertz":
-        assert np.allclose(res.contact_force_N, 90e3, rtol=1e-3)
-        assert res.losses_of_contact.sum() == 0
+        assert r.contact < 1e-3 and r.losses == 0
 
 
 # -- roughness -------------------------------------------------------------------------------
@@ -183,25 +168,14 @@ def test_iso3095_spectrum_ships_and_missing_bands_are_refused():
 
 
 def test_random_roughness_reproduces_its_band_levels_and_is_seeded():
-    # The profile sampled at 1 mm over 60 m (Nyquist 2 mm, below the shortest band's lower
-    # edge), band powers from the Hann-windowed periodogram: every band's level within 0.1 dB
-    # of the target. The components sit at least 1.4 % of k inside their band edges, more than
-    # the window's main lobe (4 bins of 1/60 m^-1) for all but the two longest bands, where the
-    # leakage measured is < 0.01 dB; a wrong amplitude, band placement or dB convention fails.
-    lam, lev = iso3095_limit()
-    rough = RandomRoughness(lam, lev, seed=3)
-    x = np.arange(0, 60.0, 1e-3)
-    r = rough(x, 0.0)
-    win = np.hanning(x.size)
-    spec = np.abs(np.fft.rfft(r * win)) ** 2 * 2 / x.size ** 2 / np.mean(win ** 2)
-    k = np.fft.rfftfreq(x.size, 1e-3)                       # 1/m
-    for lam_c, level in zip(lam, lev):
-        band = (k >= 10 ** -0.05 / lam_c) & (k < 10 ** 0.05 / lam_c)
-        got = 10 * np.log10(spec[band].sum() / 1e-12)     # mean square re (1 um)^2
-        assert abs(got - level) < 0.1, (lam_c, got, level)
-    np.testing.assert_allclose(RandomRoughness(lam, lev, seed=3)(x[:50], 0), r[:50], rtol=1e-12,
+    # every band's level within 0.1 dB of the target (moving_wheels.ISO_WHY)
+    lam, lev, got = mw.random_roughness_levels(seed=3)
+    assert np.max(np.abs(got - lev)) < mw.ISO_LEVEL_DB, (got, lev)
+    x = np.arange(0, 0.05, 1e-3)
+    r = RandomRoughness(lam, lev, seed=3)(x, 0.0)
+    np.testing.assert_allclose(RandomRoughness(lam, lev, seed=3)(x, 0), r, rtol=1e-12,
                                atol=1e-18)
-    assert not np.array_equal(RandomRoughness(lam, lev, seed=4)(x[:50], 0), r[:50])
+    assert not np.array_equal(RandomRoughness(lam, lev, seed=4)(x, 0), r)
 
 
 @pytest.mark.parametrize("spec, field", [
@@ -216,120 +190,24 @@ def test_bad_roughness_specs_are_one_line_errors(spec, field):
 
 
 def test_small_sinusoidal_roughness_force_equals_receptance_formula():
-    # Linearised pads, wheel 600 kg on Hertz contact under 80 kN, 2 um x 12 mm roughness at
-    # 6 m/s (f = 500 Hz): the force is r / |alpha_rail + alpha_wheel + alpha_contact| with
-    # alpha_wheel = -1 / (m w^2), alpha_contact = 1 / k_H (Hertz linearised at the static
-    # compression) and alpha_rail the rail's point receptance at the contact point. alpha_rail
-    # varies over a bay (on a pad vs mid-span): the amplitude measured over each half bay must
-    # lie within the range the formula gives over that stretch, widened by 5 %.
-    from scipy.linalg import solve_banded
-
-    from railpad_sim import banded
-    from railpad_sim.linear import linearise
-    from railpad_sim.steady import fit_harmonic
-    cfg = config()
-    model = cfg.model()
-    v, lam, amp, P, mass = 6.0, 0.012, 2e-6, 80e3, 600.0
-    f = v / lam
-    start = model.pad_x_m[20] - 0.3
-    wheels = WheelSet((0.0,), (P,), start, SpeedProfile.constant(v))
-    spec = PassSpec(wheels, pad_model="linearised", wheel_model="hertz", wheel_mass_kg=mass,
-                    roughness=Sinusoid(lam, amp), dt_s=5e-5, end_m=start + 0.6 + 0.3)
-    res = run(cfg, spec)
-    # receptance model, the same linearised system the pass runs on
-    points = RailPoints(model)
-    lin = linearise(model, solve_static(model, P, load_vector=points.load_vector([start], [P])))
-    bw = lin.system.bandwidth
-    w = 2 * np.pi * f
-    A = banded.to_general(lin.system.stiffness_band) - w * w * banded.to_general(
-        lin.system.mass_band)
-    C = np.zeros_like(A)
-    C[bw] = lin.system.damping_band[0]
-    A = A + 1j * w * C
-    kH = 1.5 * DEFAULT_HERTZ_CONSTANT * (P / DEFAULT_HERTZ_CONSTANT) ** (1 / 3)
-
-    def predicted(x):
-        dofs, wts = points.rows([x])
-        rhs = np.zeros(model.n_dofs, dtype=complex)
-        rhs[dofs[0][dofs[0] >= 0]] = wts[0][dofs[0] >= 0]
-        a_rail = rhs.real @ solve_banded((bw, bw), A, rhs)
-        return amp / abs(a_rail - 1 / (mass * w * w) + 1 / kH)
-
-    t, F, x = res.time_s, res.contact_force_N[:, 0], res.wheel_x_m[:, 0]
-    checked = 0
-    for lo in start + 0.3 + 0.3 * np.arange(2):            # two half bays after settling
-        sel = (x >= lo) & (x < lo + 0.3)
-        z, _ = fit_harmonic(t[sel], F[sel], f)
-        pred = [predicted(xx) for xx in np.linspace(lo, lo + 0.3, 7)]
-        assert min(pred) * 0.95 <= abs(z) <= max(pred) * 1.05, (abs(z), min(pred), max(pred))
-        checked += 1
-    assert checked == 2 and res.losses_of_contact.sum() == 0
+    # the fitted contact force of each half bay within the formula's range there, widened by
+    # 5 % (moving_wheels.ROUGHNESS_WHY); the run itself asserts no loss of contact
+    r = mw.roughness_response()
+    assert len(r) == 2
+    for z, lo, hi in r:
+        assert lo * (1 - mw.ROUGHNESS_WIDEN) <= z <= hi * (1 + mw.ROUGHNESS_WIDEN), (z, lo, hi)
 
 
 def test_smooth_pass_contact_force_spectrum_peaks_at_sleeper_passing():
     # A smooth rail on discrete pads: the support stiffness under the wheel varies with period
     # d / v, so the contact force's spectrum (mean removed, after the start) peaks at v / d.
-    cfg = config(dynamic_model="nonlinear")
-    model = cfg.model()
-    v = 30.0
-    start = 7.0
-    wheels = WheelSet((0.0,), (100e3,), start, SpeedProfile.constant(v))
-    spec = PassSpec(wheels, pad_model="nonlinear", wheel_model="hertz", dt_s=1e-4,
-                    end_m=start + 9.6)
-    res = run(cfg, spec)
-    keep = res.wheel_x_m[:, 0] > start + 2.4
-    F = res.contact_force_N[keep, 0]
-    F = (F - F.mean()) * np.hanning(F.size)
-    spectrum = np.abs(np.fft.rfft(F, 8 * F.size))
-    freq = np.fft.rfftfreq(8 * F.size, 1e-4)
-    peak = freq[5:][np.argmax(spectrum[5:])]
-    assert peak == pytest.approx(v / model.geometry.pad_spacing_m, rel=0.03)
+    peak, vd = mw.sleeper_passing(30.0)
+    assert peak == pytest.approx(vd, rel=mw.SLEEPER_RTOL)
 
 
 def test_wheel_flat_loses_contact_and_gains_no_energy():
-    # Linearised pads (damped) and a 1 mm x 60 mm flat at 25 m/s: the wheel leaves the rail and
-    # lands again. Energy: E = 1/2 v'Mv + 1/2 w'Kw + f0'w + 1/2 m y'^2 + 2/5 C_H delta^2.5 - P y
-    # changes only by the power the rolling contact feeds in, F v (r'(x) - w_rail'(x)), and
-    # what the pads dissipate (<= 0): E(t) - E(0) - W_in(t) must stay <= 0 up to the
-    # quadrature of W_in (trapezoidal, relative error ~ (dt / t_impact)^2 ~ 1e-3).
-    from railpad_sim.linear import linearise
-    cfg = config()
-    model = cfg.model()
-    points = RailPoints(model)
-    v, P, mass = 25.0, 80e3, 600.0
-    start = 9.0
-    flat = WheelFlat(1e-3, 0.06, start + 0.5)
-    wheels = WheelSet((0.0,), (P,), start, SpeedProfile.constant(v))
-    f0 = points.load_vector([start], [P])
-    lin = linearise(model, solve_static(model, P, load_vector=f0))
-    u0 = solve_static(model, P, load_vector=f0).u_m
-    W = HertzWheels(wheels, points, mass, DEFAULT_HERTZ_CONSTANT, flat, u0)
-    system = dataclasses.replace(lin.system, attached=W)
-    dt = 2e-5
-    st = BatheStepper(system, dt, lambda t: -f0)
-    K, M = lin.system.stiffness_band, lin.system.mass_band
-    from railpad_sim.banded import matvec
-
-    def energy():
-        wv, vv = st.u, st.v
-        return 0.5 * vv @ matvec(M, vv) + 0.5 * wv @ matvec(K, wv) + f0 @ wv \
-            + 0.5 * mass * W.yd[0] ** 2 + 0.4 * W.C * max(W.delta_m[0], 0) ** 2.5 - P * W.y[0]
-
-    def power():
-        x = wheels.positions(st.t_s)
-        h = 1e-6
-        r_slope = (flat(x + h, 0)[0] - flat(x - h, 0)[0]) / (2 * h)
-        w_slope = points.slope(st.u + u0, x)[0]
-        return W.contact_force_N[0] * v * (r_slope - w_slope)
-
-    E0, p_prev, W_in, worst, scale = energy(), power(), 0.0, -np.inf, 0.0
-    for _ in range(int(0.04 / dt)):
-        st.step()
-        p = power()
-        W_in += 0.5 * (p + p_prev) * dt
-        p_prev = p
-        worst = max(worst, energy() - E0 - W_in)
-        scale = max(scale, abs(W_in))
-    assert W.losses_of_contact[0] >= 1 and W.in_contact[0]          # left the rail, landed
-    assert scale > 1.0                                               # the flat fed energy in
-    assert worst <= 2e-3 * scale, (worst, scale)
+    # E(t) - E(0) - W_in(t) <= 0 up to W_in's quadrature (moving_wheels.FLAT_WHY)
+    r = mw.wheel_flat_pass()
+    assert r.losses >= 1 and r.in_contact                  # left the rail, landed
+    assert r.fed_in_J > 1.0                                # the flat fed energy in
+    assert r.gain_J <= mw.FLAT_GAIN_MAX * r.fed_in_J, r

@@ -108,30 +108,25 @@ def test_batched_sweep_equals_one_case_path(tracks):
     np.testing.assert_allclose([abs(s.receptance_m_per_N) for s in many], np.abs(H), rtol=0.005)
 
 
-def test_short_track_waits_for_its_end_reflections(monkeypatch):
+def test_short_track_waits_for_its_end_reflections():
     """100 bays under 100 kN at 950 Hz: the successive-fit test alone is passed after 15
-    periods, 0.8 % off the steady state, before the waves sent to the ends (30 m away) are
-    back; waiting for the reflections that still matter gives the steady state."""
-    from railpad_sim import steady
-    from railpad_sim.steady import batched_steady_state, reflection_wait_periods
+    periods, 0.9 % off the steady state, before the waves sent to the ends (30 m away) are
+    back; waiting for the reflections that still matter gives the steady state (the
+    verification case time_domain/end_reflections: its tolerances)."""
+    from railpad_sim.steady import reflection_wait_periods
     from railpad_sim.track import Geometry, TrackModel
-    model = TrackModel(geometry=Geometry(bays=100))
-    lin = linearise(model, solve_static(model, 100e3))
-    f, dt = 950.0, 1.0 / (40 * 950.0)
+    from railpad_sim.verification.pages import time_domain as td
     crit = SettlingCriteria(tolerance=1e-4)
-    wait = reflection_wait_periods(model, f, crit)
-    assert 45 <= wait <= 65            # ~2.5 round trips of ~21 periods, stretched, + 3
     # the same track twice as long: at 700 Hz its reflections have decayed below the
     # tolerance by the time they are back; at 950 Hz not yet
     assert reflection_wait_periods(TrackModel(geometry=Geometry(bays=200)), 700.0, crit) == 0
-    assert 0 < reflection_wait_periods(TrackModel(geometry=Geometry(bays=200)), f, crit)
+    assert 0 < reflection_wait_periods(TrackModel(geometry=Geometry(bays=200)), 950.0, crit)
+    model = TrackModel(geometry=Geometry(bays=100))
     assert reflection_wait_periods(model, 150.0, crit) == 0            # below the cut-on
-    (ss,) = batched_steady_state(lin, [f], dt, crit)
-    (exact,) = batched_steady_state(lin, [f], dt, SettlingCriteria(tolerance=1e-9,
-                                                                   max_periods=5000))
-    assert ss.settled and ss.periods >= wait
-    assert abs(ss.receptance_m_per_N / exact.receptance_m_per_N - 1) < 1e-3
-    monkeypatch.setattr(steady, "reflection_wait_periods", lambda *a: 0)
-    (early,) = batched_steady_state(lin, [f], dt, crit)
-    assert early.settled and early.periods < 25
-    assert abs(early.receptance_m_per_N / exact.receptance_m_per_N - 1) > 5e-3
+    r = td.end_reflections()
+    assert 45 <= r.wait_periods <= 65  # ~2.5 round trips of ~21 periods, stretched, + 3
+    assert r.wait_periods >= r.round_trip_periods
+    assert r.waited_periods >= r.wait_periods
+    assert r.waited_deviation < td.REFLECTION_SETTLED_RTOL
+    assert r.early_periods < 25 and r.early_deviation > td.REFLECTION_EARLY_MIN
+    assert 700 < r.first_wait_Hz < 950

@@ -20,7 +20,7 @@ from railpad_sim.linear import linearise
 from railpad_sim.mesh import refine
 from railpad_sim.pad import PadLaw
 from railpad_sim.static import solve_static
-from railpad_sim.steady import SettlingCriteria, batched_steady_state, reflection_wait_periods
+from railpad_sim.steady import SettlingCriteria, batched_steady_state
 from railpad_sim.track import Geometry, TrackModel
 from railpad_sim.transfer import (
     POSITIONS_SPANS,
@@ -204,16 +204,15 @@ def test_absorbing_ends_40_bays_equal_800_bays(rail):
 
 
 def test_absorbing_ends_in_the_time_domain():
-    short = TrackModel(geometry=Geometry(bays=40, ends="absorbing"))
-    long = TrackModel(geometry=Geometry(bays=800))
-    crit = SettlingCriteria(tolerance=1e-5, max_periods=3000)
-    assert reflection_wait_periods(short, 900.0, crit) == 0
-    assert reflection_wait_periods(TrackModel(geometry=Geometry(bays=40)), 900.0, crit) > 0
-    f = np.array([300.0, 900.0])
-    lin = linearise(short, solve_static(short, 50e3))
-    res = batched_steady_state(lin, f, 1.0 / (40 * f.max()), crit)
-    ref = receptance(long, f, 50e3)
-    np.testing.assert_allclose([r.receptance_m_per_N for r in res], ref, rtol=0.01)
+    # the verification case track_models/absorbing_time: 40 bays stepped to steady state at
+    # 300 and 900 Hz against the 800-bay frequency domain, no reflection wait with absorbing ends
+    from railpad_sim.verification.pages.track_models import (
+        ABSORBING_TIME_RTOL,
+        absorbing_time_deviation,
+    )
+    dev, (wait_absorbing, wait_plain) = absorbing_time_deviation()
+    assert wait_absorbing == 0 and wait_plain > 0
+    assert np.max(dev) < ABSORBING_TIME_RTOL, dev
 
 
 def test_reflection_coefficient():
@@ -231,13 +230,10 @@ def test_reflection_coefficient():
 
 
 def test_transfer_receptance_matches_closed_form_along_the_rail():
-    model = dense_track(Rail(), d=0.05, length=60.0, q=1)
-    x = np.array([0.0, 0.6, 1.5, 3.0])
-    f = np.array([100.0, 500.0, 1500.0])
-    H = receptance(model, f, x=x)
-    ref = np.array([[continuous_receptance(Rail(), lambda w: KF + 1j * w * CF, [fi], xi)[0]
-                     for xi in x] for fi in f])
-    np.testing.assert_allclose(H, ref, rtol=0.01)
+    # the verification case track_models/transfer: x = 0 to 3 m, 100 to 1500 Hz
+    from railpad_sim.verification.pages.track_models import TRANSFER_RTOL, transfer_deviation
+    dev = transfer_deviation()
+    assert dev.shape == (3, 4) and np.max(dev) < TRANSFER_RTOL, dev
 
 
 def test_transfer_quantities():

@@ -11,7 +11,7 @@ import importlib
 from .case import Page
 
 PAGE_MODULES = ("static_tables", "continuous_beam", "static_load_effect", "time_domain",
-                "nonlinear_pads", "moving_loads", "timoshenko",
+                "nonlinear_pads", "moving_loads", "moving_wheels", "timoshenko",
                 "track_models")
 
 

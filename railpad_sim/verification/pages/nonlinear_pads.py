@@ -1011,6 +1011,159 @@ def run_slow_ramp(size: str) -> Outcome:
                    {"settled_error": max(r.u_error, r.force_error)})
 
 
+# -- 8. the Newton criterion's relative part ---------------------------------------------------
+
+#: (P1 (N), f0 (Hz)) about P0 = 100 kN; the largest change it may make, relative to the
+#: dynamic amplitude (history) and to the steady fundamental
+NEWTON_STATIC_N = 100e3
+NEWTON_CASES = ((10e3, 100.0), (10e3, 250.0), (30e3, 100.0), (30e3, 250.0))
+NEWTON_EFFECT_MAX = 1e-4
+
+
+@dataclasses.dataclass(frozen=True)
+class NewtonEffect:
+    """Per (P1, f0) of ``cases``: the largest difference of the load-point displacement history
+    with the default ``integration.relative_tolerance`` (1e-3) from the absolute criterion
+    alone (0), over the history's dynamic amplitude (``history``), and the same for the
+    fundamental fitted over the last period (``fundamental``)."""
+
+    cases: tuple
+    history: tuple
+    fundamental: tuple
+
+
+def newton_tolerance_effect(cases=NEWTON_CASES, periods=20, bays=200, tau_s=20.0):
+    """The runs of :class:`NewtonEffect`: P0 + P1 sin(2 pi f0 t) from the static state of P0
+    = :data:`NEWTON_STATIC_N` on the nonlinear track (default tau), 40 steps a period, on the
+    stepper the CLI and track_node use (:func:`railpad_sim.stepper.make_stepper`)."""
+    from ... import nonlinear
+    from ...bathe import NewtonStepSettings
+    from ...loads import HarmonicPointLoad
+    from ...static import solve_static
+    from ...steady import fit_harmonic
+    from ...stepper import make_stepper
+    m = track(bays)
+    s = solve_static(m, NEWTON_STATIC_N)
+    default = NewtonStepSettings().relative_tolerance
+    history, fundamental = [], []
+    for P1, f0 in cases:
+        dt, n = 1.0 / (40 * f0), 40 * periods
+        y = {}
+        for rel in (default, 0.0):
+            st = make_stepper(nonlinear.build(m, s, tau_s).system(), dt,
+                              HarmonicPointLoad(m.n_dofs, m.load_dof, P1, f0,
+                                                static_N=NEWTON_STATIC_N),
+                              u0=s.u_m, relative_tolerance=rel)
+            y[rel] = np.asarray(st.advance(n, record_dofs=m.load_dof))
+        t = dt * np.arange(1, n + 1)
+        amp = float(np.max(np.abs(y[0.0] - s.u_m[m.load_dof])))
+        history.append(float(np.max(np.abs(y[default] - y[0.0]))) / amp)
+        z = [fit_harmonic(t[-40:], y[r][-40:], f0)[0] for r in (default, 0.0)]
+        fundamental.append(abs(z[0] / z[1] - 1))
+    return NewtonEffect(tuple(cases), tuple(history), tuple(fundamental))
+
+
+def run_newton_tolerance(size: str) -> Outcome:
+    r = newton_tolerance_effect(NEWTON_CASES[::3] if size == "tiny" else NEWTON_CASES,
+                                5 if size == "tiny" else 20)
+    ok = max(r.history) < NEWTON_EFFECT_MAX and max(r.fundamental) < NEWTON_EFFECT_MAX
+    rows = [[f"{P1 / 1e3:g}", f"{f0:g}", f"{h:.2e}", f"{z:.2e}"]
+            for (P1, f0), h, z in zip(r.cases, r.history, r.fundamental)]
+    return Outcome(bool(ok), f"largest change of the history {max(r.history):.1e} of its dynamic "
+                             f"amplitude, of the steady fundamental {max(r.fundamental):.1e} "
+                             f"(allowed {NEWTON_EFFECT_MAX:g})",
+                   Table(["P1 (kN)", "f0 (Hz)", "history change / amplitude",
+                          "fundamental change"], rows), None,
+                   {"history_max": max(r.history), "fundamental_max": max(r.fundamental)})
+
+
+# -- 9. the figure of make figure-nonlinear --------------------------------------------------
+
+#: the figure's static load, the amplitudes recomputed here (of its 1, 10, 30 kN) and its
+#: frequency grid (Hz; the Makefile's --freq 10:100:10 125:1000:25)
+FIGURE_STATIC_N = 50e3
+FIGURE_AMPLITUDES_N = (1e3, 30e3)
+FIGURE_FREQUENCIES_Hz = tuple(float(f) for f in [*range(10, 101, 10), *range(125, 1001, 25)])
+FIGURE_SMALL_FUNDAMENTAL_MAX = 0.005
+FIGURE_SMALL_HARMONIC_MAX = 0.01
+FIGURE_HARMONIC_GROWTH_MIN = 10.0
+
+
+@dataclasses.dataclass(frozen=True)
+class FigureNonlinear:
+    """On ``frequency_Hz``: the linearised receptance (``linear``, m/N, frequency domain) and
+    per amplitude of :data:`FIGURE_AMPLITUDES_N` the nonlinear fundamental's amplitude
+    (``amplitude``, m/N), 2nd and 3rd harmonic ratios (``h2``, ``h3``)."""
+
+    frequency_Hz: np.ndarray
+    linear: np.ndarray
+    amplitude: dict
+    h2: dict
+    h3: dict
+
+    def peak_drop_dB(self, P1) -> float:
+        return float(20 * np.log10(self.linear.max() / self.amplitude[P1].max()))
+
+    def fundamental_deviation(self, P1) -> float:
+        return float(np.max(np.abs(self.amplitude[P1] / self.linear - 1)))
+
+
+def figure_nonlinear(frequencies_Hz=FIGURE_FREQUENCIES_Hz) -> FigureNonlinear:
+    """The points of ``make figure-nonlinear`` at ``frequencies_Hz`` (the API's
+    nonlinear_receptance, as the CLI computes them) and the linearised receptance there."""
+    from ...api import Track
+    track = Track()
+    f = np.asarray(frequencies_Hz, dtype=float)
+    h = track.nonlinear_receptance(f, FIGURE_STATIC_N, list(FIGURE_AMPLITUDES_N))
+    lin = np.abs(track.receptance(f, FIGURE_STATIC_N).receptance_m_per_N).ravel()
+    by = {P1: h.amplitude_N == P1 for P1 in FIGURE_AMPLITUDES_N}
+    return FigureNonlinear(f, lin, {P: h.amplitude_m_per_N[s] for P, s in by.items()},
+                           {P: h.harmonic2_ratio[s] for P, s in by.items()},
+                           {P: h.harmonic3_ratio[s] for P, s in by.items()})
+
+
+def run_figure_nonlinear(size: str) -> Outcome:
+    r = figure_nonlinear((125.0, 225.0) if size == "tiny" else FIGURE_FREQUENCIES_Hz)
+    small, large = FIGURE_AMPLITUDES_N
+    small_h = max(float(r.h2[small].max()), float(r.h3[small].max()))
+    growth = float(r.h2[large].max() / r.h2[small].max())
+    ok = (r.fundamental_deviation(small) < FIGURE_SMALL_FUNDAMENTAL_MAX
+          and small_h < FIGURE_SMALL_HARMONIC_MAX and r.peak_drop_dB(large) > 0
+          and growth > FIGURE_HARMONIC_GROWTH_MIN)
+    at = int(np.argmax(r.h2[large]))
+    rows = [[f"{f:g}", f"{20 * np.log10(lin):.2f}"]
+            + [f"{20 * np.log10(r.amplitude[P][i]):.2f}" for P in FIGURE_AMPLITUDES_N]
+            + [f"{100 * r.h2[P][i]:.2f}" for P in FIGURE_AMPLITUDES_N]
+            for i, (f, lin) in enumerate(zip(r.frequency_Hz, r.linear))]
+
+    def figure(fig):
+        ax = fig.add_subplot(211)
+        ax.plot(r.frequency_Hz, 20 * np.log10(r.linear), "k-", label="linearised")
+        for P in FIGURE_AMPLITUDES_N:
+            ax.plot(r.frequency_Hz, 20 * np.log10(r.amplitude[P]), "o--",
+                    label=f"nonlinear, P1 = {P / 1e3:g} kN")
+        ax.set_ylabel("dB re 1 m/N")
+        ax.legend(loc="best")
+        ax = fig.add_subplot(212)
+        for P in FIGURE_AMPLITUDES_N:
+            ax.plot(r.frequency_Hz, 100 * r.h2[P], "o--", label=f"2nd harmonic, {P / 1e3:g} kN")
+        ax.set_xlabel("frequency (Hz)")
+        ax.set_ylabel("% of the fundamental")
+        ax.legend(loc="best")
+    return Outcome(bool(ok), f"P1 = 30 kN: peak {r.peak_drop_dB(large):.2f} dB below the "
+                             f"linearised, 2nd harmonic up to {100 * r.h2[large][at]:.1f} % "
+                             f"(at {r.frequency_Hz[at]:g} Hz); P1 = 1 kN: fundamental within "
+                             f"{100 * r.fundamental_deviation(small):.2f} % of the linearised, "
+                             f"harmonics at most {100 * small_h:.2f} %",
+                   Table(["f (Hz)", "linearised (dB)", "1 kN (dB)", "30 kN (dB)",
+                          "2nd harmonic 1 kN (%)", "2nd harmonic 30 kN (%)"], rows), figure,
+                   {"peak_drop_30kN_dB": r.peak_drop_dB(large),
+                    "harmonic2_max_30kN_pct": 100 * float(r.h2[large][at]),
+                    "harmonic2_max_30kN_Hz": float(r.frequency_Hz[at]),
+                    "fundamental_1kN_deviation_pct": 100 * r.fundamental_deviation(small),
+                    "harmonics_1kN_max_pct": 100 * small_h})
+
+
 PAGE = Page(
     id="nonlinear_pads",
     title="Nonlinear pads in the time domain",
@@ -1112,4 +1265,33 @@ PAGE = Page(
              "pads' stiffening shortens it (measured 0.98 to 0.58); pads that do not relax give "
              "6-21, pads relaxing at once 0.13-0.25, tau / 2 0.35-0.61. 40 tau after the ramp "
              "(~13 creep times) the error is ~3e-7. The same at both sizes.", run_slow_ramp),
+        Case("newton_tolerance", "The Newton criterion's relative part",
+             "the same runs with the absolute criterion alone (integration.relative_tolerance "
+             "0, residual 1e-6 N)",
+             f"{NEWTON_EFFECT_MAX:g} of the dynamic amplitude (history) and of the steady "
+             "fundamental",
+             "100 kN + 10 or 30 kN at 100 and 250 Hz on the default track (200 bays, tau = 20 s)"
+             ", 40 steps a period for 20 periods from the static state, on the compiled stepper. "
+             "The relative part stops a sub-step at a residual of 1e-3 of the largest change of "
+             "a pad's force over the step, about 2 pi / 40 of its amplitude: each step's "
+             "displacement error is then below ~1.6e-4 of the amplitude, and the consistent "
+             "tangent makes it smaller; 1e-4 bounds it against the scheme's own error at 40 steps"
+             " a period (~3e-3, track_order). Tiny: two of the four runs, 5 periods.",
+             run_newton_tolerance),
+        Case("figure_nonlinear", "The figure of make figure-nonlinear",
+             "the linearised receptance (frequency domain) at the figure's frequencies; the "
+             "nonlinear points are the CLI's (--method time --pad-model nonlinear)",
+             f"P1 = 1 kN: fundamental within {FIGURE_SMALL_FUNDAMENTAL_MAX:.1%} of the "
+             f"linearised, harmonics below {FIGURE_SMALL_HARMONIC_MAX:.0%}; P1 = 30 kN: the peak"
+             f" lower and the 2nd harmonic more than {FIGURE_HARMONIC_GROWTH_MIN:g} times the "
+             "1 kN one",
+             "P0 = 50 kN, the figure's grid (10-1000 Hz, 46 frequencies) at 1 and 30 kN. At 1 "
+             "kN the pads hardly leave their tangent: the "
+             "fundamental is the linearised receptance up to the time domain's own error at 40 "
+             "steps a period (0.34 % on Figure 5), and the harmonics are of order P1 times the "
+             "law's curvature (0.4 %). The 2nd harmonic grows about as P1 (30 times from 1 to 30 "
+             "kN in the weakly nonlinear limit); a factor above 10 fails on a law without its "
+             "cubic term or a harmonic fit that leaks the fundamental. The numbers of the figure"
+             " (docs/models.md) are this case's metrics. Tiny: 125 and 225 Hz.",
+             run_figure_nonlinear),
     ))

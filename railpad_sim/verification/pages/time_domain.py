@@ -1,6 +1,7 @@
 """Page: Bathe time stepping against the frequency domain, and its order of convergence."""
 from __future__ import annotations
 
+import dataclasses
 import functools
 
 import numpy as np
@@ -178,6 +179,89 @@ def run_sdof(size: str) -> Outcome:
                    metrics={"max_error_rel": err})
 
 
+#: the end reflections of a short track: 100 bays, 100 kN, 950 Hz (docs/cli.md)
+REFLECTION_CASE = dict(bays=100, static_load_N=100e3, frequency_Hz=950.0)
+REFLECTION_SETTLED_RTOL = 1e-3
+REFLECTION_EARLY_MIN = 5e-3
+REFLECTION_WHY = ("The successive-fit test alone (settling.tolerance 1e-4) decides this point "
+                  "before the bending waves sent to the ends (30 m away) are back; the "
+                  "reflection wait (steady.reflection_wait_periods) must keep the decision until"
+                  " they are. Reference: the same run settled to 1e-9 (up to 5000 periods). The "
+                  "decided point must lie within 1e-3 of it (ten times the settling tolerance: "
+                  "the residue of the later, smaller reflections), the early one more than "
+                  "5e-3 off (else the wait would not be needed), and the wait must cover at "
+                  "least one round trip.")
+
+
+@dataclasses.dataclass(frozen=True)
+class EndReflections:
+    """The point of :data:`REFLECTION_CASE` decided without the reflection wait (``early``)
+    and with it (``waited``): periods and relative amplitude deviation from the converged
+    steady state; ``wait_periods`` the rule's wait, ``round_trip_periods`` the first
+    reflection's return (twice the distance to the nearer end at the group velocity), and
+    ``first_wait_Hz``: the lowest whole-hertz frequency at which the default track (200 bays,
+    0 kN, the default criteria) waits at all."""
+
+    early_periods: int
+    early_deviation: float
+    waited_periods: int
+    waited_deviation: float
+    wait_periods: float
+    round_trip_periods: float
+    first_wait_Hz: float
+
+
+def end_reflections() -> EndReflections:
+    from ...frequency import bending_wave
+    from ...linear import linearise
+    from ...static import solve_static
+    from ...steady import SettlingCriteria, batched_steady_state, reflection_wait_periods
+    from ...track import Geometry, TrackModel
+    c = REFLECTION_CASE
+    model = TrackModel(geometry=Geometry(bays=c["bays"]))
+    lin = linearise(model, solve_static(model, c["static_load_N"]))
+    f = c["frequency_Hz"]
+    dt = 1.0 / (40 * f)
+    crit = SettlingCriteria()
+    (exact,) = batched_steady_state(lin, [f], dt, SettlingCriteria(tolerance=1e-9,
+                                                                   max_periods=5000))
+    (early,) = batched_steady_state(lin, [f], dt, crit, reflection_wait=False)
+    (waited,) = batched_steady_state(lin, [f], dt, crit)
+    group_velocity, _ = bending_wave(model, f)
+    nearer = min(model.load_x_m, model.node_x_m[-1] - model.load_x_m)
+    default = TrackModel()
+    first = next((float(fi) for fi in range(200, 2001)
+                  if reflection_wait_periods(default, float(fi), crit) > 0), float("nan"))
+
+    def dev(s):
+        return abs(s.amplitude_m_per_N / abs(exact.receptance_m_per_N) - 1)
+    return EndReflections(early.periods, dev(early), waited.periods, dev(waited),
+                          reflection_wait_periods(model, f, crit),
+                          2 * nearer / group_velocity * f, first)
+
+
+def run_end_reflections(size: str) -> Outcome:
+    r = end_reflections()
+    ok = (r.waited_deviation < REFLECTION_SETTLED_RTOL and r.early_deviation > REFLECTION_EARLY_MIN
+          and r.wait_periods >= r.round_trip_periods and r.waited_periods >= r.wait_periods)
+    rows = [["successive fits alone", str(r.early_periods), percent(r.early_deviation)],
+            [f"with the reflection wait ({r.wait_periods:g} periods)", str(r.waited_periods),
+             percent(r.waited_deviation)]]
+    return Outcome(bool(ok), f"decided after {r.early_periods} periods "
+                             f"{100 * r.early_deviation:.2f} % off without the wait (round "
+                             f"trip {r.round_trip_periods:.1f} periods); after "
+                             f"{r.waited_periods} periods "
+                             f"{100 * r.waited_deviation:.3f} % off with it; the default track "
+                             f"waits from {r.first_wait_Hz:g} Hz",
+                   Table(["decision", "periods", "amplitude off the steady state"], rows), None,
+                   {"early_periods": r.early_periods,
+                    "early_deviation_pct": 100 * float(r.early_deviation),
+                    "waited_deviation_pct": 100 * float(r.waited_deviation),
+                    "wait_periods": r.wait_periods,
+                    "round_trip_periods": r.round_trip_periods,
+                    "default_track_first_wait_Hz": r.first_wait_Hz})
+
+
 PAGE = Page(
     id="time_domain",
     title="Time domain: Bathe stepping against the frequency domain",
@@ -203,4 +287,8 @@ PAGE = Page(
              "convergence order: 2 (error ratio 4 per halving of dt)",
              f"error ratio {ORDER_RATIO_RANGE[0]:g} to {ORDER_RATIO_RANGE[1]:g}", ORDER_WHY,
              run_order),
+        Case("end_reflections", "End reflections of a short track: the wait before a decision",
+             "the same point settled to 1e-9 (up to 5000 periods)",
+             f"decided within {REFLECTION_SETTLED_RTOL:g} with the wait, more than "
+             f"{REFLECTION_EARLY_MIN:g} off without it", REFLECTION_WHY, run_end_reflections),
     ))

@@ -273,7 +273,7 @@ def _mesh_deviations(theory: str, q: int, q_ref: int, f: np.ndarray, size: str) 
 
 def run_mesh_rule(size: str) -> Outcome:
     from ...components import Rail
-    from ...mesh import pinned_pinned_Hz, required_elements_per_bay
+    from ...mesh import PINNED_PINNED_FRACTION, pinned_pinned_Hz, required_elements_per_bay
     # log-spaced, plus 2 Hz steps over the Euler-Bernoulli pinned-pinned peak (1422 Hz)
     f_pp = pinned_pinned_Hz(Rail(), 0.6)
     tiny = size == "tiny"
@@ -300,6 +300,7 @@ def run_mesh_rule(size: str) -> Outcome:
         metrics[f"timoshenko_q{q}_max_deviation_pct"] = 100 * dev
         rows.append(["Timoshenko", "2000", f"{q}{' (rule)' if q == rule_t else ''}", f"{t_ref}",
                      f"{100 * dev:.3f} %"])
+    metrics["eb_pinned_pinned_rule_from_Hz"] = PINNED_PINNED_FRACTION * f_pp
     metrics["eb_max_deviation_pct"] = max(v for k, v in metrics.items()
                                           if k.endswith("Hz_max_deviation_pct"))
     return Outcome(bool(ok), "largest deviation from the converged mesh: "
@@ -312,7 +313,8 @@ def run_mesh_rule(size: str) -> Outcome:
 
 PAGE = Page(
     id="timoshenko",
-    title="Timoshenko rail: exact spans, convergence, pinned-pinned frequency",
+    title=("Timoshenko rail: exact spans, convergence, pinned-pinned frequency, continuous "
+           "foundation; Euler-Bernoulli against Timoshenko; the mesh rule"),
     intro=("The Timoshenko rail (60E1: kappa G A = 249 MN, rho I = 0.2385 kg m; interdependent-"
            "interpolation stiffness, mean of consistent and lumped mass) on the paper's pads at "
            "zero load, 40 bays, simply supported ends, against the exact solution of the "

@@ -120,6 +120,97 @@ def run_absorbing(size: str) -> Outcome:
                     "simply_supported_max_pct": max(plains)})
 
 
+#: transfer receptances along the rail (pads every 50 mm: a continuous foundation to O(d^2))
+TRANSFER_X_M = (0.0, 0.6, 1.5, 3.0)
+TRANSFER_FREQUENCIES_Hz = (100.0, 500.0, 1500.0)
+TRANSFER_RTOL = 0.01
+TRANSFER_WHY = ("The FE response at x from the load (read by the elements' shape functions) on "
+                "pads every 50 mm against the continuous Kelvin-Voigt beam's closed form at the"
+                " same x: the pads' discreteness is O(d^2) (~1e-3 at 1.5 kHz, where the "
+                "wavelength is 1.1 m); 1 % allows it and fails on a response read at the wrong "
+                "place (a shape-function slip moves it by the wave's phase over the "
+                "element) or with the wrong sign.")
+
+
+def transfer_deviation(x_m=TRANSFER_X_M, frequencies_Hz=TRANSFER_FREQUENCIES_Hz) -> np.ndarray:
+    """|H_FE / H_closed - 1| per (frequency, position): the rail on pads every 50 mm over 60 m
+    (one element per bay), unloaded, against the continuous beam at ``x_m`` from the load."""
+    from ...components import Rail
+    from ...frequency import continuous_receptance, fe_response
+    from ...linear import linearise
+    from ...static import solve_static
+    from ...track import Geometry, TrackModel
+    d = 0.05
+    model = TrackModel(rail=Rail(), pad=_linear_pads(KF * d, CF * d),
+                       geometry=Geometry(pad_spacing_m=d, elements_per_bay=1,
+                                         bays=int(round(60.0 / d))))
+    lin = linearise(model, solve_static(model, 0.0))
+    load = np.zeros(model.n_dofs)
+    load[model.load_dof] = 1.0
+    x = np.asarray(x_m, dtype=float)
+    H = fe_response(lin.system, load, model.displacement_operator(model.load_x_m + x),
+                    np.asarray(frequencies_Hz, dtype=float), ends=lin.end_band)
+    ref = np.array([[continuous_receptance(Rail(), lambda w: KF + 1j * w * CF, [fi], xi)[0]
+                     for xi in x] for fi in frequencies_Hz])
+    return np.abs(np.asarray(H).reshape(ref.shape) / ref - 1)
+
+
+def run_transfer(size: str) -> Outcome:
+    dev = transfer_deviation()
+    rows = [[f"{f:g}"] + [f"{e:.1e}" for e in row]
+            for f, row in zip(TRANSFER_FREQUENCIES_Hz, dev)]
+    worst = float(dev.max())
+    return Outcome(worst <= TRANSFER_RTOL, f"largest relative deviation {worst:.1e} (allowed "
+                                           f"{100 * TRANSFER_RTOL:g} %)",
+                   Table(["frequency (Hz)"] + [f"x = {x:g} m" for x in TRANSFER_X_M], rows),
+                   metrics={"max_relative_deviation_pct": 100 * worst})
+
+
+#: absorbing ends in the time domain: 40 bays, 50 kN, against the 800-bay frequency domain
+ABSORBING_TIME_Hz = (300.0, 900.0)
+ABSORBING_TIME_RTOL = 0.01
+ABSORBING_TIME_WHY = ("A harmonic run at f0 carries the end's dynamic stiffness D(f0) as a "
+                      "spring, mass and dashpot: exact in the steady state at f0, so the 40-bay "
+                      "track stepped to steady state (settled to 1e-5) must give the 800-bay "
+                      "track's frequency-domain receptance up to the time domain's own error at "
+                      "40 steps a period of the highest frequency (0.3-0.5 %: the 300 Hz column "
+                      "runs at 120); 1 % is the acceptance criterion. The wait for end "
+                      "reflections is zero (nothing comes back), while the same 40 bays with "
+                      "simply supported ends must wait.")
+
+
+def absorbing_time_deviation(frequencies_Hz=ABSORBING_TIME_Hz):
+    """(|H_time / H_800 - 1| per frequency, the reflection waits of the absorbing and of the
+    simply supported 40-bay track at the highest frequency)."""
+    from ...linear import linearise
+    from ...static import solve_static
+    from ...steady import SettlingCriteria, batched_steady_state, reflection_wait_periods
+    from ...track import Geometry, TrackModel
+    short = TrackModel(geometry=Geometry(bays=40, ends="absorbing"))
+    crit = SettlingCriteria(tolerance=1e-5, max_periods=3000)
+    f = np.asarray(frequencies_Hz, dtype=float)
+    lin = linearise(short, solve_static(short, 50e3))
+    res = batched_steady_state(lin, f, 1.0 / (40 * f.max()), crit)
+    ref = _receptance(TrackModel(geometry=Geometry(bays=800)), f, 50e3)
+    dev = np.abs(np.array([r.receptance_m_per_N for r in res]) / ref - 1)
+    waits = (reflection_wait_periods(short, float(f.max()), crit),
+             reflection_wait_periods(TrackModel(geometry=Geometry(bays=40)), float(f.max()),
+                                     crit))
+    return dev, waits
+
+
+def run_absorbing_time(size: str) -> Outcome:
+    dev, (w_abs, w_plain) = absorbing_time_deviation()
+    worst = float(dev.max())
+    ok = worst <= ABSORBING_TIME_RTOL and w_abs == 0 and w_plain > 0
+    return Outcome(bool(ok), f"largest relative deviation {worst:.1e} (allowed "
+                             f"{100 * ABSORBING_TIME_RTOL:g} %); reflection wait {w_abs:g} "
+                             f"periods absorbing, {w_plain:g} simply supported",
+                   Table(["frequency (Hz)", "time (40 bays, absorbing) vs 800 bays"],
+                         [[f"{f:g}", f"{e:.1e}"] for f, e in zip(ABSORBING_TIME_Hz, dev)]),
+                   metrics={"max_relative_deviation_pct": 100 * worst})
+
+
 def run_reflection(size: str) -> Outcome:
     from ...components import Rail, Support, reflection_coefficient
     from ...track import Geometry, TrackModel
@@ -185,6 +276,10 @@ def run_decay(size: str) -> Outcome:
         [continuous_receptance(Rail(), lambda w: kp + 1j * w * cp, [fi], xi)[0]
          for xi in x])) ** 2 for fi in band_frequencies(fc1)[0]], axis=0)
     en_paper = float(decay_rate_dB_per_m(A2, x))
+    # the default decay run's track (railpad-sim decay: 100-5000 Hz): its mesh and length
+    from ...transfer import decay_config
+    default = decay_config(TrackConfig(), float(band_frequencies(third_octave_bands(
+        100.0, 5000.0)).max())).geometry
     w1 = 2 * np.pi * fc1[0]
     k1 = complex((60.21 * w1 * w1 - kp - 1j * w1 * cp) / 6.4e6) ** 0.25
     far_paper = 8.686 * abs(k1.imag)
@@ -202,7 +297,9 @@ def run_decay(size: str) -> Outcome:
                             "max_far_field_deviation_pct": max(abs(float(r[5][:-2]))
                                                                for r in rows[:-1]),
                             "paper_pads_1000Hz_en_sum_dB_per_m": en_paper,
-                            "paper_pads_1000Hz_far_field_dB_per_m": far_paper})
+                            "paper_pads_1000Hz_far_field_dB_per_m": far_paper,
+                            "default_elements_per_bay": default.elements_per_bay,
+                            "default_bays": default.bays})
 
 
 PAGE = Page(
@@ -221,6 +318,14 @@ PAGE = Page(
         Case("absorbing_ends", "40 bays with absorbing ends against 800 bays, 50-2000 Hz",
              "independent solution: the same track 20 times longer (480 m)",
              f"{100 * ABSORBING_RTOL:g} % at every frequency", ABSORBING_WHY, run_absorbing),
+        Case("absorbing_time", "Absorbing ends in the time domain: 40 bays against 800",
+             "independent solution: the 800-bay track's frequency-domain receptance",
+             f"{100 * ABSORBING_TIME_RTOL:g} % at 300 and 900 Hz, 50 kN", ABSORBING_TIME_WHY,
+             run_absorbing_time),
+        Case("transfer", "Transfer receptances along the rail against the continuous beam",
+             "closed form: the continuous Kelvin-Voigt beam's response at x from the load",
+             f"{100 * TRANSFER_RTOL:g} % at x = 0, 0.6, 1.5, 3 m and 100, 500, 1500 Hz",
+             TRANSFER_WHY, run_transfer),
         Case("reflection", "Reflection coefficient at the end",
              "closed form: 0 for the exact semi-infinite continuation, 1 for a loss-free "
              "simply supported end (least attenuated Floquet wave)",
