@@ -46,7 +46,8 @@ def cmd_verify(args) -> int:
 
 def register(sub):
     """Add the ``verify`` subcommand to ``railpad-sim``'s subparsers."""
-    from .registry import PAGE_MODULES
+    from .registry import pages
+    ids = [p.id for p in pages()]
     v = sub.add_parser("verify", help="run every verification case and write the report",
                        description="Run every verification case (paper tables, closed forms, "
                                    "independent solutions, convergence orders) and write a "
@@ -60,6 +61,6 @@ def register(sub):
                    help="the repository whose README.md and docs/*.md claims are checked "
                         "(default: .; full size: values, tiny: that each names a case and "
                         "metric; not checked if DIR has no README.md)")
-    v.add_argument("--page", nargs="+", metavar="ID",
-                   help=f"only these pages (ids: the modules {', '.join(PAGE_MODULES)} define)")
+    v.add_argument("--page", nargs="+", metavar="ID", choices=ids,
+                   help=f"only these pages, each written as ID.md (ids: {', '.join(ids)})")
     v.set_defaults(func=cmd_verify)
