@@ -14,7 +14,8 @@ It is imported on first use, so that ``import railpad_sim.<module>`` stays light
 # railpad_sim.api.API_NAMES (test_contracts checks that the two agree)
 _API = ("Track", "StaticResult", "ReceptanceResult", "NonlinearReceptanceResult", "LoadHistory",
         "Response", "DecayResult", "PassResult", "read_recording", "RecordedRun",
-        "LoadPointSamples", "SweepResults", "CONTRACTS_VERSION")
+        "LoadPointSamples", "SweepResults", "analyze_recording", "RecordingAnalysis",
+        "RecordingComparison", "CONTRACTS_VERSION")
 
 
 def _version() -> str:

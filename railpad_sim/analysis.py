@@ -1056,7 +1056,7 @@ def _print(text: str) -> None:
         os.dup2(devnull.fileno(), sys.stdout.fileno())
 
 
-def _warn(run_label: str, run: RunAnalysis) -> None:
+def _warn(run_label: str, run) -> None:
     for w in run.warnings:
         print(f"railpad-sim: warning: {run_label}{w}", file=sys.stderr)
 
@@ -1066,15 +1066,18 @@ EXIT_DAMAGED = 1
 
 
 def cmd_analyze(args) -> int:
-    from . import report
+    """``railpad-sim analyze``: through the public API (:func:`railpad_sim.analyze_recording`,
+    :class:`railpad_sim.RecordingAnalysis`)."""
+    from .api import analyze_recording
     from .cli_args import UsageError
+    from .report import check_output_path
     if args.top < 0:
         raise UsageError(f"argument --top: {args.top} is not allowed: an integer >= 0")
     if args.pads < 1:
         raise UsageError(f"argument --pads: {args.pads} is not allowed: an integer >= 1")
     for path, arg in ((args.csv, "--csv"), (args.plot, "--plot")):
         if path:        # before the reading and solving, not after
-            report.check_output_path(path, arg, plot=arg == "--plot")
+            check_output_path(path, arg, plot=arg == "--plot")
     if args.compare:
         if args.run:
             raise UsageError(f"argument --compare: not allowed with RUN.mcap ({args.run}); "
@@ -1083,46 +1086,32 @@ def cmd_analyze(args) -> int:
         b = analyze_recording(args.compare[1], args.config, args.pads)
         _warn("A: ", a)
         _warn("B: ", b)
-        cmp = compare_runs(a, b)
+        cmp = a.compare(b)
         if args.csv:
-            def write():
-                import csv
-                with open(args.csv, "w", newline="") as fh:
-                    w = csv.writer(fh)
-                    w.writerow(COMPARE_COLUMNS)
-                    for r in cmp.rows():
-                        w.writerow([repr(float(r[c])) for c in COMPARE_COLUMNS])
-            _output("csv", args.csv, write)
+            _output("csv", args.csv, lambda: cmp.write_csv(args.csv))
         if args.plot:
-            _output("plot", args.plot, lambda: plot_comparison(args.plot, cmp))
+            _output("plot", args.plot, lambda: cmp.plot(args.plot))
         if args.json:
             _print(json.dumps({"A": a.to_json(args.tolerance), "B": b.to_json(args.tolerance),
-                              "differences": cmp.rows(), "notes": cmp.notes}))
+                              "differences": cmp.rows, "notes": cmp.notes}))
         else:
-            _print(format_comparison(cmp))
+            _print(cmp.report())
         return EXIT_DAMAGED if a.damaged or b.damaged else 0
     if not args.run:
         raise UsageError("argument RUN.mcap: required (or --compare A.mcap B.mcap)")
     run = analyze_recording(args.run, args.config, args.pads)
     _warn("", run)
-    cols = run.columns()
     if args.csv:
-        _output("csv", args.csv, lambda: report.write_csv(args.csv, *cols))
+        _output("csv", args.csv, lambda: run.write_csv(args.csv))
     if args.plot:
-        from .pass_analysis import plot_passes
         if not run.points and not run.passes:
             raise UsageError(f"argument --plot: {run.path} has no harmonic point or wheel "
                              "pass to plot")
-        if run.points:
-            _output("plot", args.plot, lambda: report.plot_run(args.plot, run))
-        if run.passes:      # beside the receptance plot, or in its place
-            stem, ext = os.path.splitext(args.plot)
-            where = f"{stem}_passes{ext or '.png'}" if run.points else args.plot
-            _output("plot", where, lambda: plot_passes(where, run.passes))
+        _output("plot", args.plot, lambda: run.plot(args.plot))
     if args.json:
         _print(json.dumps(run.to_json(args.tolerance)))
     else:
-        _print(format_run(run, args.tolerance, args.top))
+        _print(run.report(args.tolerance, args.top))
     return EXIT_DAMAGED if run.damaged else 0
 
 

@@ -355,6 +355,32 @@ def test_cli_csv_plot_and_report(exe, tmp_path, default_run):
     assert "online results: 6 recorded, 6 matched" in out
 
 
+def test_cli_analyze_prints_the_api_objects_report_and_json(exe, tmp_path, default_run):
+    # railpad-sim analyze goes through rs.analyze_recording: its text, JSON and CSV are the
+    # RecordingAnalysis object's, and so are --compare's (RecordingComparison)
+    import railpad_sim as rs
+    path, _ = default_run
+    a = rs.analyze_recording(path)
+    p = run_cli(exe, "analyze", path, "--top", "2", "--csv", tmp_path / "cli.csv")
+    assert p.returncode == 0, p.stderr
+    assert p.stdout == a.report(top=2) + "\n"
+    a.write_csv(tmp_path / "api.csv")
+    assert (tmp_path / "cli.csv").read_bytes() == (tmp_path / "api.csv").read_bytes()
+    p = run_cli(exe, "analyze", path, "--json", "--tolerance", "1e-9")
+    assert json.loads(p.stdout) == json.loads(json.dumps(a.to_json(1e-9)))
+    assert len(a.points) == a.receptance.frequency_Hz.size == len(LOADS) * len(FREQS)
+    assert a.static and a.max_fe_deviation is not None and not a.passes
+    cmp = a.compare(rs.read_recording(path).analyze())
+    p = run_cli(exe, "analyze", "--compare", path, path)
+    assert p.stdout == cmp.report() + "\n"
+    assert all(r["difference_dB"] == 0.0 for r in cmp.rows)
+    import inspect
+    for method, name in ((a.to_json, "online_tolerance"), (a.report, "online_tolerance"),
+                         (a.online_differences, "tolerance")):
+        assert inspect.signature(method).parameters[name].default == \
+            analysis.DEFAULT_ONLINE_TOLERANCE
+
+
 def test_cli_json_static_tables(exe, default_run):
     path, _ = default_run
     p = run_cli(exe, "analyze", path, "--json", "--pads", "3")

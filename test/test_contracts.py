@@ -36,6 +36,10 @@ def _fields(cls):
     return [f.name for f in dataclasses.fields(cls)]
 
 
+def _public_fields(cls):
+    return [n for n in _fields(cls) if not n.startswith("_")]
+
+
 def _public_members(cls):
     return {n for n, _ in inspect.getmembers(cls) if not n.startswith("_")}
 
@@ -68,6 +72,8 @@ def code_listings() -> dict:
         "LoadPointSamples": _fields(api.LoadPointSamples),
         "SweepResults": _fields(api.SweepResults),
         "RecordedRun": _fields(api.RecordedRun),
+        "RecordingAnalysis": _public_fields(api.RecordingAnalysis),
+        "RecordingComparison": _public_fields(api.RecordingComparison),
     }
 
 

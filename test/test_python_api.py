@@ -14,6 +14,13 @@ def test_docs_page_examples_run(tmp_path, monkeypatch):
     # run where the page's relative paths work: config/track.yaml there, figure5.png written
     (tmp_path / "config").symlink_to(os.path.join(ROOT, "config"))
     monkeypatch.chdir(tmp_path)
+    # the Recordings section's file: a sweep of two points written without ROS
+    from railpad_sim.config import TrackConfig
+    from railpad_sim.track import Geometry
+    from test_analysis import make_recording
+    (tmp_path / "out").mkdir()
+    make_recording("out/sweep.mcap", config=TrackConfig(geometry=Geometry(bays=40)),
+                   loads=(0.0,), freqs=(100.0, 230.0))
     res = doctest.testfile(os.path.join(ROOT, "docs", "python_api.md"), module_relative=False,
                            optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE,
                            globs={})

@@ -172,8 +172,15 @@ def test_analyze_reports_every_recorded_pass_and_the_smooth_rail_spectrum_peaks_
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stderr
     assert "wheel passes" in p.stdout and png.read_bytes()[:4] == b"\x89PNG"
+    # ... which is the public API's object: the same text, the same JSON
+    import railpad_sim as rs
+    api_run = rs.analyze_recording(path)
+    assert p.stdout == api_run.report() + "\n"
+    assert api_run.passes == [st.to_json() for st in run_.passes]
+    assert api_run.speed_table == run_.speed_rows() and len(api_run.speed_table) == 2
     p = subprocess.run([exe("railpad-sim"), "analyze", str(path), "--json"],
                        capture_output=True, text=True, timeout=120)
+    assert json.loads(p.stdout) == json.loads(json.dumps(api_run.to_json()))
     got = json.loads(p.stdout)["passes"]
     assert [g["pass_id"] for g in got] == [1, 2] and got[0]["namespace"] == "/t"
 

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -75,15 +76,161 @@ class RecordedRun:
         """Amplitude and phase of every (static load, frequency) point recomputed from the raw
         samples (what ``railpad-sim analyze`` does; ``config_path`` is the track assumed when
         the file carries no configuration)."""
-        from ..analysis import analyze_recording
-        run = analyze_recording(self.path, config_path)
+        return self.analyze(config_path).receptance
+
+    def analyze(self, config_path: str | None = None, pads: int = 6) -> RecordingAnalysis:
+        """:func:`analyze_recording` of this recording's file."""
+        return analyze_recording(self.path, config_path, pads)
+
+
+@dataclasses.dataclass(frozen=True)
+class RecordingAnalysis:
+    """What ``railpad-sim analyze`` finds in one recording (:func:`analyze_recording`).
+
+    ``receptance``: every (static load, frequency) point recomputed from the raw samples
+    (a :class:`ReceptanceResult`, ``method`` "recording"); ``points``: the same points with
+    their fit, the online result and the frequency-domain deviation (dicts, the ``--json``
+    ``points``); ``static``: the static state per namespace in the form of the paper's Tables
+    1 and 2 (dicts); ``passes``: per recorded wheel pass its statistics (dicts: peak and RMS
+    contact force N, dynamic amplification, losses of contact, v/d and the spectrum's peak
+    Hz, ``docs/contracts.md`` ``pass_json``); ``speed_table``: per (static load, speed) the
+    last complete pass; ``max_fe_deviation``: the largest deviations from the frequency
+    domain (dict, or None); ``config_source``, ``warnings``, ``notes``, ``truncated`` (the
+    file was cut short) and ``damaged`` (a chunk failed its CRC: its points excluded).
+    :meth:`to_json` is ``analyze --json``'s object, :meth:`report` its text.
+    """
+
+    path: Path
+    config_source: str
+    receptance: ReceptanceResult
+    points: list
+    static: list
+    passes: list
+    speed_table: list
+    max_fe_deviation: dict | None
+    warnings: list
+    notes: list
+    truncated: bool
+    damaged: bool
+    _run: Any = dataclasses.field(repr=False, compare=False)
+
+    @classmethod
+    def _of(cls, run) -> RecordingAnalysis:
         pts = run.points
-        return ReceptanceResult(
-            method="recording", at_m=0.0,
-            static_load_N=np.array([p.static_load_N for p in pts], dtype=float),
-            frequency_Hz=np.array([p.frequency_Hz for p in pts], dtype=float),
-            receptance_m_per_N=np.array([p.receptance_m_per_N for p in pts], dtype=complex),
-            settled=np.array([p.settled for p in pts], dtype=bool))
+        js = run.to_json()
+        return cls(
+            path=run.path, config_source=run.config_source,
+            receptance=ReceptanceResult(
+                method="recording", at_m=0.0,
+                static_load_N=np.array([p.static_load_N for p in pts], dtype=float),
+                frequency_Hz=np.array([p.frequency_Hz for p in pts], dtype=float),
+                receptance_m_per_N=np.array([p.receptance_m_per_N for p in pts],
+                                            dtype=complex),
+                settled=np.array([p.settled for p in pts], dtype=bool)),
+            points=js["points"], static=js["static"], passes=js["passes"],
+            speed_table=js["speed_table"], max_fe_deviation=js["max_fe_deviation"],
+            warnings=list(run.warnings), notes=list(run.notes), truncated=run.truncated,
+            damaged=run.damaged, _run=run)
+
+    # 1e-3: analysis.DEFAULT_ONLINE_TOLERANCE, the CLI's --tolerance default (a test compares)
+    def online_differences(self, tolerance: float = 1e-3) -> list:
+        """The points whose online result differs from the recomputed one by more than
+        ``tolerance`` (relative, complex), as dicts."""
+        return [p.to_json() for p in self._run.online_differences(tolerance)]
+
+    def to_json(self, online_tolerance: float = 1e-3) -> dict:
+        """The object ``railpad-sim analyze --json`` prints (keys in docs/contracts.md)."""
+        return self._run.to_json(online_tolerance)
+
+    def report(self, online_tolerance: float = 1e-3, top: int = 5) -> str:
+        """The text ``railpad-sim analyze`` prints (``top``: frequency-domain deviations
+        listed)."""
+        from ..analysis import format_run
+        return format_run(self._run, online_tolerance, top)
+
+    def write_csv(self, path: str) -> None:
+        """The recomputed points, columns as ``railpad-sim receptance``'s CSV."""
+        from .. import report
+        report.write_csv(path, *self._run.columns())
+
+    def plot(self, path: str) -> list:
+        """The plots of ``analyze --plot PATH``: the receptance (Figure 5 style) at ``path``
+        and, with wheel passes, their contact-force spectra with v/d marked beside it
+        (``*_passes.png``, or at ``path`` without harmonic points). Returns the paths written;
+        a ValueError if there is nothing to plot."""
+        import os
+
+        from .. import report
+        from ..pass_analysis import plot_passes
+        run = self._run
+        if not run.points and not run.passes:
+            raise ValueError(f"{run.path} has no harmonic point or wheel pass to plot")
+        out = []
+        if run.points:
+            report.plot_run(path, run)
+            out.append(path)
+        if run.passes:
+            stem, ext = os.path.splitext(path)
+            where = f"{stem}_passes{ext or '.png'}" if run.points else path
+            plot_passes(where, run.passes)
+            out.append(where)
+        return out
+
+    def compare(self, other: RecordingAnalysis) -> RecordingComparison:
+        """This run (A) and ``other`` (B) at their common (static load, frequency) points."""
+        from ..analysis import compare_runs
+        cmp = compare_runs(self._run, other._run)
+        return RecordingComparison(cmp.rows(), list(cmp.notes), cmp)
+
+
+@dataclasses.dataclass(frozen=True)
+class RecordingComparison:
+    """Two analysed recordings at their common points (``analyze --compare``): ``rows`` (dicts
+    with the columns of docs/contracts.md ``compare_csv``: amplitudes m/N and phases deg of A
+    and B, the differences B - A in dB and deg) and ``notes``."""
+
+    rows: list
+    notes: list
+    _cmp: Any = dataclasses.field(repr=False, compare=False)
+
+    def report(self) -> str:
+        """The text ``analyze --compare`` prints."""
+        from ..analysis import format_comparison
+        return format_comparison(self._cmp)
+
+    def write_csv(self, path: str) -> None:
+        """The rows as CSV (``analyze --compare --csv``)."""
+        import csv
+
+        from ..analysis import COMPARE_COLUMNS
+        with open(path, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(COMPARE_COLUMNS)
+            for r in self.rows:
+                w.writerow([repr(float(r[c])) for c in COMPARE_COLUMNS])
+
+    def plot(self, path: str) -> None:
+        """Both runs' amplitude and phase and their differences (``analyze --compare
+        --plot``)."""
+        from ..analysis import plot_comparison
+        plot_comparison(path, self._cmp)
+
+
+def analyze_recording(path, config_path: str | None = None, pads: int = 6
+                      ) -> RecordingAnalysis:
+    """Analyse a sweep recording as ``railpad-sim analyze`` does: every point recomputed from
+    the raw load-point samples by the sweep's own decision, checked against the online results
+    and the frequency-domain solution of the recorded track configuration (``config_path``:
+    the track assumed when the file carries none), the static state (``pads`` pads from the
+    load) and every recorded wheel pass. The file is read as a stream. A file that is not a
+    recording is a one-line RecordingError or AnalysisError.
+
+    >>> import railpad_sim as rs
+    >>> a = rs.analyze_recording("out/sweep.mcap")          # doctest: +SKIP
+    >>> print(a.report())                                    # doctest: +SKIP
+    """
+    from ..analysis import analyze_recording as analyze
+    return RecordingAnalysis._of(analyze(path, config_path, pads))
 
 
 def read_recording(path) -> RecordedRun:
