@@ -180,7 +180,7 @@ def run_sdof(size: str) -> Outcome:
 
 
 #: the end reflections of a short track: 100 bays, 100 kN, 950 Hz (docs/cli.md)
-REFLECTION_CASE = dict(bays=100, static_load_N=100e3, frequency_Hz=950.0)
+REFLECTION_BAYS, REFLECTION_LOAD_N, REFLECTION_Hz = 100, 100e3, 950.0
 REFLECTION_SETTLED_RTOL = 1e-3
 REFLECTION_EARLY_MIN = 5e-3
 REFLECTION_WHY = ("The successive-fit test alone (settling.tolerance 1e-4) decides this point "
@@ -195,8 +195,8 @@ REFLECTION_WHY = ("The successive-fit test alone (settling.tolerance 1e-4) decid
 
 @dataclasses.dataclass(frozen=True)
 class EndReflections:
-    """The point of :data:`REFLECTION_CASE` decided without the reflection wait (``early``)
-    and with it (``waited``): periods and relative amplitude deviation from the converged
+    """The point (REFLECTION_BAYS, REFLECTION_LOAD_N, REFLECTION_Hz) decided without the
+    reflection wait (``early``) and with it (``waited``): periods and relative amplitude deviation from the converged
     steady state; ``wait_periods`` the rule's wait, ``round_trip_periods`` the first
     reflection's return (twice the distance to the nearer end at the group velocity), and
     ``first_wait_Hz``: the lowest whole-hertz frequency at which the default track (200 bays,
@@ -217,17 +217,18 @@ def end_reflections() -> EndReflections:
     from ...static import solve_static
     from ...steady import SettlingCriteria, batched_steady_state, reflection_wait_periods
     from ...track import Geometry, TrackModel
-    c = REFLECTION_CASE
-    model = TrackModel(geometry=Geometry(bays=c["bays"]))
-    lin = linearise(model, solve_static(model, c["static_load_N"]))
-    f = c["frequency_Hz"]
+    model = TrackModel(geometry=Geometry(bays=REFLECTION_BAYS))
+    lin = linearise(model, solve_static(model, REFLECTION_LOAD_N))
+    f = REFLECTION_Hz
     dt = 1.0 / (40 * f)
     crit = SettlingCriteria()
     (exact,) = batched_steady_state(lin, [f], dt, SettlingCriteria(tolerance=1e-9,
                                                                    max_periods=5000))
     (early,) = batched_steady_state(lin, [f], dt, crit, reflection_wait=False)
     (waited,) = batched_steady_state(lin, [f], dt, crit)
-    group_velocity, _ = bending_wave(model, f)
+    wave = bending_wave(model, f)
+    assert wave is not None         # 950 Hz is above the cut-on
+    group_velocity = wave[0]
     nearer = min(model.load_x_m, model.node_x_m[-1] - model.load_x_m)
     default = TrackModel()
     first = next((float(fi) for fi in range(200, 2001)
