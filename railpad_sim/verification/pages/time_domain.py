@@ -197,10 +197,10 @@ REFLECTION_WHY = ("The successive-fit test alone (settling.tolerance 1e-4) decid
 class EndReflections:
     """The point (REFLECTION_BAYS, REFLECTION_LOAD_N, REFLECTION_Hz) decided without the
     reflection wait (``early``) and with it (``waited``): periods and relative amplitude
-    deviation from the converged steady state; ``wait_periods`` the rule's wait, ``round_trip_periods`` the first
-    reflection's return (twice the distance to the nearer end at the group velocity), and
-    ``first_wait_Hz``: the lowest whole-hertz frequency at which the default track (200 bays,
-    0 kN, the default criteria) waits at all."""
+    deviation from the converged steady state; ``wait_periods`` the rule's wait,
+    ``round_trip_periods`` the first reflection's return (twice the distance to the nearer end
+    at the group velocity), and ``first_wait_Hz``: the lowest whole-hertz frequency at which
+    the default track (200 bays, 0 kN, the default criteria) waits at all."""
 
     early_periods: int
     early_deviation: float
