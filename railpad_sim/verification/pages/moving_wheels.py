@@ -384,7 +384,8 @@ PAGE = Page(
              f"within the formula's range over each half bay, widened by "
              f"{100 * ROUGHNESS_WIDEN:g} %", ROUGHNESS_WHY, run_roughness),
         Case("sleeper_passing", "Smooth-rail contact-force spectrum at 30 m/s",
-             "the sleeper-passing frequency v / d", f"{100 * SLEEPER_RTOL:g} %", SLEEPER_WHY,
+             "the sleeper-passing frequency v / d",
+             f"{100 * SLEEPER_RTOL:g} % of v / d (about half a 1 / T bin)", SLEEPER_WHY,
              run_sleeper_passing),
         Case("wheel_flat", "A 1 mm x 60 mm wheel flat at 25 m/s: loss of contact, energy",
              "the energy balance E(t) - E(0) - W_in(t) <= 0 (W_in the rolling contact's work)",

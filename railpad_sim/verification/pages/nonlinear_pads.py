@@ -1158,6 +1158,7 @@ def run_figure_nonlinear(size: str) -> Outcome:
                    Table(["f (Hz)", "linearised (dB)", "1 kN (dB)", "30 kN (dB)",
                           "2nd harmonic 1 kN (%)", "2nd harmonic 30 kN (%)"], rows), figure,
                    {"peak_drop_30kN_dB": r.peak_drop_dB(large),
+                    "peak_30kN_Hz": float(r.frequency_Hz[int(np.argmax(r.amplitude[large]))]),
                     "harmonic2_max_30kN_pct": 100 * float(r.h2[large][at]),
                     "harmonic2_max_30kN_Hz": float(r.frequency_Hz[at]),
                     "fundamental_1kN_deviation_pct": 100 * r.fundamental_deviation(small),
