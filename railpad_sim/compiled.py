@@ -223,6 +223,14 @@ def _rows(ab: np.ndarray, n: int, P: int) -> np.ndarray:
 
 
 if AVAILABLE:
+    # row indices of the sweeps are unsigned (numba's wraparound test for a negative signed
+    # index is a select per access, which LLVM cannot prove dead here): uint64 throughout, as
+    # mixing it with int64 gives float64
+    from .vmath import exp_small, log_pos
+
+    _u = np.uint64
+    _u0, _u1, _u2, _u3 = _u(0), _u(1), _u(2), _u(3)
+
     @jit(inline="always")
     def _load(t, ldof, lkind, lpar, F0, F):  # pragma: no cover - compiled
         """``F = force.nodal(t)`` at the load dofs (F is the constant part F0 elsewhere)."""
@@ -254,9 +262,9 @@ if AVAILABLE:
         Three loops so that the two long ones vectorise (no branches, no gathers): the septic law
         and its tangent in Horner form (kN, mm inside; N, m outside) for every pad; the damping
         law's power for the pads above ``p_c`` (``DAMPING_BETA_MIN``; ``beta^r`` as
-        ``exp(r ln beta)``, ``beta^(r-1)`` as ``beta^r / beta``: a few ulp from ``pow``, at half
-        its cost); contact, forces and tangents. Terms of the sub-step rule with a zero weight
-        add an exact zero (the spec leaves them out)."""
+        ``exp(r ln beta)`` by :mod:`railpad_sim.vmath`, which vectorises, ``beta^(r-1)`` as
+        ``beta^r / beta``: a few ulp from ``pow``); contact, forces and tangents. Terms of the
+        sub-step rule with a zero weight add an exact zero (the spec leaves them out)."""
         # law == LAW_SLS: dz/dt = (x - z) / tau by the sub-step's rule, solved for z
         a1, a3, a5, a7 = prm[0], prm[1], prm[2], prm[3]
         pclip, c0, r, pc, g = prm[4], prm[5], prm[6], prm[7], prm[8]
@@ -288,7 +296,7 @@ if AVAILABLE:
             p = np.uint64(q)
             beta = c[p]
             if beta > DAMPING_BETA_MIN:     # c = c0 (1 + beta^r), dc/dF_e; c0 below (the spec's)
-                br = math.exp(r * math.log(beta))
+                br = exp_small(r * log_pos(beta))
                 c[p] = c0 * (1.0 + br)
                 dc[p] = c0 * r * (br / beta) / pc
             else:
@@ -523,7 +531,8 @@ def _kernels(bw: int, bwm: int, bwc: int):
         """
         N = U.shape[0]
         lo = bw
-        hi = N - bw
+        ulo = _u(bw)     # unsigned row indices: no wraparound selects in the sweeps
+        uhi = _u(N - bw)
         k = top.shape[0]
         kw = wm.shape[0]
         nl = k > 0 or kw > 0    # Newton (else linear: one solve a sub-step)
@@ -597,18 +606,18 @@ def _kernels(bw: int, bwm: int, bwc: int):
                 # bv, ba (v_new = alpha u_new + bv, a_new = alpha v_new + ba), X = alpha bv + ba;
                 # made by the previous sub-step's last pass (_finish_row) but at the first step
                 if not ready:
-                    for j in range(lo, hi):
-                        b_ = w0 * cu[j]
-                        c_ = w0 * cv[j]
+                    for jr in range(ulo, uhi):
+                        b_ = w0 * cu[jr]
+                        c_ = w0 * cv[jr]
                         if wd0 != 0.0:
-                            b_ = b_ + wd0 * cv[j]
-                            c_ = c_ + wd0 * ca[j]
+                            b_ = b_ + wd0 * cv[jr]
+                            c_ = c_ + wd0 * ca[jr]
                         if w1 != 0.0:
-                            b_ = b_ + w1 * u1[j]
-                            c_ = c_ + w1 * v1[j]
-                        bv[j] = b_
-                        ba[j] = c_
-                        X[j] = alpha * b_ + c_
+                            b_ = b_ + w1 * u1[jr]
+                            c_ = c_ + w1 * v1[jr]
+                        bv[jr] = b_
+                        ba[jr] = c_
+                        X[jr] = alpha * b_ + c_
                 ready = False
                 if s > 0 or i > 0:      # the previous sub-step's moving forces off
                     mp = md[s, 0] if i == 1 else md[s - 1, 1]
@@ -674,27 +683,52 @@ def _kernels(bw: int, bwm: int, bwc: int):
                     xm3, xm2, xm1, x0, xp1, xp2 = (X[lo - 3], X[lo - 2], X[lo - 1], X[lo],
                                                    X[lo + 1], X[lo + 2]) if bwm == 3 else \
                         (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-                    for j in range(lo, hi):
+                    lin3 = bw == 3 and bwm == 3 and bwc == 0 and it == 1 and not refac
+                    for jr in range(ulo, uhi if lin3 else ulo):     # the loop below, unswitched
+                        xp3 = X[jr + _u3]
+                        r_ = Mb[jr, 0] * x0
+                        r_ += Mb[jr, 1] * xm1
+                        r_ += Mb[jr + _u1, 1] * xp1
+                        r_ += Mb[jr, 2] * xm2
+                        r_ += Mb[jr + _u2, 2] * xp2
+                        r_ += Mb[jr, 3] * xm3
+                        r_ += Mb[jr + _u3, 3] * xp3
+                        xm3 = xm2
+                        xm2 = xm1
+                        xm1 = x0
+                        x0 = xp1
+                        xp1 = xp2
+                        xp2 = xp3
+                        r_ = (F[jr] - r_) - Cb[jr, 0] * bv[jr]
+                        if nl:
+                            rhs[jr] = r_
+                            r_ = r_ + w[jr]
+                        r_ = ((r_ - Lfi[jr, 3] * y3) - Lfi[jr, 2] * y2) - Lfi[jr, 1] * y1
+                        y3 = y2
+                        y2 = y1
+                        y1 = r_
+                        y[jr] = r_
+                    for jr in range(ulo, ulo if lin3 else uhi):
                         if bw == 3:
                             if refac:
-                                s3 = Ai[j, 3] + G[j, 3]
+                                s3 = Ai[jr, 3] + G[jr, 3]
                                 L3 = s3 * i3
-                                d = (Ai[j, 0] + G[j, 0]) - (s3 * s3) * i3
-                                s2 = (Ai[j, 2] + G[j, 2]) - s3 * l21
+                                d = (Ai[jr, 0] + G[jr, 0]) - (s3 * s3) * i3
+                                s2 = (Ai[jr, 2] + G[jr, 2]) - s3 * l21
                                 L2 = s2 * i2
                                 d -= (s2 * s2) * i2
-                                s1 = ((Ai[j, 1] + G[j, 1]) - s3 * l12) - s2 * l11
+                                s1 = ((Ai[jr, 1] + G[jr, 1]) - s3 * l12) - s2 * l11
                                 L1 = s1 * i1
                                 d -= (s1 * s1) * i1
                                 if not d > 0.0:
                                     status = 2
-                                    info[3] = j - lo
+                                    info[3] = jr - ulo
                                     break
                                 inv = 1.0 / d
-                                Lfi[j, 0] = inv
-                                Lfi[j, 1] = L1
-                                Lfi[j, 2] = L2
-                                Lfi[j, 3] = L3
+                                Lfi[jr, 0] = inv
+                                Lfi[jr, 1] = L1
+                                Lfi[jr, 2] = L2
+                                Lfi[jr, 3] = L3
                                 i3 = i2
                                 i2 = i1
                                 i1 = inv
@@ -702,34 +736,34 @@ def _kernels(bw: int, bwm: int, bwc: int):
                                 l12 = L2
                                 l11 = L1
                             else:
-                                L1 = Lfi[j, 1]
-                                L2 = Lfi[j, 2]
-                                L3 = Lfi[j, 3]
+                                L1 = Lfi[jr, 1]
+                                L2 = Lfi[jr, 2]
+                                L3 = Lfi[jr, 3]
                         elif refac:
-                            d = Ai[j, 0] + G[j, 0]
+                            d = Ai[jr, 0] + G[jr, 0]
                             for kk in range(bw, 0, -1):
-                                c = j - kk
-                                s_ = Ai[j, kk] + G[j, kk]
+                                c = jr - _u(kk)
+                                s_ = Ai[jr, kk] + G[jr, kk]
                                 for m in range(bw, kk, -1):
                                     s_ -= W[m] * Lfi[c, m - kk]
                                 W[kk] = s_
-                                Lfi[j, kk] = s_ * Lfi[c, 0]
+                                Lfi[jr, kk] = s_ * Lfi[c, 0]
                                 d -= (s_ * s_) * Lfi[c, 0]
                             if not d > 0.0:
                                 status = 2
-                                info[3] = j - lo
+                                info[3] = jr - ulo
                                 break
-                            Lfi[j, 0] = 1.0 / d
+                            Lfi[jr, 0] = 1.0 / d
                         if it == 1:
                             if bwm == 3:    # X[j-3 .. j+3] in registers: one new load a row
-                                xp3 = X[j + 3]
-                                r_ = Mb[j, 0] * x0
-                                r_ += Mb[j, 1] * xm1
-                                r_ += Mb[j + 1, 1] * xp1
-                                r_ += Mb[j, 2] * xm2
-                                r_ += Mb[j + 2, 2] * xp2
-                                r_ += Mb[j, 3] * xm3
-                                r_ += Mb[j + 3, 3] * xp3
+                                xp3 = X[jr + _u3]
+                                r_ = Mb[jr, 0] * x0
+                                r_ += Mb[jr, 1] * xm1
+                                r_ += Mb[jr + _u1, 1] * xp1
+                                r_ += Mb[jr, 2] * xm2
+                                r_ += Mb[jr + _u2, 2] * xp2
+                                r_ += Mb[jr, 3] * xm3
+                                r_ += Mb[jr + _u3, 3] * xp3
                                 xm3 = xm2
                                 xm2 = xm1
                                 xm1 = x0
@@ -737,22 +771,22 @@ def _kernels(bw: int, bwm: int, bwc: int):
                                 xp1 = xp2
                                 xp2 = xp3
                             else:
-                                r_ = Mb[j, 0] * X[j]
+                                r_ = Mb[jr, 0] * X[jr]
                                 for kk in range(1, bwm + 1):
-                                    r_ += Mb[j, kk] * X[j - kk]
-                                    r_ += Mb[j + kk, kk] * X[j + kk]
-                            r_ = F[j] - r_
+                                    r_ += Mb[jr, kk] * X[jr - _u(kk)]
+                                    r_ += Mb[jr + _u(kk), kk] * X[jr + _u(kk)]
+                            r_ = F[jr] - r_
                             if bwc >= 0:
-                                q_ = Cb[j, 0] * bv[j]
+                                q_ = Cb[jr, 0] * bv[jr]
                                 for kk in range(1, bwc + 1):
-                                    q_ += Cb[j, kk] * bv[j - kk]
-                                    q_ += Cb[j + kk, kk] * bv[j + kk]
+                                    q_ += Cb[jr, kk] * bv[jr - _u(kk)]
+                                    q_ += Cb[jr + _u(kk), kk] * bv[jr + _u(kk)]
                                 r_ = r_ - q_
                             if nl:          # kept for the later iterations (linear: none)
-                                rhs[j] = r_
-                                r_ = r_ + w[j]
+                                rhs[jr] = r_
+                                r_ = r_ + w[jr]
                         else:
-                            r_ = rhs[j] + w[j]
+                            r_ = rhs[jr] + w[jr]
                         if bw == 3:
                             r_ = ((r_ - L3 * y3) - L2 * y2) - L1 * y1
                             y3 = y2
@@ -760,8 +794,8 @@ def _kernels(bw: int, bwm: int, bwc: int):
                             y1 = r_
                         else:
                             for kk in range(bw, 0, -1):
-                                r_ -= Lfi[j, kk] * y[j - kk]
-                        y[j] = r_
+                                r_ -= Lfi[jr, kk] * y[jr - _u(kk)]
+                        y[jr] = r_
                     if refac:
                         _clear_tangent(G, top, bot)
                         _row_tangent(G, fdi, fwi, fki, True)
@@ -777,25 +811,26 @@ def _kernels(bw: int, bwm: int, bwc: int):
                     # descending: back substitution, v, a; then the pads' trials, tangents and
                     # local residuals D (x_new - x) - (f_new - f)
                     y1 = y2 = y3 = 0.0
-                    for j in range(hi - 1, lo - 1, -1):
-                        r_ = y[j] * Lfi[j, 0]
+                    for jj in range(_u0, uhi - ulo):
+                        jr = (uhi - _u1) - jj  # type: ignore[assignment]  # numba: uint64 rows
+                        r_ = y[jr] * Lfi[jr, 0]
                         if bw == 3:
-                            r_ = ((r_ - Lfi[j + 3, 3] * y3) - Lfi[j + 2, 2] * y2) \
-                                - Lfi[j + 1, 1] * y1
+                            r_ = ((r_ - Lfi[jr + _u3, 3] * y3) - Lfi[jr + _u2, 2] * y2) \
+                                - Lfi[jr + _u1, 1] * y1
                             y3 = y2
                             y2 = y1
                             y1 = r_
                             if nl:      # the pads read it (linear: u goes to uo only)
-                                y[j] = r_
+                                y[jr] = r_
                         else:
                             for kk in range(bw, 0, -1):
-                                r_ -= Lfi[j + kk, kk] * y[j + kk]
-                            y[j] = r_
+                                r_ -= Lfi[jr + _u(kk), kk] * y[jr + _u(kk)]
+                            y[jr] = r_
                         if not nl:      # linear: final now; v, a and the next bv, ba, X
-                            vo[j], ao[j], bv[j], ba[j], X[j] = _finish_row(
-                                r_, alpha, bv[j], ba[j], first, cu[j], cv[j], ca[j], an, nw0, nwd0,
-                                nw1)
-                            uo[j] = r_
+                            vo[jr], ao[jr], bv[jr], ba[jr], X[jr] = _finish_row(
+                                r_, alpha, bv[jr], ba[jr], first, cu[jr], cv[jr], ca[jr], an, nw0,
+                                nwd0, nw1)
+                            uo[jr] = r_
                     for p in range(k):
                         xn[p] = y[top[p]] - y[bot[p]]
                         xdn[p] = alpha * xn[p] + lbv[p]
@@ -839,11 +874,11 @@ def _kernels(bw: int, bwm: int, bwc: int):
                         counts[2] += it
                         counts[3] = max(counts[3], it)
                         stats[0] = residual
-                        for j in range(lo, hi):
-                            vo[j], ao[j], bv[j], ba[j], X[j] = _finish_row(
-                                y[j], alpha, bv[j], ba[j], first, cu[j], cv[j], ca[j], an, nw0,
-                                nwd0, nw1)
-                            uo[j] = y[j]
+                        for jr in range(ulo, uhi):
+                            vo[jr], ao[jr], bv[jr], ba[jr], X[jr] = _finish_row(
+                                y[jr], alpha, bv[jr], ba[jr], first, cu[jr], cv[jr], ca[jr], an,
+                                nw0, nwd0, nw1)
+                            uo[jr] = y[jr]
                         ready = True
                         break
                     refac = it == 1 or residual > REFACTOR_RATIO * previous
@@ -982,8 +1017,8 @@ class CompiledBandStepper(BatheStepper):
             self._prm = pack(F)
             top = F.top + P
             bot = np.where(F.bottom >= 0, F.bottom + P, 0)      # ground: padding row 0
-        self._top = np.ascontiguousarray(top, dtype=np.int64)
-        self._bot = np.ascontiguousarray(bot, dtype=np.int64)
+        self._top = np.ascontiguousarray(top, dtype=np.uint64)
+        self._bot = np.ascontiguousarray(bot, dtype=np.uint64)
         self._Dt = np.zeros((2, self._top.size))
         self._rules = np.array([(r.alpha, r.w0, r.wd0, r.w1) for r in self.rules])
         W = _wheels(system)

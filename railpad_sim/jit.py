@@ -59,3 +59,23 @@ else:
     def jit(contract=True, **options):
         """Unavailable: callers define their kernels only ``if AVAILABLE``."""
         raise RuntimeError(f"numba is unavailable: {REASON}")
+
+
+if AVAILABLE:
+    from llvmlite import ir as _ir
+    from numba.core import types as _types
+    from numba.extending import intrinsic as _intrinsic
+
+    @_intrinsic
+    def f64_bits(typingctx, x):
+        """The IEEE 754 bits of a float64 as an int64 (one LLVM bitcast: vectorises)."""
+        def codegen(context, builder, signature, args):
+            return builder.bitcast(args[0], _ir.IntType(64))
+        return _types.int64(_types.float64), codegen
+
+    @_intrinsic
+    def bits_f64(typingctx, x):
+        """The float64 whose IEEE 754 bits are the int64 ``x`` (one LLVM bitcast)."""
+        def codegen(context, builder, signature, args):
+            return builder.bitcast(args[0], _ir.DoubleType())
+        return _types.float64(_types.int64), codegen
