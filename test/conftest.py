@@ -1,4 +1,5 @@
 """Shared test helpers: the installed executables and an isolated ROS 2 environment."""
+import json
 import os
 
 import pytest
@@ -19,9 +20,16 @@ def exe():
     return executable
 
 
-# Every test run gets its own ROS domain and stays on this machine; set before rclpy starts.
+# Every test process gets its own ROS domain and stays on this machine; set before rclpy
+# starts. The id is claimed as `railpad-sim sweep` claims one (a lock file held for the
+# process's life), so pytest-xdist workers and sweeps launched beside them never share one. A
+# ROS_DOMAIN_ID set by the caller is kept, except in xdist workers (which would share it).
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
+_DOMAIN_LOCK = None
+if os.environ.get("PYTEST_XDIST_WORKER") or not os.environ.get("ROS_DOMAIN_ID"):
+    from railpad_sim.sweep_launch import claim_domain
+    _domain, _DOMAIN_LOCK = claim_domain(1 + os.getpid() % 100)
+    os.environ["ROS_DOMAIN_ID"] = str(_domain)
 
 
 def one_line_error(node: str, arg: str, code: int) -> str:
@@ -44,6 +52,17 @@ def record_fault(what: str, survived: bool, lost: str = "nothing"):
     """One injected fault: what was tried, whether everything running survived it, and what
     data was lost (``"nothing"`` unless it was)."""
     FAULTS.append((what, survived, lost))
+
+
+def pytest_sessionfinish(session):
+    """An xdist worker hands its fault log to the controller (pytest_testnodedown)."""
+    if hasattr(session.config, "workeroutput"):
+        session.config.workeroutput["faults"] = json.dumps(FAULTS)
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_testnodedown(node, error):
+    FAULTS.extend(tuple(f) for f in json.loads(node.workeroutput.get("faults", "[]")))
 
 
 def pytest_terminal_summary(terminalreporter):
