@@ -25,7 +25,7 @@ run: install
 # pytest's exit code 5 (no tests collected) is a failure here, never a silent pass.
 # TEST_WORKERS pytest-xdist processes, a test file each at a time (module fixtures stay whole),
 # each on its own ROS domain (test/conftest.py); most of the suite waits on DDS and on nodes.
-TEST_WORKERS ?= 3
+TEST_WORKERS ?= 2
 test: install
 	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile --durations=25 test; rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "error: pytest collected no tests" >&2; exit 1; fi; exit $$rc

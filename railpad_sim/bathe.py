@@ -332,16 +332,38 @@ class BatheStepper:
         :meth:`advance_with_rates`) and the attached bodies'
         :meth:`~railpad_sim.system.AttachedBodies.recorded` outputs, ``(n, q, k)``, after every
         step."""
-        W = self.system.attached
-        if W is None:
+        if self.system.attached is None:
             raise ValueError("advance_with_bodies: the system has no attached bodies")
+        out, outv, bodies, _ = self.advance_recording(n, record_dofs, bodies=True)
+        assert bodies is not None
+        return out, outv, bodies
+
+    def advance_recording(self, n: int, record_dofs, *, bodies: bool = False,
+                          internal: bool = False):
+        """Take ``n`` steps; after every step record ``u[record_dofs]``, ``v[record_dofs]``,
+        with ``bodies`` the attached bodies' :meth:`~railpad_sim.system.AttachedBodies.recorded`
+        (``(n, q, k)``) and with ``internal`` the internal force's
+        :meth:`~railpad_sim.system.InternalForce.recorded` (``(n, k)``); ``(u, v, bodies or
+        None, internal or None)``."""
+        W, F = self.system.attached, self.system.internal
+        if bodies and W is None:
+            raise ValueError("advance_recording: bodies=True but the system has no attached "
+                             "bodies")
+        if internal and F is None:
+            raise ValueError("advance_recording: internal=True but the system has no internal "
+                             "force")
         out = np.empty((n,) + self.u[record_dofs].shape)
         outv = np.empty_like(out)
-        bodies = np.empty((n,) + W.recorded().shape)
+        wout = np.empty((n,) + W.recorded().shape) if bodies and W is not None else None
+        fout = np.empty((n,) + F.recorded().shape) if internal and F is not None else None
         for k in range(n):
             self.step()
-            out[k], outv[k], bodies[k] = self.u[record_dofs], self.v[record_dofs], W.recorded()
-        return out, outv, bodies
+            out[k], outv[k] = self.u[record_dofs], self.v[record_dofs]
+            if wout is not None and W is not None:
+                wout[k] = W.recorded()
+            if fout is not None and F is not None:
+                fout[k] = F.recorded()
+        return out, outv, wout, fout
 
     def reset(self, u0=None, v0=None, t0_s: float = 0.0) -> None:
         """Restart from ``(u0, v0)`` at ``t0_s`` (zeros by default); the step count restarts."""

@@ -508,7 +508,7 @@ def _kernels(bw: int, bwm: int, bwc: int):
     def advance(nsteps, n0, t0, dt, g, rules, Mb, Cb, A, Lf, G, U, V, Acc, ldof, lkind, lpar,
                 F0, md, mf, top, bot, law, prm, ps, have, Dt, tol, rtol, fref, maxit, counts,
                 stats, wd, ww, wr, wo, wm, wP, wC, ws, wloss, fd, fw, fk, pmax, rec, out, outv,
-                wout, info):  # pragma: no cover - compiled
+                wout, pout, info):  # pragma: no cover - compiled
         """``nsteps`` Bathe steps in place (padded row-wise arrays, see the module notes).
 
         rules[i] = (alpha, w0, wd0, w1) of sub-step i; A[i] its linear effective band, Lf[i]
@@ -526,8 +526,9 @@ def _kernels(bw: int, bwm: int, bwc: int):
         ``wC``, committed state ``ws`` (y, y', y'', y_mid, y'_mid, delta, contact), losses of
         contact ``wloss``; fd[i], fw[i], fk[i] the rows and tangents in factor i. out[s] =
         U[rec] after step s (outv[s] = V[rec] if outv has rows; wout[s] = the wheels' y and
-        delta, as HertzWheels.recorded(), if wout has rows). info = (status, failing step,
-        sub-step, pivot row).
+        delta, as HertzWheels.recorded(), if wout has rows; pout[s] = the pads' total forces, as
+        NonlinearPads.recorded(), if pout has rows). info = (status, failing step, sub-step,
+        pivot row).
         """
         N = U.shape[0]
         lo = bw
@@ -683,7 +684,7 @@ def _kernels(bw: int, bwm: int, bwc: int):
                     xm3, xm2, xm1, x0, xp1, xp2 = (X[lo - 3], X[lo - 2], X[lo - 1], X[lo],
                                                    X[lo + 1], X[lo + 2]) if bwm == 3 else \
                         (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-                    lin3 = bw == 3 and bwm == 3 and bwc == 0 and it == 1 and not refac
+                    lin3 = bw == 3 and bwm == 3 and it == 1 and not refac
                     for jr in range(ulo, uhi if lin3 else ulo):     # the loop below, unswitched
                         xp3 = X[jr + _u3]
                         r_ = Mb[jr, 0] * x0
@@ -699,7 +700,13 @@ def _kernels(bw: int, bwm: int, bwc: int):
                         x0 = xp1
                         xp1 = xp2
                         xp2 = xp3
-                        r_ = (F[jr] - r_) - Cb[jr, 0] * bv[jr]
+                        r_ = F[jr] - r_
+                        if bwc >= 0:
+                            q_ = Cb[jr, 0] * bv[jr]
+                            for kk in range(1, bwc + 1):
+                                q_ += Cb[jr, kk] * bv[jr - _u(kk)]
+                                q_ += Cb[jr + _u(kk), kk] * bv[jr + _u(kk)]
+                            r_ = r_ - q_
                         if nl:
                             rhs[jr] = r_
                             r_ = r_ + w[jr]
@@ -959,6 +966,9 @@ def _kernels(bw: int, bwm: int, bwc: int):
                 for j in range(kw):
                     wout[s, 0, j] = ws[0, j]
                     wout[s, 1, j] = ws[5, j]
+            if pout.shape[0] > 0:
+                for p in range(k):
+                    pout[s, p] = f[p] + prm[4]
         for j in range(N):
             U[j] = S[cur, 0, j]
             V[j] = S[cur, 1, j]
@@ -1139,14 +1149,19 @@ class CompiledBandStepper(BatheStepper):
         """:meth:`BatheStepper.advance_with_rates` in one compiled call."""
         return self._run(n, record_dofs, True)
 
-    def advance_with_bodies(self, n: int, record_dofs
-                            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """:meth:`BatheStepper.advance_with_bodies` in one compiled call."""
-        if _wheels(self.system) is None:
-            raise ValueError("advance_with_bodies: the system has no attached bodies")
-        return self._run(n, record_dofs, True, bodies=True)
+    def advance_recording(self, n: int, record_dofs, *, bodies: bool = False,
+                          internal: bool = False):
+        """:meth:`BatheStepper.advance_recording` in one compiled call."""
+        if bodies and _wheels(self.system) is None:
+            raise ValueError("advance_recording: bodies=True but the system has no attached "
+                             "bodies")
+        if internal and _pads(self.system) is None:
+            raise ValueError("advance_recording: internal=True but the system has no internal "
+                             "force")
+        return self._run(n, record_dofs, True, bodies=bodies, internal=internal)
 
-    def _run(self, n: int, record_dofs, record_rates: bool, bodies: bool = False):
+    def _run(self, n: int, record_dofs, record_rates: bool, bodies: bool = False,
+             internal: bool = False):
         n = int(n)
         if n < 0:
             raise ValueError(f"n = {n!r} is not allowed: >= 0")
@@ -1181,6 +1196,7 @@ class CompiledBandStepper(BatheStepper):
         outv = np.empty((n if record_rates else 0, rec.size))
         W = _wheels(self.system)
         wout = np.empty((n, 2, W.y.size) if bodies and W is not None else (0, 2, 0))
+        pout = np.empty((n, k) if internal else (0, k))
         info = np.zeros(4, dtype=np.int64)
         wheels = self._wheel_table(n)
         self._advance(n, int(self.n_steps), float(self._t0_s), float(self.dt_s),
@@ -1191,7 +1207,7 @@ class CompiledBandStepper(BatheStepper):
                       self._have, self._Dt, float(self.residual_tolerance_N),
                       float(self.relative_tolerance), fref, int(self.max_iterations), counts,
                       stats, *wheels, self._fd, self._fw, self._fk, pmax, rec, out, outv, wout,
-                      info)
+                      pout, info)
         done = n if info[0] == _OK else int(info[1])
         self.u, self.v = state[0][inner].copy(), state[1][inner].copy()
         if done:
@@ -1229,8 +1245,10 @@ class CompiledBandStepper(BatheStepper):
         if info[0] == _NOT_POSITIVE_DEFINITE:
             raise np.linalg.LinAlgError(f"{int(info[3]) + 1}-th leading minor not positive "
                                         f"definite (time step {self.n_steps + 1})")
-        if bodies and idx is not None:
-            return (out.reshape((n,) + idx.shape), outv.reshape((n,) + idx.shape), wout)
+        if bodies or internal:
+            assert idx is not None
+            return (out.reshape((n,) + idx.shape), outv.reshape((n,) + idx.shape),
+                    wout if bodies else None, pout if internal else None)
         if idx is None:
             return None
         if record_rates:

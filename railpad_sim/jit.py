@@ -62,7 +62,6 @@ else:
 
 
 if AVAILABLE:
-    from llvmlite import ir as _ir
     from numba.core import types as _types
     from numba.extending import intrinsic as _intrinsic
 
@@ -70,12 +69,12 @@ if AVAILABLE:
     def f64_bits(typingctx, x):
         """The IEEE 754 bits of a float64 as an int64 (one LLVM bitcast: vectorises)."""
         def codegen(context, builder, signature, args):
-            return builder.bitcast(args[0], _ir.IntType(64))
+            return builder.bitcast(args[0], context.get_value_type(_types.int64))
         return _types.int64(_types.float64), codegen
 
     @_intrinsic
     def bits_f64(typingctx, x):
         """The float64 whose IEEE 754 bits are the int64 ``x`` (one LLVM bitcast)."""
         def codegen(context, builder, signature, args):
-            return builder.bitcast(args[0], _ir.DoubleType())
+            return builder.bitcast(args[0], context.get_value_type(_types.float64))
         return _types.float64(_types.int64), codegen

@@ -194,6 +194,10 @@ class NonlinearPads:
         """Total force (N) in every pad at the committed state: 0 where separated."""
         return self.current_force() + self.law.clip_preload_N
 
+    def recorded(self) -> np.ndarray:
+        """What a stepper records after every step (``internal=True``): :meth:`total_force_N`."""
+        return self.total_force_N()
+
     @property
     def separated(self) -> int:
         return int(np.count_nonzero(~self.contact))

@@ -75,6 +75,10 @@ class InternalForce(Protocol):
     def force_at_rest(self, x: np.ndarray) -> np.ndarray:
         """Force (N) at local coordinates ``x`` and zero rate, the internal state relaxed."""
 
+    def recorded(self) -> np.ndarray:
+        """Its outputs at the committed state, ``(k,)``: what a stepper's ``advance_recording``
+        records after every step with ``internal=True``."""
+
 
 class AttachedBodies(Protocol):
     """Bodies outside the band (k of them), each touching the band dofs at one moving point.

@@ -217,16 +217,21 @@ class WheelPass:
         """The leading wheel has reached the planned end."""
         return self.step >= self.n_steps
 
-    def advance(self, n: int, every: int = 1) -> dict:
+    def advance(self, n: int, every: int = 1, pads: bool = False) -> dict:
         """Up to ``n`` steps (fewer at the planned end); the wheel channels after every step
         whose number is a multiple of ``every``: ``{"step": (r,), "x_m", "contact_force_N",
-        "wheel_displacement_m", "rail_displacement_m": (r, wheels)}``."""
+        "wheel_displacement_m", "rail_displacement_m": (r, wheels)}``; with ``pads`` also
+        ``"pad_force_N"`` and ``"pad_compression_m"`` ``(r, n_pads)``, as :meth:`pad_force_N`
+        and :meth:`pad_compression_m` give them after those steps."""
         n = max(0, min(int(n), self.n_steps - self.step))
         stop = self.step + n
         first = -(-(self.step + 1) // every) * every          # next multiple of every
         steps = np.arange(first, stop + 1, every, dtype=np.int64)
         k = self.spec.wheels.n_wheels
         out: dict[str, np.ndarray] = {name: np.empty((steps.size, k)) for name in WHEEL_CHANNELS}
+        if pads:
+            for name in PAD_CHANNELS:
+                out[name] = np.empty((steps.size, self.model.n_pads))
         wall = time.perf_counter()
         # rows recorded inside stepper calls (linearised pads: every dof, for the envelope)
         most = CHUNK_STEPS if self.lin is None else LINEARISED_CHUNK_STEPS
@@ -235,29 +240,31 @@ class WheelPass:
             s0 = self.step
             m = min(stop - s0, most)
             rows = steps[(steps > s0) & (steps <= s0 + m)]
-            self._chunk(m, rows - s0 - 1, out, r0)
+            self._chunk(m, rows - s0 - 1, out, r0, pads)
             r0 += rows.size
         self.wall_s += time.perf_counter() - wall
         out["step"] = steps
         return out
 
-    def _chunk(self, m: int, idx: np.ndarray, out: dict, r0: int) -> None:
+    def _chunk(self, m: int, idx: np.ndarray, out: dict, r0: int, pads: bool = False) -> None:
         """``m`` steps in one stepper call, recording the rail dofs the wheels pass over (every
-        dof with linearised pads: their envelope) and the wheels' own state; the wheel channels
-        of the steps ``idx`` (0: the first of the m) into ``out`` rows ``r0 ..``, as
-        :meth:`wheel_state` gives them."""
-        wheels, points, dt = self.spec.wheels, self.points, self.spec.dt_s
+        dof with linearised pads, for their envelope, or with ``pads``) and the wheels' own
+        state (and with ``pads`` the nonlinear pads' forces); the channels of the steps ``idx``
+        (0: the first of the m) into ``out`` rows ``r0 ..``, as :meth:`wheel_state` (and
+        :meth:`pad_force_N`, :meth:`pad_compression_m`) give them."""
+        wheels, points, dt, model = self.spec.wheels, self.points, self.spec.dt_s, self.model
         s0 = self.step
-        if self.lin is not None:
+        if self.lin is not None or pads:
             lo, rec = 0, slice(None)
         else:   # the wheels move forwards only: the rows at both ends bound every dof between
             ends = wheels.positions_at(np.array([s0, s0 + m], dtype=float) * dt)
             d_end, _ = points.rows(ends.ravel())
             lo = int(d_end[d_end >= 0].min())
             rec = slice(lo, int(d_end.max()) + 1)
-        bodies = None
-        if self.W is not None:
-            U, V, bodies = self.stepper.advance_with_bodies(m, rec)
+        bodies = forces = None
+        if self.W is not None or (pads and self.pads is not None):
+            U, V, bodies, forces = self.stepper.advance_recording(
+                m, rec, bodies=self.W is not None, internal=pads and self.pads is not None)
         else:
             U, V = self.stepper.advance_with_rates(m, rec)
         if self.lin is not None and m > 0:
@@ -267,8 +274,8 @@ class WheelPass:
         k = wheels.n_wheels
         x = wheels.positions_at((s0 + idx + 1) * dt)     # t0 = 0: t_s = n_steps dt_s
         d, w = points.rows(x.ravel())
-        Ur = U[idx] if self.offset is None else U[idx] + self.offset
-        Ur = np.repeat(Ur, k, axis=0)
+        Ut = U[idx] if self.offset is None else U[idx] + self.offset
+        Ur = np.repeat(Ut, k, axis=0)
         rail = np.sum(w * np.take_along_axis(Ur, np.maximum(d - lo, 0), axis=1), axis=1)
         r = slice(r0, r0 + idx.size)
         out["x_m"][r] = x
@@ -279,6 +286,16 @@ class WheelPass:
         else:
             out["wheel_displacement_m"][r] = out["rail_displacement_m"][r]
             out["contact_force_N"][r] = wheels.loads
+        if not pads:
+            return
+        out["pad_compression_m"][r] = model.pad_displacements_m(Ut.T).T
+        if forces is not None:
+            out["pad_force_N"][r] = model.pad.clip_preload_N       # the end pads
+            out["pad_force_N"][r, model.supported_pads] = forces[idx]
+        elif self.lin is not None:
+            out["pad_force_N"][r] = self.lin.pad_forces_N(U[idx].T, V[idx].T).T
+        else:
+            out["pad_force_N"][r] = np.nan
 
     def pad_peak_force_N(self) -> np.ndarray:
         """Every pad's peak force (N) over every step so far (NaN without pads)."""
@@ -348,6 +365,8 @@ CHUNK_STEPS = 2000
 LINEARISED_CHUNK_STEPS = 250
 #: the wheel channels of :meth:`WheelPass.advance`, each ``[row, wheel]``
 WHEEL_CHANNELS = ("x_m", "contact_force_N", "wheel_displacement_m", "rail_displacement_m")
+#: the pad channels of :meth:`WheelPass.advance` with ``pads=True``, ``(rows, n_pads)``
+PAD_CHANNELS = ("pad_force_N", "pad_compression_m")
 
 
 def run(config: TrackConfig, spec: PassSpec,
@@ -355,23 +374,22 @@ def run(config: TrackConfig, spec: PassSpec,
     """Integrate the pass (a :class:`WheelPass` to its end, a row every ``output_every``
     steps); raises as :class:`WheelPass` does."""
     wp = WheelPass(config, spec)
-    model, wheels = wp.model, spec.wheels
-    rows = wp.n_steps // spec.output_every
-    k = wheels.n_wheels
-    out = {name: np.empty((rows, k)) for name in WHEEL_CHANNELS}
-    t_out, v_out = np.empty(rows), np.empty(rows)
-    pf = np.full((rows, model.n_pads), np.nan)
-    pc = np.empty((rows, model.n_pads))
-    for r in range(rows):
-        got = wp.advance(spec.output_every, spec.output_every)
-        t = wp.t_s
-        t_out[r], v_out[r] = t, wheels.speed.speed(t)
-        for name in WHEEL_CHANNELS:
-            out[name][r] = got[name][0]
-        pc[r] = wp.pad_compression_m()
-        pf[r] = wp.pad_force_N()
+    model, wheels, every = wp.model, spec.wheels, spec.output_every
+    rows = wp.n_steps // every
+    parts = []
+    block = max(1, CHUNK_STEPS // every) * every        # whole rows per call
+    while wp.step < rows * every:
+        parts.append(wp.advance(min(block, rows * every - wp.step), every, pads=True))
         if progress:
-            progress(r + 1, rows)
+            progress(wp.step // every, rows)
+    got = {name: np.concatenate([p[name] for p in parts]) if parts else
+           np.empty((0, model.n_pads if name in PAD_CHANNELS else wheels.n_wheels))
+           for name in WHEEL_CHANNELS + PAD_CHANNELS}
+    steps = np.concatenate([p["step"] for p in parts]) if parts else np.zeros(0, dtype=int)
+    t_out = steps * spec.dt_s       # t0 = 0: t_s = n_steps dt_s
+    v_out = wheels.speed.speeds(t_out)
+    out = {name: got[name] for name in WHEEL_CHANNELS}
+    pf, pc = got["pad_force_N"], got["pad_compression_m"]
     return PassResult(
         spec=spec, time_s=t_out, speed_m_s=v_out, wheel_x_m=out["x_m"],
         contact_force_N=out["contact_force_N"], wheel_displacement_m=out["wheel_displacement_m"],

@@ -238,9 +238,12 @@ def test_status_carries_the_pass_and_a_failed_pass_is_an_error():
     assert s2.advance(10) == 0 and s2.take_batch().final
 
 
-@pytest.mark.parametrize("wheel_model, pad_model", [("hertz", "nonlinear"), ("force", "none"),
-                                                    ("hertz", "linearised")])
-def test_rows_recorded_inside_the_stepper_equal_the_state_step_by_step(wheel_model, pad_model):
+@pytest.mark.parametrize("wheel_model, pad_model, pads", [
+    ("hertz", "nonlinear", False), ("force", "none", False), ("hertz", "linearised", False),
+    ("hertz", "nonlinear", True), ("force", "nonlinear", True), ("force", "linearised", True),
+    ("force", "none", True)])
+def test_rows_recorded_inside_the_stepper_equal_the_state_step_by_step(wheel_model, pad_model,
+                                                                       pads):
     """WheelPass.advance records its rows inside stepper calls of up to CHUNK_STEPS steps (the
     rail dofs the wheels pass over, or every dof with linearised pads, and the wheels' y and
     delta): equal to the wheel_state() read
@@ -248,7 +251,10 @@ def test_rows_recorded_inside_the_stepper_equal_the_state_step_by_step(wheel_mod
     (chunking does not change the kernel's operations) and the same interpolation sums, so
     to the bit; contact force from delta by the same formula. Rows every 7 steps, a chunk
     boundary inside (the chunks lowered to 50 steps), two wheels crossing element boundaries;
-    the linearised pads' envelope as well."""
+    the linearised pads' envelope as well. With ``pads`` (what ``run`` asks for) also every
+    pad's force and rail displacement, against pad_force_N() and pad_compression_m(): the
+    nonlinear pads' forces as the stepper records them (to the bit), the linearised ones from
+    all rows at once (to rounding)."""
     from railpad_sim import vehicle_pass
     from railpad_sim.moving import SpeedProfile, WheelSet
     from railpad_sim.vehicle_pass import PassSpec, WheelPass
@@ -266,11 +272,14 @@ def test_rows_recorded_inside_the_stepper_equal_the_state_step_by_step(wheel_mod
         if s % 7 == 0:
             for name, value in ref.wheel_state().items():
                 rows[name].append(value)
+            if pads:
+                rows.setdefault("pad_force_N", []).append(ref.pad_force_N())
+                rows.setdefault("pad_compression_m", []).append(ref.pad_compression_m())
     chunks = vehicle_pass.CHUNK_STEPS, vehicle_pass.LINEARISED_CHUNK_STEPS
     try:
         vehicle_pass.CHUNK_STEPS = vehicle_pass.LINEARISED_CHUNK_STEPS = 50
         wp = WheelPass(CFG, spec)
-        got = [wp.advance(13, 7), wp.advance(147, 7)]
+        got = [wp.advance(13, 7, pads), wp.advance(147, 7, pads)]
     finally:
         vehicle_pass.CHUNK_STEPS, vehicle_pass.LINEARISED_CHUNK_STEPS = chunks
     assert wp.step == 160 and np.array_equal(wp.stepper.u, ref.stepper.u)
@@ -282,6 +291,19 @@ def test_rows_recorded_inside_the_stepper_equal_the_state_step_by_step(wheel_mod
         col = np.concatenate([g[name] for g in got])
         assert col.shape == (22, 2), name
         assert np.array_equal(col, np.array(rows[name])), name
+    if not pads:
+        assert not set(vehicle_pass.PAD_CHANNELS) & set(got[0])
+        return
+    n_pads = CFG.model().n_pads
+    for name in vehicle_pass.PAD_CHANNELS:
+        col, want = np.concatenate([g[name] for g in got]), np.array(rows[name])
+        assert col.shape == (22, n_pads), name
+        if pad_model == "none" and name == "pad_force_N":
+            assert np.isnan(col).all()
+        elif pad_model == "linearised" and name == "pad_force_N":
+            np.testing.assert_allclose(col, want, rtol=1e-12, atol=1e-9)
+        else:
+            assert np.array_equal(col, want), name
 
 
 def test_a_stream_of_passes_keeps_one_pass_at_a_time_and_equals_assembling_them_all():
