@@ -254,13 +254,15 @@ class WheelPass:
         :meth:`pad_force_N`, :meth:`pad_compression_m`) give them."""
         wheels, points, dt, model = self.spec.wheels, self.points, self.spec.dt_s, self.model
         s0 = self.step
-        if self.lin is not None or pads:
-            lo, rec = 0, slice(None)
+        if self.lin is not None:
+            cols = np.arange(model.n_dofs)
         else:   # the wheels move forwards only: the rows at both ends bound every dof between
             ends = wheels.positions_at(np.array([s0, s0 + m], dtype=float) * dt)
             d_end, _ = points.rows(ends.ravel())
-            lo = int(d_end[d_end >= 0].min())
-            rec = slice(lo, int(d_end.max()) + 1)
+            cols = np.arange(int(d_end[d_end >= 0].min()), int(d_end.max()) + 1)
+            if pads:
+                cols = np.union1d(cols, model.pad_dofs[model.supported_pads])
+        rec = slice(None) if cols.size == model.n_dofs else cols
         bodies = forces = None
         if self.W is not None or (pads and self.pads is not None):
             U, V, bodies, forces = self.stepper.advance_recording(
@@ -276,7 +278,8 @@ class WheelPass:
         d, w = points.rows(x.ravel())
         Ut = U[idx] if self.offset is None else U[idx] + self.offset
         Ur = np.repeat(Ut, k, axis=0)
-        rail = np.sum(w * np.take_along_axis(Ur, np.maximum(d - lo, 0), axis=1), axis=1)
+        at = np.searchsorted(cols, np.maximum(d, cols[0]))      # constrained (-1): weight 0
+        rail = np.sum(w * np.take_along_axis(Ur, at, axis=1), axis=1)
         r = slice(r0, r0 + idx.size)
         out["x_m"][r] = x
         out["rail_displacement_m"][r] = rail.reshape(idx.size, k)
@@ -288,7 +291,9 @@ class WheelPass:
             out["contact_force_N"][r] = wheels.loads
         if not pads:
             return
-        out["pad_compression_m"][r] = model.pad_displacements_m(Ut.T).T
+        free = model.pad_dofs >= 0
+        out["pad_compression_m"][r] = 0.0
+        out["pad_compression_m"][r, free] = Ut[:, np.searchsorted(cols, model.pad_dofs[free])]
         if forces is not None:
             out["pad_force_N"][r] = model.pad.clip_preload_N       # the end pads
             out["pad_force_N"][r, model.supported_pads] = forces[idx]
