@@ -178,6 +178,8 @@ def test_a_lost_batch_runs_the_pass_again():
     assert "wheel pass 1: 200 sample(s) lost (steps 201..400 never arrived)" in port.text()
     (_, _, r), = port.results
     check(r, WheelCommand(50e3, 20.0))
+    # counted as lost samples, as the load point's are (diagnostics, report)
+    assert sweep.lost_samples == 200 and sweep.tracks[0].lost_samples == 200
 
 
 def test_a_lost_first_or_final_batch_runs_the_pass_again():
@@ -190,6 +192,7 @@ def test_a_lost_first_or_final_batch_runs_the_pass_again():
     assert "wheel pass 1: its first 200 step(s) never arrived" in text
     assert "the final batch of the point's wheel pass never arrived" in text
     assert sweep.retries == 2 and not sweep.failed
+    assert sweep.lost_samples == 200    # the first batch; a lost final batch is a timeout
     for _, i, r in port.results:
         check(r, sweep.points[i].command())
 

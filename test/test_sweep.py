@@ -249,7 +249,7 @@ def test_lost_samples_are_counted_and_reported(tmp_path, capfd):
         rclpy.shutdown(context=ctx)
     err = capfd.readouterr().err
     assert "5 sample(s) lost (steps 201..205 never arrived)" in err
-    assert "recording is incomplete: 5 load-point sample(s) never arrived" in err
+    assert "recording is incomplete: 5 sample(s) (load point, wheel passes) never arrived" in err
     assert code == 1                                    # the point was never measured
     rec = read_recording(path)
     assert rec.has_summary and rec.topics["/gaptest/load_point/samples"].message_count == 5

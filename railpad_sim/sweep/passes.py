@@ -58,6 +58,7 @@ class Collected:
     matched: bool
     result: dict | None = None
     retry: str = ""
+    lost: int = 0       # samples of the pass that never arrived (with a retry)
 
 
 IGNORED = Collected(False)
@@ -93,13 +94,15 @@ class PassCollector:
             # replaced the first)
             if b.first_step != 1:
                 return Collected(True, retry=f"wheel pass {b.pass_id}: its first "
-                                             f"{b.first_step - 1} step(s) never arrived")
+                                             f"{b.first_step - 1} step(s) never arrived",
+                                 lost=b.first_step - 1)
             self.pass_id, self.batches, self.gaps = b.pass_id, [], GapCheck()
         elif b.pass_id != self.pass_id:
             return IGNORED
         gap = self.gaps.add(b.pass_id, b)
         if gap is not None:
-            return Collected(True, retry=f"wheel pass {gap.describe()}")
+            return Collected(True, retry=f"wheel pass {gap.describe()}",
+                             lost=max(gap.missing, 0))
         self.batches.append(b)
         if not b.final:
             return Collected(True)

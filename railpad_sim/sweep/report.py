@@ -78,7 +78,8 @@ def closing(sweep: Sweep, now: float, interrupted: bool,
                                 f"{t} {n}" for t, n in recording.published.items())))
         problems = []
         if sweep.lost_samples:
-            problems.append(f"{sweep.lost_samples} load-point sample(s) never arrived ("
+            problems.append(f"{sweep.lost_samples} sample(s) (load point, wheel passes) never "
+                            "arrived ("
                             + ", ".join(f"{t.name}: {t.lost_samples}" for t in sweep.tracks
                                         if t.lost_samples) + ")")
         if recording.dropped:

@@ -238,6 +238,9 @@ class Sweep:
         if not got.matched:
             return
         run.last_match = now
+        if got.lost:        # counted as the load point's are (diagnostics, report)
+            track.lost_samples += got.lost
+            self.lost_samples += got.lost
         if got.retry:
             self._requeue(track, f"track_node {track.name}: {got.retry}")
             self._assign_free(now)
