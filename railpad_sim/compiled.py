@@ -52,8 +52,9 @@ and one refactorisation, as the specification decides):
 - the pads' trial (:func:`_pads_trial`) runs over all pads in loops LLVM vectorises: the kernel
   divides with numpy's error model (no zero test per division) and the damping law's power is
   taken only above :data:`~railpad_sim.pad_dynamics.DAMPING_BETA_MIN` (the spec's own rule);
-- ``v``, ``a`` and the next sub-step's ``bv``, ``ba``, ``X`` are made once, in one pass after
-  convergence (:func:`_finish_row`; a linear system: in the back sweep), not in every iteration;
+- ``v``, ``a`` and the next sub-step's ``bv``, ``ba``, ``X`` (:func:`_finish_row`) are made in
+  the back sweep, from each iterate (into spare arrays, swapped in when it converges: most
+  sub-steps converge at the first iterate), not in a pass of their own;
 - functions inlined into a row loop take scalars only (an array argument costs reference counts
   on every row).
 
@@ -548,6 +549,9 @@ def _kernels(bw: int, bwm: int, bwc: int):
         bv = np.zeros(N)
         ba = np.zeros(N)
         X = np.zeros(N)
+        bv2 = np.zeros(N)     # Newton: the next bv, ba, X of the latest iterate, made in its
+        ba2 = np.zeros(N)     # back sweep and swapped in when it converges
+        X2 = np.zeros(N)
         rhs = np.zeros(N)
         y = np.zeros(N)
         F = F0.copy()
@@ -837,7 +841,11 @@ def _kernels(bw: int, bwm: int, bwc: int):
                             vo[jr], ao[jr], bv[jr], ba[jr], X[jr] = _finish_row(
                                 r_, alpha, bv[jr], ba[jr], first, cu[jr], cv[jr], ca[jr], an, nw0,
                                 nwd0, nw1)
-                            uo[jr] = r_
+                        else:           # final if this iterate converges (bv, ba kept)
+                            vo[jr], ao[jr], bv2[jr], ba2[jr], X2[jr] = _finish_row(
+                                r_, alpha, bv[jr], ba[jr], first, cu[jr], cv[jr], ca[jr], an, nw0,
+                                nwd0, nw1)
+                        uo[jr] = r_
                     for p in range(k):
                         xn[p] = y[top[p]] - y[bot[p]]
                         xdn[p] = alpha * xn[p] + lbv[p]
@@ -881,11 +889,9 @@ def _kernels(bw: int, bwm: int, bwc: int):
                         counts[2] += it
                         counts[3] = max(counts[3], it)
                         stats[0] = residual
-                        for jr in range(ulo, uhi):
-                            vo[jr], ao[jr], bv[jr], ba[jr], X[jr] = _finish_row(
-                                y[jr], alpha, bv[jr], ba[jr], first, cu[jr], cv[jr], ca[jr], an,
-                                nw0, nwd0, nw1)
-                            uo[jr] = y[jr]
+                        bv, bv2 = bv2, bv       # uo, vo, ao and these: made in the back sweep
+                        ba, ba2 = ba2, ba
+                        X, X2 = X2, X
                         ready = True
                         break
                     refac = it == 1 or residual > REFACTOR_RATIO * previous

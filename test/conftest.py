@@ -54,6 +54,47 @@ def record_fault(what: str, survived: bool, lost: str = "nothing"):
     FAULTS.append((what, survived, lost))
 
 
+def _warm_installed_track_node(timeout_s: float = 600.0) -> None:
+    """Start the installed track_node once and stop it at its ready line: in a fresh venv its
+    numba kernels compile (about a minute) here, once, before the workers start, instead of
+    inside each worker's first node test, whose DDS waits are not sized for a cold compile."""
+    import signal
+    import subprocess
+    import threading
+
+    from railpad_sim.errors import RailpadSimError
+    from railpad_sim.sweep_launch import executable as find
+    from railpad_sim.track_settings import READY_MARK
+    try:
+        exe = find("track_node")
+    except RailpadSimError:
+        return                      # not installed: the node tests fail and say so
+    p = subprocess.Popen([exe], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    ready = threading.Event()
+
+    def read():
+        assert p.stdout is not None
+        for line in p.stdout:
+            if READY_MARK in line:
+                ready.set()
+    threading.Thread(target=read, daemon=True).start()
+    ready.wait(timeout_s)
+    p.send_signal(signal.SIGINT)
+    try:
+        p.wait(30)
+    except subprocess.TimeoutExpired:
+        p.kill()
+        p.wait()
+
+
+def pytest_configure(config):
+    """In the controller of an xdist run (its workers have ``workerinput``): warm the installed
+    node's kernels before the workers start."""
+    if getattr(config.option, "numprocesses", None) and not hasattr(config, "workerinput") \
+            and not config.option.collectonly:
+        _warm_installed_track_node()
+
+
 def pytest_sessionfinish(session):
     """An xdist worker hands its fault log to the controller (pytest_testnodedown)."""
     if hasattr(session.config, "workeroutput"):
