@@ -189,7 +189,7 @@ def test_cold_compile_happens_before_ready(tmp_path):
                             stderr=subprocess.PIPE, text=True, env=env)
     client = Client(ns, clock_topic=ns + "/clock")
     try:
-        client.wait_connected(timeout=120)
+        client.wait_connected(timeout=300)     # a cold compile: ~70 s on an idle core
     finally:
         client.close()
         code, out = stop_node(proc)
