@@ -765,27 +765,11 @@ def _kernels(bw: int, bwm: int, bwc: int):
                                 info[3] = jr - ulo
                                 break
                             Lfi[jr, 0] = 1.0 / d
-                        if it == 1:
-                            if bwm == 3:    # X[j-3 .. j+3] in registers: one new load a row
-                                xp3 = X[jr + _u3]
-                                r_ = Mb[jr, 0] * x0
-                                r_ += Mb[jr, 1] * xm1
-                                r_ += Mb[jr + _u1, 1] * xp1
-                                r_ += Mb[jr, 2] * xm2
-                                r_ += Mb[jr + _u2, 2] * xp2
-                                r_ += Mb[jr, 3] * xm3
-                                r_ += Mb[jr + _u3, 3] * xp3
-                                xm3 = xm2
-                                xm2 = xm1
-                                xm1 = x0
-                                x0 = xp1
-                                xp1 = xp2
-                                xp2 = xp3
-                            else:
-                                r_ = Mb[jr, 0] * X[jr]
-                                for kk in range(1, bwm + 1):
-                                    r_ += Mb[jr, kk] * X[jr - _u(kk)]
-                                    r_ += Mb[jr + _u(kk), kk] * X[jr + _u(kk)]
+                        if it == 1:     # (the same sums as the loop above, from memory)
+                            r_ = Mb[jr, 0] * X[jr]
+                            for kk in range(1, bwm + 1):
+                                r_ += Mb[jr, kk] * X[jr - _u(kk)]
+                                r_ += Mb[jr + _u(kk), kk] * X[jr + _u(kk)]
                             r_ = F[jr] - r_
                             if bwc >= 0:
                                 q_ = Cb[jr, 0] * bv[jr]
