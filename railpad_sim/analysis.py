@@ -178,6 +178,8 @@ class RunAnalysis:
     damaged: bool = False         # a chunk failed its CRC: the points it touched are excluded
     planned_points: int | None = None  # the sweep's points (its metadata), if recorded
     passes: list = dataclasses.field(default_factory=list)   # pass_analysis.PassStatistics
+    #: EN 15461 decay rates from recorded transfer samples (decay_analysis.RecordedDecay)
+    decay: Any = None
 
     def speed_rows(self) -> list:
         """The table over speeds: per (static load, speed) the last complete pass without
@@ -228,6 +230,7 @@ class RunAnalysis:
                 "static": [t.to_json() for t in self.static_tables],
                 "passes": [p.to_json() for p in self.passes],
                 "speed_table": self.speed_rows(),
+                "decay": None if self.decay is None else self.decay.to_json(),
                 "warnings": self.warnings, "notes": self.notes}
 
 
@@ -716,7 +719,18 @@ def analyze_recording(path, config_path: str | None = None, pads: int = 6) -> Ru
                        unmatched_online=unmatched, warnings=warnings, notes=notes,
                        truncated=stream.truncated, message_counts=counts,
                        damaged=bool(stream.damaged_chunks),
-                       planned_points=_planned_points(stream.metadata), passes=passes)
+                       planned_points=_planned_points(stream.metadata), passes=passes,
+                       decay=_decay(path, config_path, counts))
+
+
+def _decay(path, config_path, counts: dict):
+    """The decay rates of a recording with transfer samples (a second pass over the file,
+    :func:`railpad_sim.decay_analysis.recorded_decay`), None without."""
+    from .wire.transfer import TOPIC
+    if not any(_namespace_of(t, TOPIC) is not None for t in counts):
+        return None
+    from .decay_analysis import recorded_decay
+    return recorded_decay(path, config_path)
 
 
 def _same(a: float, b: float) -> bool:
@@ -954,6 +968,8 @@ def format_run(run: RunAnalysis, online_tolerance: float = DEFAULT_ONLINE_TOLERA
         lines += format_static(t)
     if run.passes:
         lines += [""] + format_passes(run.passes) + [""] + format_speed_table(run.speed_rows())
+    if run.decay is not None:
+        lines += [""] + run.decay.format()
     return "\n".join(lines)
 
 
@@ -1072,10 +1088,13 @@ def cmd_analyze(args) -> int:
         raise UsageError(f"argument --top: {args.top} is not allowed: an integer >= 0")
     if args.pads < 1:
         raise UsageError(f"argument --pads: {args.pads} is not allowed: an integer >= 1")
-    for path, arg in ((args.csv, "--csv"), (args.plot, "--plot")):
+    for path, arg in ((args.csv, "--csv"), (args.plot, "--plot"),
+                      (args.decay_csv, "--decay-csv")):
         if path:        # before the reading and solving, not after
             report.check_output_path(path, arg, plot=arg == "--plot")
     if args.compare:
+        if args.decay_csv:
+            raise UsageError("argument --decay-csv: not allowed with --compare")
         if args.run:
             raise UsageError(f"argument --compare: not allowed with RUN.mcap ({args.run}); "
                              "give either RUN.mcap or --compare A.mcap B.mcap")
@@ -1108,6 +1127,13 @@ def cmd_analyze(args) -> int:
     cols = run.columns()
     if args.csv:
         _output("csv", args.csv, lambda: report.write_csv(args.csv, *cols))
+    if args.decay_csv:
+        if run.decay is None:
+            raise UsageError(f"argument --decay-csv: {run.path} has no transfer samples "
+                             "(a sweep with railpad-sim sweep --decay records them)")
+        names, values = list(run.decay.columns()), list(run.decay.columns().values())
+        _output("decay-csv", args.decay_csv,
+                lambda: report.write_columns(args.decay_csv, names, values))
     if args.plot:
         from .pass_analysis import plot_passes
         if not run.points and not run.passes:
@@ -1137,7 +1163,7 @@ def register(sub):
                     "wheel pass, the peak and RMS contact force, the dynamic amplification "
                     "and the contact-force spectrum against the sleeper-passing frequency v/d.",
         usage="railpad-sim analyze RUN.mcap [--csv FILE] [--plot FILE] [--json] [--pads K]\n"
-              "                          [--tolerance REL] [--top N]\n"
+              "                          [--tolerance REL] [--top N] [--decay-csv FILE]\n"
               "       railpad-sim analyze --compare A.mcap B.mcap [--csv FILE] [--plot FILE] "
               "[--json]")
     a.add_argument("run", nargs="?", metavar="RUN.mcap",
@@ -1150,6 +1176,9 @@ def register(sub):
     a.add_argument("--plot", metavar="FILE", help="write a PNG plot here (wheel passes: their "
                    "contact-force spectra with v/d marked, in *_passes.png beside a "
                    "receptance plot)")
+    a.add_argument("--decay-csv", metavar="FILE", help="write the EN 15461 decay rates of a "
+                   "recording with transfer samples (railpad-sim sweep --decay), columns as "
+                   "'decay'")
     a.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     a.add_argument("--pads", type=int, default=6, metavar="K",
                    help="pads from the load in the static tables (default 6)")

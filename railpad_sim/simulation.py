@@ -91,6 +91,21 @@ def check_command(cmd: LoadCommand, dt_s: float, min_steps_per_period: int) -> s
     return None
 
 
+def position_rows(model, x_from_load_m, field: str = "transfer positions") -> tuple:
+    """``(dofs, rows)``: the free dofs the rail displacement at ``x_from_load_m`` (m from the
+    load point) depends on, and the rows ``(positions, n_dofs)`` giving it from a free-dof
+    vector (:meth:`~railpad_sim.track.TrackModel.displacement_operator`). ConfigError naming
+    ``field`` for a position off the rail."""
+    x = np.atleast_1d(np.asarray(x_from_load_m, dtype=float))
+    left, right = model.load_x_m, float(model.node_x_m[-1]) - model.load_x_m
+    if not (np.all(np.isfinite(x)) and x.min() >= -left - 1e-9 and x.max() <= right + 1e-9):
+        raise ConfigError(field, f"{x.min():g} to {x.max():g} m from the load",
+                          f"positions on the rail: from {-left:g} to {right:g} m from the "
+                          "load (a longer track, or the load further from the end)")
+    rows = model.displacement_operator(model.load_x_m + np.clip(x, -left, right))
+    return np.flatnonzero(np.any(rows != 0.0, axis=0)), rows
+
+
 class TrackSimulation:
     """Stepper, static state and load command of one live track.
 
@@ -117,6 +132,25 @@ class TrackSimulation:
         self.linear = self._linearise(command.static_load_N)
         self.load_start_step = 0
         self.stepper = self._new_stepper(self.linear, None, None)
+        self.transfer_x_m = np.empty(0)      # positions recorded besides the load point
+        self.transfer_m: np.ndarray | None = None    # (steps, positions) of the last advance
+        self._record: int | np.ndarray = self.model.load_dof
+        self._ops = np.empty((0, 0))
+
+    def record_at(self, x_from_load_m, field: str = "transfer positions") -> None:
+        """From now on every :meth:`advance` also records the total rail displacement (m) at
+        these positions (m from the load point, along the rail; empty: none) into
+        :attr:`transfer_m`, ``(steps, positions)``, by the elements' shape functions. A
+        position off the rail is a ConfigError naming ``field`` and the rail's extent
+        (:func:`position_rows`); nothing changes then."""
+        x = np.atleast_1d(np.asarray(x_from_load_m, dtype=float))
+        if x.size == 0:
+            self.transfer_x_m, self._record = x, self.model.load_dof
+            return
+        cols, self._full_ops = position_rows(self.model, x, field)
+        self._ops = np.ascontiguousarray(self._full_ops[:, cols].T)
+        self.transfer_x_m = x
+        self._record = np.concatenate([[self.model.load_dof], cols]).astype(np.int64)
 
     # -- building blocks ------------------------------------------------------------------
     def _linearise(self, static_load_N: float) -> LinearTrack:
@@ -208,10 +242,14 @@ class TrackSimulation:
         dof = self.model.load_dof
         before = self.stepper.n_steps
         try:
-            w = self.stepper.advance(n, record_dofs=dof)
+            w = self.stepper.advance(n, record_dofs=self._record)
             assert w is not None        # recorded: record_dofs given
         finally:
             self.step += self.stepper.n_steps - before
+        if self.transfer_x_m.size:
+            y = w[:, 1:] @ self._ops
+            self.transfer_m = y if self.nonlinear else y + self._full_ops @ self.linear.static.u_m
+            w = w[:, 0]
         return w if self.nonlinear else w + self.linear.static.u_m[dof]
 
     def total_displacement(self) -> np.ndarray:

@@ -103,15 +103,87 @@ class PointEstimator:
         return self.schedule.projection()
 
     def _fit(self, a: int, b: int):
-        """Harmonic fit over relative steps ``(a, b]``; None if too few samples there. A
-        complete window is fitted by the cached projection, one with missing samples directly."""
-        i, j = np.searchsorted(self.r, [a + 1, b + 1])
-        if j - i < max(3, 0.5 * (b - a)):
+        """Harmonic fit over relative steps ``(a, b]`` (:func:`window_fit`)."""
+        z = window_fit(self.r, self.y, a, b, self.schedule)
+        return None if z is None else complex(z)
+
+
+def window_fit(r: np.ndarray, y: np.ndarray, a: int, b: int, schedule: CheckSchedule):
+    """``z = A + i B`` of the samples ``y`` (at relative steps ``r``; rows of a 2-D ``y``
+    fitted each, samples along its last axis) over relative steps ``(a, b]``; None if too few
+    samples there. A complete window is fitted by the schedule's cached projection, one with
+    missing samples by :func:`railpad_sim.steady.fit_harmonic`."""
+    i, j = np.searchsorted(r, [a + 1, b + 1])
+    if j - i < max(3, 0.5 * (b - a)):
+        return None
+    rows = np.atleast_2d(y)
+    if j - i != b - a or b - a != schedule.window:
+        t = r[i:j] * schedule.dt_s
+        z = np.array([fit_harmonic(t, row[i:j], schedule.frequency_Hz)[0] for row in rows])
+    else:
+        z = np.array([settling.project(row, [i], [a], schedule)[0] for row in rows])
+    return z if np.ndim(y) > 1 else z[0]
+
+
+class TransferFollower:
+    """The transfer responses of one harmonic point, fitted where its load point is decided.
+
+    Takes the point's transfer samples (rows: positions) as they arrive and keeps those the
+    windows of a check not yet run can still need (:meth:`trim`, told the next check of the
+    point's :class:`PointEstimator`); :meth:`at` gives, for the deciding check ``n``, each
+    position's ``H = z / P1`` over the very window of the load point's fit (the same
+    projection: at the load point itself it is the load point's number to rounding) and its
+    change ``|z1 - z0| / |z1|`` from the window one period earlier. Whether the point is
+    settled is the load point's decision: a far position's response can be many decades
+    smaller and its relative change is reported, not judged.
+    """
+
+    def __init__(self, schedule: CheckSchedule, load_start_step: int, amplitude_N: float):
+        self.schedule, self.amplitude_N = schedule, float(amplitude_N)
+        self.load_start_step = int(load_start_step)
+        self.r = np.empty(0, dtype=np.int64)
+        self.y: np.ndarray | None = None          # (positions, samples)
+        self.x_m: np.ndarray | None = None
+
+    def add(self, steps, displacement_m, x_m) -> None:
+        """Samples of absolute steps ``steps``, ``displacement_m[step, position]`` at ``x_m``
+        (m from the load point); steps at or before the last one taken are dropped."""
+        r = np.asarray(steps, dtype=np.int64) - self.load_start_step
+        keep = r >= (1 if self.r.size == 0 else self.r[-1] + 1)
+        if not keep.any():
+            return
+        y = np.asarray(displacement_m, dtype=float)[keep].T
+        if self.y is None or self.x_m is None or self.x_m.size != y.shape[0]:
+            self.x_m, self.y, self.r = np.array(x_m, dtype=float), y, r[keep]
+            return
+        self.r = np.concatenate([self.r, r[keep]])
+        self.y = np.concatenate([self.y, y], axis=1)
+
+    def trim(self, next_check: int) -> None:
+        """Drop the samples no window of checks ``next_check`` on needs."""
+        s = self.schedule
+        drop = np.searchsorted(self.r, s.check_step(next_check) - s.shift - s.window + 1)
+        if drop and self.y is not None:
+            self.r, self.y = self.r[drop:], self.y[:, drop:]
+
+    def covers(self, n: int) -> bool:
+        """Whether the samples reach check ``n``'s step."""
+        return self.r.size > 0 and int(self.r[-1]) >= self.schedule.check_step(n)
+
+    def at(self, n: int):
+        """``(x_m, H, change)`` per position at check ``n`` (H complex m/N, NaN where a window
+        lacks samples), or None before any sample."""
+        if self.y is None or self.x_m is None:
             return None
-        if j - i != b - a or b - a != self.window:
-            z, _ = fit_harmonic(self.r[i:j] * self.dt_s, self.y[i:j], self.frequency_Hz)
-            return z
-        return complex(settling.project(self.y, [i], [a], self.schedule)[0])
+        s = self.schedule
+        e = s.check_step(n)
+        nan = np.full(self.x_m.size, complex("nan"))
+        z1 = window_fit(self.r, self.y, e - s.window, e, s)
+        z0 = window_fit(self.r, self.y, e - s.shift - s.window, e - s.shift, s)
+        z1 = nan if z1 is None else z1
+        change = np.full(self.x_m.size, np.inf) if z0 is None else \
+            np.abs(z1 - z0) / np.maximum(np.abs(z1), 1e-300)
+        return self.x_m, z1 / self.amplitude_N, change
 
 
 class SettleWatch:

@@ -54,6 +54,7 @@ SPEED_FILES = {"mcap": "sweep.mcap", "plot": "speed_sweep.png", "csv": "speed_sw
 
 def register(sub) -> None:
     from .cli_args import LOAD_BOUNDS, add_config_option, finite
+    from .transfer import POINTS_PER_BAND
     s = sub.add_parser(
         "sweep", help="receptance sweep over ROS 2: track_node + sweep_node, recorded to MCAP",
         description="Run track_node and sweep_node as separate processes on one parameters file "
@@ -70,6 +71,13 @@ def register(sub) -> None:
                    help="static loads (N) (default: the YAML's static_loads_N)")
     s.add_argument("--freq", nargs="+", metavar="SPEC",
                    help="START:STOP:STEP (Hz, stop included) or a list of frequencies (Hz)")
+    s.add_argument("--decay", nargs=2, metavar=("LOW_HZ", "HIGH_HZ"),
+                   type=finite("decay band", 1.0, False, 20000.0),
+                   help="also record the transfer responses at the EN 15461 positions on the "
+                   "track of 'railpad-sim decay' (absorbing ends, load at mid-span), for the "
+                   "decay rate per one-third-octave band (nominal centres LOW_HZ..HIGH_HZ) "
+                   "that 'railpad-sim analyze' computes; without --freq the sweep runs the "
+                   f"{POINTS_PER_BAND} frequencies per band of 'railpad-sim decay'")
     s.add_argument("--speeds", nargs="+", metavar="V",
                    help="a speed sweep instead: one moving-wheel pass per static load (--load, "
                    "static wheel loads N) x speed (m/s), e.g. --speeds 10,20,30 (the track "
@@ -185,6 +193,8 @@ def sweep_overrides(args, flat: dict) -> dict:
             over["speeds_m_s"] = launch_list("--speeds", " ".join(args.speeds))
         except ValueError as exc:
             raise UsageError(str(exc)) from None
+    if args.decay:
+        over.update(decay_frequencies(args, flat))
     if args.amplitude is not None:
         over["amplitude_N"] = float(args.amplitude)
     if args.timeout is not None:
@@ -213,6 +223,45 @@ def sweep_overrides(args, flat: dict) -> dict:
     except ValueError as exc:       # ConfigError: field, value, allowed range
         raise UsageError(str(exc)) from None
     return over
+
+
+def decay_frequencies(args, flat: dict) -> dict:
+    """The sweep_node parameters of ``--decay LOW HIGH``: without ``--freq`` the frequencies of
+    ``railpad-sim decay`` (:func:`railpad_sim.transfer.band_frequencies` of the bands); with
+    it, UsageError unless every band holds at least one of them."""
+    import numpy as np
+
+    from .cli_args import UsageError
+    from .transfer import band_frequencies, nominal_band, third_octave_bands
+    low, high = args.decay
+    if high < low or args.speeds or flat.get("speeds_m_s"):
+        raise UsageError(f"argument --decay: {low:g} {high:g} is not allowed: LOW_HZ <= HIGH_HZ, "
+                         "in a receptance sweep (not --speeds)")
+    fc = third_octave_bands(low, high)
+    if not args.freq:
+        return {"frequency.list_Hz": [float(f) for f in band_frequencies(fc).ravel()]}
+    from .cli_args import parse_frequencies
+    f = parse_frequencies(args.freq)
+    empty = [nominal_band(c) for c in fc
+             if not np.any((f >= c * 10 ** -0.05) & (f < c * 10 ** 0.05))]
+    if empty:
+        raise UsageError(f"argument --freq: no frequency in the one-third-octave band(s) "
+                         f"{', '.join(f'{b:g}' for b in empty)} Hz that --decay {low:g} {high:g} "
+                         "asks for (leave --freq out: the sweep then runs the frequencies of "
+                         "railpad-sim decay)")
+    return {}
+
+
+def decay_track_overrides(config_path: str, frequencies_Hz) -> dict:
+    """The track_node parameters of ``--decay``: the track ``railpad-sim decay`` computes on
+    (:func:`railpad_sim.transfer.decay_config` up to the highest frequency: absorbing ends,
+    the excitation at mid-span, as long as the positions need, the mesh rule's mesh) and the
+    transfer samples at the EN 15461 positions."""
+    from .config import load_track_config
+    from .transfer import decay_config
+    g = decay_config(load_track_config(config_path), float(max(frequencies_Hz))).geometry
+    return {"track.ends": g.ends, "track.bays": g.bays, "track.load_offset_m": g.load_offset_m,
+            "track.elements_per_bay": g.elements_per_bay, "publish.decay_positions": True}
 
 
 def launch_list(name: str, text: str, frequencies: bool = False) -> list:
@@ -309,6 +358,16 @@ def cmd_sweep(args) -> int:
     env.setdefault("RCUTILS_CONSOLE_OUTPUT_FORMAT", "[{severity}] [{name}]: {message}")
     if sys.stderr.isatty():      # the sweep_node's log reaches the terminal through a pipe
         env.setdefault("RCUTILS_COLORIZED_OUTPUT", "1")
+    track_over: dict = {}
+    if args.decay:
+        from .sweep.config import SweepConfig
+        track_over = decay_track_overrides(config, SweepConfig.from_flat(
+            {**sweep_flat, **over}).frequencies_Hz)
+        print(f"railpad-sim sweep: --decay: the track of railpad-sim decay (ends "
+              f"{track_over['track.ends']}, {track_over['track.bays']} bays, load at mid-span "
+              f"{track_over['track.load_offset_m']:g} m off the middle pad, "
+              f"{track_over['track.elements_per_bay']} elements per bay), transfer samples at "
+              "the EN 15461 positions", file=sys.stderr, flush=True)
     ns_list = over["track_namespaces"]
     print(f"railpad-sim sweep: ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, {len(ns_list)} "
           f"track_node(s), config {config}", file=sys.stderr, flush=True)
@@ -327,7 +386,7 @@ def cmd_sweep(args) -> int:
         for ns in ns_list:
             log = open(os.path.join(logdir, f"track_node{ns.replace('/', '_')}.log"), "w+")
             cmd = [exes["track_node"], "--ros-args", "--params-file", config]
-            for name, value in track_node_overrides(sweep_flat).items():
+            for name, value in {**track_node_overrides(sweep_flat), **track_over}.items():
                 cmd += ["-p", f"{name}:={_yaml_value(value)}"]
             if args.pad_model:
                 cmd += ["-p", f"pad.dynamic_model:={args.pad_model}"]

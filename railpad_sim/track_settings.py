@@ -53,6 +53,10 @@ class Publishing(ParamGroup):
         False, "true: under a harmonic command a sample batch also ends (within 100 steps) "
         "where the settling.* checks, the sweep_node's, find the load point's response steady, "
         "so that a sweep learns it without waiting for a full batch; the motion is unchanged")
+    decay_positions: bool = param(
+        False, "true: also publish, batched as the load-point samples, the rail displacement "
+        "at the EN 15461 decay-rate positions (railpad_sim.transfer.POSITIONS_SPANS pad "
+        "spacings from the load, 0 to 66 spans) on transfer/samples; the rail must reach them")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -94,3 +98,16 @@ LOAD_PARAMS = {"static_load_N": "load.static_N", "amplitude_N": "load.amplitude_
 MODEL_GROUPS = TRACK_GROUPS + (Integration,)
 NODE_GROUPS = (Pacing, Publishing, InitialLoad, Commands, Stepping, SettlingCriteria, WheelParams)
 ALL_GROUPS = MODEL_GROUPS + NODE_GROUPS
+
+
+def transfer_positions_m(config, publishing: Publishing):
+    """The positions (m from the load point) whose rail displacement a track_node with these
+    ``publish.*`` settings publishes on ``transfer/samples``: those of the EN 15461 decay rate
+    (:func:`railpad_sim.transfer.decay_positions_m` of the pad spacing), or none."""
+    import numpy as np
+
+    from .transfer import decay_positions_m
+    if not publishing.decay_positions:
+        return np.empty(0)
+    return decay_positions_m(config.geometry.pad_spacing_m)
+

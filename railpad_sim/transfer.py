@@ -162,6 +162,34 @@ def position_weights(x_m: np.ndarray) -> np.ndarray:
     return dx
 
 
+def decay_positions_m(span_m: float,
+                      positions_spans: Sequence[float] = POSITIONS_SPANS) -> np.ndarray:
+    """The measurement positions (m from the excitation) of :data:`POSITIONS_SPANS` on a track
+    of span (pad or sleeper spacing) ``span_m``: the one source of the positions, for the
+    frequency-domain decay rate and for the transfer samples a track_node publishes."""
+    return np.asarray(positions_spans, dtype=float) * float(span_m)
+
+
+def band_decay_rates(frequency_Hz, receptance, x_m, band_centres_Hz) -> tuple:
+    """EN 15461 decay rates (dB/m) per one-third-octave band from narrow-band transfer
+    receptances ``receptance[f, position]`` (m/N, complex or amplitude; positions ``x_m``, the
+    first the excitation) at ``frequency_Hz``: each band's ``|A|^2 = w^4 |H|^2`` averaged over
+    the frequencies in it (``[fc 10^-0.05, fc 10^0.05)``), then :func:`decay_rate_dB_per_m`.
+    Returns ``(decay rates, frequencies per band)``; a band without frequencies is NaN. The
+    one band summation of the frequency-domain :func:`decay_rates` and of a recorded sweep."""
+    f = np.asarray(frequency_Hz, dtype=float)
+    A2 = (2 * np.pi * f[:, None]) ** 4 * np.abs(np.asarray(receptance)) ** 2
+    fc = np.asarray(band_centres_Hz, dtype=float)
+    out = np.full(fc.size, np.nan)
+    counts = np.zeros(fc.size, dtype=int)
+    for i, c in enumerate(fc):
+        inside = (f >= c * 10 ** -0.05) & (f < c * 10 ** 0.05)
+        counts[i] = int(inside.sum())
+        if counts[i]:
+            out[i] = decay_rate_dB_per_m(np.mean(A2[inside], axis=0), x_m)
+    return out, counts
+
+
 def decay_rate_dB_per_m(A2: np.ndarray, x_m: np.ndarray) -> np.ndarray:
     """EN 15461 sum: ``4.343 / sum_n (A2_n / A2_0) dx_n`` over the last axis of ``A2`` (|A|^2 at
     the positions ``x_m``, the first the excitation)."""
@@ -210,14 +238,13 @@ def decay_rates(config: TrackConfig, static_loads_N: Sequence[float], low_Hz: fl
     fb = band_frequencies(fc)
     cfg = decay_config(config, float(fb.max()), span_m)
     d = cfg.geometry.pad_spacing_m
-    x = np.asarray(positions_spans, dtype=float) * (span_m or d)
+    x = decay_positions_m(span_m or d, positions_spans)
     loads = np.asarray(static_loads_N, dtype=float)
     out = np.empty((loads.size, fc.size))
     model = cfg.model()
     for i, p0 in enumerate(loads):
-        A = _responses(model, cfg, p0, fb.ravel(), x, "accelerance")   # (bands * points, positions)
-        A2 = np.mean(np.abs(A.reshape(fc.size, fb.shape[1], x.size)) ** 2, axis=1)
-        out[i] = decay_rate_dB_per_m(A2, x)
+        H = _responses(model, cfg, p0, fb.ravel(), x, "receptance")   # (bands * points, positions)
+        out[i] = band_decay_rates(fb.ravel(), H, x, fc)[0]
         if progress:
             progress(i + 1, loads.size)
     return DecayTable(static_load_N=loads, band_Hz=np.array([nominal_band(f) for f in fc]),

@@ -14,6 +14,7 @@ from ..config import check_known
 from ..sweep.config import GROUPS, LIST_PARAMS, STRING_PARAMS, Output, SweepConfig
 from ..wire import command as wire_command
 from ..wire import samples as wire_samples
+from ..wire import transfer as wire_transfer
 from ..wire import wheels as wire_wheels
 from . import qos
 from .params import declare_groups, declare_plain, flat_values
@@ -56,6 +57,7 @@ def decoder(from_cdr, from_msg):
 
 decode_batch = decoder(wire_samples.from_cdr, wire_samples.from_msg)
 decode_wheel_batch = decoder(wire_wheels.samples_from_cdr, wire_wheels.samples_from_msg)
+decode_transfer_batch = decoder(wire_transfer.from_cdr, wire_transfer.from_msg)
 
 
 def read_parameters(node) -> SweepConfig:

@@ -37,6 +37,8 @@ from ..sweep.report import RecordingState, closing, recording_metadata, write_ou
 from ..sweep.scheduler import INFO, WARN, Sweep
 from ..sweep.status import sweep_status
 from ..track_settings import ALL_GROUPS, MODEL_GROUPS
+from ..wire import results as wire_results
+from ..wire import transfer as wire_transfer
 from ..wire import wheels as wire_wheels
 from . import logs, qos
 from .diagnostics import diagnostic_array
@@ -49,6 +51,7 @@ from .sweep_io import (
     STATUS_TOPIC,
     TRACK_TOPICS,
     decode_batch,
+    decode_transfer_batch,
     decode_wheel_batch,
     read_parameters,
     step_failure,
@@ -76,6 +79,7 @@ class SweepNode(Node):
         self.exit_code: int | None = None
         self._last_flush = time.monotonic()
         self.results_topic = self.resolve_topic_name(self.layout.topic)
+        self.transfer_topic = self.resolve_topic_name(wire_results.TRANSFER.topic)
         self.log(INFO, self.sweep.describe())
 
     complete = property(lambda self: self.sweep.complete)
@@ -94,6 +98,16 @@ class SweepNode(Node):
         self.pub_results.publish(raw)
         self._write(self.results_topic, raw)
         self.published[self.results_topic] += 1
+
+    def transfer(self, track, point, rows):
+        layout = wire_results.TRANSFER
+        self._recorder.add_topic(self.transfer_topic, ARRAY[0], qos.STATUS)   # once: a no-op after
+        for row in rows:
+            raw = layout.to_cdr(row)
+            self.pub_transfer.publish(raw)
+            self._write(self.transfer_topic, raw)
+        self.published[self.transfer_topic] = self.published.get(self.transfer_topic, 0) \
+            + len(rows)
 
     def subscribed(self, track) -> bool:
         return self.pubs[track.topic(self.command_name)].get_subscription_count() > 0
@@ -149,6 +163,11 @@ class SweepNode(Node):
             self._record_topic(track.topic("load_point/samples"), *ARRAY, qos.samples(depth),
                                then=lambda raw, t=track: self._on_samples(t, raw),
                                subscribe_qos=qos.samples(max(depth, 1000)))
+            # transfer samples (a track_node with publish.decay_positions), when there are any
+            self._record_topic(track.topic(wire_transfer.TOPIC), *ARRAY, qos.samples(depth),
+                               when_present=True,
+                               then=lambda raw, t=track: self._on_transfer_samples(t, raw),
+                               subscribe_qos=qos.samples(max(depth, 1000)))
             for name, profile, msg_type, cls in TRACK_TOPICS:
                 self._record_topic(track.topic(name), msg_type, cls, profile)
             # moving wheels (railpad_sim.wire.wheels): recorded once a pass runs (a speed
@@ -175,6 +194,8 @@ class SweepNode(Node):
         self.pub_results = self.create_publisher(Float64MultiArray, self.layout.topic,
                                                  qos.STATUS)
         self.published[self.results_topic] = 0
+        self.pub_transfer = self.create_publisher(Float64MultiArray,
+                                                  wire_results.TRANSFER.topic, qos.STATUS)
         self.pub_diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", qos.STATUS)
         self.recording = True
         # wall time: with use_sim_time the ROS clock follows a track node's /clock, which
@@ -229,6 +250,14 @@ class SweepNode(Node):
             self.sweep.on_wheel_batch(track, decode_wheel_batch(raw))
         except ValueError as exc:
             self.log(WARN, f"{track.topic(wire_wheels.SAMPLES_TOPIC)}: {exc}")
+
+    def _on_transfer_samples(self, track, raw: bytes):
+        topic = track.topic(wire_transfer.TOPIC)
+        self._write(topic, raw)
+        try:
+            self.sweep.on_transfer_batch(track, decode_transfer_batch(raw))
+        except ValueError as exc:
+            self.log(WARN, f"{topic}: {exc}")
 
     def _on_samples(self, track, raw: bytes):
         topic = track.topic("load_point/samples")

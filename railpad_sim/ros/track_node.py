@@ -30,7 +30,7 @@ from ..commands import CommandInbox
 from ..config import TrackConfig, check_known
 from ..errors import LoadRejected, RailpadSimError
 from ..pass_session import PassSession, WheelParams
-from ..simulation import LoadCommand, TrackSimulation, check_command
+from ..simulation import LoadCommand, TrackSimulation, check_command, position_rows
 from ..static import solve_static
 from ..status import StatusTracker
 from ..steady import ReflectionWaits, SettlingCriteria
@@ -46,10 +46,12 @@ from ..track_settings import (  # noqa: F401
     Pacing,
     Publishing,
     Stepping,
+    transfer_positions_m,
 )
 from ..wire import arrays as wire_arrays
 from ..wire import command as wire_command
 from ..wire import samples as wire_samples
+from ..wire import transfer as wire_transfer
 from ..wire import wheels as wire_wheels
 from . import logs, qos
 from .domain import init_rclpy
@@ -84,6 +86,8 @@ class TrackNode(Node):
 
         self.pub_samples = self.create_publisher(Float64MultiArray, "load_point/samples",
                                                  qos.samples(self.publishing.qos_depth))
+        self.pub_transfer = self.create_publisher(Float64MultiArray, wire_transfer.TOPIC,
+                                                  qos.samples(self.publishing.qos_depth))
         self.pub_disp = self.create_publisher(Float64MultiArray, "rail/displacement",
                                               qos.SNAPSHOT)
         self.pub_force = self.create_publisher(Float64MultiArray, "pads/force", qos.SNAPSHOT)
@@ -180,9 +184,13 @@ class TrackNode(Node):
         if command is None:
             load = InitialLoad.from_flat(flat)
             command = LoadCommand(load.static_N, load.amplitude_N, load.frequency_Hz)
-        return Track(TrackConfig.from_flat(flat)).simulation(
+        config = TrackConfig.from_flat(flat)
+        sim = Track(config).simulation(
             integ.dt_s, integ.min_steps_per_period, command=command,
             restart_from_rest=Commands.from_flat(flat).restart_from_rest)
+        sim.record_at(transfer_positions_m(config, Publishing.from_flat(flat)),
+                      "publish.decay_positions")
+        return sim
 
     def _warm_up(self):
         """Compile (or load from numba's disk cache) the stepper's kernels now, before "ready":
@@ -312,28 +320,31 @@ class TrackNode(Node):
         start = time.perf_counter()
         done = 0
         batch: list = []          # the samples of the batch being filled, in pieces
+        far: list = []            # and those at the transfer positions, if any
         filled = 0                # samples in it
         first = self.sim.step + 1
         while (n is None or done < n) and (deadline is None or time.perf_counter() < deadline):
             if self._inbox:
                 # the samples so far were taken under the old load: they go out first
-                self._publish_batch(first, batch)
-                batch, filled, first = [], 0, self.sim.step + 1
+                self._publish_batch(first, batch, far)
+                batch, far, filled, first = [], [], 0, self.sim.step + 1
                 self._apply_commands()
             k = min(poll, poll if n is None else n - done, chunk - filled)
             batch.append(self.sim.advance(k))
+            if self.sim.transfer_x_m.size:
+                far.append(self.sim.transfer_m)
             done += k
             filled += k
             settled = self._settled_in(batch[-1])       # sees every run, so never short-cut
             if filled >= chunk or settled:
-                self._publish_batch(first, batch)
-                batch, filled, first = [], 0, self.sim.step + 1
+                self._publish_batch(first, batch, far)
+                batch, far, filled, first = [], [], 0, self.sim.step + 1
             if settled and self.commands.hold_when_settled_s > 0 and not self.paused:
                 self._held_at = time.monotonic()
                 self._held_in_window = True      # no "cannot reach" warning for this window
                 break
             self._publish_due()          # the configured rates, however long the chunk
-        self._publish_batch(first, batch)
+        self._publish_batch(first, batch, far)
         spent = time.perf_counter() - start
         if spent > 0 and done:
             self._steps_per_s = max(1000.0, 0.7 * self._steps_per_s + 0.3 * (done / spent))
@@ -439,15 +450,20 @@ class TrackNode(Node):
             return False         # a batch ends once per command
         return watch.add_run(sim.step - y.size + 1, y)
 
-    def _publish_batch(self, first: int, pieces: list):
+    def _publish_batch(self, first: int, pieces: list, far: list = ()):
         """One sample message of the steps ``first, first + 1, ...`` (all under the load in
-        force now)."""
+        force now), and one of the same steps at the transfer positions (``far``, if any)."""
         if not pieces:
             return
+        sim = self.sim
         y = pieces[0] if len(pieces) == 1 else np.concatenate(pieces)
         self.pub_samples.publish(wire_samples.to_msg(wire_samples.SampleBatch(
-            first_step=first, dt_s=self.sim.dt_s, load_start_step=self.sim.load_start_step,
-            command=self.sim.command, displacement_m=y)))
+            first_step=first, dt_s=sim.dt_s, load_start_step=sim.load_start_step,
+            command=sim.command, displacement_m=y)))
+        if far:
+            self.pub_transfer.publish(wire_transfer.to_msg(wire_transfer.TransferBatch(
+                first_step=first, dt_s=sim.dt_s, load_start_step=sim.load_start_step,
+                command=sim.command, x_m=sim.transfer_x_m, displacement_m=np.concatenate(far))))
 
     def _publish_due(self, force: bool = False):
         now = time.monotonic()
@@ -691,6 +707,9 @@ class TrackNode(Node):
                 pending = ("load", flat, command)
             else:
                 pending = ("settings", flat, None)
+            if pending[0] != "rebuild" and "publish.decay_positions" in changes:
+                positions = transfer_positions_m(config, Publishing.from_flat(flat))
+                position_rows(sim.model, positions, "publish.decay_positions")
         except RailpadSimError as exc:
             reason = str(exc)
             for field, name in LOAD_PARAMS.items():      # a command's field -> its parameter
@@ -746,6 +765,8 @@ class TrackNode(Node):
                 return
             self._log_load(what, refactored, "load.* parameters")
             self._release_hold()
+        elif "publish.decay_positions" in names:      # validated with the change
+            self.sim.record_at(transfer_positions_m(self.sim.config, self.publishing))
         if "real_time_factor" in names:
             self._reanchor()
         if "chunk_period_s" in names:

@@ -17,9 +17,11 @@ import dataclasses
 import enum
 from typing import Any
 
+import numpy as np
+
 from ..simulation import LoadCommand
 from ..steady import SettlingCriteria, SteadyState
-from ..streaming import PointEstimator
+from ..streaming import PointEstimator, TransferFollower
 from ..wire import results as wire_results
 from .static_settle import StaticSettler
 
@@ -102,6 +104,15 @@ class HarmonicPoint(Point):
                 "amplitude_m_per_N": ss.amplitude_m_per_N, "phase_deg": ss.phase_deg,
                 "periods": ss.periods, "change": ss.change, "settled": ss.settled}
 
+    def transfer_rows(self, ss: SteadyState, x_m, receptance, change) -> list:
+        """The point's transfer responses (the fields of ``sweep/transfer_results``, one row
+        per position ``x_m``, receptance complex m/N) at its deciding check ``ss``."""
+        return [{"static_load_N": self.static_load_N, "frequency_Hz": self.frequency_Hz,
+                 "amplitude_N": self.amplitude_N, "x_m": float(x),
+                 "amplitude_m_per_N": float(abs(h)), "phase_deg": float(np.degrees(np.angle(h))),
+                 "change": float(c), "settled": ss.settled}
+                for x, h, c in zip(x_m, receptance, change)]
+
     def describe(self, result: dict) -> str:
         return (f"{result['amplitude_m_per_N']:.5e} m/N, {result['phase_deg']:.2f} deg after "
                 f"{result['periods']} periods" + ("" if result["settled"] else
@@ -136,6 +147,9 @@ class PointRun:
     settler: StaticSettler | None = None     # of the SETTLE phase
     estimator: PointEstimator | None = None  # the point's, in the MEASURE phase
     collector: Any = None            # a wheel pass's (railpad_sim.sweep.passes.PassCollector)
+    transfer: TransferFollower | None = None  # its transfer samples (a node that sends them)
+    decided: SteadyState | None = None  # the load point decided, its transfer samples awaited
+    decided_at: float = 0.0          # clock s of that decision
 
     def expect(self, command: LoadCommand, phase: Phase) -> None:
         """From now on ``command`` is expected (not yet sent)."""

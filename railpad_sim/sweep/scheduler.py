@@ -40,7 +40,9 @@ from collections.abc import Callable
 from typing import Protocol
 
 from .. import streaming
+from ..settling import CheckSchedule
 from ..simulation import LoadCommand
+from ..streaming import TransferFollower
 from ..wire.samples import step_gap
 from .config import STATIC_MARGIN, SweepConfig
 from .points import LOAD_POINT, WHEEL_PASS, Phase, Point, PointRun
@@ -67,6 +69,11 @@ class Port(Protocol):
 
     def result(self, track: Track, point: Point, result: dict) -> None: ...
 
+    def transfer(self, track: Track, point: Point, rows: list) -> None:
+        """Publish a point's transfer responses (rows of ``wire.results.TRANSFER``); called
+        only for a track_node that sends transfer samples."""
+        ...
+
     def log(self, severity: int, text: str) -> None: ...
 
     def subscribed(self, track: Track) -> bool:
@@ -88,6 +95,7 @@ class Sweep:
         self.pending: list = list(self.points)
         self.attempts = {p.index: 0 for p in self.points}
         self.results: dict = {}            # index -> (result dict, track name)
+        self.transfer_results: dict = {}   # index -> transfer rows (nodes that send them)
         self.failed: dict = {}             # index -> reason
         self.tracks = [Track(ns) for ns in cfg.namespaces]
         self.lost_samples = 0
@@ -214,14 +222,67 @@ class Sweep:
         if run.phase is Phase.SETTLE:
             self._settle(track, b, now)
             return
+        if run.decided is not None:       # its transfer samples awaited
+            return
         est = run.estimator
         if est is None or est.load_start_step != b.load_start_step:
             run.estimator = est = run.point.estimator(
                 b.dt_s, b.load_start_step, self.cfg.settling,
                 self._reflection_wait(track, run.point))
         ss = est.add(b.steps, b.displacement_m)
-        if ss is not None:
+        if ss is not None and track.transfer:
+            run.decided, run.decided_at = ss, now
+            self._complete_transfer(track)
+        elif ss is not None:
             self._complete(track, run.point.result(ss))
+        elif run.transfer is not None:
+            run.transfer.trim(est.next)
+
+    def on_transfer_batch(self, track: Track, b) -> None:
+        """A transfer sample batch of ``track`` (:class:`~railpad_sim.wire.transfer.
+        TransferBatch`): taken by the point in progress if under its command; a point whose
+        load point is decided completes once these samples reach its deciding check."""
+        if self.complete:
+            return
+        gap = step_gap(track.last_transfer_step, b)
+        track.last_transfer_step = b.last_step
+        if gap > 0:
+            self.lost_samples += gap
+            self.port.log(WARN, f"{track.topic('transfer/samples')}: {gap} sample(s) lost "
+                                f"(steps {b.first_step - gap}..{b.first_step - 1}); the "
+                                "transfer fits use the samples there are")
+        run = track.run
+        if run is None or run.point.stream != LOAD_POINT or run.phase is not Phase.MEASURE \
+                or b.command != run.command:
+            return
+        f = run.transfer
+        if f is None or f.load_start_step != b.load_start_step:
+            schedule = CheckSchedule.of(run.point.frequency_Hz, b.dt_s, self.cfg.settling,
+                                        self._reflection_wait(track, run.point))
+            f = run.transfer = TransferFollower(schedule, b.load_start_step,
+                                                run.point.amplitude_N)
+        f.add(b.steps, b.displacement_m, b.x_m)
+        if run.decided is not None:
+            self._complete_transfer(track)
+        elif run.estimator is not None and run.estimator.load_start_step == b.load_start_step:
+            f.trim(run.estimator.next)
+
+    def _complete_transfer(self, track: Track, give_up: bool = False) -> None:
+        """Complete the decided point of ``track`` once its transfer samples reach the
+        deciding check (``give_up``: now, with what there is, NaN where nothing)."""
+        run = track.run
+        assert run is not None and run.decided is not None
+        ss, f = run.decided, run.transfer
+        matched = f is not None and f.load_start_step == run.matched_start
+        if not give_up and not (matched and f.covers(ss.periods)):
+            return
+        fitted = f.at(ss.periods) if matched and f is not None else None
+        rows = [] if fitted is None else run.point.transfer_rows(ss, *fitted)
+        if give_up:
+            self.port.log(WARN, f"{run.point.label()}: the transfer samples of track_node "
+                                f"{track.name} did not reach the point's deciding step; "
+                                f"{len(rows)} transfer response(s) published")
+        self._complete(track, run.point.result(ss), rows)
 
     def on_wheel_batch(self, track: Track, b) -> None:
         """A wheel-pass batch of ``track`` (:class:`~railpad_sim.wire.wheels.WheelSamples`):
@@ -349,6 +410,10 @@ class Sweep:
         """Re-send a command that shows no effect; hand a point on when its node goes quiet."""
         run = track.run
         assert run is not None
+        if run.decided is not None:
+            if now - run.decided_at > self.alive_s:    # transfer samples that do not come
+                self._complete_transfer(track, give_up=True)
+            return
         # the node steps its fixed load (not a pass, not busy building one)
         flowing = track.last_load_sample > run.sent_at + 0.1
         if run.last_match is None:
@@ -494,7 +559,7 @@ class Sweep:
         group = max(free or groups.values(), key=len)
         return group[0] if track.direction > 0 else group[-1]
 
-    def _complete(self, track: Track, result: dict) -> None:
+    def _complete(self, track: Track, result: dict, transfer: list | None = None) -> None:
         assert track.run is not None
         point, track.run = track.run.point, None
         track.done += 1
@@ -502,6 +567,9 @@ class Sweep:
         self.t_last_result = self.clock()
         self.cpu_last_result = self.cpu()
         self.port.result(track, point, result)
+        if transfer:
+            self.transfer_results[point.index] = transfer
+            self.port.transfer(track, point, transfer)
         settled = point.settled(result)
         self.progress(f"{point.label()}: {point.describe(result)} on {track.name}",
                       always=not settled)

@@ -28,6 +28,7 @@ class Track:
         self.last_load_sample = -1e300           # clock s of its latest load-point batch
         self.last_pass_id = 0                    # highest wheel pass id it has sent
         self.last_step: int | None = None
+        self.last_transfer_step: int | None = None  # of its transfer samples
         self.last_load_start: int | None = None  # load_start_step of its latest batch
         self.seen_p0: float | None = None        # P0 of its latest batch
         self.last_y = 0.0
@@ -51,6 +52,7 @@ class Track:
         self.dt_s: float | None = None
         self.min_steps_per_period: int | None = None
         self.restart_from_rest = False
+        self.transfer = False
         self.config: TrackConfig | None = None      # its model (None: not valid)
         self.model: TrackModel | None = None
         self.waits: ReflectionWaits | None = None
@@ -78,6 +80,8 @@ class Track:
                 key = g.qualified(f.name)
                 node[key] = values.get(key, f.default)
         self.node_params = node
+        # it sends transfer samples: a point completes with its transfer responses
+        self.transfer = values.get("publish.decay_positions") is True
         try:
             integ = Integration.from_flat(values)
             self.dt_s, self.min_steps_per_period = integ.dt_s, integ.min_steps_per_period

@@ -9,6 +9,9 @@ reader of one never misreads the other:
   1 labelled the dimension ``result``; both are read.
 - :data:`PASS` on ``/sweep/pass_results`` (a wheel pass of a speed sweep): the same rules with
   the :data:`PASS_FIELDS` (``complete`` as 1.0 / 0.0).
+- :data:`TRANSFER` on ``/sweep/transfer_results`` (the transfer responses of a receptance point
+  whose track_node publishes transfer samples, one message per position): the same rules with
+  the :data:`TRANSFER` fields.
 
 The module-level functions are those of :data:`RECEPTANCE`.
 """
@@ -94,6 +97,17 @@ PASS = ResultLayout(
      "peak_contact_force_N", "rms_contact_force_N", "dynamic_amplification", "losses_of_contact",
      "sleeper_passing_Hz", "spectrum_peak_Hz", "complete"),
     bools=("complete",))
+
+#: a transfer response of a receptance point (one message per position, after the point's
+#: ``sweep/results`` message): the point's command, the position ``x_m`` (m from the load
+#: point), the transfer receptance there (amplitude m/N, phase deg) fitted over the window of
+#: the load point's deciding fit, its change from the window one period earlier, and the
+#: point's ``settled`` (the load point's decision)
+TRANSFER = ResultLayout(
+    "sweep transfer result", "sweep/transfer_results",
+    ("static_load_N", "frequency_Hz", "amplitude_N", "x_m", "amplitude_m_per_N", "phase_deg",
+     "change", "settled"),
+    bools=("settled",))
 
 TOPIC, FIELDS, LABEL = RECEPTANCE.topic, RECEPTANCE.fields, RECEPTANCE.label
 PASS_TOPIC, PASS_FIELDS = PASS.topic, PASS.fields

@@ -152,13 +152,19 @@ def _from_array(array: MultiArray) -> SampleBatch:
     return _batch(array.data)
 
 
-def _batch(data: np.ndarray) -> SampleBatch:
+def parse_header(data: np.ndarray, what: str = "load-point sample batch") -> tuple:
+    """``(first_step, dt_s, load_start_step, command)`` of the :data:`HEADER_FIELDS` at the
+    start of ``data``; ValueError unless finite with ``dt_s > 0``."""
     first, dt, start, p0, p1, f0 = data[:_H].tolist()
     if not (all(math.isfinite(v) for v in (first, dt, start, p0, p1, f0)) and dt > 0):
-        raise ValueError(f"not a load-point sample batch: header {data[:_H].tolist()} "
-                         "(finite values, dt_s > 0)")
-    return SampleBatch(first_step=int(round(first)), dt_s=dt, load_start_step=int(round(start)),
-                       command=LoadCommand(p0, p1, f0), displacement_m=data[_H:])
+        raise ValueError(f"not a {what}: header {data[:_H].tolist()} (finite values, dt_s > 0)")
+    return int(round(first)), dt, int(round(start)), LoadCommand(p0, p1, f0)
+
+
+def _batch(data: np.ndarray) -> SampleBatch:
+    first, dt, start, command = parse_header(data)
+    return SampleBatch(first_step=first, dt_s=dt, load_start_step=start, command=command,
+                       displacement_m=data[_H:])
 
 
 # ----------------------------------------------------------------------------- gaps
