@@ -53,6 +53,7 @@ from .steady import ReceptanceView, SteadyState
 from .wire import results as wire_results
 from .wire import samples as wire_samples
 from .wire.wheels import COMMAND_TOPIC as WHEEL_COMMAND
+from .wire.transfer import TOPIC as TRANSFER_SAMPLES
 from .wire.wheels import SAMPLES_TOPIC as WHEEL_SAMPLES
 
 SAMPLES = wire_samples.TOPIC
@@ -60,7 +61,7 @@ COMMAND = "load_command"
 RESULTS = wire_results.TOPIC
 #: topic suffixes (after ``<ns>/``) a railpad_sim recording may hold
 TRACK_TOPICS = (SAMPLES, COMMAND, "rail/displacement", "pads/force", "rail/node_positions",
-                "pads/positions", WHEEL_COMMAND, WHEEL_SAMPLES)
+                "pads/positions", WHEEL_COMMAND, WHEEL_SAMPLES, TRANSFER_SAMPLES)
 
 DEFAULT_WINDOW_PERIODS = 2
 DEFAULT_TOLERANCE = 1e-4
@@ -726,8 +727,7 @@ def analyze_recording(path, config_path: str | None = None, pads: int = 6) -> Ru
 def _decay(path, config_path, counts: dict):
     """The decay rates of a recording with transfer samples (a second pass over the file,
     :func:`railpad_sim.decay_analysis.recorded_decay`), None without."""
-    from .wire.transfer import TOPIC
-    if not any(_namespace_of(t, TOPIC) is not None for t in counts):
+    if not any(_namespace_of(t, TRANSFER_SAMPLES) is not None for t in counts):
         return None
     from .decay_analysis import recorded_decay
     return recorded_decay(path, config_path)

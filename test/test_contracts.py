@@ -15,6 +15,7 @@ from railpad_sim.pass_analysis import SPECTRUM_FIELDS, SPEED_COLUMNS, PassStatis
 from railpad_sim.recording import METADATA_KEY, METADATA_NAME
 from railpad_sim.wire import results as wire_results
 from railpad_sim.wire import samples as wire_samples
+from railpad_sim.wire import transfer as wire_transfer
 from railpad_sim.wire import wheels as wire_wheels
 
 DOC = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "docs",
@@ -40,6 +41,14 @@ def _public_members(cls):
     return {n for n, _ in inspect.getmembers(cls) if not n.startswith("_")}
 
 
+def _decay_json() -> dict:
+    import numpy as np
+
+    from railpad_sim.decay_analysis import RecordedDecay
+    return RecordedDecay(np.zeros(1), np.ones(1), np.ones((1, 1)), np.ones((1, 1), int),
+                         np.zeros(2), 1, 0, None, []).to_json()
+
+
 def code_listings() -> dict:
     st = rs.Track(bays=4).static(1e3).to_json()
     return {
@@ -52,6 +61,9 @@ def code_listings() -> dict:
         "sample_dims": [wire_samples.LABEL],
         "result_fields": list(wire_results.FIELDS),
         "pass_result_fields": list(wire_results.PASS_FIELDS),
+        "transfer_dims": list(wire_transfer.DIM_LABELS),
+        "transfer_result_fields": list(wire_results.TRANSFER.fields),
+        "decay_json": list(_decay_json()),
         "speed_csv": list(SPEED_COLUMNS),
         "wheel_sample_meta": list(wire_wheels.SAMPLE_META),
         "wheel_channels": list(wire_wheels.CHANNELS),
