@@ -59,6 +59,9 @@
       end_batch_when_settled: false        # true: a batch also ends where the settling.*
                                            # checks find the point steady (railpad-sim sweep
                                            # passes the sweep_node's settling.* below)
+      decay_positions: false               # true: also publish transfer/samples, the rail
+                                           # displacement at the EN 15461 decay-rate positions
+                                           # (railpad-sim sweep --decay sets it)
     load:                                  # command in force at start-up
       static_N: 0.0
       amplitude_N: 0.0
