@@ -52,8 +52,8 @@ from .errors import RailpadSimError
 from .steady import ReceptanceView, SteadyState
 from .wire import results as wire_results
 from .wire import samples as wire_samples
-from .wire.wheels import COMMAND_TOPIC as WHEEL_COMMAND
 from .wire.transfer import TOPIC as TRANSFER_SAMPLES
+from .wire.wheels import COMMAND_TOPIC as WHEEL_COMMAND
 from .wire.wheels import SAMPLES_TOPIC as WHEEL_SAMPLES
 
 SAMPLES = wire_samples.TOPIC

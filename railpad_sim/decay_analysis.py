@@ -101,30 +101,31 @@ class _Point:
     def __init__(self, estimator):
         from .streaming import TransferFollower
         self.est = estimator
-        self.follower = TransferFollower(estimator.schedule, estimator.load_start_step,
-                                         estimator.amplitude_N)
+        self.follower: TransferFollower | None = TransferFollower(
+            estimator.schedule, estimator.load_start_step, estimator.amplitude_N)
         self.ss = None
         self.fitted = None          # (x, H, change) at the deciding check
 
     def load(self, b) -> None:
         if self.ss is None:
             self.ss = self.est.add(b.steps, b.displacement_m)
-            if self.ss is None:
+            if self.ss is None and self.follower is not None:
                 self.follower.trim(self.est.next)
         self._fit()
 
     def transfer(self, b) -> None:
-        if self.fitted is None:
+        if self.follower is not None:
             self.follower.add(b.steps, b.displacement_m, b.x_m)
             if self.ss is None:
                 self.follower.trim(self.est.next)
             self._fit()
 
     def _fit(self, end: bool = False) -> None:
-        if self.ss is not None and self.fitted is None and \
-                (end or self.follower.covers(self.ss.periods)):
-            self.fitted = self.follower.at(self.ss.periods)
-            self.follower = None if self.fitted is not None else self.follower
+        f = self.follower
+        if self.ss is not None and f is not None and (end or f.covers(self.ss.periods)):
+            self.fitted = f.at(self.ss.periods)
+            if self.fitted is not None:      # done: no more samples kept
+                self.follower = None
 
     def finish(self):
         """(SteadyState, (x, H, change)) once decided and fitted, else None."""
@@ -166,6 +167,7 @@ def recorded_decay(path, config_path: str | None = None) -> RecordedDecay | None
                     r["amplitude_m_per_N"] * np.exp(1j * np.radians(r["phase_deg"]))
             continue
         space = ns if ns is not None else tns
+        assert space is not None
         try:
             b = _decode(stream, m, *((wire_samples.from_cdr, wire_samples.from_msg)
                                      if ns is not None else

@@ -192,11 +192,10 @@ def run_sweep(order="load first", transfer=True, freqs=(200.0, 260.0)):
             y, Y = np.full(400, 1e-4), np.full((400, X.size), 1e-4)
         batch = SampleBatch(step + 1, DT, start, command, y)
         far = wire_transfer.TransferBatch(step + 1, DT, start, command, X, Y)
-        events = [lambda: sweep.on_batch(track, batch)]
-        if transfer:
-            events.append(lambda: sweep.on_transfer_batch(track, far))
-        for event in (events if order == "load first" else events[::-1]):
-            event()
+        events = [(sweep.on_batch, batch)] + ([(sweep.on_transfer_batch, far)] if transfer
+                                              else [])
+        for event, b in (events if order == "load first" else events[::-1]):
+            event(track, b)
         step += 400
         sweep.tick()
     assert sweep.complete, port.lines

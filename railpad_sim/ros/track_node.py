@@ -450,7 +450,7 @@ class TrackNode(Node):
             return False         # a batch ends once per command
         return watch.add_run(sim.step - y.size + 1, y)
 
-    def _publish_batch(self, first: int, pieces: list, far: list = ()):
+    def _publish_batch(self, first: int, pieces: list, far: list | None = None):
         """One sample message of the steps ``first, first + 1, ...`` (all under the load in
         force now), and one of the same steps at the transfer positions (``far``, if any)."""
         if not pieces:

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from ..settling import CheckSchedule
 from ..simulation import LoadCommand
 from ..steady import SettlingCriteria, SteadyState
 from ..streaming import PointEstimator, TransferFollower
@@ -69,6 +70,14 @@ class Point:
     def result(self, ss: SteadyState) -> dict:
         raise NotImplementedError
 
+    def follower(self, dt_s: float, load_start_step: int, settling: SettlingCriteria,
+                 wait_periods: float) -> TransferFollower:
+        """What fits the point's transfer samples where its load point is decided."""
+        raise NotImplementedError
+
+    def transfer_rows(self, ss: SteadyState, x_m, receptance, change) -> list:
+        raise NotImplementedError
+
     def reflection_wait(self, waits) -> float:
         """Periods the track's end reflections take (``waits``: ReflectionWaits); 0 here."""
         return 0.0
@@ -96,6 +105,13 @@ class HarmonicPoint(Point):
 
     def reflection_wait(self, waits) -> float:
         return waits(self.frequency_Hz)
+
+    def follower(self, dt_s: float, load_start_step: int, settling: SettlingCriteria,
+                 wait_periods: float) -> TransferFollower:
+        """The transfer samples' fits on the schedule of :meth:`estimator` (same arguments)."""
+        return TransferFollower(CheckSchedule.of(self.frequency_Hz, dt_s, settling,
+                                                 wait_periods), load_start_step,
+                                self.amplitude_N)
 
     def result(self, ss: SteadyState) -> dict:
         """The point's result (the fields of ``sweep/results``)."""

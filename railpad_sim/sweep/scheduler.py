@@ -40,9 +40,7 @@ from collections.abc import Callable
 from typing import Protocol
 
 from .. import streaming
-from ..settling import CheckSchedule
 from ..simulation import LoadCommand
-from ..streaming import TransferFollower
 from ..wire.samples import step_gap
 from .config import STATIC_MARGIN, SweepConfig
 from .points import LOAD_POINT, WHEEL_PASS, Phase, Point, PointRun
@@ -257,10 +255,8 @@ class Sweep:
             return
         f = run.transfer
         if f is None or f.load_start_step != b.load_start_step:
-            schedule = CheckSchedule.of(run.point.frequency_Hz, b.dt_s, self.cfg.settling,
-                                        self._reflection_wait(track, run.point))
-            f = run.transfer = TransferFollower(schedule, b.load_start_step,
-                                                run.point.amplitude_N)
+            f = run.transfer = run.point.follower(b.dt_s, b.load_start_step, self.cfg.settling,
+                                                  self._reflection_wait(track, run.point))
         f.add(b.steps, b.displacement_m, b.x_m)
         if run.decided is not None:
             self._complete_transfer(track)
@@ -272,11 +268,12 @@ class Sweep:
         deciding check (``give_up``: now, with what there is, NaN where nothing)."""
         run = track.run
         assert run is not None and run.decided is not None
-        ss, f = run.decided, run.transfer
-        matched = f is not None and f.load_start_step == run.matched_start
-        if not give_up and not (matched and f.covers(ss.periods)):
+        ss = run.decided
+        f = run.transfer if run.transfer is not None and \
+            run.transfer.load_start_step == run.matched_start else None
+        if not give_up and not (f is not None and f.covers(ss.periods)):
             return
-        fitted = f.at(ss.periods) if matched and f is not None else None
+        fitted = f.at(ss.periods) if f is not None else None
         rows = [] if fitted is None else run.point.transfer_rows(ss, *fitted)
         if give_up:
             self.port.log(WARN, f"{run.point.label()}: the transfer samples of track_node "

@@ -85,9 +85,15 @@ class SampleBatch:
         return self.command.frequency_Hz
 
     def header(self) -> list:
-        c = self.command
-        return [float(self.first_step), float(self.dt_s), float(self.load_start_step),
-                float(c.static_load_N), float(c.amplitude_N), float(c.frequency_Hz)]
+        return header_values(self)
+
+
+def header_values(batch) -> list:
+    """The :data:`HEADER_FIELDS` of a batch (``first_step``, ``dt_s``, ``load_start_step``,
+    ``command``) as floats: the header of a load-point and of a transfer batch."""
+    c = batch.command
+    return [float(batch.first_step), float(batch.dt_s), float(batch.load_start_step),
+            float(c.static_load_N), float(c.amplitude_N), float(c.frequency_Hz)]
 
 
 def _dims(n: int) -> tuple:

@@ -21,10 +21,16 @@ from typing import Any
 
 import numpy as np
 
-from .cdr import Dim, MultiArray, multiarray_fields, multiarray_from_cdr, multiarray_msg
-from .cdr import multiarray_to_cdr
+from .cdr import (
+    Dim,
+    MultiArray,
+    multiarray_fields,
+    multiarray_from_cdr,
+    multiarray_msg,
+    multiarray_to_cdr,
+)
 from .command import LoadCommand
-from .samples import HEADER_FIELDS, SampleBatch, parse_header
+from .samples import HEADER_FIELDS, header_values, parse_header
 
 TOPIC = "transfer/samples"
 MSG_TYPE = "std_msgs/msg/Float64MultiArray"
@@ -44,7 +50,9 @@ class TransferBatch:
     x_m: np.ndarray
     displacement_m: np.ndarray
 
-    header = SampleBatch.header        # the load-point batch's header, field for field
+    def header(self) -> list:
+        """The load-point batch's header, field for field."""
+        return header_values(self)
 
     @property
     def steps(self) -> np.ndarray:
