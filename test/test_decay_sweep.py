@@ -377,3 +377,90 @@ def test_cli_sweep_decay_analysed_is_railpad_sim_decay(tmp_path):
         core = T.band_decay_rates(freqs, np.array([points[float(f)][1] for f in freqs]), x,
                                   fc)[0][0]
         assert rate == pytest.approx(core, rel=1e-9), p0
+
+
+def test_track_node_switches_the_transfer_samples_on_and_refuses_a_track_too_short():
+    """``publish.decay_positions`` at start-up (a 40-bay track: one line naming the parameter
+    and the rail's extent, exit 1) and live: set true, ``transfer/samples`` come with the
+    positions of ``railpad_sim.transfer`` and, at the load point, the load-point samples of the
+    same steps; a rebuild to a track too short for them is refused with the reason."""
+    import threading
+    import time
+
+    from conftest import executable
+    from ros_helpers import Client, private_namespace, start_node, stop_node
+    from std_msgs.msg import Float64MultiArray
+    from test_track_node import _set_params
+
+    from railpad_sim.ros import qos
+    p = subprocess.run([executable("track_node"), "--ros-args", "-p", "track.bays:=40",
+                        "-p", "publish.decay_positions:=true"], capture_output=True, text=True,
+                       timeout=60)
+    lines = [line for line in p.stderr.splitlines() if line.strip()]
+    assert p.returncode == 1 and len(lines) == 1, p.stderr
+    assert lines[0].startswith("track_node: error: publish.decay_positions") and \
+        "from -12 to 12 m from the load" in lines[0], lines[0]
+    ns = private_namespace("decay")
+    proc = start_node(executable("track_node"), "-p", "real_time_factor:=0.0", ns=ns)
+    client = Client(ns, clock_topic=ns + "/clock")
+    far, lock = [], threading.Lock()
+
+    def on_transfer(msg):
+        with lock:
+            far.append(wire_transfer.from_msg(msg))
+    client.node.create_subscription(Float64MultiArray, ns + "/transfer/samples", on_transfer,
+                                    qos.samples(1000))
+    try:
+        client.wait_connected(timeout=90.0)
+        time.sleep(0.5)
+        assert not far                                  # off by default
+        (ok,) = _set_params(client, ns=ns, **{"publish.decay_positions": True})
+        assert ok.successful, ok.reason
+        client.send(LoadCommand(0.0, 1.0, 300.0))
+        client.wait_for(lambda: len(far) >= 3 and far[-1].command.frequency_Hz == 300.0,
+                        timeout=60.0, what="transfer batches")
+        with lock:
+            got = far[-1]
+        np.testing.assert_array_equal(got.x_m, T.decay_positions_m(0.6))
+        with client.lock:
+            same = [b for b in client.batches if b.first_step == got.first_step]
+        assert same and same[0].command == got.command
+        np.testing.assert_allclose(got.displacement_m[:, 0], same[0].displacement_m,
+                                   rtol=1e-13, atol=0)
+        (bad,) = _set_params(client, ns=ns, **{"track.bays": 40})
+        assert not bad.successful and "publish.decay_positions" in bad.reason, bad.reason
+    finally:
+        client.close()
+        code, out = stop_node(proc)
+    assert code == 0 and "Traceback" not in out, out
+
+
+def test_sweep_decay_option_grid_and_refusals():
+    """``--decay LOW HIGH``: without --freq the 8 frequencies per band of railpad-sim decay;
+    with --freq every band must hold one (UsageError naming the empty band); the track node
+    overrides are the track of railpad-sim decay."""
+    import types
+
+    from railpad_sim.cli_args import UsageError
+    from railpad_sim.sweep_launch import decay_track_overrides, sweep_overrides
+
+    def args(**kw):
+        base = dict(load=None, freq=None, speeds=None, amplitude=None, timeout=None,
+                    force=False, out=None, mcap=None, plot=None, csv=None, nodes=1,
+                    decay=None)
+        return types.SimpleNamespace(**{**base, **kw})
+    over = sweep_overrides(args(decay=[400.0, 500.0]), {})
+    np.testing.assert_array_equal(over["frequency.list_Hz"], T.band_frequencies(
+        T.third_octave_bands(400, 500)).ravel())
+    assert "frequency.list_Hz" in sweep_overrides(args(freq=["400", "500"], decay=[400.0, 500.0]),
+                                                  {})
+    with pytest.raises(UsageError, match="band.* 500 Hz"):
+        sweep_overrides(args(freq=["380:440:20"], decay=[400.0, 500.0]), {})
+    with pytest.raises(UsageError, match="LOW_HZ <= HIGH_HZ"):
+        sweep_overrides(args(decay=[500.0, 400.0]), {})
+    config, freqs = decay_track()
+    o = decay_track_overrides(None, freqs)
+    g = config.geometry
+    assert o == {"track.ends": "absorbing", "track.bays": g.bays,
+                 "track.load_offset_m": g.load_offset_m,
+                 "track.elements_per_bay": g.elements_per_bay, "publish.decay_positions": True}
