@@ -387,12 +387,12 @@ def test_track_node_switches_the_transfer_samples_on_and_refuses_a_track_too_sho
     import threading
     import time
 
-    from conftest import executable
-    from ros_helpers import Client, private_namespace, start_node, stop_node
     from std_msgs.msg import Float64MultiArray
-    from test_track_node import _set_params
 
+    from conftest import executable
     from railpad_sim.ros import qos
+    from ros_helpers import Client, private_namespace, start_node, stop_node
+    from test_track_node import _set_params
     p = subprocess.run([executable("track_node"), "--ros-args", "-p", "track.bays:=40",
                         "-p", "publish.decay_positions:=true"], capture_output=True, text=True,
                        timeout=60)
