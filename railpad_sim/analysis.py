@@ -721,16 +721,21 @@ def analyze_recording(path, config_path: str | None = None, pads: int = 6) -> Ru
                        truncated=stream.truncated, message_counts=counts,
                        damaged=bool(stream.damaged_chunks),
                        planned_points=_planned_points(stream.metadata), passes=passes,
-                       decay=_decay(path, config_path, counts))
+                       decay=_decay(path, config_path, counts, warnings))
 
 
-def _decay(path, config_path, counts: dict):
+def _decay(path, config_path, counts: dict, warnings: list):
     """The decay rates of a recording with transfer samples (a second pass over the file,
-    :func:`railpad_sim.decay_analysis.recorded_decay`), None without."""
+    :func:`railpad_sim.decay_analysis.recorded_decay`), None without (or, warned, when they
+    give none: the rest of the analysis stands)."""
     if not any(_namespace_of(t, TRANSFER_SAMPLES) is not None for t in counts):
         return None
     from .decay_analysis import recorded_decay
-    return recorded_decay(path, config_path)
+    try:
+        return recorded_decay(path, config_path)
+    except RailpadSimError as exc:
+        warnings.append(f"no decay rate: {exc}")
+        return None
 
 
 def _same(a: float, b: float) -> bool:

@@ -464,3 +464,37 @@ def test_sweep_decay_option_grid_and_refusals():
     assert o == {"track.ends": "absorbing", "track.bays": g.bays,
                  "track.load_offset_m": g.load_offset_m,
                  "track.elements_per_bay": g.elements_per_bay, "publish.decay_positions": True}
+
+
+def test_analyze_carries_the_decay_rate_and_survives_transfer_samples_without_a_decision(
+        stepped, tmp_path):
+    from railpad_sim.analysis import analyze_recording, format_run
+    from railpad_sim.recording import McapRecorder
+    from railpad_sim.wire import samples as wire_samples
+    config, freqs, runs = stepped
+    meta = {"track": config.to_flat(), "track_node": {"integration.dt_s": DT},
+            "sweep": SettlingCriteria().to_flat()}
+
+    def write(path, cut):
+        t = 0
+        with McapRecorder(path, meta) as rec:
+            for topic in ("/load_point/samples", "/transfer/samples"):
+                rec.add_topic(topic, "std_msgs/msg/Float64MultiArray")
+            for b, tb in runs[0.0][1][:cut]:
+                if cut is not None:     # the first 500 steps: 4.5 periods, nothing decided
+                    b = dataclasses.replace(b, displacement_m=b.displacement_m[:500])
+                    tb = dataclasses.replace(tb, displacement_m=tb.displacement_m[:500])
+                t += 1
+                rec.write_raw("/load_point/samples", wire_samples.to_cdr(b), t)
+                rec.write_raw("/transfer/samples", wire_transfer.to_cdr(tb), t)
+    whole = tmp_path / "whole.mcap"
+    write(whole, None)
+    run = analyze_recording(whole)
+    assert run.decay is not None and run.decay.points == 8
+    assert run.to_json()["decay"]["band_Hz"] == [BAND]
+    assert "track decay rate (EN 15461)" in format_run(run)
+    short = tmp_path / "short.mcap"
+    write(short, 1)
+    run = analyze_recording(short)
+    assert run.decay is None and run.to_json()["decay"] is None
+    assert any(w.startswith("no decay rate:") for w in run.warnings), run.warnings
