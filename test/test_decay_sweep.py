@@ -357,7 +357,9 @@ def test_cli_sweep_decay_analysed_is_railpad_sim_decay(tmp_path):
     assert a.returncode == 0, a.stderr
     decay = json.loads(a.stdout)["decay"]
     assert decay["band_Hz"] == [BAND] and decay["frequencies_per_band"] == [[8], [8]]
-    assert decay["unsettled"] == 0 and decay["online_difference"] < 1e-12
+    assert decay["unsettled"] == 0, p.stderr
+    assert decay["online_difference"] is not None and decay["online_difference"] < 1e-12, \
+        (decay, p.stderr[-3000:])
     d = subprocess.run([executable("railpad-sim"), "decay", "--bands", "400", "400",
                         "--load", *loads, "--csv", str(out / "fd.csv")],
                        capture_output=True, text=True, timeout=120)

@@ -408,7 +408,9 @@ class Sweep:
         run = track.run
         assert run is not None
         if run.decided is not None:
-            if now - run.decided_at > self.alive_s:    # transfer samples that do not come
+            # transfer samples that do not come (a batch of many positions can take a while
+            # on a loaded machine: the node's whole answering time)
+            if now - run.decided_at > self.timeout:
                 self._complete_transfer(track, give_up=True)
             return
         # the node steps its fixed load (not a pass, not busy building one)
