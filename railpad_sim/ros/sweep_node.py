@@ -164,10 +164,11 @@ class SweepNode(Node):
                                then=lambda raw, t=track: self._on_samples(t, raw),
                                subscribe_qos=qos.samples(max(depth, 1000)))
             # transfer samples (a track_node with publish.decay_positions), when there are any
-            self._record_topic(track.topic(wire_transfer.TOPIC), *ARRAY, qos.samples(depth),
+            tdepth = min(depth, wire_transfer.QOS_DEPTH)
+            self._record_topic(track.topic(wire_transfer.TOPIC), *ARRAY, qos.samples(tdepth),
                                when_present=True,
                                then=lambda raw, t=track: self._on_transfer_samples(t, raw),
-                               subscribe_qos=qos.samples(max(depth, 1000)))
+                               subscribe_qos=qos.samples(wire_transfer.QOS_DEPTH))
             for name, profile, msg_type, cls in TRACK_TOPICS:
                 self._record_topic(track.topic(name), msg_type, cls, profile)
             # moving wheels (railpad_sim.wire.wheels): recorded once a pass runs (a speed

@@ -86,8 +86,9 @@ class TrackNode(Node):
 
         self.pub_samples = self.create_publisher(Float64MultiArray, "load_point/samples",
                                                  qos.samples(self.publishing.qos_depth))
-        self.pub_transfer = self.create_publisher(Float64MultiArray, wire_transfer.TOPIC,
-                                                  qos.samples(self.publishing.qos_depth))
+        self.pub_transfer = self.create_publisher(
+            Float64MultiArray, wire_transfer.TOPIC,
+            qos.samples(min(self.publishing.qos_depth, wire_transfer.QOS_DEPTH)))
         self.pub_disp = self.create_publisher(Float64MultiArray, "rail/displacement",
                                               qos.SNAPSHOT)
         self.pub_force = self.create_publisher(Float64MultiArray, "pads/force", qos.SNAPSHOT)

@@ -1,7 +1,7 @@
 """Transfer sample batch, ``std_msgs/msg/Float64MultiArray`` on ``<ns>/transfer/samples``: the
 total rail displacement at positions along the rail besides the load point, step by step (a
 track_node with ``publish.decay_positions``), batched and lossless as the load-point samples
-(:mod:`.samples`: same steps, same QoS, same gap check).
+(:mod:`.samples`: same steps, reliable, the same gap check; a shorter queue, :data:`QOS_DEPTH`).
 
 Layout, by the std_msgs rules (``data[data_offset:]`` reshaped by the dims' sizes is the
 ``step x position`` array):
@@ -34,6 +34,11 @@ from .samples import HEADER_FIELDS, header_values, parse_header
 
 TOPIC = "transfer/samples"
 MSG_TYPE = "std_msgs/msg/Float64MultiArray"
+#: most batches the stream's reliable queue holds (the publisher's and the sweep's): a batch is
+#: m times a load-point batch (28 positions x 2000 steps x 8 B = 450 kB), so its history is kept
+#: shorter than ``publish.qos_depth``; a subscriber that falls further behind loses the oldest
+#: (the gap check tells)
+QOS_DEPTH = 100
 DIM_LABELS = ("step", "position")
 _H = len(HEADER_FIELDS)
 
