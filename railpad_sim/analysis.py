@@ -52,6 +52,7 @@ from .errors import RailpadSimError
 from .steady import ReceptanceView, SteadyState
 from .wire import results as wire_results
 from .wire import samples as wire_samples
+from .wire.transfer import TOPIC as TRANSFER_SAMPLES
 from .wire.wheels import COMMAND_TOPIC as WHEEL_COMMAND
 from .wire.wheels import SAMPLES_TOPIC as WHEEL_SAMPLES
 
@@ -60,7 +61,7 @@ COMMAND = "load_command"
 RESULTS = wire_results.TOPIC
 #: topic suffixes (after ``<ns>/``) a railpad_sim recording may hold
 TRACK_TOPICS = (SAMPLES, COMMAND, "rail/displacement", "pads/force", "rail/node_positions",
-                "pads/positions", WHEEL_COMMAND, WHEEL_SAMPLES)
+                "pads/positions", WHEEL_COMMAND, WHEEL_SAMPLES, TRANSFER_SAMPLES)
 
 DEFAULT_WINDOW_PERIODS = 2
 DEFAULT_TOLERANCE = 1e-4
@@ -178,6 +179,8 @@ class RunAnalysis:
     damaged: bool = False         # a chunk failed its CRC: the points it touched are excluded
     planned_points: int | None = None  # the sweep's points (its metadata), if recorded
     passes: list = dataclasses.field(default_factory=list)   # pass_analysis.PassStatistics
+    #: EN 15461 decay rates from recorded transfer samples (decay_analysis.RecordedDecay)
+    decay: Any = None
 
     def speed_rows(self) -> list:
         """The table over speeds: per (static load, speed) the last complete pass without
@@ -228,6 +231,7 @@ class RunAnalysis:
                 "static": [t.to_json() for t in self.static_tables],
                 "passes": [p.to_json() for p in self.passes],
                 "speed_table": self.speed_rows(),
+                "decay": None if self.decay is None else self.decay.to_json(),
                 "warnings": self.warnings, "notes": self.notes}
 
 
@@ -716,7 +720,22 @@ def analyze_recording(path, config_path: str | None = None, pads: int = 6) -> Ru
                        unmatched_online=unmatched, warnings=warnings, notes=notes,
                        truncated=stream.truncated, message_counts=counts,
                        damaged=bool(stream.damaged_chunks),
-                       planned_points=_planned_points(stream.metadata), passes=passes)
+                       planned_points=_planned_points(stream.metadata), passes=passes,
+                       decay=_decay(path, config_path, counts, warnings))
+
+
+def _decay(path, config_path, counts: dict, warnings: list):
+    """The decay rates of a recording with transfer samples (a second pass over the file,
+    :func:`railpad_sim.decay_analysis.recorded_decay`), None without (or, warned, when they
+    give none: the rest of the analysis stands)."""
+    if not any(_namespace_of(t, TRANSFER_SAMPLES) is not None for t in counts):
+        return None
+    from .decay_analysis import recorded_decay
+    try:
+        return recorded_decay(path, config_path)
+    except RailpadSimError as exc:
+        warnings.append(f"no decay rate: {exc}")
+        return None
 
 
 def _same(a: float, b: float) -> bool:
@@ -954,6 +973,8 @@ def format_run(run: RunAnalysis, online_tolerance: float = DEFAULT_ONLINE_TOLERA
         lines += format_static(t)
     if run.passes:
         lines += [""] + format_passes(run.passes) + [""] + format_speed_table(run.speed_rows())
+    if run.decay is not None:
+        lines += [""] + run.decay.format()
     return "\n".join(lines)
 
 
@@ -1075,10 +1096,13 @@ def cmd_analyze(args) -> int:
         raise UsageError(f"argument --top: {args.top} is not allowed: an integer >= 0")
     if args.pads < 1:
         raise UsageError(f"argument --pads: {args.pads} is not allowed: an integer >= 1")
-    for path, arg in ((args.csv, "--csv"), (args.plot, "--plot")):
+    for path, arg in ((args.csv, "--csv"), (args.plot, "--plot"),
+                      (args.decay_csv, "--decay-csv")):
         if path:        # before the reading and solving, not after
             check_output_path(path, arg, plot=arg == "--plot")
     if args.compare:
+        if args.decay_csv:
+            raise UsageError("argument --decay-csv: not allowed with --compare")
         if args.run:
             raise UsageError(f"argument --compare: not allowed with RUN.mcap ({args.run}); "
                              "give either RUN.mcap or --compare A.mcap B.mcap")
@@ -1103,6 +1127,11 @@ def cmd_analyze(args) -> int:
     _warn("", run)
     if args.csv:
         _output("csv", args.csv, lambda: run.write_csv(args.csv))
+    if args.decay_csv:
+        if run.decay is None:
+            raise UsageError(f"argument --decay-csv: {run.path} has no transfer samples "
+                             "(a sweep with railpad-sim sweep --decay records them)")
+        _output("decay-csv", args.decay_csv, lambda: run.write_decay_csv(args.decay_csv))
     if args.plot:
         if not run.points and not run.passes:
             raise UsageError(f"argument --plot: {run.path} has no harmonic point or wheel "
@@ -1126,7 +1155,7 @@ def register(sub):
                     "wheel pass, the peak and RMS contact force, the dynamic amplification "
                     "and the contact-force spectrum against the sleeper-passing frequency v/d.",
         usage="railpad-sim analyze RUN.mcap [--csv FILE] [--plot FILE] [--json] [--pads K]\n"
-              "                          [--tolerance REL] [--top N]\n"
+              "                          [--tolerance REL] [--top N] [--decay-csv FILE]\n"
               "       railpad-sim analyze --compare A.mcap B.mcap [--csv FILE] [--plot FILE] "
               "[--json]")
     a.add_argument("run", nargs="?", metavar="RUN.mcap",
@@ -1139,6 +1168,9 @@ def register(sub):
     a.add_argument("--plot", metavar="FILE", help="write a PNG plot here (wheel passes: their "
                    "contact-force spectra with v/d marked, in *_passes.png beside a "
                    "receptance plot)")
+    a.add_argument("--decay-csv", metavar="FILE", help="write the EN 15461 decay rates of a "
+                   "recording with transfer samples (railpad-sim sweep --decay), columns as "
+                   "'decay'")
     a.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     a.add_argument("--pads", type=int, default=6, metavar="K",
                    help="pads from the load in the static tables (default 6)")

@@ -96,7 +96,9 @@ class RecordingAnalysis:
     Hz, ``docs/contracts.md`` ``pass_json``); ``speed_table``: per (static load, speed) the
     last complete pass; ``max_fe_deviation``: the largest deviations from the frequency
     domain (dict, or None); ``config_source``, ``warnings``, ``notes``, ``truncated`` (the
-    file was cut short) and ``damaged`` (a chunk failed its CRC: its points excluded).
+    file was cut short) and ``damaged`` (a chunk failed its CRC: its points excluded);
+    ``decay``: the EN 15461 decay rates from recorded transfer responses (the ``--json``
+    ``decay`` object, docs/contracts.md ``decay_json``; None without transfer samples).
     :meth:`to_json` is ``analyze --json``'s object, :meth:`report` its text.
     """
 
@@ -112,6 +114,7 @@ class RecordingAnalysis:
     notes: list
     truncated: bool
     damaged: bool
+    decay: dict | None
     _run: Any = dataclasses.field(repr=False, compare=False)
 
     @classmethod
@@ -130,7 +133,7 @@ class RecordingAnalysis:
             points=js["points"], static=js["static"], passes=js["passes"],
             speed_table=js["speed_table"], max_fe_deviation=js["max_fe_deviation"],
             warnings=list(run.warnings), notes=list(run.notes), truncated=run.truncated,
-            damaged=run.damaged, _run=run)
+            damaged=run.damaged, decay=js["decay"], _run=run)
 
     # 1e-3: analysis.DEFAULT_ONLINE_TOLERANCE, the CLI's --tolerance default (a test compares)
     def online_differences(self, tolerance: float = 1e-3) -> list:
@@ -152,6 +155,16 @@ class RecordingAnalysis:
         """The recomputed points, columns as ``railpad-sim receptance``'s CSV."""
         from .. import report
         report.write_csv(path, *self._run.columns())
+
+    def write_decay_csv(self, path: str) -> None:
+        """The EN 15461 decay rates from the recorded transfer responses (``decay``), columns
+        as ``railpad-sim decay``'s CSV; ValueError for a recording without them."""
+        from .. import report
+        if self._run.decay is None:
+            raise ValueError(f"{self.path} has no transfer samples (a sweep with railpad-sim "
+                             "sweep --decay records them)")
+        columns = self._run.decay.columns()
+        report.write_columns(path, list(columns), list(columns.values()))
 
     def plot(self, path: str) -> list:
         """The plots of ``analyze --plot PATH``: the receptance (Figure 5 style) at ``path``
