@@ -1,6 +1,7 @@
 """Shared test helpers: the installed executables and an isolated ROS 2 environment."""
 import json
 import os
+import signal
 
 import pytest
 
@@ -19,6 +20,11 @@ def executable(name: str) -> str:
 def exe():
     return executable
 
+
+# Started as a background job of a shell without job control, this process (and so every child
+# it starts) would ignore SIGINT: the tests that stop a child with SIGINT need it back.
+if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 # Every test process gets its own ROS domain and stays on this machine; set before rclpy
 # starts. The id is claimed as `railpad-sim sweep` claims one (a lock file held for the
