@@ -268,6 +268,8 @@ def bench_band(bays: int, steps: int, rounds: int, dt: float = 2.5e-5, P0: float
     print(f"  {'':24s} {'us/step':>10s} {'vs fused linear':>16s}")
     for name, us in best.items():
         print(f"  {name:24s} {us:10.2f} {us / ref:15.2f}x")
+    summary_row(f"band stepper, linear track, {bays} bays", best["band, linear"], "us/step",
+                "cost over the fused linear kernel", best["band, linear"] / ref)
     for name, load in (("band, nonlinear pads", f"{P0 / 1e3:g} kN + {P1 / 1e3:g} kN"),
                        ("band, nonlinear, P1 1 N", f"{P0 / 1e3:g} kN + 1 N")):
         summary_row(f"band stepper, nonlinear pads, {bays} bays, {load} at {f0:g} Hz",
