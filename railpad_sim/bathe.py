@@ -319,11 +319,7 @@ class BatheStepper:
     def advance_with_rates(self, n: int, record_dofs) -> tuple[np.ndarray, np.ndarray]:
         """Take ``n`` steps; return ``(u[record_dofs], v[record_dofs])`` after every step, each
         shaped as :meth:`advance` returns it."""
-        out = np.empty((n,) + self.u[record_dofs].shape)
-        outv = np.empty_like(out)
-        for k in range(n):
-            self.step()
-            out[k], outv[k] = self.u[record_dofs], self.v[record_dofs]
+        out, outv, _, _ = self.advance_recording(n, record_dofs)
         return out, outv
 
     def advance_with_bodies(self, n: int, record_dofs
