@@ -200,6 +200,16 @@ def test_cold_compile_happens_before_ready(tmp_path):
     assert built and ready and built[0] < ready[0], out
 
 
+def test_pieces_are_short_only_where_the_settle_watch_decides():
+    """The steps of one stepper call in a chunk: 100 while the settle watch runs (a batch ends,
+    a hold starts within 100 steps of the deciding step: the tests below), 400 otherwise (a
+    command then takes effect within 400 steps), never more than a sample batch."""
+    from railpad_sim.ros.track_node import PIECE_STEPS, WATCH_PIECE_STEPS, piece_steps
+    assert (WATCH_PIECE_STEPS, PIECE_STEPS) == (100, 400)
+    assert piece_steps(True, 2000) == 100 and piece_steps(False, 2000) == 400
+    assert piece_steps(True, 60) == piece_steps(False, 60) == 60
+
+
 @pytest.mark.parametrize("per_message", [100000, 350])
 def test_batch_ends_where_the_point_settles(per_message):
     """publish.end_batch_when_settled: under a harmonic command the batch that holds the step

@@ -58,9 +58,23 @@ from .domain import init_rclpy
 from .listener import Listener
 from .params import declare_groups, flat_values
 
-#: steps between two looks for a waiting load command inside a chunk: a command takes effect
-#: within this many steps of its arrival (a sample batch under the old load is cut short there)
-COMMAND_POLL_STEPS = 100
+#: steps of one piece of a chunk while the settle watch runs (``publish.end_batch_when_settled``
+#: or ``command.hold_when_settled_s``): a batch ends, a hold starts, a waiting load command takes
+#: effect within this many steps of the deciding step or of the command's arrival (a sample batch
+#: under the old load is cut short there)
+WATCH_PIECE_STEPS = 100
+#: steps of one piece otherwise (10 ms of simulated time at dt 25 us, /clock's default period): a
+#: waiting load command takes effect within this many steps. Each piece is one stepper call, whose
+#: fixed cost (~0.1 ms: its Python set-up, the kernel's argument checks) these spread thinner
+PIECE_STEPS = 400
+
+
+def piece_steps(watching: bool, samples_per_message: int) -> int:
+    """Most steps of one stepper call inside a chunk (the node looks for waiting commands, the
+    deadline and the publishing rates between two): :data:`WATCH_PIECE_STEPS` while the settle
+    watch runs, else :data:`PIECE_STEPS`; never more than a sample batch."""
+    return min(samples_per_message, WATCH_PIECE_STEPS if watching else PIECE_STEPS)
+
 
 class TrackNode(Node):
     def __init__(self, **kwargs):
@@ -317,7 +331,7 @@ class TrackNode(Node):
 
     def _advance_pieces(self, n: int | None, deadline: float | None) -> int:
         chunk = self.publishing.samples_per_message
-        poll = min(chunk, COMMAND_POLL_STEPS)
+        poll = piece_steps(self._watching, chunk)
         start = time.perf_counter()
         done = 0
         batch: list = []          # the samples of the batch being filled, in pieces
@@ -359,7 +373,7 @@ class TrackNode(Node):
         wp = self._pass
         assert wp is not None       # called while the pass runs (see _stepped)
         chunk = self.publishing.samples_per_message
-        poll = min(chunk, COMMAND_POLL_STEPS)
+        poll = piece_steps(False, chunk)        # a pass has no settle watch
         start, done = time.perf_counter(), 0
         if deadline is None:        # paced: a chunk period at most, whatever the estimate says
             deadline = start + self.pacing.chunk_period_s
