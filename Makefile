@@ -54,6 +54,7 @@ bench: install
 	mkdir -p $(OUT) && rm -f $(BENCH_ROWS)
 	RAILPAD_BENCH_SUMMARY=$(BENCH_ROWS) $(BIN)/python bench/bench_stepper.py
 	RAILPAD_BENCH_SUMMARY=$(BENCH_ROWS) $(BIN)/python bench/bench_system.py
+	RAILPAD_BENCH_SUMMARY=$(BENCH_ROWS) $(BIN)/python bench/bench_node.py
 	RAILPAD_BENCH_SUMMARY=$(BENCH_ROWS) $(BIN)/python bench/bench_models.py
 	RAILPAD_BENCH_SUMMARY=$(BENCH_ROWS) $(BIN)/python bench/bench_pass.py
 	$(BIN)/python bench/summary.py $(BENCH_ROWS)
@@ -62,6 +63,7 @@ bench-tiny: install
 	mkdir -p $(OUT) && rm -f $(BENCH_ROWS)
 	RAILPAD_BENCH_SUMMARY=$(BENCH_ROWS) $(BIN)/python bench/bench_stepper.py --tiny
 	RAILPAD_BENCH_SUMMARY=$(BENCH_ROWS) $(BIN)/python bench/bench_system.py --tiny
+	RAILPAD_BENCH_SUMMARY=$(BENCH_ROWS) $(BIN)/python bench/bench_node.py --tiny
 	RAILPAD_BENCH_SUMMARY=$(BENCH_ROWS) $(BIN)/python bench/bench_models.py --tiny
 	RAILPAD_BENCH_SUMMARY=$(BENCH_ROWS) $(BIN)/python bench/bench_pass.py --tiny
 	$(BIN)/python bench/summary.py $(BENCH_ROWS)
