@@ -251,21 +251,23 @@ if AVAILABLE:
 
     @jit(inline="always")
     def _pads_trial(law, prm, ps, x, xd, alpha, w0, wd0, w1, f, kt, ct, fe, tc, tz, tb,
-                    c, dc):  # pragma: no cover - compiled
+                    c, dc, idx):  # pragma: no cover - compiled
         """All pads' trials at the end of the sub-step ``x'_new = alpha x_new + w0 x_0 + wd0 x'_0
         + w1 x_1`` (:class:`~railpad_sim.system.SubStep`) from their compressions ``x`` (m) and
         rates ``xd`` (m/s): :meth:`NonlinearPads.evaluate` into ``f`` (N, ``F - P_clip``), ``kt``
         (N/m), ``ct`` (N s/m), ``fe`` (N, elastic), ``tc`` (1.0 in contact, else 0.0) and ``tz``
-        (m, trial z). ``ps`` rows: committed x, x', z, z_mid, contact. ``tb``, ``c``, ``dc``:
-        work arrays (bz, damping, its derivative). A new law is a new ``law`` branch here and in
-        the commit of :func:`_kernels`' advance.
+        (m, trial z). ``ps`` rows: committed x, x', z, z_mid, contact. ``tb``, ``c``, ``dc``,
+        ``idx`` (int): work arrays (bz, damping, its derivative, pads above ``p_c``). A new law is
+        a new ``law`` branch here and in the commit of :func:`_kernels`' advance.
 
-        Three loops so that the two long ones vectorise (no branches, no gathers): the septic law
-        and its tangent in Horner form (kN, mm inside; N, m outside) for every pad; the damping
-        law's power for the pads above ``p_c`` (``DAMPING_BETA_MIN``; ``beta^r`` as
-        ``exp(r ln beta)`` by :mod:`railpad_sim.vmath`, which vectorises, ``beta^(r-1)`` as
-        ``beta^r / beta``: a few ulp from ``pow``); contact, forces and tangents. Terms of the
-        sub-step rule with a zero weight add an exact zero (the spec leaves them out)."""
+        The septic law and its tangent in Horner form (kN, mm inside; N, m outside) for every pad
+        (a loop LLVM vectorises: no branches, no gathers); the damping law's power only for the
+        pads above ``p_c`` (``DAMPING_BETA_MIN``, the spec's rule): over a list of them when they
+        are fewer than an eighth (a track at rest: none), else over all pads in a vectorised
+        loop (``beta^r`` as ``exp(r ln beta)`` by :mod:`railpad_sim.vmath`, ``beta^(r-1)`` as
+        ``beta^r / beta``: a few ulp from ``pow``); then contact, forces and tangents (vectorised).
+        Terms of the sub-step rule with a zero weight add an exact zero (the spec leaves them
+        out)."""
         # law == LAW_SLS: dz/dt = (x - z) / tau by the sub-step's rule, solved for z
         a1, a3, a5, a7 = prm[0], prm[1], prm[2], prm[3]
         pclip, c0, r, pc, g = prm[4], prm[5], prm[6], prm[7], prm[8]
@@ -293,16 +295,33 @@ if AVAILABLE:
             tz[p] = z
             tb[p] = bz
             c[p] = (fe_ - pc) / pc                          # beta
-        for q in range(k):
-            p = np.uint64(q)
-            beta = c[p]
-            if beta > DAMPING_BETA_MIN:     # c = c0 (1 + beta^r), dc/dF_e; c0 below (the spec's)
+        m = 0
+        for q in range(k):      # branch-free list of the pads above p_c
+            idx[m] = q
+            m += c[np.uint64(q)] > DAMPING_BETA_MIN
+        if 8 * m < k:
+            for q in range(k):
+                p = np.uint64(q)
+                beta = c[p]     # kept for the listed pads
+                c[p] = beta if beta > DAMPING_BETA_MIN else c0
+                dc[p] = 0.0
+            for q in range(m):
+                p = np.uint64(idx[q])
+                beta = c[p]     # c = c0 (1 + beta^r), dc/dF_e
                 br = exp_small(r * log_pos(beta))
                 c[p] = c0 * (1.0 + br)
                 dc[p] = c0 * r * (br / beta) / pc
-            else:
-                c[p] = c0
-                dc[p] = 0.0
+        else:
+            for q in range(k):
+                p = np.uint64(q)
+                beta = c[p]
+                if beta > DAMPING_BETA_MIN:     # c = c0 (1 + beta^r), dc/dF_e; c0 below
+                    br = exp_small(r * log_pos(beta))
+                    c[p] = c0 * (1.0 + br)
+                    dc[p] = c0 * r * (br / beta) / pc
+                else:
+                    c[p] = c0
+                    dc[p] = 0.0
         for q in range(k):
             p = np.uint64(q)
             total = fe[p] + c[p] * xd[p]
@@ -368,6 +387,15 @@ if AVAILABLE:
         for p in range(top.shape[0]):
             if bot[p] > 0:
                 w[bot[p]] -= r[p]
+
+    @jit(inline="always")
+    def _store(w, top, bot, r):  # pragma: no cover - compiled
+        """``w = B^T r`` on the pads' rows, which no other pad shares."""
+        for p in range(top.shape[0]):
+            w[top[p]] = r[p]
+        for p in range(top.shape[0]):
+            if bot[p] > 0:
+                w[bot[p]] = -r[p]
 
     @jit(inline="always")
     def _clear(w, top, bot):  # pragma: no cover - compiled
@@ -587,6 +615,17 @@ def _kernels(bw: int, bwm: int, bwc: int):
         tb = np.zeros(k)
         tcw = np.zeros(k)
         tdc = np.zeros(k)
+        tix = np.zeros(k, np.int64)
+        # pads on rows of their own and no wheels: B^T r is stored (no sums, nothing to clear)
+        # and the largest |B^T r| is the largest |r|
+        sep = kw == 0
+        mark = np.zeros(N, np.int64)
+        for p in range(k):
+            mark[top[p]] += 1
+            if bot[p] > 0:
+                mark[bot[p]] += 1
+        for p in range(k):
+            sep = sep and mark[top[p]] == 1 and mark[bot[p]] <= 1
         status = 0
         ready = False
         for s in range(nsteps):
@@ -652,7 +691,7 @@ def _kernels(bw: int, bwm: int, bwc: int):
                     lbv[p] = bv[jt] - bv[jb]
                     txd[p] = alpha * xl[p] + lbv[p]
                 _pads_trial(law, prm, ps, xl, txd, alpha, w0, wd0, w1, f, kt, ct, tfe, tc, tz,
-                            tb, tcw, tdc)
+                            tb, tcw, tdc, tix)
                 if kw > 0:      # the wheels at the guess
                     _row_predicted(gu, gv, ga, h, hh, dW, wW, wv)
                     _wheels_trial(wv, oW, rW, wm, wP, wC, ws, alpha, w0, wd0, w1, tg, tk, ty,
@@ -668,7 +707,10 @@ def _kernels(bw: int, bwm: int, bwc: int):
                     _row_tangent(G, fdi, fwi, fki, False)
                 for p in range(k):
                     r[p] = Dti[p] * xl[p] - f[p]
-                _scatter(w, top, bot, r)
+                if sep:
+                    _store(w, top, bot, r)
+                else:
+                    _scatter(w, top, bot, r)
                 if kw > 0:      # w += N'^T k N' u - N^T G at the guess
                     _row_predicted(gu, gv, ga, h, hh, fdi, fwi, fu)
                     for j in range(kw):
@@ -800,9 +842,10 @@ def _kernels(bw: int, bwm: int, bwc: int):
                     if it > maxit:      # the refactorisation after the last iteration is done
                         status = 1
                         break
-                    _clear(w, top, bot)
-                    _row_clear(w, fdi)
-                    _row_clear(w, dW)
+                    if not sep:
+                        _clear(w, top, bot)
+                        _row_clear(w, fdi)
+                        _row_clear(w, dW)
                     # descending: back substitution, v, a; then the pads' trials, tangents and
                     # local residuals D (x_new - x) - (f_new - f)
                     y1 = y2 = y3 = 0.0
@@ -834,17 +877,23 @@ def _kernels(bw: int, bwm: int, bwc: int):
                         xn[p] = y[top[p]] - y[bot[p]]
                         xdn[p] = alpha * xn[p] + lbv[p]
                     _pads_trial(law, prm, ps, xn, xdn, alpha, w0, wd0, w1, fn, kt, ct, tfe, tc,
-                                tz, tb, tcw, tdc)
+                                tz, tb, tcw, tdc, tix)
+                    residual = 0.0
+                    change = 0.0        # the pads' largest force change over the step
                     for p in range(k):
-                        r[p] = Dti[p] * (xn[p] - xl[p]) - (fn[p] - f[p])
+                        r_ = Dti[p] * (xn[p] - xl[p]) - (fn[p] - f[p])
+                        r[p] = r_
                         xl[p] = xn[p]
                         f[p] = fn[p]
                         txd[p] = xdn[p]
+                        residual = max(residual, abs(r_))
+                        change = max(change, abs(fn[p] - fref[p]))
                     counts[0] += 1
                     if not nl:
                         ready = True
                         break
-                    _scatter(w, top, bot, r)
+                    if not sep:
+                        _scatter(w, top, bot, r)
                     if kw > 0:  # the wheels at the new iterate; N'^T k N' du - N^T dG
                         for j in range(kw):
                             tgo[j] = tg[j]
@@ -857,18 +906,16 @@ def _kernels(bw: int, bwm: int, bwc: int):
                             tgo[j] = tg[j] - tgo[j]
                         _row_scatter(w, fdi, fwi, fku, 1.0)
                         _row_scatter(w, dW, wW, tgo, -1.0)
-                    residual = 0.0
-                    for p in range(k):
-                        residual = max(residual, abs(w[top[p]]), abs(w[bot[p]]))
-                    for j in range(kw):
-                        for q in range(dW.shape[1]):
-                            residual = max(residual, abs(w[dW[j, q]]), abs(w[fdi[j, q]]))
-                    _clear(w, top, bot)
-                    _row_clear(w, fdi)
-                    _row_clear(w, dW)
-                    change = 0.0        # the pads' largest force change over the step
-                    for p in range(k):
-                        change = max(change, abs(f[p] - fref[p]))
+                    if not sep:
+                        residual = 0.0
+                        for p in range(k):
+                            residual = max(residual, abs(w[top[p]]), abs(w[bot[p]]))
+                        for j in range(kw):
+                            for q in range(dW.shape[1]):
+                                residual = max(residual, abs(w[dW[j, q]]), abs(w[fdi[j, q]]))
+                        _clear(w, top, bot)
+                        _row_clear(w, fdi)
+                        _row_clear(w, dW)
                     if residual <= tol + rtol * change:
                         counts[2] += it
                         counts[3] = max(counts[3], it)
@@ -894,7 +941,10 @@ def _kernels(bw: int, bwm: int, bwc: int):
                         break
                     for p in range(k):
                         r[p] = Dti[p] * xl[p] - f[p]
-                    _scatter(w, top, bot, r)
+                    if sep:
+                        _store(w, top, bot, r)
+                    else:
+                        _scatter(w, top, bot, r)
                     if kw > 0:
                         _row_values(y, fdi, fwi, fu)
                         for j in range(kw):
@@ -930,18 +980,19 @@ def _kernels(bw: int, bwm: int, bwc: int):
                     pclip = prm[4] if k > 0 else 0.0
                     emax = stats[1]
                     emin = stats[2]
-                    for p in range(k):
-                        if ps[4, p] != 0.0 and tc[p] == 0.0:
-                            counts[4] += 1
+                    lost = 0
+                    for p in range(k):      # branch-free
+                        on = tc[p] != 0.0
+                        lost += ps[4, p] != 0.0 and not on
                         ps[0, p] = xl[p]
                         ps[1, p] = txd[p]
                         ps[2, p] = tz[p]
                         ps[4, p] = tc[p]
                         fref[p] = f[p]
                         pmax[p] = max(pmax[p], f[p] + pclip)
-                        if tc[p] != 0.0:
-                            emax = max(emax, tfe[p])
-                            emin = min(emin, tfe[p])
+                        emax = max(emax, tfe[p] if on else -np.inf)
+                        emin = min(emin, tfe[p] if on else np.inf)
+                    counts[4] += lost
                     stats[1] = emax
                     stats[2] = emin
             if status:

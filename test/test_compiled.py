@@ -174,6 +174,47 @@ def test_nonlinear_track_under_a_large_load_step():
 
 
 @needs_jit
+def test_nonlinear_track_from_rest_with_few_pads_above_the_reference_preload():
+    """From the unloaded static state every pad sits at p_c (beta = 0): a small step load puts
+    only the pads near it above p_c at first (the kernel's damping power over a list of them,
+    fewer than an eighth), then the wave spreads (over all pads)."""
+    model, make = nonlinear_track(100)
+    n, dof = model.n_dofs, model.load_dof
+    force = HarmonicPointLoad(n, dof, 0.0, 0.0, static_N=5e3)
+    c, p, yc, yp = run_both(make, DT, force, 2, dof, u0=solve_static(model, 0.0).u_m)
+    pc = model.pad.damping_reference_preload_N
+
+    def above():
+        return np.count_nonzero(p.system.internal.total_force_N() > pc * (1 + 1e-9))
+    k = p.system.internal.top.size
+    assert 0 < above() < k / 8, (above(), k)
+    assert rel(yc, yp) < TOL
+    assert_same(c, p)
+    assert rel(c.advance(300, record_dofs=dof), p.advance(300, record_dofs=dof)) < TOL
+    assert above() > k / 8, (above(), k)
+    assert_same(c, p)
+
+
+@needs_jit
+def test_nonlinear_pads_sharing_rows():
+    """Two pad sets on the same rail dofs (each half the law's stiffness would be the physical
+    split; here the same law twice): B^T r sums on shared rows, the kernel's general path."""
+    model = TrackModel(geometry=Geometry(bays=40))
+    dofs = model.pad_dofs[model.supported_pads]
+
+    def make():
+        pads = NonlinearPads(model.pad, np.concatenate([dofs, dofs[::2]]), 20.0)
+        return DynamicSystem(model.mass_band, np.zeros((1, model.n_dofs)),
+                             model.beam_stiffness_band, pads)
+    n, dof = model.n_dofs, model.load_dof
+    force = HarmonicPointLoad(n, dof, 10e3, 500.0, static_N=50e3)
+    c, p, yc, yp = run_both(make, DT, force, 200, dof)
+    assert rel(yc, yp) < TOL
+    assert p.n_iterations > 2 * p.n_steps
+    assert_same(c, p)
+
+
+@needs_jit
 def test_nonlinear_track_lifting_off_its_pads():
     model, make = nonlinear_track(100)
     n, dof = model.n_dofs, model.load_dof
