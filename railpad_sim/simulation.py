@@ -252,6 +252,18 @@ class TrackSimulation:
             w = w[:, 0]
         return w if self.nonlinear else w + self.linear.static.u_m[dof]
 
+    def warm_up(self) -> None:
+        """Compile (or load from numba's disk cache) the kernels this track's stepper runs, by
+        two steps of a throwaway simulation of the same configuration and command: this one is
+        left as it is. The compiled band stepper has a kernel per band shape (absorbing ends,
+        ballast); a first advance would otherwise compile it, for seconds or, cold and under
+        load, a minute."""
+        spare = TrackSimulation(self.config, self.dt_s, self.min_steps_per_period, self.gamma,
+                                self.command, self.restart_from_rest)
+        if self.transfer_x_m.size:
+            spare.record_at(self.transfer_x_m)
+        spare.advance(2)
+
     def total_displacement(self) -> np.ndarray:
         """Total free-dof displacement (m, rad) from the clip-preload equilibrium."""
         return self.stepper.u if self.nonlinear else self.linear.static.u_m + self.stepper.u

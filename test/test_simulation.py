@@ -132,3 +132,40 @@ def test_the_frequency_limits_follow_the_step():
     assert high == pytest.approx(2000.0) and low == pytest.approx(1 / (MAX_STEPS_PER_PERIOD * DT))
     assert check_command(LoadCommand(0.0, 1.0, low * 1.01), DT, 20) is None
     assert check_command(LoadCommand(0.0, 1.0, 0.0), DT, 20) is None
+
+
+def test_warm_up_compiles_the_models_kernel_and_changes_nothing():
+    """``warm_up`` (track_node's start-up, before "ready") runs the kernel of this very model on
+    a throwaway simulation: afterwards the stepper's kernel is compiled for its band shape (the
+    absorbing ends' banded damping: a band stepper of its own) and this simulation steps on
+    bit for bit as a twin that was never warmed up."""
+    import dataclasses
+    cfg = TrackConfig(geometry=Geometry(bays=40, ends="absorbing"))
+    cmd = LoadCommand(20e3, 1.0, 300.0)
+    x = np.array([0.0, 0.6, 3.0])
+    sims = []
+    for warm in (True, False):
+        sim = TrackSimulation(cfg, DT, command=cmd, restart_from_rest=True)
+        sim.record_at(x)
+        if warm:
+            sim.warm_up()
+            assert sim.step == 0 and sim.command == cmd
+            np.testing.assert_array_equal(sim.stepper.u, 0.0)
+            kernel = getattr(sim.stepper, "_advance", None)    # the compiled band stepper
+            if kernel is not None:
+                assert kernel.signatures, type(sim.stepper).__name__
+        sim.advance(150)
+        sims.append(sim)
+    warm, cold = sims
+    assert warm.step == cold.step == 150
+    y, y_cold = warm.advance(200), cold.advance(200)
+    np.testing.assert_array_equal(y, y_cold)
+    np.testing.assert_array_equal(warm.transfer_m, cold.transfer_m)
+    # mid-run too: the state, the command and the recording stay
+    warm.apply(dataclasses.replace(cmd, frequency_Hz=250.0))
+    u, v = warm.stepper.u.copy(), warm.stepper.v.copy()
+    warm.warm_up()
+    np.testing.assert_array_equal(warm.stepper.u, u)
+    np.testing.assert_array_equal(warm.stepper.v, v)
+    assert warm.step == 350 and warm.command.frequency_Hz == 250.0
+    assert warm.transfer_x_m.tolist() == x.tolist()

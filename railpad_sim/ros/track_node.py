@@ -204,6 +204,10 @@ class TrackNode(Node):
         except RuntimeError:        # unavailable after all: the plain stepper says so itself
             return
         start = time.perf_counter()
+        try:        # this model's own kernel (absorbing ends, ballast: a band stepper)
+            self.sim.warm_up()
+        except Exception:       # noqa: BLE001 - a warm-up only: the real steps report errors
+            pass
         self._warm_up_pass()
         seconds += time.perf_counter() - start
         if seconds > 1.0:
