@@ -1097,12 +1097,13 @@ def cmd_analyze(args) -> int:
     if args.pads < 1:
         raise UsageError(f"argument --pads: {args.pads} is not allowed: an integer >= 1")
     for path, arg in ((args.csv, "--csv"), (args.plot, "--plot"),
-                      (args.decay_csv, "--decay-csv")):
+                      (args.decay_csv, "--decay-csv"), (args.decay_plot, "--decay-plot")):
         if path:        # before the reading and solving, not after
-            check_output_path(path, arg, plot=arg == "--plot")
+            check_output_path(path, arg, plot=arg in ("--plot", "--decay-plot"))
     if args.compare:
-        if args.decay_csv:
-            raise UsageError("argument --decay-csv: not allowed with --compare")
+        for path, arg in ((args.decay_csv, "--decay-csv"), (args.decay_plot, "--decay-plot")):
+            if path:
+                raise UsageError(f"argument {arg}: not allowed with --compare")
         if args.run:
             raise UsageError(f"argument --compare: not allowed with RUN.mcap ({args.run}); "
                              "give either RUN.mcap or --compare A.mcap B.mcap")
@@ -1127,11 +1128,14 @@ def cmd_analyze(args) -> int:
     _warn("", run)
     if args.csv:
         _output("csv", args.csv, lambda: run.write_csv(args.csv))
-    if args.decay_csv:
-        if run.decay is None:
-            raise UsageError(f"argument --decay-csv: {run.path} has no transfer samples "
+    for path, arg in ((args.decay_csv, "--decay-csv"), (args.decay_plot, "--decay-plot")):
+        if path and run.decay is None:
+            raise UsageError(f"argument {arg}: {run.path} has no transfer samples "
                              "(a sweep with railpad-sim sweep --decay records them)")
+    if args.decay_csv:
         _output("decay-csv", args.decay_csv, lambda: run.write_decay_csv(args.decay_csv))
+    if args.decay_plot:
+        _output("decay-plot", args.decay_plot, lambda: run.plot_decay(args.decay_plot))
     if args.plot:
         if not run.points and not run.passes:
             raise UsageError(f"argument --plot: {run.path} has no harmonic point or wheel "
@@ -1156,6 +1160,7 @@ def register(sub):
                     "and the contact-force spectrum against the sleeper-passing frequency v/d.",
         usage="railpad-sim analyze RUN.mcap [--csv FILE] [--plot FILE] [--json] [--pads K]\n"
               "                          [--tolerance REL] [--top N] [--decay-csv FILE]\n"
+              "                          [--decay-plot FILE]\n"
               "       railpad-sim analyze --compare A.mcap B.mcap [--csv FILE] [--plot FILE] "
               "[--json]")
     a.add_argument("run", nargs="?", metavar="RUN.mcap",
@@ -1171,6 +1176,9 @@ def register(sub):
     a.add_argument("--decay-csv", metavar="FILE", help="write the EN 15461 decay rates of a "
                    "recording with transfer samples (railpad-sim sweep --decay), columns as "
                    "'decay'")
+    a.add_argument("--decay-plot", metavar="FILE", help="plot those decay rates (dB/m) against "
+                   "the one-third-octave band centre, one curve per static load, as 'decay "
+                   "--plot' draws them")
     a.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     a.add_argument("--pads", type=int, default=6, metavar="K",
                    help="pads from the load in the static tables (default 6)")

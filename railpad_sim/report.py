@@ -224,21 +224,39 @@ def track_caption(config, amplitudes_N: Iterable[float] = ()) -> str:
 
 
 def plot_decay(path: str, table, title: str = "") -> None:
-    """Decay rate (dB/m, log axis) per one-third-octave band, one line per static load."""
-    plt = _pyplot()
+    """The decay-rate plot of ``railpad-sim decay --plot`` and ``analyze --decay-plot``, written
+    to ``path``: :func:`decay_figure`."""
+    _save(decay_figure(table, title), path)
 
+
+def decay_figure(table, title: str = ""):
+    """Decay rate (dB/m, log axis) against the nominal one-third-octave band centre (Hz, log
+    axis), one curve per static load (not saved). ``table``: ``static_load_N``, ``band_Hz``
+    and ``decay_rate_dB_per_m[load, band]`` (a :class:`~railpad_sim.transfer.DecayTable` or a
+    recording's :class:`~railpad_sim.decay_analysis.RecordedDecay`); a NaN (a band without
+    frequencies of that load) is a gap in its curve."""
+    plt = _pyplot()
+    bands = np.asarray(table.band_Hz, dtype=float)
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for p0, dr in zip(table.static_load_N, table.decay_rate_dB_per_m):
-        ax.semilogy(np.arange(table.band_Hz.size), dr, marker="o", label=f"P0 = {p0 / 1e3:g} kN")
-    ax.set_xticks(np.arange(table.band_Hz.size))
-    ax.set_xticklabels([f"{b:g}" for b in table.band_Hz], rotation=90)
-    ax.set_xlabel("one-third-octave band (Hz)")
+        ax.loglog(bands, np.asarray(dr, dtype=float), marker="o",
+                  label=f"P0 = {p0 / 1e3:g} kN")
+    ax.set_xticks(bands, [f"{b:g}" for b in bands], rotation=90)
+    ax.set_xticks([], minor=True)
+    from matplotlib.ticker import LogFormatter
+
+    class Plain(LogFormatter):          # 0.6, 2, 10 (not 6e-01, 2 x 10^0)
+        def _num_to_string(self, x, vmin, vmax):
+            return f"{x:.3g}"
+    ax.yaxis.set_major_formatter(Plain())
+    ax.yaxis.set_minor_formatter(Plain(labelOnlyBase=False, minor_thresholds=(2, 0.4)))
+    ax.set_xlabel("one-third-octave band centre (Hz)")
     ax.set_ylabel("track decay rate (dB/m)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()
     if title:
-        ax.set_title(title)
-    _save(fig, path)
+        ax.set_title(title, fontsize=9 if "\n" in title else None)
+    return fig
 
 
 def curves_by_load(static_load_N, frequency_Hz, amplitude_m_per_N, phase_deg, suffix="",

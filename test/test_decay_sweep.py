@@ -289,13 +289,12 @@ def test_time_domain_decay_rate_is_the_frequency_domains(stepped):
         assert all(ss.settled for ss, _ in points.values())
 
 
-def test_recorded_decay_of_a_recording_made_as_the_nodes_make_one(stepped, tmp_path):
-    from railpad_sim.decay_analysis import recorded_decay
+def write_decay_recording(path, config, runs) -> None:
+    """A recording of the time-domain runs as the nodes make one: load-point and transfer
+    samples of every load, and the online transfer results."""
     from railpad_sim.recording import McapRecorder
     from railpad_sim.wire import results as wire_results
     from railpad_sim.wire import samples as wire_samples
-    config, freqs, runs = stepped
-    path = tmp_path / "decay.mcap"
     meta = {"track": config.to_flat(), "track_node": {"integration.dt_s": DT},
             "sweep": SettlingCriteria().to_flat()}
     t = 0
@@ -314,6 +313,13 @@ def test_recorded_decay_of_a_recording_made_as_the_nodes_make_one(stepped, tmp_p
                     t += 1
                     rec.write_raw("/sweep/transfer_results",
                                   wire_results.TRANSFER.to_cdr(row), t)
+
+
+def test_recorded_decay_of_a_recording_made_as_the_nodes_make_one(stepped, tmp_path):
+    from railpad_sim.decay_analysis import recorded_decay
+    config, freqs, runs = stepped
+    path = tmp_path / "decay.mcap"
+    write_decay_recording(path, config, runs)
     got = recorded_decay(path)
     fc = T.third_octave_bands(BAND, BAND)
     assert got.band_Hz.tolist() == [BAND] and got.static_load_N.tolist() == list(LOADS)
@@ -500,3 +506,107 @@ def test_analyze_carries_the_decay_rate_and_survives_transfer_samples_without_a_
     run = analyze_recording(short)
     assert run.decay is None and run.to_json()["decay"] is None
     assert any(w.startswith("no decay rate:") for w in run.warnings), run.warnings
+
+
+# ------------------------------------------------------------------------------ plot
+def _captured_figures(monkeypatch):
+    """The figures :mod:`railpad_sim.report` saves from now on (kept after saving)."""
+    from railpad_sim import report
+    saved, save = [], report._save
+
+    def keep(fig, path):
+        saved.append(fig)
+        save(fig, path)
+    monkeypatch.setattr(report, "_save", keep)
+    return saved
+
+
+def _assert_curves_are_the_columns(fig, columns):
+    """One curve per static load, x the band centres, y that load's column, both axes log."""
+    (ax,) = fig.axes
+    lines = ax.get_lines()
+    rates = [k for k in columns if k != "band_Hz"]
+    assert len(lines) == len(rates) and ax.get_xscale() == ax.get_yscale() == "log"
+    for line, key in zip(lines, rates):
+        p0 = float(key.split("@")[1].rstrip("N"))
+        assert line.get_label() == f"P0 = {p0 / 1e3:g} kN"
+        np.testing.assert_array_equal(line.get_xdata(), columns["band_Hz"])
+        np.testing.assert_array_equal(line.get_ydata(), columns[key])
+
+
+def test_analyze_decay_plot_draws_the_decay_csvs_numbers(stepped, tmp_path, monkeypatch):
+    """``analyze --decay-plot`` (``RecordingAnalysis.plot_decay``) writes a PNG drawn by the
+    figure of ``railpad-sim decay --plot`` (``report.decay_figure``): its curves, read back from
+    the figure that was saved, are the numbers of the ``--decay-csv`` file, one per static load,
+    on log axes; a band without frequencies is a gap (NaN), and ``railpad-sim decay``'s own
+    plot is the same figure of its table."""
+    import csv
+
+    import matplotlib.image
+
+    import railpad_sim as rs
+    from railpad_sim import report
+    from railpad_sim.decay_analysis import RecordedDecay
+    config, _, runs = stepped
+    rec = tmp_path / "decay.mcap"
+    write_decay_recording(rec, config, runs)
+    a = rs.analyze_recording(rec)
+    saved = _captured_figures(monkeypatch)
+    csv_path, png = tmp_path / "decay.csv", tmp_path / "decay.png"
+    a.write_decay_csv(str(csv_path))
+    a.plot_decay(str(png))
+    img = matplotlib.image.imread(png)
+    assert img.ndim == 3 and min(img.shape[:2]) > 200 and img[..., :3].std() > 0.05
+    with open(csv_path, newline="") as fh:
+        rows = list(csv.reader(fh))
+    columns = {name: np.array([float(r[j]) for r in rows[1:]])
+               for j, name in enumerate(rows[0])}
+    assert list(columns) == ["band_Hz", "decay_rate_dB_per_m@0N", "decay_rate_dB_per_m@50000N"]
+    (fig,) = saved
+    _assert_curves_are_the_columns(fig, columns)
+    assert "from decay.mcap" in fig.axes[0].get_title()
+    # a load without frequencies in a band: a gap in its curve, not a point
+    gap = RecordedDecay(np.array([0.0, 1e5]), np.array([315.0, 400.0, 500.0]),
+                        np.array([[3.0, 2.0, 1.5], [4.0, np.nan, 2.5]]), np.ones((2, 3)),
+                        np.zeros(1), 6, 0, None, [])
+    lines = report.decay_figure(gap).axes[0].get_lines()
+    assert np.isnan(lines[1].get_ydata()[1]) and lines[1].get_ydata()[2] == 2.5
+    # railpad-sim decay --plot: the same figure of its table
+    table = rs.Track().decay_rate([0.0, 50e3], 315, 500)
+    table.plot(str(tmp_path / "fd.png"))
+    _assert_curves_are_the_columns(saved[-1], table.columns())
+    assert [float(b) for b in table.band_Hz] == [315.0, 400.0, 500.0]
+
+
+def test_analyze_decay_plot_refusals(stepped, tmp_path):
+    """``--decay-plot``: a plot extension, checked before any work; not with --compare; a
+    recording without transfer samples says so. One line each, exit code 2."""
+    from conftest import executable
+    config, _, runs = stepped
+    rec = tmp_path / "decay.mcap"
+    write_decay_recording(rec, config, runs)
+    exe = executable("railpad-sim")
+    cases = [(["analyze", str(rec), "--decay-plot", str(tmp_path / "d.txt")],
+              "--decay-plot"),
+             (["analyze", "--compare", str(rec), str(rec), "--decay-plot",
+               str(tmp_path / "d.png")], "--decay-plot: not allowed with --compare")]
+    for args, text in cases:
+        p = subprocess.run([exe, *args], capture_output=True, text=True, timeout=120)
+        assert p.returncode == 2 and text in p.stderr, p.stderr
+        assert len(p.stderr.strip().splitlines()) == 1, p.stderr
+    import railpad_sim as rs
+    from railpad_sim.recording import McapRecorder
+    from railpad_sim.wire import samples as wire_samples
+    plain = tmp_path / "plain.mcap"
+    with McapRecorder(plain, {"track": config.to_flat(), "track_node": {"integration.dt_s": DT},
+                              "sweep": SettlingCriteria().to_flat()}) as r:
+        r.add_topic("/load_point/samples", "std_msgs/msg/Float64MultiArray")
+        for t, (b, _) in enumerate(runs[0.0][1]):
+            r.write_raw("/load_point/samples", wire_samples.to_cdr(b), t + 1)
+    with pytest.raises(ValueError, match="has no transfer samples"):
+        rs.analyze_recording(plain).plot_decay(str(tmp_path / "p.png"))
+    p = subprocess.run([exe, "analyze", str(plain), "--decay-plot", str(tmp_path / "p.png")],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and "--decay-plot" in p.stderr and "no transfer samples" in \
+        p.stderr, p.stderr
+    assert not (tmp_path / "p.png").exists()

@@ -166,6 +166,21 @@ class RecordingAnalysis:
         columns = self._run.decay.columns()
         report.write_columns(path, list(columns), list(columns.values()))
 
+    def plot_decay(self, path: str) -> None:
+        """The plot of ``analyze --decay-plot PATH``: the decay rates of ``decay`` against the
+        band centre, one curve per static load, drawn by the function that draws
+        ``railpad-sim decay --plot`` (:func:`railpad_sim.report.decay_figure`); ValueError for a
+        recording without transfer samples."""
+        from .. import report
+        decay = self._run.decay
+        if decay is None:
+            raise ValueError(f"{self.path} has no transfer samples (a sweep with railpad-sim "
+                             "sweep --decay records them)")
+        title = f"track decay rate (EN 15461) from {Path(self.path).name}"
+        if decay.unsettled:
+            title += f"\n({decay.unsettled} of {decay.points} points NOT settled)"
+        report.plot_decay(path, decay, title=title)
+
     def plot(self, path: str) -> list:
         """The plots of ``analyze --plot PATH``: the receptance (Figure 5 style) at ``path``
         and, with wheel passes, their contact-force spectra with v/d marked beside it
