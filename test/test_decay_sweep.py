@@ -4,8 +4,9 @@ ROS-free: the transfer-sample layout, the one band summation (``band_decay_rates
 extraction at the load point's deciding check (``TransferFollower``) on exact sines, the
 scheduler with transfer batches, the time-domain transfer responses of the track against the
 frequency domain, and ``recorded_decay`` of a recording written as the nodes write one.
-DDS: ``railpad-sim sweep --decay`` (installed executables, real processes) analysed by
-``railpad-sim analyze`` against ``railpad-sim decay`` on the same track and grid.
+DDS: ``railpad-sim sweep --decay --nodes 2`` (installed executables, real processes, the points
+shared by two track nodes) analysed by ``railpad-sim analyze`` against ``railpad-sim decay`` on
+the same track and grid and against one simulation stepping every point.
 
 Tolerances. Exact sines are fitted to rounding (1e-9: sums of a few hundred float64 samples).
 Time domain against frequency domain on one track and mesh differ by the Bathe step's
@@ -342,34 +343,49 @@ def _harmonic(p0, f):
 
 
 # ------------------------------------------------------------------------------ DDS
-def test_cli_sweep_decay_analysed_is_railpad_sim_decay(tmp_path):
-    """``railpad-sim sweep --decay 400 400`` (track_node + sweep_node processes over DDS, the
-    track and 8 frequencies of ``railpad-sim decay``), then ``railpad-sim analyze``: the
-    decay rates are those of ``railpad-sim decay`` on the same track and grid within TD_RTOL,
-    and the core's time-domain numbers to 1e-9."""
+def test_cli_sweep_decay_on_two_nodes_analysed_is_railpad_sim_decay(tmp_path):
+    """``railpad-sim sweep --decay 400 400 --nodes 2`` (two track_node processes and a
+    sweep_node over DDS, the track and 8 frequencies of ``railpad-sim decay``, each point
+    scheduled on either node), then ``railpad-sim analyze``: both nodes ran points, the decay
+    rates are those of ``railpad-sim decay`` on the same track and grid within TD_RTOL, and
+    the core's time-domain numbers of one simulation stepping every point (what one node
+    computes) to 1e-9: every point starts from rest (``command.restart_from_rest``), so which
+    node ran it does not change its samples. The decay plot and CSV files of both commands are
+    written."""
+    import matplotlib.image
+
     from conftest import executable
     env = dict(os.environ)
     env.pop("ROS_DOMAIN_ID", None)                  # the launcher picks a private one
     out = tmp_path / "out"
     loads = [repr(p) for p in LOADS]
     p = subprocess.run([executable("railpad-sim"), "sweep", "--out", str(out), "--decay",
-                        "400", "400", "--load", *loads, "--timeout", "20"],
+                        "400", "400", "--load", *loads, "--timeout", "20", "--nodes", "2"],
                        capture_output=True, text=True, timeout=300, env=env, cwd=tmp_path)
     assert p.returncode == 0, p.stdout + p.stderr
     assert "--decay: the track of railpad-sim decay" in p.stderr and "[16/16]" in p.stderr
+    assert "get_parameters did not answer" not in p.stderr, p.stderr
     a = subprocess.run([executable("railpad-sim"), "analyze", str(out / "sweep.mcap"),
-                        "--json", "--decay-csv", str(out / "decay.csv")],
+                        "--json", "--decay-csv", str(out / "decay.csv"), "--decay-plot",
+                        str(out / "decay.png")],
                        capture_output=True, text=True, timeout=300)
     assert a.returncode == 0, a.stderr
-    decay = json.loads(a.stdout)["decay"]
+    run = json.loads(a.stdout)
+    assert run["namespaces"] == ["/track_1", "/track_2"]
+    ran = {ns: sum(q["namespace"] == ns for q in run["points"]) for ns in run["namespaces"]}
+    assert sum(ran.values()) == 16 and min(ran.values()) > 0, (ran, p.stderr[-3000:])
+    decay = run["decay"]
     assert decay["band_Hz"] == [BAND] and decay["frequencies_per_band"] == [[8], [8]]
     assert decay["unsettled"] == 0, p.stderr
     assert decay["online_difference"] is not None and decay["online_difference"] < 1e-12, \
         (decay, p.stderr[-3000:])
     d = subprocess.run([executable("railpad-sim"), "decay", "--bands", "400", "400",
-                        "--load", *loads, "--csv", str(out / "fd.csv")],
+                        "--load", *loads, "--csv", str(out / "fd.csv"), "--plot",
+                        str(out / "fd.png")],
                        capture_output=True, text=True, timeout=120)
     assert d.returncode == 0, d.stderr
+    for png in ("decay.png", "fd.png"):
+        assert matplotlib.image.imread(out / png).ndim == 3
     fd = (out / "fd.csv").read_text().splitlines()
     td = (out / "decay.csv").read_text().splitlines()
     assert td[0] == fd[0]                                       # the same columns
@@ -377,7 +393,7 @@ def test_cli_sweep_decay_analysed_is_railpad_sim_decay(tmp_path):
     td_rates = [float(v) for v in td[1].split(",")[1:]]
     assert td_rates == [row[0] for row in decay["decay_rate_dB_per_m"]]
     assert td_rates == pytest.approx(fd_rates, rel=TD_RTOL)
-    # the core's own time-domain run on that track (no DDS): the same numbers
+    # the core's own time-domain run on that track (no DDS, one simulation): the same numbers
     config, freqs = decay_track()
     fc = T.third_octave_bands(BAND, BAND)
     for p0, rate in zip(LOADS, td_rates):
