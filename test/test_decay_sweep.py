@@ -594,35 +594,35 @@ def test_analyze_decay_plot_draws_the_decay_csvs_numbers(stepped, tmp_path, monk
     assert [float(b) for b in table.band_Hz] == [315.0, 400.0, 500.0]
 
 
-def test_analyze_decay_plot_refusals(stepped, tmp_path):
+def test_analyze_decay_plot_refusals(stepped, tmp_path, capsys):
     """``--decay-plot``: a plot extension, checked before any work; not with --compare; a
-    recording without transfer samples says so. One line each, exit code 2."""
-    from conftest import executable
+    recording without transfer samples says so. One line each, exit code 2 (``railpad-sim``'s
+    main in this process: the installed command writes the plot in the DDS test)."""
+    import railpad_sim as rs
+    from railpad_sim.cli import main
+    from railpad_sim.recording import McapRecorder
+    from railpad_sim.wire import samples as wire_samples
     config, _, runs = stepped
     rec = tmp_path / "decay.mcap"
     write_decay_recording(rec, config, runs)
-    exe = executable("railpad-sim")
-    cases = [(["analyze", str(rec), "--decay-plot", str(tmp_path / "d.txt")],
-              "--decay-plot"),
-             (["analyze", "--compare", str(rec), str(rec), "--decay-plot",
-               str(tmp_path / "d.png")], "--decay-plot: not allowed with --compare")]
-    for args, text in cases:
-        p = subprocess.run([exe, *args], capture_output=True, text=True, timeout=120)
-        assert p.returncode == 2 and text in p.stderr, p.stderr
-        assert len(p.stderr.strip().splitlines()) == 1, p.stderr
-    import railpad_sim as rs
-    from railpad_sim.recording import McapRecorder
-    from railpad_sim.wire import samples as wire_samples
     plain = tmp_path / "plain.mcap"
     with McapRecorder(plain, {"track": config.to_flat(), "track_node": {"integration.dt_s": DT},
                               "sweep": SettlingCriteria().to_flat()}) as r:
         r.add_topic("/load_point/samples", "std_msgs/msg/Float64MultiArray")
         for t, (b, _) in enumerate(runs[0.0][1]):
             r.write_raw("/load_point/samples", wire_samples.to_cdr(b), t + 1)
+    png = str(tmp_path / "d.png")
+    cases = [(["analyze", str(rec), "--decay-plot", str(tmp_path / "d.txt")],
+              "a file name ending in .png"),
+             (["analyze", "--compare", str(rec), str(rec), "--decay-plot", png],
+              "--decay-plot: not allowed with --compare"),
+             (["analyze", str(plain), "--decay-plot", png], "no transfer samples")]
+    for args, text in cases:
+        assert main(args) == 2, args
+        err = capsys.readouterr().err
+        assert text in err and err.startswith("railpad-sim: error: ") and \
+            "--decay-plot" in err, err
+        assert len(err.strip().splitlines()) == 1, err
+    assert not os.path.exists(png)
     with pytest.raises(ValueError, match="has no transfer samples"):
-        rs.analyze_recording(plain).plot_decay(str(tmp_path / "p.png"))
-    p = subprocess.run([exe, "analyze", str(plain), "--decay-plot", str(tmp_path / "p.png")],
-                       capture_output=True, text=True, timeout=120)
-    assert p.returncode == 2 and "--decay-plot" in p.stderr and "no transfer samples" in \
-        p.stderr, p.stderr
-    assert not (tmp_path / "p.png").exists()
+        rs.analyze_recording(plain).plot_decay(png)
