@@ -4,8 +4,9 @@ ROS-free: the transfer-sample layout, the one band summation (``band_decay_rates
 extraction at the load point's deciding check (``TransferFollower``) on exact sines, the
 scheduler with transfer batches, the time-domain transfer responses of the track against the
 frequency domain, and ``recorded_decay`` of a recording written as the nodes write one.
-DDS: ``railpad-sim sweep --decay`` (installed executables, real processes) analysed by
-``railpad-sim analyze`` against ``railpad-sim decay`` on the same track and grid.
+DDS: ``railpad-sim sweep --decay --nodes 2`` (installed executables, real processes, the points
+shared by two track nodes) analysed by ``railpad-sim analyze`` against ``railpad-sim decay`` on
+the same track and grid and against one simulation stepping every point.
 
 Tolerances. Exact sines are fitted to rounding (1e-9: sums of a few hundred float64 samples).
 Time domain against frequency domain on one track and mesh differ by the Bathe step's
@@ -289,13 +290,12 @@ def test_time_domain_decay_rate_is_the_frequency_domains(stepped):
         assert all(ss.settled for ss, _ in points.values())
 
 
-def test_recorded_decay_of_a_recording_made_as_the_nodes_make_one(stepped, tmp_path):
-    from railpad_sim.decay_analysis import recorded_decay
+def write_decay_recording(path, config, runs) -> None:
+    """A recording of the time-domain runs as the nodes make one: load-point and transfer
+    samples of every load, and the online transfer results."""
     from railpad_sim.recording import McapRecorder
     from railpad_sim.wire import results as wire_results
     from railpad_sim.wire import samples as wire_samples
-    config, freqs, runs = stepped
-    path = tmp_path / "decay.mcap"
     meta = {"track": config.to_flat(), "track_node": {"integration.dt_s": DT},
             "sweep": SettlingCriteria().to_flat()}
     t = 0
@@ -314,6 +314,13 @@ def test_recorded_decay_of_a_recording_made_as_the_nodes_make_one(stepped, tmp_p
                     t += 1
                     rec.write_raw("/sweep/transfer_results",
                                   wire_results.TRANSFER.to_cdr(row), t)
+
+
+def test_recorded_decay_of_a_recording_made_as_the_nodes_make_one(stepped, tmp_path):
+    from railpad_sim.decay_analysis import recorded_decay
+    config, freqs, runs = stepped
+    path = tmp_path / "decay.mcap"
+    write_decay_recording(path, config, runs)
     got = recorded_decay(path)
     fc = T.third_octave_bands(BAND, BAND)
     assert got.band_Hz.tolist() == [BAND] and got.static_load_N.tolist() == list(LOADS)
@@ -336,34 +343,49 @@ def _harmonic(p0, f):
 
 
 # ------------------------------------------------------------------------------ DDS
-def test_cli_sweep_decay_analysed_is_railpad_sim_decay(tmp_path):
-    """``railpad-sim sweep --decay 400 400`` (track_node + sweep_node processes over DDS, the
-    track and 8 frequencies of ``railpad-sim decay``), then ``railpad-sim analyze``: the
-    decay rates are those of ``railpad-sim decay`` on the same track and grid within TD_RTOL,
-    and the core's time-domain numbers to 1e-9."""
+def test_cli_sweep_decay_on_two_nodes_analysed_is_railpad_sim_decay(tmp_path):
+    """``railpad-sim sweep --decay 400 400 --nodes 2`` (two track_node processes and a
+    sweep_node over DDS, the track and 8 frequencies of ``railpad-sim decay``, each point
+    scheduled on either node), then ``railpad-sim analyze``: both nodes ran points, the decay
+    rates are those of ``railpad-sim decay`` on the same track and grid within TD_RTOL, and
+    the core's time-domain numbers of one simulation stepping every point (what one node
+    computes) to 1e-9: every point starts from rest (``command.restart_from_rest``), so which
+    node ran it does not change its samples. The decay plot and CSV files of both commands are
+    written."""
+    import matplotlib.image
+
     from conftest import executable
     env = dict(os.environ)
     env.pop("ROS_DOMAIN_ID", None)                  # the launcher picks a private one
     out = tmp_path / "out"
     loads = [repr(p) for p in LOADS]
     p = subprocess.run([executable("railpad-sim"), "sweep", "--out", str(out), "--decay",
-                        "400", "400", "--load", *loads, "--timeout", "20"],
+                        "400", "400", "--load", *loads, "--timeout", "20", "--nodes", "2"],
                        capture_output=True, text=True, timeout=300, env=env, cwd=tmp_path)
     assert p.returncode == 0, p.stdout + p.stderr
     assert "--decay: the track of railpad-sim decay" in p.stderr and "[16/16]" in p.stderr
+    assert "get_parameters did not answer" not in p.stderr, p.stderr
     a = subprocess.run([executable("railpad-sim"), "analyze", str(out / "sweep.mcap"),
-                        "--json", "--decay-csv", str(out / "decay.csv")],
+                        "--json", "--decay-csv", str(out / "decay.csv"), "--decay-plot",
+                        str(out / "decay.png")],
                        capture_output=True, text=True, timeout=300)
     assert a.returncode == 0, a.stderr
-    decay = json.loads(a.stdout)["decay"]
+    run = json.loads(a.stdout)
+    assert run["namespaces"] == ["/track_1", "/track_2"]
+    ran = {ns: sum(q["namespace"] == ns for q in run["points"]) for ns in run["namespaces"]}
+    assert sum(ran.values()) == 16 and min(ran.values()) > 0, (ran, p.stderr[-3000:])
+    decay = run["decay"]
     assert decay["band_Hz"] == [BAND] and decay["frequencies_per_band"] == [[8], [8]]
     assert decay["unsettled"] == 0, p.stderr
     assert decay["online_difference"] is not None and decay["online_difference"] < 1e-12, \
         (decay, p.stderr[-3000:])
     d = subprocess.run([executable("railpad-sim"), "decay", "--bands", "400", "400",
-                        "--load", *loads, "--csv", str(out / "fd.csv")],
+                        "--load", *loads, "--csv", str(out / "fd.csv"), "--plot",
+                        str(out / "fd.png")],
                        capture_output=True, text=True, timeout=120)
     assert d.returncode == 0, d.stderr
+    for png in ("decay.png", "fd.png"):
+        assert matplotlib.image.imread(out / png).ndim == 3
     fd = (out / "fd.csv").read_text().splitlines()
     td = (out / "decay.csv").read_text().splitlines()
     assert td[0] == fd[0]                                       # the same columns
@@ -371,7 +393,7 @@ def test_cli_sweep_decay_analysed_is_railpad_sim_decay(tmp_path):
     td_rates = [float(v) for v in td[1].split(",")[1:]]
     assert td_rates == [row[0] for row in decay["decay_rate_dB_per_m"]]
     assert td_rates == pytest.approx(fd_rates, rel=TD_RTOL)
-    # the core's own time-domain run on that track (no DDS): the same numbers
+    # the core's own time-domain run on that track (no DDS, one simulation): the same numbers
     config, freqs = decay_track()
     fc = T.third_octave_bands(BAND, BAND)
     for p0, rate in zip(LOADS, td_rates):
@@ -500,3 +522,107 @@ def test_analyze_carries_the_decay_rate_and_survives_transfer_samples_without_a_
     run = analyze_recording(short)
     assert run.decay is None and run.to_json()["decay"] is None
     assert any(w.startswith("no decay rate:") for w in run.warnings), run.warnings
+
+
+# ------------------------------------------------------------------------------ plot
+def _captured_figures(monkeypatch):
+    """The figures :mod:`railpad_sim.report` saves from now on (kept after saving)."""
+    from railpad_sim import report
+    saved, save = [], report._save
+
+    def keep(fig, path):
+        saved.append(fig)
+        save(fig, path)
+    monkeypatch.setattr(report, "_save", keep)
+    return saved
+
+
+def _assert_curves_are_the_columns(fig, columns):
+    """One curve per static load, x the band centres, y that load's column, both axes log."""
+    (ax,) = fig.axes
+    lines = ax.get_lines()
+    rates = [k for k in columns if k != "band_Hz"]
+    assert len(lines) == len(rates) and ax.get_xscale() == ax.get_yscale() == "log"
+    for line, key in zip(lines, rates):
+        p0 = float(key.split("@")[1].rstrip("N"))
+        assert line.get_label() == f"P0 = {p0 / 1e3:g} kN"
+        np.testing.assert_array_equal(line.get_xdata(), columns["band_Hz"])
+        np.testing.assert_array_equal(line.get_ydata(), columns[key])
+
+
+def test_analyze_decay_plot_draws_the_decay_csvs_numbers(stepped, tmp_path, monkeypatch):
+    """``analyze --decay-plot`` (``RecordingAnalysis.plot_decay``) writes a PNG drawn by the
+    figure of ``railpad-sim decay --plot`` (``report.decay_figure``): its curves, read back from
+    the figure that was saved, are the numbers of the ``--decay-csv`` file, one per static load,
+    on log axes; a band without frequencies is a gap (NaN), and ``railpad-sim decay``'s own
+    plot is the same figure of its table."""
+    import csv
+
+    import matplotlib.image
+
+    import railpad_sim as rs
+    from railpad_sim import report
+    from railpad_sim.decay_analysis import RecordedDecay
+    config, _, runs = stepped
+    rec = tmp_path / "decay.mcap"
+    write_decay_recording(rec, config, runs)
+    a = rs.analyze_recording(rec)
+    saved = _captured_figures(monkeypatch)
+    csv_path, png = tmp_path / "decay.csv", tmp_path / "decay.png"
+    a.write_decay_csv(str(csv_path))
+    a.plot_decay(str(png))
+    img = matplotlib.image.imread(png)
+    assert img.ndim == 3 and min(img.shape[:2]) > 200 and img[..., :3].std() > 0.05
+    with open(csv_path, newline="") as fh:
+        rows = list(csv.reader(fh))
+    columns = {name: np.array([float(r[j]) for r in rows[1:]])
+               for j, name in enumerate(rows[0])}
+    assert list(columns) == ["band_Hz", "decay_rate_dB_per_m@0N", "decay_rate_dB_per_m@50000N"]
+    (fig,) = saved
+    _assert_curves_are_the_columns(fig, columns)
+    assert "from decay.mcap" in fig.axes[0].get_title()
+    # a load without frequencies in a band: a gap in its curve, not a point
+    gap = RecordedDecay(np.array([0.0, 1e5]), np.array([315.0, 400.0, 500.0]),
+                        np.array([[3.0, 2.0, 1.5], [4.0, np.nan, 2.5]]), np.ones((2, 3)),
+                        np.zeros(1), 6, 0, None, [])
+    lines = report.decay_figure(gap).axes[0].get_lines()
+    assert np.isnan(lines[1].get_ydata()[1]) and lines[1].get_ydata()[2] == 2.5
+    # railpad-sim decay --plot: the same figure of its table
+    table = rs.Track().decay_rate([0.0, 50e3], 315, 500)
+    table.plot(str(tmp_path / "fd.png"))
+    _assert_curves_are_the_columns(saved[-1], table.columns())
+    assert [float(b) for b in table.band_Hz] == [315.0, 400.0, 500.0]
+
+
+def test_analyze_decay_plot_refusals(stepped, tmp_path, capsys):
+    """``--decay-plot``: a plot extension, checked before any work; not with --compare; a
+    recording without transfer samples says so. One line each, exit code 2 (``railpad-sim``'s
+    main in this process: the installed command writes the plot in the DDS test)."""
+    import railpad_sim as rs
+    from railpad_sim.cli import main
+    from railpad_sim.recording import McapRecorder
+    from railpad_sim.wire import samples as wire_samples
+    config, _, runs = stepped
+    rec = tmp_path / "decay.mcap"
+    write_decay_recording(rec, config, runs)
+    plain = tmp_path / "plain.mcap"
+    with McapRecorder(plain, {"track": config.to_flat(), "track_node": {"integration.dt_s": DT},
+                              "sweep": SettlingCriteria().to_flat()}) as r:
+        r.add_topic("/load_point/samples", "std_msgs/msg/Float64MultiArray")
+        for t, (b, _) in enumerate(runs[0.0][1]):
+            r.write_raw("/load_point/samples", wire_samples.to_cdr(b), t + 1)
+    png = str(tmp_path / "d.png")
+    cases = [(["analyze", str(rec), "--decay-plot", str(tmp_path / "d.txt")],
+              "a file name ending in .png"),
+             (["analyze", "--compare", str(rec), str(rec), "--decay-plot", png],
+              "--decay-plot: not allowed with --compare"),
+             (["analyze", str(plain), "--decay-plot", png], "no transfer samples")]
+    for args, text in cases:
+        assert main(args) == 2, args
+        err = capsys.readouterr().err
+        assert text in err and err.startswith("railpad-sim: error: ") and \
+            "--decay-plot" in err, err
+        assert len(err.strip().splitlines()) == 1, err
+    assert not os.path.exists(png)
+    with pytest.raises(ValueError, match="has no transfer samples"):
+        rs.analyze_recording(plain).plot_decay(png)
