@@ -616,9 +616,9 @@ def _kernels(bw: int, bwm: int, bwc: int):
         tcw = np.zeros(k)
         tdc = np.zeros(k)
         tix = np.zeros(k, np.int64)
-        # pads on rows of their own and no wheels: B^T r is stored (no sums, nothing to clear)
-        # and the largest |B^T r| is the largest |r|
-        sep = kw == 0
+        # pads on rows of their own: B^T r is stored (no sums, nothing to clear: the wheels'
+        # rows are cleared after each use), and without wheels the largest |B^T r| is max |r|
+        sep = True
         mark = np.zeros(N, np.int64)
         for p in range(k):
             mark[top[p]] += 1
@@ -844,8 +844,8 @@ def _kernels(bw: int, bwm: int, bwc: int):
                         break
                     if not sep:
                         _clear(w, top, bot)
-                        _row_clear(w, fdi)
-                        _row_clear(w, dW)
+                    _row_clear(w, fdi)
+                    _row_clear(w, dW)
                     # descending: back substitution, v, a; then the pads' trials, tangents and
                     # local residuals D (x_new - x) - (f_new - f)
                     y1 = y2 = y3 = 0.0
@@ -894,6 +894,8 @@ def _kernels(bw: int, bwm: int, bwc: int):
                         break
                     if not sep:
                         _scatter(w, top, bot, r)
+                    elif kw > 0:
+                        _store(w, top, bot, r)
                     if kw > 0:  # the wheels at the new iterate; N'^T k N' du - N^T dG
                         for j in range(kw):
                             tgo[j] = tg[j]
@@ -906,14 +908,15 @@ def _kernels(bw: int, bwm: int, bwc: int):
                             tgo[j] = tg[j] - tgo[j]
                         _row_scatter(w, fdi, fwi, fku, 1.0)
                         _row_scatter(w, dW, wW, tgo, -1.0)
-                    if not sep:
+                    if not sep or kw > 0:
                         residual = 0.0
                         for p in range(k):
                             residual = max(residual, abs(w[top[p]]), abs(w[bot[p]]))
                         for j in range(kw):
                             for q in range(dW.shape[1]):
                                 residual = max(residual, abs(w[dW[j, q]]), abs(w[fdi[j, q]]))
-                        _clear(w, top, bot)
+                        if not sep:
+                            _clear(w, top, bot)
                         _row_clear(w, fdi)
                         _row_clear(w, dW)
                     if residual <= tol + rtol * change:
