@@ -335,12 +335,14 @@ class BatheStepper:
         return out, outv, bodies
 
     def advance_recording(self, n: int, record_dofs, *, bodies: bool = False,
-                          internal: bool = False):
-        """Take ``n`` steps; after every step record ``u[record_dofs]``, ``v[record_dofs]``,
-        with ``bodies`` the attached bodies' :meth:`~railpad_sim.system.AttachedBodies.recorded`
-        (``(n, q, k)``) and with ``internal`` the internal force's
-        :meth:`~railpad_sim.system.InternalForce.recorded` (``(n, k)``); ``(u, v, bodies or
-        None, internal or None)``."""
+                          internal: bool = False, steps=None):
+        """Take ``n`` steps; after every step (or only after the steps ``steps``: increasing
+        indices in ``0 .. n-1``, 0 the first of the n) record ``u[record_dofs]``,
+        ``v[record_dofs]``, with ``bodies`` the attached bodies'
+        :meth:`~railpad_sim.system.AttachedBodies.recorded` (``(r, q, k)``) and with
+        ``internal`` the internal force's :meth:`~railpad_sim.system.InternalForce.recorded`
+        (``(r, k)``); ``(u, v, bodies or None, internal or None)``, r rows (n, or the steps')."""
+        rows = recorded_rows(n, steps)
         W, F = self.system.attached, self.system.internal
         if bodies and W is None:
             raise ValueError("advance_recording: bodies=True but the system has no attached "
@@ -348,17 +350,21 @@ class BatheStepper:
         if internal and F is None:
             raise ValueError("advance_recording: internal=True but the system has no internal "
                              "force")
-        out = np.empty((n,) + self.u[record_dofs].shape)
+        r = int(np.count_nonzero(rows >= 0))
+        out = np.empty((r,) + self.u[record_dofs].shape)
         outv = np.empty_like(out)
-        wout = np.empty((n,) + W.recorded().shape) if bodies and W is not None else None
-        fout = np.empty((n,) + F.recorded().shape) if internal and F is not None else None
+        wout = np.empty((r,) + W.recorded().shape) if bodies and W is not None else None
+        fout = np.empty((r,) + F.recorded().shape) if internal and F is not None else None
         for k in range(n):
             self.step()
-            out[k], outv[k] = self.u[record_dofs], self.v[record_dofs]
+            j = rows[k]
+            if j < 0:
+                continue
+            out[j], outv[j] = self.u[record_dofs], self.v[record_dofs]
             if wout is not None and W is not None:
-                wout[k] = W.recorded()
+                wout[j] = W.recorded()
             if fout is not None and F is not None:
-                fout[k] = F.recorded()
+                fout[j] = F.recorded()
         return out, outv, wout, fout
 
     def reset(self, u0=None, v0=None, t0_s: float = 0.0) -> None:
@@ -369,6 +375,19 @@ class BatheStepper:
         self.u = np.zeros(shape) if u0 is None else np.array(u0, dtype=float).reshape(shape)
         self.v = np.zeros(shape) if v0 is None else np.array(v0, dtype=float).reshape(shape)
         self.restart_internal()
+
+
+def recorded_rows(n: int, steps=None) -> np.ndarray:
+    """``(n,)`` int64: the output row of each of n steps, -1 where not recorded; ``steps``:
+    the recorded steps (increasing, in ``0 .. n-1``), None for every step."""
+    if steps is None:
+        return np.arange(n, dtype=np.int64)
+    s = np.asarray(steps, dtype=np.int64).ravel()
+    if s.size and (s[0] < 0 or s[-1] >= n or np.any(np.diff(s) <= 0)):
+        raise ValueError(f"steps = {s.tolist()!r} is not allowed: increasing, in 0 .. {n - 1}")
+    rows = np.full(n, -1, dtype=np.int64)
+    rows[s] = np.arange(s.size)
+    return rows
 
 
 # -- the two kinds of local force in the Newton iteration (see the module docstring) -----------

@@ -51,7 +51,12 @@ and one refactorisation, as the specification decides):
   sweep of the iteration that needs it;
 - the pads' trial (:func:`_pads_trial`) runs over all pads in loops LLVM vectorises: the kernel
   divides with numpy's error model (no zero test per division) and the damping law's power is
-  taken only above :data:`~railpad_sim.pad_dynamics.DAMPING_BETA_MIN` (the spec's own rule);
+  taken only above :data:`~railpad_sim.pad_dynamics.DAMPING_BETA_MIN` (the spec's own rule),
+  over a list of those pads when they are few;
+- pads on rows of their own (every track model: a rail node and its own sleeper or the ground)
+  store ``B^T r`` into the sweep's right-hand side instead of summing it and clearing it after
+  each sweep, and without wheels the residual ``max |B^T r|`` is ``max |r|``, taken in the loop
+  that makes ``r``;
 - ``v``, ``a`` and the next sub-step's ``bv``, ``ba``, ``X`` (:func:`_finish_row`) are made in
   the back sweep, from each iterate (into spare arrays, swapped in when it converges: most
   sub-steps converge at the first iterate), not in a pass of their own;
@@ -72,7 +77,7 @@ from typing import Any
 
 import numpy as np
 
-from .bathe import REFACTOR_RATIO, BatheStepper, StepConvergenceError
+from .bathe import REFACTOR_RATIO, BatheStepper, StepConvergenceError, recorded_rows
 from .jit import AVAILABLE, REASON, jit
 from .loads import ConstantLoad, Harmonic, HarmonicPointLoad, PointLoad, Ramp, Step, SumLoad
 from .moving import MovingForces
@@ -536,8 +541,8 @@ def _kernels(bw: int, bwm: int, bwc: int):
     @jit(error_model="numpy")
     def advance(nsteps, n0, t0, dt, g, rules, Mb, Cb, A, Lf, G, U, V, Acc, ldof, lkind, lpar,
                 F0, md, mf, top, bot, law, prm, ps, have, Dt, tol, rtol, fref, maxit, counts,
-                stats, wd, ww, wr, wo, wm, wP, wC, ws, wloss, fd, fw, fk, pmax, rec, out, outv,
-                wout, pout, info):  # pragma: no cover - compiled
+                stats, wd, ww, wr, wo, wm, wP, wC, ws, wloss, fd, fw, fk, pmax, rec, rows, out,
+                outv, wout, pout, info):  # pragma: no cover - compiled
         """``nsteps`` Bathe steps in place (padded row-wise arrays, see the module notes).
 
         rules[i] = (alpha, w0, wd0, w1) of sub-step i; A[i] its linear effective band, Lf[i]
@@ -553,10 +558,11 @@ def _kernels(bw: int, bwm: int, bwc: int):
         per step s and sub-step i their rows ``wd[s, i], ww[s, i]``, roughness ``wr[s, i]``
         and rail offset ``wo[s, i]``; masses ``wm``, static loads ``wP``, Hertz constant
         ``wC``, committed state ``ws`` (y, y', y'', y_mid, y'_mid, delta, contact), losses of
-        contact ``wloss``; fd[i], fw[i], fk[i] the rows and tangents in factor i. out[s] =
-        U[rec] after step s (outv[s] = V[rec] if outv has rows; wout[s] = the wheels' y and
-        delta, as HertzWheels.recorded(), if wout has rows; pout[s] = the pads' total forces, as
-        NonlinearPads.recorded(), if pout has rows). info = (status, failing step, sub-step,
+        contact ``wloss``; fd[i], fw[i], fk[i] the rows and tangents in factor i. After step s,
+        if ``rows[s] >= 0`` (:func:`~railpad_sim.bathe.recorded_rows`), row ``o = rows[s]`` of
+        the outputs: out[o] = U[rec] (outv[o] = V[rec] if outv has rows; wout[o] = the wheels' y
+        and delta, as HertzWheels.recorded(), if wout has rows; pout[o] = the pads' total forces,
+        as NonlinearPads.recorded(), if pout has rows). info = (status, failing step, sub-step,
         pivot row).
         """
         N = U.shape[0]
@@ -1001,18 +1007,21 @@ def _kernels(bw: int, bwm: int, bwc: int):
             if status:
                 break
             cur = 1 - cur           # the new state becomes the current one
+            ro = rows[s]
+            if ro < 0:
+                continue
             for q in range(rec.shape[0]):
-                out[s, q] = S[cur, 0, rec[q]]
+                out[ro, q] = S[cur, 0, rec[q]]
             if outv.shape[0] > 0:
                 for q in range(rec.shape[0]):
-                    outv[s, q] = S[cur, 1, rec[q]]
+                    outv[ro, q] = S[cur, 1, rec[q]]
             if wout.shape[0] > 0:
                 for j in range(kw):
-                    wout[s, 0, j] = ws[0, j]
-                    wout[s, 1, j] = ws[5, j]
+                    wout[ro, 0, j] = ws[0, j]
+                    wout[ro, 1, j] = ws[5, j]
             if pout.shape[0] > 0:
                 for p in range(k):
-                    pout[s, p] = f[p] + prm[4]
+                    pout[ro, p] = f[p] + prm[4]
         for j in range(N):
             U[j] = S[cur, 0, j]
             V[j] = S[cur, 1, j]
@@ -1194,7 +1203,7 @@ class CompiledBandStepper(BatheStepper):
         return self._run(n, record_dofs, True)
 
     def advance_recording(self, n: int, record_dofs, *, bodies: bool = False,
-                          internal: bool = False):
+                          internal: bool = False, steps=None):
         """:meth:`BatheStepper.advance_recording` in one compiled call."""
         if bodies and _wheels(self.system) is None:
             raise ValueError("advance_recording: bodies=True but the system has no attached "
@@ -1202,13 +1211,16 @@ class CompiledBandStepper(BatheStepper):
         if internal and _pads(self.system) is None:
             raise ValueError("advance_recording: internal=True but the system has no internal "
                              "force")
-        return self._run(n, record_dofs, True, bodies=bodies, internal=internal)
+        return self._run(n, record_dofs, True, bodies=bodies, internal=internal, steps=steps,
+                         all_four=True)
 
     def _run(self, n: int, record_dofs, record_rates: bool, bodies: bool = False,
-             internal: bool = False):
+             internal: bool = False, steps=None, all_four: bool = False):
         n = int(n)
         if n < 0:
             raise ValueError(f"n = {n!r} is not allowed: >= 0")
+        rows = recorded_rows(n, steps)
+        r = n if steps is None else int(np.count_nonzero(rows >= 0))
         if COMPILE_SECONDS is None:
             warmup()
         nd, P = self.system.n_dofs, self._P
@@ -1236,11 +1248,11 @@ class CompiledBandStepper(BatheStepper):
             stats[1], stats[2] = F.max_elastic_N, F.min_elastic_N
             counts[4] = F.separations
         pmax = np.full(k, -np.inf) if F is None else np.array(F.peak_N, dtype=float)
-        out = np.empty((n, rec.size))
-        outv = np.empty((n if record_rates else 0, rec.size))
+        out = np.empty((r, rec.size))
+        outv = np.empty((r if record_rates else 0, rec.size))
         W = _wheels(self.system)
-        wout = np.empty((n, 2, W.y.size) if bodies and W is not None else (0, 2, 0))
-        pout = np.empty((n, k) if internal else (0, k))
+        wout = np.empty((r, 2, W.y.size) if bodies and W is not None else (0, 2, 0))
+        pout = np.empty((r, k) if internal else (0, k))
         info = np.zeros(4, dtype=np.int64)
         wheels = self._wheel_table(n)
         self._advance(n, int(self.n_steps), float(self._t0_s), float(self.dt_s),
@@ -1250,8 +1262,8 @@ class CompiledBandStepper(BatheStepper):
                       self._prm, ps,
                       self._have, self._Dt, float(self.residual_tolerance_N),
                       float(self.relative_tolerance), fref, int(self.max_iterations), counts,
-                      stats, *wheels, self._fd, self._fw, self._fk, pmax, rec, out, outv, wout,
-                      pout, info)
+                      stats, *wheels, self._fd, self._fw, self._fk, pmax, rec, rows, out, outv,
+                      wout, pout, info)
         done = n if info[0] == _OK else int(info[1])
         self.u, self.v = state[0][inner].copy(), state[1][inner].copy()
         if done:
@@ -1289,15 +1301,15 @@ class CompiledBandStepper(BatheStepper):
         if info[0] == _NOT_POSITIVE_DEFINITE:
             raise np.linalg.LinAlgError(f"{int(info[3]) + 1}-th leading minor not positive "
                                         f"definite (time step {self.n_steps + 1})")
-        if bodies or internal:
+        if all_four:
             assert idx is not None
-            return (out.reshape((n,) + idx.shape), outv.reshape((n,) + idx.shape),
+            return (out.reshape((r,) + idx.shape), outv.reshape((r,) + idx.shape),
                     wout if bodies else None, pout if internal else None)
         if idx is None:
             return None
         if record_rates:
-            return out.reshape((n,) + idx.shape), outv.reshape((n,) + idx.shape)
-        return out.reshape((n,) + idx.shape)
+            return out.reshape((r,) + idx.shape), outv.reshape((r,) + idx.shape)
+        return out.reshape((r,) + idx.shape)
 
 
 def warmup() -> float:

@@ -263,20 +263,22 @@ class WheelPass:
             if pads:
                 cols = np.union1d(cols, model.pad_dofs[model.supported_pads])
         rec = slice(None) if cols.size == model.n_dofs else cols
-        bodies = forces = None
-        if self.W is not None or (pads and self.pads is not None):
-            U, V, bodies, forces = self.stepper.advance_recording(
-                m, rec, bodies=self.W is not None, internal=pads and self.pads is not None)
-        else:
-            U, V = self.stepper.advance_with_rates(m, rec)
-        if self.lin is not None and m > 0:
-            self._peak = np.maximum(self._peak, self.lin.pad_forces_N(U.T, V.T).max(axis=1))
+        # linearised pads: every step (their envelope); else only the output steps' rows
+        steps = None if self.lin is not None else idx
+        U, V, bodies, forces = self.stepper.advance_recording(
+            m, rec, bodies=self.W is not None, internal=pads and self.pads is not None,
+            steps=steps)
+        if self.lin is not None:
+            if m > 0:
+                self._peak = np.maximum(self._peak, self.lin.pad_forces_N(U.T, V.T).max(axis=1))
+            U, V = U[idx], V[idx]
+            bodies = None if bodies is None else bodies[idx]
         if idx.size == 0:
             return
         k = wheels.n_wheels
         x = wheels.positions_at((s0 + idx + 1) * dt)     # t0 = 0: t_s = n_steps dt_s
         d, w = points.rows(x.ravel())
-        Ut = U[idx] if self.offset is None else U[idx] + self.offset
+        Ut = U if self.offset is None else U + self.offset
         Ur = np.repeat(Ut, k, axis=0)
         at = np.searchsorted(cols, np.maximum(d, cols[0]))      # constrained (-1): weight 0
         rail = np.sum(w * np.take_along_axis(Ur, at, axis=1), axis=1)
@@ -284,8 +286,8 @@ class WheelPass:
         out["x_m"][r] = x
         out["rail_displacement_m"][r] = rail.reshape(idx.size, k)
         if self.W is not None and bodies is not None:
-            out["wheel_displacement_m"][r] = bodies[idx, 0]
-            out["contact_force_N"][r] = self.W.force(bodies[idx, 1])
+            out["wheel_displacement_m"][r] = bodies[:, 0]
+            out["contact_force_N"][r] = self.W.force(bodies[:, 1])
         else:
             out["wheel_displacement_m"][r] = out["rail_displacement_m"][r]
             out["contact_force_N"][r] = wheels.loads
@@ -296,9 +298,9 @@ class WheelPass:
         out["pad_compression_m"][r, free] = Ut[:, np.searchsorted(cols, model.pad_dofs[free])]
         if forces is not None:
             out["pad_force_N"][r] = model.pad.clip_preload_N       # the end pads
-            out["pad_force_N"][r, model.supported_pads] = forces[idx]
+            out["pad_force_N"][r, model.supported_pads] = forces
         elif self.lin is not None:
-            out["pad_force_N"][r] = self.lin.pad_forces_N(U[idx].T, V[idx].T).T
+            out["pad_force_N"][r] = self.lin.pad_forces_N(U.T, V.T).T
         else:
             out["pad_force_N"][r] = np.nan
 

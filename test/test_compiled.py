@@ -333,3 +333,29 @@ st.advance(3)
     r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True,
                        text=True, timeout=120)
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+@needs_jit
+def test_recording_only_some_steps():
+    """advance_recording(steps=...) gives the rows of those steps of a full recording, in the
+    spec and the kernel alike; bad step lists are refused by name."""
+    model, make = nonlinear_track(20)
+    n, dof = model.n_dofs, model.load_dof
+    force = HarmonicPointLoad(n, dof, 10e3, 500.0, static_N=50e3)
+    u0 = solve_static(model, 50e3).u_m
+    picks = [0, 3, 4, 11]
+    for cls in (BatheStepper, compiled.CompiledBandStepper):
+        full = cls(make(), DT, force, u0=u0).advance_recording(12, [dof, dof + 1], internal=True)
+        some = cls(make(), DT, force, u0=u0).advance_recording(12, [dof, dof + 1], internal=True,
+                                                               steps=picks)
+        for a, b in zip(full, some):
+            if a is None:
+                assert b is None
+            else:
+                assert b.shape == (len(picks),) + a.shape[1:]
+                np.testing.assert_array_equal(a[picks], b)
+        none = cls(make(), DT, force, u0=u0).advance_recording(5, [dof], steps=[])
+        assert none[0].shape == (0, 1)
+        for bad in ([3, 3], [5], [-1]):
+            with pytest.raises(ValueError, match="steps = .* not allowed"):
+                cls(make(), DT, force, u0=u0).advance_recording(5, [dof], steps=bad)
