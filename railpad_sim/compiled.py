@@ -51,7 +51,12 @@ and one refactorisation, as the specification decides):
   sweep of the iteration that needs it;
 - the pads' trial (:func:`_pads_trial`) runs over all pads in loops LLVM vectorises: the kernel
   divides with numpy's error model (no zero test per division) and the damping law's power is
-  taken only above :data:`~railpad_sim.pad_dynamics.DAMPING_BETA_MIN` (the spec's own rule);
+  taken only above :data:`~railpad_sim.pad_dynamics.DAMPING_BETA_MIN` (the spec's own rule),
+  over a list of those pads when they are few;
+- pads on rows of their own (every track model: a rail node and its own sleeper or the ground)
+  store ``B^T r`` into the sweep's right-hand side instead of summing it and clearing it after
+  each sweep, and without wheels the residual ``max |B^T r|`` is ``max |r|``, taken in the loop
+  that makes ``r``;
 - ``v``, ``a`` and the next sub-step's ``bv``, ``ba``, ``X`` (:func:`_finish_row`) are made in
   the back sweep, from each iterate (into spare arrays, swapped in when it converges: most
   sub-steps converge at the first iterate), not in a pass of their own;
@@ -72,7 +77,7 @@ from typing import Any
 
 import numpy as np
 
-from .bathe import REFACTOR_RATIO, BatheStepper, StepConvergenceError
+from .bathe import REFACTOR_RATIO, BatheStepper, StepConvergenceError, recorded_rows
 from .jit import AVAILABLE, REASON, jit
 from .loads import ConstantLoad, Harmonic, HarmonicPointLoad, PointLoad, Ramp, Step, SumLoad
 from .moving import MovingForces
@@ -251,21 +256,23 @@ if AVAILABLE:
 
     @jit(inline="always")
     def _pads_trial(law, prm, ps, x, xd, alpha, w0, wd0, w1, f, kt, ct, fe, tc, tz, tb,
-                    c, dc):  # pragma: no cover - compiled
+                    c, dc, idx):  # pragma: no cover - compiled
         """All pads' trials at the end of the sub-step ``x'_new = alpha x_new + w0 x_0 + wd0 x'_0
         + w1 x_1`` (:class:`~railpad_sim.system.SubStep`) from their compressions ``x`` (m) and
         rates ``xd`` (m/s): :meth:`NonlinearPads.evaluate` into ``f`` (N, ``F - P_clip``), ``kt``
         (N/m), ``ct`` (N s/m), ``fe`` (N, elastic), ``tc`` (1.0 in contact, else 0.0) and ``tz``
-        (m, trial z). ``ps`` rows: committed x, x', z, z_mid, contact. ``tb``, ``c``, ``dc``:
-        work arrays (bz, damping, its derivative). A new law is a new ``law`` branch here and in
-        the commit of :func:`_kernels`' advance.
+        (m, trial z). ``ps`` rows: committed x, x', z, z_mid, contact. ``tb``, ``c``, ``dc``,
+        ``idx`` (int): work arrays (bz, damping, its derivative, pads above ``p_c``). A new law is
+        a new ``law`` branch here and in the commit of :func:`_kernels`' advance.
 
-        Three loops so that the two long ones vectorise (no branches, no gathers): the septic law
-        and its tangent in Horner form (kN, mm inside; N, m outside) for every pad; the damping
-        law's power for the pads above ``p_c`` (``DAMPING_BETA_MIN``; ``beta^r`` as
-        ``exp(r ln beta)`` by :mod:`railpad_sim.vmath`, which vectorises, ``beta^(r-1)`` as
-        ``beta^r / beta``: a few ulp from ``pow``); contact, forces and tangents. Terms of the
-        sub-step rule with a zero weight add an exact zero (the spec leaves them out)."""
+        The septic law and its tangent in Horner form (kN, mm inside; N, m outside) for every pad
+        (a loop LLVM vectorises: no branches, no gathers); the damping law's power only for the
+        pads above ``p_c`` (``DAMPING_BETA_MIN``, the spec's rule): over a list of them when they
+        are fewer than an eighth (a track at rest: none), else over all pads in a vectorised
+        loop (``beta^r`` as ``exp(r ln beta)`` by :mod:`railpad_sim.vmath`, ``beta^(r-1)`` as
+        ``beta^r / beta``: a few ulp from ``pow``); then contact, forces and tangents (vectorised).
+        Terms of the sub-step rule with a zero weight add an exact zero (the spec leaves them
+        out)."""
         # law == LAW_SLS: dz/dt = (x - z) / tau by the sub-step's rule, solved for z
         a1, a3, a5, a7 = prm[0], prm[1], prm[2], prm[3]
         pclip, c0, r, pc, g = prm[4], prm[5], prm[6], prm[7], prm[8]
@@ -293,16 +300,33 @@ if AVAILABLE:
             tz[p] = z
             tb[p] = bz
             c[p] = (fe_ - pc) / pc                          # beta
-        for q in range(k):
-            p = np.uint64(q)
-            beta = c[p]
-            if beta > DAMPING_BETA_MIN:     # c = c0 (1 + beta^r), dc/dF_e; c0 below (the spec's)
+        m = 0
+        for q in range(k):      # branch-free list of the pads above p_c
+            idx[m] = q
+            m += c[np.uint64(q)] > DAMPING_BETA_MIN
+        if 8 * m < k:
+            for q in range(k):
+                p = np.uint64(q)
+                beta = c[p]     # kept for the listed pads
+                c[p] = beta if beta > DAMPING_BETA_MIN else c0
+                dc[p] = 0.0
+            for q in range(m):
+                p = np.uint64(idx[q])
+                beta = c[p]     # c = c0 (1 + beta^r), dc/dF_e
                 br = exp_small(r * log_pos(beta))
                 c[p] = c0 * (1.0 + br)
                 dc[p] = c0 * r * (br / beta) / pc
-            else:
-                c[p] = c0
-                dc[p] = 0.0
+        else:
+            for q in range(k):
+                p = np.uint64(q)
+                beta = c[p]
+                if beta > DAMPING_BETA_MIN:     # c = c0 (1 + beta^r), dc/dF_e; c0 below
+                    br = exp_small(r * log_pos(beta))
+                    c[p] = c0 * (1.0 + br)
+                    dc[p] = c0 * r * (br / beta) / pc
+                else:
+                    c[p] = c0
+                    dc[p] = 0.0
         for q in range(k):
             p = np.uint64(q)
             total = fe[p] + c[p] * xd[p]
@@ -368,6 +392,15 @@ if AVAILABLE:
         for p in range(top.shape[0]):
             if bot[p] > 0:
                 w[bot[p]] -= r[p]
+
+    @jit(inline="always")
+    def _store(w, top, bot, r):  # pragma: no cover - compiled
+        """``w = B^T r`` on the pads' rows, which no other pad shares."""
+        for p in range(top.shape[0]):
+            w[top[p]] = r[p]
+        for p in range(top.shape[0]):
+            if bot[p] > 0:
+                w[bot[p]] = -r[p]
 
     @jit(inline="always")
     def _clear(w, top, bot):  # pragma: no cover - compiled
@@ -508,8 +541,8 @@ def _kernels(bw: int, bwm: int, bwc: int):
     @jit(error_model="numpy")
     def advance(nsteps, n0, t0, dt, g, rules, Mb, Cb, A, Lf, G, U, V, Acc, ldof, lkind, lpar,
                 F0, md, mf, top, bot, law, prm, ps, have, Dt, tol, rtol, fref, maxit, counts,
-                stats, wd, ww, wr, wo, wm, wP, wC, ws, wloss, fd, fw, fk, pmax, rec, out, outv,
-                wout, pout, info):  # pragma: no cover - compiled
+                stats, wd, ww, wr, wo, wm, wP, wC, ws, wloss, fd, fw, fk, pmax, rec, rows, out,
+                outv, wout, pout, info):  # pragma: no cover - compiled
         """``nsteps`` Bathe steps in place (padded row-wise arrays, see the module notes).
 
         rules[i] = (alpha, w0, wd0, w1) of sub-step i; A[i] its linear effective band, Lf[i]
@@ -525,10 +558,11 @@ def _kernels(bw: int, bwm: int, bwc: int):
         per step s and sub-step i their rows ``wd[s, i], ww[s, i]``, roughness ``wr[s, i]``
         and rail offset ``wo[s, i]``; masses ``wm``, static loads ``wP``, Hertz constant
         ``wC``, committed state ``ws`` (y, y', y'', y_mid, y'_mid, delta, contact), losses of
-        contact ``wloss``; fd[i], fw[i], fk[i] the rows and tangents in factor i. out[s] =
-        U[rec] after step s (outv[s] = V[rec] if outv has rows; wout[s] = the wheels' y and
-        delta, as HertzWheels.recorded(), if wout has rows; pout[s] = the pads' total forces, as
-        NonlinearPads.recorded(), if pout has rows). info = (status, failing step, sub-step,
+        contact ``wloss``; fd[i], fw[i], fk[i] the rows and tangents in factor i. After step s,
+        if ``rows[s] >= 0`` (:func:`~railpad_sim.bathe.recorded_rows`), row ``o = rows[s]`` of
+        the outputs: out[o] = U[rec] (outv[o] = V[rec] if outv has rows; wout[o] = the wheels' y
+        and delta, as HertzWheels.recorded(), if wout has rows; pout[o] = the pads' total forces,
+        as NonlinearPads.recorded(), if pout has rows). info = (status, failing step, sub-step,
         pivot row).
         """
         N = U.shape[0]
@@ -587,6 +621,17 @@ def _kernels(bw: int, bwm: int, bwc: int):
         tb = np.zeros(k)
         tcw = np.zeros(k)
         tdc = np.zeros(k)
+        tix = np.zeros(k, np.int64)
+        # pads on rows of their own: B^T r is stored (no sums, nothing to clear: the wheels'
+        # rows are cleared after each use), and without wheels the largest |B^T r| is max |r|
+        sep = True
+        mark = np.zeros(N, np.int64)
+        for p in range(k):
+            mark[top[p]] += 1
+            if bot[p] > 0:
+                mark[bot[p]] += 1
+        for p in range(k):
+            sep = sep and mark[top[p]] == 1 and mark[bot[p]] <= 1
         status = 0
         ready = False
         for s in range(nsteps):
@@ -652,7 +697,7 @@ def _kernels(bw: int, bwm: int, bwc: int):
                     lbv[p] = bv[jt] - bv[jb]
                     txd[p] = alpha * xl[p] + lbv[p]
                 _pads_trial(law, prm, ps, xl, txd, alpha, w0, wd0, w1, f, kt, ct, tfe, tc, tz,
-                            tb, tcw, tdc)
+                            tb, tcw, tdc, tix)
                 if kw > 0:      # the wheels at the guess
                     _row_predicted(gu, gv, ga, h, hh, dW, wW, wv)
                     _wheels_trial(wv, oW, rW, wm, wP, wC, ws, alpha, w0, wd0, w1, tg, tk, ty,
@@ -668,7 +713,10 @@ def _kernels(bw: int, bwm: int, bwc: int):
                     _row_tangent(G, fdi, fwi, fki, False)
                 for p in range(k):
                     r[p] = Dti[p] * xl[p] - f[p]
-                _scatter(w, top, bot, r)
+                if sep:
+                    _store(w, top, bot, r)
+                else:
+                    _scatter(w, top, bot, r)
                 if kw > 0:      # w += N'^T k N' u - N^T G at the guess
                     _row_predicted(gu, gv, ga, h, hh, fdi, fwi, fu)
                     for j in range(kw):
@@ -800,7 +848,8 @@ def _kernels(bw: int, bwm: int, bwc: int):
                     if it > maxit:      # the refactorisation after the last iteration is done
                         status = 1
                         break
-                    _clear(w, top, bot)
+                    if not sep:
+                        _clear(w, top, bot)
                     _row_clear(w, fdi)
                     _row_clear(w, dW)
                     # descending: back substitution, v, a; then the pads' trials, tangents and
@@ -834,17 +883,25 @@ def _kernels(bw: int, bwm: int, bwc: int):
                         xn[p] = y[top[p]] - y[bot[p]]
                         xdn[p] = alpha * xn[p] + lbv[p]
                     _pads_trial(law, prm, ps, xn, xdn, alpha, w0, wd0, w1, fn, kt, ct, tfe, tc,
-                                tz, tb, tcw, tdc)
+                                tz, tb, tcw, tdc, tix)
+                    residual = 0.0
+                    change = 0.0        # the pads' largest force change over the step
                     for p in range(k):
-                        r[p] = Dti[p] * (xn[p] - xl[p]) - (fn[p] - f[p])
+                        r_ = Dti[p] * (xn[p] - xl[p]) - (fn[p] - f[p])
+                        r[p] = r_
                         xl[p] = xn[p]
                         f[p] = fn[p]
                         txd[p] = xdn[p]
+                        residual = max(residual, abs(r_))
+                        change = max(change, abs(fn[p] - fref[p]))
                     counts[0] += 1
                     if not nl:
                         ready = True
                         break
-                    _scatter(w, top, bot, r)
+                    if not sep:
+                        _scatter(w, top, bot, r)
+                    elif kw > 0:
+                        _store(w, top, bot, r)
                     if kw > 0:  # the wheels at the new iterate; N'^T k N' du - N^T dG
                         for j in range(kw):
                             tgo[j] = tg[j]
@@ -857,18 +914,17 @@ def _kernels(bw: int, bwm: int, bwc: int):
                             tgo[j] = tg[j] - tgo[j]
                         _row_scatter(w, fdi, fwi, fku, 1.0)
                         _row_scatter(w, dW, wW, tgo, -1.0)
-                    residual = 0.0
-                    for p in range(k):
-                        residual = max(residual, abs(w[top[p]]), abs(w[bot[p]]))
-                    for j in range(kw):
-                        for q in range(dW.shape[1]):
-                            residual = max(residual, abs(w[dW[j, q]]), abs(w[fdi[j, q]]))
-                    _clear(w, top, bot)
-                    _row_clear(w, fdi)
-                    _row_clear(w, dW)
-                    change = 0.0        # the pads' largest force change over the step
-                    for p in range(k):
-                        change = max(change, abs(f[p] - fref[p]))
+                    if not sep or kw > 0:
+                        residual = 0.0
+                        for p in range(k):
+                            residual = max(residual, abs(w[top[p]]), abs(w[bot[p]]))
+                        for j in range(kw):
+                            for q in range(dW.shape[1]):
+                                residual = max(residual, abs(w[dW[j, q]]), abs(w[fdi[j, q]]))
+                        if not sep:
+                            _clear(w, top, bot)
+                        _row_clear(w, fdi)
+                        _row_clear(w, dW)
                     if residual <= tol + rtol * change:
                         counts[2] += it
                         counts[3] = max(counts[3], it)
@@ -894,7 +950,10 @@ def _kernels(bw: int, bwm: int, bwc: int):
                         break
                     for p in range(k):
                         r[p] = Dti[p] * xl[p] - f[p]
-                    _scatter(w, top, bot, r)
+                    if sep:
+                        _store(w, top, bot, r)
+                    else:
+                        _scatter(w, top, bot, r)
                     if kw > 0:
                         _row_values(y, fdi, fwi, fu)
                         for j in range(kw):
@@ -930,35 +989,39 @@ def _kernels(bw: int, bwm: int, bwc: int):
                     pclip = prm[4] if k > 0 else 0.0
                     emax = stats[1]
                     emin = stats[2]
-                    for p in range(k):
-                        if ps[4, p] != 0.0 and tc[p] == 0.0:
-                            counts[4] += 1
+                    lost = 0
+                    for p in range(k):      # branch-free
+                        on = tc[p] != 0.0
+                        lost += ps[4, p] != 0.0 and not on
                         ps[0, p] = xl[p]
                         ps[1, p] = txd[p]
                         ps[2, p] = tz[p]
                         ps[4, p] = tc[p]
                         fref[p] = f[p]
                         pmax[p] = max(pmax[p], f[p] + pclip)
-                        if tc[p] != 0.0:
-                            emax = max(emax, tfe[p])
-                            emin = min(emin, tfe[p])
+                        emax = max(emax, tfe[p] if on else -np.inf)
+                        emin = min(emin, tfe[p] if on else np.inf)
+                    counts[4] += lost
                     stats[1] = emax
                     stats[2] = emin
             if status:
                 break
             cur = 1 - cur           # the new state becomes the current one
+            ro = rows[s]
+            if ro < 0:
+                continue
             for q in range(rec.shape[0]):
-                out[s, q] = S[cur, 0, rec[q]]
+                out[ro, q] = S[cur, 0, rec[q]]
             if outv.shape[0] > 0:
                 for q in range(rec.shape[0]):
-                    outv[s, q] = S[cur, 1, rec[q]]
+                    outv[ro, q] = S[cur, 1, rec[q]]
             if wout.shape[0] > 0:
                 for j in range(kw):
-                    wout[s, 0, j] = ws[0, j]
-                    wout[s, 1, j] = ws[5, j]
+                    wout[ro, 0, j] = ws[0, j]
+                    wout[ro, 1, j] = ws[5, j]
             if pout.shape[0] > 0:
                 for p in range(k):
-                    pout[s, p] = f[p] + prm[4]
+                    pout[ro, p] = f[p] + prm[4]
         for j in range(N):
             U[j] = S[cur, 0, j]
             V[j] = S[cur, 1, j]
@@ -1140,7 +1203,7 @@ class CompiledBandStepper(BatheStepper):
         return self._run(n, record_dofs, True)
 
     def advance_recording(self, n: int, record_dofs, *, bodies: bool = False,
-                          internal: bool = False):
+                          internal: bool = False, steps=None):
         """:meth:`BatheStepper.advance_recording` in one compiled call."""
         if bodies and _wheels(self.system) is None:
             raise ValueError("advance_recording: bodies=True but the system has no attached "
@@ -1148,13 +1211,16 @@ class CompiledBandStepper(BatheStepper):
         if internal and _pads(self.system) is None:
             raise ValueError("advance_recording: internal=True but the system has no internal "
                              "force")
-        return self._run(n, record_dofs, True, bodies=bodies, internal=internal)
+        return self._run(n, record_dofs, True, bodies=bodies, internal=internal, steps=steps,
+                         all_four=True)
 
     def _run(self, n: int, record_dofs, record_rates: bool, bodies: bool = False,
-             internal: bool = False):
+             internal: bool = False, steps=None, all_four: bool = False):
         n = int(n)
         if n < 0:
             raise ValueError(f"n = {n!r} is not allowed: >= 0")
+        rows = recorded_rows(n, steps)
+        r = n if steps is None else int(np.count_nonzero(rows >= 0))
         if COMPILE_SECONDS is None:
             warmup()
         nd, P = self.system.n_dofs, self._P
@@ -1182,11 +1248,11 @@ class CompiledBandStepper(BatheStepper):
             stats[1], stats[2] = F.max_elastic_N, F.min_elastic_N
             counts[4] = F.separations
         pmax = np.full(k, -np.inf) if F is None else np.array(F.peak_N, dtype=float)
-        out = np.empty((n, rec.size))
-        outv = np.empty((n if record_rates else 0, rec.size))
+        out = np.empty((r, rec.size))
+        outv = np.empty((r if record_rates else 0, rec.size))
         W = _wheels(self.system)
-        wout = np.empty((n, 2, W.y.size) if bodies and W is not None else (0, 2, 0))
-        pout = np.empty((n, k) if internal else (0, k))
+        wout = np.empty((r, 2, W.y.size) if bodies and W is not None else (0, 2, 0))
+        pout = np.empty((r, k) if internal else (0, k))
         info = np.zeros(4, dtype=np.int64)
         wheels = self._wheel_table(n)
         self._advance(n, int(self.n_steps), float(self._t0_s), float(self.dt_s),
@@ -1196,8 +1262,8 @@ class CompiledBandStepper(BatheStepper):
                       self._prm, ps,
                       self._have, self._Dt, float(self.residual_tolerance_N),
                       float(self.relative_tolerance), fref, int(self.max_iterations), counts,
-                      stats, *wheels, self._fd, self._fw, self._fk, pmax, rec, out, outv, wout,
-                      pout, info)
+                      stats, *wheels, self._fd, self._fw, self._fk, pmax, rec, rows, out, outv,
+                      wout, pout, info)
         done = n if info[0] == _OK else int(info[1])
         self.u, self.v = state[0][inner].copy(), state[1][inner].copy()
         if done:
@@ -1235,15 +1301,15 @@ class CompiledBandStepper(BatheStepper):
         if info[0] == _NOT_POSITIVE_DEFINITE:
             raise np.linalg.LinAlgError(f"{int(info[3]) + 1}-th leading minor not positive "
                                         f"definite (time step {self.n_steps + 1})")
-        if bodies or internal:
+        if all_four:
             assert idx is not None
-            return (out.reshape((n,) + idx.shape), outv.reshape((n,) + idx.shape),
+            return (out.reshape((r,) + idx.shape), outv.reshape((r,) + idx.shape),
                     wout if bodies else None, pout if internal else None)
         if idx is None:
             return None
         if record_rates:
-            return out.reshape((n,) + idx.shape), outv.reshape((n,) + idx.shape)
-        return out.reshape((n,) + idx.shape)
+            return out.reshape((r,) + idx.shape), outv.reshape((r,) + idx.shape)
+        return out.reshape((r,) + idx.shape)
 
 
 def warmup() -> float:
