@@ -4,7 +4,8 @@
 One real :class:`~railpad_sim.ros.track_node.TrackNode` in this process (the default config, an
 isolated ROS domain, no subscribers), spun by its executor as ``track_node`` spins it:
 
-- **breakdown**: the main thread's CPU time per step (``time.thread_time``: a shared machine's
+- **breakdown**, with stepper calls of :data:`WATCH_PIECE_STEPS` and of :data:`PIECE_STEPS`
+  steps (see below): the main thread's CPU time per step (``time.thread_time``: a shared machine's
   other processes move wall time, far less this), split into the stepper's calls
   (``stepper.advance``: the compiled kernel and its Python set-up), the sample batches, the
   rate-driven publishing (``/clock``, arrays), the rest of the stepping loop, and the executor
@@ -63,14 +64,15 @@ def measure(label: str, params, seconds: float) -> None:
         executor.add_node(node)
         try:
             _spin(executor, 2.0)          # discovery, the first chunks
-            _breakdown(label, node, executor, seconds, tn)
+            for size in (tn.WATCH_PIECE_STEPS, tn.PIECE_STEPS):
+                _breakdown(label, node, executor, seconds, tn, size)
             _pieces(label, node, executor, seconds, tn)
         finally:
             executor.shutdown(timeout_sec=1.0)
             node.destroy_node()
 
 
-def _breakdown(label, node, executor, seconds, tn) -> None:
+def _breakdown(label, node, executor, seconds, tn, piece_steps: int) -> None:
     acc: dict = collections.defaultdict(float)
     stepper = node.sim.stepper
     advance = stepper.advance
@@ -79,20 +81,25 @@ def _breakdown(label, node, executor, seconds, tn) -> None:
         setattr(node, name, _timed(acc, name, getattr(node, name)))
     node.timer.callback = node._tick
     node.status_timer.callback = node._publish_status
-    step0, cpu0 = node.sim.step, time.thread_time()
-    _spin(executor, seconds)
-    cpu, steps = time.thread_time() - cpu0, node.sim.step - step0
-    stepper.advance = advance
+    long_, tn.PIECE_STEPS = tn.PIECE_STEPS, piece_steps
+    try:
+        step0, cpu0 = node.sim.step, time.thread_time()
+        _spin(executor, seconds)
+        cpu, steps = time.thread_time() - cpu0, node.sim.step - step0
+    finally:
+        stepper.advance, tn.PIECE_STEPS = advance, long_
     us = {k: v / steps * 1e6 for k, v in acc.items()}
     loop = us["_tick"] - us["stepper"] - us["_publish_batch"] - us["_publish_due"]
     between = cpu / steps * 1e6 - us["_tick"]
     node_us = cpu / steps * 1e6 - us["stepper"]
-    print(f"track_node ({label}), real_time_factor 0, main thread CPU per step "
+    print(f"track_node ({label}), real_time_factor 0, {piece_steps}-step stepper calls, main "
+          f"thread CPU per step "
           f"{cpu / steps * 1e6:.2f} us over {steps} steps: stepper calls {us['stepper']:.2f} us, "
           f"the node {node_us:.2f} us = sample batches {us['_publish_batch']:.2f} + /clock and "
           f"arrays {us['_publish_due']:.2f} + stepping loop {loop:.2f} + between chunks "
           f"(executor, status) {between:.2f}")
-    summary_row(f"track_node's own CPU per step outside the stepper ({label})", node_us, "us")
+    summary_row(f"track_node's own CPU per step outside the stepper, {piece_steps}-step calls "
+                f"({label})", node_us, "us")
 
 
 def _pieces(label, node, executor, seconds, tn) -> None:
