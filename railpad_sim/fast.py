@@ -469,32 +469,33 @@ if AVAILABLE:
                 S[fo + _u(jj)] = 0.0
 
 
-def _padded_band(ab: np.ndarray) -> np.ndarray:
-    """(BW + 1, n + 2 P) copy of a lower band storage, zero in the padding and the tails."""
-    bw, n = ab.shape[0] - 1, ab.shape[1]
-    out = np.zeros((BW + 1, n + 2 * P))
-    for k in range(bw + 1):
-        out[k, P:P + n - k] = ab[k, :n - k]
+def _padded_band(ab: np.ndarray, bw: int = BW, pad: int = P) -> np.ndarray:
+    """(bw + 1, n + 2 pad) copy of a lower band storage, zero in the padding and the tails."""
+    b, n = ab.shape[0] - 1, ab.shape[1]
+    out = np.zeros((bw + 1, n + 2 * pad))
+    for k in range(b + 1):
+        out[k, pad:pad + n - k] = ab[k, :n - k]
     return out
 
 
-def _ll_rows(ab: np.ndarray) -> np.ndarray:
-    """Rows 5-11 of K (see the layout above) for ``A = L L^T``; shape (7, n + 2 P)."""
-    lb = _padded_band(cholesky_banded(ab, lower=True))     # lb[k, i] = L[i+k, i]
+def _ll_rows(ab: np.ndarray, bw: int = BW, pad: int = P) -> np.ndarray:
+    """Rows 5-11 of K (see the layout above) for ``A = L L^T``; shape (7, n + 2 P). For a
+    half-bandwidth ``bw`` and padding ``pad``: (2 bw + 1, n + 2 pad), the same order."""
+    lb = _padded_band(cholesky_banded(ab, lower=True), bw, pad)     # lb[k, i] = L[i+k, i]
     N = lb.shape[1]
-    rows = np.zeros((2 * BW + 1, N))
-    inner = slice(P, N - P)
+    rows = np.zeros((2 * bw + 1, N))
+    inner = slice(pad, N - pad)
     diag = lb[0, inner]
     rows[0, inner] = 1.0 / diag
-    for k in range(1, BW + 1):
-        rows[k, inner] = lb[k, P - k:N - P - k] / diag      # L[i, i-k] / L[i, i]
-        rows[BW + k, inner] = lb[k, inner] / diag           # L[i+k, i] / L[i, i]
+    for k in range(1, bw + 1):
+        rows[k, inner] = lb[k, pad - k:N - pad - k] / diag      # L[i, i-k] / L[i, i]
+        rows[bw + k, inner] = lb[k, inner] / diag               # L[i+k, i] / L[i, i]
     return rows
 
 
-def _ul_rows(ab: np.ndarray) -> np.ndarray:
+def _ul_rows(ab: np.ndarray, bw: int = BW, pad: int = P) -> np.ndarray:
     """Rows 12-18 of K for ``A = U U^T`` with U upper: U = J L' J for the Cholesky factor L' of
-    the reversed matrix J A J; shape (7, n + 2 P)."""
+    the reversed matrix J A J; shape (7, n + 2 P) (for ``bw, pad``: as :func:`_ll_rows`)."""
     bw, n = ab.shape[0] - 1, ab.shape[1]
     rev = np.zeros_like(ab)
     for k in range(bw + 1):
@@ -505,15 +506,15 @@ def _ul_rows(ab: np.ndarray) -> np.ndarray:
     ub = np.zeros_like(lr)
     for k in range(bw + 1):
         ub[k, :n - k] = lr[k, :n - k][::-1]
-    ub = _padded_band(ub)                                  # ub[k, i] = U[i, i+k]
+    ub = _padded_band(ub, bw, pad)                         # ub[k, i] = U[i, i+k]
     N = ub.shape[1]
-    rows = np.zeros((2 * BW + 1, N))
-    inner = slice(P, N - P)
+    rows = np.zeros((2 * bw + 1, N))
+    inner = slice(pad, N - pad)
     diag = ub[0, inner]
     rows[0, inner] = 1.0 / diag
-    for k in range(1, BW + 1):
-        rows[k, inner] = ub[k, inner] / diag                # U[i, i+k] / U[i, i]
-        rows[BW + k, inner] = ub[k, P - k:N - P - k] / diag  # U[i-k, i] / U[i, i]
+    for k in range(1, bw + 1):
+        rows[k, inner] = ub[k, inner] / diag                    # U[i, i+k] / U[i, i]
+        rows[bw + k, inner] = ub[k, pad - k:N - pad - k] / diag  # U[i-k, i] / U[i, i]
     return rows
 
 

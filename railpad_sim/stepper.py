@@ -5,6 +5,8 @@ fast paths behind it, each tested equal to it, tried in this order:
 
 - :mod:`railpad_sim.fast`: the fused linear-harmonic kernel (a linear system of half-bandwidth
   <= 3, diagonal damping, a :class:`~railpad_sim.loads.HarmonicPointLoad` without static part);
+- :mod:`railpad_sim.fast_wide`: the same fused kernel for one case of any half-bandwidth up to 8
+  and a banded damping (the ballasted track, absorbing ends);
 - :mod:`railpad_sim.compiled`: the compiled band stepper (any half-bandwidth, linear or with
   :class:`~railpad_sim.pad_dynamics.NonlinearPads`, with or without wheels on Hertz springs
   (:class:`~railpad_sim.wheels.HertzWheels`), one case, constant and point loads the kernel
@@ -16,7 +18,7 @@ Nothing else imports the fast paths.
 """
 from __future__ import annotations
 
-from . import compiled, fast, fast_band, jit
+from . import compiled, fast, fast_band, fast_wide, jit
 from .bathe import BatheStepper
 from .loads import HarmonicPointLoad
 from .system import DynamicSystem
@@ -28,10 +30,12 @@ def make_stepper(system: DynamicSystem, dt_s: float, force, **kw) -> BatheSteppe
     stepper. When a
     compiled stepper is unavailable it says so once per process (a RuntimeWarning)."""
     if isinstance(force, HarmonicPointLoad) and system.linear:
-        if fast.unsupported_reason(system, force) is None:
-            for name in ("residual_tolerance_N", "relative_tolerance", "max_iterations"):
-                kw.pop(name, None)
-            return fast.CompiledBatheStepper(system, dt_s, force, **kw)
+        for module, fused in ((fast, fast.CompiledBatheStepper),
+                              (fast_wide, fast_wide.FusedBandStepper)):
+            if module.unsupported_reason(system, force) is None:
+                for name in ("residual_tolerance_N", "relative_tolerance", "max_iterations"):
+                    kw.pop(name, None)
+                return fused(system, dt_s, force, **kw)
     reason = compiled.unsupported_reason(system, force)
     if reason is None:
         return compiled.CompiledBandStepper(system, dt_s, force, **kw)

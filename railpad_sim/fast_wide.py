@@ -1,0 +1,319 @@
+"""The fused linear Bathe kernel of :mod:`railpad_sim.fast` for any half-bandwidth and a banded damping.
+
+:class:`FusedBandStepper` is a :class:`railpad_sim.bathe.BatheStepper` (same constructor,
+attributes, counters, consistent acceleration and step formulas) for one case of a *linear*
+system under a :class:`~railpad_sim.loads.HarmonicPointLoad` without static part, whose ``n``
+steps run in one compiled call: the cases the fused kernel of :mod:`railpad_sim.fast` does not
+take because the half-bandwidth is above 3 (the ballasted track's interleaved sleepers: 4) or the
+damping is not diagonal (the ballasted track's rail-sleeper dashpots, the absorbing ends' end
+dashpots). m cases at once stay with :mod:`railpad_sim.fast_band`.
+
+Why a module of its own, not a wider :mod:`railpad_sim.fast`: fast.py's one-case kernel is
+written out by hand for half-bandwidth 3 and a diagonal damping (its register names are the band
+offsets); this one is the same two-pass scheme with the band loops written once and unrolled by
+the compiler: the kernel is a closure of the half-bandwidths (:func:`_kernel`), so they are
+compile-time constants; the recurrences and matvec arguments live in tuples of constant length,
+shifted by one each row, which LLVM keeps in registers once the band loops are unrolled. One
+variant compiles per (half-bandwidth, mass reach, damping reach) triple (the ballasted track:
+(4, 4, 2); absorbing ends: (3, 3, 1)) and is then loaded from numba's on-disk cache.
+
+Each step is two fused sweeps (as in fast.py; the second effective matrix factored ``U U^T`` so
+that its triangular sweeps run opposite to the first solve's):
+
+- descending: solve 1's back substitution at row i (``u1``, ``v1``, ``p = c1 u + c2 u1``,
+  ``X = c1 v + c2 v1 + c3 p``) and, ``lag`` rows behind it (where ``X`` and ``p`` are complete),
+  solve 2's right-hand side ``f2 - M X - C p`` and its first (descending) sweep;
+- ascending: solve 2's second sweep at row i (``u2, v2, a2``, then ``X = a1 u + 2 b1 v + a`` and
+  ``d = b1 u + v`` of the next step), and ``lag`` rows behind it the next step's right-hand side
+  ``f1 + M X + C d`` and solve 1's forward substitution.
+
+``lag = max(mass reach, damping reach)``: a row's right-hand side needs ``X`` and ``p`` (``d``)
+that far on each side. The reaches are the highest nonzero diagonals of M and C (dropping zero
+diagonals drops terms that are exactly zero). Results agree with BatheStepper to rounding
+(~1e-13 relative; reciprocal diagonals, the second solve's other factorisation, FMAs).
+
+numba is optional (:mod:`railpad_sim.jit`): without it :func:`unsupported_reason` says so.
+"""
+from __future__ import annotations
+
+import functools
+import time
+
+import numpy as np
+
+from . import fast
+from .bathe import BatheStepper
+from .jit import AVAILABLE, REASON, jit
+from .loads import HarmonicPointLoad
+from .system import DynamicSystem
+
+#: widest half-bandwidth taken (register windows grow with it, and so does the compile time)
+MAX_BW = 8
+#: state fields per row: u, v, a, Y (solve 1: forward result, then u1), Z (solve 2: first
+#: sweep), F (the load: zero but in the load dof's row), X, D (the first right-hand side's
+#: matvec arguments, made once per call; later ones live in registers)
+NF = 8
+_U, _V, _A, _Y, _Z, _F, _X, _D = range(NF)
+
+#: compile seconds of each variant the first time this process used it (cache load or compile)
+COMPILE_SECONDS: dict[tuple[int, int, int], float] = {}
+
+
+def reach(band: np.ndarray) -> int:
+    """The highest diagonal of a lower band storage with a nonzero entry (0 for a diagonal or
+    zero matrix)."""
+    nz = np.flatnonzero(np.any(band != 0.0, axis=1))
+    return int(nz[-1]) if nz.size else 0
+
+
+def unsupported_reason(system: DynamicSystem, force) -> str | None:
+    """Why this stepper cannot take the system and load, or None if it can."""
+    if not AVAILABLE:
+        return REASON
+    if not isinstance(force, HarmonicPointLoad):
+        return f"the load is a {type(force).__name__}, not a HarmonicPointLoad"
+    if force.static_N != 0.0:
+        return "the load has a constant part (static_N)"
+    if not system.linear:
+        return "the system is not linear (internal force or attached bodies)"
+    if system.bandwidth > MAX_BW:
+        return f"half-bandwidth {system.bandwidth} > {MAX_BW}"
+    if np.broadcast_shapes(np.shape(force.amplitude_N), np.shape(force.omega_rad_s)):
+        return "more than one case (the batched kernels take those)"
+    return None
+
+
+def _layout(bw: int, bm: int, bc: int) -> tuple[int, int, int, int, int]:
+    """Coefficient offsets in a row, and the row length: row j holds (cM) ``M[j, j+m]``,
+    m = -bm..bm; (cC) ``C[j, j+m]``, m = -bc..bc; (cL) ``1 / L[j, j]``, ``L[j, j-k] / L[j, j]``
+    and ``L[j+k, j] / L[j, j]``, k = 1..bw (``A1 = L L^T``); (cU) ``1 / U[j, j]``,
+    ``U[j, j+k] / U[j, j]`` and ``U[j-k, j] / U[j, j]`` (``A2 = U U^T``)."""
+    cM = 0
+    cC = cM + 2 * bm + 1
+    cL = cC + 2 * bc + 1
+    cU = cL + 2 * bw + 1
+    return cM, cC, cL, cU, cU + 2 * bw + 1
+
+
+@functools.cache
+def _kernel(bw: int, bm: int, bc: int):
+    """The advance kernel for half-bandwidth ``bw``, mass reach ``bm``, damping reach ``bc``
+    (all constants of the closure: every band loop unrolls, every window is registers)."""
+    lag = max(bm, bc)
+    cM, cC, cL, cU, NC = _layout(bw, bm, bc)
+    cLf, cLb = cL + 1, cL + 1 + bw        # forward (L[j, j-k]), back (L[j+k, j]) coefficients
+    cUf, cUb = cU + 1, cU + 1 + bw        # first sweep (U[j, j+k]), second (U[j-k, j])
+    zq = (0.0,) * bw                      # recurrence windows: rows i -+ 1 .. i -+ bw
+    zx = (0.0,) * (lag + bm + 1)          # X at rows i .. i -+ (lag + bm)
+    zp = (0.0,) * (lag + bc + 1)          # p (descending), d (ascending) at rows i .. i -+ (lag + bc)
+    _u = np.uint64
+    uNF, uNC, ulag = _u(NF), _u(NC), _u(lag)
+    fU, fV, fA, fY, fZ, fF, fX, fD = (_u(f) for f in range(NF))
+
+    @jit()
+    def advance(nsteps, n0, t0, dt, g, a1, b1, c1, c2, c3, K, S, fo, amp, omega, tstart, rec,
+                out):  # pragma: no cover - compiled
+        """``nsteps`` Bathe steps of one case in place on the flat state ``S`` (row i: fields
+        ``S[i * NF + f]``; ``bw`` rows of zero padding at each end, zero coefficients there);
+        ``out[s, r] = u[rec[r]]`` (padded row index) after step s; step s starts at
+        ``t0 + (n0 + s) dt``; ``fo``: the load's entry in S."""
+        if nsteps <= 0:
+            return
+        N = _u(S.shape[0] // NF)
+        lo = _u(bw)
+        hi = N - _u(bw)
+        b2 = b1 * 2.0
+        nrec = rec.shape[0]
+        # the first right-hand side: rhs = f1 + M X + C d, then the forward substitution
+        for i in range(_u(0), N):
+            o = i * uNF
+            S[o + fX] = a1 * S[o + fU] + b2 * S[o + fV] + S[o + fA]
+            S[o + fD] = b1 * S[o + fU] + S[o + fV]
+        S[fo] = amp * np.sin(omega * ((t0 + n0 * dt + g * dt) - tstart))
+        for j in range(lo, hi):
+            oj = j * uNF
+            kj = j * uNC
+            r = S[oj + fF]
+            for m in range(2 * bm + 1):
+                r += K[kj + _u(cM + m)] * S[oj + _u(m) * uNF - _u(bm) * uNF + fX]
+            for m in range(2 * bc + 1):
+                r += K[kj + _u(cC + m)] * S[oj + _u(m) * uNF - _u(bc) * uNF + fD]
+            y = r * K[kj + _u(cL)]
+            for t in range(bw):
+                kk = bw - t     # newest (row j - 1) last
+                y -= K[kj + _u(cLf + kk - 1)] * S[oj - _u(kk) * uNF + fY]
+            S[oj + fY] = y
+        for s in range(nsteps):
+            tk = t0 + (n0 + s) * dt
+            S[fo] = amp * np.sin(omega * ((tk + dt) - tstart))
+            # descending: q = u1 at rows i+1.., z = solve 2 at rows j+1.., xw[m] = X at row
+            # i + m, pw[m] = p at row i + m (row j = i + lag: xw[lag + m] is X at j + m)
+            q = zq
+            z = zq
+            xw = zx
+            pw = zp
+            top = hi - _u(1)
+            for ii in range(_u(0), hi - lo + ulag):
+                i = top - ii
+                o = i * uNF
+                k = i * uNC
+                w1 = S[o + fY] * K[k + _u(cL)]
+                for t in range(bw):
+                    kk = bw - 1 - t
+                    w1 -= K[k + _u(cLb + kk)] * q[kk]
+                S[o + fY] = w1
+                q = (w1,) + q[:-1]
+                ui = S[o + fU]
+                vi = S[o + fV]
+                v1 = b1 * (w1 - ui) - vi
+                p = c1 * ui + c2 * w1
+                xw = (c1 * vi + c2 * v1 + c3 * p,) + xw[:-1]
+                pw = (p,) + pw[:-1]
+                j = i + ulag
+                oj = j * uNF
+                kj = j * uNC
+                mx = 0.0
+                for m in range(2 * bm + 1):
+                    mx += K[kj + _u(cM + m)] * xw[lag - bm + m]
+                for m in range(2 * bc + 1):
+                    mx += K[kj + _u(cC + m)] * pw[lag - bc + m]
+                zj = (S[oj + fF] - mx) * K[kj + _u(cU)]
+                for t in range(bw):
+                    kk = bw - 1 - t
+                    zj -= K[kj + _u(cUf + kk)] * z[kk]
+                S[oj + fZ] = zj
+                z = (zj,) + z[:-1]
+            # ascending: q = u2 at rows i-1.., e = solve 1 at rows j-1.., xw[m] = X at row
+            # i - m, dw[m] = d at row i - m (row j = i - lag: xw[lag - m] is X at j + m)
+            tk = t0 + (n0 + s + 1) * dt
+            S[fo] = amp * np.sin(omega * ((tk + g * dt) - tstart))
+            q = zq
+            e = zq
+            xw = zx
+            dw = zp
+            for i in range(lo, hi + ulag):
+                o = i * uNF
+                k = i * uNC
+                w2 = S[o + fZ] * K[k + _u(cU)]
+                for t in range(bw):
+                    kk = bw - 1 - t
+                    w2 -= K[k + _u(cUb + kk)] * q[kk]
+                q = (w2,) + q[:-1]
+                ui = S[o + fU]
+                vi = S[o + fV]
+                w1 = S[o + fY]
+                v1 = b1 * (w1 - ui) - vi
+                p = c1 * ui + c2 * w1
+                vn = p + c3 * w2
+                an = c1 * vi + c2 * v1 + c3 * vn
+                S[o + fU] = w2
+                S[o + fV] = vn
+                S[o + fA] = an
+                xw = (a1 * w2 + b2 * vn + an,) + xw[:-1]
+                dw = (b1 * w2 + vn,) + dw[:-1]
+                j = i - ulag
+                oj = j * uNF
+                kj = j * uNC
+                mx = 0.0
+                for m in range(2 * bm + 1):
+                    mx += K[kj + _u(cM + m)] * xw[lag + bm - m]
+                for m in range(2 * bc + 1):
+                    mx += K[kj + _u(cC + m)] * dw[lag + bc - m]
+                y = (S[oj + fF] + mx) * K[kj + _u(cL)]
+                for t in range(bw):
+                    kk = bw - 1 - t
+                    y -= K[kj + _u(cLf + kk)] * e[kk]
+                S[oj + fY] = y
+                e = (y,) + e[:-1]
+            for r_ in range(nrec):
+                out[s, r_] = S[_u(rec[r_]) * uNF + fU]
+        S[fo] = 0.0
+
+    return advance
+
+
+def _full_rows(ab: np.ndarray, b: int, pad: int) -> np.ndarray:
+    """Rows of the symmetric band ``ab`` (lower storage, >= b + 1 rows used: b): shape
+    (2 b + 1, n + 2 pad), entry (b + m, j) = ``A[j, j + m]`` in padded index, zero outside."""
+    lb = fast._padded_band(ab[:b + 1], b, pad)           # lb[k, i] = A[i+k, i]
+    N = lb.shape[1]
+    out = np.zeros((2 * b + 1, N))
+    out[b] = lb[0]
+    for k in range(1, b + 1):
+        out[b + k] = lb[k]                               # A[j, j+k] = A[j+k, j]
+        out[b - k, k:] = lb[k, :N - k]                   # A[j, j-k] = lb[k, j-k]
+    return out
+
+
+class FusedBandStepper(fast.CompiledBatheStepper):
+    """:class:`BatheStepper` whose steps run in one fused compiled kernel: one case, a linear
+    system of any half-bandwidth up to :data:`MAX_BW` with any banded damping, a
+    :class:`HarmonicPointLoad` without static part. Attributes, counters, load handling and
+    results as :class:`railpad_sim.fast.CompiledBatheStepper` (to rounding); ``u, v, a`` are
+    plain arrays, assigning them between calls is honoured."""
+
+    def __init__(self, system: DynamicSystem, dt_s: float, force: HarmonicPointLoad, *, u0=None,
+                 v0=None, t0_s: float = 0.0, gamma: float = 0.5):
+        if not AVAILABLE:
+            raise RuntimeError(f"compiled stepper unavailable: {REASON}")
+        reason = unsupported_reason(system, force)
+        if reason:
+            error = TypeError if not isinstance(force, HarmonicPointLoad) else ValueError
+            raise error(f"FusedBandStepper cannot run this case: {reason}")
+        bw = max(system.bandwidth, 1)
+        bm, bc = reach(system.mass_band), reach(system.damping_band)
+        self._bands = (bw, bm, bc)
+        self._factor_forms = [functools.partial(fast._ll_rows, bw=bw, pad=bw),
+                              functools.partial(fast._ul_rows, bw=bw, pad=bw)]
+        BatheStepper.__init__(self, system, dt_s, force, u0=u0, v0=v0, t0_s=t0_s, gamma=gamma)
+        assert not self._factor_forms, "BatheStepper no longer factors A1 and A2 via _factor"
+        K = np.concatenate([_full_rows(system.mass_band, bm, bw),
+                            _full_rows(system.damping_band, bc, bw), *self._chol])
+        assert K.shape[0] == _layout(bw, bm, bc)[4]
+        self._K = np.ascontiguousarray(K.T).ravel()
+        self._advance = _compiled(bw, bm, bc)
+
+    def advance(self, n: int, record_dofs=None) -> np.ndarray | None:
+        """Take ``n`` steps in one compiled call; with ``record_dofs`` return ``u[record_dofs]``
+        after every step, shape ``(n,) + u[record_dofs].shape`` (as :meth:`BatheStepper.advance`).
+        """
+        n = int(n)
+        if n < 0:
+            raise ValueError(f"n = {n!r} is not allowed: >= 0")
+        nd = self.system.n_dofs
+        P = self._bands[0]
+        if record_dofs is None:
+            rec = np.zeros(0, dtype=np.int64)
+        else:
+            idx = np.arange(nd)[record_dofs]
+            rec = np.ascontiguousarray(idx.ravel(), dtype=np.int64) + P
+        dof, amp, omega, tstart = self._load_params(self._force)
+        S = np.zeros((nd + 2 * P, NF))
+        S[P:P + nd, _U], S[P:P + nd, _V], S[P:P + nd, _A] = self.u, self.v, self.a
+        out = np.empty((n, rec.size))
+        self._advance(n, int(self.n_steps), float(self._t0_s), float(self.dt_s),
+                      float(self.gamma), *self._kernel_coefficients(), self._K, S.reshape(-1),
+                      (dof + P) * NF + _F, amp, omega, tstart, rec, out)
+        self.u, self.v = S[P:P + nd, _U].copy(), S[P:P + nd, _V].copy()
+        if n:
+            self.a = S[P:P + nd, _A].copy()
+        self.n_steps += n
+        self.n_solves += 2 * n
+        if record_dofs is None:
+            return None
+        return np.ascontiguousarray(out).reshape((n,) + idx.shape)
+
+
+def _compiled(bw: int, bm: int, bc: int):
+    """The variant's kernel, compiled (or loaded from the on-disk cache) on first use; the
+    seconds that took go into :data:`COMPILE_SECONDS`."""
+    key = (bw, bm, bc)
+    kernel = _kernel(*key)
+    if key not in COMPILE_SECONDS:
+        start = time.perf_counter()
+        S = np.zeros((2 * bw + 1) * NF)
+        K = np.zeros((2 * bw + 1) * _layout(*key)[4])
+        kernel(1, 0, 0.0, 1e-3, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0, K, S, _F, 0.0, 1.0, 0.0,
+               np.zeros(0, dtype=np.int64), np.empty((1, 0)))
+        COMPILE_SECONDS[key] = time.perf_counter() - start
+    return kernel
