@@ -172,12 +172,15 @@ def _kernel(bw: int, bm: int, bc: int):
                 j = i + ulag
                 oj = j * uNF
                 kj = j * uNC
-                mx = 0.0
-                for m in range(2 * bm + 1):
-                    mx += K[kj + _u(cM + m)] * xw[lag - bm + m]
-                for m in range(2 * bc + 1):
-                    mx += K[kj + _u(cC + m)] * pw[lag - bc + m]
-                zj = (S[oj + fF] - mx) * K[kj + _u(cU)]
+                # f2 - C p - M X, the oldest terms first: the newest X (row i) enters last
+                r = S[oj + fF]
+                for t in range(2 * bc + 1):
+                    m = 2 * bc - t
+                    r -= K[kj + _u(cC + m)] * pw[lag - bc + m]
+                for t in range(2 * bm + 1):
+                    m = 2 * bm - t
+                    r -= K[kj + _u(cM + m)] * xw[lag - bm + m]
+                zj = r * K[kj + _u(cU)]
                 for t in range(bw):
                     kk = bw - 1 - t
                     zj -= K[kj + _u(cUf + kk)] * z[kk]
@@ -214,12 +217,13 @@ def _kernel(bw: int, bm: int, bc: int):
                 j = i - ulag
                 oj = j * uNF
                 kj = j * uNC
-                mx = 0.0
-                for m in range(2 * bm + 1):
-                    mx += K[kj + _u(cM + m)] * xw[lag + bm - m]
+                # f1 + C d + M X, the oldest terms first
+                r = S[oj + fF]
                 for m in range(2 * bc + 1):
-                    mx += K[kj + _u(cC + m)] * dw[lag + bc - m]
-                y = (S[oj + fF] + mx) * K[kj + _u(cL)]
+                    r += K[kj + _u(cC + m)] * dw[lag + bc - m]
+                for m in range(2 * bm + 1):
+                    r += K[kj + _u(cM + m)] * xw[lag + bm - m]
+                y = r * K[kj + _u(cL)]
                 for t in range(bw):
                     kk = bw - 1 - t
                     y -= K[kj + _u(cLf + kk)] * e[kk]
