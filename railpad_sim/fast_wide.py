@@ -47,6 +47,9 @@ from .jit import AVAILABLE, REASON, jit
 from .loads import HarmonicPointLoad
 from .system import DynamicSystem
 
+if AVAILABLE:
+    from numba.cpython.unsafe.tuple import tuple_setitem    # a tuple with one entry replaced
+
 #: widest half-bandwidth taken (register windows grow with it, and so does the compile time)
 MAX_BW = 8
 #: state fields per row: u, v, a, Y (solve 1: forward result, then u1), Z (solve 2: first
@@ -83,45 +86,134 @@ def unsupported_reason(system: DynamicSystem, force) -> str | None:
     return None
 
 
-def _layout(bw: int, bm: int, bc: int) -> tuple[int, int, int, int, int]:
-    """Coefficient offsets in a row, and the row length: row j holds (cM) ``M[j, j+m]``,
-    m = -bm..bm; (cC) ``C[j, j+m]``, m = -bc..bc; (cL) ``1 / L[j, j]``, ``L[j, j-k] / L[j, j]``
-    and ``L[j+k, j] / L[j, j]``, k = 1..bw (``A1 = L L^T``); (cU) ``1 / U[j, j]``,
-    ``U[j, j+k] / U[j, j]`` and ``U[j-k, j] / U[j, j]`` (``A2 = U U^T``)."""
-    cM = 0
-    cC = cM + 2 * bm + 1
-    cL = cC + 2 * bc + 1
+def _layout(bw: int, bm: int, bc: int) -> tuple[int, ...]:
+    """Coefficient offsets in a row, and the row length: row j holds (cMr) ``M[j, j+k]`` and
+    (cMl) ``M[j, j-k]``, k = 0..bm (the ascending and the descending pass's halves: the
+    diagonal is in both); (cCr, cCl) the same of C, k = 0..bc; (cL) ``1 / L[j, j]``,
+    ``L[j, j-k] / L[j, j]`` and ``L[j+k, j] / L[j, j]``, k = 1..bw (``A1 = L L^T``); (cU)
+    ``1 / U[j, j]``, ``U[j, j+k] / U[j, j]`` and ``U[j-k, j] / U[j, j]`` (``A2 = U U^T``)."""
+    cMr = 0
+    cMl = cMr + bm + 1
+    cCr = cMl + bm + 1
+    cCl = cCr + bc + 1
+    cL = cCl + bc + 1
     cU = cL + 2 * bw + 1
-    return cM, cC, cL, cU, cU + 2 * bw + 1
+    return cMr, cMl, cCr, cCl, cL, cU, cU + 2 * bw + 1
 
 
 @functools.cache
 def _kernel(bw: int, bm: int, bc: int):
     """The advance kernel for half-bandwidth ``bw``, mass reach ``bm``, damping reach ``bc``
-    (all constants of the closure: every band loop unrolls, every window is registers)."""
+    (all constants of the closure: every band loop unrolls, every window is registers). The
+    row loops take two rows an iteration (the windows shift by two: half the register moves),
+    running over one more padding row where the count is odd (bw + 1 rows of padding)."""
     lag = max(bm, bc)
-    cM, cC, cL, cU, NC = _layout(bw, bm, bc)
+    cMr, cMl, cCr, cCl, cL, cU, NC = _layout(bw, bm, bc)
     cLf, cLb = cL + 1, cL + 1 + bw        # forward (L[j, j-k]), back (L[j+k, j]) coefficients
     cUf, cUb = cU + 1, cU + 1 + bw        # first sweep (U[j, j+k]), second (U[j-k, j])
     zq = (0.0,) * bw                      # recurrence windows: rows i -+ 1 .. i -+ bw
-    zx = (0.0,) * (lag + bm + 1)          # X at rows i .. i -+ (lag + bm)
-    zp = (0.0,) * (lag + bc + 1)          # p (descending), d (ascending) at rows i .. i -+ (lag + bc)
+    zx = (0.0,) * (lag + 1)               # X, p (descending), d (ascending) at rows i .. i -+ lag
+    zm = (0.0,) * max(bm, 1)              # pending sums of the mass and damping products
+    zc = (0.0,) * max(bc, 1)
     _u = np.uint64
-    uNF, uNC, ulag = _u(NF), _u(NC), _u(lag)
+    uNF, uNC, ulag, upad = _u(NF), _u(NC), _u(lag), _u(bw + 1)
     fU, fV, fA, fY, fZ, fF, fX, fD = (_u(f) for f in range(NF))
+
+    @jit(inline="always")
+    def band(r, sign, K, kj, c0, b, w, pend, xj):  # pragma: no cover - compiled
+        """``r + sign (A x)[j]`` for a symmetric band A of reach ``b`` (``b + 1`` coefficients
+        of row j from ``K[kj + c0]`` on, in the pass's order) and the pending window: ``pend[0]``
+        holds the terms of rows done earlier in the pass, ``w[lag - k]`` is x at the k-th next
+        row; returns the sum and the window shifted to the next row, with row j's contributions
+        ``A[j + k, j] x[j]`` to the rows after it added (each coefficient is loaded once)."""
+        r = r + sign * pend[0]
+        for k in range(b + 1):
+            r = r + sign * (K[kj + _u(c0 + k)] * w[lag - k])
+        nxt = pend[1:] + (0.0,)
+        for k in range(1, b + 1):
+            nxt = tuple_setitem(nxt, k - 1, nxt[k - 1] + K[kj + _u(c0 + k)] * xj)
+        return r, nxt
+
+    @jit(inline="always")
+    def down(i, S, K, q, z, xw, pw, pm, pc, b1, c1, c2, c3):  # pragma: no cover - compiled
+        """Descending pass at row i: q = u1 at rows i+1.., z = solve 2 at rows j+1..,
+        xw[m] = X at row i + m, pw[m] = p at row i + m (row j = i + lag: xw[lag - k] is X at
+        j - k); pm, pc: the pending mass and damping terms of rows j, j-1, .."""
+        o = i * uNF
+        k = i * uNC
+        w1 = S[o + fY] * K[k + _u(cL)]
+        for t in range(bw):
+            kk = bw - 1 - t
+            w1 -= K[k + _u(cLb + kk)] * q[kk]
+        S[o + fY] = w1
+        ui = S[o + fU]
+        vi = S[o + fV]
+        v1 = b1 * (w1 - ui) - vi
+        p = c1 * ui + c2 * w1
+        xw = (c1 * vi + c2 * v1 + c3 * p,) + xw[:-1]
+        pw = (p,) + pw[:-1]
+        j = i + ulag
+        oj = j * uNF
+        kj = j * uNC
+        # f2 - C p - M X, the row's left halves C[j, j-k], M[j, j-k] (k = 0..b): the newest X
+        # (row i) enters last
+        r, pc = band(S[oj + fF], -1.0, K, kj, cCl, bc, pw, pc, pw[lag])
+        r, pm = band(r, -1.0, K, kj, cMl, bm, xw, pm, xw[lag])
+        zj = r * K[kj + _u(cU)]
+        for t in range(bw):
+            kk = bw - 1 - t
+            zj -= K[kj + _u(cUf + kk)] * z[kk]
+        S[oj + fZ] = zj
+        return (w1,) + q[:-1], (zj,) + z[:-1], xw, pw, pm, pc
+
+    @jit(inline="always")
+    def up(i, S, K, q, e, xw, dw, pm, pc, a1, b1, b2, c1, c2, c3):  # pragma: no cover - compiled
+        """Ascending pass at row i: q = u2 at rows i-1.., e = solve 1 at rows j-1..,
+        xw[m] = X at row i - m, dw[m] = d at row i - m (row j = i - lag: xw[lag - k] is X at
+        j + k); pm, pc: the pending mass and damping terms of rows j, j+1, .."""
+        o = i * uNF
+        k = i * uNC
+        w2 = S[o + fZ] * K[k + _u(cU)]
+        for t in range(bw):
+            kk = bw - 1 - t
+            w2 -= K[k + _u(cUb + kk)] * q[kk]
+        ui = S[o + fU]
+        vi = S[o + fV]
+        w1 = S[o + fY]
+        v1 = b1 * (w1 - ui) - vi
+        p = c1 * ui + c2 * w1
+        vn = p + c3 * w2
+        an = c1 * vi + c2 * v1 + c3 * vn
+        S[o + fU] = w2
+        S[o + fV] = vn
+        S[o + fA] = an
+        xw = (a1 * w2 + b2 * vn + an,) + xw[:-1]
+        dw = (b1 * w2 + vn,) + dw[:-1]
+        j = i - ulag
+        oj = j * uNF
+        kj = j * uNC
+        # f1 + C d + M X, the row's right halves C[j, j+k], M[j, j+k] (k = 0..b)
+        r, pc = band(S[oj + fF], 1.0, K, kj, cCr, bc, dw, pc, dw[lag])
+        r, pm = band(r, 1.0, K, kj, cMr, bm, xw, pm, xw[lag])
+        y = r * K[kj + _u(cL)]
+        for t in range(bw):
+            kk = bw - 1 - t
+            y -= K[kj + _u(cLf + kk)] * e[kk]
+        S[oj + fY] = y
+        return (w2,) + q[:-1], (y,) + e[:-1], xw, dw, pm, pc
 
     @jit()
     def advance(nsteps, n0, t0, dt, g, a1, b1, c1, c2, c3, K, S, fo, amp, omega, tstart, rec,
                 out):  # pragma: no cover - compiled
         """``nsteps`` Bathe steps of one case in place on the flat state ``S`` (row i: fields
-        ``S[i * NF + f]``; ``bw`` rows of zero padding at each end, zero coefficients there);
+        ``S[i * NF + f]``; bw + 1 rows of zero padding at each end, zero coefficients there);
         ``out[s, r] = u[rec[r]]`` (padded row index) after step s; step s starts at
         ``t0 + (n0 + s) dt``; ``fo``: the load's entry in S."""
         if nsteps <= 0:
             return
         N = _u(S.shape[0] // NF)
-        lo = _u(bw)
-        hi = N - _u(bw)
+        lo = upad
+        hi = N - upad
         b2 = b1 * 2.0
         nrec = rec.shape[0]
         # the first right-hand side: rhs = f1 + M X + C d, then the forward substitution
@@ -133,102 +225,38 @@ def _kernel(bw: int, bm: int, bc: int):
         for j in range(lo, hi):
             oj = j * uNF
             kj = j * uNC
-            r = S[oj + fF]
-            for m in range(2 * bm + 1):
-                r += K[kj + _u(cM + m)] * S[oj + _u(m) * uNF - _u(bm) * uNF + fX]
-            for m in range(2 * bc + 1):
-                r += K[kj + _u(cC + m)] * S[oj + _u(m) * uNF - _u(bc) * uNF + fD]
+            r = S[oj + fF] + K[kj + _u(cMr)] * S[oj + fX] + K[kj + _u(cCr)] * S[oj + fD]
+            for k in range(1, bm + 1):
+                r += K[kj + _u(cMr + k)] * S[oj + _u(k) * uNF + fX]
+                r += K[kj + _u(cMl + k)] * S[oj - _u(k) * uNF + fX]
+            for k in range(1, bc + 1):
+                r += K[kj + _u(cCr + k)] * S[oj + _u(k) * uNF + fD]
+                r += K[kj + _u(cCl + k)] * S[oj - _u(k) * uNF + fD]
             y = r * K[kj + _u(cL)]
             for t in range(bw):
                 kk = bw - t     # newest (row j - 1) last
                 y -= K[kj + _u(cLf + kk - 1)] * S[oj - _u(kk) * uNF + fY]
             S[oj + fY] = y
+        # rows of each pass (j = i -+ lag must cover lo .. hi - 1), rounded up to even
+        half = (hi - lo + ulag + _u(1)) // _u(2)
+        first = lo - ulag + _u(2) * half - _u(1)
         for s in range(nsteps):
             tk = t0 + (n0 + s) * dt
             S[fo] = amp * np.sin(omega * ((tk + dt) - tstart))
-            # descending: q = u1 at rows i+1.., z = solve 2 at rows j+1.., xw[m] = X at row
-            # i + m, pw[m] = p at row i + m (row j = i + lag: xw[lag + m] is X at j + m)
-            q = zq
-            z = zq
-            xw = zx
-            pw = zp
-            top = hi - _u(1)
-            for ii in range(_u(0), hi - lo + ulag):
-                i = top - ii
-                o = i * uNF
-                k = i * uNC
-                w1 = S[o + fY] * K[k + _u(cL)]
-                for t in range(bw):
-                    kk = bw - 1 - t
-                    w1 -= K[k + _u(cLb + kk)] * q[kk]
-                S[o + fY] = w1
-                q = (w1,) + q[:-1]
-                ui = S[o + fU]
-                vi = S[o + fV]
-                v1 = b1 * (w1 - ui) - vi
-                p = c1 * ui + c2 * w1
-                xw = (c1 * vi + c2 * v1 + c3 * p,) + xw[:-1]
-                pw = (p,) + pw[:-1]
-                j = i + ulag
-                oj = j * uNF
-                kj = j * uNC
-                # f2 - C p - M X, the oldest terms first: the newest X (row i) enters last
-                r = S[oj + fF]
-                for t in range(2 * bc + 1):
-                    m = 2 * bc - t
-                    r -= K[kj + _u(cC + m)] * pw[lag - bc + m]
-                for t in range(2 * bm + 1):
-                    m = 2 * bm - t
-                    r -= K[kj + _u(cM + m)] * xw[lag - bm + m]
-                zj = r * K[kj + _u(cU)]
-                for t in range(bw):
-                    kk = bw - 1 - t
-                    zj -= K[kj + _u(cUf + kk)] * z[kk]
-                S[oj + fZ] = zj
-                z = (zj,) + z[:-1]
-            # ascending: q = u2 at rows i-1.., e = solve 1 at rows j-1.., xw[m] = X at row
-            # i - m, dw[m] = d at row i - m (row j = i - lag: xw[lag - m] is X at j + m)
+            q, z, xw, pw, pm, pc = zq, zq, zx, zx, zm, zc
+            for h in range(_u(0), half):
+                i = first - _u(2) * h
+                q, z, xw, pw, pm, pc = down(i, S, K, q, z, xw, pw, pm, pc, b1, c1, c2, c3)
+                q, z, xw, pw, pm, pc = down(i - _u(1), S, K, q, z, xw, pw, pm, pc, b1, c1, c2,
+                                            c3)
             tk = t0 + (n0 + s + 1) * dt
             S[fo] = amp * np.sin(omega * ((tk + g * dt) - tstart))
-            q = zq
-            e = zq
-            xw = zx
-            dw = zp
-            for i in range(lo, hi + ulag):
-                o = i * uNF
-                k = i * uNC
-                w2 = S[o + fZ] * K[k + _u(cU)]
-                for t in range(bw):
-                    kk = bw - 1 - t
-                    w2 -= K[k + _u(cUb + kk)] * q[kk]
-                q = (w2,) + q[:-1]
-                ui = S[o + fU]
-                vi = S[o + fV]
-                w1 = S[o + fY]
-                v1 = b1 * (w1 - ui) - vi
-                p = c1 * ui + c2 * w1
-                vn = p + c3 * w2
-                an = c1 * vi + c2 * v1 + c3 * vn
-                S[o + fU] = w2
-                S[o + fV] = vn
-                S[o + fA] = an
-                xw = (a1 * w2 + b2 * vn + an,) + xw[:-1]
-                dw = (b1 * w2 + vn,) + dw[:-1]
-                j = i - ulag
-                oj = j * uNF
-                kj = j * uNC
-                # f1 + C d + M X, the oldest terms first
-                r = S[oj + fF]
-                for m in range(2 * bc + 1):
-                    r += K[kj + _u(cC + m)] * dw[lag + bc - m]
-                for m in range(2 * bm + 1):
-                    r += K[kj + _u(cM + m)] * xw[lag + bm - m]
-                y = r * K[kj + _u(cL)]
-                for t in range(bw):
-                    kk = bw - 1 - t
-                    y -= K[kj + _u(cLf + kk)] * e[kk]
-                S[oj + fY] = y
-                e = (y,) + e[:-1]
+            q, e, xw, dw, pm, pc = zq, zq, zx, zx, zm, zc
+            for h in range(_u(0), half):
+                i = lo + _u(2) * h
+                q, e, xw, dw, pm, pc = up(i, S, K, q, e, xw, dw, pm, pc, a1, b1, b2, c1, c2, c3)
+                q, e, xw, dw, pm, pc = up(i + _u(1), S, K, q, e, xw, dw, pm, pc, a1, b1, b2, c1,
+                                          c2, c3)
             for r_ in range(nrec):
                 out[s, r_] = S[_u(rec[r_]) * uNF + fU]
         S[fo] = 0.0
@@ -236,16 +264,16 @@ def _kernel(bw: int, bm: int, bc: int):
     return advance
 
 
-def _full_rows(ab: np.ndarray, b: int, pad: int) -> np.ndarray:
-    """Rows of the symmetric band ``ab`` (lower storage, >= b + 1 rows used: b): shape
-    (2 b + 1, n + 2 pad), entry (b + m, j) = ``A[j, j + m]`` in padded index, zero outside."""
+def _halves(ab: np.ndarray, b: int, pad: int) -> np.ndarray:
+    """Row halves of the symmetric band ``ab`` (lower storage; its first b + 1 rows): shape
+    (2 b + 2, n + 2 pad), entries (k, j) = ``A[j, j+k]`` and (b + 1 + k, j) = ``A[j, j-k]``,
+    k = 0..b, in padded index, zero outside the matrix."""
     lb = fast._padded_band(ab[:b + 1], b, pad)           # lb[k, i] = A[i+k, i]
     N = lb.shape[1]
-    out = np.zeros((2 * b + 1, N))
-    out[b] = lb[0]
-    for k in range(1, b + 1):
-        out[b + k] = lb[k]                               # A[j, j+k] = A[j+k, j]
-        out[b - k, k:] = lb[k, :N - k]                   # A[j, j-k] = lb[k, j-k]
+    out = np.zeros((2 * b + 2, N))
+    out[:b + 1] = lb                                     # A[j, j+k] = A[j+k, j]
+    for k in range(b + 1):
+        out[b + 1 + k, k:] = lb[k, :N - k]               # A[j, j-k] = lb[k, j-k]
     return out
 
 
@@ -267,13 +295,13 @@ class FusedBandStepper(fast.CompiledBatheStepper):
         bw = max(system.bandwidth, 1)
         bm, bc = reach(system.mass_band), reach(system.damping_band)
         self._bands = (bw, bm, bc)
-        self._factor_forms = [functools.partial(fast._ll_rows, bw=bw, pad=bw),
-                              functools.partial(fast._ul_rows, bw=bw, pad=bw)]
+        self._factor_forms = [functools.partial(fast._ll_rows, bw=bw, pad=bw + 1),
+                              functools.partial(fast._ul_rows, bw=bw, pad=bw + 1)]
         BatheStepper.__init__(self, system, dt_s, force, u0=u0, v0=v0, t0_s=t0_s, gamma=gamma)
         assert not self._factor_forms, "BatheStepper no longer factors A1 and A2 via _factor"
-        K = np.concatenate([_full_rows(system.mass_band, bm, bw),
-                            _full_rows(system.damping_band, bc, bw), *self._chol])
-        assert K.shape[0] == _layout(bw, bm, bc)[4]
+        K = np.concatenate([_halves(system.mass_band, bm, bw + 1),
+                            _halves(system.damping_band, bc, bw + 1), *self._chol])
+        assert K.shape[0] == _layout(bw, bm, bc)[-1]
         self._K = np.ascontiguousarray(K.T).ravel()
         self._advance = _compiled(bw, bm, bc)
 
@@ -285,7 +313,7 @@ class FusedBandStepper(fast.CompiledBatheStepper):
         if n < 0:
             raise ValueError(f"n = {n!r} is not allowed: >= 0")
         nd = self.system.n_dofs
-        P = self._bands[0]
+        P = self._bands[0] + 1
         if record_dofs is None:
             rec = np.zeros(0, dtype=np.int64)
         else:
@@ -315,8 +343,8 @@ def _compiled(bw: int, bm: int, bc: int):
     kernel = _kernel(*key)
     if key not in COMPILE_SECONDS:
         start = time.perf_counter()
-        S = np.zeros((2 * bw + 1) * NF)
-        K = np.zeros((2 * bw + 1) * _layout(*key)[4])
+        S = np.zeros((2 * bw + 3) * NF)
+        K = np.zeros((2 * bw + 3) * _layout(*key)[-1])
         kernel(1, 0, 0.0, 1e-3, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0, K, S, _F, 0.0, 1.0, 0.0,
                np.zeros(0, dtype=np.int64), np.empty((1, 0)))
         COMPILE_SECONDS[key] = time.perf_counter() - start
