@@ -104,9 +104,7 @@ def _layout(bw: int, bm: int, bc: int) -> tuple[int, ...]:
 @functools.cache
 def _kernel(bw: int, bm: int, bc: int):
     """The advance kernel for half-bandwidth ``bw``, mass reach ``bm``, damping reach ``bc``
-    (all constants of the closure: every band loop unrolls, every window is registers). The
-    row loops take two rows an iteration (the windows shift by two: half the register moves),
-    running over one more padding row where the count is odd (bw + 1 rows of padding)."""
+    (all constants of the closure: every band loop unrolls, every window is registers)."""
     lag = max(bm, bc)
     cMr, cMl, cCr, cCl, cL, cU, NC = _layout(bw, bm, bc)
     cLf, cLb = cL + 1, cL + 1 + bw        # forward (L[j, j-k]), back (L[j+k, j]) coefficients
@@ -116,7 +114,7 @@ def _kernel(bw: int, bm: int, bc: int):
     zm = (0.0,) * max(bm, 1)              # pending sums of the mass and damping products
     zc = (0.0,) * max(bc, 1)
     _u = np.uint64
-    uNF, uNC, ulag, upad = _u(NF), _u(NC), _u(lag), _u(bw + 1)
+    uNF, uNC, ulag, upad = _u(NF), _u(NC), _u(lag), _u(bw)
     fU, fV, fA, fY, fZ, fF, fX, fD = (_u(f) for f in range(NF))
 
     @jit(inline="always")
@@ -206,7 +204,7 @@ def _kernel(bw: int, bm: int, bc: int):
     def advance(nsteps, n0, t0, dt, g, a1, b1, c1, c2, c3, K, S, fo, amp, omega, tstart, rec,
                 out):  # pragma: no cover - compiled
         """``nsteps`` Bathe steps of one case in place on the flat state ``S`` (row i: fields
-        ``S[i * NF + f]``; bw + 1 rows of zero padding at each end, zero coefficients there);
+        ``S[i * NF + f]``; bw rows of zero padding at each end, zero coefficients there);
         ``out[s, r] = u[rec[r]]`` (padded row index) after step s; step s starts at
         ``t0 + (n0 + s) dt``; ``fo``: the load's entry in S."""
         if nsteps <= 0:
@@ -237,26 +235,19 @@ def _kernel(bw: int, bm: int, bc: int):
                 kk = bw - t     # newest (row j - 1) last
                 y -= K[kj + _u(cLf + kk - 1)] * S[oj - _u(kk) * uNF + fY]
             S[oj + fY] = y
-        # rows of each pass (j = i -+ lag must cover lo .. hi - 1), rounded up to even
-        half = (hi - lo + ulag + _u(1)) // _u(2)
-        first = lo - ulag + _u(2) * half - _u(1)
         for s in range(nsteps):
             tk = t0 + (n0 + s) * dt
             S[fo] = amp * np.sin(omega * ((tk + dt) - tstart))
             q, z, xw, pw, pm, pc = zq, zq, zx, zx, zm, zc
-            for h in range(_u(0), half):
-                i = first - _u(2) * h
+            top = hi - _u(1)
+            for h in range(_u(0), hi - lo + ulag):     # j = i + lag covers lo .. hi - 1
+                i = top - h
                 q, z, xw, pw, pm, pc = down(i, S, K, q, z, xw, pw, pm, pc, b1, c1, c2, c3)
-                q, z, xw, pw, pm, pc = down(i - _u(1), S, K, q, z, xw, pw, pm, pc, b1, c1, c2,
-                                            c3)
             tk = t0 + (n0 + s + 1) * dt
             S[fo] = amp * np.sin(omega * ((tk + g * dt) - tstart))
             q, e, xw, dw, pm, pc = zq, zq, zx, zx, zm, zc
-            for h in range(_u(0), half):
-                i = lo + _u(2) * h
+            for i in range(lo, hi + ulag):
                 q, e, xw, dw, pm, pc = up(i, S, K, q, e, xw, dw, pm, pc, a1, b1, b2, c1, c2, c3)
-                q, e, xw, dw, pm, pc = up(i + _u(1), S, K, q, e, xw, dw, pm, pc, a1, b1, b2, c1,
-                                          c2, c3)
             for r_ in range(nrec):
                 out[s, r_] = S[_u(rec[r_]) * uNF + fU]
         S[fo] = 0.0
@@ -295,12 +286,12 @@ class FusedBandStepper(fast.CompiledBatheStepper):
         bw = max(system.bandwidth, 1)
         bm, bc = reach(system.mass_band), reach(system.damping_band)
         self._bands = (bw, bm, bc)
-        self._factor_forms = [functools.partial(fast._ll_rows, bw=bw, pad=bw + 1),
-                              functools.partial(fast._ul_rows, bw=bw, pad=bw + 1)]
+        self._factor_forms = [functools.partial(fast._ll_rows, bw=bw, pad=bw),
+                              functools.partial(fast._ul_rows, bw=bw, pad=bw)]
         BatheStepper.__init__(self, system, dt_s, force, u0=u0, v0=v0, t0_s=t0_s, gamma=gamma)
         assert not self._factor_forms, "BatheStepper no longer factors A1 and A2 via _factor"
-        K = np.concatenate([_halves(system.mass_band, bm, bw + 1),
-                            _halves(system.damping_band, bc, bw + 1), *self._chol])
+        K = np.concatenate([_halves(system.mass_band, bm, bw),
+                            _halves(system.damping_band, bc, bw), *self._chol])
         assert K.shape[0] == _layout(bw, bm, bc)[-1]
         self._K = np.ascontiguousarray(K.T).ravel()
         self._advance = _compiled(bw, bm, bc)
@@ -313,7 +304,7 @@ class FusedBandStepper(fast.CompiledBatheStepper):
         if n < 0:
             raise ValueError(f"n = {n!r} is not allowed: >= 0")
         nd = self.system.n_dofs
-        P = self._bands[0] + 1
+        P = self._bands[0]
         if record_dofs is None:
             rec = np.zeros(0, dtype=np.int64)
         else:
@@ -343,8 +334,8 @@ def _compiled(bw: int, bm: int, bc: int):
     kernel = _kernel(*key)
     if key not in COMPILE_SECONDS:
         start = time.perf_counter()
-        S = np.zeros((2 * bw + 3) * NF)
-        K = np.zeros((2 * bw + 3) * _layout(*key)[-1])
+        S = np.zeros((2 * bw + 1) * NF)
+        K = np.zeros((2 * bw + 1) * _layout(*key)[-1])
         kernel(1, 0, 0.0, 1e-3, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0, K, S, _F, 0.0, 1.0, 0.0,
                np.zeros(0, dtype=np.int64), np.empty((1, 0)))
         COMPILE_SECONDS[key] = time.perf_counter() - start
