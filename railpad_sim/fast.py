@@ -496,15 +496,15 @@ def _ll_rows(ab: np.ndarray, bw: int = BW, pad: int = P) -> np.ndarray:
 def _ul_rows(ab: np.ndarray, bw: int = BW, pad: int = P) -> np.ndarray:
     """Rows 12-18 of K for ``A = U U^T`` with U upper: U = J L' J for the Cholesky factor L' of
     the reversed matrix J A J; shape (7, n + 2 P) (for ``bw, pad``: as :func:`_ll_rows`)."""
-    bw, n = ab.shape[0] - 1, ab.shape[1]
+    b, n = ab.shape[0] - 1, ab.shape[1]
     rev = np.zeros_like(ab)
-    for k in range(bw + 1):
+    for k in range(b + 1):
         rev[k, :n - k] = ab[k, :n - k][::-1]                # (J A J)[i+k, i]
     lr = cholesky_banded(rev, lower=True)                  # lr[k, i] = L'[i+k, i]
     # U[i, i+k] = L'[n-1-i, n-1-i-k] = lr[k, n-1-i-k]: reversing row k's first n-k entries
     # gives ub[k, i] = U[i, i+k], the upper band in the same "lower" layout as M's
     ub = np.zeros_like(lr)
-    for k in range(bw + 1):
+    for k in range(b + 1):
         ub[k, :n - k] = lr[k, :n - k][::-1]
     ub = _padded_band(ub, bw, pad)                         # ub[k, i] = U[i, i+k]
     N = ub.shape[1]
