@@ -1,4 +1,4 @@
-"""The fused linear Bathe kernel of :mod:`railpad_sim.fast` for any half-bandwidth and a banded damping.
+"""The fused linear Bathe kernel of :mod:`railpad_sim.fast` for any half-bandwidth, banded damping.
 
 :class:`FusedBandStepper` is a :class:`railpad_sim.bathe.BatheStepper` (same constructor,
 attributes, counters, consistent acceleration and step formulas) for one case of a *linear*
@@ -48,7 +48,22 @@ from .loads import HarmonicPointLoad
 from .system import DynamicSystem
 
 if AVAILABLE:
-    from numba.cpython.unsafe.tuple import tuple_setitem    # a tuple with one entry replaced
+    from numba.cpython.unsafe.tuple import tuple_setitem  # a tuple with one entry replaced
+
+    @jit(inline="always")
+    def _band(r, sign, K, kj, c0, b, lag, w, pend, xj):  # pragma: no cover - compiled
+        """``r + sign (A x)[j]`` for a symmetric band A of reach ``b`` (``b + 1`` coefficients
+        of row j from ``K[kj + c0]`` on, in the pass's order) and the pending window: ``pend[0]``
+        holds the terms of rows done earlier in the pass, ``w[lag - k]`` is x at the k-th next
+        row; returns the sum and the window shifted to the next row, with row j's contributions
+        ``A[j + k, j] x[j]`` to the rows after it added (each coefficient is loaded once)."""
+        r = r + sign * pend[0]
+        for k in range(b + 1):
+            r = r + sign * (K[kj + np.uint64(c0 + k)] * w[lag - k])
+        nxt = pend[1:] + (0.0,)
+        for k in range(1, b + 1):
+            nxt = tuple_setitem(nxt, k - 1, nxt[k - 1] + K[kj + np.uint64(c0 + k)] * xj)
+        return r, nxt
 
 #: widest half-bandwidth taken (register windows grow with it, and so does the compile time)
 MAX_BW = 8
@@ -117,89 +132,6 @@ def _kernel(bw: int, bm: int, bc: int):
     uNF, uNC, ulag, upad = _u(NF), _u(NC), _u(lag), _u(bw)
     fU, fV, fA, fY, fZ, fF, fX, fD = (_u(f) for f in range(NF))
 
-    @jit(inline="always")
-    def band(r, sign, K, kj, c0, b, w, pend, xj):  # pragma: no cover - compiled
-        """``r + sign (A x)[j]`` for a symmetric band A of reach ``b`` (``b + 1`` coefficients
-        of row j from ``K[kj + c0]`` on, in the pass's order) and the pending window: ``pend[0]``
-        holds the terms of rows done earlier in the pass, ``w[lag - k]`` is x at the k-th next
-        row; returns the sum and the window shifted to the next row, with row j's contributions
-        ``A[j + k, j] x[j]`` to the rows after it added (each coefficient is loaded once)."""
-        r = r + sign * pend[0]
-        for k in range(b + 1):
-            r = r + sign * (K[kj + _u(c0 + k)] * w[lag - k])
-        nxt = pend[1:] + (0.0,)
-        for k in range(1, b + 1):
-            nxt = tuple_setitem(nxt, k - 1, nxt[k - 1] + K[kj + _u(c0 + k)] * xj)
-        return r, nxt
-
-    @jit(inline="always")
-    def down(i, S, K, q, z, xw, pw, pm, pc, b1, c1, c2, c3):  # pragma: no cover - compiled
-        """Descending pass at row i: q = u1 at rows i+1.., z = solve 2 at rows j+1..,
-        xw[m] = X at row i + m, pw[m] = p at row i + m (row j = i + lag: xw[lag - k] is X at
-        j - k); pm, pc: the pending mass and damping terms of rows j, j-1, .."""
-        o = i * uNF
-        k = i * uNC
-        w1 = S[o + fY] * K[k + _u(cL)]
-        for t in range(bw):
-            kk = bw - 1 - t
-            w1 -= K[k + _u(cLb + kk)] * q[kk]
-        S[o + fY] = w1
-        ui = S[o + fU]
-        vi = S[o + fV]
-        v1 = b1 * (w1 - ui) - vi
-        p = c1 * ui + c2 * w1
-        xw = (c1 * vi + c2 * v1 + c3 * p,) + xw[:-1]
-        pw = (p,) + pw[:-1]
-        j = i + ulag
-        oj = j * uNF
-        kj = j * uNC
-        # f2 - C p - M X, the row's left halves C[j, j-k], M[j, j-k] (k = 0..b): the newest X
-        # (row i) enters last
-        r, pc = band(S[oj + fF], -1.0, K, kj, cCl, bc, pw, pc, pw[lag])
-        r, pm = band(r, -1.0, K, kj, cMl, bm, xw, pm, xw[lag])
-        zj = r * K[kj + _u(cU)]
-        for t in range(bw):
-            kk = bw - 1 - t
-            zj -= K[kj + _u(cUf + kk)] * z[kk]
-        S[oj + fZ] = zj
-        return (w1,) + q[:-1], (zj,) + z[:-1], xw, pw, pm, pc
-
-    @jit(inline="always")
-    def up(i, S, K, q, e, xw, dw, pm, pc, a1, b1, b2, c1, c2, c3):  # pragma: no cover - compiled
-        """Ascending pass at row i: q = u2 at rows i-1.., e = solve 1 at rows j-1..,
-        xw[m] = X at row i - m, dw[m] = d at row i - m (row j = i - lag: xw[lag - k] is X at
-        j + k); pm, pc: the pending mass and damping terms of rows j, j+1, .."""
-        o = i * uNF
-        k = i * uNC
-        w2 = S[o + fZ] * K[k + _u(cU)]
-        for t in range(bw):
-            kk = bw - 1 - t
-            w2 -= K[k + _u(cUb + kk)] * q[kk]
-        ui = S[o + fU]
-        vi = S[o + fV]
-        w1 = S[o + fY]
-        v1 = b1 * (w1 - ui) - vi
-        p = c1 * ui + c2 * w1
-        vn = p + c3 * w2
-        an = c1 * vi + c2 * v1 + c3 * vn
-        S[o + fU] = w2
-        S[o + fV] = vn
-        S[o + fA] = an
-        xw = (a1 * w2 + b2 * vn + an,) + xw[:-1]
-        dw = (b1 * w2 + vn,) + dw[:-1]
-        j = i - ulag
-        oj = j * uNF
-        kj = j * uNC
-        # f1 + C d + M X, the row's right halves C[j, j+k], M[j, j+k] (k = 0..b)
-        r, pc = band(S[oj + fF], 1.0, K, kj, cCr, bc, dw, pc, dw[lag])
-        r, pm = band(r, 1.0, K, kj, cMr, bm, xw, pm, xw[lag])
-        y = r * K[kj + _u(cL)]
-        for t in range(bw):
-            kk = bw - 1 - t
-            y -= K[kj + _u(cLf + kk)] * e[kk]
-        S[oj + fY] = y
-        return (w2,) + q[:-1], (y,) + e[:-1], xw, dw, pm, pc
-
     @jit()
     def advance(nsteps, n0, t0, dt, g, a1, b1, c1, c2, c3, K, S, fo, amp, omega, tstart, rec,
                 out):  # pragma: no cover - compiled
@@ -240,14 +172,76 @@ def _kernel(bw: int, bm: int, bc: int):
             S[fo] = amp * np.sin(omega * ((tk + dt) - tstart))
             q, z, xw, pw, pm, pc = zq, zq, zx, zx, zm, zc
             top = hi - _u(1)
+            # descending: q = u1 at rows i+1.., z = solve 2 at rows j+1.., xw[m] = X at row
+            # i + m, pw[m] = p at row i + m (row j = i + lag: xw[lag - k] is X at j - k); pm, pc:
+            # the pending mass and damping terms of rows j, j-1, ..
             for h in range(_u(0), hi - lo + ulag):     # j = i + lag covers lo .. hi - 1
                 i = top - h
-                q, z, xw, pw, pm, pc = down(i, S, K, q, z, xw, pw, pm, pc, b1, c1, c2, c3)
+                o = i * uNF
+                k = i * uNC
+                w1 = S[o + fY] * K[k + _u(cL)]
+                for t in range(bw):
+                    kk = bw - 1 - t
+                    w1 -= K[k + _u(cLb + kk)] * q[kk]
+                S[o + fY] = w1
+                ui = S[o + fU]
+                vi = S[o + fV]
+                v1 = b1 * (w1 - ui) - vi
+                p = c1 * ui + c2 * w1
+                xw = (c1 * vi + c2 * v1 + c3 * p,) + xw[:-1]
+                pw = (p,) + pw[:-1]
+                j = i + ulag
+                oj = j * uNF
+                kj = j * uNC
+                # f2 - C p - M X, the row's left halves C[j, j-k], M[j, j-k] (k = 0..b): the
+                # newest X (row i) enters last
+                r, pc = _band(S[oj + fF], -1.0, K, kj, cCl, bc, lag, pw, pc, pw[lag])
+                r, pm = _band(r, -1.0, K, kj, cMl, bm, lag, xw, pm, xw[lag])
+                zj = r * K[kj + _u(cU)]
+                for t in range(bw):
+                    kk = bw - 1 - t
+                    zj -= K[kj + _u(cUf + kk)] * z[kk]
+                S[oj + fZ] = zj
+                q = (w1,) + q[:-1]
+                z = (zj,) + z[:-1]
             tk = t0 + (n0 + s + 1) * dt
             S[fo] = amp * np.sin(omega * ((tk + g * dt) - tstart))
             q, e, xw, dw, pm, pc = zq, zq, zx, zx, zm, zc
+            # ascending: q = u2 at rows i-1.., e = solve 1 at rows j-1.., xw[m] = X at row
+            # i - m, dw[m] = d at row i - m (row j = i - lag: xw[lag - k] is X at j + k); pm, pc:
+            # the pending mass and damping terms of rows j, j+1, ..
             for i in range(lo, hi + ulag):
-                q, e, xw, dw, pm, pc = up(i, S, K, q, e, xw, dw, pm, pc, a1, b1, b2, c1, c2, c3)
+                o = i * uNF
+                k = i * uNC
+                w2 = S[o + fZ] * K[k + _u(cU)]
+                for t in range(bw):
+                    kk = bw - 1 - t
+                    w2 -= K[k + _u(cUb + kk)] * q[kk]
+                ui = S[o + fU]
+                vi = S[o + fV]
+                w1 = S[o + fY]
+                v1 = b1 * (w1 - ui) - vi
+                p = c1 * ui + c2 * w1
+                vn = p + c3 * w2
+                an = c1 * vi + c2 * v1 + c3 * vn
+                S[o + fU] = w2
+                S[o + fV] = vn
+                S[o + fA] = an
+                xw = (a1 * w2 + b2 * vn + an,) + xw[:-1]
+                dw = (b1 * w2 + vn,) + dw[:-1]
+                j = i - ulag
+                oj = j * uNF
+                kj = j * uNC
+                # f1 + C d + M X, the row's right halves C[j, j+k], M[j, j+k] (k = 0..b)
+                r, pc = _band(S[oj + fF], 1.0, K, kj, cCr, bc, lag, dw, pc, dw[lag])
+                r, pm = _band(r, 1.0, K, kj, cMr, bm, lag, xw, pm, xw[lag])
+                y = r * K[kj + _u(cL)]
+                for t in range(bw):
+                    kk = bw - 1 - t
+                    y -= K[kj + _u(cLf + kk)] * e[kk]
+                S[oj + fY] = y
+                q = (w2,) + q[:-1]
+                e = (y,) + e[:-1]
             for r_ in range(nrec):
                 out[s, r_] = S[_u(rec[r_]) * uNF + fU]
         S[fo] = 0.0
