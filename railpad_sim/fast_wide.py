@@ -10,12 +10,15 @@ dashpots). m cases at once stay with :mod:`railpad_sim.fast_band`.
 
 Why a module of its own, not a wider :mod:`railpad_sim.fast`: fast.py's one-case kernel is
 written out by hand for half-bandwidth 3 and a diagonal damping (its register names are the band
-offsets); this one is the same two-pass scheme with the band loops written once and unrolled by
-the compiler: the kernel is a closure of the half-bandwidths (:func:`_kernel`), so they are
-compile-time constants; the recurrences and matvec arguments live in tuples of constant length,
-shifted by one each row, which LLVM keeps in registers once the band loops are unrolled. One
-variant compiles per (half-bandwidth, mass reach, damping reach) triple (the ballasted track:
-(4, 4, 2); absorbing ends: (3, 3, 1)) and is then loaded from numba's on-disk cache.
+offsets), and its batched kernel is built on that layout; this one is the same two-pass scheme
+with the band loops written once and unrolled by the compiler. The kernel is a closure of the
+half-bandwidths (:func:`_kernel`), so they are compile-time constants; the recurrences, the
+matvec arguments and the pending sums live in tuples of constant length, shifted by one each
+row, which LLVM keeps in registers once the band loops are unrolled (at (4, 4, 2): one spilled
+value in the ascending loop). One variant compiles per (half-bandwidth, mass reach, damping
+reach): the ballasted track's (4, 4, 2) and the absorbing ends' (3, 3, 1), about 1.5 s each
+when cold, then loaded from numba's on-disk cache (the closure holds numbers only, so its cache
+key is stable).
 
 Each step is two fused sweeps (as in fast.py; the second effective matrix factored ``U U^T`` so
 that its triangular sweeps run opposite to the first solve's):
@@ -29,8 +32,14 @@ that its triangular sweeps run opposite to the first solve's):
 
 ``lag = max(mass reach, damping reach)``: a row's right-hand side needs ``X`` and ``p`` (``d``)
 that far on each side. The reaches are the highest nonzero diagonals of M and C (dropping zero
-diagonals drops terms that are exactly zero). Results agree with BatheStepper to rounding
-(~1e-13 relative; reciprocal diagonals, the second solve's other factorisation, FMAs).
+diagonals drops terms that are exactly zero). The kernel is bound by loads, so each band
+coefficient is loaded once per pass: a row of M (and of C) is stored as its two halves, the
+pass's own half (``M[j, j-k]`` descending, ``M[j, j+k]`` ascending) multiplies the ``X`` already
+there, and the same coefficients times ``X[j]`` are added to pending sums of the rows still to
+come (the symmetric half). The right-hand sides add their oldest terms first, so the newest
+``X`` enters last (one multiply-add of latency between a row's update and its use). Results
+agree with BatheStepper to rounding (measured: 1e-12 of u and v, 1e-11 of a; reciprocal
+diagonals, the second solve's other factorisation, sums in another order, FMAs).
 
 numba is optional (:mod:`railpad_sim.jit`): without it :func:`unsupported_reason` says so.
 """
