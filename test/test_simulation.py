@@ -137,7 +137,7 @@ def test_the_frequency_limits_follow_the_step():
 def test_warm_up_compiles_the_models_kernel_and_changes_nothing():
     """``warm_up`` (track_node's start-up, before "ready") runs the kernel of this very model on
     a throwaway simulation: afterwards the stepper's kernel is compiled for its band shape (the
-    absorbing ends' banded damping: a band stepper of its own) and this simulation steps on
+    absorbing ends' banded damping: a fused kernel of its own) and this simulation steps on
     bit for bit as a twin that was never warmed up."""
     import dataclasses
     cfg = TrackConfig(geometry=Geometry(bays=40, ends="absorbing"))
@@ -151,7 +151,7 @@ def test_warm_up_compiles_the_models_kernel_and_changes_nothing():
             sim.warm_up()
             assert sim.step == 0 and sim.command == cmd
             np.testing.assert_array_equal(sim.stepper.u, 0.0)
-            kernel = getattr(sim.stepper, "_advance", None)    # the compiled band stepper
+            kernel = getattr(sim.stepper, "_advance", None)    # the compiled kernel
             if kernel is not None:
                 assert kernel.signatures, type(sim.stepper).__name__
         sim.advance(150)
