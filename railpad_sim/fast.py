@@ -41,8 +41,9 @@ COMPILE_SECONDS: float | None = None  # set by warmup()
 _warming = False
 
 
-def unsupported_reason(system: DynamicSystem, force) -> str | None:
-    """Why the compiled stepper cannot take this system and load, or None if it can."""
+def harmonic_reason(system: DynamicSystem, force) -> str | None:
+    """What keeps any fused linear-harmonic kernel off this case (numba, the load's kind, a
+    constant part, a nonlinear system), or None."""
     if not AVAILABLE:
         return REASON
     if not isinstance(force, HarmonicPointLoad):
@@ -51,6 +52,24 @@ def unsupported_reason(system: DynamicSystem, force) -> str | None:
         return "the load has a constant part (static_N)"
     if not system.linear:
         return "the system has a nonlinear internal force"
+    return None
+
+
+def refuse(name: str, force, reason: str | None) -> None:
+    """Raise, naming the stepper ``name``, if it cannot run: RuntimeError without numba,
+    TypeError for another kind of load, ValueError for another ``reason``."""
+    if not AVAILABLE:
+        raise RuntimeError(f"compiled stepper unavailable: {REASON}")
+    if reason:
+        error = TypeError if not isinstance(force, HarmonicPointLoad) else ValueError
+        raise error(f"{name} cannot run this case: {reason}")
+
+
+def unsupported_reason(system: DynamicSystem, force) -> str | None:
+    """Why the compiled stepper cannot take this system and load, or None if it can."""
+    reason = harmonic_reason(system, force)
+    if reason:
+        return reason
     if system.c_diag is None:
         return "the damping is not diagonal"
     bw = system.bandwidth
@@ -538,12 +557,7 @@ class CompiledBatheStepper(BatheStepper):
 
     def __init__(self, system: DynamicSystem, dt_s: float, force: HarmonicPointLoad, *, u0=None,
                  v0=None, t0_s: float = 0.0, gamma: float = 0.5):
-        if not AVAILABLE:
-            raise RuntimeError(f"compiled stepper unavailable: {REASON}")
-        reason = unsupported_reason(system, force)
-        if reason:
-            error = TypeError if not isinstance(force, HarmonicPointLoad) else ValueError
-            raise error(f"CompiledBatheStepper cannot run this case: {reason}")
+        refuse("CompiledBatheStepper", force, unsupported_reason(system, force))
         self._factor_forms = [_ll_rows, _ul_rows]   # BatheStepper factors A1, then A2
         super().__init__(system, dt_s, force, u0=u0, v0=v0, t0_s=t0_s, gamma=gamma)
         assert not self._factor_forms, "BatheStepper no longer factors A1 and A2 via _factor"
@@ -616,13 +630,27 @@ class CompiledBatheStepper(BatheStepper):
         if n < 0:
             raise ValueError(f"n = {n!r} is not allowed: >= 0")
         nd = self.system.n_dofs
-        N = nd + 2 * P
         shape: tuple[int, ...] = self.u.shape
         if record_dofs is None:
             rec = np.zeros(0, dtype=np.int64)
         else:
             idx = np.arange(nd)[record_dofs]
-            rec = np.ascontiguousarray(idx.ravel(), dtype=np.int64) + P
+            rec = np.ascontiguousarray(idx.ravel(), dtype=np.int64) + self._pad
+        out = self._run(n, rec)
+        self.n_steps += n
+        self.n_solves += 2 * n
+        if record_dofs is None:
+            return None
+        return np.ascontiguousarray(out).reshape((n,) + idx.shape + shape[1:])
+
+    _pad = P    # padding rows of the kernel's state
+
+    def _run(self, n: int, rec: np.ndarray) -> np.ndarray:
+        """The kernel's ``n`` steps from ``u, v, a`` (set to the new state), recording the padded
+        rows ``rec``: ``(n, rec.size)`` or, m cases, ``(n, rec.size, m)``."""
+        nd = self.system.n_dofs
+        N = nd + 2 * P
+        shape: tuple[int, ...] = self.u.shape
         if COMPILE_SECONDS is None and not _warming:
             warmup()
         dof, amp, omega, tstart = self._load_params(self._force)
@@ -636,29 +664,24 @@ class CompiledBatheStepper(BatheStepper):
             self.u, self.v = S[P:P + nd, _U].copy(), S[P:P + nd, _V].copy()
             if n:
                 self.a = S[P:P + nd, _A].copy()
-        else:
-            m = shape[1]
-            nb = amp.size // MB
-            S = np.zeros((nb, N, NF, MB))
-            for f, x in ((_U, self.u), (_V, self.v), (_A, self.a)):
-                xp = np.zeros((nd, nb * MB))
-                xp[:, :m] = x
-                S[:, P:P + nd, f, :] = xp.reshape(nd, nb, MB).transpose(1, 0, 2)
-            out = np.empty((n, rec.size, nb * MB))
-            _advance_m(*args, S.reshape(-1), N, dof, amp, omega, tstart, rec, out)
+            return out
+        m = shape[1]
+        nb = amp.size // MB
+        S = np.zeros((nb, N, NF, MB))
+        for f, x in ((_U, self.u), (_V, self.v), (_A, self.a)):
+            xp = np.zeros((nd, nb * MB))
+            xp[:, :m] = x
+            S[:, P:P + nd, f, :] = xp.reshape(nd, nb, MB).transpose(1, 0, 2)
+        out = np.empty((n, rec.size, nb * MB))
+        _advance_m(*args, S.reshape(-1), N, dof, amp, omega, tstart, rec, out)
 
-            def field(f):
-                return np.ascontiguousarray(
-                    S[:, P:P + nd, f, :].transpose(1, 0, 2).reshape(nd, nb * MB)[:, :m])
-            self.u, self.v = field(_U), field(_V)
-            if n:
-                self.a = field(_A)
-            out = out[:, :, :m]
-        self.n_steps += n
-        self.n_solves += 2 * n
-        if record_dofs is None:
-            return None
-        return np.ascontiguousarray(out).reshape((n,) + idx.shape + shape[1:])
+        def field(f):
+            return np.ascontiguousarray(
+                S[:, P:P + nd, f, :].transpose(1, 0, 2).reshape(nd, nb * MB)[:, :m])
+        self.u, self.v = field(_U), field(_V)
+        if n:
+            self.a = field(_A)
+        return out[:, :, :m]
 
 
 def warmup() -> float:

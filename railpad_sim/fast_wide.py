@@ -52,7 +52,7 @@ import numpy as np
 
 from . import fast
 from .bathe import BatheStepper
-from .jit import AVAILABLE, REASON, jit
+from .jit import AVAILABLE, REASON, jit  # noqa: F401 (REASON re-exported)
 from .loads import HarmonicPointLoad
 from .system import DynamicSystem
 
@@ -95,14 +95,9 @@ def reach(band: np.ndarray) -> int:
 
 def unsupported_reason(system: DynamicSystem, force) -> str | None:
     """Why this stepper cannot take the system and load, or None if it can."""
-    if not AVAILABLE:
-        return REASON
-    if not isinstance(force, HarmonicPointLoad):
-        return f"the load is a {type(force).__name__}, not a HarmonicPointLoad"
-    if force.static_N != 0.0:
-        return "the load has a constant part (static_N)"
-    if not system.linear:
-        return "the system is not linear (internal force or attached bodies)"
+    reason = fast.harmonic_reason(system, force)
+    if reason:
+        return reason
     if system.bandwidth > MAX_BW:
         return f"half-bandwidth {system.bandwidth} > {MAX_BW}"
     if np.broadcast_shapes(np.shape(force.amplitude_N), np.shape(force.omega_rad_s)):
@@ -280,15 +275,11 @@ class FusedBandStepper(fast.CompiledBatheStepper):
 
     def __init__(self, system: DynamicSystem, dt_s: float, force: HarmonicPointLoad, *, u0=None,
                  v0=None, t0_s: float = 0.0, gamma: float = 0.5):
-        if not AVAILABLE:
-            raise RuntimeError(f"compiled stepper unavailable: {REASON}")
-        reason = unsupported_reason(system, force)
-        if reason:
-            error = TypeError if not isinstance(force, HarmonicPointLoad) else ValueError
-            raise error(f"FusedBandStepper cannot run this case: {reason}")
+        fast.refuse("FusedBandStepper", force, unsupported_reason(system, force))
         bw = max(system.bandwidth, 1)
         bm, bc = reach(system.mass_band), reach(system.damping_band)
         self._bands = (bw, bm, bc)
+        self._pad = bw
         self._factor_forms = [functools.partial(fast._ll_rows, bw=bw, pad=bw),
                               functools.partial(fast._ul_rows, bw=bw, pad=bw)]
         BatheStepper.__init__(self, system, dt_s, force, u0=u0, v0=v0, t0_s=t0_s, gamma=gamma)
@@ -299,20 +290,11 @@ class FusedBandStepper(fast.CompiledBatheStepper):
         self._K = np.ascontiguousarray(K.T).ravel()
         self._advance = _compiled(bw, bm, bc)
 
-    def advance(self, n: int, record_dofs=None) -> np.ndarray | None:
-        """Take ``n`` steps in one compiled call; with ``record_dofs`` return ``u[record_dofs]``
-        after every step, shape ``(n,) + u[record_dofs].shape`` (as :meth:`BatheStepper.advance`).
-        """
-        n = int(n)
-        if n < 0:
-            raise ValueError(f"n = {n!r} is not allowed: >= 0")
+    def _run(self, n: int, rec: np.ndarray) -> np.ndarray:
+        """The kernel's ``n`` steps from ``u, v, a`` (set to the new state), recording the padded
+        rows ``rec``: ``(n, rec.size)``."""
         nd = self.system.n_dofs
-        P = self._bands[0]
-        if record_dofs is None:
-            rec = np.zeros(0, dtype=np.int64)
-        else:
-            idx = np.arange(nd)[record_dofs]
-            rec = np.ascontiguousarray(idx.ravel(), dtype=np.int64) + P
+        P = self._pad
         dof, amp, omega, tstart = self._load_params(self._force)
         S = np.zeros((nd + 2 * P, NF))
         S[P:P + nd, _U], S[P:P + nd, _V], S[P:P + nd, _A] = self.u, self.v, self.a
@@ -323,11 +305,7 @@ class FusedBandStepper(fast.CompiledBatheStepper):
         self.u, self.v = S[P:P + nd, _U].copy(), S[P:P + nd, _V].copy()
         if n:
             self.a = S[P:P + nd, _A].copy()
-        self.n_steps += n
-        self.n_solves += 2 * n
-        if record_dofs is None:
-            return None
-        return np.ascontiguousarray(out).reshape((n,) + idx.shape)
+        return out
 
 
 def _compiled(bw: int, bm: int, bc: int):

@@ -16,33 +16,19 @@ from railpad_sim.static import solve_static
 from railpad_sim.stepper import make_stepper
 from railpad_sim.system import DynamicSystem
 from railpad_sim.track import Geometry, TrackModel
+from test_fast import assert_same_state, rel
 
 # rounding only: the kernel multiplies by reciprocal diagonals, factors A2 as U U^T, sums a
 # row's band products in another order and fuses FMAs. Measured here: at most 6e-12 of the
 # records and of u, v; 9e-12 of the acceleration (a = c3 v + ..., the largest cancellation);
 # the compiled and batched band steppers differ from the specification as much. 1e-10: a decade
-# above.
+# above (test_fast.assert_same_state's tolerance too).
 TOL = 1e-10
 needs_jit = pytest.mark.skipif(not fast_wide.AVAILABLE,
                                reason=f"compiled stepper unavailable: {fast_wide.REASON}")
 
 
-def rel(x, ref):
-    """max |x - ref| / max |ref|."""
-    x, ref = np.asarray(x), np.asarray(ref)
-    assert x.shape == ref.shape, (x.shape, ref.shape)
-    return float(np.max(np.abs(x - ref)) / np.max(np.abs(ref)))
-
-
-def assert_same_state(c, p):
-    for name in ("u", "v", "a"):
-        assert rel(getattr(c, name), getattr(p, name)) < TOL, name
-    assert (c.n_steps, c.n_solves, c.n_factorizations) == (p.n_steps, p.n_solves,
-                                                           p.n_factorizations)
-    assert c.t_s == p.t_s
-
-
-def random_band(rng, n, b, scale, diag=None):
+def random_band(rng, n, b, scale):
     """An SPD lower band of reach ``b`` (strictly diagonally dominant), scaled by ``scale``."""
     ab = np.zeros((b + 1, n))
     for k in range(1, b + 1):
@@ -51,7 +37,7 @@ def random_band(rng, n, b, scale, diag=None):
     for k in range(1, b + 1):
         row_sum[:n - k] += np.abs(ab[k, :n - k])
         row_sum[k:] += np.abs(ab[k, :n - k])
-    ab[0] = row_sum + (rng.uniform(0.5, 1.5, n) if diag is None else diag)
+    ab[0] = row_sum + rng.uniform(0.5, 1.5, n)
     return scale * ab
 
 
@@ -65,13 +51,11 @@ def random_system(n, bw, bm, bc, seed):
 
 @pytest.fixture(scope="module")
 def tracks():
-    out = {}
-    for name, model in (("ballasted", TrackModel(support=Support(type="ballasted"),
-                                                 geometry=Geometry(bays=40))),
-                        ("absorbing", TrackModel(geometry=Geometry(bays=40, ends="absorbing")))):
-        lin = linearise(model, solve_static(model, 50e3))
-        out[name] = (model, lin.system_at(300.0))
-    return out
+    models = {"ballasted": TrackModel(support=Support(type="ballasted"),
+                                      geometry=Geometry(bays=40)),
+              "absorbing": TrackModel(geometry=Geometry(bays=40, ends="absorbing"))}
+    return {name: (m, linearise(m, solve_static(m, 50e3)).system_at(300.0))
+            for name, m in models.items()}
 
 
 @needs_jit
@@ -200,7 +184,7 @@ def test_rejects_what_it_cannot_run(tracks):
                                                                     [1.0, 2.0]))
     nonlinear = DynamicSystem(system.mass_band, system.damping_band, system.stiffness_band,
                               internal=SimpleNamespace(top=np.array([0]), bottom=np.array([-1])))
-    assert "not linear" in reason(nonlinear, HarmonicPointLoad(n, dof, 1.0, 1.0))
+    assert "nonlinear" in reason(nonlinear, HarmonicPointLoad(n, dof, 1.0, 1.0))
     wide = random_system(30, fast_wide.MAX_BW + 1, 1, 1, seed=0)
     assert f"half-bandwidth {fast_wide.MAX_BW + 1}" in reason(
         wide, HarmonicPointLoad(30, 0, 1.0, 1.0))
