@@ -61,11 +61,12 @@ if AVAILABLE:
 
     @jit(inline="always")
     def _band(r, sign, K, kj, c0, b, lag, w, pend, xj):  # pragma: no cover - compiled
-        """``r + sign (A x)[j]`` for a symmetric band A of reach ``b`` (``b + 1`` coefficients
-        of row j from ``K[kj + c0]`` on, in the pass's order) and the pending window: ``pend[0]``
-        holds the terms of rows done earlier in the pass, ``w[lag - k]`` is x at the k-th next
-        row; returns the sum and the window shifted to the next row, with row j's contributions
-        ``A[j + k, j] x[j]`` to the rows after it added (each coefficient is loaded once)."""
+        """``r + sign (A x)[j]`` for a symmetric band A of reach ``b``. ``K[kj + c0 + k]``,
+        k = 0..b, is row j's half towards the rows still to come in the pass (``A[j, j -+ k]``),
+        whose x the window already holds (``w[lag - k]``: x runs lag rows ahead); ``pend[0]``
+        holds row j's products with the rows done before it (added then: A is symmetric).
+        Returns the sum and the pending sums of the next rows, to which x[j] times the same
+        coefficients is added (each coefficient loaded once)."""
         r = r + sign * pend[0]
         for k in range(b + 1):
             r = r + sign * (K[kj + np.uint64(c0 + k)] * w[lag - k])
@@ -73,6 +74,7 @@ if AVAILABLE:
         for k in range(1, b + 1):
             nxt = tuple_setitem(nxt, k - 1, nxt[k - 1] + K[kj + np.uint64(c0 + k)] * xj)
         return r, nxt
+
 
 #: widest half-bandwidth taken (register windows grow with it, and so does the compile time)
 MAX_BW = 8
