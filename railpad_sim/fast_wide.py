@@ -182,9 +182,9 @@ def _kernel(bw: int, bm: int, bc: int):
             # i + m, pw[m] = p at row i + m (row j = i + lag: xw[lag - k] is X at j - k); pm, pc:
             # the pending mass and damping terms of rows j, j-1, ..
             for h in range(_u(0), hi - lo + ulag):     # j = i + lag covers lo .. hi - 1
-                i = top - h
+                i = top - h  # type: ignore[assignment]  # numba: uint64 rows
                 o = i * uNF
-                k = i * uNC
+                k = i * uNC  # type: ignore[assignment]  # numba: uint64 rows
                 w1 = S[o + fY] * K[k + _u(cL)]
                 for t in range(bw):
                     kk = bw - 1 - t
@@ -196,7 +196,7 @@ def _kernel(bw: int, bm: int, bc: int):
                 p = c1 * ui + c2 * w1
                 xw = (c1 * vi + c2 * v1 + c3 * p,) + xw[:-1]
                 pw = (p,) + pw[:-1]
-                j = i + ulag
+                j = i + ulag  # type: ignore[assignment]  # numba: uint64 rows
                 oj = j * uNF
                 kj = j * uNC
                 # f2 - C p - M X, the row's left halves C[j, j-k], M[j, j-k] (k = 0..b): the
@@ -218,7 +218,7 @@ def _kernel(bw: int, bm: int, bc: int):
             # the pending mass and damping terms of rows j, j+1, ..
             for i in range(lo, hi + ulag):
                 o = i * uNF
-                k = i * uNC
+                k = i * uNC  # type: ignore[assignment]  # numba: uint64 rows
                 w2 = S[o + fZ] * K[k + _u(cU)]
                 for t in range(bw):
                     kk = bw - 1 - t
@@ -235,7 +235,7 @@ def _kernel(bw: int, bm: int, bc: int):
                 S[o + fA] = an
                 xw = (a1 * w2 + b2 * vn + an,) + xw[:-1]
                 dw = (b1 * w2 + vn,) + dw[:-1]
-                j = i - ulag
+                j = i - ulag  # type: ignore[assignment]  # numba: uint64 rows
                 oj = j * uNF
                 kj = j * uNC
                 # f1 + C d + M X, the row's right halves C[j, j+k], M[j, j+k] (k = 0..b)
