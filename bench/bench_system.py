@@ -279,8 +279,12 @@ def node_rtf(seconds: float, *extra: str, label: str = "linearised pads",
     from railpad_sim.ros import qos
     node.create_subscription(Float64, "status/real_time_factor", lambda m: values.append(m.data),
                              qos.STATUS)
+    # the first status can take a cold kernel compile (a fresh install: a minute or more)
+    start = time.monotonic() + 300
+    while time.monotonic() < start and not values and proc.poll() is None:
+        rclpy.spin_once(node, timeout_sec=0.1)
     end = time.monotonic() + seconds + 5
-    while time.monotonic() < end and len(values) < seconds + 2:
+    while values and time.monotonic() < end and len(values) < seconds + 2:
         rclpy.spin_once(node, timeout_sec=0.1)
     proc.send_signal(signal.SIGINT)
     proc.wait(timeout=20)
