@@ -382,8 +382,10 @@ def recorded_rows(n: int, steps=None) -> np.ndarray:
     the recorded steps (increasing, in ``0 .. n-1``), None for every step."""
     if steps is None:
         return np.arange(n, dtype=np.int64)
-    s = np.asarray(steps, dtype=np.int64).ravel()
-    if s.size and (s[0] < 0 or s[-1] >= n or np.any(np.diff(s) <= 0)):
+    a = np.asarray(steps).ravel()
+    s = a.astype(np.int64)
+    if a.size and (not np.array_equal(s, a) or s[0] < 0 or s[-1] >= n
+                   or np.any(np.diff(s) <= 0)):
         raise ValueError(f"steps = {s.tolist()!r} is not allowed: increasing, in 0 .. {n - 1}")
     rows = np.full(n, -1, dtype=np.int64)
     rows[s] = np.arange(s.size)

@@ -886,6 +886,7 @@ def _kernels(bw: int, bwm: int, bwc: int):
                                 tz, tb, tcw, tdc, tix)
                     residual = 0.0
                     change = 0.0        # the pads' largest force change over the step
+                    nan_ = False        # max() skips NaN; the spec's np.max keeps it
                     for p in range(k):
                         r_ = Dti[p] * (xn[p] - xl[p]) - (fn[p] - f[p])
                         r[p] = r_
@@ -894,6 +895,7 @@ def _kernels(bw: int, bwm: int, bwc: int):
                         txd[p] = xdn[p]
                         residual = max(residual, abs(r_))
                         change = max(change, abs(fn[p] - fref[p]))
+                        nan_ = nan_ or r_ != r_
                     counts[0] += 1
                     if not nl:
                         ready = True
@@ -921,10 +923,14 @@ def _kernels(bw: int, bwm: int, bwc: int):
                         for j in range(kw):
                             for q in range(dW.shape[1]):
                                 residual = max(residual, abs(w[dW[j, q]]), abs(w[fdi[j, q]]))
+                                nan_ = nan_ or w[dW[j, q]] != w[dW[j, q]] \
+                                    or w[fdi[j, q]] != w[fdi[j, q]]
                         if not sep:
                             _clear(w, top, bot)
                         _row_clear(w, fdi)
                         _row_clear(w, dW)
+                    if nan_:    # not converged: the spec's residual is NaN (max(NaN, x) = NaN)
+                        residual = np.nan
                     if residual <= tol + rtol * change:
                         counts[2] += it
                         counts[3] = max(counts[3], it)

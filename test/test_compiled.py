@@ -356,6 +356,25 @@ def test_recording_only_some_steps():
                 np.testing.assert_array_equal(a[picks], b)
         none = cls(make(), DT, force, u0=u0).advance_recording(5, [dof], steps=[])
         assert none[0].shape == (0, 1)
-        for bad in ([3, 3], [5], [-1]):
+        for bad in ([3, 3], [5], [-1], [1.5]):
             with pytest.raises(ValueError, match="steps = .* not allowed"):
                 cls(make(), DT, force, u0=u0).advance_recording(5, [dof], steps=bad)
+
+
+@needs_jit
+def test_a_nan_state_fails_as_the_spec_does():
+    """A NaN in the state makes the pads' residual NaN: not converged (the spec's np.max keeps
+    NaN where a running max() would skip it), the same StepConvergenceError, never a NaN
+    state handed out as a converged step."""
+    model, make = nonlinear_track(20)
+    n, dof = model.n_dofs, model.load_dof
+    force = HarmonicPointLoad(n, dof, 0.0, 0.0, static_N=50e3)
+    v0 = np.zeros(n)
+    v0[dof] = np.nan
+    errors = []
+    for cls in (BatheStepper, compiled.CompiledBandStepper):
+        st = cls(make(), DT, force, u0=solve_static(model, 50e3).u_m, v0=v0)
+        with pytest.raises(StepConvergenceError, match="residual nan N") as err:
+            st.advance(3)
+        errors.append(str(err.value))
+    assert errors[0] == errors[1]
