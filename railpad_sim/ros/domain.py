@@ -4,9 +4,21 @@ from __future__ import annotations
 
 import sys
 
+_signalled = False
+
 
 def _interrupt(signum, frame):
+    global _signalled
+    _signalled = True
     raise KeyboardInterrupt
+
+
+def signalled() -> bool:
+    """A SIGINT / SIGTERM reached the handler of ``init_rclpy(own_signals=True)``: an exception
+    after it may be its KeyboardInterrupt turned into another type by the extension call it
+    landed in (pybind11 in rclpy's deserialisation reports "Unable to convert function return
+    value to a Python type"), so callers treat it as the interruption."""
+    return _signalled
 
 
 def init_rclpy(node: str, args=None, own_signals: bool = False):

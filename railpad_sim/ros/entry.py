@@ -11,7 +11,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
 from ..errors import ConfigError, RailpadSimError
 from ..sweep.report import EXIT_CONFIG, EXIT_FAILED, EXIT_INTERRUPTED
-from .domain import init_rclpy
+from .domain import init_rclpy, signalled
 
 
 def _ignore_signals():
@@ -67,7 +67,7 @@ def _run(name: str, make_node) -> int:
         _ignore_signals()
         return node.finish(interrupted=True) if node is not None else EXIT_INTERRUPTED
     except BaseException:
-        if node is not None and not rclpy.ok():   # cut short by SIGTERM / shutdown mid-call
+        if node is not None and (not rclpy.ok() or signalled()):   # a signal mid-call
             _ignore_signals()
             return node.finish(interrupted=True)
         if node is not None:

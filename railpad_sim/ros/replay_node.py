@@ -48,7 +48,7 @@ from ..errors import ConfigError, RailpadSimError
 from ..params import check_number
 from ..recording import INFINITE_DURATION, RecordingStream, iter_log_time_order
 from ..wire import samples as wire_samples
-from .domain import init_rclpy
+from .domain import init_rclpy, signalled
 
 EXIT_ERROR = 1
 #: longest wait for the acknowledgement of the last reliable messages before exiting; DDS
@@ -372,7 +372,7 @@ def run(node: ReplayNode) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:
-        if rclpy.ok():
+        if rclpy.ok() and not signalled():  # a real error, not a call cut short by a signal
             raise
     finally:
         node.stop.set()

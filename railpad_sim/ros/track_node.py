@@ -54,7 +54,7 @@ from ..wire import samples as wire_samples
 from ..wire import transfer as wire_transfer
 from ..wire import wheels as wire_wheels
 from . import logs, qos
-from .domain import init_rclpy
+from .domain import init_rclpy, signalled
 from .listener import Listener
 from .params import declare_groups, flat_values
 
@@ -835,9 +835,9 @@ def main(args=None) -> int:
         except (KeyboardInterrupt, ExternalShutdownException):   # a signal while starting up
             return 0
         except Exception:
-            if rclpy.ok():
+            if rclpy.ok() and not signalled():
                 raise
-            return 0        # a signal while starting up shut the context down mid-call
+            return 0        # a signal while starting up, landed mid-call
         return spin_until_shutdown(node)
 
 
@@ -850,7 +850,7 @@ def spin_until_shutdown(node) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:
-        if rclpy.ok():      # a real error, not a publish cut short by shutdown
+        if rclpy.ok() and not signalled():  # a real error, not a call cut short by a signal
             raise
     finally:
         for sig in (signal.SIGINT, signal.SIGTERM):     # a second signal: no cut-short close
