@@ -46,11 +46,14 @@ def run_with(exc_after_signal: bool):
             finished.append(interrupted)
             return EXIT_INTERRUPTED if interrupted else 0
 
-    rclpy.init(domain_id=int(os.environ.get("ROS_DOMAIN_ID", "0")))
+    owned = not rclpy.ok()      # another test in this process may have initialised rclpy
+    if owned:
+        rclpy.init(domain_id=int(os.environ.get("ROS_DOMAIN_ID", "0")))
     try:
         return entry._run("sweep_node", Cut), finished
     finally:
-        rclpy.shutdown()
+        if owned:
+            rclpy.shutdown()
 
 
 def test_a_signal_turned_into_another_exception_is_an_interruption(handlers):
