@@ -415,7 +415,7 @@ def test_a_command_flood_is_counted_logged_and_in_diagnostics():
         for k in range(2000):
             client.send(LoadCommand(0.0, 1.0, 100.0 + (k % 500) * 0.5))
             if k % 5 == 4:
-                client.pub.wait_for_all_acked(Duration(seconds=1.0))
+                client.pub.wait_for_all_acked(Duration(seconds=0.25))  # acks ride on heartbeats
         try:
             client.wait_for(lambda: int(counts().get("command_floods", 0)) >= 1, 30, "flood")
         except AssertionError:
