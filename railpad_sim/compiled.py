@@ -255,6 +255,12 @@ if AVAILABLE:
             F[ldof[q]] += v
 
     @jit(inline="always")
+    def _damping_above(beta, c0, r, pc):  # pragma: no cover - compiled
+        """``c = c0 (1 + beta^r)`` (N s/m) and ``dc/dF_e`` of a pad above ``p_c``."""
+        br = exp_small(r * log_pos(beta))
+        return c0 * (1.0 + br), c0 * r * (br / beta) / pc
+
+    @jit(inline="always")
     def _pads_trial(law, prm, ps, x, xd, alpha, w0, wd0, w1, f, kt, ct, fe, tc, tz, tb,
                     c, dc, idx):  # pragma: no cover - compiled
         """All pads' trials at the end of the sub-step ``x'_new = alpha x_new + w0 x_0 + wd0 x'_0
@@ -312,18 +318,13 @@ if AVAILABLE:
                 dc[p] = 0.0
             for q in range(m):
                 p = np.uint64(idx[q])
-                beta = c[p]     # c = c0 (1 + beta^r), dc/dF_e
-                br = exp_small(r * log_pos(beta))
-                c[p] = c0 * (1.0 + br)
-                dc[p] = c0 * r * (br / beta) / pc
+                c[p], dc[p] = _damping_above(c[p], c0, r, pc)
         else:
             for q in range(k):
                 p = np.uint64(q)
                 beta = c[p]
-                if beta > DAMPING_BETA_MIN:     # c = c0 (1 + beta^r), dc/dF_e; c0 below
-                    br = exp_small(r * log_pos(beta))
-                    c[p] = c0 * (1.0 + br)
-                    dc[p] = c0 * r * (br / beta) / pc
+                if beta > DAMPING_BETA_MIN:
+                    c[p], dc[p] = _damping_above(beta, c0, r, pc)
                 else:
                     c[p] = c0
                     dc[p] = 0.0
