@@ -255,10 +255,11 @@ if AVAILABLE:
             F[ldof[q]] += v
 
     @jit(inline="always")
-    def _damping_above(beta, c0, r, pc):  # pragma: no cover - compiled
-        """``c = c0 (1 + beta^r)`` (N s/m) and ``dc/dF_e`` of a pad above ``p_c``."""
+    def _damping_above(beta, c0, r, inv_pc):  # pragma: no cover - compiled
+        """``c = c0 (1 + beta^r)`` (N s/m) and ``dc/dF_e`` of a pad above ``p_c`` (``inv_pc = 1 /
+        p_c``); for ``beta <= 0`` a finite number to be selected away."""
         br = exp_small(r * log_pos(beta))
-        return c0 * (1.0 + br), c0 * r * (br / beta) / pc
+        return c0 * (1.0 + br), c0 * r * (br / beta) * inv_pc
 
     @jit(inline="always")
     def _pads_trial(law, prm, ps, x, xd, alpha, w0, wd0, w1, f, kt, ct, fe, tc, tz, tb,
@@ -272,26 +273,30 @@ if AVAILABLE:
         a new ``law`` branch here and in the commit of :func:`_kernels`' advance.
 
         The septic law and its tangent in Horner form (kN, mm inside; N, m outside) for every pad
-        (a loop LLVM vectorises: no branches, no gathers); the damping law's power only for the
-        pads above ``p_c`` (``DAMPING_BETA_MIN``, the spec's rule): over a list of them when they
-        are fewer than an eighth (a track at rest: none), else over all pads in a vectorised
-        loop (``beta^r`` as ``exp(r ln beta)`` by :mod:`railpad_sim.vmath`, ``beta^(r-1)`` as
-        ``beta^r / beta``: a few ulp from ``pow``); then contact, forces and tangents (vectorised).
-        Terms of the sub-step rule with a zero weight add an exact zero (the spec leaves them
-        out)."""
+        (a loop LLVM vectorises: no branches, no gathers; divisions by loop constants as products
+        with their reciprocals, an ulp from the spec's quotients), counting the pads above
+        ``p_c`` (``DAMPING_BETA_MIN``, the spec's rule); the damping law's power (``beta^r`` as
+        ``exp(r ln beta)`` by :mod:`railpad_sim.vmath`, ``beta^(r-1)`` as ``beta^r / beta``: a
+        few ulp from ``pow``) only for those: gathered into a list when they are fewer than an
+        eighth (a track at rest: none), else for every pad, in the loop that makes the contact,
+        forces and tangents (vectorised). Terms of the sub-step rule with a zero weight add an
+        exact zero (the spec leaves them out)."""
         # law == LAW_SLS: dz/dt = (x - z) / tau by the sub-step's rule, solved for z
         a1, a3, a5, a7 = prm[0], prm[1], prm[2], prm[3]
         pclip, c0, r, pc, g = prm[4], prm[5], prm[6], prm[7], prm[8]
         inv_tau = prm[9]
-        denom = alpha + inv_tau
-        dz_dx = inv_tau / denom
+        inv_denom = 1.0 / (alpha + inv_tau)
+        dz_dx = inv_tau * inv_denom
+        inv_pc = 1.0 / pc
+        inv_alpha = 1.0 / alpha
         k = x.shape[0]
+        m = 0
         for q in range(k):
             p = np.uint64(q)
             zd0 = (ps[0, p] - ps[2, p]) * inv_tau
             zd0 = zd0 if ps[4, p] != 0.0 else 0.0          # z is held while separated
             bz = w0 * ps[2, p] + wd0 * zd0 + w1 * ps[3, p]
-            z = (x[p] * inv_tau - bz) / denom
+            z = (x[p] * inv_tau - bz) * inv_denom
             xm = x[p] * 1e3
             x2 = xm * xm
             zm = z * 1e3
@@ -305,38 +310,50 @@ if AVAILABLE:
             fe[p] = fe_
             tz[p] = z
             tb[p] = bz
-            c[p] = (fe_ - pc) / pc                          # beta
-        m = 0
-        for q in range(k):      # branch-free list of the pads above p_c
-            idx[m] = q
-            m += c[np.uint64(q)] > DAMPING_BETA_MIN
-        if 8 * m < k:
+            beta = (fe_ - pc) * inv_pc
+            c[p] = beta
+            m += beta > DAMPING_BETA_MIN
+        if 8 * m < k:       # few above p_c: their betas gathered, the power vectorised over them
+            m = 0
+            for q in range(k):      # branch-free list
+                idx[m] = q
+                m += c[np.uint64(q)] > DAMPING_BETA_MIN
+            for q in range(m):
+                dc[q] = c[np.uint64(idx[q])]
+            for q in range(m):      # f, tc: scratch until the last loop
+                tc[q], f[q] = _damping_above(dc[q], c0, r, inv_pc)
             for q in range(k):
                 p = np.uint64(q)
-                beta = c[p]     # kept for the listed pads
-                c[p] = beta if beta > DAMPING_BETA_MIN else c0
+                c[p] = c0
                 dc[p] = 0.0
             for q in range(m):
                 p = np.uint64(idx[q])
-                c[p], dc[p] = _damping_above(c[p], c0, r, pc)
-        else:
+                c[p] = tc[q]
+                dc[p] = f[q]
+            for q in range(k):
+                p = np.uint64(q)
+                total = fe[p] + c[p] * xd[p]
+                on = total > 0
+                f[p] = (total if on else 0.0) - pclip
+                kt[p] = kt[p] * (1.0 + dc[p] * xd[p]) if on else 0.0
+                ct[p] = c[p] if on else 0.0
+                tc[p] = 1.0 if on else 0.0
+                tz[p] = tz[p] if on else -tb[p] * inv_alpha     # separated: z held (rate 0)
+        else:               # the power for every pad (a select keeps c0 below p_c)
             for q in range(k):
                 p = np.uint64(q)
                 beta = c[p]
-                if beta > DAMPING_BETA_MIN:
-                    c[p], dc[p] = _damping_above(beta, c0, r, pc)
-                else:
-                    c[p] = c0
-                    dc[p] = 0.0
-        for q in range(k):
-            p = np.uint64(q)
-            total = fe[p] + c[p] * xd[p]
-            on = total > 0
-            f[p] = (total if on else 0.0) - pclip
-            kt[p] = kt[p] * (1.0 + dc[p] * xd[p]) if on else 0.0
-            ct[p] = c[p] if on else 0.0
-            tc[p] = 1.0 if on else 0.0
-            tz[p] = tz[p] if on else -tb[p] / alpha          # separated: z held (rate 0)
+                ca_, dca = _damping_above(beta, c0, r, inv_pc)
+                above = beta > DAMPING_BETA_MIN
+                cc = ca_ if above else c0
+                dcc = dca if above else 0.0
+                total = fe[p] + cc * xd[p]
+                on = total > 0
+                f[p] = (total if on else 0.0) - pclip
+                kt[p] = kt[p] * (1.0 + dcc * xd[p]) if on else 0.0
+                ct[p] = cc if on else 0.0
+                tc[p] = 1.0 if on else 0.0
+                tz[p] = tz[p] if on else -tb[p] * inv_alpha
 
     @jit(inline="always")
     def _finish_row(u, alpha, bvj, baj, first, cuj, cvj, caj, an, w0, wd0, w1):
@@ -587,7 +604,6 @@ def _kernels(bw: int, bwm: int, bwc: int):
         bv2 = np.zeros(N)     # Newton: the next bv, ba, X of the latest iterate, made in its
         ba2 = np.zeros(N)     # back sweep and swapped in when it converges
         X2 = np.zeros(N)
-        rhs = np.zeros(N)
         y = np.zeros(N)
         F = F0.copy()
         wv = np.zeros(kw)       # N u at the trial
@@ -729,24 +745,36 @@ def _kernels(bw: int, bwm: int, bwc: int):
                 it = 0
                 while True:
                     it += 1
-                    # ascending: (refactorisation,) right-hand side (first iteration), forward
-                    # substitution of rhs + w
+                    # ascending: (refactorisation,) right-hand side, forward substitution of
+                    # rhs + w
                     # bw 3: the last three rows' pivots, factor entries and y in registers
                     # (the same operations in the same order as the general recurrences)
                     i1 = i2 = i3 = l11 = l12 = l21 = y1 = y2 = y3 = 0.0    # padding rows
                     xm3, xm2, xm1, x0, xp1, xp2 = (X[lo - 3], X[lo - 2], X[lo - 1], X[lo],
                                                    X[lo + 1], X[lo + 2]) if bwm == 3 else \
                         (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+                    # M's entries below the diagonal of row jr were loaded as the entries above
+                    # it of rows jr - 1 .. jr - 3 (zero before the first row)
+                    m1 = m2a = m2b = m3a = m3b = m3c = 0.0
                     lin3 = bw == 3 and bwm == 3 and it == 1 and not refac
                     for jr in range(ulo, uhi if lin3 else ulo):     # the loop below, unswitched
                         xp3 = X[jr + _u3]
+                        n1 = Mb[jr + _u1, 1]
+                        n2 = Mb[jr + _u2, 2]
+                        n3 = Mb[jr + _u3, 3]
                         r_ = Mb[jr, 0] * x0
-                        r_ += Mb[jr, 1] * xm1
-                        r_ += Mb[jr + _u1, 1] * xp1
-                        r_ += Mb[jr, 2] * xm2
-                        r_ += Mb[jr + _u2, 2] * xp2
-                        r_ += Mb[jr, 3] * xm3
-                        r_ += Mb[jr + _u3, 3] * xp3
+                        r_ += m1 * xm1
+                        r_ += n1 * xp1
+                        r_ += m2a * xm2
+                        r_ += n2 * xp2
+                        r_ += m3a * xm3
+                        r_ += n3 * xp3
+                        m1 = n1
+                        m2a = m2b
+                        m2b = n2
+                        m3a = m3b
+                        m3b = m3c
+                        m3c = n3
                         xm3 = xm2
                         xm2 = xm1
                         xm1 = x0
@@ -761,7 +789,6 @@ def _kernels(bw: int, bwm: int, bwc: int):
                                 q_ += Cb[jr + _u(kk), kk] * bv[jr + _u(kk)]
                             r_ = r_ - q_
                         if nl:
-                            rhs[jr] = r_
                             r_ = r_ + w[jr]
                         r_ = ((r_ - Lfi[jr, 3] * y3) - Lfi[jr, 2] * y2) - Lfi[jr, 1] * y1
                         y3 = y2
@@ -814,23 +841,21 @@ def _kernels(bw: int, bwm: int, bwc: int):
                                 info[3] = jr - ulo
                                 break
                             Lfi[jr, 0] = 1.0 / d
-                        if it == 1:     # (the same sums as the loop above, from memory)
-                            r_ = Mb[jr, 0] * X[jr]
-                            for kk in range(1, bwm + 1):
-                                r_ += Mb[jr, kk] * X[jr - _u(kk)]
-                                r_ += Mb[jr + _u(kk), kk] * X[jr + _u(kk)]
-                            r_ = F[jr] - r_
-                            if bwc >= 0:
-                                q_ = Cb[jr, 0] * bv[jr]
-                                for kk in range(1, bwc + 1):
-                                    q_ += Cb[jr, kk] * bv[jr - _u(kk)]
-                                    q_ += Cb[jr + _u(kk), kk] * bv[jr + _u(kk)]
-                                r_ = r_ - q_
-                            if nl:          # kept for the later iterations (linear: none)
-                                rhs[jr] = r_
-                                r_ = r_ + w[jr]
-                        else:
-                            r_ = rhs[jr] + w[jr]
+                        # the same sums as the loop above, from memory; the later iterations
+                        # make them again (X, bv and F are the same): cheaper than a stored rhs
+                        r_ = Mb[jr, 0] * X[jr]
+                        for kk in range(1, bwm + 1):
+                            r_ += Mb[jr, kk] * X[jr - _u(kk)]
+                            r_ += Mb[jr + _u(kk), kk] * X[jr + _u(kk)]
+                        r_ = F[jr] - r_
+                        if bwc >= 0:
+                            q_ = Cb[jr, 0] * bv[jr]
+                            for kk in range(1, bwc + 1):
+                                q_ += Cb[jr, kk] * bv[jr - _u(kk)]
+                                q_ += Cb[jr + _u(kk), kk] * bv[jr + _u(kk)]
+                            r_ = r_ - q_
+                        if nl:
+                            r_ = r_ + w[jr]
                         if bw == 3:
                             r_ = ((r_ - L3 * y3) - L2 * y2) - L1 * y1
                             y3 = y2
@@ -865,8 +890,6 @@ def _kernels(bw: int, bwm: int, bwc: int):
                             y3 = y2
                             y2 = y1
                             y1 = r_
-                            if nl:      # the pads read it (linear: u goes to uo only)
-                                y[jr] = r_
                         else:
                             for kk in range(bw, 0, -1):
                                 r_ -= Lfi[jr + _u(kk), kk] * y[jr + _u(kk)]
@@ -881,7 +904,7 @@ def _kernels(bw: int, bwm: int, bwc: int):
                                 nwd0, nw1)
                         uo[jr] = r_
                     for p in range(k):
-                        xn[p] = y[top[p]] - y[bot[p]]
+                        xn[p] = uo[top[p]] - uo[bot[p]]
                         xdn[p] = alpha * xn[p] + lbv[p]
                     _pads_trial(law, prm, ps, xn, xdn, alpha, w0, wd0, w1, fn, kt, ct, tfe, tc,
                                 tz, tb, tcw, tdc, tix)
@@ -908,10 +931,10 @@ def _kernels(bw: int, bwm: int, bwc: int):
                     if kw > 0:  # the wheels at the new iterate; N'^T k N' du - N^T dG
                         for j in range(kw):
                             tgo[j] = tg[j]
-                        _row_values(y, dW, wW, wv)
+                        _row_values(uo, dW, wW, wv)
                         _wheels_trial(wv, oW, rW, wm, wP, wC, ws, alpha, w0, wd0, w1, tg, tk,
                                       ty, tyd, tydd, tdel, twb, twv, twa, tws)
-                        _row_values(y, fdi, fwi, fu2)
+                        _row_values(uo, fdi, fwi, fu2)
                         for j in range(kw):
                             fku[j] = fki[j] * (fu2[j] - fu[j])
                             tgo[j] = tg[j] - tgo[j]
@@ -962,7 +985,7 @@ def _kernels(bw: int, bwm: int, bwc: int):
                     else:
                         _scatter(w, top, bot, r)
                     if kw > 0:
-                        _row_values(y, fdi, fwi, fu)
+                        _row_values(uo, fdi, fwi, fu)
                         for j in range(kw):
                             fku[j] = fki[j] * fu[j]
                         _row_scatter(w, fdi, fwi, fku, 1.0)
