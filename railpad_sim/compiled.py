@@ -649,6 +649,17 @@ def _kernels(bw: int, bwm: int, bwc: int):
                 mark[bot[p]] += 1
         for p in range(k):
             sep = sep and mark[top[p]] == 1 and mark[bot[p]] <= 1
+        # with wheels (sep): the pad on each row and its sign in B^T, and a mask of the pads on
+        # the wheels' rows, whose residual the wheels' rows carry (the others': |r| itself)
+        prow = np.full(N, -1, np.int64)
+        psg = np.zeros(N)
+        for p in range(k):
+            prow[top[p]] = p
+            psg[top[p]] = 1.0
+            if bot[p] > 0:
+                prow[bot[p]] = p
+                psg[bot[p]] = -1.0
+        off = np.zeros(k)
         status = 0
         ready = False
         for s in range(nsteps):
@@ -911,13 +922,23 @@ def _kernels(bw: int, bwm: int, bwc: int):
                     residual = 0.0
                     change = 0.0        # the pads' largest force change over the step
                     nan_ = False        # max() skips NaN; the spec's np.max keeps it
+                    wsep = sep and kw > 0
+                    if wsep:
+                        for j in range(kw):
+                            for q in range(dW.shape[1]):
+                                jx = prow[dW[j, q]]
+                                if jx >= 0:
+                                    off[jx] = 1.0
+                                jx = prow[fdi[j, q]]
+                                if jx >= 0:
+                                    off[jx] = 1.0
                     for p in range(k):
                         r_ = Dti[p] * (xn[p] - xl[p]) - (fn[p] - f[p])
                         r[p] = r_
                         xl[p] = xn[p]
                         f[p] = fn[p]
                         txd[p] = xdn[p]
-                        residual = max(residual, abs(r_))
+                        residual = max(residual, abs(r_) if off[p] == 0.0 else 0.0)
                         change = max(change, abs(fn[p] - fref[p]))
                         nan_ = nan_ or r_ != r_
                     counts[0] += 1
@@ -926,8 +947,13 @@ def _kernels(bw: int, bwm: int, bwc: int):
                         break
                     if not sep:
                         _scatter(w, top, bot, r)
-                    elif kw > 0:
-                        _store(w, top, bot, r)
+                    elif kw > 0:    # B^T r on the wheels' rows only: the others are |r|
+                        for j in range(kw):
+                            for q in range(dW.shape[1]):
+                                jx = dW[j, q]
+                                w[jx] = psg[jx] * r[prow[jx]] if prow[jx] >= 0 else 0.0
+                                jx = fdi[j, q]
+                                w[jx] = psg[jx] * r[prow[jx]] if prow[jx] >= 0 else 0.0
                     if kw > 0:  # the wheels at the new iterate; N'^T k N' du - N^T dG
                         for j in range(kw):
                             tgo[j] = tg[j]
@@ -941,14 +967,20 @@ def _kernels(bw: int, bwm: int, bwc: int):
                         _row_scatter(w, fdi, fwi, fku, 1.0)
                         _row_scatter(w, dW, wW, tgo, -1.0)
                     if not sep or kw > 0:
-                        residual = 0.0
-                        for p in range(k):
-                            residual = max(residual, abs(w[top[p]]), abs(w[bot[p]]))
+                        if not sep:
+                            residual = 0.0
+                            for p in range(k):
+                                residual = max(residual, abs(w[top[p]]), abs(w[bot[p]]))
                         for j in range(kw):
                             for q in range(dW.shape[1]):
                                 residual = max(residual, abs(w[dW[j, q]]), abs(w[fdi[j, q]]))
                                 nan_ = nan_ or w[dW[j, q]] != w[dW[j, q]] \
                                     or w[fdi[j, q]] != w[fdi[j, q]]
+                                if wsep:
+                                    if prow[dW[j, q]] >= 0:
+                                        off[prow[dW[j, q]]] = 0.0
+                                    if prow[fdi[j, q]] >= 0:
+                                        off[prow[fdi[j, q]]] = 0.0
                         if not sep:
                             _clear(w, top, bot)
                         _row_clear(w, fdi)

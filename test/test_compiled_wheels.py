@@ -92,6 +92,18 @@ def test_bogie_on_linearised_pads_random_roughness_matches_the_spec(monkeypatch)
 
 
 @needs_jit
+def test_bogie_on_nonlinear_pads_matches_the_spec(monkeypatch):
+    # two wheels on the pads' rows: the kernel takes the residual of the pads under them from the
+    # wheels' rows and the others' from |r|; the spec's from every row
+    wheels = WheelSet((0.0, 1.8), (100e3, 80e3), 12.0, SpeedProfile.constant(V))
+    spec = vehicle_pass.PassSpec(wheels, pad_model="nonlinear", end_m=12.4, output_every=4,
+                                 roughness=WheelFlat(5e-4, 0.04, 12.1))
+    a, b, stepper = both(monkeypatch, config(), spec)
+    assert isinstance(stepper, compiled.CompiledBandStepper)
+    assert_same(a, b)
+
+
+@needs_jit
 def test_ballasted_track_wider_band_matches_the_spec(monkeypatch):
     cfg = config(Support(type="ballasted"))
     assert cfg.model().n_dofs > 2 * (cfg.geometry.bays * cfg.geometry.elements_per_bay)
