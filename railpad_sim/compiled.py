@@ -55,11 +55,14 @@ and one refactorisation, as the specification decides):
   over a list of those pads when they are few;
 - pads on rows of their own (every track model: a rail node and its own sleeper or the ground)
   store ``B^T r`` into the sweep's right-hand side instead of summing it and clearing it after
-  each sweep, and without wheels the residual ``max |B^T r|`` is ``max |r|``, taken in the loop
-  that makes ``r``;
-- ``v``, ``a`` and the next sub-step's ``bv``, ``ba``, ``X`` (:func:`_finish_row`) are made in
-  the back sweep, from each iterate (into spare arrays, swapped in when it converges: most
-  sub-steps converge at the first iterate), not in a pass of their own;
+  each sweep, and the residual ``max |B^T r|`` is ``max |r|``, taken in the loop that makes
+  ``r``, but for the pads on the wheels' rows, whose ``B^T r`` is written on those rows only;
+- ``v``, ``a`` and the next sub-step's ``bv``, ``ba``, ``X`` are made in the back sweep
+  (``back`` in :func:`_kernels`, in two copies: the step start's rows are read after the first
+  sub-step only), from each iterate (into spare arrays, swapped in when it converges: most
+  sub-steps converge at the first iterate), not in a pass of their own; the first forward
+  sweep's mass matvec keeps the entries of M it will need again in registers, and the later
+  iterations (rare) make the right-hand side again rather than every first one storing it;
 - functions inlined into a row loop take scalars only (an array argument costs reference counts
   on every row).
 
@@ -356,29 +359,6 @@ if AVAILABLE:
                 tz[p] = tz[p] if on else -tb[p] * inv_alpha
 
     @jit(inline="always")
-    def _finish_row(u, alpha, bvj, baj, first, cuj, cvj, caj, an, w0, wd0, w1):
-        """One row of a converged sub-step from its ``u`` (m): ``v = alpha u + bv``,
-        ``a = alpha v + ba`` and the next sub-step's (rule ``an, w0, wd0, w1``) ``bv``, ``ba``,
-        ``X = alpha bv + ba``: from the step start ``cuj, cvj, caj`` after the first sub-step
-        (``first``; ``x_1`` is this end), from this end after the second. Scalars only: array
-        arguments of an inlined function cost reference counts in a row loop."""
-        v = alpha * u + bvj
-        a = alpha * v + baj
-        if first:
-            x0, xd0, xdd0 = cuj, cvj, caj
-        else:
-            x0, xd0, xdd0 = u, v, a
-        b_ = w0 * x0
-        c_ = w0 * xd0
-        if wd0 != 0.0:
-            b_ = b_ + wd0 * xd0
-            c_ = c_ + wd0 * xdd0
-        if w1 != 0.0:
-            b_ = b_ + w1 * u
-            c_ = c_ + w1 * v
-        return v, a, b_, c_, an * b_ + c_
-
-    @jit(inline="always")
     def _add_tangent(G, top, bot, d):  # pragma: no cover - compiled
         """``G += B^T diag(d) B`` (padded row-wise band), in the order of
         :func:`railpad_sim.system.add_pair_tangent`."""
@@ -555,6 +535,52 @@ def _kernels(bw: int, bwm: int, bwc: int):
             Lf[j, 0] = 1.0 / d
         return -1
 
+    @jit(inline="always")
+    def back(first, ulo, uhi, y, Lfi, uo, vo, ao, bvo, bao, Xo, bv, ba, cu, cv, ca, alpha, an,
+             nw0, nwd0, nw1):  # pragma: no cover - compiled
+        """Back substitution (descending) of ``y`` into ``uo``, and per row v, a (``vo``, ``ao``)
+        and the next sub-step's (rule ``an, nw0, nwd0, nw1``) bv, ba, X (``bvo``, ``bao``,
+        ``Xo``), from the step start ``cu, cv, ca`` after the first sub-step (``first``: a
+        constant at each call, so the second's copy has no loads of them), from this end after
+        the second. bw 3: the last three rows' u in registers."""
+        y1 = y2 = y3 = 0.0
+        for jj in range(_u0, uhi - ulo):
+            jr = (uhi - _u1) - jj
+            r_ = y[jr] * Lfi[jr, 0]
+            if bw == 3:
+                r_ = ((r_ - Lfi[jr + _u3, 3] * y3) - Lfi[jr + _u2, 2] * y2) \
+                    - Lfi[jr + _u1, 1] * y1
+                y3 = y2
+                y2 = y1
+                y1 = r_
+            else:
+                for kk in range(bw, 0, -1):
+                    r_ -= Lfi[jr + _u(kk), kk] * y[jr + _u(kk)]
+                y[jr] = r_
+            v = alpha * r_ + bv[jr]
+            a = alpha * v + ba[jr]
+            if first:
+                b_ = nw0 * cu[jr]
+                c_ = nw0 * cv[jr]
+                if nwd0 != 0.0:
+                    b_ = b_ + nwd0 * cv[jr]
+                    c_ = c_ + nwd0 * ca[jr]
+            else:
+                b_ = nw0 * r_
+                c_ = nw0 * v
+                if nwd0 != 0.0:
+                    b_ = b_ + nwd0 * v
+                    c_ = c_ + nwd0 * a
+            if nw1 != 0.0:
+                b_ = b_ + nw1 * r_
+                c_ = c_ + nw1 * v
+            vo[jr] = v
+            ao[jr] = a
+            bvo[jr] = b_
+            bao[jr] = c_
+            Xo[jr] = an * b_ + c_
+            uo[jr] = r_
+
     # IEEE division (numpy's error model): no zero test per division, so the pad loops vectorise
     @jit(error_model="numpy")
     def advance(nsteps, n0, t0, dt, g, rules, Mb, Cb, A, Lf, G, U, V, Acc, ldof, lkind, lpar,
@@ -682,7 +708,7 @@ def _kernels(bw: int, bwm: int, bwc: int):
                 an, nw0, nwd0, nw1 = rules[nx, 0], rules[nx, 1], rules[nx, 2], rules[nx, 3]
                 first = i == 0
                 # bv, ba (v_new = alpha u_new + bv, a_new = alpha v_new + ba), X = alpha bv + ba;
-                # made by the previous sub-step's last pass (_finish_row) but at the first step
+                # made by the previous sub-step's back sweep but at the first step
                 if not ready:
                     for jr in range(ulo, uhi):
                         b_ = w0 * cu[jr]
@@ -891,29 +917,15 @@ def _kernels(bw: int, bwm: int, bwc: int):
                     _row_clear(w, dW)
                     # descending: back substitution, v, a; then the pads' trials, tangents and
                     # local residuals D (x_new - x) - (f_new - f)
-                    y1 = y2 = y3 = 0.0
-                    for jj in range(_u0, uhi - ulo):
-                        jr = (uhi - _u1) - jj  # type: ignore[assignment]  # numba: uint64 rows
-                        r_ = y[jr] * Lfi[jr, 0]
-                        if bw == 3:
-                            r_ = ((r_ - Lfi[jr + _u3, 3] * y3) - Lfi[jr + _u2, 2] * y2) \
-                                - Lfi[jr + _u1, 1] * y1
-                            y3 = y2
-                            y2 = y1
-                            y1 = r_
-                        else:
-                            for kk in range(bw, 0, -1):
-                                r_ -= Lfi[jr + _u(kk), kk] * y[jr + _u(kk)]
-                            y[jr] = r_
-                        if not nl:      # linear: final now; v, a and the next bv, ba, X
-                            vo[jr], ao[jr], bv[jr], ba[jr], X[jr] = _finish_row(
-                                r_, alpha, bv[jr], ba[jr], first, cu[jr], cv[jr], ca[jr], an, nw0,
-                                nwd0, nw1)
-                        else:           # final if this iterate converges (bv, ba kept)
-                            vo[jr], ao[jr], bv2[jr], ba2[jr], X2[jr] = _finish_row(
-                                r_, alpha, bv[jr], ba[jr], first, cu[jr], cv[jr], ca[jr], an, nw0,
-                                nwd0, nw1)
-                        uo[jr] = r_
+                    # linear: final now; the next bv, ba, X in place. Newton: final if this
+                    # iterate converges (into bv2, ba2, X2; bv, ba kept)
+                    bvo, bao, Xo = (bv, ba, X) if not nl else (bv2, ba2, X2)
+                    if first:       # two copies: the step start's rows read by the first only
+                        back(True, ulo, uhi, y, Lfi, uo, vo, ao, bvo, bao, Xo, bv, ba, cu, cv, ca,
+                             alpha, an, nw0, nwd0, nw1)
+                    else:
+                        back(False, ulo, uhi, y, Lfi, uo, vo, ao, bvo, bao, Xo, bv, ba, cu, cv,
+                             ca, alpha, an, nw0, nwd0, nw1)
                     for p in range(k):
                         xn[p] = uo[top[p]] - uo[bot[p]]
                         xdn[p] = alpha * xn[p] + lbv[p]
