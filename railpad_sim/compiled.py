@@ -675,6 +675,9 @@ def _kernels(bw: int, bwm: int, bwc: int):
                 mark[bot[p]] += 1
         for p in range(k):
             sep = sep and mark[top[p]] == 1 and mark[bot[p]] <= 1
+        ground = True       # every pad on the ground (bottom: the zero padding row 0)
+        for p in range(k):
+            ground = ground and bot[p] == 0
         # with wheels (sep): the pad on each row and its sign in B^T, and a mask of the pads on
         # the wheels' rows, whose residual the wheels' rows carry (the others': |r| itself)
         prow = np.full(N, -1, np.int64)
@@ -743,13 +746,20 @@ def _kernels(bw: int, bwm: int, bwc: int):
                 else:
                     gu, gv, ga, h = mid[0], mid[1], mid[2], (1 - g) * dt
                 hh = 0.5 * h * h
-                for p in range(k):
-                    jt = top[p]
-                    jb = bot[p]
-                    xl[p] = (gu[jt] + h * gv[jt] + hh * ga[jt]) - (gu[jb] + h * gv[jb]
-                                                                  + hh * ga[jb])
-                    lbv[p] = bv[jt] - bv[jb]
-                    txd[p] = alpha * xl[p] + lbv[p]
+                if ground:      # (the same values: row 0 is zero)
+                    for p in range(k):
+                        jt = top[p]
+                        xl[p] = gu[jt] + h * gv[jt] + hh * ga[jt]
+                        lbv[p] = bv[jt]
+                        txd[p] = alpha * xl[p] + lbv[p]
+                else:
+                    for p in range(k):
+                        jt = top[p]
+                        jb = bot[p]
+                        xl[p] = (gu[jt] + h * gv[jt] + hh * ga[jt]) - (gu[jb] + h * gv[jb]
+                                                                      + hh * ga[jb])
+                        lbv[p] = bv[jt] - bv[jb]
+                        txd[p] = alpha * xl[p] + lbv[p]
                 _pads_trial(law, prm, ps, xl, txd, alpha, w0, wd0, w1, f, kt, ct, tfe, tc, tz,
                             tb, tcw, tdc, tix)
                 if kw > 0:      # the wheels at the guess
@@ -926,9 +936,14 @@ def _kernels(bw: int, bwm: int, bwc: int):
                     else:
                         back(False, ulo, uhi, y, Lfi, uo, vo, ao, bvo, bao, Xo, bv, ba, cu, cv,
                              ca, alpha, an, nw0, nwd0, nw1)
-                    for p in range(k):
-                        xn[p] = uo[top[p]] - uo[bot[p]]
-                        xdn[p] = alpha * xn[p] + lbv[p]
+                    if ground:
+                        for p in range(k):
+                            xn[p] = uo[top[p]]
+                            xdn[p] = alpha * xn[p] + lbv[p]
+                    else:
+                        for p in range(k):
+                            xn[p] = uo[top[p]] - uo[bot[p]]
+                            xdn[p] = alpha * xn[p] + lbv[p]
                     _pads_trial(law, prm, ps, xn, xdn, alpha, w0, wd0, w1, fn, kt, ct, tfe, tc,
                                 tz, tb, tcw, tdc, tix)
                     residual = 0.0
