@@ -266,14 +266,17 @@ if AVAILABLE:
 
     @jit(inline="always")
     def _pads_trial(law, prm, ps, x, xd, alpha, w0, wd0, w1, f, kt, ct, fe, tc, tz, tb,
-                    c, dc, idx):  # pragma: no cover - compiled
+                    c, dc, idx, full):  # pragma: no cover - compiled
         """All pads' trials at the end of the sub-step ``x'_new = alpha x_new + w0 x_0 + wd0 x'_0
         + w1 x_1`` (:class:`~railpad_sim.system.SubStep`) from their compressions ``x`` (m) and
         rates ``xd`` (m/s): :meth:`NonlinearPads.evaluate` into ``f`` (N, ``F - P_clip``), ``kt``
         (N/m), ``ct`` (N s/m), ``fe`` (N, elastic), ``tc`` (1.0 in contact, else 0.0) and ``tz``
         (m, trial z). ``ps`` rows: committed x, x', z, z_mid, contact. ``tb``, ``c``, ``dc``,
         ``idx`` (int): work arrays (bz, damping, its derivative, pads above ``p_c``). A new law is
-        a new ``law`` branch here and in the commit of :func:`_kernels`' advance.
+        a new ``law`` branch here and in the commit of :func:`_kernels`' advance. ``full``
+        (a constant at each call): False makes ``f`` only (and ``fe``; the others are left as
+        they are, the work arrays as scratch), for Newton's start where no refactorisation
+        needs the tangents.
 
         The septic law and its tangent in Horner form (kN, mm inside; N, m outside) for every pad
         (a loop LLVM vectorises: no branches, no gathers; divisions by loop constants as products
@@ -307,12 +310,13 @@ if AVAILABLE:
             px = 1e3 * xm * (a1 + x2 * (a3 + x2 * (a5 + x2 * a7)))
             pz = 1e3 * zm * (a1 + z2 * (a3 + z2 * (a5 + z2 * a7)))
             fe_ = pclip + g * px - (g - 1) * pz
-            ktx = 1e6 * (a1 + x2 * (3 * a3 + x2 * (5 * a5 + x2 * 7 * a7)))
-            ktz = 1e6 * (a1 + z2 * (3 * a3 + z2 * (5 * a5 + z2 * 7 * a7)))
-            kt[p] = g * ktx - (g - 1) * ktz * dz_dx        # dF_e/dx
+            if full:
+                ktx = 1e6 * (a1 + x2 * (3 * a3 + x2 * (5 * a5 + x2 * 7 * a7)))
+                ktz = 1e6 * (a1 + z2 * (3 * a3 + z2 * (5 * a5 + z2 * 7 * a7)))
+                kt[p] = g * ktx - (g - 1) * ktz * dz_dx    # dF_e/dx
+                tz[p] = z
+                tb[p] = bz
             fe[p] = fe_
-            tz[p] = z
-            tb[p] = bz
             beta = (fe_ - pc) * inv_pc
             c[p] = beta
             m += beta > DAMPING_BETA_MIN
@@ -324,24 +328,30 @@ if AVAILABLE:
             for q in range(m):
                 dc[q] = c[np.uint64(idx[q])]
             for q in range(m):      # f, tc: scratch until the last loop
-                tc[q], f[q] = _damping_above(dc[q], c0, r, inv_pc)
+                cq, dq = _damping_above(dc[q], c0, r, inv_pc)
+                tc[q] = cq
+                if full:
+                    f[q] = dq
             for q in range(k):
                 p = np.uint64(q)
                 c[p] = c0
-                dc[p] = 0.0
+                if full:
+                    dc[p] = 0.0
             for q in range(m):
                 p = np.uint64(idx[q])
                 c[p] = tc[q]
-                dc[p] = f[q]
+                if full:
+                    dc[p] = f[q]
             for q in range(k):
                 p = np.uint64(q)
                 total = fe[p] + c[p] * xd[p]
                 on = total > 0
                 f[p] = (total if on else 0.0) - pclip
-                kt[p] = kt[p] * (1.0 + dc[p] * xd[p]) if on else 0.0
-                ct[p] = c[p] if on else 0.0
-                tc[p] = 1.0 if on else 0.0
-                tz[p] = tz[p] if on else -tb[p] * inv_alpha     # separated: z held (rate 0)
+                if full:
+                    kt[p] = kt[p] * (1.0 + dc[p] * xd[p]) if on else 0.0
+                    ct[p] = c[p] if on else 0.0
+                    tc[p] = 1.0 if on else 0.0
+                    tz[p] = tz[p] if on else -tb[p] * inv_alpha     # separated: z held
         else:               # the power for every pad (a select keeps c0 below p_c)
             for q in range(k):
                 p = np.uint64(q)
@@ -349,14 +359,15 @@ if AVAILABLE:
                 ca_, dca = _damping_above(beta, c0, r, inv_pc)
                 above = beta > DAMPING_BETA_MIN
                 cc = ca_ if above else c0
-                dcc = dca if above else 0.0
                 total = fe[p] + cc * xd[p]
                 on = total > 0
                 f[p] = (total if on else 0.0) - pclip
-                kt[p] = kt[p] * (1.0 + dcc * xd[p]) if on else 0.0
-                ct[p] = cc if on else 0.0
-                tc[p] = 1.0 if on else 0.0
-                tz[p] = tz[p] if on else -tb[p] * inv_alpha
+                if full:
+                    dcc = dca if above else 0.0
+                    kt[p] = kt[p] * (1.0 + dcc * xd[p]) if on else 0.0
+                    ct[p] = cc if on else 0.0
+                    tc[p] = 1.0 if on else 0.0
+                    tz[p] = tz[p] if on else -tb[p] * inv_alpha
 
     @jit(inline="always")
     def _add_tangent(G, top, bot, d):  # pragma: no cover - compiled
@@ -760,8 +771,12 @@ def _kernels(bw: int, bwm: int, bwc: int):
                                                                       + hh * ga[jb])
                         lbv[p] = bv[jt] - bv[jb]
                         txd[p] = alpha * xl[p] + lbv[p]
-                _pads_trial(law, prm, ps, xl, txd, alpha, w0, wd0, w1, f, kt, ct, tfe, tc, tz,
-                            tb, tcw, tdc, tix)
+                if refac:       # the tangents too (two copies: see _pads_trial)
+                    _pads_trial(law, prm, ps, xl, txd, alpha, w0, wd0, w1, f, kt, ct, tfe, tc,
+                                tz, tb, tcw, tdc, tix, True)
+                else:
+                    _pads_trial(law, prm, ps, xl, txd, alpha, w0, wd0, w1, f, kt, ct, tfe, tc,
+                                tz, tb, tcw, tdc, tix, False)
                 if kw > 0:      # the wheels at the guess
                     _row_predicted(gu, gv, ga, h, hh, dW, wW, wv)
                     _wheels_trial(wv, oW, rW, wm, wP, wC, ws, alpha, w0, wd0, w1, tg, tk, ty,
@@ -945,7 +960,7 @@ def _kernels(bw: int, bwm: int, bwc: int):
                             xn[p] = uo[top[p]] - uo[bot[p]]
                             xdn[p] = alpha * xn[p] + lbv[p]
                     _pads_trial(law, prm, ps, xn, xdn, alpha, w0, wd0, w1, fn, kt, ct, tfe, tc,
-                                tz, tb, tcw, tdc, tix)
+                                tz, tb, tcw, tdc, tix, True)
                     residual = 0.0
                     change = 0.0        # the pads' largest force change over the step
                     nan_ = False        # max() skips NaN; the spec's np.max keeps it
