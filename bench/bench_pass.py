@@ -11,8 +11,10 @@ wheel mass and (c) the case on the shortest track a 60 m pass fits on (60 m plus
 margins). All run in this process after a warm-up (compilation is not timed), each timed by
 wall clock and by this process's CPU time (the machine is shared: the CPU figure is what an
 idle core would take). Prints microseconds per step and the ratio simulated / time (> 1: faster
-than real time); asserts nothing. Run from the repository: ``python bench/bench_pass.py
-[--distance M | --full] [--tiny]``.
+than real time); asserts nothing. ``--repeats N`` rounds over all cases, interleaved (default 3
+with ``--full``): the best round and the median (this machine's speed drifts by up to 2x within
+minutes). Run from the repository: ``python bench/bench_pass.py [--distance M | --full]
+[--tiny] [--repeats N]``.
 """
 from __future__ import annotations
 
@@ -22,6 +24,8 @@ import math
 import os
 import sys
 import time
+
+import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)   # the working tree's railpad_sim, not an installed copy
@@ -79,7 +83,13 @@ def main() -> None:
     ap.add_argument("--distance", type=float, default=6.0, help="m of the pass timed")
     ap.add_argument("--full", action="store_true", help=f"the whole {PASS_M:g} m pass")
     ap.add_argument("--tiny", action="store_true", help="0.3 m, for CI")
+    ap.add_argument("--repeats", type=int, default=None,
+                    help="rounds over all cases, interleaved (default 3 with --full, else 1); "
+                         "each line gives the best round and the median")
     args = ap.parse_args()
+    repeats = args.repeats if args.repeats is not None else 3 if args.full else 1
+    if repeats < 1:
+        ap.error(f"--repeats {repeats} is not allowed: >= 1")
     dist = PASS_M if args.full else 0.3 if args.tiny else args.distance
     config = TrackConfig(pad_dynamics=PadDynamics(dynamic_model="nonlinear"))
     g = config.geometry
@@ -95,24 +105,38 @@ def main() -> None:
     for cfg in (config, short):
         a_pass(cfg, "hertz", 0.02, 1)                       # warm-up: compile or load
         a_pass(cfg, "force", 0.02, 1)
-    us_w, us_c = fixed_load(config, steps)
-    print(f"  {'fixed harmonic load, nonlinear pads':48s}: {us_w:7.1f} us/step wall "
-          f"({DT * 1e6 / us_w:5.2f} x real time), {us_c:7.1f} CPU ({DT * 1e6 / us_c:5.2f} x)")
-    summary_row("fixed harmonic load, nonlinear pads, 200 bays (the pass rows' baseline)", us_w,
-                "us/step", "x real time", DT * 1e6 / us_w)
     cases = (("moving prescribed force, nonlinear pads", config, "force"),
              ("wheel mass + Hertz, nonlinear pads (CASE)", config, "hertz"),
              (f"the case on {bays * g.pad_spacing_m:g} m (shortest for {PASS_M:g} m)", short,
               "hertz"))
-    for label, cfg, wheel_model in cases:
-        res, wall, cpu = a_pass(cfg, wheel_model, dist, every)
-        w, c = wall / res.n_steps * 1e6, cpu / res.n_steps * 1e6
+    fixed: list[tuple[float, float]] = []
+    runs: dict[str, list[tuple[float, float]]] = {label: [] for label, _, _ in cases}
+    for _ in range(repeats):    # round-robin: the machine's drift falls on every case alike
+        fixed.append(fixed_load(config, steps))
+        for label, cfg, wheel_model in cases:
+            res, wall, cpu = a_pass(cfg, wheel_model, dist, every)
+            runs[label].append((wall / res.n_steps * 1e6, cpu / res.n_steps * 1e6))
+    if repeats > 1:
+        print(f"  best of {repeats} interleaved rounds (median in brackets)")
+
+    def best(values: list[tuple[float, float]]) -> tuple[float, float, float]:
+        w = [v[0] for v in values]
+        return min(w), min(v[1] for v in values), float(np.median(w))
+
+    us_w, us_c, med = best(fixed)
+    print(f"  {'fixed harmonic load, nonlinear pads':48s}: {us_w:7.1f} us/step wall "
+          f"({DT * 1e6 / us_w:5.2f} x real time), {us_c:7.1f} CPU ({DT * 1e6 / us_c:5.2f} x)"
+          + (f" [{med:.1f} us/step, {DT * 1e6 / med:.2f} x]" if repeats > 1 else ""))
+    summary_row("fixed harmonic load, nonlinear pads, 200 bays (the pass rows' baseline)", us_w,
+                "us/step", "x real time", DT * 1e6 / us_w)
+    for label, _, _ in cases:
+        w, c, med = best(runs[label])
         print(f"  {label:48s}: {w:7.1f} us/step wall ({DT * 1e6 / w:5.2f} x real time), "
               f"{c:7.1f} CPU ({DT * 1e6 / c:5.2f} x); {w / us_w:.2f} x the fixed-load step; "
-              f"{PASS_M:g} m ~{w * full_steps / 1e6:.0f} s wall")
+              f"{PASS_M:g} m ~{w * full_steps / 1e6:.0f} s wall"
+              + (f" [{med:.1f} us/step, {DT * 1e6 / med:.2f} x]" if repeats > 1 else ""))
         summary_row(f"pass at {V * 3.6:g} km/h: {label}", w, "us/step",
                     "cost over a fixed harmonic load, nonlinear pads", w / us_w)
-
 
 if __name__ == "__main__":
     main()
