@@ -41,8 +41,10 @@ factor of an effective matrix is ``Lf[P + j, 0] = 1 / D[j]``, ``Lf[P + j, k] = L
 Ground pads (``bottom = -1``) point at row 0 of the padding (always zero) for their local
 coordinate.
 
-Where the time goes, and what keeps it down (200 bays, P1 = 10 kN: per sub-step two iterations
-and one refactorisation, as the specification decides):
+Where the time goes, and what keeps it down (200 bays, P0 = 100 kN, P1 = 10 kN at 500 Hz: per
+sub-step 1.11 iterations and 0.11 refactorisations, as the specification decides; with P1 = 1 N
+or a wheel passing, one iteration and almost no refactorisations; then about half the step is
+the four sweeps, a quarter the pads' trials, two a sub-step):
 
 - the sweeps are chains of dependent multiply-adds, one row after the other: for half-bandwidth
   3 (the Euler-Bernoulli track) the last three rows' pivots, factor entries, ``y`` and the mass
