@@ -60,7 +60,7 @@ the four sweeps, a quarter the pads' trials, two a sub-step):
   each sweep, and the residual ``max |B^T r|`` is ``max |r|``, taken in the loop that makes
   ``r``, but for the pads on the wheels' rows, whose ``B^T r`` is written on those rows only;
 - ``v``, ``a`` and the next sub-step's ``bv``, ``ba``, ``X`` are made in the back sweep
-  (``back`` in :func:`_kernels`, in two copies: the step start's rows are read after the first
+  (:func:`_back`, in two copies: the step start's rows are read after the first
   sub-step only), from each iterate (into spare arrays, swapped in when it converges: most
   sub-steps converge at the first iterate), not in a pass of their own; the first forward
   sweep's mass matvec keeps the entries of M it will need again in registers, and the later
@@ -521,41 +521,16 @@ if AVAILABLE:
             tg[j] = -(C * dp * math.sqrt(dp))
             tk[j] = kc * sj / (sj + kc)
 
-
-@functools.cache
-def _kernels(bw: int, bwm: int, bwc: int):
-    """(advance, ldl) compiled for effective half-bandwidth ``bw``, M's ``bwm`` and C's ``bwc``
-    (-1: no damping); constants of the closures, so every band loop is unrolled. Each triple
-    compiles once and is then loaded from numba's cache (keyed by the closure's values)."""
-
-    @jit()
-    def ldl(T, Lf, lo, hi):  # pragma: no cover - compiled
-        """``T = L D L^T`` (rows lo..hi-1, padded row-wise band, zero padding) into Lf: L's
-        entries below the diagonal, ``1 / D`` on it. First row whose pivot is not > 0, or -1."""
-        W = np.zeros(bw + 1)    # W[k] = L[j, j-k] D[j-k] of row j
-        for j in range(lo, hi):
-            d = T[j, 0]
-            for k in range(bw, 0, -1):
-                c = j - k
-                s = T[j, k]
-                for m in range(bw, k, -1):      # columns j-m < c: L[c, j-m] = Lf[c, m-k]
-                    s -= W[m] * Lf[c, m - k]
-                W[k] = s
-                Lf[j, k] = s * Lf[c, 0]
-                d -= (s * s) * Lf[c, 0]
-            if not d > 0.0:
-                return j
-            Lf[j, 0] = 1.0 / d
-        return -1
-
     @jit(inline="always")
-    def back(first, ulo, uhi, y, Lfi, uo, vo, ao, bvo, bao, Xo, bv, ba, cu, cv, ca, alpha, an,
-             nw0, nwd0, nw1):  # pragma: no cover - compiled
+    def _back(bw, first, ulo, uhi, y, Lfi, uo, vo, ao, bvo, bao, Xo, bv, ba, cu, cv, ca, alpha,
+              an, nw0, nwd0, nw1):  # pragma: no cover - compiled
         """Back substitution (descending) of ``y`` into ``uo``, and per row v, a (``vo``, ``ao``)
         and the next sub-step's (rule ``an, nw0, nwd0, nw1``) bv, ba, X (``bvo``, ``bao``,
         ``Xo``), from the step start ``cu, cv, ca`` after the first sub-step (``first``: a
         constant at each call, so the second's copy has no loads of them), from this end after
-        the second. bw 3: the last three rows' u in registers."""
+        the second. ``bw``, the half-bandwidth, is a constant at the call too: bw 3 keeps the
+        last three rows' u in registers. At module level, not in :func:`_kernels`: numba does
+        not cache on disk a kernel that calls a jitted closure (every process compiled it)."""
         y1 = y2 = y3 = 0.0
         for jj in range(_u0, uhi - ulo):
             jr = (uhi - _u1) - jj
@@ -593,6 +568,33 @@ def _kernels(bw: int, bwm: int, bwc: int):
             bao[jr] = c_
             Xo[jr] = an * b_ + c_
             uo[jr] = r_
+
+
+@functools.cache
+def _kernels(bw: int, bwm: int, bwc: int):
+    """(advance, ldl) compiled for effective half-bandwidth ``bw``, M's ``bwm`` and C's ``bwc``
+    (-1: no damping); constants of the closures, so every band loop is unrolled. Each triple
+    compiles once and is then loaded from numba's cache (keyed by the closure's values)."""
+
+    @jit()
+    def ldl(T, Lf, lo, hi):  # pragma: no cover - compiled
+        """``T = L D L^T`` (rows lo..hi-1, padded row-wise band, zero padding) into Lf: L's
+        entries below the diagonal, ``1 / D`` on it. First row whose pivot is not > 0, or -1."""
+        W = np.zeros(bw + 1)    # W[k] = L[j, j-k] D[j-k] of row j
+        for j in range(lo, hi):
+            d = T[j, 0]
+            for k in range(bw, 0, -1):
+                c = j - k
+                s = T[j, k]
+                for m in range(bw, k, -1):      # columns j-m < c: L[c, j-m] = Lf[c, m-k]
+                    s -= W[m] * Lf[c, m - k]
+                W[k] = s
+                Lf[j, k] = s * Lf[c, 0]
+                d -= (s * s) * Lf[c, 0]
+            if not d > 0.0:
+                return j
+            Lf[j, 0] = 1.0 / d
+        return -1
 
     # IEEE division (numpy's error model): no zero test per division, so the pad loops vectorise
     @jit(error_model="numpy")
@@ -948,11 +950,11 @@ def _kernels(bw: int, bwm: int, bwc: int):
                     # iterate converges (into bv2, ba2, X2; bv, ba kept)
                     bvo, bao, Xo = (bv, ba, X) if not nl else (bv2, ba2, X2)
                     if first:       # two copies: the step start's rows read by the first only
-                        back(True, ulo, uhi, y, Lfi, uo, vo, ao, bvo, bao, Xo, bv, ba, cu, cv, ca,
-                             alpha, an, nw0, nwd0, nw1)
+                        _back(bw, True, ulo, uhi, y, Lfi, uo, vo, ao, bvo, bao, Xo, bv, ba, cu, cv,
+                              ca, alpha, an, nw0, nwd0, nw1)
                     else:
-                        back(False, ulo, uhi, y, Lfi, uo, vo, ao, bvo, bao, Xo, bv, ba, cu, cv,
-                             ca, alpha, an, nw0, nwd0, nw1)
+                        _back(bw, False, ulo, uhi, y, Lfi, uo, vo, ao, bvo, bao, Xo, bv, ba, cu,
+                              cv, ca, alpha, an, nw0, nwd0, nw1)
                     if ground:
                         for p in range(k):
                             xn[p] = uo[top[p]]
