@@ -378,3 +378,24 @@ def test_a_nan_state_fails_as_the_spec_does():
             st.advance(3)
         errors.append(str(err.value))
     assert errors[0] == errors[1]
+
+
+@needs_jit
+def test_a_second_process_loads_the_kernel_from_the_disk_cache():
+    """The kernel is cached on disk (numba refuses to cache one that calls a jitted closure: then
+    every process compiled it for a minute, and track_node's start-up warm-up hit timeouts). The
+    first process compiles it if no earlier one has; the second must load it, compiling nothing."""
+    code = """
+from railpad_sim import compiled
+compiled.warmup()
+adv = compiled._kernels(1, 1, -1)[0]
+print(sum(adv.stats.cache_hits.values()), sum(adv.stats.cache_misses.values()))
+"""
+    path = [ROOT] + ([os.environ["PYTHONPATH"]] if os.environ.get("PYTHONPATH") else [])
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(path))
+    for _ in range(2):
+        r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True,
+                           text=True, timeout=900)
+        assert r.returncode == 0, r.stdout + r.stderr
+    hits, misses = (int(x) for x in r.stdout.split()[-2:])
+    assert hits >= 1 and misses == 0, r.stdout + r.stderr
