@@ -8,7 +8,7 @@ package_name = "railpad_sim"
 #: the version is written once, in package.xml (ROS needs it there as a literal)
 VERSION = ET.parse(os.path.join(os.path.dirname(os.path.abspath(__file__)),
                                 "package.xml")).getroot().findtext("version").strip()
-#: the same pin as railpad_sim.private_api.MCAP_ROS2_SUPPORTED (tested to agree)
+#: the same pin as railpad_sim.io.private_api.MCAP_ROS2_SUPPORTED (tested to agree)
 MCAP_ROS2_SUPPORTED = ">=0.5,<0.7"
 
 setup(
@@ -36,7 +36,7 @@ setup(
     extras_require={"test": ["pytest"]},
     entry_points={
         "console_scripts": [
-            "railpad-sim = railpad_sim.cli:main",
+            "railpad-sim = railpad_sim.cli.main:main",
             "track_node = railpad_sim.ros.track_node:main",
             "sweep_node = railpad_sim.ros.sweep_node:main",
             "replay_node = railpad_sim.ros.replay_node:main",

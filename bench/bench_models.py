@@ -19,16 +19,16 @@ sys.path.insert(0, os.path.join(ROOT, "bench"))
 
 from summary import row as summary_row  # noqa: E402
 
-from railpad_sim.bathe import BatheStepper  # noqa: E402
-from railpad_sim.components import Rail, Support  # noqa: E402
-from railpad_sim.config import TrackConfig  # noqa: E402
-from railpad_sim.frequency import fe_receptance  # noqa: E402
-from railpad_sim.linear import linearise  # noqa: E402
-from railpad_sim.loads import HarmonicPointLoad  # noqa: E402
-from railpad_sim.static import solve_static  # noqa: E402
-from railpad_sim.stepper import make_stepper  # noqa: E402
-from railpad_sim.track import Geometry  # noqa: E402
-from railpad_sim.transfer import decay_rates  # noqa: E402
+from railpad_sim.model.components import Rail, Support  # noqa: E402
+from railpad_sim.model.track import Geometry  # noqa: E402
+from railpad_sim.solve.bathe import BatheStepper  # noqa: E402
+from railpad_sim.solve.frequency import fe_receptance  # noqa: E402
+from railpad_sim.solve.linear import linearise  # noqa: E402
+from railpad_sim.solve.loads import HarmonicPointLoad  # noqa: E402
+from railpad_sim.solve.static import solve_static  # noqa: E402
+from railpad_sim.solve.stepper import make_stepper  # noqa: E402
+from railpad_sim.solve.track_config import TrackConfig  # noqa: E402
+from railpad_sim.solve.transfer import decay_rates  # noqa: E402
 
 
 def best(fn, repeat=3):

@@ -33,14 +33,14 @@ sys.path.insert(0, os.path.join(ROOT, "bench"))
 
 from summary import row as summary_row  # noqa: E402
 
-from railpad_sim import nonlinear  # noqa: E402
-from railpad_sim.config import TrackConfig  # noqa: E402
-from railpad_sim.loads import HarmonicPointLoad  # noqa: E402
-from railpad_sim.moving import SpeedProfile, WheelSet  # noqa: E402
-from railpad_sim.pad_dynamics import PadDynamics  # noqa: E402
-from railpad_sim.static import solve_static  # noqa: E402
-from railpad_sim.stepper import make_stepper  # noqa: E402
-from railpad_sim.vehicle_pass import PassSpec, run  # noqa: E402
+from railpad_sim.solve import nonlinear  # noqa: E402
+from railpad_sim.solve.loads import HarmonicPointLoad  # noqa: E402
+from railpad_sim.solve.moving import SpeedProfile, WheelSet  # noqa: E402
+from railpad_sim.solve.pad_dynamics import PadDynamics  # noqa: E402
+from railpad_sim.solve.static import solve_static  # noqa: E402
+from railpad_sim.solve.stepper import make_stepper  # noqa: E402
+from railpad_sim.solve.track_config import TrackConfig  # noqa: E402
+from railpad_sim.solve.vehicle_pass import PassSpec, run  # noqa: E402
 
 DT = 25e-6
 V = 100 / 3.6

@@ -9,7 +9,8 @@ each against the baseline defined here:
     baseline: scipy.sparse.linalg.splu factors of the two effective matrices (sparse CSC), sparse
     matrix-vector products, one Python loop iteration per step.
 
-A last section times the compiled band stepper (railpad_sim.compiled) on the same linear track
+A last section times the compiled band stepper (railpad_sim.solve.backends.compiled) on the same
+linear track
 and on the nonlinear track (NonlinearPads, P0 + P1 sin from the static state; P1 = 10 kN and
 1 N), against the fused linear kernel (fast.CompiledBatheStepper) measured in interleaved
 rounds of the same run.
@@ -38,14 +39,15 @@ sys.path.insert(0, os.path.join(ROOT, "bench"))
 
 from summary import row as summary_row  # noqa: E402
 
-from railpad_sim import banded, compiled, fast  # noqa: E402
-from railpad_sim.bathe import BatheStepper  # noqa: E402
-from railpad_sim.linear import linearise  # noqa: E402
-from railpad_sim.loads import HarmonicPointLoad  # noqa: E402
-from railpad_sim.pad_dynamics import NonlinearPads, PadDynamics  # noqa: E402
-from railpad_sim.static import solve_static  # noqa: E402
-from railpad_sim.system import DynamicSystem  # noqa: E402
-from railpad_sim.track import Geometry, TrackModel  # noqa: E402
+from railpad_sim.model import banded  # noqa: E402
+from railpad_sim.model.track import Geometry, TrackModel  # noqa: E402
+from railpad_sim.solve.backends import compiled, fast  # noqa: E402
+from railpad_sim.solve.bathe import BatheStepper  # noqa: E402
+from railpad_sim.solve.linear import linearise  # noqa: E402
+from railpad_sim.solve.loads import HarmonicPointLoad  # noqa: E402
+from railpad_sim.solve.pad_dynamics import NonlinearPads, PadDynamics  # noqa: E402
+from railpad_sim.solve.static import solve_static  # noqa: E402
+from railpad_sim.solve.system import DynamicSystem  # noqa: E402
 
 
 class SpluBathe:

@@ -27,16 +27,16 @@ sys.path.insert(0, os.path.join(ROOT, "bench"))
 from bench_stepper import SpluBathe, best_seconds, machine  # noqa: E402
 from summary import row as summary_row  # noqa: E402
 
-from railpad_sim import fast  # noqa: E402
-from railpad_sim.config import TrackConfig  # noqa: E402
-from railpad_sim.frequency import fe_receptance  # noqa: E402
-from railpad_sim.linear import linearise  # noqa: E402
-from railpad_sim.loads import HarmonicPointLoad  # noqa: E402
-from railpad_sim.receptance import octave_groups  # noqa: E402
-from railpad_sim.static import solve_static  # noqa: E402
-from railpad_sim.steady import SettlingCriteria, batched_steady_state  # noqa: E402
-from railpad_sim.stepper import make_stepper  # noqa: E402
-from railpad_sim.track import Geometry  # noqa: E402
+from railpad_sim.model.track import Geometry  # noqa: E402
+from railpad_sim.solve.backends import fast  # noqa: E402
+from railpad_sim.solve.frequency import fe_receptance  # noqa: E402
+from railpad_sim.solve.linear import linearise  # noqa: E402
+from railpad_sim.solve.loads import HarmonicPointLoad  # noqa: E402
+from railpad_sim.solve.receptance import octave_groups  # noqa: E402
+from railpad_sim.solve.static import solve_static  # noqa: E402
+from railpad_sim.solve.steady import SettlingCriteria, batched_steady_state  # noqa: E402
+from railpad_sim.solve.stepper import make_stepper  # noqa: E402
+from railpad_sim.solve.track_config import TrackConfig  # noqa: E402
 
 LOADS_N = [0.0, 25e3, 50e3, 75e3, 100e3]
 
@@ -130,12 +130,12 @@ def memory_scaling(tiny: bool) -> None:
 KERNEL = r"""
 import sys, time, numpy as np
 sys.path.insert(0, sys.argv[1])
-from railpad_sim.config import TrackConfig
-from railpad_sim.track import Geometry
-from railpad_sim.linear import linearise
-from railpad_sim.static import solve_static
-from railpad_sim.loads import HarmonicPointLoad
-from railpad_sim.stepper import make_stepper
+from railpad_sim.io.config import TrackConfig
+from railpad_sim.model.track import Geometry
+from railpad_sim.solve.linear import linearise
+from railpad_sim.solve.static import solve_static
+from railpad_sim.solve.loads import HarmonicPointLoad
+from railpad_sim.solve.stepper import make_stepper
 m = TrackConfig(geometry=Geometry(bays=int(sys.argv[2]))).model()
 lin = linearise(m, solve_static(m, 0.0))
 st = make_stepper(lin.system, 2.5e-5,
@@ -167,7 +167,7 @@ def sweep_run(nodes: int, args: list) -> dict | None:
     import re
     import tempfile
 
-    from railpad_sim.report import read_csv
+    from railpad_sim.io.report import read_csv
     exe = os.path.join(os.path.dirname(sys.executable), "railpad-sim")
     out = tempfile.mkdtemp(prefix=f"bench_sweep{nodes}_")
     try:

@@ -28,13 +28,13 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from launch import LaunchDescription
-from railpad_sim.config import load_section
-from railpad_sim.sweep_launch import (
+from railpad_sim.cli.sweep import (
     DEFAULT_FILES,
     SPEED_FILES,
     launch_list,
     track_node_overrides,
 )
+from railpad_sim.io.config import load_section
 
 PACKAGE = "railpad_sim"
 

@@ -10,6 +10,9 @@ The public Python API (:mod:`railpad_sim.api`, docs/python_api.md) is available 
 It is imported on first use, so that ``import railpad_sim.<module>`` stays light.
 ``railpad_sim.__version__`` is package.xml's version (the one place it is written).
 """
+import os
+import xml.etree.ElementTree as ET
+from importlib.metadata import version
 
 # railpad_sim.api.API_NAMES (test_contracts checks that the two agree)
 _API = ("Track", "StaticResult", "ReceptanceResult", "NonlinearReceptanceResult", "LoadHistory",
@@ -21,15 +24,12 @@ _API = ("Track", "StaticResult", "ReceptanceResult", "NonlinearReceptanceResult"
 def _version() -> str:
     """package.xml's ``<version>``: the file beside the package in a source tree, else the
     installed distribution's metadata (setup.py copies it from package.xml)."""
-    import os
     source = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
                           "package.xml")
     if os.path.isfile(source):
-        import xml.etree.ElementTree as ET
         root = ET.parse(source).getroot()
         if root.findtext("name") == "railpad_sim":
             return root.findtext("version", "").strip()
-    from importlib.metadata import version
     return version("railpad_sim")
 
 
@@ -38,7 +38,7 @@ def __getattr__(name):
         value = globals()["__version__"] = _version()
         return value
     if name in _API:
-        from . import api
+        from . import api  # lazy: ``import railpad_sim.<module>`` stays light
         return getattr(api, name)
     raise AttributeError(f"module 'railpad_sim' has no attribute {name!r}")
 

@@ -8,8 +8,8 @@ import pytest
 
 def executable(name: str) -> str:
     """Path of an installed console script (next to the running Python, else on PATH)."""
+    from railpad_sim.cli.sweep import executable as find
     from railpad_sim.errors import RailpadSimError
-    from railpad_sim.sweep_launch import executable as find
     try:
         return find(name)
     except RailpadSimError as exc:
@@ -33,7 +33,7 @@ if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 _DOMAIN_LOCK = None
 if os.environ.get("PYTEST_XDIST_WORKER") or not os.environ.get("ROS_DOMAIN_ID"):
-    from railpad_sim.sweep_launch import claim_domain
+    from railpad_sim.cli.sweep import claim_domain
     _domain, _DOMAIN_LOCK = claim_domain(1 + os.getpid() % 100)
     os.environ["ROS_DOMAIN_ID"] = str(_domain)
 
@@ -68,9 +68,9 @@ def _warm_installed_track_node(timeout_s: float = 600.0) -> None:
     import subprocess
     import threading
 
+    from railpad_sim.cli.sweep import executable as find
     from railpad_sim.errors import RailpadSimError
-    from railpad_sim.sweep_launch import executable as find
-    from railpad_sim.track_settings import READY_MARK
+    from railpad_sim.sweep.track_settings import READY_MARK
     try:
         exe = find("track_node")
     except RailpadSimError:

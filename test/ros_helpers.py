@@ -9,9 +9,9 @@ import time
 
 import numpy as np
 
-from railpad_sim.simulation import LoadCommand
-from railpad_sim.wire import command as wire_command
-from railpad_sim.wire import samples as wire_samples
+from railpad_sim.io.wire import command as wire_command
+from railpad_sim.io.wire import samples as wire_samples
+from railpad_sim.sweep.simulation import LoadCommand
 
 
 def private_namespace(tag: str = "rp") -> str:
@@ -170,8 +170,8 @@ class WheelChannel:
         from geometry_msgs.msg import Vector3
         from std_msgs.msg import Float64MultiArray
 
+        from railpad_sim.io.wire import wheels as ww
         from railpad_sim.ros import qos
-        from railpad_sim.wire import wheels as ww
         self.client, self.ww, self.record = client, ww, record
         p = ns.rstrip("/") + "/"
         self.samples_topic = p + ww.SAMPLES_TOPIC

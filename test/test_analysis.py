@@ -15,17 +15,20 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from railpad_sim import analysis
-from railpad_sim.config import TrackConfig, load_track_config
-from railpad_sim.frequency import fe_receptance
-from railpad_sim.linear import linearise
-from railpad_sim.recording import McapRecorder, read_recording
-from railpad_sim.report import CSV_COLUMNS, read_csv
-from railpad_sim.simulation import LoadCommand, TrackSimulation
-from railpad_sim.static import solve_static
-from railpad_sim.steady import fit_harmonic
-from railpad_sim.wire.results import LABEL as RESULTS_LABEL
-from railpad_sim.wire.samples import SampleBatch
+from railpad_sim.analysis import compare, points, recorded, records
+from railpad_sim.analysis import text as analysis_text
+from railpad_sim.cli import analyze
+from railpad_sim.io.config import load_track_config
+from railpad_sim.io.recording import McapRecorder, read_recording
+from railpad_sim.io.report import CSV_COLUMNS, read_csv
+from railpad_sim.io.wire.results import LABEL as RESULTS_LABEL
+from railpad_sim.io.wire.samples import SampleBatch
+from railpad_sim.solve.frequency import fe_receptance
+from railpad_sim.solve.linear import linearise
+from railpad_sim.solve.static import solve_static
+from railpad_sim.solve.steady import fit_harmonic
+from railpad_sim.solve.track_config import TrackConfig
+from railpad_sim.sweep.simulation import LoadCommand, TrackSimulation
 
 REPO = Path(__file__).resolve().parents[1]
 DT = 2.5e-5
@@ -203,7 +206,7 @@ def default_run(tmp_path_factory):
 
 def test_recording_matches_frequency_domain(default_run):
     path, online = default_run
-    run = analysis.analyze_recording(path)
+    run = recorded.analyze_recording(path)
     cfg = load_track_config()
     assert run.namespaces == ["/track"] and not run.truncated
     assert run.config_source == "the recording's railpad_sim metadata" and not run.notes
@@ -251,8 +254,8 @@ def rewrite(src, path, edit):
 def test_a_recording_in_the_old_layout_gives_the_same_points(tmp_path, default_run):
     """Message layout 1 (contracts 1 and 2: [meta, displacement_m] samples, results labelled
     'result') is still read: the same points as the file in layout 2."""
-    from railpad_sim.wire import results as wire_results
-    from railpad_sim.wire import samples as wire_samples
+    from railpad_sim.io.wire import results as wire_results
+    from railpad_sim.io.wire import samples as wire_samples
     src, _ = default_run
 
     def old_layout(m):
@@ -266,7 +269,7 @@ def test_a_recording_in_the_old_layout_gives_the_same_points(tmp_path, default_r
         return None
 
     path = rewrite(src, tmp_path / "v1.mcap", old_layout)
-    new, old = analysis.analyze_recording(src), analysis.analyze_recording(path)
+    new, old = recorded.analyze_recording(src), recorded.analyze_recording(path)
     assert len(old.points) == len(new.points) == len(LOADS) * len(FREQS)
     for a, b in zip(new.points, old.points):
         assert (a.static_load_N, a.frequency_Hz, a.settled, a.periods) == \
@@ -286,13 +289,13 @@ def test_fit_uses_whole_periods_with_non_integer_samples_per_period():
     cmd = LoadCommand(5.0, p1, f0)
     b = SampleBatch(10, DT, 10, cmd, y[:1])
     rest = SampleBatch(11, DT, 10, cmd, y[1:])
-    point, why = analysis.steady_point("/x", [rest, b], window_periods=2)
+    point, why = points.steady_point("/x", [rest, b], window_periods=2)
     assert why is None
     assert point.receptance_m_per_N == pytest.approx(h, rel=1e-9)
     assert point.change < 1e-9 and point.settled
     assert point.periods == pytest.approx(4989 * DT * f0)
     # too short: fewer than window_periods periods
-    point, why = analysis.steady_point("/x", [SampleBatch(11, DT, 10, cmd, y[1:200])])
+    point, why = points.steady_point("/x", [SampleBatch(11, DT, 10, cmd, y[1:200])])
     assert point is None and "load periods" in why
 
 
@@ -310,11 +313,11 @@ def test_reports_online_results_that_differ(tmp_path, default_run):
         return None
 
     path = rewrite(src, tmp_path / "edited.mcap", one_result_off)
-    run = analysis.analyze_recording(path)
+    run = recorded.analyze_recording(path)
     (bad,) = run.online_differences()
     assert (bad.static_load_N, bad.frequency_Hz) == (edited[0], edited[1])
     assert bad.online_difference()["amplitude_rel"] == pytest.approx(-0.05 / 1.05, rel=0.01)
-    text = analysis.format_run(run)
+    text = analysis_text.format_run(run)
     assert "1 differ by more than 0.001" in text
 
 
@@ -322,7 +325,7 @@ def test_several_namespaces_and_unsettled_points(tmp_path):
     cfg = TrackConfig.from_flat({"track.bays": 60})   # not the default: must be used
     path = tmp_path / "two.mcap"
     make_recording(path, cfg, loads=(50e3,), freqs=(300.0,), namespaces=("", "/b"))
-    run = analysis.analyze_recording(path)
+    run = recorded.analyze_recording(path)
     assert run.namespaces == ["", "/b"]
     assert len(run.points) == 2 and all(p.online is not None for p in run.points)
     ref = fe(cfg, 50e3, [300.0])[0]
@@ -378,7 +381,7 @@ def test_cli_analyze_prints_the_api_objects_report_and_json(exe, tmp_path, defau
     for method, name in ((a.to_json, "online_tolerance"), (a.report, "online_tolerance"),
                          (a.online_differences, "tolerance")):
         assert inspect.signature(method).parameters[name].default == \
-            analysis.DEFAULT_ONLINE_TOLERANCE
+            records.DEFAULT_ONLINE_TOLERANCE
 
 
 def test_cli_json_static_tables(exe, default_run):
@@ -420,7 +423,7 @@ def test_file_written_by_rosbags_without_metadata(exe, tmp_path, default_run):
     rosbags_copy(src, bag)
     mcaps = list(bag.glob("*.mcap"))
     assert len(mcaps) == 1
-    ours = analysis.analyze_recording(src)
+    ours = recorded.analyze_recording(src)
     for target in (bag, mcaps[0]):     # the bag directory and the .mcap inside are both read
         p = run_cli(exe, "analyze", target, "--csv", tmp_path / "b.csv")
         assert p.returncode == 0, p.stderr
@@ -432,7 +435,7 @@ def test_file_written_by_rosbags_without_metadata(exe, tmp_path, default_run):
                                    [q.amplitude_m_per_N for q in ours.points], rtol=1e-12)
         np.testing.assert_allclose(data["phase_deg"], [q.phase_deg for q in ours.points],
                                    atol=1e-9)
-    theirs = analysis.analyze_recording(bag)
+    theirs = recorded.analyze_recording(bag)
     assert theirs.max_fe_deviation()["amplitude_rel"] < 0.01   # fixture used the default config
 
 
@@ -459,12 +462,12 @@ def test_truncated_file_is_read_up_to_its_last_complete_record(exe, tmp_path, de
     assert "truncated" in p.stderr and "warning" in p.stderr
     rows = read_csv(str(tmp_path / "c.csv"))
     assert 1 <= rows["frequency_Hz"].size <= len(LOADS) * len(FREQS)
-    run = analysis.analyze_recording(cut)
+    run = recorded.analyze_recording(cut)
     assert run.truncated
     complete = [p for p in run.points if p.online is not None]
     assert complete and all(abs(p.online_difference()["complex_rel"]) < 1e-3 for p in complete)
     if where == "no summary":      # every message is there: same analysis as the whole file
-        whole = analysis.analyze_recording(src)
+        whole = recorded.analyze_recording(src)
         assert [p.receptance_m_per_N for p in run.points] == \
             [p.receptance_m_per_N for p in whole.points]
 
@@ -478,7 +481,7 @@ def test_repeated_command_counts_once(tmp_path):
         sweep.command(cmd)
         sweep.advance(2000)            # 10 periods, then the same command arrives again
         sweep.point(0.0, 200.0)
-    run = analysis.analyze_recording(path)
+    run = recorded.analyze_recording(path)
     (point,) = run.points
     assert point.load_start_step == 2000 and point.online is not None
     assert any("same command sent again" in n for n in run.notes)
@@ -498,7 +501,7 @@ def test_point_redone_after_a_track_node_restart_counts_once(tmp_path):
         sweep.sim = TrackSimulation(cfg, DT)         # the new process
         sweep.now = lambda: before + 10**9 + round(sweep.sim.step * DT * 1e9)
         h = sweep.point(0.0, 200.0)
-    run = analysis.analyze_recording(path)
+    run = recorded.analyze_recording(path)
     (point,) = run.points
     assert point.load_start_step == 0
     assert point.receptance_m_per_N == pytest.approx(h, rel=1e-9)
@@ -570,7 +573,7 @@ def test_compare_two_pad_laws(exe, tmp_path, default_run):
         assert r["difference_deg"] == pytest.approx(np.degrees(np.angle(hb / ha)), abs=0.6)
     assert any(abs(r["difference_dB"]) > 1 for r in rows)   # the pad laws do differ
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert csv.read_text().splitlines()[0] == ",".join(analysis.COMPARE_COLUMNS)
+    assert csv.read_text().splitlines()[0] == ",".join(compare.COMPARE_COLUMNS)
     # the text form: per-point differences and both runs' static tables
     p = run_cli(exe, "analyze", "--compare", a, b)
     assert p.returncode == 0, p.stderr
@@ -594,7 +597,7 @@ def sweep_recording(tmp_path_factory):
     if not _sweep_node_available():
         pytest.skip("sweep_node is not there yet (railpad_sim/ros/sweep_node.py / executable)")
     from conftest import executable
-    from railpad_sim.config import default_config_path
+    from railpad_sim.io.config import default_config_path
     from ros_helpers import start_node, stop_node
     path = tmp_path_factory.mktemp("sweep") / "real.mcap"
     track = start_node(executable("track_node"), "--params-file", default_config_path(),
@@ -645,7 +648,7 @@ def test_real_sweep_over_two_track_nodes(exe, tmp_path):
     p = run_cli(exe, "sweep", "--out", tmp_path, "--load", "0", "100e3", "--freq", "100", "230",
                 "--amplitude", "1000", "--nodes", "2")
     assert p.returncode == 0, p.stdout + p.stderr
-    run = analysis.analyze_recording(tmp_path / "sweep.mcap")
+    run = recorded.analyze_recording(tmp_path / "sweep.mcap")
     assert set(run.namespaces) <= {"/track_1", "/track_2"} and len(run.points) == 4
     assert sorted((q.static_load_N, q.frequency_Hz) for q in run.points) == \
         [(0.0, 100.0), (0.0, 230.0), (100e3, 100.0), (100e3, 230.0)]
@@ -676,11 +679,11 @@ def test_a_damaged_chunk_is_named_its_points_excluded_and_exit_non_zero(exe, tmp
     bad = tmp_path / "flipped.mcap"
     bad.write_bytes(bytes(data))
     p = run_cli(exe, "analyze", bad, "--csv", tmp_path / "c.csv")
-    assert p.returncode == analysis.EXIT_DAMAGED != 0, p.stderr
+    assert p.returncode == analyze.EXIT_DAMAGED != 0, p.stderr
     assert "Traceback" not in p.stderr and "damaged (CRC mismatch)" in p.stderr, p.stderr
     assert "excluded" in p.stderr
-    run = analysis.analyze_recording(bad)
-    whole = analysis.analyze_recording(src)
+    run = recorded.analyze_recording(bad)
+    whole = recorded.analyze_recording(src)
     assert run.damaged and 0 < len(run.points) < len(whole.points)
     good = {(q.namespace, q.static_load_N, q.frequency_Hz): q.receptance_m_per_N
             for q in whole.points}

@@ -121,7 +121,7 @@ def test_claim_files_are_readme_and_docs_not_the_report(tmp_path):
 
 
 def _verify(tmp_path, readme, capsys):
-    from railpad_sim.cli import main
+    from railpad_sim.cli.main import main
     (tmp_path / "repo").mkdir(exist_ok=True)
     (tmp_path / "repo" / "README.md").write_text(readme)
     rc = main(["verify", "--out", str(tmp_path / "out"), "--size", "full", "--page", "static",

@@ -5,7 +5,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from railpad_sim.report import CSV_COLUMNS, read_csv
+from railpad_sim.io.report import CSV_COLUMNS, read_csv
 
 
 def run(exe, *args, check=True):
@@ -93,7 +93,7 @@ def test_config_after_the_subcommand(exe, tmp_path):
 
 
 def default_config():
-    from railpad_sim.config import default_config_path
+    from railpad_sim.io.config import default_config_path
     return default_config_path()
 
 
@@ -102,8 +102,8 @@ def test_cli_and_parameters_file_name_the_outputs_alike():
     output paths use the same file names."""
     import os
 
-    from railpad_sim.config import load_section
-    from railpad_sim.sweep_launch import DEFAULT_FILES
+    from railpad_sim.cli.sweep import DEFAULT_FILES
+    from railpad_sim.io.config import load_section
     flat = load_section(default_config(), "sweep_node")
     for key in ("mcap", "plot", "csv"):
         assert os.path.basename(flat[f"output.{key}_path"]) == DEFAULT_FILES[key], key

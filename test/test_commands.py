@@ -1,5 +1,5 @@
 """The load-command inbox (ROS-free): counts, the last-accepted-wins superseding, floods."""
-from railpad_sim import commands as cm
+from railpad_sim.sweep import commands as cm
 
 
 def test_a_steady_stream_is_no_flood_and_a_burst_is_one():

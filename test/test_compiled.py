@@ -1,4 +1,5 @@
-"""The compiled band stepper (railpad_sim.compiled) against the specification, BatheStepper."""
+"""The compiled band stepper (railpad_sim.solve.backends.compiled) against the specification,
+BatheStepper."""
 import os
 import subprocess
 import sys
@@ -6,10 +7,11 @@ import sys
 import numpy as np
 import pytest
 
-from railpad_sim import compiled, fast
-from railpad_sim.bathe import BatheStepper, StepConvergenceError
-from railpad_sim.linear import linearise
-from railpad_sim.loads import (
+from railpad_sim.model.track import Geometry, TrackModel
+from railpad_sim.solve.backends import compiled, fast
+from railpad_sim.solve.bathe import BatheStepper, StepConvergenceError
+from railpad_sim.solve.linear import linearise
+from railpad_sim.solve.loads import (
     FunctionLoad,
     Harmonic,
     HarmonicPointLoad,
@@ -18,11 +20,10 @@ from railpad_sim.loads import (
     Step,
     SumLoad,
 )
-from railpad_sim.pad_dynamics import NonlinearPads
-from railpad_sim.static import solve_static
-from railpad_sim.stepper import make_stepper
-from railpad_sim.system import DynamicSystem
-from railpad_sim.track import Geometry, TrackModel
+from railpad_sim.solve.pad_dynamics import NonlinearPads
+from railpad_sim.solve.static import solve_static
+from railpad_sim.solve.stepper import make_stepper
+from railpad_sim.solve.system import DynamicSystem
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TOL = 1e-10
@@ -311,13 +312,13 @@ def test_without_jit_make_stepper_falls_back_for_nonlinear_systems():
 import warnings
 import numpy as np
 from railpad_sim import compiled
-from railpad_sim.loads import HarmonicPointLoad
-from railpad_sim.pad import PadLaw
-from railpad_sim.pad_dynamics import NonlinearPads
-from railpad_sim.stepper import make_stepper
-from railpad_sim.system import DynamicSystem
+from railpad_sim.solve.loads import HarmonicPointLoad
+from railpad_sim.model.pad import PadLaw
+from railpad_sim.solve.pad_dynamics import NonlinearPads
+from railpad_sim.solve.stepper import make_stepper
+from railpad_sim.solve.system import DynamicSystem
 assert not compiled.AVAILABLE and "RAILPAD_SIM_NO_JIT" in compiled.REASON, compiled.REASON
-assert compiled.supports.__module__ == "railpad_sim.compiled"
+assert compiled.supports.__module__ == "railpad_sim.solve.backends.compiled"
 ab = np.array([[2.0, 2.0], [0.5, 0.0]])
 system = DynamicSystem(ab, 0 * ab, 1e7 * ab, NonlinearPads(PadLaw(), [0, 1], 1.0))
 assert compiled.unsupported_reason(system, HarmonicPointLoad(2, 0, 1.0, 5.0)) == compiled.REASON

@@ -17,15 +17,16 @@ import dataclasses
 import numpy as np
 import pytest
 
-from railpad_sim import compiled, vehicle_pass
-from railpad_sim.bathe import BatheStepper
-from railpad_sim.components import Support
-from railpad_sim.config import TrackConfig
-from railpad_sim.moving import SpeedProfile, WheelSet
-from railpad_sim.pad_dynamics import PadDynamics
-from railpad_sim.roughness import RandomRoughness, WheelFlat, iso3095_limit
-from railpad_sim.stepper import make_stepper
-from railpad_sim.track import Geometry
+from railpad_sim.model.components import Support
+from railpad_sim.model.roughness import RandomRoughness, WheelFlat, iso3095_limit
+from railpad_sim.model.track import Geometry
+from railpad_sim.solve import vehicle_pass
+from railpad_sim.solve.backends import compiled
+from railpad_sim.solve.bathe import BatheStepper
+from railpad_sim.solve.moving import SpeedProfile, WheelSet
+from railpad_sim.solve.pad_dynamics import PadDynamics
+from railpad_sim.solve.stepper import make_stepper
+from railpad_sim.solve.track_config import TrackConfig
 
 needs_jit = pytest.mark.skipif(not compiled.AVAILABLE, reason=compiled.REASON or "no numba")
 TOL = 1e-10
@@ -139,8 +140,8 @@ def test_make_stepper_picks_the_kernel_for_hertz_wheels_only():
         span = 3
     cfg = config()
     model = cfg.model()
-    from railpad_sim.loads import ConstantLoad
-    from railpad_sim.system import DynamicSystem
+    from railpad_sim.solve.loads import ConstantLoad
+    from railpad_sim.solve.system import DynamicSystem
     system = DynamicSystem(model.mass_band, np.zeros((1, model.n_dofs)),
                            model.beam_stiffness_band, attached=Other())
     reason = compiled.unsupported_reason(system, ConstantLoad(np.zeros(model.n_dofs)))

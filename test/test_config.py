@@ -2,8 +2,9 @@
 import pytest
 import yaml
 
-from railpad_sim.config import TrackConfig, default_config_path, load_section, load_track_config
 from railpad_sim.errors import ConfigError
+from railpad_sim.io.config import default_config_path, load_section, load_track_config
+from railpad_sim.solve.track_config import TrackConfig
 
 
 def test_packaged_file_holds_the_paper_defaults():
@@ -39,7 +40,7 @@ def test_bad_values_in_the_file(tmp_path, text, field):
 
 
 def test_every_track_node_parameter_is_in_the_file():
-    from railpad_sim.track_settings import ALL_GROUPS
+    from railpad_sim.sweep.track_settings import ALL_GROUPS
     flat = load_section(default_config_path(), "track_node")
     declared = {g.qualified(f) for g in ALL_GROUPS for f in g.__dataclass_fields__}
     assert declared <= set(flat), declared - set(flat)
@@ -55,7 +56,7 @@ def test_section_forms_are_layered_like_ros(tmp_path):
 
 def _all_groups():
     from railpad_sim.sweep.config import GROUPS
-    from railpad_sim.track_settings import ALL_GROUPS
+    from railpad_sim.sweep.track_settings import ALL_GROUPS
     return dict.fromkeys(ALL_GROUPS + GROUPS)
 
 
@@ -64,7 +65,7 @@ def test_every_number_has_a_documented_physical_range():
     derived quantities are too), and its descriptor says so."""
     import dataclasses
 
-    from railpad_sim.params import allowed_range
+    from railpad_sim.model.params import allowed_range
     unbounded = []
     for g in _all_groups():
         for f in dataclasses.fields(g):
@@ -88,7 +89,7 @@ def test_extreme_values_in_the_file_are_refused(tmp_path, text, field):
     p = tmp_path / "c.yaml"
     p.write_text("/**/track_node:\n  ros__parameters:\n    " + text + "\n")
     if field is None:
-        from railpad_sim.track_settings import Integration
+        from railpad_sim.sweep.track_settings import Integration
         with pytest.raises(ConfigError, match=r"integration\.dt_s = 1e-300 is not allowed"):
             Integration.from_flat(load_section(str(p), "track_node"))
         return

@@ -9,14 +9,16 @@ import re
 import pytest
 
 import railpad_sim as rs
-from railpad_sim import api, report
-from railpad_sim.analysis import COMPARE_COLUMNS, RESULTS, TRACK_TOPICS
-from railpad_sim.pass_analysis import SPECTRUM_FIELDS, SPEED_COLUMNS, PassStatistics
-from railpad_sim.recording import METADATA_KEY, METADATA_NAME
-from railpad_sim.wire import results as wire_results
-from railpad_sim.wire import samples as wire_samples
-from railpad_sim.wire import transfer as wire_transfer
-from railpad_sim.wire import wheels as wire_wheels
+from railpad_sim import api
+from railpad_sim.analysis.compare import COMPARE_COLUMNS
+from railpad_sim.analysis.passes import SPECTRUM_FIELDS, SPEED_COLUMNS, PassStatistics
+from railpad_sim.analysis.records import RESULTS, TRACK_TOPICS
+from railpad_sim.io import report
+from railpad_sim.io.recording import METADATA_KEY, METADATA_NAME
+from railpad_sim.io.wire import results as wire_results
+from railpad_sim.io.wire import samples as wire_samples
+from railpad_sim.io.wire import transfer as wire_transfer
+from railpad_sim.io.wire import wheels as wire_wheels
 
 DOC = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "docs",
                    "contracts.md")
@@ -48,7 +50,7 @@ def _public_members(cls):
 def _decay_json() -> dict:
     import numpy as np
 
-    from railpad_sim.decay_analysis import RecordedDecay
+    from railpad_sim.analysis.decay import RecordedDecay
     return RecordedDecay(np.zeros(1), np.ones(1), np.ones((1, 1)), np.ones((1, 1), int),
                          np.zeros(2), 1, 0, None, []).to_json()
 

@@ -26,14 +26,14 @@ import subprocess
 import numpy as np
 import pytest
 
-from railpad_sim import transfer as T
-from railpad_sim.config import load_track_config
-from railpad_sim.simulation import LoadCommand, TrackSimulation
-from railpad_sim.steady import SettlingCriteria
-from railpad_sim.streaming import PointEstimator, TransferFollower
-from railpad_sim.wire import cdr
-from railpad_sim.wire import transfer as wire_transfer
-from railpad_sim.wire.samples import SampleBatch
+from railpad_sim.io.config import load_track_config
+from railpad_sim.io.wire import cdr
+from railpad_sim.io.wire import transfer as wire_transfer
+from railpad_sim.io.wire.samples import SampleBatch
+from railpad_sim.solve import transfer as T
+from railpad_sim.solve.steady import SettlingCriteria
+from railpad_sim.solve.streaming import PointEstimator, TransferFollower
+from railpad_sim.sweep.simulation import LoadCommand, TrackSimulation
 
 DT = 2.5e-5
 BAND = 400.0
@@ -164,7 +164,7 @@ X = np.array([0.0, 0.15, 0.3, 0.6, 1.2])
 
 
 def run_sweep(order="load first", transfer=True, freqs=(200.0, 260.0)):
-    from railpad_sim.config import default_config_path, load_section
+    from railpad_sim.io.config import default_config_path, load_section
     from railpad_sim.sweep import scheduler as sc
     from railpad_sim.sweep.config import SweepConfig
     clock = [100.0]
@@ -293,9 +293,9 @@ def test_time_domain_decay_rate_is_the_frequency_domains(stepped):
 def write_decay_recording(path, config, runs) -> None:
     """A recording of the time-domain runs as the nodes make one: load-point and transfer
     samples of every load, and the online transfer results."""
-    from railpad_sim.recording import McapRecorder
-    from railpad_sim.wire import results as wire_results
-    from railpad_sim.wire import samples as wire_samples
+    from railpad_sim.io.recording import McapRecorder
+    from railpad_sim.io.wire import results as wire_results
+    from railpad_sim.io.wire import samples as wire_samples
     meta = {"track": config.to_flat(), "track_node": {"integration.dt_s": DT},
             "sweep": SettlingCriteria().to_flat()}
     t = 0
@@ -317,7 +317,7 @@ def write_decay_recording(path, config, runs) -> None:
 
 
 def test_recorded_decay_of_a_recording_made_as_the_nodes_make_one(stepped, tmp_path):
-    from railpad_sim.decay_analysis import recorded_decay
+    from railpad_sim.analysis.decay import recorded_decay
     config, freqs, runs = stepped
     path = tmp_path / "decay.mcap"
     write_decay_recording(path, config, runs)
@@ -406,7 +406,8 @@ def test_cli_sweep_decay_on_two_nodes_analysed_is_railpad_sim_decay(tmp_path):
 def test_track_node_switches_the_transfer_samples_on_and_refuses_a_track_too_short():
     """``publish.decay_positions`` at start-up (a 40-bay track: one line naming the parameter
     and the rail's extent, exit 1) and live: set true, ``transfer/samples`` come with the
-    positions of ``railpad_sim.transfer`` and, at the load point, the load-point samples of the
+    positions of ``railpad_sim.solve.transfer`` and, at the load point, the load-point samples of
+    the
     same steps; a rebuild to a track too short for them is refused with the reason."""
     import threading
     import time
@@ -465,8 +466,8 @@ def test_sweep_decay_option_grid_and_refusals():
     overrides are the track of railpad-sim decay."""
     import types
 
-    from railpad_sim.cli_args import UsageError
-    from railpad_sim.sweep_launch import decay_track_overrides, sweep_overrides
+    from railpad_sim.cli.args import UsageError
+    from railpad_sim.cli.sweep import decay_track_overrides, sweep_overrides
 
     def args(**kw):
         base = dict(load=None, freq=None, speeds=None, amplitude=None, timeout=None,
@@ -492,9 +493,10 @@ def test_sweep_decay_option_grid_and_refusals():
 
 def test_analyze_carries_the_decay_rate_and_survives_transfer_samples_without_a_decision(
         stepped, tmp_path):
-    from railpad_sim.analysis import analyze_recording, format_run
-    from railpad_sim.recording import McapRecorder
-    from railpad_sim.wire import samples as wire_samples
+    from railpad_sim.analysis.recorded import analyze_recording
+    from railpad_sim.analysis.text import format_run
+    from railpad_sim.io.recording import McapRecorder
+    from railpad_sim.io.wire import samples as wire_samples
     config, freqs, runs = stepped
     meta = {"track": config.to_flat(), "track_node": {"integration.dt_s": DT},
             "sweep": SettlingCriteria().to_flat()}
@@ -526,8 +528,8 @@ def test_analyze_carries_the_decay_rate_and_survives_transfer_samples_without_a_
 
 # ------------------------------------------------------------------------------ plot
 def _captured_figures(monkeypatch):
-    """The figures :mod:`railpad_sim.report` saves from now on (kept after saving)."""
-    from railpad_sim import report
+    """The figures :mod:`railpad_sim.io.report` saves from now on (kept after saving)."""
+    from railpad_sim.io import report
     saved, save = [], report._save
 
     def keep(fig, path):
@@ -561,8 +563,8 @@ def test_analyze_decay_plot_draws_the_decay_csvs_numbers(stepped, tmp_path, monk
     import matplotlib.image
 
     import railpad_sim as rs
-    from railpad_sim import report
-    from railpad_sim.decay_analysis import RecordedDecay
+    from railpad_sim.analysis.decay import RecordedDecay
+    from railpad_sim.io import report
     config, _, runs = stepped
     rec = tmp_path / "decay.mcap"
     write_decay_recording(rec, config, runs)
@@ -599,9 +601,9 @@ def test_analyze_decay_plot_refusals(stepped, tmp_path, capsys):
     recording without transfer samples says so. One line each, exit code 2 (``railpad-sim``'s
     main in this process: the installed command writes the plot in the DDS test)."""
     import railpad_sim as rs
-    from railpad_sim.cli import main
-    from railpad_sim.recording import McapRecorder
-    from railpad_sim.wire import samples as wire_samples
+    from railpad_sim.cli.main import main
+    from railpad_sim.io.recording import McapRecorder
+    from railpad_sim.io.wire import samples as wire_samples
     config, _, runs = stepped
     rec = tmp_path / "decay.mcap"
     write_decay_recording(rec, config, runs)

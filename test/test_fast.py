@@ -1,4 +1,5 @@
-"""The compiled Bathe stepper (railpad_sim.fast) against the plain BatheStepper; make_stepper."""
+"""The compiled Bathe stepper (railpad_sim.solve.backends.fast) against the plain BatheStepper;
+make_stepper."""
 import os
 import subprocess
 import sys
@@ -6,14 +7,14 @@ import sys
 import numpy as np
 import pytest
 
-from railpad_sim import fast
-from railpad_sim.bathe import BatheStepper
-from railpad_sim.linear import linearise
-from railpad_sim.loads import Harmonic, HarmonicPointLoad, PointLoad
-from railpad_sim.static import solve_static
-from railpad_sim.stepper import make_stepper
-from railpad_sim.system import DynamicSystem
-from railpad_sim.track import TrackModel
+from railpad_sim.model.track import TrackModel
+from railpad_sim.solve.backends import fast
+from railpad_sim.solve.bathe import BatheStepper
+from railpad_sim.solve.linear import linearise
+from railpad_sim.solve.loads import Harmonic, HarmonicPointLoad, PointLoad
+from railpad_sim.solve.static import solve_static
+from railpad_sim.solve.stepper import make_stepper
+from railpad_sim.solve.system import DynamicSystem
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 MODEL = TrackModel()
@@ -218,9 +219,9 @@ def test_without_jit_make_stepper_warns_once_and_uses_the_plain_stepper():
 import warnings
 import numpy as np
 from railpad_sim import fast
-from railpad_sim.system import DynamicSystem
-from railpad_sim.loads import HarmonicPointLoad
-from railpad_sim.stepper import make_stepper
+from railpad_sim.solve.system import DynamicSystem
+from railpad_sim.solve.loads import HarmonicPointLoad
+from railpad_sim.solve.stepper import make_stepper
 assert not fast.AVAILABLE, fast.REASON
 ab = np.array([[2.0, 2.0], [0.5, 0.0]])
 system = DynamicSystem.with_diagonal_damping(ab, 10 * ab, np.ones(2))
@@ -235,7 +236,7 @@ assert kinds == ["BatheStepper", "BatheStepper"], kinds
 assert len(msgs) == 1, msgs
 assert "RAILPAD_SIM_NO_JIT" in msgs[0] and "using the plain stepper" in msgs[0]
 from railpad_sim import streaming
-from railpad_sim.steady import SettlingCriteria
+from railpad_sim.solve.steady import SettlingCriteria
 assert not streaming.COMPILED and streaming.warmup() is None, streaming.REASON
 est = streaming.PointEstimator(100.0, 1.0, 2.5e-5, 0, SettlingCriteria(), compiled=True)
 assert not est.compiled

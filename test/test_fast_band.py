@@ -1,4 +1,5 @@
-"""The compiled linear-harmonic band stepper (railpad_sim.fast_band) against the plain
+"""The compiled linear-harmonic band stepper (railpad_sim.solve.backends.fast_band) against the
+plain
 BatheStepper, on the systems the fused kernel does not take (ballasted: half-bandwidth 4 and
 rail-sleeper dashpots; absorbing ends: 2 x 2 end dashpots); make_stepper's choice."""
 from types import SimpleNamespace
@@ -6,15 +7,15 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from railpad_sim import fast_band
-from railpad_sim.bathe import BatheStepper
-from railpad_sim.components import Support
-from railpad_sim.linear import linearise
-from railpad_sim.loads import HarmonicPointLoad, PointLoad
-from railpad_sim.static import solve_static
-from railpad_sim.stepper import make_stepper
-from railpad_sim.system import DynamicSystem
-from railpad_sim.track import Geometry, TrackModel
+from railpad_sim.model.components import Support
+from railpad_sim.model.track import Geometry, TrackModel
+from railpad_sim.solve.backends import fast_band
+from railpad_sim.solve.bathe import BatheStepper
+from railpad_sim.solve.linear import linearise
+from railpad_sim.solve.loads import HarmonicPointLoad, PointLoad
+from railpad_sim.solve.static import solve_static
+from railpad_sim.solve.stepper import make_stepper
+from railpad_sim.solve.system import DynamicSystem
 
 # the kernel's sums run in another order and its solves multiply by reciprocal diagonals:
 # rounding (measured 1e-13 of the response, 1e-11 of the acceleration over 300 steps)

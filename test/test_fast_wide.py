@@ -1,4 +1,5 @@
-"""The fused kernel for any half-bandwidth and banded damping (railpad_sim.fast_wide) against the
+"""The fused kernel for any half-bandwidth and banded damping
+(railpad_sim.solve.backends.fast_wide) against the
 plain BatheStepper: the ballasted track (half-bandwidth 4, rail-sleeper dashpots), absorbing ends
 (3, end dashpots), random SPD bands of half-bandwidth 1, 5 and 6 with narrower damping and mass;
 make_stepper's choice."""
@@ -7,15 +8,15 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from railpad_sim import compiled, fast, fast_band, fast_wide
-from railpad_sim.bathe import BatheStepper
-from railpad_sim.components import Support
-from railpad_sim.linear import linearise
-from railpad_sim.loads import Harmonic, HarmonicPointLoad, PointLoad
-from railpad_sim.static import solve_static
-from railpad_sim.stepper import make_stepper
-from railpad_sim.system import DynamicSystem
-from railpad_sim.track import Geometry, TrackModel
+from railpad_sim.model.components import Support
+from railpad_sim.model.track import Geometry, TrackModel
+from railpad_sim.solve.backends import compiled, fast, fast_band, fast_wide
+from railpad_sim.solve.bathe import BatheStepper
+from railpad_sim.solve.linear import linearise
+from railpad_sim.solve.loads import Harmonic, HarmonicPointLoad, PointLoad
+from railpad_sim.solve.static import solve_static
+from railpad_sim.solve.stepper import make_stepper
+from railpad_sim.solve.system import DynamicSystem
 from test_fast import assert_same_state, rel
 
 # rounding only: the kernel multiplies by reciprocal diagonals, factors A2 as U U^T, sums a

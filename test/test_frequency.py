@@ -2,15 +2,15 @@
 import numpy as np
 import pytest
 
-from railpad_sim.frequency import (
+from railpad_sim.model.track import Geometry, Rail, TrackModel
+from railpad_sim.solve.frequency import (
     continuous_beam_receptance,
     cut_on_frequency_Hz,
     fe_receptance,
     smeared_foundation,
 )
-from railpad_sim.linear import linearise
-from railpad_sim.static import solve_static
-from railpad_sim.track import Geometry, Rail, TrackModel
+from railpad_sim.solve.linear import linearise
+from railpad_sim.solve.static import solve_static
 
 # references and tolerances, defined once with the verification report's cases
 from railpad_sim.verification.pages import continuous_beam as fig4
@@ -91,7 +91,7 @@ def test_default_track_is_long_enough(load_N):
 
 
 def test_bending_wave_group_velocity_and_attenuation():
-    from railpad_sim.frequency import bending_wave
+    from railpad_sim.solve.frequency import bending_wave
     rail = MODEL.rail
     EI, m = rail.bending_stiffness_N_m2, rail.mass_per_length_kg_per_m
     # far above the cut-on the foundation hardly matters: the free beam's 2 (EI/m)^(1/4) sqrt(w)

@@ -1,11 +1,11 @@
 """A sample subscriber that falls behind the track_node is told by the step numbers: the gap
-check of railpad_sim.wire (what the sweep_node, replay, analyze and rs.read_recording use) in
+check of railpad_sim.io.wire (what the sweep_node, replay, analyze and rs.read_recording use) in
 a subscriber of the user's own, over DDS against the real track_node."""
 import threading
 import time
 
-from railpad_sim.config import default_config_path
-from railpad_sim.wire import samples
+from railpad_sim.io.config import default_config_path
+from railpad_sim.io.wire import samples
 from ros_helpers import private_namespace, start_node, stop_node
 
 NS = private_namespace("gap")

@@ -9,22 +9,22 @@ import math
 import numpy as np
 import pytest
 
-from railpad_sim.config import TrackConfig
 from railpad_sim.errors import ConfigError
-from railpad_sim.moving import RailPoints, SpeedProfile, WheelSet, hermite
-from railpad_sim.pad_dynamics import PadDynamics
-from railpad_sim.roughness import (
+from railpad_sim.model.roughness import (
     RandomRoughness,
     check_spectrum,
     iso3095_limit,
     parse,
 )
-from railpad_sim.static import solve_static
-from railpad_sim.track import Geometry, TrackModel
-from railpad_sim.vehicle_pass import PassSpec, plan
+from railpad_sim.model.track import Geometry, TrackModel
+from railpad_sim.solve.moving import RailPoints, SpeedProfile, WheelSet, hermite
+from railpad_sim.solve.pad_dynamics import PadDynamics
+from railpad_sim.solve.static import solve_static
+from railpad_sim.solve.track_config import TrackConfig
+from railpad_sim.solve.vehicle_pass import PassSpec, plan
+from railpad_sim.solve.wheels import DEFAULT_HERTZ_CONSTANT, hertz_constant
 from railpad_sim.verification.pages import moving_wheels as mw
 from railpad_sim.verification.pages.moving_loads import BEAM, PEAK_TOL, beam_pass
-from railpad_sim.wheels import DEFAULT_HERTZ_CONSTANT, hertz_constant
 
 SHORT = Geometry(bays=40)                       # 24 m: fast, and the checks are self-consistent
 

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from conftest import one_line_error
-from railpad_sim.config import TrackConfig
-from railpad_sim.pad_dynamics import PadDynamics
-from railpad_sim.simulation import LoadCommand, TrackSimulation
-from railpad_sim.static import solve_static
-from railpad_sim.track import Geometry
+from railpad_sim.model.track import Geometry
+from railpad_sim.solve.pad_dynamics import PadDynamics
+from railpad_sim.solve.static import solve_static
+from railpad_sim.solve.track_config import TrackConfig
+from railpad_sim.sweep.simulation import LoadCommand, TrackSimulation
 from ros_helpers import private_namespace, running_track_node
 
 BAYS = 40
@@ -80,7 +80,7 @@ def test_receptance_nonlinear_csv_has_the_fundamental_and_harmonics(exe, tmp_pat
                 "--csv", str(out), "--plot", str(tmp_path / "nl.png"))
     assert p.returncode == 0, p.stderr
     rows = list(csv.DictReader(out.open()))
-    from railpad_sim.report import NONLINEAR_CSV_COLUMNS
+    from railpad_sim.io.report import NONLINEAR_CSV_COLUMNS
     assert tuple(rows[0]) == NONLINEAR_CSV_COLUMNS and len(rows) == 2
     small, large = (float(r["harmonic2_ratio"]) for r in rows)
     # the 2nd harmonic grows with the amplitude (it is of order P1 / P0 for the odd law about a
@@ -108,9 +108,9 @@ def test_sweep_with_nonlinear_track_nodes_records_the_pad_model(tmp_path):
     # are the linearised ones to O(P1 / P0) ~ 1e-5 (relaxation's effect at tau = 20 s: < 1e-3,
     # tested in test_nonlinear_pads), so the results are the 40-bay linearised frequency-domain
     # receptance within the time method's own error at 40+ steps per period (< 1 %, 1 deg).
-    from railpad_sim.frequency import fe_receptance
-    from railpad_sim.linear import linearise
-    from railpad_sim.recording import read_recording
+    from railpad_sim.io.recording import read_recording
+    from railpad_sim.solve.frequency import fe_receptance
+    from railpad_sim.solve.linear import linearise
     from test_sweep import RESTART, by_point, results_of, stop_all, sweep_node, track_node
     freqs = (200.0, 330.0)
     path = tmp_path / "nl.mcap"

@@ -19,8 +19,9 @@ SCRIPTS = set(EXECUTABLES)
 
 
 def test_core_imports_no_rclpy():
-    code = ("import sys, railpad_sim.cli, railpad_sim.receptance, railpad_sim.stepper, "
-            "railpad_sim.config, railpad_sim.recording, railpad_sim.analysis; "
+    code = ("import sys, railpad_sim.cli.main, railpad_sim.solve.receptance, "
+            "railpad_sim.solve.stepper, "
+            "railpad_sim.io.config, railpad_sim.io.recording, railpad_sim.cli.analyze; "
             "assert 'rclpy' not in sys.modules, 'core imported rclpy'")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
 
@@ -67,7 +68,7 @@ def test_every_imported_distribution_is_declared():
     back from the installed metadata), and package.xml must name each for rosdep; the
     mcap-ros2-support pin is the one private_api.py was written for. (The ROS 2 packages come
     from the ROS installation or requirements.txt's wheels, so setup.py leaves them out.)"""
-    from railpad_sim.private_api import MCAP_ROS2_SUPPORTED
+    from railpad_sim.io.private_api import MCAP_ROS2_SUPPORTED
     imported = _imported_distributions()
     assert {"numpy", "mcap", "mcap-ros2-support", "numba", "ros-rclpy"} <= imported, imported
     requires = _requirement_names(importlib.metadata.requires(PACKAGE) or [])
@@ -97,7 +98,7 @@ def test_private_apis_are_pinned_to_the_tested_releases():
     release installed (and tested) here, inside the supported range; make install uses it."""
     from packaging.specifiers import SpecifierSet
 
-    from railpad_sim.private_api import MCAP_ROS2_SUPPORTED, PINNED
+    from railpad_sim.io.private_api import MCAP_ROS2_SUPPORTED, PINNED
     pins = {}
     for line in open(os.path.join(ROOT, "constraints.txt")):
         line = line.split("#", 1)[0].strip()

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from railpad_sim.errors import ConfigError
-from railpad_sim.pad import PadLaw
+from railpad_sim.model.pad import PadLaw
 
 PAD = PadLaw()
 

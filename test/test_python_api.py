@@ -15,8 +15,8 @@ def test_docs_page_examples_run(tmp_path, monkeypatch):
     (tmp_path / "config").symlink_to(os.path.join(ROOT, "config"))
     monkeypatch.chdir(tmp_path)
     # the Recordings section's file: a sweep of two points written without ROS
-    from railpad_sim.config import TrackConfig
-    from railpad_sim.track import Geometry
+    from railpad_sim.model.track import Geometry
+    from railpad_sim.solve.track_config import TrackConfig
     from test_analysis import make_recording
     (tmp_path / "out").mkdir()
     make_recording("out/sweep.mcap", config=TrackConfig(geometry=Geometry(bays=40)),
@@ -38,7 +38,7 @@ def test_docstring_examples_run():
 
 
 def test_static_result_is_the_solver_and_the_cli_json():
-    from railpad_sim.static import solve_static
+    from railpad_sim.solve.static import solve_static
     track = rs.Track(bays=40)
     st = track.static(75e3)
     ref = solve_static(track.model, 75e3)
@@ -119,10 +119,10 @@ def test_response_to_pandas_columns():
 
 def test_wheel_pass_is_the_vehicle_pass_run():
     # the API builds the same PassSpec as the CLI and calls the same run: bit-identical
-    from railpad_sim.moving import SpeedProfile, WheelSet
-    from railpad_sim.roughness import Sinusoid
-    from railpad_sim.vehicle_pass import PassSpec, run
-    from railpad_sim.wheels import hertz_constant
+    from railpad_sim.model.roughness import Sinusoid
+    from railpad_sim.solve.moving import SpeedProfile, WheelSet
+    from railpad_sim.solve.vehicle_pass import PassSpec, run
+    from railpad_sim.solve.wheels import hertz_constant
     track = rs.Track(bays=40)
     p = track.wheel_pass([60e3, 50e3], 15.0, offsets_m=(0.0, 1.5), distance_m=0.9,
                          roughness="sine:0.2:1e-5", dt_s=1e-4, output_every=3)
@@ -159,7 +159,7 @@ def test_wheel_pass_rows_and_bad_arguments():
 
 def test_decay_rate_is_the_transfer_module_and_checks_its_bands():
     from railpad_sim.errors import ConfigError
-    from railpad_sim.transfer import decay_rates
+    from railpad_sim.solve.transfer import decay_rates
     track = rs.Track()
     d = track.decay_rate(50e3, 400, 630)
     ref = decay_rates(track.config, [50e3], 400, 630)
@@ -172,7 +172,7 @@ def test_decay_rate_is_the_transfer_module_and_checks_its_bands():
 
 def test_nonlinear_receptance_is_the_cli_method_and_checks_amplitudes():
     from railpad_sim.errors import ConfigError
-    from railpad_sim.receptance import compute_nonlinear
+    from railpad_sim.solve.receptance import compute_nonlinear
     track = rs.Track(bays=20)          # linearised by default: the method switches the pads
     h = track.nonlinear_receptance([250.0], 30e3, 5e3)
     cfg = rs.Track(bays=20, dynamic_model="nonlinear").config

@@ -1,4 +1,4 @@
-"""Tests of railpad_sim.recording: ROS 2 MCAP writing/reading without ROS."""
+"""Tests of railpad_sim.io.recording: ROS 2 MCAP writing/reading without ROS."""
 import os
 import shutil
 import signal
@@ -32,9 +32,9 @@ if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
-from railpad_sim import recording as rec_mod  # noqa: E402
 from railpad_sim.errors import RailpadSimError  # noqa: E402
-from railpad_sim.recording import (  # noqa: E402
+from railpad_sim.io import recording as rec_mod  # noqa: E402
+from railpad_sim.io.recording import (  # noqa: E402
     DEFAULT_QOS,
     TYPE_HASHES,
     McapRecorder,
@@ -341,7 +341,7 @@ def test_reads_file_written_by_rosbags(tmp_path, version):
 RECORD_SCRIPT = textwrap.dedent('''
     import signal, sys
     sys.path.insert(0, {repo!r})
-    from railpad_sim.recording import McapRecorder
+    from railpad_sim.io.recording import McapRecorder
     mode = {mode!r}
     rec = McapRecorder({path!r}, {{'run': mode}}, chunk_size=4096)
     rec.add_topic('/clock', 'rosgraph_msgs/msg/Clock')
@@ -535,7 +535,7 @@ def test_writer_errors(tmp_path):
 
 
 def test_module_does_not_import_rclpy():
-    code = (f'import sys; sys.path.insert(0, {str(REPO)!r}); import railpad_sim.recording; '
+    code = (f'import sys; sys.path.insert(0, {str(REPO)!r}); import railpad_sim.io.recording; '
             'assert "rclpy" not in sys.modules')
     subprocess.run([sys.executable, '-c', code], check=True)
 
@@ -579,7 +579,7 @@ def test_a_stalled_writer_drops_and_counts_instead_of_growing(tmp_path, monkeypa
     import threading
 
     from conftest import record_fault
-    from railpad_sim import recording
+    from railpad_sim.io import recording
     gate = threading.Event()
     real = recording._Sink.add_message
 

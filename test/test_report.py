@@ -4,9 +4,11 @@ reference drawn, a partial sweep marked, the track configuration in the caption.
 import numpy as np
 import pytest
 
-from railpad_sim import analysis, report
-from railpad_sim.config import Geometry, TrackConfig
-from railpad_sim.recording import McapRecorder
+from railpad_sim.analysis import recorded
+from railpad_sim.io import report
+from railpad_sim.io.config import Geometry
+from railpad_sim.io.recording import McapRecorder
+from railpad_sim.solve.track_config import TrackConfig
 
 plt = pytest.importorskip("matplotlib.pyplot")
 
@@ -115,7 +117,7 @@ def interrupted_run(tmp_path_factory):
 
 
 def test_analyze_plot_of_an_interrupted_recording(interrupted_run, tmp_path):
-    run = analysis.analyze_recording(interrupted_run)
+    run = recorded.analyze_recording(interrupted_run)
     assert run.planned_points == 4 and len(run.points) == 2
     run.points[1].settled = False               # as a point the sweep gave up on
     fig = report.run_figure(run)

@@ -10,13 +10,13 @@ import math
 import numpy as np
 import pytest
 
-from railpad_sim.config import default_config_path, load_section
-from railpad_sim.simulation import LoadCommand
+from railpad_sim.io.config import default_config_path, load_section
+from railpad_sim.io.wire.samples import SampleBatch as Batch  # the batch type (no DDS used)
 from railpad_sim.sweep import scheduler as sc
 from railpad_sim.sweep.config import SweepConfig
 from railpad_sim.sweep.points import HarmonicPoint, Phase
+from railpad_sim.sweep.simulation import LoadCommand
 from railpad_sim.sweep.status import KEYS, sweep_status
-from railpad_sim.wire.samples import SampleBatch as Batch  # the batch type (no DDS used)
 
 DT = 2.5e-5
 AMPLITUDE_M = 2e-9            # per N of P1 = 1 N

@@ -2,10 +2,10 @@
 import numpy as np
 import pytest
 
-from railpad_sim.config import TrackConfig
 from railpad_sim.errors import LoadRejected
-from railpad_sim.simulation import LoadCommand, TrackSimulation
-from railpad_sim.track import Geometry
+from railpad_sim.model.track import Geometry
+from railpad_sim.solve.track_config import TrackConfig
+from railpad_sim.sweep.simulation import LoadCommand, TrackSimulation
 
 DT = 2.5e-5
 
@@ -71,9 +71,9 @@ def test_restart_from_rest_makes_a_command_independent_of_history(compiled, monk
     """With restart_from_rest the samples under a command are those of a track that starts at
     rest under it, whatever ran before: the same P0 (factors kept) or another (refactored)."""
     if not compiled:
-        monkeypatch.setattr("railpad_sim.fast.AVAILABLE", False)
-        monkeypatch.setattr("railpad_sim.fast.REASON", "disabled by this test")
-        monkeypatch.setattr("railpad_sim.jit._warned", {"disabled by this test"})
+        monkeypatch.setattr("railpad_sim.solve.backends.fast.AVAILABLE", False)
+        monkeypatch.setattr("railpad_sim.solve.backends.fast.REASON", "disabled by this test")
+        monkeypatch.setattr("railpad_sim.solve.backends.jit._warned", {"disabled by this test"})
     cfg = TrackConfig(geometry=Geometry(bays=40))
     target = LoadCommand(60e3, 1.0, 230.0)
     fresh = TrackSimulation(cfg, DT, restart_from_rest=True)
@@ -117,7 +117,7 @@ def test_restart_from_rest_starts_at_the_static_equilibrium():
     (LoadCommand(0.0, True, 100.0), "amplitude_N"),
 ])
 def test_out_of_range_commands_are_rejected_with_their_range(sim, cmd, field):
-    from railpad_sim.simulation import check_command
+    from railpad_sim.sweep.simulation import check_command
     reason = check_command(cmd, DT, 20)
     assert reason is not None and reason.startswith(f"{field} = ") and "not allowed" in reason
     before = sim.command
@@ -127,7 +127,11 @@ def test_out_of_range_commands_are_rejected_with_their_range(sim, cmd, field):
 
 
 def test_the_frequency_limits_follow_the_step():
-    from railpad_sim.simulation import MAX_STEPS_PER_PERIOD, check_command, frequency_limits_Hz
+    from railpad_sim.sweep.simulation import (
+        MAX_STEPS_PER_PERIOD,
+        check_command,
+        frequency_limits_Hz,
+    )
     low, high = frequency_limits_Hz(DT, 20)
     assert high == pytest.approx(2000.0) and low == pytest.approx(1 / (MAX_STEPS_PER_PERIOD * DT))
     assert check_command(LoadCommand(0.0, 1.0, low * 1.01), DT, 20) is None

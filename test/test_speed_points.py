@@ -11,14 +11,14 @@ import math
 import numpy as np
 import pytest
 
-from railpad_sim.config import default_config_path, load_section
 from railpad_sim.errors import ConfigError
+from railpad_sim.io.config import default_config_path, load_section
+from railpad_sim.io.wire import results as wire_results
+from railpad_sim.io.wire.wheels import WheelCommand, WheelSamples
 from railpad_sim.sweep import scheduler as sc
 from railpad_sim.sweep.config import SweepConfig
 from railpad_sim.sweep.passes import PassCollector, PassPoint
 from railpad_sim.sweep.status import sweep_status
-from railpad_sim.wire import results as wire_results
-from railpad_sim.wire.wheels import WheelCommand, WheelSamples
 from test_scheduler import FakeClock, FakePort
 from test_scheduler import Node as LoadNode
 

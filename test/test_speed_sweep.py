@@ -7,10 +7,11 @@ import subprocess
 import pytest
 
 import railpad_sim as rs
-from railpad_sim.analysis import analyze_recording, format_run
-from railpad_sim.recording import read_recording
-from railpad_sim.wire import results as wire_results
-from railpad_sim.wire import wheels as ww
+from railpad_sim.analysis.recorded import analyze_recording
+from railpad_sim.analysis.text import format_run
+from railpad_sim.io.recording import read_recording
+from railpad_sim.io.wire import results as wire_results
+from railpad_sim.io.wire import wheels as ww
 from ros_helpers import private_namespace
 from test_sweep import CONFIG as PACKAGED
 from test_sweep import Proc, ros_list, stop_all

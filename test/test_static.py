@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 
 from railpad_sim.errors import ConvergenceError, LiftOffError
-from railpad_sim.static import NewtonSettings, solve_static
-from railpad_sim.track import Geometry, TrackModel
+from railpad_sim.model.track import Geometry, TrackModel
+from railpad_sim.solve.static import NewtonSettings, solve_static
 
 # the paper's tables and the tolerances, defined once with the verification report's case
 from railpad_sim.verification.pages.static_tables import (

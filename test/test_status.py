@@ -1,14 +1,15 @@
-"""track_node's health and state: the ROS-free status builder (railpad_sim.status) and, over
+"""track_node's health and state: the ROS-free status builder (railpad_sim.sweep.track_status) and,
+over
 DDS, ``~/status`` and ``/diagnostics`` of a running track_node."""
 import threading
 
 import pytest
 
-from railpad_sim import status
-from railpad_sim.config import TrackConfig
-from railpad_sim.pad_dynamics import PadDynamics
-from railpad_sim.simulation import LoadCommand, TrackSimulation
-from railpad_sim.track import Geometry
+from railpad_sim.model.track import Geometry
+from railpad_sim.solve.pad_dynamics import PadDynamics
+from railpad_sim.solve.track_config import TrackConfig
+from railpad_sim.sweep import track_status as status
+from railpad_sim.sweep.simulation import LoadCommand, TrackSimulation
 from ros_helpers import private_namespace, running_track_node
 
 DT = 2e-5

@@ -2,13 +2,13 @@
 import numpy as np
 import pytest
 
-from railpad_sim.bathe import BatheStepper
-from railpad_sim.frequency import fe_receptance
-from railpad_sim.linear import linearise
-from railpad_sim.loads import Harmonic, PointLoad
-from railpad_sim.static import solve_static
-from railpad_sim.steady import SettlingCriteria, fit_harmonic, time_domain_steady_state
-from railpad_sim.track import Geometry, TrackModel
+from railpad_sim.model.track import Geometry, TrackModel
+from railpad_sim.solve.bathe import BatheStepper
+from railpad_sim.solve.frequency import fe_receptance
+from railpad_sim.solve.linear import linearise
+from railpad_sim.solve.loads import Harmonic, PointLoad
+from railpad_sim.solve.static import solve_static
+from railpad_sim.solve.steady import SettlingCriteria, fit_harmonic, time_domain_steady_state
 
 # tolerances and the reference oscillator, defined once with the verification report's cases
 from railpad_sim.verification.pages import time_domain as td
@@ -93,7 +93,7 @@ def test_bad_step_is_rejected():
 
 def test_batched_sweep_equals_one_case_path(tracks):
     # the same frequencies at the same step, all columns together or each alone: same results
-    from railpad_sim.steady import batched_steady_state
+    from railpad_sim.solve.steady import batched_steady_state
     lin = tracks[100e3]
     freqs = np.array([260.0, 300.0, 355.0, 420.0, 500.0])
     dt = 1.0 / (40 * 500.0)
@@ -113,8 +113,8 @@ def test_short_track_waits_for_its_end_reflections():
     periods, 0.9 % off the steady state, before the waves sent to the ends (30 m away) are
     back; waiting for the reflections that still matter gives the steady state (the
     verification case time_domain/end_reflections: its tolerances)."""
-    from railpad_sim.steady import reflection_wait_periods
-    from railpad_sim.track import Geometry, TrackModel
+    from railpad_sim.model.track import Geometry, TrackModel
+    from railpad_sim.solve.steady import reflection_wait_periods
     from railpad_sim.verification.pages import time_domain as td
     crit = SettlingCriteria(tolerance=1e-4)
     # the same track twice as long: at 700 Hz its reflections have decayed below the

@@ -3,11 +3,11 @@ run; its compiled and numpy checks against each other."""
 import numpy as np
 import pytest
 
-from railpad_sim import settling, streaming
-from railpad_sim.linear import linearise
-from railpad_sim.static import solve_static
-from railpad_sim.steady import SettlingCriteria, estimate
-from railpad_sim.streaming import PointEstimator
+from railpad_sim.solve import settling, streaming
+from railpad_sim.solve.linear import linearise
+from railpad_sim.solve.static import solve_static
+from railpad_sim.solve.steady import SettlingCriteria, estimate
+from railpad_sim.solve.streaming import PointEstimator
 
 DT = 2.5e-5
 WAYS = [False, True] if streaming.COMPILED else [False]
@@ -70,7 +70,7 @@ def test_estimator_non_integer_periods(f, compiled):
 def test_estimator_same_numbers_in_any_batching_and_with_gaps(f, compiled):
     """Checks run all at once on gap-free samples and one by one where a sample is missing:
     the same numbers either way, and those of the core's batched run on the same samples."""
-    from railpad_sim.steady import _estimate
+    from railpad_sim.solve.steady import _estimate
     crit = SettlingCriteria(window_periods=2, min_periods=4, max_periods=300, tolerance=1e-5)
     start = 40
     steps = start + 1 + np.arange(int(0.2 / DT))
@@ -105,22 +105,22 @@ def test_estimator_same_numbers_in_any_batching_and_with_gaps(f, compiled):
 def test_estimator_and_batched_run_agree_where_rounding_moves_the_first_check(compiled):
     """min_periods = window_periods + 1 and a frequency whose rounding puts the earlier window's
     first sample at step 0 (no sample there): both start one check later, with equal numbers."""
-    from railpad_sim.config import TrackConfig
-    from railpad_sim.settling import first_check
-    from railpad_sim.steady import batched_steady_state
-    from railpad_sim.track import Geometry
+    from railpad_sim.model.track import Geometry
+    from railpad_sim.solve.settling import first_check
+    from railpad_sim.solve.steady import batched_steady_state
+    from railpad_sim.solve.track_config import TrackConfig
     f = 981.35
     spp = 1.0 / (f * DT)
     window, shift = int(np.rint(2 * spp)), int(np.rint(spp))
     assert int(np.rint(3 * spp)) - shift - window < 0 and first_check(spp, window, shift, 3) == 4
-    from railpad_sim.steady import reflection_wait_periods
+    from railpad_sim.solve.steady import reflection_wait_periods
     crit = SettlingCriteria(window_periods=2, min_periods=3, max_periods=400, tolerance=1e-3)
     model = TrackConfig(geometry=Geometry(bays=200)).model()
     assert reflection_wait_periods(model, f, crit) == 0      # only the rounding moves it
     lin = linearise(model, solve_static(model, 20e3))
     (core,) = batched_steady_state(lin, [f], DT, crit)
-    from railpad_sim.loads import HarmonicPointLoad
-    from railpad_sim.stepper import make_stepper
+    from railpad_sim.solve.loads import HarmonicPointLoad
+    from railpad_sim.solve.stepper import make_stepper
     st = make_stepper(lin.system, DT, HarmonicPointLoad(lin.system.n_dofs, lin.load_dof, 1.0, f))
     y = st.advance(core.periods * shift + 10, record_dofs=lin.load_dof)
     est = PointEstimator(f, 1.0, DT, 0, crit, compiled=compiled)
@@ -134,10 +134,10 @@ def test_estimator_and_batched_run_agree_where_rounding_moves_the_first_check(co
 def test_compiled_and_numpy_checks_agree_on_a_track_response(f):
     """The FE track's load-point response from rest (end reflections and all), fed in uneven
     batches: the compiled checks decide at the same period with the numpy checks' numbers."""
-    from railpad_sim.config import TrackConfig
-    from railpad_sim.loads import HarmonicPointLoad
-    from railpad_sim.stepper import make_stepper
-    from railpad_sim.track import Geometry
+    from railpad_sim.model.track import Geometry
+    from railpad_sim.solve.loads import HarmonicPointLoad
+    from railpad_sim.solve.stepper import make_stepper
+    from railpad_sim.solve.track_config import TrackConfig
     model = TrackConfig(geometry=Geometry(bays=40)).model()
     lin = linearise(model, solve_static(model, 50e3))
     crit = SettlingCriteria(window_periods=2, min_periods=4, max_periods=400, tolerance=1e-4)
@@ -169,10 +169,10 @@ def test_reflections_beyond_max_periods_leave_the_point_unsettled(compiled):
     back after ~21): with max_periods 15 the point is decided at 15 and reported not settled,
     by the batched run and by the streaming estimator alike, though its successive fits agree
     within the tolerance there."""
-    from railpad_sim.loads import HarmonicPointLoad
-    from railpad_sim.steady import batched_steady_state, reflection_wait_periods
-    from railpad_sim.stepper import make_stepper
-    from railpad_sim.track import Geometry, TrackModel
+    from railpad_sim.model.track import Geometry, TrackModel
+    from railpad_sim.solve.loads import HarmonicPointLoad
+    from railpad_sim.solve.steady import batched_steady_state, reflection_wait_periods
+    from railpad_sim.solve.stepper import make_stepper
     model = TrackModel(geometry=Geometry(bays=100))
     lin = linearise(model, solve_static(model, 100e3))
     f, dt = 950.0, 1.0 / (40 * 950.0)
@@ -203,11 +203,11 @@ def test_settle_watch_decides_in_the_run_of_the_estimators_deciding_step(f, comp
     """SettleWatch (the track_node's) fed the track's response in runs of 100 steps (and in
     uneven runs) says "decided" first in the run that holds the step where PointEstimator
     decides; a run that does not follow on ends the watch."""
-    from railpad_sim.config import TrackConfig
-    from railpad_sim.loads import HarmonicPointLoad
-    from railpad_sim.steady import reflection_wait_periods
-    from railpad_sim.stepper import make_stepper
-    from railpad_sim.track import Geometry
+    from railpad_sim.model.track import Geometry
+    from railpad_sim.solve.loads import HarmonicPointLoad
+    from railpad_sim.solve.steady import reflection_wait_periods
+    from railpad_sim.solve.stepper import make_stepper
+    from railpad_sim.solve.track_config import TrackConfig
     model = TrackConfig(geometry=Geometry(bays=60)).model()
     lin = linearise(model, solve_static(model, 25e3))
     crit = SettlingCriteria(tolerance=1e-5)
@@ -240,8 +240,8 @@ def test_settle_watch_decides_in_the_run_of_the_estimators_deciding_step(f, comp
 
 
 def test_reflection_waits_are_the_cores_kept_per_frequency(monkeypatch):
-    from railpad_sim import steady
-    from railpad_sim.track import Geometry, TrackModel
+    from railpad_sim.model.track import Geometry, TrackModel
+    from railpad_sim.solve import steady
     model, crit = TrackModel(geometry=Geometry(bays=100)), SettlingCriteria()
     waits = steady.ReflectionWaits(model, crit)
     expected = [steady.reflection_wait_periods(model, f, crit) for f in (150.0, 700.0, 950.0)]

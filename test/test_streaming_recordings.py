@@ -10,12 +10,17 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from railpad_sim import analysis
-from railpad_sim.config import load_track_config
-from railpad_sim.recording import McapRecorder, RecordingStream, iter_log_time_order, read_recording
-from railpad_sim.wire import command, results, samples
-from railpad_sim.wire.command import LoadCommand
-from railpad_sim.wire.samples import SampleBatch
+from railpad_sim.analysis import recorded
+from railpad_sim.io.config import load_track_config
+from railpad_sim.io.recording import (
+    McapRecorder,
+    RecordingStream,
+    iter_log_time_order,
+    read_recording,
+)
+from railpad_sim.io.wire import command, results, samples
+from railpad_sim.io.wire.command import LoadCommand
+from railpad_sim.io.wire.samples import SampleBatch
 
 DT = 2.5e-5
 LOADS = (0.0, 25e3, 50e3, 75e3, 100e3)
@@ -92,9 +97,9 @@ def test_analyze_memory_is_flat_in_the_file_length(files):
     one, ten = files
     size1, size10 = one.stat().st_size, ten.stat().st_size
     assert 9 < size10 / size1 < 11
-    analysis.analyze_recording(one)      # imports, compiled checks and caches: not measured
-    peak1, run1 = peak_bytes(analysis.analyze_recording, one)
-    peak10, run10 = peak_bytes(analysis.analyze_recording, ten)
+    recorded.analyze_recording(one)      # imports, compiled checks and caches: not measured
+    peak1, run1 = peak_bytes(recorded.analyze_recording, one)
+    peak10, run10 = peak_bytes(recorded.analyze_recording, ten)
     for run, periods in ((run1, 20), (run10, 200)):
         assert len(run.points) == len(LOADS) * len(FREQS)
         # the synthetic receptance comes back (the sweep's checks ran to max_periods)

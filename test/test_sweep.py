@@ -18,14 +18,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from railpad_sim.config import default_config_path, load_track_config
-from railpad_sim.frequency import fe_receptance
-from railpad_sim.linear import linearise
-from railpad_sim.recording import read_recording
-from railpad_sim.report import CSV_COLUMNS, read_csv
-from railpad_sim.static import solve_static
-from railpad_sim.steady import SettlingCriteria
-from railpad_sim.wire import samples
+from railpad_sim.io.config import default_config_path, load_track_config
+from railpad_sim.io.recording import read_recording
+from railpad_sim.io.report import CSV_COLUMNS, read_csv
+from railpad_sim.io.wire import samples
+from railpad_sim.solve.frequency import fe_receptance
+from railpad_sim.solve.linear import linearise
+from railpad_sim.solve.static import solve_static
+from railpad_sim.solve.steady import SettlingCriteria
 
 REPO = Path(__file__).resolve().parents[1]
 DT = 2.5e-5
@@ -145,7 +145,7 @@ def fe(p0, freqs):
 
 
 def results_of(rec, topic="/sweep/results"):
-    from railpad_sim.wire import results
+    from railpad_sim.io.wire import results
     return [results.from_msg(m.message) for m in rec.messages_on(topic)]
 
 
@@ -221,9 +221,9 @@ def test_lost_samples_are_counted_and_reported(tmp_path, capfd):
     from rclpy.parameter import Parameter
     from rclpy.signals import SignalHandlerOptions
 
+    from railpad_sim.io.wire.samples import SampleBatch, to_cdr
     from railpad_sim.ros.sweep_node import SweepNode
-    from railpad_sim.simulation import LoadCommand
-    from railpad_sim.wire.samples import SampleBatch, to_cdr
+    from railpad_sim.sweep.simulation import LoadCommand
     ctx = rclpy.Context()
     rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)  # leave pytest's
     path = tmp_path / "gap.mcap"
@@ -256,7 +256,7 @@ def test_lost_samples_are_counted_and_reported(tmp_path, capfd):
 
 
 def test_packaged_yaml_default_sweep_is_the_papers():
-    from railpad_sim.config import load_section
+    from railpad_sim.io.config import load_section
     from railpad_sim.sweep.config import SweepConfig
     cfg = SweepConfig.from_flat(load_section(CONFIG, "sweep_node"))
     assert cfg.static_loads_N == (0.0, 25e3, 50e3, 75e3, 100e3)
@@ -443,7 +443,7 @@ def test_launch_file_builds_both_nodes(monkeypatch):
     tracks = [n for n in nodes if n.kwargs["executable"] == "track_node"]
     sweeps = [n for n in nodes if n.kwargs["executable"] == "sweep_node"]
     assert [t.kwargs["namespace"] for t in tracks] == ["/track_1", "/track_2"]
-    from railpad_sim.sweep_launch import TRACK_NODE_OVERRIDES
+    from railpad_sim.cli.sweep import TRACK_NODE_OVERRIDES
     # the sweep's settings, and the sweep_node's settling.* for ending batches where it settles
     assert all(t.kwargs["parameters"][1] == {**TRACK_NODE_OVERRIDES, "settling.tolerance": 1e-5}
                for t in tracks)
@@ -477,7 +477,7 @@ def test_launch_file_builds_both_nodes(monkeypatch):
 def test_launcher_stops_the_track_nodes_once_the_points_are_done():
     """railpad-sim sweep stops its track_nodes at the sweep_node's 'sweep finished' line, not
     after the plot: they would step on, competing for the cores."""
-    from railpad_sim import sweep_launch
+    from railpad_sim.cli import sweep as sweep_launch
     script = ("import sys, time; print('[INFO] [sweep_node]: other line', file=sys.stderr); "
               f"print('[INFO] [sweep_node]: {sweep_launch.FINISHED_MARK} 3 of 3', "
               "file=sys.stderr, flush=True); time.sleep(3)")
@@ -576,7 +576,7 @@ def test_sweep_numbers_are_the_core_batched_runs(one_node_sweep):
     """Over DDS, from rest, the sweep's points are exactly the ROS-free batched time-domain run
     at the track_node's step (same checks, windows and fits; rounding only): the ROS layer adds
     nothing to the numbers."""
-    from railpad_sim.steady import batched_steady_state
+    from railpad_sim.solve.steady import batched_steady_state
     res = by_point(results_of(read_recording(one_node_sweep[0])))
     cfg = load_track_config()
     model = cfg.model()
@@ -967,7 +967,7 @@ def test_cli_sweep_two_nodes_keep_their_own_clocks(tmp_path):
 def test_parameter_overrides_are_numbers_to_rcl():
     """``-p name:=value`` is YAML 1.1 to rcl: an exponent without a '.' (1e-05) is a string
     there, which the node refuses as not a number."""
-    from railpad_sim.sweep_launch import _yaml_value
+    from railpad_sim.cli.sweep import _yaml_value
     assert [_yaml_value(v) for v in (1e-05, 2.5, 1e20, 3.0, -4e-7)] == \
         ["1.0e-05", "2.5", "1.0e+20", "3.0", "-4.0e-07"]
     import yaml

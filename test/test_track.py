@@ -3,9 +3,16 @@ import numpy as np
 import pytest
 import scipy.linalg as sl
 
-from railpad_sim import banded
 from railpad_sim.errors import ConfigError
-from railpad_sim.track import Geometry, Rail, TrackModel, assemble, element_mass, element_stiffness
+from railpad_sim.model import banded
+from railpad_sim.model.track import (
+    Geometry,
+    Rail,
+    TrackModel,
+    assemble,
+    element_mass,
+    element_stiffness,
+)
 
 EI, M_PER_L = 6.4e6, 60.21
 
@@ -79,9 +86,9 @@ def test_bad_geometry_names_the_field(cls, field, value, allowed):
 
 
 def test_load_position_parameter():
-    from railpad_sim.frequency import fe_receptance
-    from railpad_sim.linear import linearise
-    from railpad_sim.static import solve_static
+    from railpad_sim.solve.frequency import fe_receptance
+    from railpad_sim.solve.linear import linearise
+    from railpad_sim.solve.static import solve_static
     g = Geometry(bays=40)
     assert TrackModel(geometry=g).load_x_m == pytest.approx(12.0)
     mids = [TrackModel(geometry=Geometry(bays=40, load_offset_m=s * 0.3)) for s in (1, -1)]

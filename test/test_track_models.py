@@ -5,9 +5,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from railpad_sim.components import Rail, Support, reflection_coefficient
-from railpad_sim.config import TrackConfig
-from railpad_sim.frequency import (
+from railpad_sim.model.components import Rail, Support, reflection_coefficient
+from railpad_sim.model.pad import PadLaw
+from railpad_sim.model.track import Geometry, TrackModel
+from railpad_sim.solve.frequency import (
     continuous_beam_receptance,
     continuous_receptance,
     fe_receptance,
@@ -16,13 +17,12 @@ from railpad_sim.frequency import (
     timoshenko_wavenumbers,
     two_layer_foundation,
 )
-from railpad_sim.linear import linearise
-from railpad_sim.mesh import refine
-from railpad_sim.pad import PadLaw
-from railpad_sim.static import solve_static
-from railpad_sim.steady import SettlingCriteria, batched_steady_state
-from railpad_sim.track import Geometry, TrackModel
-from railpad_sim.transfer import (
+from railpad_sim.solve.linear import linearise
+from railpad_sim.solve.mesh import refine
+from railpad_sim.solve.static import solve_static
+from railpad_sim.solve.steady import SettlingCriteria, batched_steady_state
+from railpad_sim.solve.track_config import TrackConfig
+from railpad_sim.solve.transfer import (
     POSITIONS_SPANS,
     decay_rate_dB_per_m,
     decay_rates,
@@ -103,7 +103,7 @@ def _chain_frequency_error(rail, L, f):
     from scipy.linalg import eigvals
     from scipy.optimize import brentq
 
-    from railpad_sim.components import rail_element
+    from railpad_sim.model.components import rail_element
     EI, m = rail.bending_stiffness_N_m2, rail.mass_per_length_kg_per_m
     kGA, rI = rail.shear_stiffness_N, rail.rotary_inertia
 
@@ -268,7 +268,7 @@ def test_decay_rate_of_a_long_continuous_track():
     fc = third_octave_bands(400.0, 2000.0)
     x = np.array(POSITIONS_SPANS) * 0.6
     s = lambda w: KF + 1j * w * CF      # noqa: E731
-    from railpad_sim.transfer import band_frequencies
+    from railpad_sim.solve.transfer import band_frequencies
     fb = band_frequencies(fc)
     for j, band in enumerate(fb):
         A2 = np.mean([np.abs((2 * np.pi * fi) ** 2 * np.array(
@@ -323,7 +323,11 @@ def test_mesh_rule_refuses_naming_the_limit():
 def test_mesh_rule_resolves_the_pinned_pinned_peak():
     # the lightly damped Euler-Bernoulli pinned-pinned peak (1422 Hz on 0.6 m bays) needs
     # q >= 14 once f_max reaches 0.95 of it: q = 10 (the N = 16 rule alone) is 0.87 % off there
-    from railpad_sim.mesh import max_frequency_Hz, pinned_pinned_Hz, required_elements_per_bay
+    from railpad_sim.solve.mesh import (
+        max_frequency_Hz,
+        pinned_pinned_Hz,
+        required_elements_per_bay,
+    )
     f_pp = pinned_pinned_Hz(Rail(), 0.6)
     assert abs(f_pp - 1422.6) < 0.1
     assert required_elements_per_bay(Rail(), 0.6, 0.94 * f_pp) == 8

@@ -6,13 +6,13 @@ import time
 import numpy as np
 import pytest
 
-from railpad_sim.config import default_config_path, load_track_config
-from railpad_sim.frequency import fe_receptance
-from railpad_sim.linear import linearise
-from railpad_sim.simulation import LoadCommand
-from railpad_sim.static import solve_static
-from railpad_sim.steady import fit_harmonic
-from railpad_sim.track import Geometry, TrackModel
+from railpad_sim.io.config import default_config_path, load_track_config
+from railpad_sim.model.track import Geometry, TrackModel
+from railpad_sim.solve.frequency import fe_receptance
+from railpad_sim.solve.linear import linearise
+from railpad_sim.solve.static import solve_static
+from railpad_sim.solve.steady import fit_harmonic
+from railpad_sim.sweep.simulation import LoadCommand
 from ros_helpers import Client, private_namespace, running_track_node, start_node, stop_node
 
 DT = 2.5e-5
@@ -178,7 +178,7 @@ def test_cold_compile_happens_before_ready(tmp_path):
     import subprocess
 
     from conftest import executable
-    from railpad_sim import fast
+    from railpad_sim.solve.backends import fast
     if not fast.AVAILABLE:
         pytest.skip(f"no compiled stepper: {fast.REASON}")
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
@@ -217,7 +217,7 @@ def test_batch_ends_where_the_point_settles(per_message):
     the node's from-rest samples equal) ends within 100 steps after it, whether batches are
     otherwise huge or fill every 350 steps; the samples stay gap-free."""
     from conftest import executable
-    from railpad_sim.steady import SettlingCriteria, batched_steady_state
+    from railpad_sim.solve.steady import SettlingCriteria, batched_steady_state
     ns = private_namespace("settle")
     proc = start_node(executable("track_node"), "--params-file", default_config_path(),
                       "-p", "real_time_factor:=0.0",
@@ -281,7 +281,7 @@ def test_stepping_holds_after_a_settled_point_until_the_next_command():
     command ends is over after hold_when_settled_s and stepping goes on. A static command never
     holds."""
     from conftest import executable
-    from railpad_sim.steady import SettlingCriteria, batched_steady_state
+    from railpad_sim.solve.steady import SettlingCriteria, batched_steady_state
     hold_s = 4.0
     ns = private_namespace("hold")
     proc = start_node(executable("track_node"), "--params-file", default_config_path(),
@@ -570,8 +570,8 @@ def test_setting_parameters_to_their_values_rebuilds_nothing(node):
     model is not rebuilt, time runs on (no sample batch starts again at step 1)."""
     import dataclasses
 
-    from railpad_sim.config import load_section
-    from railpad_sim.track_settings import MODEL_GROUPS
+    from railpad_sim.io.config import load_section
+    from railpad_sim.sweep.track_settings import MODEL_GROUPS
     _, client = node
     names = [g.qualified(f.name) for g in MODEL_GROUPS for f in dataclasses.fields(g)
              if "description" in f.metadata]
@@ -617,7 +617,7 @@ def test_load_parameters_follow_the_load_in_force(node):
 def test_restart_from_rest_over_dds(node):
     """command.restart_from_rest (a runtime parameter): each accepted command then starts from
     rest in its P0's static equilibrium; the node's samples are those of a fresh simulation."""
-    from railpad_sim.simulation import TrackSimulation
+    from railpad_sim.sweep.simulation import TrackSimulation
     proc, client = node
     (bad,) = _set_params(client, **{"command.restart_from_rest": 1.0})
     assert not bad.successful

@@ -99,7 +99,7 @@ def test_a_case_fails_when_its_reference_drifts(monkeypatch, module, name, drift
 def test_timoshenko_reference_static_limit_is_the_exact_element():
     # the exact span stiffness at ~0 Hz is the static Timoshenko beam, which the
     # interdependent-interpolation element reproduces exactly: two derivations, one matrix
-    from railpad_sim.components import Rail, rail_element
+    from railpad_sim.model.components import Rail, rail_element
     from railpad_sim.verification.timoshenko_reference import span_dynamic_stiffness
     rail = Rail(theory="timoshenko")
     for L in (0.075, 0.3, 0.6):
@@ -163,7 +163,7 @@ def test_verify_command_writes_a_self_contained_report(exe, tmp_path):
 
 
 def test_verify_exit_code_is_one_when_a_case_fails(monkeypatch, tmp_path, capsys):
-    from railpad_sim.cli import main
+    from railpad_sim.cli.main import main
     monkeypatch.setattr(static_load_effect, "PEAK_DROP_dB", 20.0)
     rc = main(["verify", "--out", str(tmp_path), "--size", "tiny", "--page",
                "static_load_effect"])

@@ -1,9 +1,10 @@
-"""railpad_sim.vmath: exp and log in plain arithmetic (the compiled pad loops' damping power)
+"""railpad_sim.solve.backends.vmath: exp and log in plain arithmetic (the compiled pad loops'
+damping power)
 against libm, over the ranges the module states."""
 import numpy as np
 import pytest
 
-from railpad_sim import jit
+from railpad_sim.solve.backends import jit
 
 pytestmark = pytest.mark.skipif(not jit.AVAILABLE, reason=jit.REASON or "numba unavailable")
 
@@ -12,7 +13,7 @@ pytestmark = pytest.mark.skipif(not jit.AVAILABLE, reason=jit.REASON or "numba u
 def kernels():
     from numba import njit
 
-    from railpad_sim.vmath import exp_small, log_pos
+    from railpad_sim.solve.backends.vmath import exp_small, log_pos
 
     @njit(error_model="numpy")
     def log_all(x, out):

@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 
 from conftest import executable
-from railpad_sim.config import load_track_config
-from railpad_sim.pass_analysis import assemble_passes, pass_statistics
-from railpad_sim.pass_session import WheelParams, pass_spec
-from railpad_sim.simulation import LoadCommand
-from railpad_sim.vehicle_pass import run
-from railpad_sim.wire.wheels import WheelCommand
+from railpad_sim.analysis.passes import assemble_passes, pass_statistics
+from railpad_sim.io.config import load_track_config
+from railpad_sim.io.wire.wheels import WheelCommand
+from railpad_sim.solve.vehicle_pass import run
+from railpad_sim.sweep.pass_session import WheelParams, pass_spec
+from railpad_sim.sweep.simulation import LoadCommand
 from ros_helpers import WheelChannel, private_namespace, running_track_node
 
 NS = private_namespace("wheels")
@@ -44,8 +44,8 @@ def config_path(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def node(config_path, tmp_path_factory):
-    from railpad_sim.recording import McapRecorder
-    from railpad_sim.wire import wheels as ww
+    from railpad_sim.io.recording import McapRecorder
+    from railpad_sim.io.wire import wheels as ww
     path = tmp_path_factory.mktemp("rec") / "wheels.mcap"
     rec = McapRecorder(path, {"test": "wheel stream"})
     gen = running_track_node(executable("track_node"), NS, "--params-file", config_path,
@@ -149,7 +149,7 @@ def test_recorded_stream_is_analysed_per_pass(node, config_path, exe):
     wheels.send(cmd)
     wheels.wait_final(pid)
     assert rec.flush()
-    from railpad_sim.analysis import analyze_recording
+    from railpad_sim.analysis.recorded import analyze_recording
     got = {s.pass_id: s for s in analyze_recording(path).passes}
     ref = _in_process(config_path, cmd)
     s = got[pid]
@@ -220,10 +220,10 @@ def test_a_sweep_records_a_pass_on_its_track_node(tmp_path):
     import rclpy
     from geometry_msgs.msg import Vector3
 
-    from railpad_sim.analysis import analyze_recording
-    from railpad_sim.recording import read_recording
+    from railpad_sim.analysis.recorded import analyze_recording
+    from railpad_sim.io.recording import read_recording
+    from railpad_sim.io.wire import wheels as ww
     from railpad_sim.ros import qos
-    from railpad_sim.wire import wheels as ww
     from test_sweep import RESTART, stop_all, sweep_node, track_node
     ns = private_namespace("wsweep")
     path = tmp_path / "sweep.mcap"

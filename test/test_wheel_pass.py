@@ -6,15 +6,15 @@ import math
 import numpy as np
 import pytest
 
-from railpad_sim.config import TrackConfig
+from railpad_sim.analysis.passes import assemble_passes, contact_spectrum, pass_statistics
 from railpad_sim.errors import ConfigError, LoadRejected
-from railpad_sim.pad_dynamics import PadDynamics
-from railpad_sim.pass_analysis import assemble_passes, contact_spectrum, pass_statistics
-from railpad_sim.pass_session import PassSession, WheelParams, pass_spec
-from railpad_sim.track import Geometry
-from railpad_sim.vehicle_pass import run
-from railpad_sim.wire import wheels as ww
-from railpad_sim.wire.wheels import WheelCommand
+from railpad_sim.io.wire import wheels as ww
+from railpad_sim.io.wire.wheels import WheelCommand
+from railpad_sim.model.track import Geometry
+from railpad_sim.solve.pad_dynamics import PadDynamics
+from railpad_sim.solve.track_config import TrackConfig
+from railpad_sim.solve.vehicle_pass import run
+from railpad_sim.sweep.pass_session import PassSession, WheelParams, pass_spec
 
 CFG = TrackConfig(geometry=Geometry(bays=40), pad_dynamics=PadDynamics(dynamic_model="nonlinear"))
 DT = 1e-4
@@ -85,7 +85,7 @@ def test_samples_message_follows_the_multiarray_rules_and_equals_rclpy_serialisa
     assert ww.command_from_msg(ww.command_to_msg(cmd)) == cmd
     assert ww.command_from_cdr(ww.command_to_cdr(cmd)) == cmd
     with pytest.raises(ValueError, match="not a wheel sample batch"):
-        from railpad_sim.wire import arrays
+        from railpad_sim.io.wire import arrays
         ww.samples_from_cdr(arrays.to_cdr("x", [1.0, 2.0]))
 
 
@@ -126,7 +126,7 @@ def test_a_distance_beyond_the_track_is_refused_naming_the_parameter():
 
 def _record(path, sessions_batches, ns="/t"):
     """A recording of wheel batches written without ROS (McapRecorder, CDR from wire_wheels)."""
-    from railpad_sim.recording import McapRecorder
+    from railpad_sim.io.recording import McapRecorder
     with McapRecorder(path, {"track": CFG.to_flat()}) as rec:
         topic = f"{ns}/{ww.SAMPLES_TOPIC}"
         rec.add_topic(topic, ww.SAMPLES_TYPE)
@@ -151,7 +151,7 @@ def test_analyze_reports_every_recorded_pass_and_the_smooth_rail_spectrum_peaks_
         sessions.append((s, stepped(s, per_batch=1000)))
     path = tmp_path / "passes.mcap"
     _record(path, [b for _, b in sessions])
-    from railpad_sim.analysis import analyze_recording
+    from railpad_sim.analysis.recorded import analyze_recording
     run_ = analyze_recording(path)
     assert [p.pass_id for p in run_.passes] == [1, 2] and not run_.warnings
     for (s, _), st in zip(sessions, run_.passes):
@@ -191,7 +191,7 @@ def test_a_gap_and_a_missing_final_batch_are_reported(tmp_path):
     assert len(batches) >= 4
     path = tmp_path / "gap.mcap"
     _record(path, [batches[:2] + batches[3:-1]])
-    from railpad_sim.analysis import analyze_recording
+    from railpad_sim.analysis.recorded import analyze_recording
     run_ = analyze_recording(path)
     (st,) = run_.passes
     assert st.missing_steps == batches[2].n_steps and not st.complete
@@ -218,9 +218,9 @@ def test_contact_spectrum_of_a_tone_has_its_amplitude():
 
 
 def test_status_carries_the_pass_and_a_failed_pass_is_an_error():
-    from railpad_sim import status
-    from railpad_sim.pass_session import STATUS_KEYS
-    from railpad_sim.simulation import TrackSimulation
+    from railpad_sim.sweep import track_status as status
+    from railpad_sim.sweep.pass_session import STATUS_KEYS
+    from railpad_sim.sweep.simulation import TrackSimulation
     sim = TrackSimulation(CFG, DT)
     s = PassSession(CFG, DT, WheelParams(distance_m=0.3), WheelCommand(80e3, 30.0), 4)
     s.advance(20)
@@ -262,9 +262,9 @@ def test_rows_recorded_inside_the_stepper_equal_the_state_step_by_step(wheel_mod
     pad's force and rail displacement, against pad_force_N() and pad_compression_m(): the
     nonlinear pads' forces as the stepper records them (to the bit), the linearised ones from
     all rows at once (to rounding)."""
-    from railpad_sim import vehicle_pass
-    from railpad_sim.moving import SpeedProfile, WheelSet
-    from railpad_sim.vehicle_pass import PassSpec, WheelPass
+    from railpad_sim.solve import vehicle_pass
+    from railpad_sim.solve.moving import SpeedProfile, WheelSet
+    from railpad_sim.solve.vehicle_pass import PassSpec, WheelPass
     d = CFG.model().geometry.pad_spacing_m
     wheels = WheelSet((0.0, 1.3), (80e3, 60e3), 13 * d + 0.33, SpeedProfile.constant(40.0))
     spec = PassSpec(wheels, pad_model=pad_model, wheel_model=wheel_model, dt_s=DT,
@@ -319,7 +319,7 @@ def test_a_stream_of_passes_keeps_one_pass_at_a_time_and_equals_assembling_them_
     after the first pass's end, a last pass without its final batch: the statistics equal those
     of the passes assembled whole (the same arrays: to the bit), in order, and the stream never
     held more than one pass's batches."""
-    from railpad_sim.pass_analysis import PassStream, pass_statistics_of
+    from railpad_sim.analysis.passes import PassStream, pass_statistics_of
     one = stepped(PassSession(CFG, DT, WheelParams(distance_m=0.6), WheelCommand(80e3, 30.0), 1),
                   pieces=50, per_batch=50)
     again = stepped(PassSession(CFG, DT, WheelParams(distance_m=0.6), WheelCommand(60e3, 20.0),

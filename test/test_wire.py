@@ -1,11 +1,11 @@
-"""railpad_sim.wire: the one definition of each message, its CDR byte for byte rclpy's, its
+"""railpad_sim.io.wire: the one definition of each message, its CDR byte for byte rclpy's, its
 layout read right by a generic std_msgs reader, old layouts still read, gaps detected."""
 import numpy as np
 import pytest
 
-from railpad_sim.wire import arrays, cdr, command, results, samples
-from railpad_sim.wire.command import LoadCommand
-from railpad_sim.wire.samples import GapCheck, SampleBatch
+from railpad_sim.io.wire import arrays, cdr, command, results, samples
+from railpad_sim.io.wire.command import LoadCommand
+from railpad_sim.io.wire.samples import GapCheck, SampleBatch
 
 DT = 2.5e-5
 
@@ -25,8 +25,8 @@ def _same_batch(a, b):
 def test_wire_imports_no_rclpy():
     import subprocess
     import sys
-    code = ("import sys, railpad_sim.wire.samples, railpad_sim.wire.results, "
-            "railpad_sim.wire.command, railpad_sim.wire.arrays; "
+    code = ("import sys, railpad_sim.io.wire.samples, railpad_sim.io.wire.results, "
+            "railpad_sim.io.wire.command, railpad_sim.io.wire.arrays; "
             "assert not [m for m in sys.modules if m.startswith(('rclpy', 'std_msgs'))]")
     subprocess.run([sys.executable, "-c", code], check=True)
 

@@ -3,7 +3,8 @@
 Names and fields listed in docs/contracts.md (:data:`API_NAMES`) are stable: a change to them
 is a documented, versioned change (:data:`CONTRACTS_VERSION`).
 """
-from ..response import LoadHistory  # noqa: F401
+from railpad_sim.solve.response import LoadHistory  # noqa: F401
+
 from .recordings import (  # noqa: F401
     LoadPointSamples,
     RecordedRun,

@@ -1,13 +1,27 @@
 """Reading a sweep recording (ROS 2 MCAP) into arrays: no ROS needed."""
 from __future__ import annotations
 
+import csv
 import dataclasses
+import os
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..wire.results import FIELDS as RESULT_FIELDS
+from railpad_sim.analysis.compare import COMPARE_COLUMNS, compare_runs
+from railpad_sim.analysis.decode import decode as _decode
+from railpad_sim.analysis.decode import namespace_of as _namespace_of
+from railpad_sim.analysis.passes import plot_passes
+from railpad_sim.analysis.recorded import analyze_recording as analyze
+from railpad_sim.analysis.records import RESULTS, SAMPLES
+from railpad_sim.analysis.text import format_comparison, format_run, plot_comparison
+from railpad_sim.io import report
+from railpad_sim.io.recording import RecordingStream
+from railpad_sim.io.wire import results as wire_results
+from railpad_sim.io.wire import samples as wire_samples
+from railpad_sim.io.wire.results import FIELDS as RESULT_FIELDS
+
 from .results import ReceptanceResult, _pandas
 
 
@@ -39,7 +53,7 @@ class LoadPointSamples:
 @dataclasses.dataclass(frozen=True)
 class SweepResults:
     """The sweep's online results (``/sweep/results``), one entry per point; field names are
-    the message layout's (:data:`railpad_sim.wire.results.FIELDS`)."""
+    the message layout's (:data:`railpad_sim.io.wire.results.FIELDS`)."""
 
     static_load_N: np.ndarray
     frequency_Hz: np.ndarray
@@ -148,18 +162,15 @@ class RecordingAnalysis:
     def report(self, online_tolerance: float = 1e-3, top: int = 5) -> str:
         """The text ``railpad-sim analyze`` prints (``top``: frequency-domain deviations
         listed)."""
-        from ..analysis import format_run
         return format_run(self._run, online_tolerance, top)
 
     def write_csv(self, path: str) -> None:
         """The recomputed points, columns as ``railpad-sim receptance``'s CSV."""
-        from .. import report
         report.write_csv(path, *self._run.columns())
 
     def write_decay_csv(self, path: str) -> None:
         """The EN 15461 decay rates from the recorded transfer responses (``decay``), columns
         as ``railpad-sim decay``'s CSV; ValueError for a recording without them."""
-        from .. import report
         if self._run.decay is None:
             raise ValueError(f"{self.path} has no transfer samples (a sweep with railpad-sim "
                              "sweep --decay records them)")
@@ -169,9 +180,8 @@ class RecordingAnalysis:
     def plot_decay(self, path: str) -> None:
         """The plot of ``analyze --decay-plot PATH``: the decay rates of ``decay`` against the
         band centre, one curve per static load, drawn by the function that draws
-        ``railpad-sim decay --plot`` (:func:`railpad_sim.report.decay_figure`); ValueError for a
+        ``railpad-sim decay --plot`` (:func:`railpad_sim.io.report.decay_figure`); ValueError for a
         recording without transfer samples."""
-        from .. import report
         decay = self._run.decay
         if decay is None:
             raise ValueError(f"{self.path} has no transfer samples (a sweep with railpad-sim "
@@ -186,10 +196,7 @@ class RecordingAnalysis:
         and, with wheel passes, their contact-force spectra with v/d marked beside it
         (``*_passes.png``, or at ``path`` without harmonic points). Returns the paths written;
         a ValueError if there is nothing to plot."""
-        import os
 
-        from .. import report
-        from ..pass_analysis import plot_passes
         run = self._run
         if not run.points and not run.passes:
             raise ValueError(f"{run.path} has no harmonic point or wheel pass to plot")
@@ -206,7 +213,6 @@ class RecordingAnalysis:
 
     def compare(self, other: RecordingAnalysis) -> RecordingComparison:
         """This run (A) and ``other`` (B) at their common (static load, frequency) points."""
-        from ..analysis import compare_runs
         cmp = compare_runs(self._run, other._run)
         return RecordingComparison(cmp.rows(), list(cmp.notes), cmp)
 
@@ -223,14 +229,11 @@ class RecordingComparison:
 
     def report(self) -> str:
         """The text ``analyze --compare`` prints."""
-        from ..analysis import format_comparison
         return format_comparison(self._cmp)
 
     def write_csv(self, path: str) -> None:
         """The rows as CSV (``analyze --compare --csv``)."""
-        import csv
 
-        from ..analysis import COMPARE_COLUMNS
         with open(path, "w", newline="") as fh:
             w = csv.writer(fh)
             w.writerow(COMPARE_COLUMNS)
@@ -240,7 +243,6 @@ class RecordingComparison:
     def plot(self, path: str) -> None:
         """Both runs' amplitude and phase and their differences (``analyze --compare
         --plot``)."""
-        from ..analysis import plot_comparison
         plot_comparison(path, self._cmp)
 
 
@@ -257,7 +259,6 @@ def analyze_recording(path, config_path: str | None = None, pads: int = 6
     >>> a = rs.analyze_recording("out/sweep.mcap")          # doctest: +SKIP
     >>> print(a.report())                                    # doctest: +SKIP
     """
-    from ..analysis import analyze_recording as analyze
     return RecordingAnalysis._of(analyze(path, config_path, pads))
 
 
@@ -271,10 +272,6 @@ def read_recording(path) -> RecordedRun:
     >>> run = rs.read_recording("out/sweep.mcap")            # doctest: +SKIP
     >>> run.samples.to_pandas().groupby("frequency_Hz").size()  # doctest: +SKIP
     """
-    from ..analysis import RESULTS, SAMPLES, _decode, _namespace_of
-    from ..recording import RecordingStream
-    from ..wire import results as wire_results
-    from ..wire import samples as wire_samples
     stream = RecordingStream(path, decode=False)
     cols: dict[str, list] = {f.name: [] for f in dataclasses.fields(LoadPointSamples)}
     rows = []

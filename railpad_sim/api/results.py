@@ -10,8 +10,16 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from railpad_sim.analysis import pass_summary
+from railpad_sim.io import report
+from railpad_sim.io.report import CSV_COLUMNS, NONLINEAR_CSV_COLUMNS
+from railpad_sim.solve import vehicle_pass
+from railpad_sim.solve.receptance import NonlinearReceptanceTable
+from railpad_sim.solve.response import TimeHistory
+from railpad_sim.solve.steady import ReceptanceView
+from railpad_sim.solve.transfer import DecayTable
+
 from ..errors import RailpadSimError
-from ..steady import ReceptanceView
 
 
 def _pandas():
@@ -150,18 +158,15 @@ class ReceptanceResult(ReceptanceView):
     def columns(self) -> dict[str, np.ndarray]:
         """The CSV columns (docs/contracts.md): ``static_load_N, frequency_Hz,
         amplitude_m_per_N, phase_deg``."""
-        from ..report import CSV_COLUMNS
         return {c: np.asarray(getattr(self, c), dtype=float) for c in CSV_COLUMNS}
 
     def write_csv(self, path: str) -> None:
         """Write :meth:`columns` as the receptance CSV (what ``railpad-sim receptance`` writes)."""
-        from .. import report
         report.write_csv(path, *self.columns().values())
 
     def plot(self, path: str, title: str = "") -> None:
         """A Figure 4/5 style PNG: amplitude (dB re 1 m/N) and phase against frequency, one
         line per static load."""
-        from .. import report
         report.plot(path, report.curves_by_load(self.static_load_N, self.frequency_Hz,
                                                 self.amplitude_m_per_N, self.phase_deg,
                                                 settled=self.settled),
@@ -177,18 +182,17 @@ class ReceptanceResult(ReceptanceView):
 
 
 def _response_base():
-    from ..response import TimeHistory
     return TimeHistory
 
 
 if TYPE_CHECKING:
-    from ..response import TimeHistory as _ResponseBase
+    from railpad_sim.solve.response import TimeHistory as _ResponseBase
 else:
     _ResponseBase = _response_base()
 
 
 class Response(_ResponseBase):
-    """A time history (:class:`railpad_sim.response.TimeHistory`): per output row ``time_s``,
+    """A time history (:class:`railpad_sim.solve.response.TimeHistory`): per output row ``time_s``,
     ``load_N``, ``load_point_displacement_m`` and ``pad_force_N[row, pad]`` (pads at
     ``pad_x_m`` from the load), ``separated_pads``; the static state under the final load
     (``static_pad_force_N``, ``static_displacement_m``) for reference; ``separations``,
@@ -208,12 +212,11 @@ class Response(_ResponseBase):
 
 
 def _nonlinear_base():
-    from ..receptance import NonlinearReceptanceTable
     return NonlinearReceptanceTable
 
 
 if TYPE_CHECKING:
-    from ..receptance import NonlinearReceptanceTable as _NonlinearBase
+    from railpad_sim.solve.receptance import NonlinearReceptanceTable as _NonlinearBase
 else:
     _NonlinearBase = _nonlinear_base()
 
@@ -229,7 +232,6 @@ class NonlinearReceptanceResult(_NonlinearBase):
     def columns(self) -> dict[str, np.ndarray]:
         """The CSV columns of ``railpad-sim receptance --pad-model nonlinear``
         (docs/contracts.md)."""
-        from ..report import NONLINEAR_CSV_COLUMNS
         values = (self.static_load_N, self.amplitude_N, self.frequency_Hz,
                   self.amplitude_m_per_N, self.phase_deg, self.harmonic2_ratio,
                   self.harmonic3_ratio, self.settled, self.separations)
@@ -237,7 +239,6 @@ class NonlinearReceptanceResult(_NonlinearBase):
 
     def write_csv(self, path: str) -> None:
         """Write :meth:`columns` (what the CLI writes)."""
-        from .. import report
         cols = self.columns()
         report.write_columns(path, list(cols), list(cols.values()))
 
@@ -247,12 +248,11 @@ class NonlinearReceptanceResult(_NonlinearBase):
 
 
 def _decay_base():
-    from ..transfer import DecayTable
     return DecayTable
 
 
 if TYPE_CHECKING:
-    from ..transfer import DecayTable as _DecayBase
+    from railpad_sim.solve.transfer import DecayTable as _DecayBase
 else:
     _DecayBase = _decay_base()
 
@@ -273,7 +273,6 @@ class DecayResult(_DecayBase):
 
     def plot(self, path: str, title: str = "") -> None:
         """Decay rate against band, one line per static load (PNG)."""
-        from .. import report
         report.plot_decay(path, self, title=title or "track decay rate (EN 15461)")
 
     def to_pandas(self):
@@ -281,20 +280,12 @@ class DecayResult(_DecayBase):
         return _pandas().DataFrame(self.columns())
 
 
-def _pass_base():
-    from ..vehicle_pass import PassResult
-    return PassResult
-
-
-if TYPE_CHECKING:
-    from ..vehicle_pass import PassResult as _PassBase
-else:
-    _PassBase = _pass_base()
+_PassBase = vehicle_pass.PassResult
 
 
 @dataclasses.dataclass(frozen=True)
 class PassResult(_PassBase):
-    """A vehicle pass (:class:`railpad_sim.vehicle_pass.PassResult`): per output row
+    """A vehicle pass (:class:`railpad_sim.solve.vehicle_pass.PassResult`): per output row
     ``time_s``, ``speed_m_s`` and per wheel ``wheel_x_m``, ``contact_force_N``,
     ``wheel_displacement_m``, ``rail_displacement_m`` (``[row, wheel]``); per pad ``pad_force_N``
     and ``pad_compression_m`` (``[row, pad]``), the envelope ``pad_peak_force_N`` and
@@ -304,23 +295,19 @@ class PassResult(_PassBase):
         """Peak and RMS contact force (N), dynamic amplification over the static load, losses
         of contact, pad separations, peak pad force (N), sleeper-passing frequency v/d (Hz) and
         the contact-force spectrum's peak (Hz): the JSON of ``railpad-sim pass``."""
-        from ..pass_cli import summary
-        return summary(self)
+        return pass_summary.summary(self)
 
     def spectrum(self) -> tuple[np.ndarray, np.ndarray]:
         """(frequency Hz, one-sided amplitude N) of the leading wheel's contact force."""
-        from ..pass_cli import spectrum
-        return spectrum(self)
+        return pass_summary.spectrum(self)
 
     def write_csv(self, path: str) -> str:
         """The history CSV and the envelope CSV beside it; returns the envelope's path."""
-        from ..pass_cli import write_csv
-        return write_csv(path, self)
+        return pass_summary.write_csv(path, self)
 
     def plot(self, path: str, title: str = "") -> None:
         """Contact force against distance, its spectrum with v/d, the pad-force envelope."""
-        from ..pass_cli import plot
-        plot(path, self, title)
+        pass_summary.plot(path, self, title)
 
     def to_pandas(self, wheel: int = 0):
         """One row per output time: time, speed and the columns of wheel ``wheel``."""

@@ -6,9 +6,25 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from ..config import TRACK_GROUPS, TrackConfig, load_track_config
+from railpad_sim.io.config import load_track_config
+from railpad_sim.model.params import check_number
+from railpad_sim.model.roughness import parse as parse_roughness
+from railpad_sim.model.track import TrackModel
+from railpad_sim.solve import response as time_response
+from railpad_sim.solve import vehicle_pass
+from railpad_sim.solve.frequency import cut_on_frequency_Hz, fe_receptance
+from railpad_sim.solve.linear import linearise
+from railpad_sim.solve.moving import SpeedProfile, WheelSet
+from railpad_sim.solve.receptance import compute, compute_nonlinear
+from railpad_sim.solve.static import solve_static
+from railpad_sim.solve.steady import SettlingCriteria
+from railpad_sim.solve.track_config import TRACK_GROUPS, TrackConfig
+from railpad_sim.solve.transfer import decay_rates
+from railpad_sim.solve.wheels import DEFAULT_WHEEL_RADIUS_M, hertz_constant
+from railpad_sim.sweep.simulation import LoadCommand, TrackSimulation
+from railpad_sim.sweep.track_settings import Integration
+
 from ..errors import ConfigError
-from ..track import TrackModel
 from .results import (
     DecayResult,
     NonlinearReceptanceResult,
@@ -115,7 +131,6 @@ class Track:
     @property
     def cut_on_frequency_Hz(self) -> float:
         """sqrt(gamma a1 / (m d)) / 2 pi (Hz), the paper's section 4.2 estimate (218 Hz)."""
-        from ..frequency import cut_on_frequency_Hz
         return cut_on_frequency_Hz(self._config.rail, self._config.pad,
                                    self._config.geometry.pad_spacing_m)
 
@@ -129,7 +144,6 @@ class Track:
         >>> st.iterations > 0, round(st.load_point_displacement_m * 1e3, 2)
         (True, 0.76)
         """
-        from ..static import solve_static
         m = self._model
         st = solve_static(m, static_load_N, self._config.newton)
         return StaticResult(
@@ -146,7 +160,7 @@ class Track:
         a sequence), the track linearised about each load's static state.
 
         ``method``: ``frequency`` (direct solve), ``time`` (Bathe stepping to steady state,
-        the ``settling`` criteria, default :class:`~railpad_sim.steady.SettlingCriteria`;
+        the ``settling`` criteria, default :class:`~railpad_sim.solve.steady.SettlingCriteria`;
         ``progress(done, total)`` after each batch), ``ftm`` (continuous beam, zero load).
         ``at_m``: where the displacement is taken, from the load (m, on a node); 0 gives the
         point receptance, anything else the transfer receptance (``frequency`` method only).
@@ -156,8 +170,6 @@ class Track:
         >>> h.static_loads_N, len(h.frequency_Hz)
         ([0.0, 100000.0], 4)
         """
-        from ..receptance import compute
-        from ..steady import SettlingCriteria
         if method not in METHODS:
             raise ConfigError("method", method, "one of " + ", ".join(METHODS))
         freqs = _frequencies(frequency_Hz)
@@ -191,8 +203,7 @@ class Track:
         >>> r.time_s.size, bool(r.pad_force_N.min() >= 0)
         (200, True)
         """
-        from ..response import run
-        th = run(self._config, load_history, duration_s, dt_s, output_every, progress)
+        th = time_response.run(self._config, load_history, duration_s, dt_s, output_every, progress)
         return Response(**{f.name: getattr(th, f.name) for f in dataclasses.fields(th)})
 
     def nonlinear_receptance(self, frequency_Hz, static_load_N: float | Sequence[float],
@@ -211,8 +222,6 @@ class Track:
         >>> h.amplitude_N.tolist(), bool(h.harmonic2_ratio[1] > h.harmonic2_ratio[0])
         ([1000.0, 20000.0], True)
         """
-        from ..receptance import compute_nonlinear
-        from ..steady import SettlingCriteria
         freqs = _frequencies(frequency_Hz)
         loads = np.atleast_1d(np.asarray(static_load_N, dtype=float)).tolist()
         amps = np.atleast_1d(np.asarray(amplitude_N, dtype=float))
@@ -234,14 +243,13 @@ class Track:
         """The EN 15461 track decay rate (dB/m) per static load (N) and one-third-octave band
         (nominal centres ``low_Hz`` to ``high_Hz``), from transfer accelerances in the frequency
         domain on this track with absorbing ends, excited at mid-span, the mesh refined to the
-        highest band (:func:`railpad_sim.transfer.decay_rates`).
+        highest band (:func:`railpad_sim.solve.transfer.decay_rates`).
 
         >>> import railpad_sim as rs
         >>> d = rs.Track().decay_rate([0, 100e3], 200, 400)
         >>> d.band_Hz.tolist(), d.decay_rate_dB_per_m.shape
         ([200.0, 250.0, 315.0, 400.0], (2, 4))
         """
-        from ..transfer import decay_rates
         if not (np.isfinite(low_Hz) and np.isfinite(high_Hz) and 0 < low_Hz <= high_Hz):
             raise ConfigError("low_Hz/high_Hz", (low_Hz, high_Hz),
                               "finite band centres with 0 < low_Hz <= high_Hz (Hz)")
@@ -258,8 +266,8 @@ class Track:
                    output_every: int | None = 1,
                    progress: Callable[[int, int], None] | None = None) -> PassResult:
         """Wheels rolling along the rail from the static equilibrium at their start positions
-        (:mod:`railpad_sim.vehicle_pass`): ``static_load_N`` per wheel (one value for all, or
-        one per wheel), ``speed_m_s`` a speed (m/s) or a :class:`railpad_sim.moving.
+        (:mod:`railpad_sim.solve.vehicle_pass`): ``static_load_N`` per wheel (one value for all, or
+        one per wheel), ``speed_m_s`` a speed (m/s) or a :class:`railpad_sim.solve.moving.
         SpeedProfile` time table, ``offsets_m`` behind the leading wheel (0 first), the
         leading wheel from ``start_m`` (m from the rail's left end; default: the last wheel
         ``margin_bays`` bays from the end) for ``distance_m`` (default: until ``margin_bays``
@@ -276,10 +284,6 @@ class Track:
         >>> p.contact_force_N.shape, round(p.summary()["sleeper_passing_Hz"], 2)
         ((600, 1), 33.33)
         """
-        from ..moving import SpeedProfile, WheelSet
-        from ..roughness import parse as parse_roughness
-        from ..vehicle_pass import PassSpec, plan, run
-        from ..wheels import DEFAULT_WHEEL_RADIUS_M, hertz_constant
         speed = speed_m_s if isinstance(speed_m_s, SpeedProfile) \
             else SpeedProfile.constant(float(speed_m_s))
         offsets = tuple(float(o) for o in offsets_m)
@@ -292,7 +296,7 @@ class Track:
             roughness = parse_roughness(roughness, radius)
         d = self._config.geometry.pad_spacing_m
         start = margin_bays * d + offsets[-1] if start_m is None else float(start_m)
-        spec = PassSpec(
+        spec = vehicle_pass.PassSpec(
             WheelSet(offsets, loads, start, speed),
             pad_model=pad_model or self._config.pad_dynamics.dynamic_model,
             wheel_model=wheel_model, wheel_mass_kg=float(wheel_mass_kg),
@@ -300,17 +304,18 @@ class Track:
             else float(hertz_constant_N_per_m15), roughness=roughness,
             end_m=None if distance_m is None else start + float(distance_m),
             margin_bays=margin_bays, dt_s=float(dt_s), output_every=1)
-        _, n_steps = plan(self._config, spec)
+        _, n_steps = vehicle_pass.plan(self._config, spec)
         every = max(1, n_steps // MAX_PASS_ROWS) if output_every is None else output_every
         if not (isinstance(every, int) and 1 <= every <= n_steps):
             raise ConfigError("output_every", output_every, f"an integer from 1 to {n_steps} "
                               f"steps (None: at most {MAX_PASS_ROWS} rows)")
-        result = run(self._config, dataclasses.replace(spec, output_every=every), progress)
+        result = vehicle_pass.run(self._config, dataclasses.replace(spec, output_every=every),
+                                  progress)
         return PassResult(**{f.name: getattr(result, f.name) for f in dataclasses.fields(result)})
 
     def simulation(self, dt_s: float = 2.5e-5, min_steps_per_period: int = 20,
                    command=None, restart_from_rest: bool = False):
-        """A live track stepped on demand (:class:`railpad_sim.simulation.TrackSimulation`,
+        """A live track stepped on demand (:class:`railpad_sim.sweep.simulation.TrackSimulation`,
         what ``track_node`` runs): ``advance(n)`` steps of ``dt_s`` (s) return the load-point
         displacement (m) after each; ``apply(LoadCommand(P0, P1, f0))`` changes the load in
         force from the next step (a new P0 re-linearises, or with nonlinear pads moves the
@@ -319,15 +324,12 @@ class Track:
         line) for a load it cannot take.
 
         >>> import railpad_sim as rs
-        >>> from railpad_sim.simulation import LoadCommand
+        >>> from railpad_sim.sweep.simulation import LoadCommand
         >>> sim = rs.Track(bays=40).simulation(command=LoadCommand(50e3, 1e3, 200.0))
         >>> y = sim.advance(400)                      # 10 ms: two load periods
         >>> y.shape, sim.step, round(float(sim.t_s), 4)
         ((400,), 400, 0.01)
         """
-        from ..params import check_number
-        from ..simulation import LoadCommand, TrackSimulation
-        from ..track_settings import Integration
         bounds = {f.name: f.metadata for f in dataclasses.fields(Integration)}["dt_s"]
         dt_s = check_number("dt_s", dt_s, bounds["low"], bounds["high"])   # track_node's range
         return TrackSimulation(self._config, dt_s, min_steps_per_period,
@@ -335,9 +337,6 @@ class Track:
                                restart_from_rest=restart_from_rest)
 
     def _transfer(self, loads: np.ndarray, freqs: np.ndarray, at_m: float) -> ReceptanceResult:
-        from ..frequency import fe_receptance
-        from ..linear import linearise
-        from ..static import solve_static
         m = self._model
         x = m.node_x_m - m.load_x_m
         node = int(np.argmin(np.abs(x - at_m)))

@@ -1,4 +1,4 @@
-"""A :class:`railpad_sim.status.Status` as diagnostic_msgs messages."""
+"""A :class:`railpad_sim.sweep.track_status.Status` as diagnostic_msgs messages."""
 from __future__ import annotations
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue

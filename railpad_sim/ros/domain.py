@@ -2,7 +2,12 @@
 ``--params-file`` arguments checked and rclpy started, with one-line errors."""
 from __future__ import annotations
 
+import signal
 import sys
+
+from railpad_sim.io.config import check_params_files
+
+from . import default_environment
 
 _signalled = False
 
@@ -29,13 +34,11 @@ def init_rclpy(node: str, args=None, own_signals: bool = False):
     KeyboardInterrupt in the main thread instead, so that the node closes its worker threads
     before the context goes down (rclpy's handler shuts the context down at once, under a
     thread still waiting on it)."""
-    import signal
 
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
-    from ..config import check_params_files
-    from . import default_environment
+
     try:
         check_params_files(sys.argv if args is None else args)
         default_environment()

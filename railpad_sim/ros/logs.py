@@ -8,9 +8,11 @@ filtering. Where that function is not found (another rclpy), it falls back to th
 """
 from __future__ import annotations
 
+import sys
+
 from rclpy.logging import LoggingSeverity
 
-from ..private_api import rcutils_log_function
+from railpad_sim.io.private_api import rcutils_log_function
 
 DEBUG, INFO, WARN, ERROR = (LoggingSeverity.DEBUG, LoggingSeverity.INFO, LoggingSeverity.WARN,
                              LoggingSeverity.ERROR)
@@ -51,5 +53,4 @@ def log_or_print(node, severity: int, text: str) -> None:
         except Exception:
             pass
     if severity != DEBUG:
-        import sys
         print(f"[{severity.name}] [{node.get_name()}]: {text}", file=sys.stderr, flush=True)

@@ -5,7 +5,7 @@ import dataclasses
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
-from ..params import allowed_range
+from railpad_sim.model.params import allowed_range
 
 
 def declare_groups(node, groups) -> None:

@@ -1,7 +1,7 @@
 """``replay_node``: re-publish a recorded run (MCAP) so that other nodes consume it as if live.
 
 Every recorded topic (``/clock`` included) is published with its recorded message type and QoS
-(:attr:`railpad_sim.recording.TopicInfo.replay_qos`); the raw CDR bytes go out unchanged. A
+(:attr:`railpad_sim.io.recording.TopicInfo.replay_qos`); the raw CDR bytes go out unchanged. A
 message recorded at log time ``t`` is published at wall time ``W0 + (t - t_first) / rate``, with
 ``W0`` fixed at the start of each pass, so the pacing does not drift however long the run.
 
@@ -44,10 +44,11 @@ from rclpy.qos import (
     ReliabilityPolicy,
 )
 
+from railpad_sim.io.recording import INFINITE_DURATION, RecordingStream, iter_log_time_order
+from railpad_sim.io.wire import samples as wire_samples
+from railpad_sim.model.params import check_number
+
 from ..errors import ConfigError, RailpadSimError
-from ..params import check_number
-from ..recording import INFINITE_DURATION, RecordingStream, iter_log_time_order
-from ..wire import samples as wire_samples
 from .domain import init_rclpy, signalled
 
 EXIT_ERROR = 1
@@ -77,7 +78,7 @@ class ReplayError(RailpadSimError):
 
 
 def qos_profile(qos: dict) -> QoSProfile:
-    """rclpy QoSProfile from a canonical recorded QoS dict (see railpad_sim.recording)."""
+    """rclpy QoSProfile from a canonical recorded QoS dict (see railpad_sim.io.recording)."""
     history = _HISTORY.get(qos.get("history", ""), HistoryPolicy.KEEP_LAST)
     depth = int(qos.get("depth") or 0)
     kwargs: dict[str, Any] = {

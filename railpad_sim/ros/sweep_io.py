@@ -10,12 +10,13 @@ from typing import Any
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import Float64, Float64MultiArray
 
-from ..config import check_known
+from railpad_sim.io.config import check_known
+from railpad_sim.io.wire import command as wire_command
+from railpad_sim.io.wire import samples as wire_samples
+from railpad_sim.io.wire import transfer as wire_transfer
+from railpad_sim.io.wire import wheels as wire_wheels
+
 from ..sweep.config import GROUPS, LIST_PARAMS, STRING_PARAMS, Output, SweepConfig
-from ..wire import command as wire_command
-from ..wire import samples as wire_samples
-from ..wire import transfer as wire_transfer
-from ..wire import wheels as wire_wheels
 from . import qos
 from .params import declare_groups, declare_plain, flat_values
 
@@ -32,7 +33,7 @@ COMMANDS: dict[type, tuple[str, Callable[[Any], bytes]]] = {
     wire_wheels.WheelCommand: (wire_wheels.COMMAND_TOPIC, wire_wheels.command_to_cdr)}
 
 
-#: a track_node's status topic (diagnostic_msgs/DiagnosticStatus, railpad_sim.status)
+#: a track_node's status topic (diagnostic_msgs/DiagnosticStatus, railpad_sim.sweep.track_status)
 STATUS_TOPIC = "track_node/status"
 
 

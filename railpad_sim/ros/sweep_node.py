@@ -16,7 +16,6 @@ import dataclasses
 import os
 import sys
 import time
-from typing import TYPE_CHECKING
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3
@@ -32,14 +31,16 @@ from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
-from ..config import default_config_path
+from railpad_sim.io.config import default_config_path
+from railpad_sim.io.recording import McapRecorder
+from railpad_sim.io.wire import results as wire_results
+from railpad_sim.io.wire import transfer as wire_transfer
+from railpad_sim.io.wire import wheels as wire_wheels
+from railpad_sim.sweep.track_settings import ALL_GROUPS, MODEL_GROUPS
+
 from ..sweep.report import RecordingState, closing, recording_metadata, write_outputs
 from ..sweep.scheduler import INFO, WARN, Sweep
 from ..sweep.status import sweep_status
-from ..track_settings import ALL_GROUPS, MODEL_GROUPS
-from ..wire import results as wire_results
-from ..wire import transfer as wire_transfer
-from ..wire import wheels as wire_wheels
 from . import logs, qos
 from .diagnostics import diagnostic_array
 from .entry import run_to_the_end
@@ -57,8 +58,6 @@ from .sweep_io import (
     step_failure,
 )
 
-if TYPE_CHECKING:
-    from ..recording import McapRecorder
 
 class SweepNode(Node):
     def __init__(self, **kwargs):
@@ -146,7 +145,6 @@ class SweepNode(Node):
         self._open_recording()
 
     def _open_recording(self):
-        from ..recording import McapRecorder
         os.makedirs(os.path.dirname(os.path.abspath(self.cfg.mcap_path)), exist_ok=True)
         self.rec = rec = McapRecorder(self.cfg.mcap_path, recording_metadata(
             self.sweep, list(self.layout.fields)))
@@ -171,7 +169,7 @@ class SweepNode(Node):
                                subscribe_qos=qos.samples(wire_transfer.QOS_DEPTH))
             for name, profile, msg_type, cls in TRACK_TOPICS:
                 self._record_topic(track.topic(name), msg_type, cls, profile)
-            # moving wheels (railpad_sim.wire.wheels): recorded once a pass runs (a speed
+            # moving wheels (railpad_sim.io.wire.wheels): recorded once a pass runs (a speed
             # sweep's own commands too, through this subscription)
             self._record_topic(track.topic(wire_wheels.COMMAND_TOPIC), vector3, Vector3,
                                qos.COMMAND, when_present=not wheels)

@@ -23,18 +23,22 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import Trigger
 
-from .. import streaming
-from ..api import Track
-from ..bathe import StepConvergenceError
-from ..commands import CommandInbox
-from ..config import TrackConfig, check_known
-from ..errors import LoadRejected, RailpadSimError
-from ..pass_session import PassSession, WheelParams
-from ..simulation import LoadCommand, TrackSimulation, check_command, position_rows
-from ..static import solve_static
-from ..status import StatusTracker
-from ..steady import ReflectionWaits, SettlingCriteria
-from ..track_settings import (  # noqa: F401
+from railpad_sim.io.config import check_known
+from railpad_sim.io.wire import arrays as wire_arrays
+from railpad_sim.io.wire import command as wire_command
+from railpad_sim.io.wire import samples as wire_samples
+from railpad_sim.io.wire import transfer as wire_transfer
+from railpad_sim.io.wire import wheels as wire_wheels
+from railpad_sim.solve import streaming
+from railpad_sim.solve.backends import fast
+from railpad_sim.solve.bathe import StepConvergenceError
+from railpad_sim.solve.static import solve_static
+from railpad_sim.solve.steady import ReflectionWaits, SettlingCriteria
+from railpad_sim.solve.track_config import TrackConfig
+from railpad_sim.sweep.commands import CommandInbox
+from railpad_sim.sweep.pass_session import PassSession, WheelParams
+from railpad_sim.sweep.simulation import LoadCommand, TrackSimulation, check_command, position_rows
+from railpad_sim.sweep.track_settings import (  # noqa: F401
     ALL_GROUPS,
     LOAD_PARAMS,
     MODEL_GROUPS,
@@ -48,11 +52,10 @@ from ..track_settings import (  # noqa: F401
     Stepping,
     transfer_positions_m,
 )
-from ..wire import arrays as wire_arrays
-from ..wire import command as wire_command
-from ..wire import samples as wire_samples
-from ..wire import transfer as wire_transfer
-from ..wire import wheels as wire_wheels
+from railpad_sim.sweep.track_status import StatusTracker
+
+from ..api import Track
+from ..errors import LoadRejected, RailpadSimError
 from . import logs, qos
 from .domain import init_rclpy, signalled
 from .listener import Listener
@@ -111,13 +114,14 @@ class TrackNode(Node):
         self.pub_pads = self.create_publisher(Float64MultiArray, "pads/positions", qos.LATCHED)
         self.pub_clock = self.create_publisher(Clock, "/clock", qos.clock())
         self.pub_rtf = self.create_publisher(Float64, "status/real_time_factor", qos.STATUS)
-        # health and state (railpad_sim.status): ~/status and, the ROS convention, /diagnostics
+        # health and state (railpad_sim.sweep.track_status): ~/status and, the ROS convention,
+        # /diagnostics
         self.pub_status = self.create_publisher(DiagnosticStatus, "~/status", qos.STATUS)
         self.pub_diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", qos.STATUS)
         self._status = StatusTracker()
         self._failure: str | None = None    # the last step that did not converge, if any
         self._failed = False                # paused because of it (until reset or resume)
-        # moving wheels (railpad_sim.pass_session): a pass runs instead of the fixed load
+        # moving wheels (railpad_sim.sweep.pass_session): a pass runs instead of the fixed load
         self._pass: PassSession | None = None      # the pass running or the last one
         self._passes = 0                           # wheel commands accepted
         self.pub_wheel = self.create_publisher(Float64MultiArray, wire_wheels.SAMPLES_TOPIC,
@@ -210,7 +214,6 @@ class TrackNode(Node):
     def _warm_up(self):
         """Compile (or load from numba's disk cache) the stepper's kernels now, before "ready":
         else the first chunk would block the executor for the 3-5 s of a cold compile."""
-        from .. import fast
         if not fast.AVAILABLE:
             return
         try:
@@ -532,7 +535,8 @@ class TrackNode(Node):
                 throttle_duration_sec=10.0)
 
     def _publish_health(self, achieved: float, measured: bool):
-        """``~/status`` and ``/diagnostics``: one DiagnosticStatus built by railpad_sim.status."""
+        """``~/status`` and ``/diagnostics``: one DiagnosticStatus built by
+        railpad_sim.sweep.track_status."""
         st = self._status.update(
             self.sim, paused=self.paused, holding=self._held_at is not None,
             real_time_factor=achieved, wanted_real_time_factor=self.pacing.real_time_factor,

@@ -3,7 +3,8 @@
 :class:`SweepConfig` is read from a flat ``{"name": value}`` mapping (the YAML's ``sweep_node``
 section, the node's parameters, or the command line's overrides); every bad value is a
 ConfigError naming the field, the value and the allowed range. Frequencies are either a list
-or the range ``frequency.start_Hz:stop_Hz:step_Hz`` (:func:`railpad_sim.simulation.frequency_range`,
+or the range ``frequency.start_Hz:stop_Hz:step_Hz``
+(:func:`railpad_sim.sweep.simulation.frequency_range`,
 the one range rule the command line's ``--freq START:STOP:STEP`` uses too).
 
 A non-empty ``speeds_m_s`` makes the sweep a speed sweep: one moving-wheel pass per (static
@@ -17,11 +18,18 @@ import dataclasses
 
 import numpy as np
 
+from railpad_sim.io.report import check_output_path
+from railpad_sim.model.params import ParamGroup, check_number, param
+from railpad_sim.solve.steady import SettlingCriteria
+from railpad_sim.sweep.pass_session import SPEED_RANGE_M_S, WHEEL_LOAD_RANGE_N
+from railpad_sim.sweep.simulation import (
+    FREQUENCY_RANGE_HZ,
+    LOAD_LIMIT_N,
+    MAX_POINTS,
+    frequency_range,
+)
+
 from ..errors import ConfigError
-from ..params import ParamGroup, check_number, param
-from ..pass_session import SPEED_RANGE_M_S, WHEEL_LOAD_RANGE_N
-from ..simulation import FREQUENCY_RANGE_HZ, LOAD_LIMIT_N, MAX_POINTS, frequency_range
-from ..steady import SettlingCriteria
 from .passes import PassPoint
 from .points import HarmonicPoint
 
@@ -246,7 +254,6 @@ class SweepConfig:
     def check_outputs(self, overwrite: bool) -> None:
         """The output files can be written (their folders made); an existing MCAP file only
         with ``overwrite``. ConfigError / RailpadSimError naming the parameter otherwise."""
-        from ..report import check_output_path
         check_output_path(self.mcap_path, "output.mcap_path", overwrite=overwrite,
                           create_dir=True)
         for path, name in ((self.plot_path, "output.plot_path"),

@@ -1,11 +1,11 @@
 """The speed sweep's points: one wheel pass per (static wheel load, speed), ROS-free.
 
-A :class:`PassPoint` sends a :class:`~railpad_sim.wire.wheels.WheelCommand` (``<ns>/
+A :class:`PassPoint` sends a :class:`~railpad_sim.io.wire.wheels.WheelCommand` (``<ns>/
 wheel_command``) and is measured on ``<ns>/wheel_pass/samples``: a :class:`PassCollector` takes
 the batches of the pass the command started (the first one of this command, ``pass_id`` above
 any seen before it was sent, from step 1), checks their step numbers with the one
-:class:`~railpad_sim.wire.samples.GapCheck`, and at the final batch gives the pass's result
-(:func:`railpad_sim.pass_analysis.pass_statistics`, the numbers ``analyze`` gives for the
+:class:`~railpad_sim.io.wire.samples.GapCheck`, and at the final batch gives the pass's result
+(:func:`railpad_sim.analysis.passes.pass_statistics`, the numbers ``analyze`` gives for the
 same samples) - or the reason to run the point again: a batch lost (a gap in the steps, the
 first batch missing), a pass that ended short of its planned steps (aborted, replaced, a
 step that did not converge: the track_node logs which).
@@ -14,10 +14,11 @@ from __future__ import annotations
 
 import dataclasses
 
-from ..pass_analysis import assemble_passes, pass_statistics
-from ..wire import results as wire_results
-from ..wire.samples import GapCheck
-from ..wire.wheels import WheelCommand, WheelSamples
+from railpad_sim.analysis.passes import assemble_passes, pass_statistics
+from railpad_sim.io.wire import results as wire_results
+from railpad_sim.io.wire.samples import GapCheck
+from railpad_sim.io.wire.wheels import WheelCommand, WheelSamples
+
 from .points import WHEEL_PASS, Point
 
 

@@ -19,11 +19,12 @@ from typing import Any
 
 import numpy as np
 
-from ..settling import CheckSchedule
-from ..simulation import LoadCommand
-from ..steady import SettlingCriteria, SteadyState
-from ..streaming import PointEstimator, TransferFollower
-from ..wire import results as wire_results
+from railpad_sim.io.wire import results as wire_results
+from railpad_sim.solve.settling import CheckSchedule
+from railpad_sim.solve.steady import SettlingCriteria, SteadyState
+from railpad_sim.solve.streaming import PointEstimator, TransferFollower
+from railpad_sim.sweep.simulation import LoadCommand
+
 from .static_settle import StaticSettler
 
 #: the sample streams a point is measured on (the node feeds both to the scheduler)

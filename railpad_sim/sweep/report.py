@@ -8,6 +8,9 @@ import time
 
 import numpy as np
 
+from railpad_sim.analysis import passes as pa
+from railpad_sim.io import report
+
 from .scheduler import ERROR, INFO, WARN, Sweep
 
 EXIT_OK, EXIT_FAILED, EXIT_CONFIG, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -112,10 +115,8 @@ def write_outputs(sweep: Sweep) -> list:
     cfg = sweep.cfg
     if not (cfg.csv_path or cfg.plot_path) or not sweep.results:
         return []
-    from .. import report
     rows = [sweep.results[i][0] for i in sorted(sweep.results)]
     if cfg.speeds_m_s:
-        from .. import pass_analysis as pa
         return _write(((cfg.csv_path, pa.write_speed_csv), (cfg.plot_path, pa.plot_speed_sweep)),
                       rows)
     cols = [np.array([r[k] for r in rows]) for k in

@@ -39,9 +39,11 @@ import time
 from collections.abc import Callable
 from typing import Protocol
 
-from .. import streaming
-from ..simulation import LoadCommand
-from ..wire.samples import step_gap
+from railpad_sim.io.config import load_section
+from railpad_sim.io.wire.samples import step_gap
+from railpad_sim.solve import streaming
+from railpad_sim.sweep.simulation import LoadCommand
+
 from .config import STATIC_MARGIN, SweepConfig
 from .points import LOAD_POINT, WHEEL_PASS, Phase, Point, PointRun
 from .static_settle import StaticSettler
@@ -122,7 +124,6 @@ class Sweep:
     def describe_tracks(self, answers: dict, yaml_path: str) -> None:
         """What each track_node models: ``answers[ns]`` its parameters (get_parameters), or
         why there are none (None: no answer); those without fall back on ``yaml_path``."""
-        from ..config import load_section
         yaml_values = None
         for track in self.tracks:
             values, source = answers.get(track.ns), "live"
@@ -237,7 +238,7 @@ class Sweep:
             run.transfer.trim(est.next)
 
     def on_transfer_batch(self, track: Track, b) -> None:
-        """A transfer sample batch of ``track`` (:class:`~railpad_sim.wire.transfer.
+        """A transfer sample batch of ``track`` (:class:`~railpad_sim.io.wire.transfer.
         TransferBatch`): taken by the point in progress if under its command; a point whose
         load point is decided completes once these samples reach its deciding check."""
         if self.complete:
@@ -282,7 +283,7 @@ class Sweep:
         self._complete(track, run.point.result(ss), rows)
 
     def on_wheel_batch(self, track: Track, b) -> None:
-        """A wheel-pass batch of ``track`` (:class:`~railpad_sim.wire.wheels.WheelSamples`):
+        """A wheel-pass batch of ``track`` (:class:`~railpad_sim.io.wire.wheels.WheelSamples`):
         taken by the pass of its point in progress if it is that pass's."""
         if self.complete:
             return

@@ -1,4 +1,4 @@
-"""The health of a running sweep as one :class:`railpad_sim.status.Status` (ROS-free).
+"""The health of a running sweep as one :class:`railpad_sim.sweep.track_status.Status` (ROS-free).
 
 sweep_node publishes it inside ``/diagnostics`` (diagnostic_msgs/DiagnosticArray) about once a
 second. Level: ERROR once a point failed or the recorder failed; WARN while samples were lost,
@@ -7,7 +7,8 @@ track_node; OK otherwise.
 """
 from __future__ import annotations
 
-from ..status import ERROR, OK, WARN, Status, format_value
+from railpad_sim.sweep.track_status import ERROR, OK, WARN, Status, format_value
+
 from .scheduler import Sweep
 
 KEYS = ("points", "points_done", "points_in_progress", "points_pending", "points_failed",

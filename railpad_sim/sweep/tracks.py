@@ -5,14 +5,17 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from ..config import TRACK_GROUPS, TrackConfig
+from railpad_sim.io.wire.wheels import WheelCommand
+from railpad_sim.model.track import TrackModel
+from railpad_sim.solve.static import solve_static
+from railpad_sim.solve.steady import ReflectionWaits, SettlingCriteria
+from railpad_sim.solve.track_config import TRACK_GROUPS, TrackConfig
+from railpad_sim.solve.vehicle_pass import plan
+from railpad_sim.sweep.pass_session import WheelParams, check_wheel_command, pass_spec
+from railpad_sim.sweep.simulation import check_command
+from railpad_sim.sweep.track_settings import NODE_GROUPS, Integration
+
 from ..errors import RailpadSimError
-from ..simulation import check_command
-from ..static import solve_static
-from ..steady import ReflectionWaits, SettlingCriteria
-from ..track import TrackModel
-from ..track_settings import NODE_GROUPS, Integration
-from ..wire.wheels import WheelCommand
 from .points import PointRun
 
 
@@ -133,7 +136,7 @@ class Track:
 
     def refusal(self, command) -> str:
         """Why the track_node would reject ``command`` ('' if it would not). A load command:
-        the bounds and step limits of :func:`~railpad_sim.simulation.check_command` and, on
+        the bounds and step limits of :func:`~railpad_sim.sweep.simulation.check_command` and, on
         its model, the static solve of the command's P0 (a P0 that lifts the rail off its
         pads), as the node itself checks them. A wheel command: :meth:`planned_pass`."""
         if isinstance(command, WheelCommand):
@@ -156,12 +159,10 @@ class Track:
     def planned_pass(self, command: WheelCommand) -> tuple:
         """(why the node would reject the wheel command, '' if it would not; the pass's steps,
         None if not known): the command's bounds and the pass's plan on the node's model, its
-        ``integration.dt_s`` and ``wheel.*`` (:func:`railpad_sim.pass_session.pass_spec`, what
+        ``integration.dt_s`` and ``wheel.*`` (:func:`railpad_sim.sweep.pass_session.pass_spec`, what
         the node itself checks; the static solve under the wheels is left to the node). The
         steps only from the node's own parameters (a parameters file need not be its)."""
         if command not in self._passes:
-            from ..pass_session import WheelParams, check_wheel_command, pass_spec
-            from ..vehicle_pass import plan
             reason, steps = check_wheel_command(command) or "", None
             if not reason and self.config is not None and self.dt_s is not None:
                 try:

@@ -32,6 +32,8 @@ import os
 import re
 from collections.abc import Iterable, Mapping
 
+from .registry import pages
+
 MARKER = re.compile(r"<!--\s*claim:\s*(?P<case>[A-Za-z0-9_]+/[A-Za-z0-9_]+)\s+"
                     r"(?P<metric>[A-Za-z0-9_]+)(?:\s+(?P<rule>max|min))?\s*-->")
 #: a malformed marker: anything that opens like one
@@ -199,7 +201,6 @@ def check_run(run, root: str) -> list[Finding] | None:
     """The claims under ``root`` checked against a verification ``run``
     (:class:`~railpad_sim.verification.runner.Run`): values at the full size, names only at
     the tiny size; None if ``root`` has no README.md (an installed package run elsewhere)."""
-    from .registry import pages
     if not os.path.isfile(os.path.join(root, "README.md")):
         return None
     known = [f"{p.id}/{c.id}" for p in pages() for c in p.cases]

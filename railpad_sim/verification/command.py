@@ -4,15 +4,15 @@ from __future__ import annotations
 import sys
 
 from .case import SIZES
+from .claims import ClaimError, check_run
+from .markdown import write_report
+from .registry import pages
+from .runner import run
 
 EXIT_FAILED = 1
 
 
 def cmd_verify(args) -> int:
-    from .claims import ClaimError, check_run
-    from .markdown import write_report
-    from .registry import pages
-    from .runner import run
 
     def progress(page, case, outcome, seconds):
         print(f"{'PASS' if outcome.passed else 'FAIL'} {page.id}/{case.id} ({seconds:.1f} s): "
@@ -46,7 +46,6 @@ def cmd_verify(args) -> int:
 
 def register(sub):
     """Add the ``verify`` subcommand to ``railpad-sim``'s subparsers."""
-    from .registry import pages
     ids = [p.id for p in pages()]
     v = sub.add_parser("verify", help="run every verification case and write the report",
                        description="Run every verification case (paper tables, closed forms, "

@@ -2,9 +2,10 @@
 ``nonlinear_pads`` (:mod:`railpad_sim.verification.pages.nonlinear_pads`) and of
 ``test/test_nonlinear_pads.py``.
 
-Written from the docstrings of :mod:`railpad_sim.pad` and :mod:`railpad_sim.pad_dynamics`
-only: nothing here calls :class:`railpad_sim.pad_dynamics.NonlinearPads` or the pad law's
-methods (the :class:`~railpad_sim.pad.PadLaw` is read for its parameters alone). Units SI.
+Written from the docstrings of :mod:`railpad_sim.model.pad` and
+:mod:`railpad_sim.solve.pad_dynamics`
+only: nothing here calls :class:`railpad_sim.solve.pad_dynamics.NonlinearPads` or the pad law's
+methods (the :class:`~railpad_sim.model.pad.PadLaw` is read for its parameters alone). Units SI.
 
 - static law ``p(x) = a1 X + a3 X^3 + a5 X^5 + a7 X^7`` (kN, ``X`` the compression in mm), its
   antiderivative ``P`` and tangent ``p'``;
@@ -20,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from railpad_sim.banded import matvec
+from railpad_sim.model.banded import matvec
 
 
 def _coef(law):

@@ -6,6 +6,7 @@ import time
 import traceback
 from collections.abc import Callable
 
+from ..errors import ConfigError
 from .case import SIZES, Case, Outcome, Page
 from .registry import pages as registered_pages
 
@@ -50,7 +51,6 @@ def run(size: str = "full", pages: list | None = None,
     """Run every case of ``pages`` (default: the registry's) at ``size``; ``progress`` is called
     after each case."""
     if size not in SIZES:
-        from ..errors import ConfigError
         raise ConfigError("size", size, "one of " + ", ".join(SIZES))
     start = time.monotonic()
     results = []

@@ -3,7 +3,7 @@ stiffness of each span, the reference of the report's page ``timoshenko`` and of
 ``test/test_verification_models.py``.
 
 Written from the Timoshenko beam equations only: nothing here calls the rail elements of
-:mod:`railpad_sim.components` (the :class:`~railpad_sim.components.Rail` is read for its
+:mod:`railpad_sim.model.components` (the :class:`~railpad_sim.model.components.Rail` is read for its
 parameters alone). Between two pads the rail obeys, for a harmonic motion ``exp(i w t)``, the
 first-order system in ``y = (w, theta, M, Q)`` (displacement, cross-section rotation, bending
 moment ``EI theta'``, shear force ``kappa G A (w' - theta)``)::

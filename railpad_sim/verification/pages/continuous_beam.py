@@ -4,7 +4,11 @@ from __future__ import annotations
 import functools
 
 import numpy as np
+from scipy.integrate import quad
 
+from railpad_sim.solve.frequency import continuous_beam_receptance, smeared_foundation
+
+from ...api import Track
 from ..case import Case, Outcome, Page, Table
 from ..drawing import amplitude_phase, percent
 
@@ -46,16 +50,13 @@ def frequencies_Hz(size: str) -> np.ndarray:
 
 @functools.cache
 def _track(bays: int = 200):
-    from ...api import Track
     return Track(bays=bays)
 
 
 def continuous_beam_by_quadrature(frequency_Hz: float) -> complex:
     """The continuous beam's point receptance (m/N) at one frequency by numerical quadrature of
     ``(1/pi) int_0^inf dxi / (EI xi^4 + D)``: independent of the closed form's fourth root."""
-    from scipy.integrate import quad
 
-    from ...frequency import smeared_foundation
     rail, pad = _track().config.rail, _track().config.pad
     k, c = smeared_foundation(pad, _track().config.geometry.pad_spacing_m)
     w = 2 * np.pi * frequency_Hz
@@ -75,7 +76,6 @@ def continuous_beam_by_quadrature(frequency_Hz: float) -> complex:
 
 
 def run_quadrature(size: str) -> Outcome:
-    from ...frequency import continuous_beam_receptance, smeared_foundation
     cfg = _track().config
     k, c = smeared_foundation(cfg.pad, cfg.geometry.pad_spacing_m)
     rows, worst = [], 0.0

@@ -5,6 +5,11 @@ import math
 
 import numpy as np
 
+from railpad_sim.model.track import Geometry, Rail, TrackModel
+from railpad_sim.solve.bathe import BatheStepper
+from railpad_sim.solve.moving import MovingForces, RailPoints, SpeedProfile, WheelSet
+from railpad_sim.solve.system import DynamicSystem
+
 from ..case import Case, Outcome, Page, Table
 
 #: the reference case: 25 m beam, EI (N m^2), m (kg/m), 1 kN at 10 m/s
@@ -33,10 +38,6 @@ def modal_series_midspan(P, v, L, EI, m, t, terms=60):
 
 def beam_pass(dt_s: float = 1e-3):
     """(t, FE mid-span deflection, modal series) for :data:`BEAM`, no pads."""
-    from ...bathe import BatheStepper
-    from ...moving import MovingForces, RailPoints, SpeedProfile, WheelSet
-    from ...system import DynamicSystem
-    from ...track import Geometry, Rail, TrackModel
     b = BEAM
     model = TrackModel(rail=Rail(b["EI"], b["m"]),
                        geometry=Geometry(pad_spacing_m=0.5, elements_per_bay=1, bays=50))

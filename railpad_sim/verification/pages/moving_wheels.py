@@ -13,6 +13,30 @@ import dataclasses
 import math
 
 import numpy as np
+from scipy.integrate import quad
+from scipy.linalg import solve_banded
+from scipy.optimize import fsolve
+
+from railpad_sim.model import banded
+from railpad_sim.model.banded import matvec
+from railpad_sim.model.roughness import RandomRoughness, Sinusoid, WheelFlat, iso3095_limit
+from railpad_sim.model.track import Geometry
+from railpad_sim.solve.bathe import BatheStepper
+from railpad_sim.solve.linear import linearise
+from railpad_sim.solve.moving import RailPoints, SpeedProfile, WheelSet
+from railpad_sim.solve.pad_dynamics import PadDynamics
+from railpad_sim.solve.static import solve_static
+from railpad_sim.solve.steady import fit_harmonic
+from railpad_sim.solve.track_config import TrackConfig
+from railpad_sim.solve.vehicle_pass import PassSpec, run
+from railpad_sim.solve.wheels import (
+    DEFAULT_HERTZ_CONSTANT,
+    DEFAULT_WHEEL_RADIUS_M,
+    RAIL_60E1_CROWN_RADIUS_M,
+    STEEL_E_PA,
+    STEEL_NU,
+    HertzWheels,
+)
 
 from ..case import Case, Outcome, Page, Table
 
@@ -64,9 +88,6 @@ ISO_WHY = ("The profile sampled at 1 mm over 60 m (Nyquist 2 mm, below the short
 
 
 def _config(**pad_dynamics):
-    from ...config import TrackConfig
-    from ...pad_dynamics import PadDynamics
-    from ...track import Geometry
     return TrackConfig(geometry=Geometry(bays=BAYS), pad_dynamics=PadDynamics(**pad_dynamics))
 
 
@@ -77,8 +98,6 @@ def hertz_by_quadrature(wheel_radius_m, rail_crown_radius_m, E_Pa, nu) -> float:
     contact ellipse solve ``A = (3F / 4 pi E*) int dw / ((a^2 + w) D)``, ``B`` likewise with
     b^2, ``D = sqrt((a^2+w)(b^2+w)w)``, for the relative curvatures A = 1 / 2 R_w, B = 1 / 2
     R_r, ``1 / E* = 2 (1 - nu^2) / E``; then ``delta = (3F / 4 pi E*) int dw / D``."""
-    from scipy.integrate import quad
-    from scipy.optimize import fsolve
     Estar = E_Pa / (2 * (1 - nu * nu))
     A, B = 0.5 / wheel_radius_m, 0.5 / rail_crown_radius_m
     c = 3.0 / (4 * math.pi * Estar)
@@ -100,13 +119,6 @@ def hertz_by_quadrature(wheel_radius_m, rail_crown_radius_m, E_Pa, nu) -> float:
 
 
 def run_hertz(size: str) -> Outcome:
-    from ...wheels import (
-        DEFAULT_HERTZ_CONSTANT,
-        DEFAULT_WHEEL_RADIUS_M,
-        RAIL_60E1_CROWN_RADIUS_M,
-        STEEL_E_PA,
-        STEEL_NU,
-    )
     ref = hertz_by_quadrature(DEFAULT_WHEEL_RADIUS_M, RAIL_60E1_CROWN_RADIUS_M, STEEL_E_PA,
                               STEEL_NU)
     err = DEFAULT_HERTZ_CONSTANT / ref - 1
@@ -132,9 +144,6 @@ class QuasiStatic:
 
 
 def quasi_static_pass(wheel_model: str) -> QuasiStatic:
-    from ...moving import RailPoints, SpeedProfile, WheelSet
-    from ...static import solve_static
-    from ...vehicle_pass import PassSpec, run
     cfg = _config(dynamic_model="nonlinear", relaxation_time_s=1e-3)
     model = cfg.model()
     start = model.pad_x_m[20] - 0.1
@@ -169,16 +178,7 @@ def run_quasi_static(size: str) -> Outcome:
 def roughness_response() -> list[tuple[float, float, float]]:
     """Per half bay after settling: (fitted contact-force amplitude, the formula's least and
     largest amplitude over that stretch) (N)."""
-    from scipy.linalg import solve_banded
 
-    from ... import banded
-    from ...linear import linearise
-    from ...moving import RailPoints, SpeedProfile, WheelSet
-    from ...roughness import Sinusoid
-    from ...static import solve_static
-    from ...steady import fit_harmonic
-    from ...vehicle_pass import PassSpec, run
-    from ...wheels import DEFAULT_HERTZ_CONSTANT
     cfg = _config()
     model = cfg.model()
     v, lam, amp, P, mass = 6.0, 0.012, 2e-6, 80e3, 600.0
@@ -237,8 +237,6 @@ def run_roughness(size: str) -> Outcome:
 def sleeper_passing(v_m_s: float = 30.0) -> tuple[float, float]:
     """(the contact-force spectrum's peak (Hz), v / d (Hz)) of a smooth-rail pass at
     ``v_m_s``, nonlinear pads, Hertz wheel, 100 kN."""
-    from ...moving import SpeedProfile, WheelSet
-    from ...vehicle_pass import PassSpec, run
     cfg = _config(dynamic_model="nonlinear")
     model = cfg.model()
     start = 7.0
@@ -274,13 +272,6 @@ class FlatPass:
 
 
 def wheel_flat_pass() -> FlatPass:
-    from ...banded import matvec
-    from ...bathe import BatheStepper
-    from ...linear import linearise
-    from ...moving import RailPoints, SpeedProfile, WheelSet
-    from ...roughness import WheelFlat
-    from ...static import solve_static
-    from ...wheels import DEFAULT_HERTZ_CONSTANT, HertzWheels
     model = _config().model()
     points = RailPoints(model)
     v, P, mass = 25.0, 80e3, 600.0
@@ -336,7 +327,6 @@ def run_wheel_flat(size: str) -> Outcome:
 def random_roughness_levels(seed: int = 3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(band wavelengths (m), target levels, measured levels (dB re 1 um)) of the ISO 3095
     limit's random profile, sampled at 1 mm over 60 m."""
-    from ...roughness import RandomRoughness, iso3095_limit
     lam, lev = iso3095_limit()
     x = np.arange(0, 60.0, 1e-3)
     r = RandomRoughness(lam, lev, seed=seed)(x, 0.0)

@@ -1,6 +1,6 @@
-"""Page: the nonlinear railpads (:mod:`railpad_sim.pad_dynamics`) in the time domain.
+"""Page: the nonlinear railpads (:mod:`railpad_sim.solve.pad_dynamics`) in the time domain.
 
-Every reference here is independent of :class:`railpad_sim.pad_dynamics.NonlinearPads`: the
+Every reference here is independent of :class:`railpad_sim.solve.pad_dynamics.NonlinearPads`: the
 pad law, its free energy and its dissipation are restated in
 :mod:`railpad_sim.verification.nonlinear_reference` from the docstrings alone; solve_ivp,
 solve_static, the linearised model and the frequency-domain solve are the other references.
@@ -16,7 +16,25 @@ import dataclasses
 import math
 
 import numpy as np
+from scipy.optimize import brentq
 
+from railpad_sim.model.banded import matvec
+from railpad_sim.model.pad import PadLaw
+from railpad_sim.model.track import Geometry, TrackModel
+from railpad_sim.solve import nonlinear
+from railpad_sim.solve.bathe import BatheStepper, NewtonStepSettings
+from railpad_sim.solve.frequency import fe_receptance
+from railpad_sim.solve.linear import linearise
+from railpad_sim.solve.loads import HarmonicPointLoad, PointLoad, Ramp, Step
+from railpad_sim.solve.pad_dynamics import NonlinearPads, PadDynamics, incremental_stiffness
+from railpad_sim.solve.static import solve_static
+from railpad_sim.solve.steady import fit_harmonic
+from railpad_sim.solve.stepper import make_stepper
+from railpad_sim.solve.system import DynamicSystem
+from railpad_sim.solve.track_config import TrackConfig
+from railpad_sim.sweep.simulation import LoadCommand, TrackSimulation
+
+from ...api import Track
 from .. import nonlinear_reference as ref
 from ..case import Case, Outcome, Page, Table
 
@@ -69,12 +87,10 @@ PAPER_LOADS_N = (0.0, 25e3, 50e3, 75e3, 100e3)
 
 
 def _law():
-    from ...pad import PadLaw
     return PadLaw()
 
 
 def track(bays, law=None):
-    from ...track import Geometry, TrackModel
     return TrackModel(geometry=Geometry(bays=bays), pad=_law() if law is None else law)
 
 
@@ -83,10 +99,6 @@ def nonlinear_stepper(model, static_load_N, tau_s, dt_s, load):
     of ``static_load_N`` with the pads relaxed there; ``load`` a scalar function of t (N) at the
     load dof (the whole load, static part included). Returns (stepper, nonlinear track, static
     state)."""
-    from ... import nonlinear
-    from ...bathe import BatheStepper
-    from ...loads import PointLoad
-    from ...static import solve_static
     s = solve_static(model, static_load_N)
     tr = nonlinear.build(model, s, tau_s)
     st = BatheStepper(tr.system(), dt_s, PointLoad(model.n_dofs, model.load_dof, load),
@@ -143,14 +155,12 @@ OSC_STEPS_0 = 200                                     # steps over T_1 at the co
 
 
 def _x_static(load_N):
-    from scipy.optimize import brentq
     law = _law()
     return brentq(lambda x: ref.p(law, x) + K_LIN * x - load_N, 0.0, 5e-3, xtol=1e-18)
 
 
 def oscillator_cases():
     """{name: (load function of t (N), initial displacement (m))}."""
-    from ...loads import Step
     return {
         # 0 -> 80 kN at t = 0: the pad overshoots to F_e = 136 kN, damping c(F_e) triples
         "step": (Step(80e3), 0.0),
@@ -173,10 +183,6 @@ def oscillator_against_solve_ivp(case, duration_s=T_1, reference="Radau", check=
     """One mass on one pad (with a linear spring and dashpot), stepped at dt = T_1 / 200 and its
     halves for ``duration_s``, against solve_ivp (``reference`` at rtol 1e-10; ``check``, if
     given, at rtol 1e-12 measures the reference's own error)."""
-    from ...bathe import BatheStepper
-    from ...loads import PointLoad
-    from ...pad_dynamics import NonlinearPads
-    from ...system import DynamicSystem
     law = _law()
     load, x0 = oscillator_cases()[case]
     dt0 = T_1 / OSC_STEPS_0
@@ -314,8 +320,6 @@ def run_track_order(size: str) -> Outcome:
 
 def bathe_decay(w_dt):
     """1 - spectral radius of one Bathe step (gamma = 0.5) for an undamped oscillator."""
-    from ...bathe import BatheStepper
-    from ...system import DynamicSystem
     system = DynamicSystem.with_diagonal_damping(np.array([[1.0]]), np.array([[1.0]]),
                                                  np.array([0.0]))
     A = np.zeros((2, 2))
@@ -341,8 +345,6 @@ class UndampedEnergy:
 def undamped_energy(n_free=10_000, bays=20):
     """No dissipation anywhere (c0 = 0, tau = inf, no rail damping): from the static state of
     50 kN a sin^2 pulse of +30 kN for 5 ms, steps of 10 us, then ``n_free`` steps ringing."""
-    from ...banded import matvec
-    from ...pad import PadLaw
     law = PadLaw(damping_c0_N_s_per_m=0.0)
     m = track(bays, law)
     P0, Tp, dt = 50e3, 5e-3, 1e-5
@@ -490,11 +492,6 @@ class StaticStep:
 def static_step(bays=60, n=1000, dt=1e-4, tau=2e-3):
     """TrackSimulation with nonlinear pads at rest at 0 kN, then a command of 100 kN (the load
     steps, the track follows), ``n`` steps of ``dt``."""
-    from ...config import TrackConfig
-    from ...pad_dynamics import PadDynamics
-    from ...simulation import LoadCommand, TrackSimulation
-    from ...static import solve_static
-    from ...track import Geometry
     law = _law()
     cfg = TrackConfig(geometry=Geometry(bays=bays),
                       pad_dynamics=PadDynamics(dynamic_model="nonlinear", relaxation_time_s=tau))
@@ -573,7 +570,6 @@ def run_static_step(size: str) -> Outcome:
 
 def lift_off_cases():
     """{name: (law, tau (s), P0 (N), load, dt (s), steps)}."""
-    from ...pad import PadLaw
     return {
         # elastic, undamped (c0 = 0, tau = inf): the rail, at rest at 0 kN, is pulled up by a
         # 120 kN sin^2 pulse of 5 ms; up to 11 pads fly off, the rail falls back and bounces
@@ -610,7 +606,6 @@ def lift_off(case, n=None, bays=20):
     """The rail lifting off its pads and landing again (``lift_off_cases``; ``n`` steps, default
     the case's): forces, contact and counts step by step, the energy E = KE + strain + sum psi_c
     against the work W and the integrated dissipation D, and the gain per episode."""
-    from ...banded import matvec
     law, tau, P0, load, dt, n_case = lift_off_cases()[case]
     n = n_case if n is None else n
     m = track(bays, law)
@@ -692,11 +687,6 @@ def long_flight(steps=5000):
     """One 30 kg mass on one elastic pad (c0 = 0), tau = 1 ms, pulled up by a 40 kN sin^2 pulse
     of 4 ms: the mass flies ~3 mm above the pad for ~5 tau. Stepped at 10 us until re-contact
     (at most ``steps``)."""
-    from ...bathe import BatheStepper
-    from ...loads import PointLoad
-    from ...pad import PadLaw
-    from ...pad_dynamics import NonlinearPads
-    from ...system import DynamicSystem
     law, tau, M = PadLaw(damping_c0_N_s_per_m=0.0), 1e-3, 30.0
     pads = NonlinearPads(law, [0], tau)
     system = DynamicSystem(np.array([[M]]), np.array([[0.0]]), np.array([[0.0]]), pads)
@@ -781,10 +771,6 @@ def run_lift_off(size: str) -> Outcome:
 # -- 6. small-amplitude limit -----------------------------------------------------------------
 
 def _sim(model_name, tau, bays, dt, cmd):
-    from ...config import TrackConfig
-    from ...pad_dynamics import PadDynamics
-    from ...simulation import TrackSimulation
-    from ...track import Geometry
     cfg = TrackConfig(geometry=Geometry(bays=bays),
                       pad_dynamics=PadDynamics(dynamic_model=model_name, relaxation_time_s=tau))
     return TrackSimulation(cfg, dt, command=cmd)
@@ -795,7 +781,6 @@ def sls_diagonal(lin, tau):
     incremental_stiffness(k_t, c, w, gamma, tau) - (gamma k_t + i w c). The linearised system
     already holds gamma k_t and i w c, so the damping is passed as 0 here (with c the damping
     would be counted twice)."""
-    from ...pad_dynamics import incremental_stiffness
     m = lin.model
     pads = m.supported_pads
     kt = lin.static.stiffness_N_per_m[pads]
@@ -818,10 +803,6 @@ class SmallAmplitude:
 def small_amplitude(bays=40, dt=2.5e-5, f0=200.0, n=2000):
     """P0 = 50 kN, P1 = 1 N at f0: TrackSimulation 'linearised' against 'nonlinear' with
     relaxation off (tau = 1e12 s) and with the default tau, from the same static state."""
-    from ...frequency import fe_receptance
-    from ...pad_dynamics import PadDynamics
-    from ...simulation import LoadCommand
-    from ...steady import fit_harmonic
     cmd = LoadCommand(50e3, 1.0, f0)
     tau0 = PadDynamics().relaxation_time_s
     runs, seps = {}, 0
@@ -858,10 +839,6 @@ class RelaxationEffect:
 def relaxation_effect(loads=PAPER_LOADS_N, frequencies_Hz=None, bays=200):
     """The paper's model at its static loads, 10-1000 Hz (60 points by default): the SLS
     relaxation of the default tau against the linearised receptance."""
-    from ...frequency import fe_receptance
-    from ...linear import linearise
-    from ...pad_dynamics import PadDynamics
-    from ...static import solve_static
     freqs = np.geomspace(10.0, 1000.0, 60) if frequencies_Hz is None else frequencies_Hz
     m = track(bays)
     tau = PadDynamics().relaxation_time_s
@@ -954,8 +931,6 @@ class SlowRamp:
 def slow_ramp(bays=40, hold_s=0.04):
     """0 -> 100 kN ramped over 100 ms = 100 tau (tau = 1 ms), then held ``hold_s``; dt = 0.2 ms.
     The lag behind solve_static of the present load at 25, 50, 75 and 100 % of the ramp."""
-    from ...loads import Ramp
-    from ...static import solve_static
     m = track(bays)
     P, Tr, dt, tau = 100e3, 0.1, 2e-4, 1e-3
     gamma = m.pad.dynamic_factor_gamma
@@ -1035,13 +1010,7 @@ class NewtonEffect:
 def newton_tolerance_effect(cases=NEWTON_CASES, periods=20, bays=200, tau_s=20.0):
     """The runs of :class:`NewtonEffect`: P0 + P1 sin(2 pi f0 t) from the static state of P0
     = :data:`NEWTON_STATIC_N` on the nonlinear track (default tau), 40 steps a period, on the
-    stepper the CLI and track_node use (:func:`railpad_sim.stepper.make_stepper`)."""
-    from ... import nonlinear
-    from ...bathe import NewtonStepSettings
-    from ...loads import HarmonicPointLoad
-    from ...static import solve_static
-    from ...steady import fit_harmonic
-    from ...stepper import make_stepper
+    stepper the CLI and track_node use (:func:`railpad_sim.solve.stepper.make_stepper`)."""
     m = track(bays)
     s = solve_static(m, NEWTON_STATIC_N)
     default = NewtonStepSettings().relative_tolerance
@@ -1111,7 +1080,6 @@ class FigureNonlinear:
 def figure_nonlinear(frequencies_Hz=FIGURE_FREQUENCIES_Hz) -> FigureNonlinear:
     """The points of ``make figure-nonlinear`` at ``frequencies_Hz`` (the API's
     nonlinear_receptance, as the CLI computes them) and the linearised receptance there."""
-    from ...api import Track
     track = Track()
     f = np.asarray(frequencies_Hz, dtype=float)
     h = track.nonlinear_receptance(f, FIGURE_STATIC_N, list(FIGURE_AMPLITUDES_N))
@@ -1168,7 +1136,7 @@ def run_figure_nonlinear(size: str) -> Outcome:
 PAGE = Page(
     id="nonlinear_pads",
     title="Nonlinear pads in the time domain",
-    intro=("The nonlinear railpads of railpad_sim.pad_dynamics (the static law scaled by the "
+    intro=("The nonlinear railpads of railpad_sim.solve.pad_dynamics (the static law scaled by the "
            "dynamic factor gamma about a relaxed compression z with z' = (x - z) / tau, the "
            "load-dependent damping c(F_e), no tension: lift-off and re-contact) stepped with "
            "the Bathe scheme. The references are independent of the model's code: the pad law, "

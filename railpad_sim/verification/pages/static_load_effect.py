@@ -5,6 +5,7 @@ import functools
 
 import numpy as np
 
+from ...api import Track
 from ..case import Case, Outcome, Page, Table
 from ..drawing import amplitude_phase
 
@@ -40,7 +41,6 @@ def figure5_grid_Hz(size: str) -> np.ndarray:
 @functools.cache
 def peaks():
     """Load-point receptance of the paper's track on :func:`peak_grid_Hz`, all LOADS_N."""
-    from ...api import Track
     return Track().receptance(peak_grid_Hz(), static_load_N=list(LOADS_N))
 
 
@@ -65,7 +65,6 @@ def run_peak_drop(size: str) -> Outcome:
 
 
 def run_trend(size: str) -> Outcome:
-    from ...api import Track
     h = peaks()
     freq = [h.at_load(p).peak_frequency_Hz for p in LOADS_N]
     amp = [h.at_load(p).peak_amplitude_dB_re_1m_per_N for p in LOADS_N]

@@ -5,6 +5,7 @@ import functools
 
 import numpy as np
 
+from ...api import Track
 from ..case import Case, Outcome, Page, Table
 from ..drawing import percent
 
@@ -45,7 +46,6 @@ EQUILIBRIUM_WHY = ("The Newton solve stops when every dof's out-of-balance force
 @functools.cache
 def states():
     """Static states of the paper's track (the defaults, 200 bays) under LOADS_kN."""
-    from ...api import Track
     track = Track()
     return {p: track.static(p * 1e3) for p in LOADS_kN}
 

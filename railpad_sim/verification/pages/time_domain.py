@@ -6,6 +6,20 @@ import functools
 
 import numpy as np
 
+from railpad_sim.model.track import Geometry, TrackModel
+from railpad_sim.solve.bathe import BatheStepper
+from railpad_sim.solve.frequency import bending_wave, fe_receptance
+from railpad_sim.solve.linear import linearise
+from railpad_sim.solve.static import solve_static
+from railpad_sim.solve.steady import (
+    SettlingCriteria,
+    batched_steady_state,
+    reflection_wait_periods,
+    time_domain_steady_state,
+)
+from railpad_sim.solve.system import DynamicSystem
+
+from ...api import Track
 from ..case import Case, Outcome, Page, Table
 from ..drawing import amplitude_phase, percent
 
@@ -34,9 +48,6 @@ SDOF_WHY = ("At 200 steps per period the second-order phase error over two perio
 
 @functools.cache
 def _linear(static_load_N: float):
-    from ...linear import linearise
-    from ...static import solve_static
-    from ...track import TrackModel
     model = TrackModel()
     return linearise(model, solve_static(model, static_load_N))
 
@@ -44,8 +55,6 @@ def _linear(static_load_N: float):
 def time_and_frequency(static_load_N: float, frequency_Hz: float, steps_per_period: int = 40,
                        tolerance: float = HARMONIC_TOLERANCE, max_periods: int = 400):
     """(time-domain steady state, frequency-domain receptance) at one point."""
-    from ...frequency import fe_receptance
-    from ...steady import SettlingCriteria, time_domain_steady_state
     lin = _linear(static_load_N)
     ss = time_domain_steady_state(lin, frequency_Hz, SettlingCriteria(
         steps_per_period=steps_per_period, tolerance=tolerance, max_periods=max_periods))
@@ -81,7 +90,6 @@ def figure5_loads_N(size: str) -> tuple:
 
 
 def run_figure5_time(size: str) -> Outcome:
-    from ...api import Track
     track, f, loads = Track(), figure5_time_grid_Hz(size), list(figure5_loads_N(size))
     ht = track.receptance(f, static_load_N=loads, method="time")
     hf = track.receptance(f, static_load_N=loads, method="frequency")
@@ -158,8 +166,6 @@ def run_order(size: str) -> Outcome:
 def sdof_free_vibration():
     """(largest error over two periods, relative to 1 mm; the stepper) of a mass-spring-damper
     (M = 2 kg, K = 800 N/m, C = 4 N s/m, released from 1 mm) against its exact solution."""
-    from ...bathe import BatheStepper
-    from ...system import DynamicSystem
     system = DynamicSystem.with_diagonal_damping(np.array([[2.0]]), np.array([[800.0]]),
                                                  np.array([4.0]))
     wn, zeta = 20.0, 4.0 / (2 * np.sqrt(800 * 2))
@@ -212,11 +218,6 @@ class EndReflections:
 
 
 def end_reflections() -> EndReflections:
-    from ...frequency import bending_wave
-    from ...linear import linearise
-    from ...static import solve_static
-    from ...steady import SettlingCriteria, batched_steady_state, reflection_wait_periods
-    from ...track import Geometry, TrackModel
     model = TrackModel(geometry=Geometry(bays=REFLECTION_BAYS))
     lin = linearise(model, solve_static(model, REFLECTION_LOAD_N))
     f = REFLECTION_Hz

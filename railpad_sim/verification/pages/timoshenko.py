@@ -6,10 +6,29 @@ import functools
 
 import numpy as np
 
+from railpad_sim.model.components import Rail, Support
+from railpad_sim.model.pad import PadLaw
+from railpad_sim.model.track import Geometry, TrackModel
+from railpad_sim.solve.frequency import (
+    continuous_receptance,
+    fe_receptance,
+    fe_response,
+    smeared_foundation,
+)
+from railpad_sim.solve.linear import linearise
+from railpad_sim.solve.mesh import (
+    PINNED_PINNED_FRACTION,
+    pinned_pinned_Hz,
+    required_elements_per_bay,
+)
+from railpad_sim.solve.static import solve_static
+
 from ..case import Case, Outcome, Page, Table
 from ..drawing import amplitude_phase
+from ..timoshenko_reference import point_receptance
+from .track_models import _receptance
 
-#: the mesh rule's claim (README, railpad_sim/mesh.py) against the exact solution
+#: the mesh rule's claim (README, railpad_sim/solve/mesh.py) against the exact solution
 MESH_RULE_RTOL = 0.005
 MESH_RULE_WHY = ("The mesh rule claims 0.5 % of a converged mesh up to the highest frequency "
                  "asked; the exact dynamic stiffness of the spans is that converged limit with no "
@@ -20,7 +39,8 @@ MESH_RULE_WHY = ("The mesh rule claims 0.5 % of a converged mesh up to the highe
                  "pinned-pinned peak.")
 #: observed convergence order, each mesh doubling
 ORDER_LOW, ORDER_HIGH = 1.8, 2.6
-ORDER_WHY = ("On the supported track the element converges as O(L^2) (railpad_sim/mesh.py): the "
+ORDER_WHY = ("On the supported track the element converges as O(L^2) (railpad_sim/solve/mesh.py): "
+             "the "
              "observed order log2(e_q / e_2q) must be 2 within the pre-asymptotic spread; below "
              "1.8 the element would converge more slowly than the rule assumes.")
 #: an independent open-source model: 1063-1087 Hz for 60E1-like values
@@ -44,7 +64,8 @@ THEORIES_WHY = ("The same track with either rail: an independent open-source mod
                 "track's over a pad (support right under the load) and at mid-span (none): "
                 "a missing shear term gives 0 %, a wrong kappa G A moves all three.")
 #: the mesh rule against a converged mesh (q = 32 Euler-Bernoulli, q = 64 Timoshenko)
-MESH_RULE_WHY = ("The rule (railpad_sim/mesh.py) promises 0.5 % of a converged mesh up to the "
+MESH_RULE_WHY = ("The rule (railpad_sim/solve/mesh.py) promises 0.5 % of a converged mesh up to "
+                 "the "
                  "highest frequency asked. Checked where it was calibrated: 40 bays with "
                  "absorbing ends, slab and ballasted, 0 and 100 kN, load over a pad and at "
                  "mid-span (q rounded up to even there, as the CLI does), receptance at the load "
@@ -65,11 +86,6 @@ def _frequencies(size: str) -> np.ndarray:
 def _fe(q: int, f, offset_m: float = 0.0, rail=None):
     """(FE receptance on the simply supported 40-bay track at zero load, pad stiffness and
     damping the FE linearised to)."""
-    from ...components import Rail
-    from ...frequency import fe_receptance
-    from ...linear import linearise
-    from ...static import solve_static
-    from ...track import Geometry, TrackModel
     rail = rail or Rail(theory="timoshenko")
     model = TrackModel(rail=rail, geometry=Geometry(bays=BAYS, elements_per_bay=q,
                                                     load_offset_m=offset_m))
@@ -80,15 +96,12 @@ def _fe(q: int, f, offset_m: float = 0.0, rail=None):
 
 
 def _exact(f, kp, cp, offset_m: float = 0.0):
-    from ...components import Rail
-    from ..timoshenko_reference import point_receptance
+
     return point_receptance(Rail(theory="timoshenko"), 0.6, BAYS,
                             lambda w: kp + 1j * w * cp, f, offset_m)
 
 
 def _rule_q() -> int:
-    from ...components import Rail
-    from ...mesh import required_elements_per_bay
     return required_elements_per_bay(Rail(theory="timoshenko"), 0.6, 2000.0)
 
 
@@ -152,12 +165,6 @@ def run_pinned_pinned(size: str) -> Outcome:
 
 
 def run_continuous(size: str) -> Outcome:
-    from ...components import Rail
-    from ...frequency import continuous_receptance, fe_receptance
-    from ...linear import linearise
-    from ...pad import PadLaw
-    from ...static import solve_static
-    from ...track import Geometry, TrackModel
     kf, cf, d = 68e6 / 0.6, 5e5, 0.025
     rail = Rail(theory="timoshenko")
     pad = PadLaw(a1_kN_per_mm=kf * d / 1e6, a3_kN_per_mm3=0.0, a5_kN_per_mm5=0.0,
@@ -180,19 +187,14 @@ def run_continuous(size: str) -> Outcome:
 def _mid_span_peak(rail, q: int, f) -> float:
     """Peak frequency (Hz) of the load-point receptance, load at mid-span, 80 bays with
     absorbing ends, zero load."""
-    from ...track import Geometry, TrackModel
-    from .track_models import _receptance
+
     m = TrackModel(rail=rail, geometry=Geometry(elements_per_bay=q, bays=80, load_offset_m=0.3,
                                                 ends="absorbing"))
     return float(f[np.argmax(np.abs(_receptance(m, f)))])
 
 
 def run_theories(size: str) -> Outcome:
-    from ...components import Rail
-    from ...frequency import continuous_receptance, smeared_foundation
-    from ...pad import PadLaw
-    from ...track import Geometry, TrackModel
-    from .track_models import _receptance
+
     eb, tim = Rail(), Rail(theory="timoshenko")
     step = 2.0 if size == "tiny" else 1.0
     f_eb, f_t = np.arange(1380.0, 1480.0, step), np.arange(1030.0, 1110.0, step)
@@ -243,11 +245,6 @@ def _mesh_responses(theory: str, q: int, f: tuple, size: str) -> list:
     """Receptances at the load and 1.35 m and 3 m away over the calibration set (see
     MESH_RULE_WHY; tiny: the slab at zero load only) on ``q`` elements per bay (rounded up to
     even for a mid-span load)."""
-    from ...components import Rail, Support
-    from ...frequency import fe_response
-    from ...linear import linearise
-    from ...static import solve_static
-    from ...track import Geometry, TrackModel
     out = []
     tiny = size == "tiny"
     for support in (Support(),) if tiny else (Support(), Support(type="ballasted")):
@@ -272,8 +269,6 @@ def _mesh_deviations(theory: str, q: int, q_ref: int, f: np.ndarray, size: str) 
 
 
 def run_mesh_rule(size: str) -> Outcome:
-    from ...components import Rail
-    from ...mesh import PINNED_PINNED_FRACTION, pinned_pinned_Hz, required_elements_per_bay
     # log-spaced, plus 2 Hz steps over the Euler-Bernoulli pinned-pinned peak (1422 Hz)
     f_pp = pinned_pinned_Hz(Rail(), 0.6)
     tiny = size == "tiny"

@@ -4,6 +4,29 @@ from __future__ import annotations
 
 import numpy as np
 
+from railpad_sim.model.components import Rail, Support, reflection_coefficient
+from railpad_sim.model.pad import PadLaw
+from railpad_sim.model.track import Geometry, TrackModel
+from railpad_sim.solve.frequency import (
+    continuous_receptance,
+    fe_receptance,
+    fe_response,
+    smeared_foundation,
+    two_layer_foundation,
+)
+from railpad_sim.solve.linear import linearise
+from railpad_sim.solve.static import solve_static
+from railpad_sim.solve.steady import SettlingCriteria, batched_steady_state, reflection_wait_periods
+from railpad_sim.solve.track_config import TrackConfig
+from railpad_sim.solve.transfer import (
+    POSITIONS_SPANS,
+    band_frequencies,
+    decay_config,
+    decay_rate_dB_per_m,
+    decay_rates,
+    third_octave_bands,
+)
+
 from ..case import Case, Outcome, Page, Table
 from ..drawing import amplitude_phase
 
@@ -41,23 +64,16 @@ NEAR_FIELD_MAX = 2.2
 
 
 def _linear_pads(k, c):
-    from ...pad import PadLaw
     return PadLaw(a1_kN_per_mm=k / 1e6, a3_kN_per_mm3=0.0, a5_kN_per_mm5=0.0,
                   a7_kN_per_mm7=0.0, damping_c0_N_s_per_m=c, dynamic_factor_gamma=1.0)
 
 
 def _receptance(model, f, p0=0.0):
-    from ...frequency import fe_receptance
-    from ...linear import linearise
-    from ...static import solve_static
     lin = linearise(model, solve_static(model, p0))
     return fe_receptance(lin.system, lin.load_dof, f, ends=lin.end_band)
 
 
 def run_ballast(size: str) -> Outcome:
-    from ...components import Rail, Support
-    from ...frequency import continuous_receptance, two_layer_foundation
-    from ...track import Geometry, TrackModel
     d, s = 0.05, 0.05 / 0.6
     sup = Support(type="ballasted", sleeper_mass_kg=140.0 * s,
                   ballast_stiffness_N_per_m=100e6 * s, ballast_damping_N_s_per_m=3e5 * s)
@@ -83,8 +99,6 @@ def run_ballast(size: str) -> Outcome:
 
 
 def run_absorbing(size: str) -> Outcome:
-    from ...components import Rail
-    from ...track import Geometry, TrackModel
     f = np.arange(50.0, 2001.0, 50.0 if size == "tiny" else 10.0)
     rails = (("Euler-Bernoulli", Rail()),) if size == "tiny" else (
         ("Euler-Bernoulli", Rail()), ("Timoshenko", Rail(theory="timoshenko")))
@@ -135,11 +149,6 @@ TRANSFER_WHY = ("The FE response at x from the load (read by the elements' shape
 def transfer_deviation(x_m=TRANSFER_X_M, frequencies_Hz=TRANSFER_FREQUENCIES_Hz) -> np.ndarray:
     """|H_FE / H_closed - 1| per (frequency, position): the rail on pads every 50 mm over 60 m
     (one element per bay), unloaded, against the continuous beam at ``x_m`` from the load."""
-    from ...components import Rail
-    from ...frequency import continuous_receptance, fe_response
-    from ...linear import linearise
-    from ...static import solve_static
-    from ...track import Geometry, TrackModel
     d = 0.05
     model = TrackModel(rail=Rail(), pad=_linear_pads(KF * d, CF * d),
                        geometry=Geometry(pad_spacing_m=d, elements_per_bay=1,
@@ -182,10 +191,6 @@ ABSORBING_TIME_WHY = ("A harmonic run at f0 carries the end's dynamic stiffness 
 def absorbing_time_deviation(frequencies_Hz=ABSORBING_TIME_Hz):
     """(|H_time / H_800 - 1| per frequency, the reflection waits of the absorbing and of the
     simply supported 40-bay track at the highest frequency)."""
-    from ...linear import linearise
-    from ...static import solve_static
-    from ...steady import SettlingCriteria, batched_steady_state, reflection_wait_periods
-    from ...track import Geometry, TrackModel
     short = TrackModel(geometry=Geometry(bays=40, ends="absorbing"))
     crit = SettlingCriteria(tolerance=1e-5, max_periods=3000)
     f = np.asarray(frequencies_Hz, dtype=float)
@@ -212,8 +217,6 @@ def run_absorbing_time(size: str) -> Outcome:
 
 
 def run_reflection(size: str) -> Outcome:
-    from ...components import Rail, Support, reflection_coefficient
-    from ...track import Geometry, TrackModel
     model = TrackModel(geometry=Geometry())
     rows, absorbing, plain = [], [], []
     for f in REFLECTION_FREQUENCIES_Hz:
@@ -234,17 +237,6 @@ def run_reflection(size: str) -> Outcome:
 
 
 def run_decay(size: str) -> Outcome:
-    from ...components import Rail
-    from ...config import TrackConfig
-    from ...frequency import continuous_receptance
-    from ...track import Geometry
-    from ...transfer import (
-        POSITIONS_SPANS,
-        band_frequencies,
-        decay_rate_dB_per_m,
-        decay_rates,
-        third_octave_bands,
-    )
     d = 0.05
     cfg = TrackConfig(rail=Rail(), pad=_linear_pads(KF * d, CF * d),
                       geometry=Geometry(pad_spacing_m=d, elements_per_bay=2, bays=1000))
@@ -268,8 +260,6 @@ def run_decay(size: str) -> Outcome:
                      f"{8.686 * abs(k.imag):.3f}", f"{100 * e2:+.2f} %"])
     # the paper's unloaded pads smeared, at 1 kHz: the EN sum against the far-field wave's
     # 8.686 Im(k): the near field at the excitation makes the sum larger, by at most ~2x
-    from ...frequency import smeared_foundation
-    from ...pad import PadLaw
     kp, cp = smeared_foundation(PadLaw(), 0.6)
     fc1 = third_octave_bands(1000.0, 1000.0)
     A2 = np.mean([np.abs((2 * np.pi * fi) ** 2 * np.array(
@@ -277,7 +267,6 @@ def run_decay(size: str) -> Outcome:
          for xi in x])) ** 2 for fi in band_frequencies(fc1)[0]], axis=0)
     en_paper = float(decay_rate_dB_per_m(A2, x))
     # the default decay run's track (railpad-sim decay: 100-5000 Hz): its mesh and length
-    from ...transfer import decay_config
     default = decay_config(TrackConfig(), float(band_frequencies(third_octave_bands(
         100.0, 5000.0)).max())).geometry
     w1 = 2 * np.pi * fc1[0]

@@ -1,0 +1,95 @@
+"""One vehicle pass in process (:class:`railpad_sim.api.PassResult`): its summary, the
+contact-force spectrum, the history and envelope CSVs and the plot."""
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+
+from railpad_sim.analysis.passes import contact_spectrum
+from railpad_sim.io import report
+
+CSV_WHEEL_COLUMNS = ("x_m", "contact_force_N", "wheel_displacement_m", "rail_displacement_m")
+ENVELOPE_COLUMNS = ("pad_x_m", "peak_force_N", "static_force_N")
+
+
+def spectrum(result):
+    """(frequency Hz, one-sided amplitude N) of the leading wheel's contact force over the pass
+    (mean removed, Hann window), for the sleeper-passing check v/d."""
+    t, F = result.time_s, result.contact_force_N[:, 0]
+    return contact_spectrum(float(np.mean(np.diff(t))) if t.size > 1 else 1.0, F)
+
+
+def summary(result) -> dict:
+    """Per pass: peak and RMS contact force, dynamic amplification over the static load,
+    losses of contact, the peak pad force and the sleeper-passing frequency v/d."""
+    F = result.contact_force_N
+    P = np.asarray(result.spec.wheels.loads_N)
+    out = {"peak_contact_force_N": float(F.max()) if F.size else math.nan,
+           "rms_contact_force_N": float(np.sqrt(np.mean(F ** 2))) if F.size else math.nan,
+           "dynamic_amplification": float(np.max(F.max(axis=0) / np.where(P > 0, P, np.nan)))
+           if F.size else math.nan,
+           "losses_of_contact": int(result.losses_of_contact.sum()),
+           "pad_separations": int(result.pad_separations),
+           "peak_pad_force_N": float(np.nanmax(result.pad_peak_force_N))
+           if np.isfinite(result.pad_peak_force_N).any() else math.nan,
+           "sleeper_passing_Hz": float(np.mean(result.speed_m_s) / result.pad_spacing_m)}
+    f, a = spectrum(result)
+    if f.size > 2:
+        out["spectrum_peak_Hz"] = float(f[1:][np.argmax(a[1:])])
+    return out
+
+
+def write_csv(path: str, result) -> str:
+    """The history CSV at ``path`` and the envelope CSV beside it (``*_envelope.csv``); returns
+    the envelope's path."""
+    k = result.contact_force_N.shape[1]
+    names = ["time_s", "speed_m_s"]
+    cols = [result.time_s, result.speed_m_s]
+    arrays = (result.wheel_x_m, result.contact_force_N, result.wheel_displacement_m,
+              result.rail_displacement_m)
+    for j in range(k):
+        for name, arr in zip(CSV_WHEEL_COLUMNS, arrays):
+            names.append(f"{name}@wheel{j}")
+            cols.append(arr[:, j])
+    report.write_columns(path, names, cols)
+    stem, ext = os.path.splitext(path)
+    env = f"{stem}_envelope{ext or '.csv'}"
+    report.write_columns(env, ENVELOPE_COLUMNS, [result.pad_x_m, result.pad_peak_force_N,
+                                                  result.static_pad_force_N])
+    return env
+
+
+def plot(path: str, result, title: str = "") -> None:
+    """Contact force against distance (every wheel), its spectrum with v/d marked, and the
+    pad-force envelope along the rail beside the static pad forces."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(3, 1, figsize=(8, 9))
+    for j in range(result.contact_force_N.shape[1]):
+        ax[0].plot(result.wheel_x_m[:, j], result.contact_force_N[:, j] / 1e3,
+                   label=f"wheel {j}")
+    ax[0].set_xlabel("wheel position (m)")
+    ax[0].set_ylabel("contact force (kN)")
+    ax[0].legend(loc="best")
+    f, a = spectrum(result)
+    if f.size:
+        ax[1].semilogy(f[1:], np.maximum(a[1:], 1e-3))
+        fd = float(np.mean(result.speed_m_s) / result.pad_spacing_m)
+        ax[1].axvline(fd, color="k", ls="--", label=f"v/d = {fd:.1f} Hz")
+        ax[1].set_xlim(0, min(f[-1], 20 * fd))
+        ax[1].legend(loc="best")
+    ax[1].set_xlabel("frequency (Hz)")
+    ax[1].set_ylabel("contact force, wheel 0 (N)")
+    ax[2].plot(result.pad_x_m, result.pad_peak_force_N / 1e3, ".-", label="peak over the pass")
+    ax[2].plot(result.pad_x_m, result.static_pad_force_N / 1e3, ":", label="static at start")
+    ax[2].set_xlabel("pad position (m)")
+    ax[2].set_ylabel("pad force (kN)")
+    ax[2].legend(loc="best")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
