@@ -5,7 +5,7 @@ OUT ?= out
 BIN := $(VENV)/bin
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: install run test lint typecheck verify verify-tiny bench bench-tiny figure-nonlinear clean
+.PHONY: install run test test-fast test-loaded warm-up lint typecheck verify verify-tiny bench bench-tiny figure-nonlinear clean
 
 $(VENV)/.requirements: requirements.txt constraints.txt
 	$(PY) -m venv $(VENV)
@@ -26,9 +26,25 @@ run: install
 # TEST_WORKERS pytest-xdist processes, a test file each at a time (module fixtures stay whole),
 # each on its own ROS domain (test/conftest.py); most of the suite waits on DDS and on nodes.
 TEST_WORKERS ?= 2
+PYTEST_ARGS ?=
 test: install
-	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile --durations=25 test; rc=$$?; \
-	if [ $$rc -eq 5 ]; then echo "error: pytest collected no tests" >&2; exit 1; fi; exit $$rc
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile --durations=25 $(PYTEST_ARGS) test; \
+	rc=$$?; if [ $$rc -eq 5 ]; then echo "error: pytest collected no tests" >&2; exit 1; fi; exit $$rc
+
+# The ROS-free unit tests only (marker `unit`: no node, no installed executable), in process.
+test-fast: install
+	$(BIN)/python -m pytest -q -m "unit and not slow" -n $(TEST_WORKERS) --durations=10 test; \
+	rc=$$?; if [ $$rc -eq 5 ]; then echo "error: pytest collected no tests" >&2; exit 1; fi; exit $$rc
+
+# `make test` LOADED_RUNS times in a row beside a CPU-bound process on one core (bench/cpu_load.py):
+# the suite must not depend on the machine's speed.
+LOADED_RUNS ?= 3
+test-loaded: install
+	$(BIN)/python bench/cpu_load.py --runs $(LOADED_RUNS) -- $(MAKE) --no-print-directory test VENV=$(VENV)
+
+# Compile the numba kernels now (numba caches them beside the installed package).
+warm-up: install
+	$(BIN)/railpad-sim warm-up
 
 # The verification report (docs/verification/index.md): every case against its reference;
 # exit code 1 if one fails. verify-tiny is the CI size (also run by the test suite).
@@ -39,9 +55,11 @@ verify: install
 verify-tiny: install
 	$(BIN)/railpad-sim verify --out $(OUT)/verification --size tiny
 
-# ruff over the tree: pyflakes, pycodestyle, import order, bugbear, pyupgrade (ruff.toml)
+# ruff over the tree: pyflakes, pycodestyle, import order, bugbear, pyupgrade (ruff.toml);
+# import-linter: the layers and forbidden imports of .importlinter
 lint: install
 	$(BIN)/ruff check .
+	$(BIN)/lint-imports
 
 # mypy over the package (mypy.ini: check_untyped_defs; third-party packages without types as Any)
 typecheck: install

@@ -10,9 +10,8 @@ each against the baseline defined here:
     matrix-vector products, one Python loop iteration per step.
 
 A last section times the compiled band stepper (railpad_sim.solve.backends.compiled) on the same
-linear track
-and on the nonlinear track (NonlinearPads, P0 + P1 sin from the static state; P1 = 10 kN and
-1 N), against the fused linear kernel (fast.CompiledBatheStepper) measured in interleaved
+linear track and on the nonlinear track (NonlinearPads, P0 + P1 sin from the static state; P1 = 10
+kN and 1 N), against the fused linear kernel (fast.CompiledBatheStepper) measured in interleaved
 rounds of the same run.
 
 Prints only (no assertions). ``--tiny`` runs everything at 10 bays and a few hundred steps, for

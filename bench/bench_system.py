@@ -130,7 +130,7 @@ def memory_scaling(tiny: bool) -> None:
 KERNEL = r"""
 import sys, time, numpy as np
 sys.path.insert(0, sys.argv[1])
-from railpad_sim.io.config import TrackConfig
+from railpad_sim.solve.track_config import TrackConfig
 from railpad_sim.model.track import Geometry
 from railpad_sim.solve.linear import linearise
 from railpad_sim.solve.static import solve_static

@@ -60,45 +60,44 @@ def record_fault(what: str, survived: bool, lost: str = "nothing"):
     FAULTS.append((what, survived, lost))
 
 
-def _warm_installed_track_node(timeout_s: float = 600.0) -> None:
-    """Start the installed track_node once and stop it at its ready line: in a fresh venv its
-    numba kernels compile (about a minute) here, once, before the workers start, instead of
-    inside each worker's first node test, whose DDS waits are not sized for a cold compile."""
-    import signal
+def _warm_up_kernels(timeout_s: float = 900.0) -> None:
+    """Compile the numba kernels once, in two processes, before the workers start
+    (``railpad-sim warm-up``): in a fresh venv the two workers would otherwise compile the
+    same kernels side by side, inside tests whose waits are not sized for a cold compile."""
     import subprocess
-    import threading
 
     from railpad_sim.cli.sweep import executable as find
     from railpad_sim.errors import RailpadSimError
-    from railpad_sim.sweep.track_settings import READY_MARK
     try:
-        exe = find("track_node")
+        exe = find("railpad-sim")
     except RailpadSimError:
-        return                      # not installed: the node tests fail and say so
-    p = subprocess.Popen([exe], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    ready = threading.Event()
+        return                      # not installed: the CLI tests fail and say so
+    subprocess.run([exe, "warm-up", "--jobs", "2"], timeout=timeout_s, check=False)
 
-    def read():
-        assert p.stdout is not None
-        for line in p.stdout:
-            if READY_MARK in line:
-                ready.set()
-    threading.Thread(target=read, daemon=True).start()
-    ready.wait(timeout_s)
-    p.send_signal(signal.SIGINT)
-    try:
-        p.wait(30)
-    except subprocess.TimeoutExpired:
-        p.kill()
-        p.wait()
+
+#: test modules whose tests run ROS 2 nodes (or a recorded sweep that nodes made): marked
+#: ``node`` as a whole; elsewhere a test that takes the ``exe`` fixture runs an installed
+#: executable and is marked ``node`` too. Everything else is ``unit`` (``make test-fast``).
+NODE_MODULES = {"test_analysis", "test_decay_sweep", "test_faults", "test_gaps",
+                "test_nonlinear_front", "test_replay", "test_speed_sweep", "test_status",
+                "test_sweep", "test_track_node", "test_wheel_node", "test_signals"}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        module = item.module.__name__.rsplit(".", 1)[-1] if item.module else ""
+        if module in NODE_MODULES or "exe" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.node)
+        else:
+            item.add_marker(pytest.mark.unit)
 
 
 def pytest_configure(config):
-    """In the controller of an xdist run (its workers have ``workerinput``): warm the installed
-    node's kernels before the workers start."""
+    """In the controller of an xdist run (its workers have ``workerinput``): compile the
+    kernels before the workers start."""
     if getattr(config.option, "numprocesses", None) and not hasattr(config, "workerinput") \
             and not config.option.collectonly:
-        _warm_installed_track_node()
+        _warm_up_kernels()
 
 
 def pytest_sessionfinish(session):

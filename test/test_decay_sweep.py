@@ -407,8 +407,7 @@ def test_track_node_switches_the_transfer_samples_on_and_refuses_a_track_too_sho
     """``publish.decay_positions`` at start-up (a 40-bay track: one line naming the parameter
     and the rail's extent, exit 1) and live: set true, ``transfer/samples`` come with the
     positions of ``railpad_sim.solve.transfer`` and, at the load point, the load-point samples of
-    the
-    same steps; a rebuild to a track too short for them is refused with the reason."""
+    the same steps; a rebuild to a track too short for them is refused with the reason."""
     import threading
     import time
 

@@ -1,6 +1,5 @@
 """The compiled linear-harmonic band stepper (railpad_sim.solve.backends.fast_band) against the
-plain
-BatheStepper, on the systems the fused kernel does not take (ballasted: half-bandwidth 4 and
+plain BatheStepper, on the systems the fused kernel does not take (ballasted: half-bandwidth 4 and
 rail-sleeper dashpots; absorbing ends: 2 x 2 end dashpots); make_stepper's choice."""
 from types import SimpleNamespace
 

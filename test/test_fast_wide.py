@@ -1,6 +1,6 @@
 """The fused kernel for any half-bandwidth and banded damping
-(railpad_sim.solve.backends.fast_wide) against the
-plain BatheStepper: the ballasted track (half-bandwidth 4, rail-sleeper dashpots), absorbing ends
+(railpad_sim.solve.backends.fast_wide) against the plain BatheStepper: the ballasted track
+(half-bandwidth 4, rail-sleeper dashpots), absorbing ends
 (3, end dashpots), random SPD bands of half-bandwidth 1, 5 and 6 with narrower damping and mass;
 make_stepper's choice."""
 from types import SimpleNamespace

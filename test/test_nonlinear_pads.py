@@ -1,8 +1,7 @@
 """Nonlinear railpads in the time domain: the checks issue 12 demands ("Checks that must exist").
 
 Every reference here is independent of :class:`railpad_sim.solve.pad_dynamics.NonlinearPads`: the
-pad
-law, its free energy and its dissipation are restated in
+pad law, its free energy and its dissipation are restated in
 ``railpad_sim/verification/nonlinear_reference.py`` from the docstrings alone; solve_ivp,
 solve_static, the linearised model and the frequency-domain solve are the other references.
 Each tolerance is argued where it is asserted.

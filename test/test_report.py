@@ -6,8 +6,8 @@ import pytest
 
 from railpad_sim.analysis import recorded
 from railpad_sim.io import report
-from railpad_sim.io.config import Geometry
 from railpad_sim.io.recording import McapRecorder
+from railpad_sim.model.track import Geometry
 from railpad_sim.solve.track_config import TrackConfig
 
 plt = pytest.importorskip("matplotlib.pyplot")

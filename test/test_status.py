@@ -1,6 +1,5 @@
-"""track_node's health and state: the ROS-free status builder (railpad_sim.sweep.track_status) and,
-over
-DDS, ``~/status`` and ``/diagnostics`` of a running track_node."""
+"""track_node's health and state: the ROS-free status builder (railpad_sim.sweep.track_status)
+and, over DDS, ``~/status`` and ``/diagnostics`` of a running track_node."""
 import threading
 
 import pytest

@@ -9,6 +9,7 @@ import pytest
 
 from railpad_sim.verification import registry, runner
 from railpad_sim.verification.case import SIZES, Case
+from railpad_sim.verification.markdown import write_report
 from railpad_sim.verification.pages import (
     continuous_beam,
     nonlinear_pads,
@@ -143,14 +144,8 @@ def _links(md_text):
     return re.findall(r"\]\(([^)]+)\)", md_text)
 
 
-def test_verify_command_writes_a_self_contained_report(exe, tmp_path):
-    out = tmp_path / "report"
-    p = subprocess.run([exe("railpad-sim"), "verify", "--out", str(out), "--size", "tiny"],
-                       capture_output=True, text=True, timeout=600)
-    assert p.returncode == 0, p.stdout + p.stderr
-    assert "cases passed" in p.stdout and "FAIL" not in p.stderr
+def _check_report(out, pages):
     index = (out / "index.md").read_text()
-    pages = [page.id for page in registry.pages()]
     for page_id in pages:
         text = (out / f"{page_id}.md").read_text()
         assert "**reference**" in text and "**tolerance**" in text and "**why**" in text
@@ -160,6 +155,24 @@ def test_verify_command_writes_a_self_contained_report(exe, tmp_path):
                 assert (out / link).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert all(f"({p}.md)" in index for p in pages)
     assert "**FAIL**" not in index and "Size `tiny`" in index
+
+
+def test_the_tiny_run_writes_a_self_contained_report(tiny_run, tmp_path):
+    """Every page of the (one) tiny run, written as the command writes it."""
+    write_report(tiny_run, str(tmp_path / "report"), None)
+    _check_report(tmp_path / "report", [page.id for page in registry.pages()])
+
+
+def test_verify_command_writes_a_self_contained_report(exe, tmp_path):
+    """The installed command end to end, on one page (the whole tiny run is the fixture's,
+    in process: run once, not twice)."""
+    out = tmp_path / "report"
+    p = subprocess.run([exe("railpad-sim"), "verify", "--out", str(out), "--size", "tiny",
+                        "--page", "static_tables"],
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "cases passed" in p.stdout and "FAIL" not in p.stderr
+    _check_report(out, ["static_tables"])
 
 
 def test_verify_exit_code_is_one_when_a_case_fails(monkeypatch, tmp_path, capsys):

@@ -19,8 +19,7 @@ the points' windows in memory) and, trusting only the raw samples as ``analyze``
 
 A band's value is the mean ``|A|^2`` over the sweep's frequencies in it: ``railpad-sim decay``
 averages :data:`railpad_sim.solve.transfer.POINTS_PER_BAND` log-spaced ones (what ``railpad-sim
-sweep
---decay`` runs by default), a coarser grid gives a coarser band average (the count per band is
+sweep --decay`` runs by default), a coarser grid gives a coarser band average (the count per band is
 reported). ROS-free.
 """
 from __future__ import annotations

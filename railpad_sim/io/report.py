@@ -211,8 +211,9 @@ def plot(path: str, curves: Iterable[Curve | Sequence[Any]], title: str = "",
 
 
 def track_caption(config, amplitudes_N: Iterable[float] = ()) -> str:
-    """One line naming the track configuration of a :class:`~railpad_sim.io.config.TrackConfig`
-    (bays and spacing, ends, rail theory, support, pad model) and the load amplitudes P1."""
+    """One line naming the track configuration of a
+    :class:`~railpad_sim.solve.track_config.TrackConfig` (bays and spacing, ends, rail theory,
+    support, pad model) and the load amplitudes P1."""
     g = config.geometry
     parts = [f"{g.bays} bays x {g.pad_spacing_m:g} m", f"{g.ends.replace('_', ' ')} ends",
              config.rail.theory.replace("_", "-") + " rail", f"{config.support.type} support",
@@ -296,8 +297,7 @@ def run_curves(points, namespaces) -> list[Curve]:
 def plot_run(path: str, run) -> None:
     """The receptance plot of ``railpad-sim analyze`` for a
     :class:`~railpad_sim.analysis.records.RunAnalysis`: :func:`run_curves`, the track configuration
-    of
-    each namespace as caption, and the sweep marked partial when the recording was cut short or
+    of each namespace as caption, and the sweep marked partial when the recording was cut short or
     holds fewer points than its sweep planned (``run.planned_points``, from the metadata)."""
     _save(run_figure(run), path)
 

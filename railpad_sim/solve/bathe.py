@@ -30,24 +30,22 @@ and takes 1.1-1.3 iterations and 0.2-0.55 refactorisations per sub-step instead 
 near rest ``dF`` vanishes and the absolute tolerance decides.
 
 Attached bodies (:class:`~railpad_sim.solve.system.AttachedBodies`: wheels on Hertz springs at
-moving
-contact points). Body j has its own dof ``y_j`` outside the band, mass ``m_j``, and touches the
-band at ``w_j = N_j(t) u`` (the Hermite row of the element under the contact); its contact force
-``F_c(delta)``, ``delta = y_j - w_j + r_j(t)``. Within a sub-step ``y'' = alpha^2 y + known``,
-so the wheel's equation ``m y'' + F_c = P`` reads ``s y + F_c(y - w + r) = g`` with
-``s = m alpha^2`` and ``g`` known: for a given ``w`` it has one solution ``y(w)`` (``F_c`` does
-not decrease), which the body finds itself (:meth:`AttachedBodies.evaluate`). Eliminating
-``y`` this way is the Schur complement of the coupled Newton system
-``[[T + k_c N^T N, -k_c N^T], [-k_c N, s + k_c]]``, taken exactly: the band sees the local force
-``G(w) = -F_c`` on the row N with tangent ``dG/dw = k_c s / (s + k_c)`` (the contact spring in
-series with the wheel's inertia over the step, >= 0), a rank-1 4x4 block on the element's dofs,
-inside the band. So an attached body is one more local coordinate of the same iteration, with a
-row that moves: ``T = A + B^T diag(D) B + sum_j k_j N'_j^T N'_j`` holds the rows ``N'`` and
-tangents ``k`` of its last refactorisation (``N'`` lags ``N(t)`` between refactorisations, which
-only slows convergence, never changes the converged answer). With ``T u_k`` expanded, the
-iterate is ``T^-1 (rhs + B^T (D x_k - F_k) + sum_j N'_j^T k_j N'_j u_k - N^T G_k)`` and the new
-residual ``B^T (D dx - dF) + sum_j N'_j^T k_j N'_j du - N^T dG``: still no product with A.
-The rows are those at the sub-step's end time (the load acts where the wheel is at that time).
+moving contact points). Body j has its own dof ``y_j`` outside the band, mass ``m_j``, and touches
+the band at ``w_j = N_j(t) u`` (the Hermite row of the element under the contact); its contact force
+``F_c(delta)``, ``delta = y_j - w_j + r_j(t)``. Within a sub-step ``y'' = alpha^2 y + known``, so
+the wheel's equation ``m y'' + F_c = P`` reads ``s y + F_c(y - w + r) = g`` with ``s = m alpha^2``
+and ``g`` known: for a given ``w`` it has one solution ``y(w)`` (``F_c`` does not decrease), which
+the body finds itself (:meth:`AttachedBodies.evaluate`). Eliminating ``y`` this way is the Schur
+complement of the coupled Newton system ``[[T + k_c N^T N, -k_c N^T], [-k_c N, s + k_c]]``, taken
+exactly: the band sees the local force ``G(w) = -F_c`` on the row N with tangent ``dG/dw = k_c s /
+(s + k_c)`` (the contact spring in series with the wheel's inertia over the step, >= 0), a rank-1
+4x4 block on the element's dofs, inside the band. So an attached body is one more local coordinate
+of the same iteration, with a row that moves: ``T = A + B^T diag(D) B + sum_j k_j N'_j^T N'_j``
+holds the rows ``N'`` and tangents ``k`` of its last refactorisation (``N'`` lags ``N(t)`` between
+refactorisations, which only slows convergence, never changes the converged answer). With ``T u_k``
+expanded, the iterate is ``T^-1 (rhs + B^T (D x_k - F_k) + sum_j N'_j^T k_j N'_j u_k - N^T G_k)``
+and the new residual ``B^T (D dx - dF) + sum_j N'_j^T k_j N'_j du - N^T dG``: still no product with
+A. The rows are those at the sub-step's end time (the load acts where the wheel is at that time).
 """
 from __future__ import annotations
 
@@ -328,8 +326,7 @@ class BatheStepper:
         """Take ``n`` steps; return ``u[record_dofs]``, ``v[record_dofs]`` (as
         :meth:`advance_with_rates`) and the attached bodies'
         :meth:`~railpad_sim.solve.system.AttachedBodies.recorded` outputs, ``(n, q, k)``, after
-        every
-        step."""
+        every step."""
         if self.system.attached is None:
             raise ValueError("advance_with_bodies: the system has no attached bodies")
         out, outv, bodies, _ = self.advance_recording(n, record_dofs, bodies=True)

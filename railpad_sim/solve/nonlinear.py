@@ -5,8 +5,7 @@ Unlike :mod:`railpad_sim.solve.linear`, nothing is linearised: the unknown is th
 displacement ``u`` (m, rad) from the clip-preload equilibrium, the whole wheel load (static part
 included) is the external load, and every pad's force follows its law along the motion. A run
 starts in a static state (:func:`railpad_sim.solve.static.solve_static`) with the pads relaxed
-there,
-which is an equilibrium of the dynamic model: with no change of load nothing moves.
+there, which is an equilibrium of the dynamic model: with no change of load nothing moves.
 """
 from __future__ import annotations
 

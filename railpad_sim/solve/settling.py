@@ -10,16 +10,15 @@ with the same numbers.
   necessarily an integer; check ``n`` falls at relative step ``rint(n spp)`` (steps counted from
   the load's start), from ``max(min_periods, window_periods + 1)`` on, not before the track's
   end reflections are back (``wait_periods``,
-  :func:`railpad_sim.solve.steady.reflection_wait_periods`)
-  and not before both windows hold samples (:func:`first_check`); the last is ``max_periods``.
+  :func:`railpad_sim.solve.steady.reflection_wait_periods`) and not before both windows hold
+  samples (:func:`first_check`); the last is ``max_periods``.
 - The **fit**: ``y0 + A sin + B cos`` over the ``rint(window_periods spp)`` samples up to the
   check and over as many one period (``rint(spp)`` samples) earlier; ``z = A + i B`` of the later
   one is the answer (``H = z / P1``), ``|z1 - z0| / |z1|`` the change. Each window is fitted in
   its own time with a cached projection (:func:`window_projection`, the pseudo-inverse of the
   window's design matrix) and turned back by ``exp(-i w a dt)``: the least-squares fit of
   :func:`railpad_sim.solve.steady.fit_harmonic` (the specification, tested equal to rounding)
-  without
-  a solve per window.
+  without a solve per window.
 - The **decision**: the first check whose change is within ``tolerance``, or the one at
   ``max_periods`` (not settled); a wait beyond ``max_periods`` makes it the one at
   ``max_periods``, never settled.
@@ -45,7 +44,7 @@ COMPILED = _jit.AVAILABLE
 REASON = _jit.REASON
 
 
-def first_check(spp: float, window: int, shift: int, first: int) -> int:
+def first_check(spp: float, window: int, shift: int, first: float) -> int:
     """The first check, a period count ``n >= first``, at which both windows hold samples: the
     earlier one, ``window`` samples up to step ``rint(n spp) - shift``, must start after step 0
     (the start, where no sample is taken). ``first`` itself unless rounding puts that window's
@@ -76,8 +75,7 @@ class CheckSchedule:
     @classmethod
     def of(cls, frequency_Hz: float, dt_s: float, criteria, wait_periods: float = 0):
         """The schedule by ``criteria`` (:class:`railpad_sim.solve.steady.SettlingCriteria`) with
-        the
-        track's reflection wait (periods; ``math.inf`` allowed)."""
+        the track's reflection wait (periods; ``math.inf`` allowed)."""
         spp = 1.0 / (frequency_Hz * dt_s)
         window = int(np.rint(criteria.window_periods * spp))
         shift = int(np.rint(spp))

@@ -1,24 +1,19 @@
 """Which stepper runs a case: :func:`make_stepper` picks the fastest one that applies.
 
 The integrator is :class:`railpad_sim.solve.bathe.BatheStepper`, the executable specification.
-Fenced
-fast paths behind it, each tested equal to it, tried in this order:
+Fenced fast paths behind it, each tested equal to it, tried in this order:
 
 - :mod:`railpad_sim.solve.backends.fast`: the fused linear-harmonic kernel (a linear system of
-half-bandwidth
-  <= 3, diagonal damping, a :class:`~railpad_sim.solve.loads.HarmonicPointLoad` without static
-  part);
+  half-bandwidth <= 3, diagonal damping, a :class:`~railpad_sim.solve.loads.HarmonicPointLoad`
+  without static part);
 - :mod:`railpad_sim.solve.backends.fast_wide`: the same fused kernel for one case of any
-half-bandwidth up to 8
-  and a banded damping (the ballasted track, absorbing ends);
+  half-bandwidth up to 8 and a banded damping (the ballasted track, absorbing ends);
 - :mod:`railpad_sim.solve.backends.compiled`: the compiled band stepper (any half-bandwidth, linear
-or with
-  :class:`~railpad_sim.solve.pad_dynamics.NonlinearPads`, with or without wheels on Hertz springs
-  (:class:`~railpad_sim.solve.wheels.HertzWheels`), one case, constant and point loads the kernel
-  evaluates, prescribed moving wheel forces);
+  or with :class:`~railpad_sim.solve.pad_dynamics.NonlinearPads`, with or without wheels on Hertz
+  springs (:class:`~railpad_sim.solve.wheels.HertzWheels`), one case, constant and point loads the
+  kernel evaluates, prescribed moving wheel forces);
 - :mod:`railpad_sim.solve.backends.fast_band`: the compiled linear-harmonic stepper for m cases at
-once (any
-  half-bandwidth up to 8, banded damping: the ballasted track's batched frequencies).
+  once (any half-bandwidth up to 8, banded damping: the ballasted track's batched frequencies).
 
 Nothing else imports the fast paths.
 """
@@ -33,8 +28,8 @@ from railpad_sim.solve.system import DynamicSystem
 def make_stepper(system: DynamicSystem, dt_s: float, force, **kw) -> BatheStepper:
     """The fastest stepper for this case. Keyword arguments (``u0, v0, t0_s, gamma``, and for
     nonlinear systems ``residual_tolerance_N, relative_tolerance, max_iterations``) go to the
-    stepper. When a
-    compiled stepper is unavailable it says so once per process (a RuntimeWarning)."""
+    stepper. When a compiled stepper is unavailable it says so once per process (a
+    RuntimeWarning)."""
     if isinstance(force, HarmonicPointLoad) and system.linear:
         for module, fused in ((fast, fast.CompiledBatheStepper),
                               (fast_wide, fast_wide.FusedBandStepper)):

@@ -17,10 +17,12 @@ import math
 import numpy as np
 
 from railpad_sim.solve import settling
-from railpad_sim.solve.settling import (
+from railpad_sim.solve.settling import (  # noqa: F401  (the nodes' API)
     COMPILED,
+    REASON,
     CheckSchedule,
-)  # noqa: F401  (the nodes' API)
+    warmup,
+)
 from railpad_sim.solve.steady import SettlingCriteria, SteadyState, fit_harmonic
 
 

@@ -2,8 +2,7 @@
 
 ``M a + C v + K u + F(u, v) + N(t)^T G = f(t)``: mass, damping and stiffness are symmetric band
 matrices in LAPACK lower storage (:mod:`railpad_sim.model.banded`) of any half-bandwidth; ``F`` is
-an
-optional nonlinear internal force (:class:`InternalForce`) acting on pairs of dofs, e.g. railpads
+an optional nonlinear internal force (:class:`InternalForce`) acting on pairs of dofs, e.g. railpads
 between the rail and the ground; ``G`` the optional forces of *attached bodies*
 (:class:`AttachedBodies`): bodies with dofs of their own outside the band (wheels), each coupled
 to the band dofs through a time-dependent row ``N_j(t)`` (the shape functions of the element

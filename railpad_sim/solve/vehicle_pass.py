@@ -1,16 +1,15 @@
 """A vehicle pass: wheels rolling along the track over its pads, from static equilibrium.
 
-The run starts in the static equilibrium with the wheels standing at their start positions
-(loads anywhere, spread with the Hermite shapes: :func:`railpad_sim.solve.static.solve_static` with
+The run starts in the static equilibrium with the wheels standing at their start positions (loads
+anywhere, spread with the Hermite shapes: :func:`railpad_sim.solve.static.solve_static` with
 ``load_vector``), then the wheels roll per their :class:`~railpad_sim.solve.moving.SpeedProfile`
-until
-the leading wheel reaches ``end_m``; start and end must leave ``margin_bays`` pad bays to the
-rail's ends (the simply supported ends reflect waves). Pads (``pad_model``): ``nonlinear``
-(every pad follows its law, total displacement stepped), ``linearised`` (gamma k_t + i w c about
-the static state at the start positions: right for a wheel that stays near its start, an
-approximation over a long pass since the preloads move with the wheels) or ``none`` (the bare
-rail on its two end supports: a simply supported beam). Wheels (``wheel_model``): ``force``
-(the static load prescribed at the contact point) or ``hertz`` (unsprung mass on a Hertz spring,
+until the leading wheel reaches ``end_m``; start and end must leave ``margin_bays`` pad bays to the
+rail's ends (the simply supported ends reflect waves). Pads (``pad_model``): ``nonlinear`` (every
+pad follows its law, total displacement stepped), ``linearised`` (gamma k_t + i w c about the static
+state at the start positions: right for a wheel that stays near its start, an approximation over a
+long pass since the preloads move with the wheels) or ``none`` (the bare rail on its two end
+supports: a simply supported beam). Wheels (``wheel_model``): ``force`` (the static load prescribed
+at the contact point) or ``hertz`` (unsprung mass on a Hertz spring,
 :mod:`railpad_sim.solve.wheels`, with roughness :mod:`railpad_sim.model.roughness`).
 
 Outputs every ``output_every`` steps (:class:`PassResult`): contact force, wheel and rail
@@ -139,8 +138,7 @@ def plan(config: TrackConfig, spec: PassSpec) -> tuple[float, int]:
 class WheelPass:
     """One pass, stepped on demand: the engine of :func:`run` and of a live session
     (:mod:`railpad_sim.sweep.pass_session`). Built in the static equilibrium with the wheels at
-    their
-    start positions; :meth:`advance` steps it towards the planned end (``n_steps`` steps of
+    their start positions; :meth:`advance` steps it towards the planned end (``n_steps`` steps of
     ``spec.dt_s``), recording the wheel channels; the rail and pad state can be read between.
 
     Raises ConfigError for bad input, ConvergenceError/LiftOffError for the static start;

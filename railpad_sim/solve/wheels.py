@@ -84,12 +84,11 @@ class HertzWheels:
 
     ``wheels`` (:class:`~railpad_sim.solve.moving.WheelSet`) gives positions and static loads,
     ``points`` (:class:`~railpad_sim.solve.moving.RailPoints`) the rail rows, ``roughness(x, t)``
-    the
-    rail height (m, positive up) under each wheel (``(k,)`` for positions ``(k,)``).
+    the rail height (m, positive up) under each wheel (``(k,)`` for positions ``(k,)``).
     ``rail_offset_m``: a free-dof displacement added to the band's (a linearised track steps the
-    displacement about its static state; the contact sees the total). State per wheel:
-    ``y, y', y''`` (m, m/s, m/s^2). Counters: ``losses_of_contact`` per wheel,
-    ``in_contact`` now; ``contact_force_N``, ``delta_m`` of the committed state.
+    displacement about its static state; the contact sees the total). State per wheel: ``y, y',
+    y''`` (m, m/s, m/s^2). Counters: ``losses_of_contact`` per wheel, ``in_contact`` now;
+    ``contact_force_N``, ``delta_m`` of the committed state.
     """
 
     def __init__(self, wheels, points, mass_kg, hertz_constant_N_per_m15: float,

@@ -4,8 +4,8 @@
 section, the node's parameters, or the command line's overrides); every bad value is a
 ConfigError naming the field, the value and the allowed range. Frequencies are either a list
 or the range ``frequency.start_Hz:stop_Hz:step_Hz``
-(:func:`railpad_sim.sweep.simulation.frequency_range`,
-the one range rule the command line's ``--freq START:STOP:STEP`` uses too).
+(:func:`railpad_sim.sweep.simulation.frequency_range`, the one range rule the command line's
+``--freq START:STOP:STEP`` uses too).
 
 A non-empty ``speeds_m_s`` makes the sweep a speed sweep: one moving-wheel pass per (static
 wheel load, speed) (:class:`~railpad_sim.sweep.passes.PassPoint`) instead of the receptance

@@ -31,9 +31,7 @@ from __future__ import annotations
 import numpy as np
 
 from railpad_sim.errors import ConfigError, LoadRejected, RailpadSimError
-from railpad_sim.io.wire.command import (
-    LoadCommand,
-)  # noqa: F401  (the command type lives with its message)
+from railpad_sim.io.wire.command import LoadCommand  # noqa: F401  (lives with its message)
 from railpad_sim.model.params import check_number
 from railpad_sim.solve import nonlinear
 from railpad_sim.solve.bathe import BatheStepper

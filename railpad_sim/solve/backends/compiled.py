@@ -2,15 +2,13 @@
 
 :class:`CompiledBandStepper` is a :class:`railpad_sim.solve.bathe.BatheStepper` (same constructor,
 attributes, counters and errors) whose :meth:`~CompiledBandStepper.advance` runs all its steps in
-one compiled kernel, :func:`_advance`. The kernel carries out the specification's algorithm
-exactly: the same sub-step rules (:func:`railpad_sim.solve.bathe.substeps`), the same right-hand
-sides, and for a nonlinear system the same modified Newton iteration (the pad-local residual
-identity of :mod:`railpad_sim.solve.bathe`: no product with A inside the iteration), the same
-refactor
-decisions (:data:`railpad_sim.solve.bathe.REFACTOR_RATIO`) and the same convergence test. Results
-agree with :class:`BatheStepper` to rounding (~1e-13 relative): the effective matrices are
-factored as ``L D L^T`` (unit L, reciprocal pivots) rather than LAPACK's ``L L^T``, and
-multiply-adds may be fused.
+one compiled kernel, :func:`_advance`. The kernel carries out the specification's algorithm exactly:
+the same sub-step rules (:func:`railpad_sim.solve.bathe.substeps`), the same right-hand sides, and
+for a nonlinear system the same modified Newton iteration (the pad-local residual identity of
+:mod:`railpad_sim.solve.bathe`: no product with A inside the iteration), the same refactor decisions
+(:data:`railpad_sim.solve.bathe.REFACTOR_RATIO`) and the same convergence test. Results agree with
+:class:`BatheStepper` to rounding (~1e-13 relative): the effective matrices are factored as ``L D
+L^T`` (unit L, reciprocal pivots) rather than LAPACK's ``L L^T``, and multiply-adds may be fused.
 
 What it runs (:func:`unsupported_reason` says why not otherwise):
 
@@ -72,9 +70,9 @@ the four sweeps, a quarter the pads' trials, two a sub-step):
   on every row).
 
 numba is optional, with the availability of :mod:`railpad_sim.solve.backends.jit`
-(:data:`AVAILABLE`,
-:data:`REASON`: numba importable, neither ``RAILPAD_SIM_NO_JIT`` nor ``NUMBA_DISABLE_JIT`` set).
-:func:`warmup` compiles or loads the kernel from numba's on-disk cache (``cache=True``).
+(:data:`AVAILABLE`, :data:`REASON`: numba importable, neither ``RAILPAD_SIM_NO_JIT`` nor
+``NUMBA_DISABLE_JIT`` set). :func:`warmup` compiles or loads the kernel from numba's on-disk cache
+(``cache=True``).
 """
 from __future__ import annotations
 
@@ -149,7 +147,7 @@ def _load_terms(force, n: int):
         else:
             what = type(p).__name__ + (f" of a {type(g).__name__}" if g is not None else "")
             return f"the load has a part the kernel cannot evaluate ({what})"
-        if any(np.ndim(v) for v in values):
+        if any(np.ndim(v) for v in values):  # type: ignore[arg-type]
             return "the load has more than one case (array amplitude or frequency)"
         if isinstance(p, HarmonicPointLoad):
             row = (_K_HPL, (p.static_N, float(p.amplitude_N), float(p.omega_rad_s), p.t_start_s))
@@ -287,24 +285,21 @@ if AVAILABLE:
     @jit(inline="always")
     def _pads_trial(law, prm, ps, x, xd, alpha, w0, wd0, w1, f, kt, ct, fe, tc, tz, tb,
                     c, dc, idx, full):  # pragma: no cover - compiled
-        """All pads' trials at the end of the sub-step ``x'_new = alpha x_new + w0 x_0 + wd0 x'_0
-        + w1 x_1`` (:class:`~railpad_sim.solve.system.SubStep`) from their compressions ``x`` (m)
-        and
+        """All pads' trials at the end of the sub-step ``x'_new = alpha x_new + w0 x_0 + wd0 x'_0 +
+        w1 x_1`` (:class:`~railpad_sim.solve.system.SubStep`) from their compressions ``x`` (m) and
         rates ``xd`` (m/s): :meth:`NonlinearPads.evaluate` into ``f`` (N, ``F - P_clip``), ``kt``
-        (N/m), ``ct`` (N s/m), ``fe`` (N, elastic), ``tc`` (1.0 in contact, else 0.0) and ``tz``
-        (m, trial z). ``ps`` rows: committed x, x', z, z_mid, contact. ``tb``, ``c``, ``dc``,
-        ``idx`` (int): work arrays (bz, damping, its derivative, pads above ``p_c``). A new law is
-        a new ``law`` branch here and in the commit of :func:`_kernels`' advance. ``full``
-        (a constant at each call): False makes ``f`` only (and ``fe``; the others are left as
-        they are, the work arrays as scratch), for Newton's start where no refactorisation
-        needs the tangents.
+        (N/m), ``ct`` (N s/m), ``fe`` (N, elastic), ``tc`` (1.0 in contact, else 0.0) and ``tz`` (m,
+        trial z). ``ps`` rows: committed x, x', z, z_mid, contact. ``tb``, ``c``, ``dc``, ``idx``
+        (int): work arrays (bz, damping, its derivative, pads above ``p_c``). A new law is a new
+        ``law`` branch here and in the commit of :func:`_kernels`' advance. ``full`` (a constant at
+        each call): False makes ``f`` only (and ``fe``; the others are left as they are, the work
+        arrays as scratch), for Newton's start where no refactorisation needs the tangents.
 
-        The septic law and its tangent in Horner form (kN, mm inside; N, m outside) for every pad
-        (a loop LLVM vectorises: no branches, no gathers; divisions by loop constants as products
-        with their reciprocals, an ulp from the spec's quotients), counting the pads above
-        ``p_c`` (``DAMPING_BETA_MIN``, the spec's rule); the damping law's power (``beta^r`` as
-        ``exp(r ln beta)`` by :mod:`railpad_sim.solve.backends.vmath`, ``beta^(r-1)`` as ``beta^r /
-        beta``: a
+        The septic law and its tangent in Horner form (kN, mm inside; N, m outside) for every pad (a
+        loop LLVM vectorises: no branches, no gathers; divisions by loop constants as products with
+        their reciprocals, an ulp from the spec's quotients), counting the pads above ``p_c``
+        (``DAMPING_BETA_MIN``, the spec's rule); the damping law's power (``beta^r`` as ``exp(r ln
+        beta)`` by :mod:`railpad_sim.solve.backends.vmath`, ``beta^(r-1)`` as ``beta^r / beta``: a
         few ulp from ``pow``) only for those: gathered into a list when they are fewer than an
         eighth (a track at rest: none), else for every pad, in the loop that makes the contact,
         forces and tangents (vectorised). Terms of the sub-step rule with a zero weight add an
@@ -491,8 +486,7 @@ if AVAILABLE:
     def _wheels_trial(wv, off, rg, wm, wP, C, ws, alpha, w0, wd0, w1, tg, tk, ty, tyd, tydd,
                       tdel, tb, tv, ta, tsv):  # pragma: no cover - compiled
         """:meth:`railpad_sim.solve.wheels.HertzWheels.evaluate` for the trial ``wv = N u`` (m):
-        each
-        wheel's ``s delta + C delta^1.5 = b`` solved by the same Newton iteration (all wheels
+        each wheel's ``s delta + C delta^1.5 = b`` solved by the same Newton iteration (all wheels
         together, the same stopping rule), then ``tg = G`` (N), ``tk = dG/dw`` (N/m) and the
         trial state ``ty, tyd, tydd, tdel``. ``ws`` rows: committed y, y', y'', y_mid, y'_mid;
         ``off``, ``rg``: rail offset and roughness under each wheel (m); tb, tv, ta, tsv: work."""

@@ -1,15 +1,14 @@
 """A compiled Bathe stepper: the whole :meth:`BatheStepper.advance` loop fused in one numba call.
 
 :class:`CompiledBatheStepper` is a :class:`railpad_sim.solve.stepper.BatheStepper` (same
-constructor,
-attributes, counters, consistent acceleration and step formulas) that takes its ``n`` steps
-inside one compiled kernel. The load must be a :class:`HarmonicPointLoad`; the kernel evaluates
-``P1 sin(w (t - t_start))`` at both sub-step times of every step from the step index (step ``k``
-runs from ``t0 + k dt``, never an accumulated time). Each step is two fused sweeps over the band
-(see the layout notes below): the second effective matrix is factored as ``U U^T`` rather than
-``L L^T`` so that its triangular sweeps run opposite to the first solve's and the two solves,
-the mass matvecs and the velocity/acceleration updates all share two passes. One case runs as
-scalar code; m cases run in blocks of :data:`MB` columns, vectorised across the columns.
+constructor, attributes, counters, consistent acceleration and step formulas) that takes its ``n``
+steps inside one compiled kernel. The load must be a :class:`HarmonicPointLoad`; the kernel
+evaluates ``P1 sin(w (t - t_start))`` at both sub-step times of every step from the step index (step
+``k`` runs from ``t0 + k dt``, never an accumulated time). Each step is two fused sweeps over the
+band (see the layout notes below): the second effective matrix is factored as ``U U^T`` rather than
+``L L^T`` so that its triangular sweeps run opposite to the first solve's and the two solves, the
+mass matvecs and the velocity/acceleration updates all share two passes. One case runs as scalar
+code; m cases run in blocks of :data:`MB` columns, vectorised across the columns.
 
 Results agree with the plain stepper to rounding (~1e-13 relative): the triangular solves
 multiply by reciprocal diagonals, the second one uses the other factorisation and products are
@@ -31,12 +30,13 @@ import time
 import numpy as np
 from scipy.linalg import cholesky_banded
 
-from railpad_sim.solve.backends.jit import (
+from railpad_sim.solve.backends.jit import (  # noqa: F401 (re-exported)
     AVAILABLE,
     REASON,
     jit,
     numba,
-)  # noqa: F401 (re-exported)
+    warn_once,
+)
 from railpad_sim.solve.bathe import BatheStepper
 from railpad_sim.solve.loads import HarmonicPointLoad, Load
 from railpad_sim.solve.system import DynamicSystem

@@ -3,12 +3,10 @@
 :class:`BandBatheStepper` is a :class:`railpad_sim.solve.bathe.BatheStepper` (same constructor,
 attributes, counters, consistent acceleration and step formulas) for a *linear* system under a
 :class:`~railpad_sim.solve.loads.HarmonicPointLoad`, whose ``n`` steps run in one compiled kernel.
-It
-is the fast path of the cases the fused kernel of :mod:`railpad_sim.solve.backends.fast` does not
-take: a
-half-bandwidth above 3 (the ballasted track's interleaved sleepers: 4) or a damping that is
-not diagonal (the ballasted track's pads between rail and sleeper, the absorbing ends' 2 x 2
-end dashpots). One case (state ``(n,)``) or m cases (``(n, m)``, m loads) alike.
+It is the fast path of the cases the fused kernel of :mod:`railpad_sim.solve.backends.fast` does not
+take: a half-bandwidth above 3 (the ballasted track's interleaved sleepers: 4) or a damping that is
+not diagonal (the ballasted track's pads between rail and sleeper, the absorbing ends' 2 x 2 end
+dashpots). One case (state ``(n,)``) or m cases (``(n, m)``, m loads) alike.
 
 Each sub-step is the specification's: ``bv, ba`` from the step's start (and the first sub-step's
 end), ``rhs = f - M (alpha bv + ba) - C bv``, the Cholesky solve with the factor of
@@ -19,8 +17,7 @@ substitution and the updates). Results agree with BatheStepper to rounding (the 
 solves multiply by reciprocal diagonals; sums in another order).
 
 numba is optional (:mod:`railpad_sim.solve.backends.jit`): without it :func:`unsupported_reason`
-says so and
-:func:`railpad_sim.solve.stepper.make_stepper` hands out the plain stepper.
+says so and :func:`railpad_sim.solve.stepper.make_stepper` hands out the plain stepper.
 """
 from __future__ import annotations
 

@@ -11,17 +11,15 @@ damping is not diagonal (the ballasted track's rail-sleeper dashpots, the absorb
 dashpots). m cases at once stay with :mod:`railpad_sim.solve.backends.fast_band`.
 
 Why a module of its own, not a wider :mod:`railpad_sim.solve.backends.fast`: fast.py's one-case
-kernel is
-written out by hand for half-bandwidth 3 and a diagonal damping (its register names are the band
-offsets), and its batched kernel is built on that layout; this one is the same two-pass scheme
-with the band loops written once and unrolled by the compiler. The kernel is a closure of the
-half-bandwidths (:func:`_kernel`), so they are compile-time constants; the recurrences, the
-matvec arguments and the pending sums live in tuples of constant length, shifted by one each
-row, which LLVM keeps in registers once the band loops are unrolled (at (4, 4, 2): one spilled
-value in the ascending loop). One variant compiles per (half-bandwidth, mass reach, damping
-reach): the ballasted track's (4, 4, 2) and the absorbing ends' (3, 3, 1), about 1.5 s each
-when cold, then loaded from numba's on-disk cache (the closure holds numbers only, so its cache
-key is stable).
+kernel is written out by hand for half-bandwidth 3 and a diagonal damping (its register names are
+the band offsets), and its batched kernel is built on that layout; this one is the same two-pass
+scheme with the band loops written once and unrolled by the compiler. The kernel is a closure of the
+half-bandwidths (:func:`_kernel`), so they are compile-time constants; the recurrences, the matvec
+arguments and the pending sums live in tuples of constant length, shifted by one each row, which
+LLVM keeps in registers once the band loops are unrolled (at (4, 4, 2): one spilled value in the
+ascending loop). One variant compiles per (half-bandwidth, mass reach, damping reach): the ballasted
+track's (4, 4, 2) and the absorbing ends' (3, 3, 1), about 1.5 s each when cold, then loaded from
+numba's on-disk cache (the closure holds numbers only, so its cache key is stable).
 
 Each step is two fused sweeps (as in fast.py; the second effective matrix factored ``U U^T`` so
 that its triangular sweeps run opposite to the first solve's):
@@ -55,10 +53,7 @@ import time
 import numpy as np
 
 from railpad_sim.solve.backends import fast
-from railpad_sim.solve.backends.jit import (
-    AVAILABLE,
-    jit,
-)  # noqa: F401 (REASON re-exported)
+from railpad_sim.solve.backends.jit import AVAILABLE, REASON, jit  # noqa: F401 (REASON re-exported)
 from railpad_sim.solve.bathe import BatheStepper
 from railpad_sim.solve.loads import HarmonicPointLoad
 from railpad_sim.solve.system import DynamicSystem
@@ -279,9 +274,8 @@ class FusedBandStepper(fast.CompiledBatheStepper):
     """:class:`BatheStepper` whose steps run in one fused compiled kernel: one case, a linear
     system of any half-bandwidth up to :data:`MAX_BW` with any banded damping, a
     :class:`HarmonicPointLoad` without static part. Attributes, counters, load handling and
-    results as :class:`railpad_sim.solve.backends.fast.CompiledBatheStepper` (to rounding); ``u, v,
-    a`` are
-    plain arrays, assigning them between calls is honoured."""
+    results as :class:`railpad_sim.solve.backends.fast.CompiledBatheStepper` (to rounding);
+    ``u, v, a`` are plain arrays, assigning them between calls is honoured."""
 
     def __init__(self, system: DynamicSystem, dt_s: float, force: HarmonicPointLoad, *, u0=None,
                  v0=None, t0_s: float = 0.0, gamma: float = 0.5):

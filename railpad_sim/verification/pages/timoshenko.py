@@ -40,9 +40,8 @@ MESH_RULE_WHY = ("The mesh rule claims 0.5 % of a converged mesh up to the highe
 #: observed convergence order, each mesh doubling
 ORDER_LOW, ORDER_HIGH = 1.8, 2.6
 ORDER_WHY = ("On the supported track the element converges as O(L^2) (railpad_sim/solve/mesh.py): "
-             "the "
-             "observed order log2(e_q / e_2q) must be 2 within the pre-asymptotic spread; below "
-             "1.8 the element would converge more slowly than the rule assumes.")
+             "the observed order log2(e_q / e_2q) must be 2 within the pre-asymptotic spread; "
+             "below 1.8 the element would converge more slowly than the rule assumes.")
 #: an independent open-source model: 1063-1087 Hz for 60E1-like values
 PINNED_PINNED_Hz = (1063.0, 1087.0)
 PEAK_ABS_Hz = 2.0
@@ -65,8 +64,7 @@ THEORIES_WHY = ("The same track with either rail: an independent open-source mod
                 "a missing shear term gives 0 %, a wrong kappa G A moves all three.")
 #: the mesh rule against a converged mesh (q = 32 Euler-Bernoulli, q = 64 Timoshenko)
 MESH_RULE_WHY = ("The rule (railpad_sim/solve/mesh.py) promises 0.5 % of a converged mesh up to "
-                 "the "
-                 "highest frequency asked. Checked where it was calibrated: 40 bays with "
+                 "the highest frequency asked. Checked where it was calibrated: 40 bays with "
                  "absorbing ends, slab and ballasted, 0 and 100 kN, load over a pad and at "
                  "mid-span (q rounded up to even there, as the CLI does), receptance at the load "
                  "and 1.35 m and 3 m away, against q = 32 "
