@@ -120,6 +120,8 @@ def test_imports_inside_functions_only_for_heavy_optional_dependencies():
     package's own modules (the layers make every such import safe at the top)."""
     found = []
     for rel, path in _modules():
+        if rel == "__init__.py":
+            continue            # the package's lazy attribute access to the API (PEP 562)
         tree = ast.parse(open(path, encoding="utf-8").read())
         for fn in ast.walk(tree):
             if not isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):

@@ -409,7 +409,6 @@ def test_track_node_switches_the_transfer_samples_on_and_refuses_a_track_too_sho
     positions of ``railpad_sim.solve.transfer`` and, at the load point, the load-point samples of
     the same steps; a rebuild to a track too short for them is refused with the reason."""
     import threading
-    import time
 
     from std_msgs.msg import Float64MultiArray
 
@@ -436,8 +435,10 @@ def test_track_node_switches_the_transfer_samples_on_and_refuses_a_track_too_sho
                                     qos.samples(1000))
     try:
         client.wait_connected(timeout=90.0)
-        time.sleep(0.5)
-        assert not far                                  # off by default
+        marker = LoadCommand(0.0, 1.0, 250.0)
+        client.send(marker)
+        client.wait_for(lambda: client.samples_for(marker)[0].size > 0, 60, "the marker's samples")
+        assert not far                  # off by default: none beside the marker's samples
         (ok,) = _set_params(client, ns=ns, **{"publish.decay_positions": True})
         assert ok.successful, ok.reason
         client.send(LoadCommand(0.0, 1.0, 300.0))

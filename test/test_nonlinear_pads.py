@@ -20,11 +20,15 @@ compiled band stepper when numba is there), and their checks hold for either.
 
 import pytest
 
-from railpad_sim.verification.pages import nonlinear_pads as nl
+from railpad_sim.verification.nonlinear import common as nl_common
+from railpad_sim.verification.nonlinear import convergence as nl_convergence
+from railpad_sim.verification.nonlinear import energy as nl_energy
+from railpad_sim.verification.nonlinear import lift_off as nl_lift_off
+from railpad_sim.verification.nonlinear import limits as nl_limits
 
 # -- 1. one pad, one mass, against solve_ivp --------------------------------------------------
 
-@pytest.mark.parametrize("case", sorted(nl.oscillator_cases()))
+@pytest.mark.parametrize("case", sorted(nl_convergence.oscillator_cases()))
 def test_one_pad_one_mass_against_solve_ivp(case):
     """M x'' + C x' + K x + F_pad - P_clip = f(t) with the pad's own damping (c0, c(F_e)) and a
     relaxation time of 4 ms (comparable to the 10 ms period, so z moves a lot), against Radau
@@ -35,15 +39,16 @@ def test_one_pad_one_mass_against_solve_ivp(case):
     difference is the integrator's O(dt^2) error, no model mismatch. A different force law
     (wrong gamma, damping taken at the total force, z advanced by another rule) leaves an O(1)
     floor there: ratios -> 1."""
-    r = nl.oscillator_against_solve_ivp(case)
+    r = nl_convergence.oscillator_against_solve_ivp(case)
     # the reference's own error, against an explicit 8th-order method at rtol 1e-12: it must be
     # negligible (< 1e-8 of the motion) beside the finest Bathe error (~6e-5)
-    assert r.reference_error < nl.OSC_REFERENCE_RTOL
+    assert r.reference_error < nl_common.OSC_REFERENCE_RTOL
     assert r.separations == 0
-    lo, hi = nl.OSC_RATIO_RANGE
+    lo, hi = nl_common.OSC_RATIO_RANGE
     assert all(lo < q < hi for q in r.ratios), (r.errors, r.ratios)
-    assert r.errors[0] < nl.OSC_ERROR_MAX, r.errors   # 200 steps: ~1e-3 (step), 3e-3 (harmonic)
-    assert r.richardson < nl.OSC_RICHARDSON_FRACTION * r.errors[2], (r.richardson, r.errors)
+    # 200 steps: ~1e-3 (step), 3e-3 (harmonic)
+    assert r.errors[0] < nl_common.OSC_ERROR_MAX, r.errors
+    assert r.richardson < nl_common.OSC_RICHARDSON_FRACTION * r.errors[2], (r.richardson, r.errors)
 
 
 # -- 2. second-order convergence of the nonlinear track ---------------------------------------
@@ -62,12 +67,12 @@ def test_nonlinear_track_converges_at_second_order():
     that excites the mesh's unresolved modes (up to ~16 kHz), whose velocity the pad dashpots
     feed into the pad forces; their error then falls like dt^1.4 (ratios 2.5-3.2) until dt
     resolves them, while the displacement still converges at second order."""
-    r = nl.track_convergence()
+    r = nl_convergence.track_convergence()
     assert r.separations == 0
-    lo, hi = nl.TRACK_RATIO_RANGE
+    lo, hi = nl_common.TRACK_RATIO_RANGE
     for q, e in r.errors.items():
         assert all(lo < x < hi for x in r.ratios[q]), (q, e, r.ratios[q])
-        assert e[0] < nl.TRACK_ERROR_MAX, e       # ~3e-3 at 40 steps a period
+        assert e[0] < nl_common.TRACK_ERROR_MAX, e       # ~3e-3 at 40 steps a period
 
 
 # -- 3. energy --------------------------------------------------------------------------------
@@ -82,25 +87,25 @@ def test_energy_is_conserved_with_elastic_undamped_pads():
     must stay equal to the pulse's work, W = int (P - P0) du (trapezoidal, O(dt^2) ~ 3e-5).
 
     Why Bathe's numerical dissipation is below 1e-4 here: for gamma = 0.5 its spectral radius
-    is 1 - (w dt)^4 / 288 (measured on one dof, see nl.bathe_decay), an energy loss of
+    is 1 - (w dt)^4 / 288 (measured on one dof, see nl_energy.bathe_decay), an energy loss of
     N (w dt)^4 / 144 over N steps: 1e-4 over 10^4 steps for w dt = 0.035, i.e. 550 Hz at
     dt = 10 us. The pulse's force spectrum (main lobe to 2 / Tp = 400 Hz, side lobes falling as
     f^-3) puts the ringing energy just above the cut-on (~220-300 Hz): measured drift ~8e-6.
     A first-order or wrong-weighted second sub-step, a force that is not the gradient of psi
     (e.g. a wrong gamma on p(z)), or dt = 20 us (16x the loss) all break it."""
-    r = nl.undamped_energy()
-    assert abs(r.stored_error) < nl.PULSE_WORK_RTOL    # the pulse's work, stored (~3e-5)
-    assert r.z_change <= nl.Z_HELD_RTOL
+    r = nl_energy.undamped_energy()
+    assert abs(r.stored_error) < nl_common.PULSE_WORK_RTOL    # the pulse's work, stored (~3e-5)
+    assert r.z_change <= nl_common.Z_HELD_RTOL
     assert r.separations == 0
     # the energy is there to be lost: the track rings to the end (kinetic energy ~ W at times)
-    assert r.ringing > nl.RINGING_MIN
-    assert r.drift < nl.UNDAMPED_DRIFT_MAX, r.drift
+    assert r.ringing > nl_common.RINGING_MIN
+    assert r.drift < nl_common.UNDAMPED_DRIFT_MAX, r.drift
 
 
 def test_bathe_numerical_dissipation_is_fourth_order():
     # the estimate the energy test argues with: 1 - rho = (w dt)^4 / 288 for small w dt
     for w_dt in (0.02, 0.05, 0.1):
-        assert nl.bathe_decay(w_dt) == pytest.approx(w_dt ** 4 / 288, rel=0.01)
+        assert nl_energy.bathe_decay(w_dt) == pytest.approx(w_dt ** 4 / 288, rel=0.01)
 
 
 def test_energy_balance_with_damped_relaxing_pads():
@@ -113,11 +118,11 @@ def test_energy_balance_with_damped_relaxing_pads():
     loss ~1e-5 (measured imbalance ~1e-4). Both dissipations carry a third or more of the
     input here, so leaving either out, or a z that relaxes by another rule than the one psi
     is the free energy of, fails by far."""
-    r = nl.damped_balance()
+    r = nl_energy.damped_balance()
     assert r.separations == 0
-    assert r.dashpot_share > nl.DASHPOT_SHARE_MIN             # both matter
-    assert r.relaxation_share > nl.RELAXATION_SHARE_MIN
-    assert r.imbalance < nl.DAMPED_IMBALANCE_MAX, r.imbalance
+    assert r.dashpot_share > nl_common.DASHPOT_SHARE_MIN             # both matter
+    assert r.relaxation_share > nl_common.RELAXATION_SHARE_MIN
+    assert r.imbalance < nl_common.DAMPED_IMBALANCE_MAX, r.imbalance
 
 
 # -- 4. the 0 -> 100 kN step in TrackSimulation ------------------------------------------------
@@ -135,21 +140,21 @@ def test_static_load_step_in_track_simulation_settles_to_solve_static():
 
     All along: no pad force below zero, a zero force exactly where (and only where) a pad is
     separated, and the force agrees with the independent law at the pads' state."""
-    r = nl.static_step()
+    r = nl_energy.static_step()
     assert r.min_force_N >= 0.0
     assert r.separated_force_max_N == 0.0 and r.contact_force_min_N > 0.0
-    assert r.law_excess_N <= nl.LAW_ATOL_N
-    assert r.u_error < nl.STATIC_RTOL
-    assert r.force_error < nl.STATIC_RTOL
+    assert r.law_excess_N <= nl_common.LAW_ATOL_N
+    assert r.u_error < nl_common.STATIC_RTOL
+    assert r.force_error < nl_common.STATIC_RTOL
     assert r.t_end_s == pytest.approx(0.1)
     # the bay count: the load point and the pads within 6 m of it as at 200 bays
-    assert r.bays_u_error <= nl.BAYS_RTOL
-    assert r.bays_preload_error <= nl.BAYS_RTOL
+    assert r.bays_u_error <= nl_common.BAYS_RTOL
+    assert r.bays_preload_error <= nl_common.BAYS_RTOL
 
 
 # -- 5. lift-off ------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("case", sorted(nl.lift_off_cases()))
+@pytest.mark.parametrize("case", sorted(nl_lift_off.lift_off_cases()))
 def test_lift_off_and_re_contact(case):
     """While a pad is separated (NonlinearPads.contact False) its force is exactly 0, and > 0
     in contact; the force and the contact flag agree with the independent law at the pads'
@@ -165,21 +170,21 @@ def test_lift_off_and_re_contact(case):
     force impulse, a z or x reset, energy from the clip) would show as E + D above W; the
     issue's own criterion, E after re-contact <= E before lift-off + the work in between, is
     asserted per episode (E = KE + strain + sum psi, all pads in contact at both ends)."""
-    r = nl.lift_off(case)
+    r = nl_lift_off.lift_off(case)
     assert r.separated_force_max_N == 0.0 and r.contact_force_min_N > 0.0
-    assert r.law_excess_N <= nl.LAW_ATOL_N
+    assert r.law_excess_N <= nl_common.LAW_ATOL_N
     assert r.contact_mismatches == 0
     assert r.min_dissipation >= -1e-9                        # passive
     assert r.separations == r.transitions > 0
-    assert r.most_separated >= nl.LIFT_OFF_MIN_SEPARATED      # several pads off at once
+    assert r.most_separated >= nl_common.LIFT_OFF_MIN_SEPARATED      # several pads off at once
     # With relaxation, z is held while a pad is separated, so its rate (and the relaxation's
     # dissipation) jumps at every lift-off and re-contact: a local error at each switching
     # step that shrinks with dt (measured 3.4e-4 at dt = 20 us, 1.0e-4 at 10 us), hence the
     # issue's damped bound 1e-3 there; the elastic case has no such jump (1e-4). A gain is
     # excluded per episode below.
-    assert r.imbalance < nl.lift_off_imbalance_max(case), r.imbalance
+    assert r.imbalance < nl_lift_off.lift_off_imbalance_max(case), r.imbalance
     assert r.episodes >= 2, r.episodes                       # re-contact, twice
-    assert r.worst_gain <= nl.EPISODE_GAIN_MAX, r.worst_gain
+    assert r.worst_gain <= nl_common.EPISODE_GAIN_MAX, r.worst_gain
 
 
 def test_long_lift_off_does_not_create_energy():
@@ -192,9 +197,9 @@ def test_long_lift_off_does_not_create_energy():
     under 0.3 mm in such a flight and nothing is gained; the tolerance (1 % of the work) is far
     above the integrator's error at dt = 10 us (the kinked potential balances to 5e-2 J).
     Fixed by holding z while the pad is separated (pad_dynamics)."""
-    r = nl.long_flight()
+    r = nl_lift_off.long_flight()
     assert r.re_contacted and r.separations == 1
-    assert r.gain_J <= nl.FLIGHT_GAIN_MAX * r.work_J, (r.gain_J, r.work_J)
+    assert r.gain_J <= nl_common.FLIGHT_GAIN_MAX * r.work_J, (r.gain_J, r.work_J)
 
 
 # -- 6. small-amplitude limit -----------------------------------------------------------------
@@ -216,15 +221,15 @@ def test_small_amplitude_limit_equals_the_linearised_response():
     Directly, H_nl matches the SLS receptance as closely as the linearised time response
     matches its own frequency-domain receptance (the settling and dispersion accuracy at this
     step, ~3e-5 and 0.005 deg), plus the same 3e-6."""
-    r = nl.small_amplitude()
+    r = nl_limits.small_amplitude()
     assert r.separations == 0
     assert r.amplitude_m > 1e-9                               # ~9e-9 m for 1 N
-    assert r.off_deviation < nl.SMALL_AMPLITUDE_RTOL
-    assert r.off_ratio_error < nl.SMALL_AMPLITUDE_RTOL
-    lo, hi = nl.SLS_EFFECT_RANGE
+    assert r.off_deviation < nl_common.SMALL_AMPLITUDE_RTOL
+    assert r.off_ratio_error < nl_common.SMALL_AMPLITUDE_RTOL
+    lo, hi = nl_common.SLS_EFFECT_RANGE
     assert lo < abs(r.effect) < hi                            # ~3e-5 amplitude, -2e-3 deg
-    assert abs(r.measured - r.effect) < nl.SLS_MATCH, (r.measured, r.effect)
-    assert r.sls_error < r.own_accuracy + nl.SLS_MATCH
+    assert abs(r.measured - r.effect) < nl_common.SLS_MATCH, (r.measured, r.effect)
+    assert r.sls_error < r.own_accuracy + nl_common.SLS_MATCH
 
 
 def test_default_relaxation_moves_the_paper_receptance_by_under_0p1_percent():
@@ -233,11 +238,11 @@ def test_default_relaxation_moves_the_paper_receptance_by_under_0p1_percent():
     amplitude and 0.1 deg in phase (its effect is (gamma - 1) / (gamma w tau) of the pad
     stiffness, ~6e-4 at 10 Hz, partly carried by the rail: measured <= 0.03 deg there). The
     check can fail: a 100 times shorter tau breaks it, and the effect is there (a lag)."""
-    r = nl.relaxation_effect()
-    assert r.least_lag_deg > nl.PAPER_LAG_MIN_DEG            # relaxation adds loss: a lag
-    assert r.short_tau_phase_deg > nl.PAPER_PHASE_DEG_MAX
-    assert r.worst_amplitude < nl.PAPER_AMPLITUDE_MAX, r.worst_amplitude
-    assert r.worst_phase_deg < nl.PAPER_PHASE_DEG_MAX, r.worst_phase_deg
+    r = nl_limits.relaxation_effect()
+    assert r.least_lag_deg > nl_common.PAPER_LAG_MIN_DEG            # relaxation adds loss: a lag
+    assert r.short_tau_phase_deg > nl_common.PAPER_PHASE_DEG_MAX
+    assert r.worst_amplitude < nl_common.PAPER_AMPLITUDE_MAX, r.worst_amplitude
+    assert r.worst_phase_deg < nl_common.PAPER_PHASE_DEG_MAX, r.worst_phase_deg
 
 
 # -- 7. static limit --------------------------------------------------------------------------
@@ -252,9 +257,9 @@ def test_slow_ramp_settles_to_solve_static():
     6-21, pads relaxing at once 0.13-0.25 (the dashpots alone), tau / 2 0.35-0.61). 40 tau after the
     ramp (~13 creep times) it has settled to solve_static to 1e-4 in every displacement and
     pad force (measured ~3e-7)."""
-    r = nl.slow_ramp()
-    lo, hi = nl.RAMP_LAG_RANGE
+    r = nl_limits.slow_ramp()
+    lo, hi = nl_common.RAMP_LAG_RANGE
     assert all(lo < q < hi for q in r.lag_ratios), r.lag_ratios
-    assert r.u_error < nl.STATIC_RTOL
-    assert r.force_error < nl.STATIC_RTOL
+    assert r.u_error < nl_common.STATIC_RTOL
+    assert r.force_error < nl_common.STATIC_RTOL
     assert r.separations == 0

@@ -155,34 +155,21 @@ def test_replays_every_message_with_original_bytes_and_timing(bag, listener):
     # the raw CDR bytes go out unchanged and in order
     for topic in ("/clock", "/rp/load_point/samples", "/sweep/results", "/rp/pads/positions"):
         assert [d for _, d in listener.got[topic]] == [m.data for m in rec.messages_on(topic)]
-    # timing: 1 s of log time at rate 2 takes ~0.5 s; gaps scale by 1/rate
+    # the timing (log time over the rate, loops on one grid) is sweep.playback's, tested on a
+    # fake clock in test_playback.py; here: the messages of every topic arrive in log order
     clock = listener.times("/clock")
-    log = np.array([m.log_time_ns for m in rec.messages_on("/clock")]) / 1e9
-    slope = np.polyfit(log - log[0], clock - clock[0], 1)[0]
-    assert slope == pytest.approx(0.5, rel=0.15)
-    assert (clock[-1] - clock[0]) == pytest.approx(SPAN_S / 2, rel=0.2)
-    samples = listener.times("/rp/load_point/samples")
-    log_s = np.array([m.log_time_ns for m in rec.messages_on("/rp/load_point/samples")]) / 1e9
-    gaps, want = np.diff(samples), np.diff(log_s) / 2
-    # uneven recorded gaps (2.8 ms ... 103 ms at rate 2): arrivals follow them
-    assert np.corrcoef(gaps, want)[0, 1] > 0.9
-    assert np.median(np.abs(gaps - want)) < 0.01
-    # across topics: the last result arrives ~0.5 s after the first message
-    first = min(listener.times(t)[0] for t in ("/clock", "/rp/load_command"))
-    assert listener.times("/sweep/results")[-1] - first == pytest.approx(0.5, rel=0.2)
+    assert np.all(np.diff(clock) >= 0)
 
 
-def test_rate_scales_duration_topics_filter_and_offsets(bag, listener):
+def test_topics_filter_and_offsets(bag, listener):
     rec = read_recording(bag)
-    # slow, filtered: only /clock and the samples, 1 s of log time at rate 0.5 takes ~2 s
+    # slow, filtered: only /clock and the samples
     proc = replay(bag, "rate:=0.5", "topics:=['/clock', 'rp/load_point/samples']")
     code, out = finish(proc)
     assert code == 0 and "Traceback" not in out, out
     counts = listener.counts()
     assert counts["/clock"] == 101 and counts["/rp/load_point/samples"] == 20
     assert sum(counts.values()) == 121
-    slow = listener.times("/clock")
-    assert (slow[-1] - slow[0]) == pytest.approx(2 * SPAN_S, rel=0.15)
     # offsets: log time 0.25 .. 0.75 s at rate 4
     before = listener.counts()["/clock"]
     proc = replay(bag, "rate:=4.0", "start_offset_s:=0.25", "end_offset_s:=0.75",
@@ -192,8 +179,6 @@ def test_rate_scales_duration_topics_filter_and_offsets(bag, listener):
     window = [m for m in rec.messages_on("/clock")
               if _ns(0.25) <= m.log_time_ns <= _ns(0.75)]
     assert listener.counts()["/clock"] - before == len(window) == 51
-    fast = listener.times("/clock")[before:]
-    assert (fast[-1] - fast[0]) / (slow[-1] - slow[0]) == pytest.approx(0.5 / 4 / 2, rel=0.25)
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
@@ -202,9 +187,6 @@ def test_loop_until_signal_exits_cleanly(bag, listener, sig):
     listener.wait_for(lambda c: c["/clock"] > 150, timeout=30, what="a second pass")
     code, out = stop_node(proc, sig)
     assert code == 0 and "Traceback" not in out, out
-    # looping keeps the pace: about 101 clocks per 0.25 s pass
-    t = listener.times("/clock")
-    assert (t[-1] - t[0]) / (t.size - 1) == pytest.approx(0.01 / 4, rel=0.3)
 
 
 @pytest.mark.parametrize("params, what", [

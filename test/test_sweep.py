@@ -669,13 +669,12 @@ def test_signal_mid_sweep_leaves_a_valid_file(tmp_path, sig):
 
 
 def test_track_node_absent_fails_within_the_timeout(tmp_path):
+    # when it fails (the wait, then point_attempts timeouts) is the scheduler's, on a fake
+    # clock: test_scheduler.test_no_node_at_all_fails_after_attempts_times_timeout
     path = tmp_path / "none.mcap"
-    start = time.monotonic()
     sw = sweep_node(path, ["/nobody"], [0.0], [200.0, 300.0], 2.0)
-    code = sw.wait(30)
-    took = time.monotonic() - start
+    code = sw.wait(120)
     assert code == 1, sw.text
-    assert took < 2.0 * (1 + 3) + 15, took     # the wait, then point_attempts timeouts
     assert "no track_node answered within 2 s" in sw.text
     assert "2 point(s) failed" in sw.text and "P0 0 kN, 300 Hz" in sw.text
     rec = read_recording(path)
@@ -693,9 +692,9 @@ def test_track_node_stopped_then_restarted(tmp_path):
         sw = sweep_node(path, [ns], [0.0], freqs, timeout)
         sw.wait_for(r"\[2/12\]", timeout=60)
         tn.stop()
-        killed = time.monotonic()
-        sw.wait_for(r"track_node /restart is not answering", timeout=timeout + 5)
-        assert time.monotonic() - killed < timeout + 3.0
+        # how soon a silent node is noticed is the scheduler's (fake clock:
+        # test_scheduler.test_silent_node_hands_its_point_over_and_answers_again)
+        sw.wait_for(r"track_node /restart is not answering", timeout=120)
         assert sw.p.poll() is None
         tn2 = track_node(ns, "real_time_factor:=0.3")
         code = sw.wait(90)

@@ -53,7 +53,10 @@ def node(config_path, tmp_path_factory):
     proc, client = next(gen)
     rec.add_topic(f"{NS}/{ww.SAMPLES_TOPIC}", ww.SAMPLES_TYPE)
     wheels = WheelChannel(client, NS, record=rec)
-    time.sleep(1.0)                     # discovery of the new endpoints
+    # discovery of the new endpoints: the node subscribes to the commands and publishes samples
+    client.wait_for(lambda: wheels.pub.get_subscription_count() >= 1
+                    and client.node.count_publishers(wheels.samples_topic) >= 1, 60,
+                    "the wheel topics discovered")
     yield proc, client, wheels, rec, path
     rec.close()
     next(gen, None)
@@ -119,18 +122,15 @@ def test_pass_is_paced_by_the_real_time_factor(node):
         pid = _next_id(wheels)
         wheels.send(WheelCommand(80e3, 30.0, 0.0))
         client.wait_for(lambda: wheels.batches(pid), 30, "the first batch of the pass")
-        with client.lock:
-            i0 = len(wheels.arrivals) - 1
         # a load command meanwhile waits for the pass: the fixed-load track stands still
+        # (checked once two more batches of the pass have come; the pace itself is the
+        # runner's, on a fake clock: test_track_runner)
         good = LoadCommand(0.0, 1.0, 140.0)
         client.send(good)
-        time.sleep(0.5)
+        client.wait_for(lambda: len(wheels.batches(pid)) >= 3, 60, "two more batches")
         assert not any(b.final for b in wheels.batches(pid))
         assert client.samples_for(good)[0].size == 0
         wheels.wait_final(pid, timeout=60)
-        with client.lock:
-            span = wheels.arrivals[-1] - wheels.arrivals[i0]
-        assert span >= 4.0 - 0.1, span
         client.wait_for(lambda: client.samples_for(good)[0].size > 0, what="the load after")
         with client.lock:
             steps = np.concatenate([b.steps for b in client.batches])
@@ -205,11 +205,11 @@ def test_bad_wheel_commands_are_rejected_and_the_node_runs_on(node, cmd, text):
     before = len(wheels.batches())
     wheels.send(cmd)
     EXPECTED_LOG.append("wheel command rejected: " + text)
-    time.sleep(0.3)
-    assert proc.poll() is None and len(wheels.batches()) == before, "accepted"
     good = LoadCommand(0.0, 1.0, 160.0 + len(EXPECTED_LOG))
     client.send(good)
     client.wait_for(lambda: client.samples_for(good)[0].size > 0, what="the next command")
+    # the rejection itself is in the node's log (EXPECTED_LOG, checked when it stops)
+    assert proc.poll() is None and len(wheels.batches()) == before, "accepted"
 
 
 def test_a_sweep_records_a_pass_on_its_track_node(tmp_path):

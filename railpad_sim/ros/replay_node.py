@@ -47,6 +47,7 @@ from rclpy.qos import (
 from railpad_sim.io.recording import INFINITE_DURATION, RecordingStream, iter_log_time_order
 from railpad_sim.io.wire import samples as wire_samples
 from railpad_sim.model.params import check_number
+from railpad_sim.sweep import playback
 
 from ..errors import ConfigError, RailpadSimError
 from .domain import init_rclpy, signalled
@@ -322,22 +323,18 @@ class ReplayNode(Node):
                     return
         if self._wait(s["delay_s"]):
             return
-        span, rate = self.span_s, s["rate"]
-        messages = self._primed()       # the first chunk read before the clock starts
-        start = time.monotonic()
-        while True:
-            for pub, data, t_ns in messages:
-                if self._wait(start + (t_ns - self.first_ns) / 1e9 / rate - time.monotonic()):
-                    return
-                pub.publish(data)
-                self.published += 1
-            if not s["loop"]:
-                break
-            # next pass starts where this one ended: deadlines stay on the same wall grid
-            start += span
-            messages = self._primed()
-            if span <= 0 and self._wait(0.01):
-                return
+        first = self._primed()      # the first chunk read before the clock starts
+        passes = iter([first])
+
+        def messages():
+            return next(passes, None) or self._primed()
+
+        def publish(pub, data):
+            pub.publish(data)
+            self.published += 1
+        if playback.play(messages, publish, self.first_ns, s["rate"], self.span_s, s["loop"],
+                         time.monotonic, self._wait) is None:
+            return
         end = time.monotonic() + ACK_TIMEOUT_S
         for pub in self.publishers_.values():
             if self.stop.is_set():

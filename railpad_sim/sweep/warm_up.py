@@ -54,15 +54,29 @@ def _wheel_pass(overrides: dict) -> None:
 
 
 NONLINEAR = {"pad.dynamic_model": "nonlinear"}
-#: job name -> what it runs (each in its own process), the longest compiles first
+BALLASTED = {"support.type": "ballasted"}
+ABSORBING = {"track.ends": "absorbing"}
+
+
+def _linear() -> None:
+    """The fused linear-harmonic kernels (slab, ballasted, absorbing ends) and the settle
+    checks: what a linearised sweep runs."""
+    fast.warmup()
+    settling.warmup()
+    _track(BALLASTED)
+    _track(ABSORBING)
+
+
+#: job name -> what it runs, each in its own process: one job per compiled band kernel (the
+#: band kernel is compiled per band shape, so no two jobs compile the same one side by side),
+#: the longest first
 JOBS: dict[str, Callable[[], object]] = {
-    "wheel-pass-nonlinear": lambda: _wheel_pass(NONLINEAR),
-    "wheel-pass": lambda: _wheel_pass({}),
-    "nonlinear-pads": lambda: _track(NONLINEAR),
-    "fused-linear": fast.warmup,
-    "settling": settling.warmup,
-    "ballasted": lambda: _track({"support.type": "ballasted"}),
-    "absorbing-ends": lambda: _track({"track.ends": "absorbing"}),
+    "pass-nonlinear": lambda: (_wheel_pass(NONLINEAR), _track(NONLINEAR)),
+    "pass-linear": lambda: _wheel_pass({}),
+    "pass-ballasted": lambda: _wheel_pass(BALLASTED),
+    "nonlinear-ballasted": lambda: _track({**BALLASTED, **NONLINEAR}),
+    "nonlinear-absorbing": lambda: _track({**ABSORBING, **NONLINEAR}),
+    "linear": _linear,
 }
 
 
