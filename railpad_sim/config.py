@@ -17,7 +17,7 @@ import dataclasses
 import difflib
 import functools
 import os
-import re
+from collections import abc
 from typing import Any
 
 import yaml
@@ -27,6 +27,7 @@ from .components import Support
 from .errors import ConfigError
 from .pad import PadLaw
 from .pad_dynamics import PadDynamics
+from .params import YAML12_FLOAT
 from .static import NewtonSettings
 from .steady import SettlingCriteria
 from .track import Geometry, Rail, TrackModel
@@ -71,16 +72,29 @@ def flatten(tree: dict, prefix: str = "") -> dict[str, Any]:
 
 
 class _Loader(yaml.SafeLoader):
-    """YAML 1.2 floats: ``6.4e6`` is a number (PyYAML's YAML 1.1 reads it as a string)."""
+    """PyYAML's safe loader, with what ROS 2 files hold beyond YAML 1.1: YAML 1.2 floats
+    (``6.4e6``, ``1e-06`` are numbers, not strings) and launch_ros's ``!!python/tuple`` lists
+    (it writes parameters with ``yaml.dump``); duplicate keys are refused."""
+
+    def construct_mapping(self, node, deep=False):
+        seen: set = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)
+            if isinstance(key, abc.Hashable) and key in seen:
+                raise yaml.constructor.ConstructorError(
+                    "while constructing a mapping", node.start_mark,
+                    f"found duplicate key {key!r}", key_node.start_mark)
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
+    def construct_tuple(self, node):
+        return tuple(self.construct_sequence(node, deep=True))
 
 
-_Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
-                   |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
-                   |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
-                   |[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$""", re.X),
-    list("-+0123456789."))
+_Loader.add_constructor("tag:yaml.org,2002:python/tuple", _Loader.construct_tuple)
+
+
+_Loader.add_implicit_resolver("tag:yaml.org,2002:float", YAML12_FLOAT, list("-+0123456789."))
 
 
 def section_keys(node: str) -> tuple[str, ...]:

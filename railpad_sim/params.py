@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from typing import Any, ClassVar
 
 import numpy as np
@@ -28,6 +29,23 @@ def param(default, description: str, *, low=None, high=None, low_open=False, hig
         "low_open": low_open, "high_open": high_open, "choices": choices, "text": text})
 
 
+#: a float as YAML 1.2 (and rcl's parser) reads one: ``1e-06``, ``6.4e6``, ``2.``, ``.inf``;
+#: PyYAML (YAML 1.1, ``ros2 param load``) reads the forms without a dot as strings
+YAML12_FLOAT = re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+                   |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+                   |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+                   |[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$""", re.X)
+
+
+def number_from_text(text: str) -> float | None:
+    """The float a string holds in a YAML 1.2 float form (``"1e-06"`` -> 1e-06), else None."""
+    text = text.strip()
+    if not YAML12_FLOAT.match(text) and not re.fullmatch(r"[-+]?[0-9]+", text):
+        return None
+    low = text.lower().replace("_", "")
+    return float(low.replace(".inf", "inf").replace(".nan", "nan"))
+
+
 def range_text(low=None, high=None, low_open=False, high_open=False,
                integer=False) -> str:
     """Human-readable allowed range, e.g. ``a finite number > 0 and <= 0.1``."""
@@ -45,7 +63,11 @@ def check_number(qualified: str, value, low=None, high=None, low_open=False, hig
     """The one numeric guard: ``value`` as an int (``integer``) or a finite float inside the
     bounds, or ConfigError naming ``qualified``, the value and the allowed range."""
     def bad():
-        return ConfigError(qualified, value, range_text(low, high, low_open, high_open, integer))
+        allowed = range_text(low, high, low_open, high_open, integer)
+        if isinstance(value, str):
+            allowed += (" (a string arrived; write the number without quotes, e.g. 20 or "
+                        "1.0e-06)")
+        return ConfigError(qualified, value, allowed)
     if isinstance(value, (bool, np.bool_)) or \
             not isinstance(value, (int, float, np.integer, np.floating)):
         raise bad()

@@ -1,4 +1,6 @@
 """The one parameters file: read identically by the command line and the nodes."""
+import os
+
 import pytest
 import yaml
 
@@ -93,4 +95,71 @@ def test_extreme_values_in_the_file_are_refused(tmp_path, text, field):
             Integration.from_flat(load_section(str(p), "track_node"))
         return
     with pytest.raises(ConfigError, match=field.replace(".", r"\.") + " = .* is not allowed"):
+        load_track_config(str(p))
+
+
+def _launch_ros_params_file(directory, node_name: str, params: dict, i: int) -> str:
+    """A parameters file as launch_ros 0.28 writes one for ``Node(parameters=[{...}])``
+    (``Node._create_params_file_from_dict``: ``yaml.dump`` of the evaluated parameters, whose
+    lists evaluate_parameters makes tuples), under ``node_name`` or the wildcard ``/**``."""
+    path = os.path.join(str(directory), f"launch_params_{i}")
+    with open(path, "w") as h:
+        yaml.dump({node_name: {"ros__parameters": params}}, h, default_flow_style=False)
+    return path
+
+
+def test_params_files_written_by_launch_ros_are_accepted(tmp_path):
+    """sweep.launch.py's parameters as launch_ros writes them: ``!!python/tuple`` lists, a
+    node name in a namespace, ``ros__parameters`` under ``/**``, dotted and nested names."""
+    from railpad_sim.config import check_params_files
+    from railpad_sim.sweep_launch import track_node_overrides
+    sweep = {"track_config": "/x/track.yaml", "track_namespaces": ("/track_1", "/track_2"),
+             "static_loads_N": (0.0, 50000.0), "frequency.list_Hz": (10.0, 20.0),
+             "output.mcap_path": "/tmp/o/sweep.mcap", "settling.tolerance": 1e-06}
+    track = track_node_overrides(load_section(default_config_path(), "sweep_node"))
+    files = [_launch_ros_params_file(tmp_path, name, params, i) for i, (name, params) in
+             enumerate([("/**", sweep), ("/sweep_node", sweep),
+                        ("/track_1/track_node", dict(track)),
+                        ("/**", {"settling": {"tolerance": 1e-3}})])]
+    assert "!!python/tuple" in open(files[0]).read()
+    for path in files:
+        check_params_files(["--ros-args", "--params-file", path])
+    assert load_section(files[1], "sweep_node")["static_loads_N"] == (0.0, 50000.0)
+
+
+@pytest.mark.parametrize("text, match", [
+    ("/**:\n  ros__parameters:\n    static_loads_Nx: !!python/tuple [1.0]\n",
+     r"static_loads_Nx = \(1\.0,\) is not allowed: a parameter of a railpad_sim node"),
+    ("/**/track_node:\n  ros__parameters:\n    track:\n      bays: 10\n      bays: 20\n",
+     "duplicate key 'bays'"),
+    ("/**/track_node:\n  ros__parameters: {}\n/**/track_node:\n  ros__parameters: {}\n",
+     "duplicate key '/\\*\\*/track_node'"),
+    ("/**:\n  ros__parameters:\n    x: !!python/object/apply:os.system [echo]\n",
+     "could not determine a constructor"),
+])
+def test_params_files_still_refuse_unknown_and_duplicate_keys(tmp_path, text, match):
+    from railpad_sim.config import check_params_files
+    p = tmp_path / "p.yaml"
+    p.write_text(text)
+    with pytest.raises(ConfigError, match=match):
+        check_params_files(["--params-file", str(p)])
+
+
+def test_numbers_of_a_dump_in_yaml_1_2_forms(tmp_path):
+    """``ros2 param dump``-like file with the float forms YAML 1.1 reads as strings
+    (``1e-06``, ``6.4e6``): numbers here (as for rcl); a quoted number is a string, and the
+    error says so and how to write it."""
+    p = tmp_path / "dump.yaml"
+    p.write_text("/track_node:\n  ros__parameters:\n    integration:\n"
+                 "      residual_tolerance_N: 1e-06\n    rail:\n"
+                 "      bending_stiffness_N_m2: 6.4e6\n    pad:\n      a1_kN_per_mm: 20\n")
+    from railpad_sim.config import check_params_files
+    check_params_files(["--params-file", str(p)])
+    flat = load_section(str(p), "track_node")
+    assert flat["integration.residual_tolerance_N"] == 1e-6
+    assert load_track_config(str(p)).rail.bending_stiffness_N_m2 == 6.4e6
+    p.write_text("/track_node:\n  ros__parameters:\n    rail:\n"
+                 "      bending_stiffness_N_m2: '6.4e6'\n")
+    with pytest.raises(ConfigError, match=r"rail\.bending_stiffness_N_m2 = '6\.4e6' is not "
+                       r"allowed: .*a string arrived; write the number without quotes"):
         load_track_config(str(p))
