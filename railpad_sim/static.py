@@ -27,9 +27,11 @@ class NewtonSettings(ParamGroup):
     section = "static_solver"
 
     max_iterations: int = param(50, "iteration limit (-)", low=1, high=10000)
-    residual_tolerance_N: float = param(1e-6, "largest allowed out-of-balance force (N)",
+    residual_tolerance_N: float = param(1e-6, "largest allowed out-of-balance force (N); "
+                                        "never below the rounding of K u (fine meshes)",
                                         low=0.0, low_open=True, high=1e3)
-    increment_tolerance_m: float = param(1e-13, "largest allowed last displacement increment (m)",
+    increment_tolerance_m: float = param(1e-13, "largest allowed last displacement increment "
+                                         "(m), unless taken from a residual at rounding",
                                          low=0.0, low_open=True, high=1e-3)
 
 
@@ -60,8 +62,12 @@ def solve_static(model: TrackModel, static_load_N: float,
     rail, e.g. wheels between nodes spread with the Hermite shape functions
     (:func:`railpad_sim.moving.point_load_vector`).
 
-    Raises ConvergenceError when the residual and increment criteria are not both met within
-    ``settings.max_iterations``, and LiftOffError when a pad's total force is not positive.
+    Converged when the out-of-balance force is at most ``settings.residual_tolerance_N`` or
+    the rounding floor of ``K u`` (:func:`_rounding_N`, relative to the system's force scale),
+    and the last increment at most ``settings.increment_tolerance_m`` or taken from a residual
+    at that floor (then it is rounding). Raises ConvergenceError when they are not both met
+    within ``settings.max_iterations``, and LiftOffError when a pad's total force is not
+    positive.
     """
     static_load_N = float(static_load_N)
     if not np.isfinite(static_load_N):
@@ -78,11 +84,15 @@ def solve_static(model: TrackModel, static_load_N: float,
             raise ValueError(f"load_vector of shape {load.shape} is not allowed: "
                              f"{model.n_dofs} finite forces, one per free dof")
     u = np.zeros(model.n_dofs)
-    residual = np.inf
+    residual = increment = allowed = np.inf
+    floor = 0.0         # the rounding floor of the residual at u (N)
     for it in range(1, settings.max_iterations + 1):
         up = local(u, top, bottom)
         internal = matvec(KB, u) + scatter(model.n_dofs, top, bottom, pad.force_N(up))
         r = load - internal
+        # a step from a residual already at the rounding floor is rounding too (fine meshes:
+        # up to ~1e-12 m through the soft pads), so the increment criterion holds for it
+        noise_step = float(np.max(np.abs(r), initial=0.0)) <= floor
         tangent = KB.copy()
         add_pair_tangent(tangent, top, bottom, pad.tangent_stiffness_N_per_m(up))
         du = cho_solve_banded((cholesky_banded(tangent, lower=True), True), r)
@@ -90,19 +100,22 @@ def solve_static(model: TrackModel, static_load_N: float,
         residual = _residual(model, u, load)
         if not np.isfinite(residual):
             break
-        if residual <= max(settings.residual_tolerance_N, _rounding_N(KB, u, load)) and \
-                np.max(np.abs(du)) <= settings.increment_tolerance_m:
+        floor = _rounding_N(KB, u, load)
+        allowed = max(settings.residual_tolerance_N, floor)
+        increment = float(np.max(np.abs(du), initial=0.0))
+        if residual <= allowed and (increment <= settings.increment_tolerance_m or noise_step):
             return _state(model, static_load_N, u, it, residual)
     raise ConvergenceError(
         f"static solve under {static_load_N:g} N did not converge in {settings.max_iterations} "
-        f"Newton iterations (out-of-balance force {residual:.3g} N, allowed "
-        f"{settings.residual_tolerance_N:g} N)")
+        f"Newton iterations (out-of-balance force {residual:.3g} N, allowed {allowed:.3g} N; "
+        f"last increment {increment:.3g} m, allowed {settings.increment_tolerance_m:g} m)")
 
 
 def _rounding_N(KB: np.ndarray, u: np.ndarray, load: np.ndarray) -> float:
     """The out-of-balance force (N) rounding alone leaves in ``K u``: a fine mesh's stiff
-    elements (``12 EI / L^3``) can put it above an absolute tolerance that a coarse mesh
-    meets, so the residual criterion never asks for less than this."""
+    elements (``12 EI / L^3``, ~1e14 N/m at 64 elements a bay) put it above an absolute
+    tolerance that a coarse mesh meets (~1e-4 N at 100 kN), so the residual criterion never
+    asks for less than this, and a Newton step taken from it counts as converged."""
     scale = float(np.max(np.abs(KB[0]))) * float(np.max(np.abs(u))) + float(np.max(np.abs(load)))
     return 64 * np.finfo(float).eps * scale
 

@@ -27,6 +27,20 @@ def test_static_json_reproduces_table1_row(exe):
     assert set(pad0) == {"x_m", "preload_N", "stiffness_N_per_m"}
 
 
+def test_static_on_the_finest_mesh_at_the_load_limits(exe, tmp_path):
+    """``track.elements_per_bay: 64`` (allowed): the static solve converges at 100 kN and at
+    the 10 MN limit (the residual's rounding there is above 1e-6 N), and a 10 MN pull is a
+    lift-off, one line, exit 2 (not a failure to converge)."""
+    cfg = tmp_path / "fine.yaml"
+    cfg.write_text("track_node:\n  ros__parameters:\n    track:\n      elements_per_bay: 64\n")
+    out = json.loads(run(exe, "--config", str(cfg), "static", "--load", "100e3", "1e7",
+                         "--json").stdout)
+    assert [r["static_load_N"] for r in out["results"]] == [100e3, 1e7]
+    pull = run(exe, "--config", str(cfg), "static", "--load=-1e7", check=False)
+    assert pull.returncode == 2 and "lifts the rail off" in pull.stderr, pull.stderr
+    assert "converge" not in pull.stderr and len(pull.stderr.strip().splitlines()) == 1
+
+
 def test_receptance_csv_and_plot(exe, tmp_path):
     csv, png = tmp_path / "r.csv", tmp_path / "r.png"
     run(exe, "receptance", "--load", "0", "100e3", "--freq", "10:1000:10", "--method",

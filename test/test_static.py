@@ -77,3 +77,42 @@ def test_lift_off_is_reported():
     with pytest.raises(LiftOffError, match="lifts the rail off") as err:
         solve_static(model, -100e3)
     assert model.middle_pad in err.value.pads
+
+
+#: the load extremes a command or the command line allows (simulation.LOAD_LIMIT_N)
+def _extremes():
+    from railpad_sim.simulation import LOAD_LIMIT_N
+    return -LOAD_LIMIT_N, 0.0, 100e3, LOAD_LIMIT_N
+
+
+def _mesh_sizes():
+    low, high = (Geometry.__dataclass_fields__["elements_per_bay"].metadata[k]
+                 for k in ("low", "high"))
+    return range(low, high + 1)
+
+
+def test_static_solve_converges_on_every_mesh_at_every_load():
+    """The out-of-balance criterion is relative to the force scale (the rounding of K u: up to
+    ~1e-4 N at 64 elements a bay, above the absolute 1e-6 N), and a step taken from a residual
+    at that floor is converged (its increment, ~1e-12 m, is rounding): before, 100 kN failed
+    from 38 elements a bay up on the developers' machine. Pulling 10 MN lifts the rail off,
+    an answer, not a failure to converge; the default mesh takes its usual 7 iterations."""
+    low, _, mid, high = _extremes()
+    for q in _mesh_sizes():
+        model = TrackModel(geometry=Geometry(elements_per_bay=q))
+        for load in (mid, high):
+            state = solve_static(model, load)
+            assert state.iterations <= 40, (q, load, state.iterations)
+        with pytest.raises(LiftOffError):
+            solve_static(model, low)
+    assert solve_static(MODEL, mid).iterations == 7
+
+
+def test_frequency_solve_converges_on_every_mesh_at_every_load():
+    from railpad_sim.api import Track
+    low, zero, mid, high = _extremes()
+    for q in _mesh_sizes():
+        h = Track(elements_per_bay=q).receptance([300.0], static_load_N=[zero, mid, high])
+        assert np.all(np.isfinite(h.receptance_m_per_N)), q
+    with pytest.raises(LiftOffError):
+        Track(elements_per_bay=64).receptance([300.0], static_load_N=low)
