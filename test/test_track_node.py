@@ -61,12 +61,14 @@ def test_signals_end_the_node_cleanly(sig):
     assert code == 0 and "Traceback" not in out, out
 
 
-def _set_params(client, ns=NS, **values):
+def _set_params(client, ns=NS, messages=(), **values):
+    """SetParameters of ``values`` (Python values) and ``messages`` (rcl_interfaces
+    Parameter messages, as ``ros2 param load`` sends them)."""
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import SetParameters
     cli = client.node.create_client(SetParameters, ns + "/track_node/set_parameters")
     assert cli.wait_for_service(timeout_sec=10)
-    req = SetParameters.Request()
+    req = SetParameters.Request(parameters=list(messages))
     for name, v in values.items():
         pv = ParameterValue()
         if isinstance(v, bool):
@@ -560,7 +562,7 @@ def test_parameter_changes_are_validated_and_rebuild_the_model(node):
     u0 = solve_static(model, 100e3).u_m[model.load_dof]
     assert first.displacement_m[0] == pytest.approx(u0, rel=1e-9)
     (bad,) = _set_params(client, **{"publish.qos_depth": 5})
-    assert not bad.successful and "start-up" in bad.reason
+    assert not bad.successful and "read-only" in bad.reason
     (ok,) = _set_params(client, **{"track.bays": 200})
     assert ok.successful, ok.reason
 
@@ -640,3 +642,42 @@ def test_restart_from_rest_over_dds(node):
     finally:
         (ok,) = _set_params(client, **{"command.restart_from_rest": False})
         assert ok.successful, ok.reason
+
+
+def _types(client, names, ns=NS):
+    from rcl_interfaces.srv import GetParameters
+    cli = client.node.create_client(GetParameters, ns + "/track_node/get_parameters")
+    assert cli.wait_for_service(timeout_sec=10)
+    fut = cli.call_async(GetParameters.Request(names=list(names)))
+    client.wait_for(fut.done, timeout=20, what="get_parameters answered")
+    return [v.type for v in fut.result().values]
+
+
+def test_integer_literals_and_dumped_numbers_keep_doubles_double(node, tmp_path):
+    """``ros2 param set /track_node load.frequency_Hz 300`` sends an INTEGER; ``ros2 param
+    load`` of a dump sends ``1e-06`` as a STRING (PyYAML, YAML 1.1): both arrive as DOUBLE.
+    A real string for a number is refused in one line that says so."""
+    from rcl_interfaces.msg import ParameterType
+    from rclpy.parameter import parameter_dict_from_yaml_file
+    _, client = node
+    (ok,) = _set_params(client, **{"load.frequency_Hz": 300})
+    assert ok.successful, ok.reason
+    assert _types(client, ["load.frequency_Hz"]) == [ParameterType.PARAMETER_DOUBLE]
+    assert _get_params(client, ["load.frequency_Hz"]) == {"load.frequency_Hz": 300.0}
+    dump = tmp_path / "dump.yaml"        # ros2 param dump's layout, a number as 1e-06
+    dump.write_text(f"{NS}/track_node:\n  ros__parameters:\n    integration:\n"
+                    "      residual_tolerance_N: 1e-06\n    load:\n      frequency_Hz: 250\n")
+    values = parameter_dict_from_yaml_file(str(dump), False, target_nodes=[
+        f"{NS}/track_node"])           # what ros2 param load sends
+    assert values["integration.residual_tolerance_N"].value.type == \
+        ParameterType.PARAMETER_STRING
+    results = _set_params(client, messages=values.values())
+    assert len(results) == 2
+    assert all(r.successful for r in results), [r.reason for r in results]
+    assert _types(client, ["integration.residual_tolerance_N", "load.frequency_Hz"]) == \
+        [ParameterType.PARAMETER_DOUBLE] * 2
+    (bad,) = _set_params(client, **{"load.frequency_Hz": "fast"})
+    assert not bad.successful
+    assert "load.frequency_Hz = 'fast' is not allowed" in bad.reason
+    assert "a string arrived; write the number without quotes" in bad.reason
+    assert _types(client, ["load.frequency_Hz"]) == [ParameterType.PARAMETER_DOUBLE]

@@ -4,23 +4,46 @@ from __future__ import annotations
 import dataclasses
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.parameter import Parameter
 
-from ..params import allowed_range
+from ..params import allowed_range, number_from_text
+
+#: parameters fixed at start-up (rclpy refuses a set): the publishers are made with them
+READ_ONLY = frozenset({"publish.qos_depth"})
+
+
+def as_double(value):
+    """``value`` as a float where it is an int (``ros2 param set ... 300``) or a string in a
+    YAML 1.2 float form (``1e-06`` of a dump, a string to ``ros2 param load``); else as is."""
+    if isinstance(value, bool):
+        return value
+    if isinstance(value, int):
+        return float(value)
+    if isinstance(value, str):
+        number = number_from_text(value)
+        return value if number is None else number
+    return value
 
 
 def declare_groups(node, groups) -> None:
-    """Declare every field of the given ParamGroup classes with description and range.
+    """Declare every field of the given ParamGroup classes with description and range (once
+    per node: it also adds the node's pre-set callback).
 
-    Doubles use dynamic typing so that a YAML integer (``20360``) is accepted; the value is
-    validated and coerced by the group itself.
+    Doubles are dynamically typed so that a YAML integer (``20360``) in a parameters file is
+    accepted at start-up, and then coerced: at declaration and, by a pre-set callback, on every
+    set, an int or a number written as a string becomes a float, so a DOUBLE stays DOUBLE;
+    any other value reaches the group's validation and its one-line error.
     """
+    doubles = set()
     for group in groups:
         for f in dataclasses.fields(group):
             if "description" not in f.metadata:
                 continue
             md = f.metadata
+            name = group.qualified(f.name)
             desc = ParameterDescriptor(
-                description=f"{md['description']}; allowed: {allowed_range(f)}")
+                description=f"{md['description']}; allowed: {allowed_range(f)}",
+                read_only=name in READ_ONLY)
             is_bool = isinstance(f.default, bool)
             is_int = isinstance(f.default, int) and not is_bool
             lo, hi = md.get("low"), md.get("high")
@@ -29,11 +52,19 @@ def declare_groups(node, groups) -> None:
             elif is_int and lo is not None and hi is not None:
                 desc.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
             elif not is_int:
+                doubles.add(name)
                 desc.dynamic_typing = True
                 if lo is not None and hi is not None:
                     desc.floating_point_range = [FloatingPointRange(
                         from_value=float(lo), to_value=float(hi), step=0.0)]
-            node.declare_parameter(group.qualified(f.name), f.default, desc)
+            value = node.declare_parameter(name, f.default, desc).value
+            if name in doubles and as_double(value) is not value:
+                node.set_parameters([Parameter(name, value=as_double(value))])
+
+    def coerce(params):
+        return [Parameter(p.name, value=as_double(p.value)) if p.name in doubles else p
+                for p in params]
+    node.add_pre_set_parameters_callback(coerce)
 
 
 def declare_plain(node, specs: dict, dynamic_typing: bool = False) -> None:
