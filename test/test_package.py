@@ -26,34 +26,45 @@ def test_core_imports_no_rclpy():
 
 
 def _imported_distributions() -> set:
-    """The distributions (lower-case names) of every module railpad_sim imports."""
-    tops, optional = set(), set()
+    """The distributions (lower-case names) of every module railpad_sim needs: those it imports
+    outside a ``try`` (an import only ever tried, with a fallback, e.g. rosidl_runtime_py, is
+    optional: neither required nor checked)."""
+    required = set()
 
-    def imports(tree):
-        for node in ast.walk(tree):
-            if isinstance(node, ast.Import):
-                yield from (a.name.split(".")[0] for a in node.names)
-            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-                yield node.module.split(".")[0]
+    def names(node):
+        if isinstance(node, ast.Import):
+            return [a.name.split(".")[0] for a in node.names]
+        if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            return [node.module.split(".")[0]]
+        return []
     for folder, _, files in os.walk(os.path.join(ROOT, PACKAGE)):
         for name in files:
             if not name.endswith(".py"):
                 continue
             tree = ast.parse(open(os.path.join(folder, name)).read())
-            tops.update(imports(tree))
-            for node in ast.walk(tree):     # imports with a fallback (try ... except)
-                if isinstance(node, ast.Try):
-                    optional.update(imports(ast.Module(body=node.body, type_ignores=[])))
+            tried = {id(n) for t in ast.walk(tree) if isinstance(t, ast.Try)
+                     for stmt in t.body for n in ast.walk(stmt)}
+            required.update(top for n in ast.walk(tree) if id(n) not in tried
+                            for top in names(n))
     dists = importlib.metadata.packages_distributions()
     out = set()
-    for top in tops - set(sys.stdlib_module_names) - {PACKAGE, "__future__"}:
-        if top in optional and top not in dists:
-            continue
+    for top in required - set(sys.stdlib_module_names) - {PACKAGE, "__future__"}:
         assert top in dists, f"railpad_sim imports {top!r}, which no installed distribution has"
-        names = {d.lower() for d in dists[top]}
-        ros = {d for d in names if d.startswith("ros-")}   # a ROS wheel (with the egg-info of
-        out.update(ros or names)                           # its own build inside)
+        names_ = {d.lower() for d in dists[top]}
+        ros = {d for d in names_ if d.startswith("ros-")}   # a ROS wheel (with the egg-info of
+        out.update(ros or names_)                           # its own build inside)
     return out
+
+
+def test_optional_imports_are_not_required(monkeypatch):
+    """rosidl_runtime_py is imported with a fallback (replay_node): not required of setup.py
+    even where it is installed (a sourced ROS installation, as under colcon test)."""
+    real = importlib.metadata.packages_distributions()
+    monkeypatch.setattr(importlib.metadata, "packages_distributions", lambda: {
+        **real, "rosidl_runtime_py": ["ros-rosidl-runtime-py"]})
+    imported = _imported_distributions()
+    assert "ros-rosidl-runtime-py" not in imported
+    assert {"numpy", "ros-rclpy"} <= imported
 
 
 def _requirement_names(requirements) -> dict:
@@ -166,17 +177,20 @@ def workspace(tmp_path_factory):
     (workspace, run) where ``run(cmd)`` runs ``cmd`` with ``install/setup.bash`` sourced."""
     tmp = tmp_path_factory.mktemp("colcon")
     venv = shadow_venv(sys.prefix, str(tmp / "venv"))
+    # the workspace's own environment: nothing inherited from a sourced install (under
+    # colcon test, PYTHONPATH holds install/railpad_sim, which is not the venv's)
+    env = {k: v for k, v in os.environ.items()
+           if not k.startswith(("AMENT_", "COLCON_", "PYTHON", "CMAKE_PREFIX"))
+           and k not in ("VIRTUAL_ENV",)}
+    env.update(VIRTUAL_ENV=venv, AMENT_PREFIX_PATH=venv,
+               PATH=os.pathsep.join([os.path.join(venv, "bin"), "/usr/bin", "/bin"]))
     check = subprocess.run([os.path.join(venv, "bin", "python"), "-c", "import railpad_sim"],
-                           cwd=str(tmp), capture_output=True, text=True)
+                           cwd=str(tmp), env=env, capture_output=True, text=True)
     assert check.returncode != 0, "the workspace's venv must not hold railpad_sim"
     ws = tmp / "ws"
     shutil.copytree(ROOT, ws / "src" / PACKAGE, ignore=shutil.ignore_patterns(
         ".git", ".venv", "build", "install", "log", "out", "*.egg-info", "__pycache__",
         ".pytest_cache"))
-    env = {k: v for k, v in os.environ.items()
-           if not k.startswith(("AMENT_", "COLCON_", "PYTHON")) and k not in ("VIRTUAL_ENV",)}
-    env.update(VIRTUAL_ENV=venv, AMENT_PREFIX_PATH=venv,
-               PATH=os.pathsep.join([os.path.join(venv, "bin"), "/usr/bin", "/bin"]))
 
     def run(cmd: str, timeout=600, cwd=None):
         return subprocess.run(["bash", "-c", f"source {ws}/install/setup.bash && {cmd}"],
@@ -232,6 +246,23 @@ def test_colcon_test_runs_the_workspace_executables(workspace):
              "test/test_track_node.py::test_signals_end_the_node_cleanly"]
     p = run(f"cd {ws} && colcon test --packages-select {PACKAGE} --pytest-args "
             + " ".join(tests) + f" && colcon test-result --test-result-base build/{PACKAGE}")
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert re.search(r"\b3 tests, 0 errors, 0 failures", p.stdout), p.stdout
+
+
+@colcon_available
+def test_colcon_test_of_this_file_in_a_sourced_workspace(workspace):
+    """This file's own tests under ``colcon test``, as a ROS user runs them: install/setup.bash
+    sourced, so PYTHONPATH holds install/railpad_sim and rosidl_runtime_py may be installed;
+    the workspace fixture (a workspace built from inside one) and the dependency checks pass."""
+    ws, run = workspace
+    tests = [f"test/test_package.py::{name}" for name in (
+        "test_every_imported_distribution_is_declared", "test_optional_imports_are_not_required",
+        "test_colcon_build_installs_executables_and_index")]
+    p = run(f"cd {ws} && echo PYTHONPATH=$PYTHONPATH && colcon test --packages-select {PACKAGE} "
+            f"--pytest-args {' '.join(tests)} && "
+            f"colcon test-result --test-result-base build/{PACKAGE}")
+    assert re.search(r"PYTHONPATH=\S*install/railpad_sim", p.stdout), p.stdout
     assert p.returncode == 0, p.stdout + p.stderr
     assert re.search(r"\b3 tests, 0 errors, 0 failures", p.stdout), p.stdout
 
