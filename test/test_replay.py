@@ -172,6 +172,52 @@ def test_replays_every_message_with_original_bytes_and_timing(bag, listener):
     assert listener.times("/sweep/results")[-1] - first == pytest.approx(0.5, rel=0.2)
 
 
+def test_defaults_lose_nothing_to_a_subscriber_that_subscribes_late(bag):
+    """No wait_for_subscribers or delay_s given: once the replay has made its publishers
+    (its "replaying" line), a subscriber that only then subscribes still gets every message, as
+    the replay waits for matched subscriptions (default 1, at most wait_timeout_s) before its
+    first one. Before, it published at once: the first /clock messages went out unmatched."""
+    import rclpy
+
+    from conftest import executable
+    from railpad_sim.ros.replay_node import message_class
+    rec = read_recording(bag)
+    if not rclpy.ok():
+        rclpy.init()
+    for info in rec.topics.values():    # imported now: subscribing below takes milliseconds
+        message_class(info.msg_type)
+    proc = start_node(executable("replay_node"), "-p", f"bag:={bag}")
+    head = []
+    for line in proc.stderr:        # logged after its publishers are made, before playing
+        head.append(line)
+        if "replaying " in line:
+            break
+    lst = Listener(rec)
+    try:
+        code, out = finish(proc)
+        out = "".join(head) + out
+        assert code == 0 and "Traceback" not in out, out
+        assert "starting after" not in out, out
+        reliable = [t for t in rec.topics if t != "/rp/rail/displacement"]
+        counts = lst.counts()
+        assert {t: counts[t] for t in reliable} == \
+            {t: rec.topics[t].message_count for t in reliable}
+        assert [d for _, d in lst.got["/clock"]] == [m.data for m in rec.messages_on("/clock")]
+    finally:
+        lst.close()
+
+
+def test_wait_for_subscribers_gives_up_after_its_timeout(bag):
+    """Nobody subscribes: the replay starts after wait_timeout_s, says so, and ends."""
+    from conftest import executable
+    proc = start_node(executable("replay_node"), "-p", f"bag:={bag}", "-p", "rate:=8.0",
+                      "-p", "wait_timeout_s:=0.2", "-p", "topics:=['/clock']")
+    code, out = finish(proc)
+    assert code == 0, out
+    assert "starting after" in out and "fewer than 1 subscriber(s) on /clock" in out, out
+    assert "replay finished: 101 messages published" in out
+
+
 def test_rate_scales_duration_topics_filter_and_offsets(bag, listener):
     rec = read_recording(bag)
     # slow, filtered: only /clock and the samples, 1 s of log time at rate 0.5 takes ~2 s
@@ -214,6 +260,7 @@ def test_loop_until_signal_exits_cleanly(bag, listener, sig):
     (["bag:=BAG", "rate:=0.0"], "parameter rate"),
     (["bag:=BAG", "rate:=fast"], "parameter rate"),
     (["bag:=BAG", "loop:=3"], "parameter loop"),
+    (["bag:=BAG", "wait_timeout_s:=-1.0"], "parameter wait_timeout_s"),
     (["bag:=BAG", "start_offset_s:=0.5", "end_offset_s:=0.2"], "end_offset_s"),
     (["bag:=BAG", "topics:=['/nope']"], "/nope not in"),
 ])

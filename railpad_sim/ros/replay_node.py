@@ -13,9 +13,16 @@ Parameters:
 - ``end_offset_s`` (double, default 0): stop at this log time from the start; <= 0 = the end;
 - ``loop`` (bool, default false): start over after the last message;
 - ``topics`` (string array, default all): replay only these topics;
-- ``delay_s`` (double >= 0, default 0): wait before the first message;
-- ``wait_for_subscribers`` (int >= 0, default 0): before starting, wait until every replayed
-  topic has at least this many matched subscriptions (so nothing is published into the void).
+- ``wait_for_subscribers`` (int >= 0, default 1): before starting, wait until every replayed
+  topic has at least this many matched subscriptions (or, once some have, until 1 s passes
+  without a new one), at most ``wait_timeout_s``: a subscriber started before the replay is
+  matched (DDS discovery: 0.1 s to a few s) before the first message goes out, rather than
+  missing it; 0 = start at once;
+- ``wait_timeout_s`` (double >= 0, default 10): the longest wait (s) for them, then the replay
+  starts anyway (logged); 0 = no limit;
+- ``delay_s`` (double >= 0, default 0.5): wall time to wait after that, before the first
+  message: DDS matches the two ends separately, and a volatile subscription drops what was
+  published before its own end matched (measured here: the first /clock of 101 lost without);
 
 Exits 0 by itself after the last message (reliable messages acknowledged, waiting at most 1 s) when
 not looping, and 0 on SIGINT / SIGTERM; a missing or unreadable bag or a bad parameter is one
@@ -136,11 +143,18 @@ _PARAMS = (
     ("end_offset_s", 0.0, "log time (s) from the start of the recording to stop at; <= 0: the end"),
     ("loop", False, "start over after the last message"),
     ("topics", None, "topics to replay (string array); unset or empty: all"),
-    ("delay_s", 0.0, "wall time (s) to wait before the first message (>= 0)"),
-    ("wait_for_subscribers", 0, "wait until every replayed topic has this many subscribers"),
+    ("delay_s", 0.5, "wall time (s) to wait after the subscribers matched, before the first "
+     "message (>= 0)"),
+    ("wait_for_subscribers", 1, "before the first message, wait until every replayed topic has "
+     "this many matched subscriptions (>= 0; 0: start at once), at most wait_timeout_s"),
+    ("wait_timeout_s", 10.0, "longest wall time (s) to wait for the subscribers, then start "
+     "anyway (>= 0; 0: no limit)"),
 )
 
 
+#: wall time (s) without a new matched subscription after which a replay that has some starts
+#: (DDS matches one subscriber's topics within milliseconds of each other)
+MATCH_SETTLE_S = 1.0
 #: the longest log time offset (s) and wall delay (s) a replay may be given
 MAX_OFFSET_S = 1e9
 MAX_DELAY_S = 86400.0
@@ -198,8 +212,10 @@ class ReplayNode(Node):
         if isinstance(wait, bool) or not isinstance(wait, int) or wait < 0:
             raise ReplayError(f"parameter wait_for_subscribers = {wait!r} is not allowed: an "
                               "integer >= 0")
+        timeout = _number("wait_timeout_s", p["wait_timeout_s"], 0.0, high=MAX_DELAY_S)
         return {"bag": bag, "rate": rate, "start_offset_s": start, "end_offset_s": end,
-                "loop": loop, "topics": topics, "delay_s": delay, "wait_for_subscribers": wait}
+                "loop": loop, "topics": topics, "delay_s": delay, "wait_for_subscribers": wait,
+                "wait_timeout_s": timeout}
 
     def _load(self, s: dict):
         """Read the bag through once as a stream (its topics, times and sample gaps; nothing
@@ -303,6 +319,28 @@ class ReplayNode(Node):
         """Sleep; True if asked to stop meanwhile."""
         return self.stop.wait(seconds) if seconds > 0 else self.stop.is_set()
 
+    def _wait_for_subscribers(self, need: int, timeout_s: float) -> bool:
+        """Wait until every publisher has ``need`` matched subscriptions, or, once some have,
+        until :data:`MATCH_SETTLE_S` passes without a new match (a subscriber of only some of
+        the topics), at most ``timeout_s`` (0: no limit); True if asked to stop meanwhile."""
+        now = time.monotonic()
+        end, seen, last = now + timeout_s, 0, now
+        while True:
+            counts = {t: p.get_subscription_count() for t, p in self.publishers_.items()}
+            short = sorted(t for t, c in counts.items() if c < need)
+            if not short:
+                return False
+            now = time.monotonic()
+            if sum(counts.values()) > seen:
+                seen, last = sum(counts.values()), now
+            if (seen and now - last >= MATCH_SETTLE_S) or (timeout_s > 0 and now >= end):
+                self.get_logger().info(
+                    f"starting after {now - (end - timeout_s):.1f} s with fewer than {need} "
+                    f"subscriber(s) on {', '.join(short)}")
+                return False
+            if self._wait(0.02):
+                return True
+
     def play(self) -> None:
         try:
             self._play()
@@ -314,11 +352,8 @@ class ReplayNode(Node):
 
     def _play(self) -> None:
         s = self.settings
-        need = s["wait_for_subscribers"]
-        if need:
-            while not all(p.get_subscription_count() >= need for p in self.publishers_.values()):
-                if self._wait(0.05):
-                    return
+        if self._wait_for_subscribers(s["wait_for_subscribers"], s["wait_timeout_s"]):
+            return
         if self._wait(s["delay_s"]):
             return
         span, rate = self.span_s, s["rate"]
