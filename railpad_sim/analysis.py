@@ -92,6 +92,9 @@ class Point(ReceptanceView):
     settled: bool
     n_samples: int
     gaps: int = 0                 # missing steps inside the group
+    #: the samples stop before the sweep's decision (an interrupted run): fitted over the
+    #: last ones; unless that fit settled, "not run" (to its end), not "not settled"
+    cut_short: bool = False
     fe_receptance_m_per_N: complex | None = None
     online: dict | None = None  # the matching /sweep/results entry, if any
 
@@ -123,6 +126,7 @@ class Point(ReceptanceView):
                "amplitude_N": self.amplitude_N, "frequency_Hz": self.frequency_Hz,
                "amplitude_m_per_N": self.amplitude_m_per_N, "phase_deg": self.phase_deg,
                "change": _num(self.change), "settled": self.settled,
+               "cut_short": self.cut_short,
                "periods": self.periods, "samples_per_period": self.samples_per_period,
                "n_samples": self.n_samples, "gaps": self.gaps,
                "load_start_step": self.load_start_step, "dt_s": self.dt_s}
@@ -431,10 +435,12 @@ class PointSamples:
         if self.count < 8:
             return None, f"only {self.count} samples"
         ss = self.result
+        cut_short = False
         if ss is not None:          # decided where (and as) the sweep decided
             receptance, change, settled = ss.receptance_m_per_N, ss.change, ss.settled
             periods = float(ss.periods)
         else:
+            cut_short = self.estimator is not None      # the sweep's criteria, undecided
             fitted = self._fit_end()
             if isinstance(fitted, str):
                 return None, fitted
@@ -442,7 +448,8 @@ class PointSamples:
         return Point(namespace=self.namespace, static_load_N=b0.static_load_N, amplitude_N=p1,
                      frequency_Hz=f0, load_start_step=b0.load_start_step, dt_s=dt,
                      receptance_m_per_N=receptance, change=change, periods=periods,
-                     settled=settled, n_samples=self.count, gaps=self.gaps), None
+                     settled=settled, n_samples=self.count, gaps=self.gaps,
+                     cut_short=cut_short), None
 
     def _fit_end(self):
         """(receptance, change, settled, periods) of the end-of-samples fit, or why not."""
@@ -697,10 +704,15 @@ def analyze_recording(path, config_path: str | None = None, pads: int = 6) -> Ru
                      "sent again; only the last run of each is analysed")
     if not points and not passes:      # a speed sweep's recording has passes instead
         warnings.append("no harmonic load point (P1 != 0, f0 > 0) with enough samples")
-    unsettled = [p for p in points if not p.settled]
+    unsettled = [p for p in points if not p.settled and not p.cut_short]
     if unsettled:
         warnings.append(f"{len(unsettled)} of {len(points)} point(s) not settled to "
                         f"{tol:g} (see the 'change' column)")
+    cut = [p for p in points if p.cut_short and not p.settled]
+    if cut:
+        warnings.append(f"{len(cut)} of {len(points)} point(s) not run to their end (the "
+                        "samples stop before the sweep's decision: an interrupted run); "
+                        "'not run' in the table, fitted over their last samples")
 
     unmatched = _match_online(points, results)
     _add_fe(points, configs, warnings)
@@ -906,6 +918,13 @@ def format_static(table: StaticTable) -> list:
     return lines
 
 
+def _settled_text(p: Point, long: bool = False) -> str:
+    """The table's word for a point: yes, NO (not settled), or not run (cut short)."""
+    if p.settled:
+        return "yes"
+    return "not run" if p.cut_short else ("not settled" if long else "NO")
+
+
 def format_run(run: RunAnalysis, online_tolerance: float = DEFAULT_ONLINE_TOLERANCE,
                top: int = 5) -> str:
     from .pass_analysis import format_passes, format_speed_table
@@ -930,7 +949,7 @@ def format_run(run: RunAnalysis, online_tolerance: float = DEFAULT_ONLINE_TOLERA
                 f"  {_ns(p.namespace):<10} {p.static_load_N / 1e3:8g} {p.frequency_Hz:9.4g} "
                 f"{p.amplitude_m_per_N:11.4e} {_dB(p.amplitude_m_per_N):9.2f} "
                 f"{p.phase_deg:8.2f} {p.samples_per_period:9.2f} {p.periods:8.1f} "
-                f"{p.change:9.2e} {'yes' if p.settled else 'NO':>7} "
+                f"{p.change:9.2e} {_settled_text(p):>7} "
                 + (f"{100 * fe['amplitude_rel']:9.3f} {fe['phase_deg']:10.3f}" if fe else
                    f"{'n/a':>9} {'n/a':>10}"))
     # online results
@@ -967,7 +986,7 @@ def format_run(run: RunAnalysis, online_tolerance: float = DEFAULT_ONLINE_TOLERA
             lines.append(f"  {_ns(p.namespace)} P0 {p.static_load_N / 1e3:g} kN, f0 "
                          f"{p.frequency_Hz:g} Hz: amplitude {100 * d['amplitude_rel']:+.3f} % "
                          f"({d['amplitude_dB']:+.4f} dB), phase {d['phase_deg']:+.3f} deg"
-                         + ("" if p.settled else " (not settled)"))
+                         + ("" if p.settled else f" ({_settled_text(p, long=True)})"))
     for t in run.static_tables:
         lines.append("")
         lines += format_static(t)

@@ -504,6 +504,32 @@ def test_point_redone_after_a_track_node_restart_counts_once(tmp_path):
     assert point.receptance_m_per_N == pytest.approx(h, rel=1e-9)
 
 
+def test_an_interrupted_point_is_not_run_not_unsettled(tmp_path):
+    """A sweep interrupted 3 periods into a point (the sweep's criteria in the recording, no
+    decision reached): that point is "not run" in the table and its own warning, not counted
+    as not settled; the point run to its end is unchanged."""
+    cfg = TrackConfig.from_flat({"track.bays": 40})
+    path = tmp_path / "interrupted.mcap"
+    with McapRecorder(path, metadata(cfg)) as rec:
+        sweep = FakeSweep(rec, cfg, "/t")
+        sweep.command(LoadCommand(0.0, 0.0, 0.0))
+        sweep.advance(5000)
+        sweep.point(0.0, 200.0)
+        sweep.command(LoadCommand(0.0, P1, 300.0))
+        sweep.advance(math.ceil(3 / 300.0 / DT))     # then Ctrl-C
+    run = analysis.analyze_recording(path)
+    done, cut = sorted(run.points, key=lambda p: p.frequency_Hz)
+    assert (done.cut_short, cut.cut_short) == (False, True)
+    assert done.settled and not cut.settled
+    assert not any("not settled" in w for w in run.warnings), run.warnings
+    assert any("1 of 2 point(s) not run to their end" in w for w in run.warnings)
+    table = analysis.format_run(run)
+    (row,) = [line for line in table.splitlines() if line.split()[:3] == ["/t", "0", "300"]]
+    assert "not run" in row and " NO " not in row, row
+    assert "not settled" not in table
+    assert cut.to_json()["cut_short"] is True
+
+
 def test_zero_response_is_reported_not_a_traceback(exe, tmp_path):
     cfg = TrackConfig.from_flat({"track.bays": 40})
     path = tmp_path / "zero.mcap"
