@@ -83,10 +83,12 @@ class PointSamples:
         if self.count < 8:
             return None, f"only {self.count} samples"
         ss = self.result
+        cut_short = False
         if ss is not None:          # decided where (and as) the sweep decided
             receptance, change, settled = ss.receptance_m_per_N, ss.change, ss.settled
             periods = float(ss.periods)
         else:
+            cut_short = self.estimator is not None      # the sweep's criteria, undecided
             fitted = self._fit_end()
             if isinstance(fitted, str):
                 return None, fitted
@@ -94,7 +96,8 @@ class PointSamples:
         return Point(namespace=self.namespace, static_load_N=b0.static_load_N, amplitude_N=p1,
                      frequency_Hz=f0, load_start_step=b0.load_start_step, dt_s=dt,
                      receptance_m_per_N=receptance, change=change, periods=periods,
-                     settled=settled, n_samples=self.count, gaps=self.gaps), None
+                     settled=settled, n_samples=self.count, gaps=self.gaps,
+                     cut_short=cut_short), None
 
     def _fit_end(self):
         """(receptance, change, settled, periods) of the end-of-samples fit, or why not."""

@@ -193,10 +193,15 @@ def analyze_recording(path, config_path: str | None = None, pads: int = 6) -> Ru
                      "sent again; only the last run of each is analysed")
     if not points and not passes:      # a speed sweep's recording has passes instead
         warnings.append("no harmonic load point (P1 != 0, f0 > 0) with enough samples")
-    unsettled = [p for p in points if not p.settled]
+    unsettled = [p for p in points if not p.settled and not p.cut_short]
     if unsettled:
         warnings.append(f"{len(unsettled)} of {len(points)} point(s) not settled to "
                         f"{tol:g} (see the 'change' column)")
+    cut = [p for p in points if p.cut_short and not p.settled]
+    if cut:
+        warnings.append(f"{len(cut)} of {len(points)} point(s) not run to their end (the "
+                        "samples stop before the sweep's decision: an interrupted run); "
+                        "'not run' in the table, fitted over their last samples")
 
     unmatched = _match_online(points, results)
     _add_fe(points, configs, warnings)

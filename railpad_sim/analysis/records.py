@@ -54,6 +54,9 @@ class Point(ReceptanceView):
     settled: bool
     n_samples: int
     gaps: int = 0                 # missing steps inside the group
+    #: the samples stop before the sweep's decision (an interrupted run): fitted over the
+    #: last ones; unless that fit settled, "not run" (to its end), not "not settled"
+    cut_short: bool = False
     fe_receptance_m_per_N: complex | None = None
     online: dict | None = None  # the matching /sweep/results entry, if any
 
@@ -85,6 +88,7 @@ class Point(ReceptanceView):
                "amplitude_N": self.amplitude_N, "frequency_Hz": self.frequency_Hz,
                "amplitude_m_per_N": self.amplitude_m_per_N, "phase_deg": self.phase_deg,
                "change": _num(self.change), "settled": self.settled,
+               "cut_short": self.cut_short,
                "periods": self.periods, "samples_per_period": self.samples_per_period,
                "n_samples": self.n_samples, "gaps": self.gaps,
                "load_start_step": self.load_start_step, "dt_s": self.dt_s}

@@ -5,7 +5,13 @@ from pathlib import Path
 
 from railpad_sim.analysis.compare import Comparison
 from railpad_sim.analysis.passes import format_passes, format_speed_table
-from railpad_sim.analysis.records import DEFAULT_ONLINE_TOLERANCE, RunAnalysis, StaticTable, to_dB
+from railpad_sim.analysis.records import (
+    DEFAULT_ONLINE_TOLERANCE,
+    Point,
+    RunAnalysis,
+    StaticTable,
+    to_dB,
+)
 
 
 def ns_label(ns: str) -> str:
@@ -28,6 +34,13 @@ def format_static(table: StaticTable) -> list:
     for p0, err in table.errors.items():
         lines.append(f"  P0 {p0:g} N: {err}")
     return lines
+
+
+def _settled_text(p: Point, long: bool = False) -> str:
+    """The table's word for a point: yes, NO (not settled), or not run (cut short)."""
+    if p.settled:
+        return "yes"
+    return "not run" if p.cut_short else ("not settled" if long else "NO")
 
 
 def format_run(run: RunAnalysis, online_tolerance: float = DEFAULT_ONLINE_TOLERANCE,
@@ -53,7 +66,7 @@ def format_run(run: RunAnalysis, online_tolerance: float = DEFAULT_ONLINE_TOLERA
                 f"  {ns_label(p.namespace):<10} {p.static_load_N / 1e3:8g} {p.frequency_Hz:9.4g} "
                 f"{p.amplitude_m_per_N:11.4e} {to_dB(p.amplitude_m_per_N):9.2f} "
                 f"{p.phase_deg:8.2f} {p.samples_per_period:9.2f} {p.periods:8.1f} "
-                f"{p.change:9.2e} {'yes' if p.settled else 'NO':>7} "
+                f"{p.change:9.2e} {_settled_text(p):>7} "
                 + (f"{100 * fe['amplitude_rel']:9.3f} {fe['phase_deg']:10.3f}" if fe else
                    f"{'n/a':>9} {'n/a':>10}"))
     # online results
@@ -90,7 +103,7 @@ def format_run(run: RunAnalysis, online_tolerance: float = DEFAULT_ONLINE_TOLERA
             lines.append(f"  {ns_label(p.namespace)} P0 {p.static_load_N / 1e3:g} kN, f0 "
                          f"{p.frequency_Hz:g} Hz: amplitude {100 * d['amplitude_rel']:+.3f} % "
                          f"({d['amplitude_dB']:+.4f} dB), phase {d['phase_deg']:+.3f} deg"
-                         + ("" if p.settled else " (not settled)"))
+                         + ("" if p.settled else f" ({_settled_text(p, long=True)})"))
     for t in run.static_tables:
         lines.append("")
         lines += format_static(t)
