@@ -16,6 +16,7 @@ from .cli_args import (
     EXIT_USAGE,
     LOAD_BOUNDS,
     MAX_RESPONSE_STEPS,
+    MIN_RESPONSE_STEPS_PER_PERIOD,
     UsageError,
     add_config_option,
     parse_frequencies,
@@ -200,6 +201,11 @@ def cmd_response(args) -> int:
                               args.amplitude, args.frequency)
     except ValueError as exc:
         raise UsageError(f"argument --load-history: {exc}") from None
+    if args.frequency > 1.0 / (MIN_RESPONSE_STEPS_PER_PERIOD * args.dt):
+        n = MIN_RESPONSE_STEPS_PER_PERIOD
+        raise UsageError(f"argument --frequency: {args.frequency:g} Hz is not allowed: at most "
+                         f"1/({n} dt) = {1.0 / (n * args.dt):g} Hz at --dt {args.dt:g} s "
+                         f"({n} steps a period at least)")
     if args.duration / args.dt > MAX_RESPONSE_STEPS:
         raise UsageError(f"arguments --duration / --dt: {args.duration / args.dt:.3g} steps are "
                          f"not allowed: at most {MAX_RESPONSE_STEPS}")

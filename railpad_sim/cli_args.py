@@ -51,6 +51,8 @@ def finite(name: str, low: float | None = None, low_open: bool = False,
 
 #: most time steps of one ``response`` run
 MAX_RESPONSE_STEPS = 10_000_000
+#: fewest time steps per period of ``response``'s harmonic load (``--frequency``)
+MIN_RESPONSE_STEPS_PER_PERIOD = 8
 #: the bounds of a static load given on the command line (N)
 class Bounds(TypedDict):
     """Keyword bounds of :func:`finite`."""

@@ -33,6 +33,13 @@ import numpy as np
 from .errors import ConfigError
 
 R0_M = 1e-6          # reference roughness, 1 um
+#: largest roughness amplitude, dip or flat depth and band RMS (m): 0.1 m is far beyond any
+#: rail or wheel defect (mm) and keeps the contact forces finite
+MAX_HEIGHT_M = 0.1
+#: wavelengths and defect lengths (m): 1 mm (below the contact patch) to 1 km
+LENGTH_RANGE_M = (1e-3, 1e3)
+#: defect and flat positions (m from the rail's left end), as a wheel command's start_m
+MAX_POSITION_M = 1e6
 ISO3095_FILE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data",
                             "iso3095_rail_roughness_limit.csv")
 
@@ -50,8 +57,8 @@ class Sinusoid:
     amplitude_m: float
 
     def __post_init__(self):
-        _positive("--roughness sine wavelength_m", self.wavelength_m)
-        _finite("--roughness sine amplitude_m", self.amplitude_m)
+        _length("--roughness sine wavelength_m", self.wavelength_m)
+        _height("--roughness sine amplitude_m", self.amplitude_m, signed=True)
 
     def __call__(self, x, t):
         return self.amplitude_m * np.sin(2 * np.pi * np.asarray(x) / self.wavelength_m)
@@ -73,9 +80,9 @@ class Dip:
     position_m: float
 
     def __post_init__(self):
-        _positive("--roughness dip depth_m", self.depth_m)
-        _positive("--roughness dip length_m", self.length_m)
-        _finite("--roughness dip position_m", self.position_m)
+        _height("--roughness dip depth_m", self.depth_m)
+        _length("--roughness dip length_m", self.length_m)
+        _position("--roughness dip position_m", self.position_m)
 
     def __call__(self, x, t):
         return _cosine_dip(np.asarray(x) - self.position_m, self.depth_m, self.length_m)
@@ -95,9 +102,9 @@ class WheelFlat:
     circumference_m: float = 2 * math.pi * 0.46
 
     def __post_init__(self):
-        _positive("--roughness flat depth_m", self.depth_m)
-        _positive("--roughness flat length_m", self.length_m)
-        _finite("--roughness flat position_m", self.position_m)
+        _height("--roughness flat depth_m", self.depth_m)
+        _length("--roughness flat length_m", self.length_m)
+        _position("--roughness flat position_m", self.position_m)
         if self.length_m >= self.circumference_m:
             raise ConfigError("--roughness flat length_m", self.length_m,
                               f"shorter than the wheel circumference {self.circumference_m:g} m")
@@ -125,6 +132,11 @@ class RandomRoughness:
         if not (isinstance(components_per_band, int) and 1 <= components_per_band <= 1000):
             raise ConfigError("--roughness components_per_band", components_per_band,
                               "an integer 1 to 1000")
+        top = R0_M * 10.0 ** (float(np.max(lev)) / 20.0)
+        if top > MAX_HEIGHT_M:
+            raise ConfigError(f"roughness {name} level_dB", float(np.max(lev)),
+                              f"at most {20 * math.log10(MAX_HEIGHT_M / R0_M):g} dB re 1 um "
+                              f"({MAX_HEIGHT_M:g} m RMS), offset included")
         rng = np.random.default_rng(seed)
         n = components_per_band
         bands = np.round(-10 * np.log10(lam))
@@ -271,11 +283,20 @@ def parse(spec: str, wheel_radius_m: float = 0.46):
     raise ConfigError("--roughness", spec, "none, sine:..., dip:..., flat:... or random:...")
 
 
-def _finite(name, value):
-    if not math.isfinite(value):
-        raise ConfigError(name, value, "a finite number")
+def _height(name, value, signed=False):
+    """A height (m): > 0 (``signed``: any sign) and at most MAX_HEIGHT_M in size."""
+    ok = math.isfinite(value) and abs(value) <= MAX_HEIGHT_M and (signed or value > 0)
+    if not ok:
+        raise ConfigError(name, value, f"{-MAX_HEIGHT_M if signed else 0:g} "
+                          f"{'<=' if signed else '<'} value <= {MAX_HEIGHT_M:g} m")
 
 
-def _positive(name, value):
-    if not (math.isfinite(value) and value > 0):
-        raise ConfigError(name, value, "a finite number > 0")
+def _length(name, value):
+    low, high = LENGTH_RANGE_M
+    if not (math.isfinite(value) and low <= value <= high):
+        raise ConfigError(name, value, f"{low:g} to {high:g} m")
+
+
+def _position(name, value):
+    if not (math.isfinite(value) and abs(value) <= MAX_POSITION_M):
+        raise ConfigError(name, value, f"-{MAX_POSITION_M:g} to {MAX_POSITION_M:g} m")

@@ -109,6 +109,25 @@ class PassResult:
         return self.simulated_s / self.wall_s if self.wall_s > 0 else math.inf
 
 
+#: fewest steps a wheel takes over one pad bay (sleeper passing resolved; the last step stays
+#: within the margin)
+MIN_STEPS_PER_BAY = 10
+
+
+@dataclasses.dataclass(frozen=True)
+class _HeldWheels(WheelSet):
+    """The wheels as the steppers see them: a position past the rail's end (only in their
+    look-ahead tables beyond the planned end, never at a step taken) is held at the end (m)."""
+
+    rail_end_m: float = math.inf
+
+    def positions(self, t_s: float) -> np.ndarray:
+        return np.minimum(super().positions(t_s), self.rail_end_m)
+
+    def positions_at(self, times_s: np.ndarray) -> np.ndarray:
+        return np.minimum(super().positions_at(times_s), self.rail_end_m)
+
+
 def plan(config: TrackConfig, spec: PassSpec) -> tuple[float, int]:
     """(end position of the leading wheel (m), number of steps); one-line errors if the wheels
     do not fit between the margins."""
@@ -129,6 +148,12 @@ def plan(config: TrackConfig, spec: PassSpec) -> tuple[float, int]:
         raise ConfigError("--distance", end - w.start_m,
                           f"> 0 and at most {hi - w.start_m:g} m (the leading wheel stops "
                           f"{spec.margin_bays} bays before the rail's end)")
+    vmax = float(max(w.speed.speeds_m_s))
+    if vmax * spec.dt_s > d / MIN_STEPS_PER_BAY:
+        raise ConfigError("--dt", spec.dt_s,
+                          f"at most {d / (MIN_STEPS_PER_BAY * vmax):.3g} s at {vmax:g} m/s (the "
+                          f"wheels travel at most 1/{MIN_STEPS_PER_BAY} of the {d:g} m pad "
+                          "spacing a step)")
     n = int(math.ceil(w.speed.time_to(end - w.start_m) / spec.dt_s - 1e-9))
     if not 1 <= n <= 100_000_000:
         raise ConfigError("--distance/--dt", n, "1 to 1e8 time steps")
@@ -151,6 +176,8 @@ class WheelPass:
         model = self.model = config.model()
         self.points = points = RailPoints(model)
         wheels = spec.wheels
+        held = _HeldWheels(wheels.offsets_m, wheels.loads_N, wheels.start_m, wheels.speed,
+                           points.length_m)
         x0 = wheels.positions(0.0)
         f0 = points.load_vector(x0, wheels.loads)
         self.hertz = spec.wheel_model == "hertz"
@@ -184,14 +211,14 @@ class WheelPass:
         self.roughness = roughness
         self.W: HertzWheels | None = None
         if self.hertz:
-            self.W = HertzWheels(wheels, points, spec.wheel_mass_kg,
+            self.W = HertzWheels(held, points, spec.wheel_mass_kg,
                                  spec.hertz_constant_N_per_m15,
                                  None if isinstance(roughness, Smooth) else roughness,
                                  self.offset)
             system = dataclasses.replace(system, attached=self.W)
             load: Load = ConstantLoad(np.zeros(n) if self.offset is None else -f0)
         else:
-            load = MovingForces(points, wheels, f0 if self.offset is not None else None)
+            load = MovingForces(points, held, f0 if self.offset is not None else None)
         self.stepper = make_stepper(system, spec.dt_s, load,
                                     u0=None if self.offset is not None else u0,
                                     **({} if system.linear else config.stepping.kwargs()))

@@ -1,0 +1,124 @@
+"""Fault cases of issue 31 at the command line and a track_node's doors: garbage and
+in-range values that allocate gigabytes refused on one line, write paths tried before the
+work, no traceback after it. Each case logged with conftest.record_fault (test_faults.py)."""
+import threading
+
+import pytest
+
+from conftest import executable, record_fault
+from railpad_sim.config import default_config_path
+from ros_helpers import private_namespace, running_track_node
+from test_faults import _alive_and_obeying, _one_line
+
+NS = private_namespace("fault31")
+
+
+@pytest.fixture(scope="module")
+def node():
+    yield from running_track_node(executable("track_node"), NS, "--params-file",
+                                  default_config_path(), "-p", "real_time_factor:=0.0")
+
+
+def _set_params(client, **values):
+    from test_track_node import _set_params as set_params
+    return set_params(client, NS, **values)
+
+
+class Rosout:
+    """The /rosout lines of the track_node of ``NS``: wait for one containing a text."""
+
+    def __init__(self, client):
+        from rcl_interfaces.msg import Log
+        from rclpy.qos import QoSDurabilityPolicy, QoSProfile
+        self.client, self.lines, self.lock = client, [], threading.Lock()
+        qos = QoSProfile(depth=1000, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+        self.sub = client.node.create_subscription(Log, "/rosout", self._on_log, qos)
+
+    def _on_log(self, msg):
+        if msg.name.endswith("track_node"):
+            with self.lock:
+                self.lines.append(msg.msg)
+
+    def wait_for(self, text, timeout=60.0):
+        def seen():
+            with self.lock:
+                return [m for m in self.lines if text in m]
+        self.client.wait_for(lambda: bool(seen()), timeout, f"a log line with {text!r}")
+        return seen()[0]
+
+
+# =============================================================================== item 6, 8
+
+
+@pytest.mark.parametrize("args, names", [
+    # 0.4 steps a period, exit 0
+    (["response", "--load-history", "harmonic", "--load", "0", "--amplitude", "1",
+      "--frequency", "1e5"], "--frequency"),
+    # a 1.25e17 kN peak, exit 0
+    (["pass", "--load", "5e4", "--speed", "30", "--roughness", "flat:1e20:1:50"],
+     "flat depth_m"),
+    # LinAlgError traceback
+    (["pass", "--load", "5e4", "--speed", "30", "--roughness", "sine:0.1:1e308"],
+     "sine amplitude_m"),
+    (["pass", "--load", "5e4", "--speed", "30", "--roughness", "dip:1e308:0.1:50"],
+     "dip depth_m"),
+    (["pass", "--load", "5e4", "--speed", "30", "--roughness", "random:iso3095:0:150"],
+     "level_dB"),
+    (["pass", "--load", "5e4", "--speed", "30", "--roughness", "sine:1e-9:1e-5"],
+     "sine wavelength_m"),
+    # ValueError traceback: the wheels ran off the rail
+    (["pass", "--load", "5e4", "--speed", "30", "--dt", "0.01"], "--dt"),
+])
+def test_garbage_is_refused_on_one_line(tmp_path, args, names):
+    line = _one_line(["railpad-sim", *args], cwd=tmp_path)
+    assert line.startswith("railpad-sim: error:") and names in line, line
+    record_fault(f"railpad-sim {' '.join(args)}", True)
+
+
+def test_a_fast_pass_near_the_rail_end_runs(tmp_path):
+    """150 m/s with one bay of margin: the steppers' look-ahead past the planned end used to
+    leave the rail (ValueError, 'rail position 120.001875 m')."""
+    import subprocess
+    p = subprocess.run([executable("railpad-sim"), "pass", "--load", "5e4", "--speed", "150",
+                        "--margin-bays", "1", "--wheel-model", "force", "--pad-model",
+                        "linearised"], capture_output=True, text=True, timeout=300,
+                       cwd=tmp_path)
+    assert p.returncode == 0 and "Traceback" not in p.stderr, p.stderr[-2000:]
+    record_fault("railpad-sim pass --speed 150 --margin-bays 1", True)
+
+
+def test_a_huge_roughness_parameter_is_refused(node):
+    """wheel.roughness = flat:1e308:1:50 was taken; the next wheel command killed the node
+    (LinAlgError)."""
+    proc, client = node
+    (res,) = _set_params(client, **{"wheel.roughness": "flat:1e308:1:50"})
+    assert not res.successful and "wheel.roughness" in res.reason, res.reason
+    assert "\n" not in res.reason
+    _alive_and_obeying(proc, client, 0.125)
+    record_fault("track_node set_parameters wheel.roughness = 'flat:1e308:1:50'", True)
+
+
+def test_a_wheel_pass_at_a_coarse_dt_is_rejected(node):
+    """integration.dt_s = 0.01, then a wheel command: ValueError, the node dead."""
+    from railpad_sim.wire.wheels import WheelCommand
+    from ros_helpers import WheelChannel
+    proc, client = node
+    log = Rosout(client)
+    wheels = WheelChannel(client, NS)
+    # no harmonic part: 100 Hz has one step a period at 0.01 s
+    res = _set_params(client, **{"load.amplitude_N": 0.0, "load.frequency_Hz": 0.0,
+                                 "integration.dt_s": 0.01})
+    assert all(r.successful for r in res), [r.reason for r in res]
+    try:
+        client.wait_for(lambda: wheels.pub.get_subscription_count() > 0, 60,
+                        "the wheel command publisher matched")
+        wheels.send(WheelCommand(80e3, 30.0, 0.0))
+        line = log.wait_for("wheel command rejected")
+        assert "integration.dt_s = 0.01 is not allowed" in line, line
+        assert proc.poll() is None, "track_node died"
+        assert not wheels.batches()
+    finally:
+        (ok,) = _set_params(client, **{"integration.dt_s": 2.5e-5})
+    assert ok.successful, ok.reason
+    _alive_and_obeying(proc, client, 0.375)
+    record_fault("track_node integration.dt_s = 0.01, then a wheel command", True)
