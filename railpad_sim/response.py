@@ -14,7 +14,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from . import nonlinear
+from . import budget, nonlinear
 from .config import TrackConfig
 from .linear import linearise
 from .loads import Harmonic, PointLoad, Ramp, Step
@@ -94,6 +94,9 @@ def run(config: TrackConfig, history: LoadHistory, duration_s: float, dt_s: floa
     if not 1 <= output_every <= n:
         raise ValueError(f"output_every = {output_every!r} is not allowed: 1 to {n} steps")
     model = config.model()
+    rows = n // output_every
+    budget.check("output_every", output_every, budget.rows_bytes(rows, model.n_pads + 4),
+                 f"{rows} rows of {model.n_pads} pad forces")
     start = solve_static(model, history.initial_load_N, config.newton)
     final = solve_static(model, history.load_N, config.newton)
     change = history.change()
@@ -123,7 +126,6 @@ def run(config: TrackConfig, history: LoadHistory, duration_s: float, dt_s: floa
 
         def total(u):
             return u + start.u_m[dof]
-    rows = n // output_every
     t = np.empty(rows)
     disp = np.empty(rows)
     pf = np.empty((rows, model.n_pads))

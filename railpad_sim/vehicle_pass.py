@@ -27,7 +27,7 @@ from collections.abc import Callable
 import numpy as np
 from scipy.linalg import cho_solve_banded, cholesky_banded
 
-from . import nonlinear
+from . import budget, nonlinear
 from .config import TrackConfig
 from .errors import ConfigError
 from .linear import LinearTrack, linearise
@@ -148,6 +148,8 @@ def plan(config: TrackConfig, spec: PassSpec) -> tuple[float, int]:
         raise ConfigError("--distance", end - w.start_m,
                           f"> 0 and at most {hi - w.start_m:g} m (the leading wheel stops "
                           f"{spec.margin_bays} bays before the rail's end)")
+    budget.check("--wheels", w.n_wheels, w.n_wheels * budget.PASS_BYTES_PER_WHEEL,
+                 f"the look-ahead tables of {w.n_wheels} wheels")
     vmax = float(max(w.speed.speeds_m_s))
     if vmax * spec.dt_s > d / MIN_STEPS_PER_BAY:
         raise ConfigError("--dt", spec.dt_s,
@@ -407,9 +409,14 @@ def run(config: TrackConfig, spec: PassSpec,
         progress: Callable[[int, int], None] | None = None) -> PassResult:
     """Integrate the pass (a :class:`WheelPass` to its end, a row every ``output_every``
     steps); raises as :class:`WheelPass` does."""
+    _, n_steps = plan(config, spec)
+    rows = n_steps // spec.output_every
+    k, n_pads = spec.wheels.n_wheels, config.model().n_pads
+    budget.check("--output-every", spec.output_every,
+                 budget.rows_bytes(rows, len(WHEEL_CHANNELS) * k + len(PAD_CHANNELS) * n_pads),
+                 f"{rows} rows of {k} wheel(s) and {n_pads} pads")
     wp = WheelPass(config, spec)
     model, wheels, every = wp.model, spec.wheels, spec.output_every
-    rows = wp.n_steps // every
     parts = []
     block = max(1, CHUNK_STEPS // every) * every        # whole rows per call
     while wp.step < rows * every:

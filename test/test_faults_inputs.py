@@ -122,3 +122,38 @@ def test_a_wheel_pass_at_a_coarse_dt_is_rejected(node):
     assert ok.successful, ok.reason
     _alive_and_obeying(proc, client, 0.375)
     record_fault("track_node integration.dt_s = 0.01, then a wheel command", True)
+
+
+# =============================================================================== item 9
+
+
+@pytest.mark.parametrize("args, names", [
+    # 15 GiB
+    (["response", "--load-history", "step", "--load", "1e3", "--duration", "250",
+      "--output-every", "1"], "output_every = 1"),
+    # 7.5 GB
+    (["pass", "--load", "5e4", "--speed", "0.1", "--output-every", "1"], "--output-every = 1"),
+    # 2.1 GB
+    (["pass", "--load", "5e4", "--speed", "30", "--wheels",
+      *[f"{0.1 * j:.1f}" for j in range(1001)]], "--wheels = 1001"),
+])
+def test_an_allocation_beyond_the_memory_budget_is_refused(tmp_path, args, names):
+    line = _one_line(["railpad-sim", *args], cwd=tmp_path)
+    assert names in line and "(the memory budget)" in line, line
+    record_fault(f"railpad-sim {' '.join(args[:8])}{' ...' if len(args) > 8 else ''}", True)
+
+
+def test_a_sweep_prepares_no_window_for_a_frequency_the_node_refuses(monkeypatch):
+    """The sweep_node took 1 GB for the window projection of a 0.01 Hz point its track_node
+    refuses (it needs 4e6 steps a period at 25 us)."""
+    from railpad_sim import streaming
+    from railpad_sim.config import load_section
+    from railpad_sim.sweep import scheduler as sc
+    from test_scheduler import FakeClock, FakePort, config
+    prepared = []
+    monkeypatch.setattr(streaming, "prepare", lambda freqs, dt, criteria: prepared.extend(freqs))
+    sweep = sc.Sweep(config(freqs=(0.01, 200.0)), FakePort(), FakeClock())
+    values = dict(load_section(default_config_path(), "track_node"))
+    sweep.describe_tracks({"/a": values}, default_config_path())
+    assert prepared == [200.0]
+    record_fault("a sweep with a 0.01 Hz point its track_node refuses (no window made)", True)

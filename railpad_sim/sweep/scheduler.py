@@ -40,7 +40,7 @@ from collections.abc import Callable
 from typing import Protocol
 
 from .. import streaming
-from ..simulation import LoadCommand
+from ..simulation import LoadCommand, frequency_limits_Hz
 from ..wire.samples import step_gap
 from .config import STATIC_MARGIN, SweepConfig
 from .points import LOAD_POINT, WHEEL_PASS, Phase, Point, PointRun
@@ -140,7 +140,10 @@ class Sweep:
                                 "different namespaces are not comparable")
         for track in self.tracks:
             if track.dt_s is not None:     # the estimator's projections, before the first point
-                streaming.prepare(self.cfg.frequencies_Hz, track.dt_s, self.cfg.settling)
+                # (not of a frequency the node refuses: 1 GB for 0.01 Hz at 25 us)
+                low, high = frequency_limits_Hz(track.dt_s, track.min_steps_per_period or 1)
+                streaming.prepare([f for f in self.cfg.frequencies_Hz if low <= f <= high],
+                                  track.dt_s, self.cfg.settling)
 
     # -- counts ------------------------------------------------------------------------------
     @property
