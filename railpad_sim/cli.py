@@ -19,6 +19,7 @@ from .cli_args import (
     MIN_RESPONSE_STEPS_PER_PERIOD,
     UsageError,
     add_config_option,
+    check_outputs,
     parse_frequencies,
 )
 from .cli_args import ArgumentParser as _Parser
@@ -107,9 +108,7 @@ def cmd_receptance(args) -> int:
     if len(freqs) * len(args.load) > MAX_POINTS:
         raise UsageError(f"arguments --load x --freq: {len(freqs) * len(args.load)} points are "
                          f"not allowed: at most {MAX_POINTS}")
-    for path, arg in ((args.csv, "--csv"), (args.plot, "--plot")):
-        if path:
-            report.check_output_path(path, arg, plot=arg == "--plot")
+    check_outputs(args)
     config = _track_config(args)
     if args.at is not None or args.quantity != "receptance":
         if config.nonlinear_pads and args.method == "time":
@@ -195,6 +194,7 @@ def _report_nonlinear(args, config, table) -> int:
 def cmd_response(args) -> int:
     from . import report
     from .api import LoadHistory, Track
+    check_outputs(args)
     config = _track_config(args)
     try:
         history = LoadHistory(args.load_history, args.load, args.initial_load, args.ramp_time,
@@ -244,6 +244,7 @@ def cmd_response(args) -> int:
 
 def cmd_decay(args) -> int:
     from .api import Track
+    check_outputs(args)
     config = _track_config(args)
     low, high = args.bands
     if high < low:
@@ -406,6 +407,10 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("railpad-sim: interrupted", file=sys.stderr)
         return 130
+    except OSError as exc:      # an output that failed after all (a full disk): one line
+        print(f"railpad-sim: error: {exc.filename or 'output'}: {exc.strerror or exc}",
+              file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -98,6 +98,22 @@ def parse_frequencies(spec: list[str]) -> np.ndarray:
     return np.asarray(out, dtype=float)
 
 
+def check_outputs(args, csv_siblings=()) -> None:
+    """Every output file of ``args`` (``--csv``, ``--plot``, with the CSV's ``csv_siblings``
+    suffixes beside it) tried by opening it before the work starts (ConfigError otherwise)."""
+    import os
+
+    from .report import check_output_path
+    csv, plot = getattr(args, "csv", None), getattr(args, "plot", None)
+    if csv:
+        check_output_path(csv, "--csv")
+        stem, ext = os.path.splitext(csv)
+        for suffix in csv_siblings:
+            check_output_path(f"{stem}{suffix}{ext or '.csv'}", "--csv")
+    if plot:
+        check_output_path(plot, "--plot", plot=True)
+
+
 def progress(label: str, unit: str = "points", every_s: float = 0.25):
     """A progress line on stderr, rewritten at most every ``every_s`` and at the end."""
     start = time.monotonic()

@@ -123,8 +123,10 @@ def plot(path: str, result, title: str = "") -> None:
 
 def cmd_pass(args) -> int:
     from .api import Track
+    from .cli_args import check_outputs
     from .cli_args import progress as _progress
     from .cli_args import track_config as _track_config
+    check_outputs(args, csv_siblings=("_envelope",))
     pad_model = args.pad_model
     if pad_model == "none":
         args.pad_model = None

@@ -20,24 +20,30 @@ import numpy as np
 
 from .errors import ConfigError
 
-#: the plot formats (file name extensions) :func:`plot` writes
-PLOT_FORMATS = ("png", "pdf", "svg", "jpg", "jpeg", "eps", "tif", "tiff", "webp")
+
+def plot_formats() -> tuple:
+    """The file extensions matplotlib's Agg canvas writes (pgf left out: it needs LaTeX)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    return tuple(sorted(set(FigureCanvasAgg.get_supported_filetypes()) - {"pgf"}))
 
 
 def check_output_path(path: str, field: str, *, plot: bool = False, overwrite: bool = True,
                       create_dir: bool = False) -> str:
-    """``path`` if a file can be written there (its folder exists, or is created with
-    ``create_dir``; it is no folder; with ``plot`` its extension is one of
-    :data:`PLOT_FORMATS`; without ``overwrite`` it does not exist yet), checked before any
-    work is done; else ConfigError naming ``field``."""
-    folder = os.path.dirname(os.path.abspath(path))
-    if plot and os.path.splitext(path)[1].lower().lstrip(".") not in PLOT_FORMATS:
-        raise ConfigError(field, path, "a file name ending in ." + ", .".join(PLOT_FORMATS))
+    """``path`` if a file can be written there, tried before any work is done by opening it
+    (a new file is created and removed again; an existing one opened for update, not
+    truncated): its folder exists (or is made with ``create_dir``), it is a regular file or
+    does not exist yet (without ``overwrite``: does not exist yet), with ``plot`` its extension
+    is one matplotlib writes (:func:`plot_formats`); else ConfigError naming ``field``."""
+    if plot:
+        formats = plot_formats()
+        if os.path.splitext(path)[1].lower().lstrip(".") not in formats:
+            raise ConfigError(field, path, "a file name ending in ." + ", .".join(formats))
     if os.path.isdir(path):
         raise ConfigError(field, path, "a file path (this is a folder)")
     if os.path.exists(path) and not overwrite:
         raise ConfigError(field, path, "a file that does not exist yet (an existing recording "
                           "is replaced only when asked: --force / output.overwrite)")
+    folder = os.path.dirname(os.path.abspath(path))
     if create_dir and not os.path.isdir(folder):
         try:
             os.makedirs(folder, exist_ok=True)
@@ -46,9 +52,37 @@ def check_output_path(path: str, field: str, *, plot: bool = False, overwrite: b
                               f"({exc.strerror})") from None
     if not os.path.isdir(folder):
         raise ConfigError(field, path, f"a path in an existing folder ({folder} does not exist)")
-    if not os.access(folder, os.W_OK) or (os.path.exists(path) and not os.access(path, os.W_OK)):
-        raise ConfigError(field, path, "a path this user may write (permission denied)")
+    if os.path.exists(path) and not os.path.isfile(path):
+        raise ConfigError(field, path, "a regular file (this is a device, pipe or socket)")
+    try:
+        if os.path.exists(path):
+            with open(path, "r+b"):
+                pass
+        else:
+            with open(path, "xb"):
+                pass
+            os.unlink(path)
+    except OSError as exc:
+        raise ConfigError(field, path, f"a path this process can write ({exc.strerror})") \
+            from None
     return path
+
+
+def check_output_dir(path: str, field: str) -> str:
+    """``path`` if a folder of output files can be made there (created now, a file written
+    in it and removed), before any work is done; else ConfigError naming ``field``."""
+    if os.path.exists(path) and not os.path.isdir(path):
+        raise ConfigError(field, path, "a folder (this is a file)")
+    try:
+        os.makedirs(path, exist_ok=True)
+        import tempfile
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError as exc:
+        raise ConfigError(field, path, f"a folder this process can create and write "
+                          f"({exc.strerror})") from None
+    return path
+
 
 CSV_COLUMNS = ("static_load_N", "frequency_Hz", "amplitude_m_per_N", "phase_deg")
 #: the nonlinear time method's CSV: the fundamental's receptance and the harmonic ratios

@@ -157,3 +157,65 @@ def test_a_sweep_prepares_no_window_for_a_frequency_the_node_refuses(monkeypatch
     sweep.describe_tracks({"/a": values}, default_config_path())
     assert prepared == [200.0]
     record_fault("a sweep with a 0.01 Hz point its track_node refuses (no window made)", True)
+
+
+# =============================================================================== item 12
+
+_RESPONSE = ["response", "--load-history", "step", "--load", "1e3", "--duration", "0.001"]
+_PASS = ["pass", "--load", "5e4", "--speed", "30", "--distance", "0.1"]
+
+
+@pytest.mark.parametrize("args, names", [
+    # tracebacks after the work was done
+    ([*_RESPONSE, "--csv", "{tmp}"], "--csv"),
+    ([*_RESPONSE, "--csv", "{tmp}/no/such/dir/r.csv"], "--csv"),
+    ([*_RESPONSE, "--plot", "{tmp}/r.xyz"], "--plot"),
+    ([*_RESPONSE, "--csv", "/proc/x.csv"], "--csv"),
+    ([*_RESPONSE, "--csv", "/dev/full"], "--csv"),
+    (["decay", "--load", "0", "--bands", "100", "200", "--csv", "{tmp}"], "--csv"),
+    (["decay", "--load", "0", "--bands", "100", "200", "--plot", "{tmp}/d.xyz"], "--plot"),
+    ([*_PASS, "--csv", "{tmp}"], "--csv"),
+    ([*_PASS, "--csv", "/dev/full"], "--csv"),
+    ([*_PASS, "--plot", "{tmp}/p.xyz"], "--plot"),
+    ([*_PASS, "--plot", "{tmp}/p.pgf"], "--plot"),          # matplotlib's pgf needs LaTeX
+    # the envelope CSV beside the history: a folder of that name
+    ([*_PASS, "--csv", "{tmp}/h.csv"], "h_envelope.csv"),
+    # os.access says root may write anything
+    (["receptance", "--freq", "100", "--csv", "/proc/r.csv"], "--csv"),
+    (["verify", "--out", "/etc/passwd", "--size", "tiny", "--page", "static"], "--out"),
+    (["verify", "--out", "/proc/v", "--size", "tiny", "--page", "static"], "--out"),
+    (["sweep", "--mcap", "/dev/full", "--force"], "--mcap"),
+])
+def test_an_output_is_tried_before_the_work(tmp_path, args, names):
+    (tmp_path / "h_envelope.csv").mkdir()
+    args = [a.format(tmp=tmp_path) for a in args]
+    line = _one_line(["railpad-sim", *args], cwd=tmp_path)
+    assert line.startswith("railpad-sim: error:") and names in line, line
+    record_fault(f"railpad-sim {' '.join(args)}", True)
+
+
+def test_sweep_node_refuses_a_device_as_its_recording():
+    import subprocess
+    p = subprocess.run([executable("sweep_node"), "--ros-args", "-p",
+                        "output.mcap_path:=/dev/full", "-p", "output.overwrite:=true"],
+                       capture_output=True, text=True, timeout=60)
+    lines = [line for line in p.stderr.splitlines() if line.strip()]
+    assert p.returncode == 2 and len(lines) == 1, p.stderr
+    assert "output.mcap_path = '/dev/full'" in lines[0]
+    record_fault("sweep_node -p output.mcap_path:=/dev/full", True)
+
+
+def test_a_full_disk_at_the_end_is_one_line(tmp_path, monkeypatch, capsys):
+    """ENOSPC while the CSV is written (the path was fine before the work)."""
+    import errno
+
+    from railpad_sim import cli, report
+
+    def full(path, *_):
+        raise OSError(errno.ENOSPC, "No space left on device", path)
+    monkeypatch.setattr(report, "write_columns", full)
+    code = cli.main([*_RESPONSE, "--csv", str(tmp_path / "r.csv")])
+    err = [line for line in capsys.readouterr().err.splitlines() if "error" in line]
+    assert code == 1 and err == [f"railpad-sim: error: {tmp_path / 'r.csv'}: No space left "
+                                 "on device"], err
+    record_fault("railpad-sim response --csv on a disk that fills up at the end", True)

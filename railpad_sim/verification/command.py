@@ -9,10 +9,12 @@ EXIT_FAILED = 1
 
 
 def cmd_verify(args) -> int:
+    from ..report import check_output_dir
     from .claims import ClaimError, check_run
     from .markdown import write_report
     from .registry import pages
     from .runner import run
+    check_output_dir(args.out, "--out")
 
     def progress(page, case, outcome, seconds):
         print(f"{'PASS' if outcome.passed else 'FAIL'} {page.id}/{case.id} ({seconds:.1f} s): "
