@@ -917,6 +917,10 @@ def format_run(run: RunAnalysis, online_tolerance: float = DEFAULT_ONLINE_TOLERA
     lines.append(f"  namespaces: {', '.join(_ns(n) for n in run.namespaces)}; "
                  f"{len(run.points)} harmonic point(s); fit over the last "
                  f"{run.window_periods} period(s), settled when change <= {run.tolerance:g}")
+    recorded = len({(p.namespace, p.static_load_N, p.frequency_Hz) for p in run.points})
+    if run.planned_points and recorded < run.planned_points:
+        lines.append(f"  PARTIAL sweep: {recorded} of {run.planned_points} planned points "
+                     "recorded")
     for note in run.notes:
         lines.append(f"  note: {note}")
     if run.points:

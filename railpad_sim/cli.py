@@ -275,7 +275,7 @@ def cmd_repair(args) -> int:
     for w in rec.warnings:
         print(f"railpad-sim: warning: {w}", file=sys.stderr)
     print(f"repaired {args.out or args.file}: {len(rec.messages)} messages on "
-          f"{len(rec.topics)} topics" + ("" if args.out else f" (original: {args.file}.orig)"),
+          f"{len(rec.topics)} topics" + ("" if args.out else f" (original: {rec.backup})"),
           file=sys.stderr)
     return 0
 

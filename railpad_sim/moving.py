@@ -57,7 +57,7 @@ class RailPoints:
     def _locate(self, x_m):
         x = np.atleast_1d(np.asarray(x_m, dtype=float))
         if np.any(~np.isfinite(x)) or np.any(x < 0) or np.any(x > self.length_m):
-            bad = x[~np.isfinite(x) | (x < 0) | (x > self.length_m)][0]
+            bad = float(x[~np.isfinite(x) | (x < 0) | (x > self.length_m)][0])
             raise ValueError(f"rail position {bad!r} m is not allowed: 0 to {self.length_m:g} m")
         s = x / self.L
         e = np.minimum(np.floor(s).astype(np.int64), self.model.n_elements - 1)

@@ -108,7 +108,8 @@ def check_wheel_command(cmd: WheelCommand) -> str | None:
 
 #: ConfigError fields of :func:`railpad_sim.vehicle_pass.plan` -> the command's / parameters'
 _PLAN_FIELDS = {"--wheels/--start": "start_m", "--distance": "wheel.distance_m",
-                "--distance/--dt": "speed_m_s", "--dt": "integration.dt_s"}
+                "--distance/--dt": "speed_m_s", "--dt": "integration.dt_s",
+                "--margin-bays": "wheel.margin_bays"}
 
 
 def pass_spec(config: TrackConfig, dt_s: float, params: WheelParams,

@@ -606,6 +606,8 @@ class Recording:
     #: chunks whose CRC did not match, as (index, first log time ns, last log time ns): their
     #: messages are not in ``messages``
     damaged_chunks: list = field(default_factory=list)
+    #: where :func:`repair` kept the original (None: not in place)
+    backup: Path | None = None
 
     @property
     def warning(self) -> str | None:
@@ -898,10 +900,14 @@ def repair(path: str | Path, out: str | Path | None = None) -> Recording:
     """Rewrite a recording that has no footer or summary (a hard kill) or damaged chunks into
     a complete file (rebuilt summary, statistics and ``rosbag2`` metadata) that every MCAP
     reader accepts: every readable message, its topic, QoS and our metadata. ``out`` defaults
-    to ``path`` itself, the original then kept as ``path`` + ``.orig``. Returns what was
-    read."""
+    to ``path`` itself, the original then kept as ``path`` + ``.orig`` (``.orig.1`` ... if
+    that exists: :attr:`Recording.backup`). Returns what was read; RecordingError if nothing
+    was readable."""
     src = _resolve(path)
     rec = read_recording(src, decode=False)
+    if not rec.messages:
+        raise RecordingError(f'{src}: no readable message: nothing to repair (the file is '
+                             'left as it is)')
     dst = Path(out) if out is not None else src
     tmp = dst.with_name(dst.name + '.repairing')
     kept = {t for t, info in rec.topics.items() if info.msg_type}
@@ -917,6 +923,17 @@ def repair(path: str | Path, out: str | Path | None = None) -> Recording:
     if w.error is not None:
         raise RecordingError(f'cannot write {tmp}: {w.error}')
     if dst == src:
-        os.replace(src, src.with_name(src.name + '.orig'))
+        rec.backup = _free_backup(src)
+        os.replace(src, rec.backup)
     os.replace(tmp, dst)
     return rec
+
+
+def _free_backup(src: Path) -> Path:
+    """``FILE.orig``, or ``FILE.orig.1``, ``.2`` ... if that exists (a backup is never
+    overwritten)."""
+    candidate, k = src.with_name(src.name + '.orig'), 0
+    while candidate.exists() or candidate.is_symlink():
+        k += 1
+        candidate = src.with_name(f'{src.name}.orig.{k}')
+    return candidate

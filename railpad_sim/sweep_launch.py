@@ -499,9 +499,11 @@ def _wait(sweep, tracks, finished: threading.Event) -> int:
     stopped = False
     while True:
         try:
-            return sweep.wait(timeout=0.1)
+            code = sweep.wait(timeout=0.1)
         except subprocess.TimeoutExpired:
             pass
+        else:
+            return _killed(code) if code < 0 else code
         if finished.is_set() and not stopped:
             stopped = True
             for _, _, p in tracks:
@@ -517,6 +519,18 @@ def _wait(sweep, tracks, finished: threading.Event) -> int:
                       file=sys.stderr, flush=True)
             _stop(sweep, timeout=60.0)
             return 1
+
+
+def _killed(code: int) -> int:
+    """Say that sweep_node died of signal ``-code``; the shell's exit code for it (128 + N)."""
+    try:
+        name = signal.Signals(-code).name
+    except ValueError:
+        name = f"signal {-code}"
+    print(f"railpad-sim sweep: sweep_node was killed by {name} (signal {-code}) before it "
+          "finished; the recording may be cut short (railpad-sim repair FILE.mcap)",
+          file=sys.stderr, flush=True)
+    return 128 - code
 
 
 def _stop(proc, timeout: float):

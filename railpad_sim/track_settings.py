@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 
 from .config import TRACK_GROUPS
+from .errors import ConfigError
 from .params import ParamGroup, param
 from .pass_session import WheelParams
 from .simulation import LOAD_LIMIT_N
@@ -13,6 +14,8 @@ from .steady import SettlingCriteria
 
 #: how track_node's log line begins once it steps and publishes (a launcher waits for it)
 READY_MARK = "track_node ready:"
+#: slowest pacing other than 0 (simulated s per wall s)
+MIN_REAL_TIME_FACTOR = 1e-3
 
 
 @dataclasses.dataclass(frozen=True)
@@ -31,6 +34,12 @@ class Pacing(ParamGroup):
                                     low=0.0, high=1e6)
     chunk_period_s: float = param(0.05, "wall time between stepping chunks (s)",
                                   low=1e-4, high=1.0)
+
+    def __post_init__(self):
+        super().__post_init__()
+        if 0 < self.real_time_factor < MIN_REAL_TIME_FACTOR:     # 5e-324: a step per 1e316 y
+            raise ConfigError("real_time_factor", self.real_time_factor,
+                              f"0 (as fast as possible) or {MIN_REAL_TIME_FACTOR:g} to 1e+06")
 
 
 @dataclasses.dataclass(frozen=True)

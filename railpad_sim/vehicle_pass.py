@@ -136,6 +136,11 @@ def plan(config: TrackConfig, spec: PassSpec) -> tuple[float, int]:
     length = model.n_elements * model.geometry.element_length_m
     lo, hi = spec.margin_bays * d, length - spec.margin_bays * d
     w = spec.wheels
+    if hi - lo <= w.offsets_m[-1]:
+        most = max(0, math.ceil((length - w.offsets_m[-1]) / (2 * d)) - 1)
+        raise ConfigError("--margin-bays", spec.margin_bays,
+                          f"1 to {most} bays (the track is {length:g} m, the wheels "
+                          f"{w.offsets_m[-1]:g} m long: both margins and the wheels must fit)")
     last_start = w.start_m - w.offsets_m[-1]
     if not (math.isfinite(w.start_m) and last_start >= lo and w.start_m < hi):
         raise ConfigError("--wheels/--start", (w.start_m, w.offsets_m[-1]),

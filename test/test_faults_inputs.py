@@ -219,3 +219,100 @@ def test_a_full_disk_at_the_end_is_one_line(tmp_path, monkeypatch, capsys):
     assert code == 1 and err == [f"railpad-sim: error: {tmp_path / 'r.csv'}: No space left "
                                  "on device"], err
     record_fault("railpad-sim response --csv on a disk that fills up at the end", True)
+
+
+# =============================================================================== item 13
+
+
+def test_a_killed_sweep_node_is_named_by_the_launcher(tmp_path):
+    """SIGKILL of the sweep_node: the launcher used to exit 247 without a word."""
+    import os
+    import re
+    import signal
+    import subprocess
+
+    from test_faults import _children
+    p = subprocess.Popen([executable("railpad-sim"), "sweep", "--mcap", str(tmp_path / "k.mcap"),
+                          "--load", "0", "--freq", "10:1000:10", "--timeout", "10"],
+                         cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                         text=True)
+    err = []
+    try:
+        assert p.stderr is not None
+        for line in p.stderr:
+            err.append(line)
+            if re.search(r"\[([2-9]|[1-9][0-9])/100\]", line):
+                break
+        (sweep,) = [k for k in _children(p.pid)
+                    if b"sweep_node" in open(f"/proc/{k}/cmdline", "rb").read()]
+        os.kill(sweep, signal.SIGKILL)
+        err += p.stderr.readlines()
+        code = p.wait(60)
+    finally:
+        if p.poll() is None:
+            p.kill()
+        p.stderr.close()
+    text = "".join(err)
+    assert code == 128 + signal.SIGKILL, (code, text[-2000:])
+    assert "sweep_node was killed by SIGKILL (signal 9)" in text, text[-2000:]
+    record_fault("SIGKILL of the sweep_node under railpad-sim sweep (named, rc 137)", True)
+
+
+def test_analyze_says_a_sweep_is_partial(tmp_path):
+    import subprocess
+
+    from railpad_sim.config import load_track_config
+    from railpad_sim.recording import McapRecorder
+    from test_analysis import FREQS, LOADS, FakeSweep, metadata
+    path = tmp_path / "partial.mcap"
+    config = load_track_config()
+    md = metadata(config)
+    planned = len(LOADS) * len(FREQS) + 7
+    md["sweep"]["points"] = planned
+    with McapRecorder(path, md) as rec:
+        FakeSweep(rec, config, "/track").run(LOADS, FREQS)
+    p = subprocess.run([executable("railpad-sim"), "analyze", str(path)], capture_output=True,
+                       text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert f"PARTIAL sweep: {planned - 7} of {planned} planned points recorded" in p.stdout, \
+        p.stdout[:2000]
+    record_fault("railpad-sim analyze of a sweep with 7 points not recorded (said)", True)
+
+
+def test_repair_of_nothing_readable_refuses(tmp_path):
+    from railpad_sim.recording import McapRecorder
+    good = tmp_path / "good.mcap"
+    with McapRecorder(good, {"sweep": {}}):
+        pass
+    data = good.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[:40])              # the magic and part of the header
+    line = _one_line(["railpad-sim", "repair", str(cut)])
+    assert "no readable message" in line, line
+    assert cut.read_bytes() == data[:40] and not (tmp_path / "cut.mcap.orig").exists()
+    record_fault("railpad-sim repair of a file with nothing readable (refused, rc 2)", True)
+
+
+@pytest.mark.parametrize("args, names", [
+    # parsed as an option: "expected at least one argument"
+    (["static", "--load", "-1e7"], "lifts the rail off"),
+    # "every wheel between 90 and 30 m"
+    (["pass", "--load", "5e4", "--speed", "30", "--margin-bays", "150"], "1 to 99 bays"),
+])
+def test_odd_messages_say_what_is_wrong(tmp_path, args, names):
+    line = _one_line(["railpad-sim", *args], cwd=tmp_path)
+    assert names in line and "np.float64" not in line, line
+    record_fault(f"railpad-sim {' '.join(args)}", True)
+
+
+def test_a_vanishing_real_time_factor_is_refused(node):
+    """real_time_factor = 5e-324 was taken ('cannot reach real_time_factor 4.9e-324')."""
+    proc, client = node
+    (res,) = _set_params(client, real_time_factor=5e-324)
+    try:
+        assert not res.successful and "real_time_factor" in res.reason, res.reason
+    finally:
+        if res.successful:
+            _set_params(client, real_time_factor=0.0)
+    _alive_and_obeying(proc, client, 0.625)
+    record_fault("track_node set_parameters real_time_factor = 5e-324", True)
