@@ -623,6 +623,13 @@ def analyze_recording(path, config_path: str | None = None, pads: int = 6) -> Ru
         warnings.append(f"{gaps.lost} sample(s) missing from the recording in {gaps.gaps} "
                         f"gap(s) of the step numbers")
 
+    if stream.metadata_crc == "mismatch":     # the results would rest on altered metadata
+        why = next(w for w in stream.warnings if "changed after it was written" in w)
+        raise AnalysisError(f"{stream.path}: {why}; not analysed")
+    if stream.metadata_crc == "absent":
+        notes.append("the recording's metadata carries no CRC (written before it was "
+                     "added): not checked")
+
     # ---- which topics
     track_ns, result_topics = set(), []
     for topic in stream.topics:

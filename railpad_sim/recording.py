@@ -31,6 +31,7 @@ import json
 import os
 import queue
 import threading
+import zlib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -50,6 +51,8 @@ from .private_api import mcap_serializer
 MCAP_MAGIC = b'\x89MCAP0\r\n'
 METADATA_NAME = 'railpad_sim'
 METADATA_KEY = 'config_json'
+#: the CRC32 (8 hex digits) of METADATA_KEY's text (UTF-8), in the same record
+METADATA_CRC_KEY = 'config_json_crc32'
 LIBRARY = f'railpad_sim.recording; {LIBRARY_IDENTIFIER}; mcap-ros2-support/{_MCAP_ROS2_VERSION}'
 _SEPARATOR = '=' * 80 + '\n'
 
@@ -306,7 +309,8 @@ class McapRecorder:
             raise RecordingError(f'cannot create recording {self.path}: {exc}') from None
         writer = Writer(file, chunk_size=chunk_size, compression=comp)
         writer.start(profile='ros2', library=LIBRARY)
-        writer.add_metadata(METADATA_NAME, {METADATA_KEY: config})
+        writer.add_metadata(METADATA_NAME, {METADATA_KEY: config,
+                                            METADATA_CRC_KEY: metadata_crc(config)})
         self._topics: dict[str, _Topic] = {}
         self._counts: dict[str, int] = {}
         self.dropped = 0  #: messages refused: the recorder was closing, or its queue was full
@@ -606,6 +610,9 @@ class Recording:
     #: chunks whose CRC did not match, as (index, first log time ns, last log time ns): their
     #: messages are not in ``messages``
     damaged_chunks: list = field(default_factory=list)
+    #: the metadata's CRC (:data:`METADATA_CRC_KEY`): 'ok', 'mismatch' (changed after it was
+    #: written), 'absent' (a recording from before it was written) or '' (no metadata)
+    metadata_crc: str = ''
     #: where :func:`repair` kept the original (None: not in place)
     backup: Path | None = None
 
@@ -711,6 +718,7 @@ class RecordingStream:
     has_summary = _of_rec('has_summary')
     warnings = _of_rec('warnings')
     damaged_chunks = _of_rec('damaged_chunks')
+    metadata_crc = _of_rec('metadata_crc')
     warning = _of_rec('warning')
 
     def __iter__(self):
@@ -735,6 +743,11 @@ class RecordingStream:
         """A :class:`Recording` of what was read and ``messages``."""
         self.rec.messages = messages
         return self.rec
+
+
+def metadata_crc(text: str) -> str:
+    """The CRC32 of a metadata text (UTF-8), 8 hex digits (:data:`METADATA_CRC_KEY`)."""
+    return f'{zlib.crc32(text.encode("utf-8")):08x}'
 
 
 def iter_log_time_order(path: str | Path):
@@ -843,6 +856,13 @@ class _Scanner:
         elif isinstance(record, Metadata):
             rec.mcap_metadata[record.name] = dict(record.metadata)
             if record.name == METADATA_NAME and METADATA_KEY in record.metadata:
+                text, crc = record.metadata[METADATA_KEY], record.metadata.get(METADATA_CRC_KEY)
+                rec.metadata_crc = 'absent' if crc is None else \
+                    'ok' if crc == metadata_crc(text) else 'mismatch'
+                if rec.metadata_crc == 'mismatch':
+                    rec.warnings.append(f'metadata {METADATA_NAME!r} changed after it was '
+                                        f'written: its CRC32 is {metadata_crc(text)}, the '
+                                        f'file says {crc!r}')
                 try:
                     rec.metadata = json.loads(record.metadata[METADATA_KEY])
                 except ValueError as exc:
@@ -908,6 +928,9 @@ def repair(path: str | Path, out: str | Path | None = None) -> Recording:
     if not rec.messages:
         raise RecordingError(f'{src}: no readable message: nothing to repair (the file is '
                              'left as it is)')
+    if rec.metadata_crc == 'mismatch':      # a rewrite would give it a valid CRC
+        raise RecordingError(f'{src}: its metadata changed after it was written (CRC '
+                             'mismatch): not repaired (the file is left as it is)')
     dst = Path(out) if out is not None else src
     tmp = dst.with_name(dst.name + '.repairing')
     kept = {t for t, info in rec.topics.items() if info.msg_type}
