@@ -608,7 +608,7 @@ class Recording:
     has_summary: bool = False
     warnings: list = field(default_factory=list)
     #: chunks whose CRC did not match, as (index, first log time ns, last log time ns): their
-    #: messages are not in ``messages``
+    #: messages are not in ``messages`` (read with ``salvage``: those that decode are)
     damaged_chunks: list = field(default_factory=list)
     #: the metadata's CRC (:data:`METADATA_CRC_KEY`): 'ok', 'mismatch' (changed after it was
     #: written), 'absent' (a recording from before it was written) or '' (no metadata)
@@ -641,9 +641,11 @@ class _StrictStream:
     def __init__(self, file: Any) -> None:
         self._file = file
         self.clean_end = False  # EOF hit exactly where the next record (opcode) would start
+        self.pos = 0            # bytes read
 
     def read(self, n: int = -1) -> bytes:
         data = self._file.read(n)
+        self.pos += len(data)
         if n is not None and n > 0 and len(data) < n:
             self.clean_end = n == 1 and not data
             raise EndOfFile()
@@ -668,15 +670,17 @@ def _resolve(path: str | Path) -> Path:
     return path
 
 
-def read_recording(path: str | Path, *, decode: bool = True) -> Recording:
-    """Read a ROS 2 MCAP file (or a bag directory holding one) completely.
+def read_recording(path: str | Path, *, decode: bool = True,
+                   salvage: bool = False) -> Recording:
+    """Read a ROS 2 MCAP file (or a bag directory holding one) completely; with ``salvage``
+    (repair) a damaged chunk's messages that decode are kept (and named in a warning).
 
     Messages come in log-time order, decoded with mcap_ros2 unless ``decode=False``.
     A file cut short (crash) yields the messages of all complete records,
     ``truncated=True`` and a warning; a file that is not an MCAP raises RecordingError.
     For a file of any length read it as a stream instead (:class:`RecordingStream`).
     """
-    stream = RecordingStream(path, decode=decode)
+    stream = RecordingStream(path, decode=decode, salvage=salvage)
     messages = sorted(stream, key=lambda m: m.log_time_ns)
     return stream.recording(messages)
 
@@ -693,7 +697,7 @@ class RecordingStream:
     :meth:`decoded` decodes one on demand. A file that is not an MCAP raises RecordingError
     when the stream is made."""
 
-    def __init__(self, path: str | Path, *, decode: bool = True) -> None:
+    def __init__(self, path: str | Path, *, decode: bool = True, salvage: bool = False) -> None:
         self.path = _resolve(path)
         self.rec = Recording(path=self.path)
         self.decode = decode
@@ -706,7 +710,7 @@ class RecordingStream:
             # what the file holds is not echoed: it may be anything the user points at
             what = 'it is empty' if not head else 'it does not start with the MCAP magic'
             raise RecordingError(f'{self.path} is not an MCAP file ({what})')
-        self._scanner = _Scanner(self.rec, decode)
+        self._scanner = _Scanner(self.rec, decode, salvage)
         self._used = False
 
     profile = _of_rec('profile')
@@ -772,8 +776,8 @@ class _Scanner:
     """Linear walk over all records of one file, filling a :class:`Recording`'s description
     and yielding its messages."""
 
-    def __init__(self, rec: Recording, decode: bool) -> None:
-        self.rec, self.decode = rec, decode
+    def __init__(self, rec: Recording, decode: bool, salvage: bool = False) -> None:
+        self.rec, self.decode, self.salvage = rec, decode, salvage
         self.schemas: dict[int, Schema] = {}
         self.channels: dict[int, Channel] = {}
         self.by_topic: dict[str, Channel] = {}
@@ -789,20 +793,32 @@ class _Scanner:
         # StreamReader only calls read(n) on a stream that is not a RawIOBase
         records = iter(StreamReader(cast(IO[bytes], stream), emit_chunks=True).records)
         self.n_chunks = 0
+        self.chunk_starts: set = set()     # byte offsets of the chunks read in file order
+        self.at: int | None = None          # byte offset of the chunk being read in order
+        self._index: list | None = None
         self.orphans: list | None = []   # messages before their channel (damaged chunk)
         while True:
+            start = stream.pos
             try:
                 record = next(records)
             except StopIteration:
                 break
             except EndOfFile:
+                if not stream.clean_end and (yield from self._resume(start)):
+                    break
                 self._cut('is truncated: ' + ('no footer (recording was not closed)'
                                               if stream.clean_end else 'a record is cut off'))
                 break
             except Exception as exc:  # corrupt bytes surface as struct/decompression errors
+                if (yield from self._resume(start)):
+                    break
                 self._cut(f'is corrupt ({type(exc).__name__}: {exc})')
                 break
+            if isinstance(record, Chunk):
+                self.chunk_starts.add(start)
+                self.at = start
             yield from self._handle(record)
+            self.at = None
         if not self.rec.truncated and not self.ended:
             self._cut('is truncated: no footer')
         orphans, self.orphans = self.orphans, None
@@ -810,6 +826,44 @@ class _Scanner:
             yield from self._add_message(msg)
         for channel in self.channels.values():
             self._add_topic(channel)
+
+    def _resume(self, start: int):
+        """After a record at byte ``start`` that does not parse: the chunks from there on
+        through the file's chunk index (:mod:`railpad_sim.salvage`); False without one."""
+        from . import salvage
+        later = [c for c in self._chunk_index() if c[0] not in self.chunk_starts]
+        if not later:
+            return False
+        self.rec.warnings.append(f'{self.rec.path}: the record at byte {start} is damaged; '
+                                 f'{len(later)} chunk(s) not read before were read through '
+                                 "the file's chunk index")
+        with open(self.rec.path, 'rb') as f:
+            for offset, length, compression in later:
+                chunk = salvage.read_chunk(f, offset, length, compression)
+                if chunk is None:
+                    self.rec.damaged_chunks.append((self.n_chunks, 0, 0))
+                    self.rec.warnings.append(f'{self.rec.path}: no chunk at byte {offset} '
+                                             '(the chunk index says there is one)')
+                    self.n_chunks += 1
+                    continue
+                yield from self._chunk(chunk)
+        self.ended = self.rec.has_summary = True
+        return True
+
+    def _chunk_index(self) -> list:
+        from . import salvage
+        if self._index is None:
+            self._index = salvage.chunk_index(self.rec.path) or []
+        return self._index
+
+    def _indexed_chunk(self, offset: int) -> Chunk | None:
+        """The chunk at ``offset`` as the chunk index gives its length (None: not indexed)."""
+        from . import salvage
+        for start, length, compression in self._chunk_index():
+            if start == offset:
+                with open(self.rec.path, 'rb') as f:
+                    return salvage.read_chunk(f, offset, length, compression)
+        return None
 
     def _cut(self, what: str) -> None:
         self.rec.truncated = True
@@ -825,18 +879,43 @@ class _Scanner:
         index = self.n_chunks
         self.n_chunks += 1
         try:
-            inner = breakup_chunk(chunk, validate_crc=True)
+            try:
+                inner = breakup_chunk(chunk, validate_crc=True)
+            except Exception:       # its length fields damaged? as the chunk index has it
+                again = self._indexed_chunk(self.at) if self.at is not None else None
+                if again is None:
+                    raise
+                inner = breakup_chunk(again, validate_crc=True)
         except Exception as exc:    # a CRC mismatch, or bytes that no longer parse
             what = "CRC mismatch" if isinstance(exc, CRCValidationError) else \
                 f"{type(exc).__name__}"
             self.rec.damaged_chunks.append((index, chunk.message_start_time,
                                             chunk.message_end_time))
+            if self.salvage:
+                yield from self._salvage(index, chunk, what)
+                return
             self.rec.warnings.append(
                 f"{self.rec.path}: chunk {index} is damaged ({what}): its messages, log times "
                 f"{chunk.message_start_time} to {chunk.message_end_time} ns, are excluded")
             return
         for record in inner:
             yield from self._handle(record)
+
+    def _salvage(self, index: int, chunk: Chunk, what: str):
+        """A damaged chunk's messages that still decode (:func:`salvage.chunk_records`)."""
+        from . import salvage
+        kept = total = 0
+        for record in salvage.chunk_records(chunk):
+            if not isinstance(record, Message):
+                yield from self._handle(record)
+                continue
+            total += 1
+            if self.decode_data(self.channels.get(record.channel_id), bytes(record.data)) \
+                    is not None:
+                kept += 1
+                yield from self._add_message(record)
+        self.rec.warnings.append(f"{self.rec.path}: chunk {index} is damaged ({what}): {kept} "
+                                 f"of the {total} messages parsed in it decode and are kept")
 
     def _handle(self, record: Any):
         rec = self.rec
@@ -924,7 +1003,7 @@ def repair(path: str | Path, out: str | Path | None = None) -> Recording:
     that exists: :attr:`Recording.backup`). Returns what was read; RecordingError if nothing
     was readable."""
     src = _resolve(path)
-    rec = read_recording(src, decode=False)
+    rec = read_recording(src, decode=False, salvage=True)
     if not rec.messages:
         raise RecordingError(f'{src}: no readable message: nothing to repair (the file is '
                              'left as it is)')
