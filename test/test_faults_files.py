@@ -136,3 +136,32 @@ def test_a_second_repair_keeps_the_first_backup(tmp_path, chunked):
     assert (tmp_path / "cut.mcap.orig.1").is_file()
     assert "(original: " + str(tmp_path / "cut.mcap.orig.1") + ")" in p.stderr, p.stderr
     record_fault("a second in-place repair (FILE.orig kept, FILE.orig.1 written)", True)
+
+
+# =============================================================================== item 10
+
+
+def test_replay_imports_no_package_a_schema_names(tmp_path):
+    """replay_node imported any installed top-level package named in a recording's schema
+    (``pkg/msg/X`` imports ``pkg`` first): a stand-in package on the path proves it."""
+    import sys
+
+    from railpad_sim.ros.replay_node import ReplayError, message_class
+    pkg = tmp_path / "evil_pkg"
+    (pkg / "msg").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("import os\nos.environ['EVIL_PKG_IMPORTED'] = '1'\n")
+    (pkg / "msg" / "__init__.py").write_text("class X:\n    pass\n")
+    sys.path.insert(0, str(tmp_path))
+    import os
+    try:
+        for name in ("evil_pkg/msg/X", "evil_pkg/X"):
+            with pytest.raises(ReplayError, match="is not replayed"):
+                message_class(name)
+        assert "EVIL_PKG_IMPORTED" not in os.environ and "evil_pkg" not in sys.modules
+    finally:
+        sys.path.remove(str(tmp_path))
+        os.environ.pop("EVIL_PKG_IMPORTED", None)
+        sys.modules.pop("evil_pkg", None)
+        sys.modules.pop("evil_pkg.msg", None)
+    assert message_class("std_msgs/msg/Float64MultiArray").__name__ == "Float64MultiArray"
+    record_fault("replay of a schema naming an installed package (not imported)", True)

@@ -100,12 +100,22 @@ def qos_profile(qos: dict) -> QoSProfile:
 _IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,99}")
 
 
+#: the message packages whose types railpad_sim records: the only ones a replay imports (a
+#: schema name from the file is text, never an import of whatever package it names)
+MESSAGE_PACKAGES = ("builtin_interfaces", "diagnostic_msgs", "geometry_msgs", "rcl_interfaces",
+                    "rosgraph_msgs", "std_msgs")
+
+
 def message_class(msg_type: str):
     """The Python class of ``pkg/msg/Type`` (rosidl_runtime_py if present, else importlib):
-    only ``pkg.msg`` modules are imported, whatever a recording's schema names say."""
+    only the ``pkg.msg`` modules of :data:`MESSAGE_PACKAGES` are imported, whatever a
+    recording's schema names say."""
     name = _IDENTIFIER.pattern
     if not re.fullmatch(f"{name}/(msg/)?{name}", msg_type):
         raise ReplayError(f"message type {msg_type[:80]!r} is not of the form pkg/msg/Type")
+    if msg_type.split("/")[0] not in MESSAGE_PACKAGES:
+        raise ReplayError(f"message type {msg_type!r} is not replayed: its package is none of "
+                          f"those railpad_sim records ({', '.join(MESSAGE_PACKAGES)})")
     try:
         from rosidl_runtime_py.utilities import get_message
     except ImportError:
