@@ -36,11 +36,22 @@ COMMANDS: dict[type, tuple[str, Callable[[Any], bytes]]] = {
 STATUS_TOPIC = "track_node/status"
 
 
+def deserialize(raw: bytes, cls):
+    """``raw`` (CDR) as a ``cls`` message; ValueError for bytes that are none (rclpy raises
+    its RMWError, a RuntimeError, there: a peer's malformed message must not end the node)."""
+    try:
+        return deserialize_message(raw, cls)
+    except Exception as exc:    # noqa: BLE001 - RMWError and whatever the type support raises
+        raise ValueError(f"{len(raw)} bytes that are no {cls.__name__} message "
+                         f"({type(exc).__name__})") from None
+
+
 def step_failure(raw: bytes) -> str:
     """The failed time step a track_node's ~/status reports while it stands paused by it
-    ('' otherwise: running, paused by hand, or a wheel pass that failed on its own)."""
+    ('' otherwise: running, paused by hand, or a wheel pass that failed on its own).
+    ValueError for bytes that are no status message."""
     from diagnostic_msgs.msg import DiagnosticStatus
-    values = {kv.key: kv.value for kv in deserialize_message(raw, DiagnosticStatus).values}
+    values = {kv.key: kv.value for kv in deserialize(raw, DiagnosticStatus).values}
     return values.get("last_convergence_failure", "") if values.get("paused") == "true" else ""
 
 
@@ -51,7 +62,7 @@ def decoder(from_cdr, from_msg):
         try:
             return from_cdr(raw)
         except ValueError:
-            return from_msg(deserialize_message(raw, Float64MultiArray))
+            return from_msg(deserialize(raw, Float64MultiArray))
     return decode
 
 

@@ -28,7 +28,6 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
 from rclpy.qos import qos_profile_parameter_events
-from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
@@ -53,6 +52,7 @@ from .sweep_io import (
     decode_batch,
     decode_transfer_batch,
     decode_wheel_batch,
+    deserialize,
     read_parameters,
     step_failure,
 )
@@ -77,6 +77,7 @@ class SweepNode(Node):
         self.recorded: set = set()           # topics recorded through a subscription
         self.publishers_of: dict = {}        # samples topic -> DDS ids of its publishers
         self.exit_code: int | None = None
+        self.malformed: dict = {}            # topic -> messages that did not decode
         self._last_flush = time.monotonic()
         self.results_topic = self.resolve_topic_name(self.layout.topic)
         self.transfer_topic = self.resolve_topic_name(wire_results.TRANSFER.topic)
@@ -180,7 +181,7 @@ class SweepNode(Node):
                                then=lambda raw, t=track: self._on_wheel_samples(t, raw))
             self.create_subscription(      # a failed step: its point fails at once
                 DiagnosticStatus, track.topic(STATUS_TOPIC), lambda raw, t=track:
-                self.sweep.on_step_failure(t, step_failure(raw)), qos.STATUS, raw=True)
+                self._on_status(t, raw), qos.STATUS, raw=True)
         # of several track nodes, each one in a namespace publishes its own <ns>/clock and one
         # in the root namespace /clock: only those are recorded (no empty /clock channel)
         clocks = ["/clock" if len(tracks) == 1 or not t.ns else t.topic("clock") for t in tracks]
@@ -231,9 +232,26 @@ class SweepNode(Node):
             self._recorder.write_raw(topic, raw, time.time_ns())
 
     # -- events --------------------------------------------------------------------------------
+    def _malformed(self, topic: str, exc: Exception) -> None:
+        """A message that does not decode: counted, logged (the 1st, 10th, 100th ... of a
+        topic), never recorded."""
+        n = self.malformed[topic] = self.malformed.get(topic, 0) + 1
+        if str(n).rstrip("0") == "1":
+            self.log(WARN, f"{topic}: malformed message {n} ignored, not recorded: {exc}")
+
+    def _on_status(self, track, raw: bytes):
+        try:
+            failure = step_failure(raw)
+        except ValueError as exc:
+            return self._malformed(track.topic(STATUS_TOPIC), exc)
+        self.sweep.on_step_failure(track, failure)
+
     def _on_parameter_event(self, raw: bytes):
+        try:
+            event = deserialize(raw, ParameterEvent)
+        except ValueError as exc:
+            return self._malformed(PARAMETER_EVENTS, exc)
         self._write(PARAMETER_EVENTS, raw)
-        event = deserialize_message(raw, ParameterEvent)
         for track in self.sweep.tracks:
             if event.node != f"{track.ns}/track_node":
                 continue
@@ -246,27 +264,36 @@ class SweepNode(Node):
                 self.sweep.on_model_change(track, changes)
 
     def _on_wheel_samples(self, track, raw: bytes):
-        self._write(track.topic(wire_wheels.SAMPLES_TOPIC), raw)
+        topic = track.topic(wire_wheels.SAMPLES_TOPIC)
         try:
-            self.sweep.on_wheel_batch(track, decode_wheel_batch(raw))
+            batch = decode_wheel_batch(raw)
         except ValueError as exc:
-            self.log(WARN, f"{track.topic(wire_wheels.SAMPLES_TOPIC)}: {exc}")
+            return self._malformed(topic, exc)
+        self._write(topic, raw)
+        try:
+            self.sweep.on_wheel_batch(track, batch)
+        except ValueError as exc:
+            self.log(WARN, f"{topic}: {exc}")
 
     def _on_transfer_samples(self, track, raw: bytes):
         topic = track.topic(wire_transfer.TOPIC)
+        try:
+            batch = decode_transfer_batch(raw)
+        except ValueError as exc:
+            return self._malformed(topic, exc)
         self._write(topic, raw)
         try:
-            self.sweep.on_transfer_batch(track, decode_transfer_batch(raw))
+            self.sweep.on_transfer_batch(track, batch)
         except ValueError as exc:
             self.log(WARN, f"{topic}: {exc}")
 
     def _on_samples(self, track, raw: bytes):
         topic = track.topic("load_point/samples")
-        self._write(topic, raw)
         try:
             batch = decode_batch(raw)
         except ValueError as exc:
-            return self.log(WARN, f"{topic}: {exc}")
+            return self._malformed(topic, exc)
+        self._write(topic, raw)
         if track.last_step is None:
             self.publishers_of[topic] = self._publisher_ids(topic)
         self.sweep.on_batch(track, batch, lambda: self._new_publisher(topic))
