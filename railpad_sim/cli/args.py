@@ -9,6 +9,8 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
+import os
+import re
 import sys
 import time
 from typing import TypedDict
@@ -17,6 +19,7 @@ import numpy as np
 
 from railpad_sim.errors import ConfigError
 from railpad_sim.io.config import load_track_config
+from railpad_sim.io.report import check_output_path
 from railpad_sim.model.params import check_number
 from railpad_sim.sweep.simulation import (
     FREQUENCY_RANGE_HZ,
@@ -33,6 +36,12 @@ class UsageError(Exception):
 
 
 class ArgumentParser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        # "-1e7" is a number, not an option (argparse < 3.13 knows only "-1" and "-1.5")
+        self._negative_number_matcher = re.compile(
+            r"^-(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$|^-(inf|nan)$", re.IGNORECASE)
+
     def error(self, message):
         raise UsageError(message)
 
@@ -58,6 +67,8 @@ def finite(name: str, low: float | None = None, low_open: bool = False,
 
 #: most time steps of one ``response`` run
 MAX_RESPONSE_STEPS = 10_000_000
+#: fewest time steps per period of ``response``'s harmonic load (``--frequency``)
+MIN_RESPONSE_STEPS_PER_PERIOD = 8
 #: the bounds of a static load given on the command line (N)
 class Bounds(TypedDict):
     """Keyword bounds of :func:`finite`."""
@@ -101,6 +112,20 @@ def parse_frequencies(spec: list[str]) -> np.ndarray:
             raise UsageError(f"argument --freq: {len(out)} frequencies are not allowed: at "
                              f"most {MAX_POINTS}")
     return np.asarray(out, dtype=float)
+
+
+def check_outputs(args, csv_siblings=()) -> None:
+    """Every output file of ``args`` (``--csv``, ``--plot``, with the CSV's ``csv_siblings``
+    suffixes beside it) tried by opening it before the work starts (ConfigError otherwise)."""
+
+    csv, plot = getattr(args, "csv", None), getattr(args, "plot", None)
+    if csv:
+        check_output_path(csv, "--csv")
+        stem, ext = os.path.splitext(csv)
+        for suffix in csv_siblings:
+            check_output_path(f"{stem}{suffix}{ext or '.csv'}", "--csv")
+    if plot:
+        check_output_path(plot, "--plot", plot=True)
 
 
 def progress(label: str, unit: str = "points", every_s: float = 0.25):

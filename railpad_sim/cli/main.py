@@ -21,8 +21,10 @@ from railpad_sim.cli.args import (
     EXIT_USAGE,
     LOAD_BOUNDS,
     MAX_RESPONSE_STEPS,
+    MIN_RESPONSE_STEPS_PER_PERIOD,
     UsageError,
     add_config_option,
+    check_outputs,
     parse_frequencies,
 )
 from railpad_sim.cli.args import ArgumentParser as _Parser
@@ -110,9 +112,7 @@ def cmd_receptance(args) -> int:
     if len(freqs) * len(args.load) > MAX_POINTS:
         raise UsageError(f"arguments --load x --freq: {len(freqs) * len(args.load)} points are "
                          f"not allowed: at most {MAX_POINTS}")
-    for path, arg in ((args.csv, "--csv"), (args.plot, "--plot")):
-        if path:
-            report.check_output_path(path, arg, plot=arg == "--plot")
+    check_outputs(args)
     config = _track_config(args)
     if args.at is not None or args.quantity != "receptance":
         if config.nonlinear_pads and args.method == "time":
@@ -192,12 +192,18 @@ def _report_nonlinear(args, config, table) -> int:
 
 
 def cmd_response(args) -> int:
+    check_outputs(args)
     config = _track_config(args)
     try:
         history = LoadHistory(args.load_history, args.load, args.initial_load, args.ramp_time,
                               args.amplitude, args.frequency)
     except ValueError as exc:
         raise UsageError(f"argument --load-history: {exc}") from None
+    if args.frequency > 1.0 / (MIN_RESPONSE_STEPS_PER_PERIOD * args.dt):
+        n = MIN_RESPONSE_STEPS_PER_PERIOD
+        raise UsageError(f"argument --frequency: {args.frequency:g} Hz is not allowed: at most "
+                         f"1/({n} dt) = {1.0 / (n * args.dt):g} Hz at --dt {args.dt:g} s "
+                         f"({n} steps a period at least)")
     if args.duration / args.dt > MAX_RESPONSE_STEPS:
         raise UsageError(f"arguments --duration / --dt: {args.duration / args.dt:.3g} steps are "
                          f"not allowed: at most {MAX_RESPONSE_STEPS}")
@@ -235,6 +241,7 @@ def cmd_response(args) -> int:
 
 
 def cmd_decay(args) -> int:
+    check_outputs(args)
     config = _track_config(args)
     low, high = args.bands
     if high < low:
@@ -263,7 +270,7 @@ def cmd_repair(args) -> int:
     for w in rec.warnings:
         print(f"railpad-sim: warning: {w}", file=sys.stderr)
     print(f"repaired {args.out or args.file}: {len(rec.messages)} messages on "
-          f"{len(rec.topics)} topics" + ("" if args.out else f" (original: {args.file}.orig)"),
+          f"{len(rec.topics)} topics" + ("" if args.out else f" (original: {rec.backup})"),
           file=sys.stderr)
     return 0
 
@@ -394,6 +401,10 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("railpad-sim: interrupted", file=sys.stderr)
         return 130
+    except OSError as exc:      # an output that failed after all (a full disk): one line
+        print(f"railpad-sim: error: {exc.filename or 'output'}: {exc.strerror or exc}",
+              file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -7,7 +7,7 @@ import sys
 
 from railpad_sim.analysis.pass_summary import plot, summary, write_csv
 from railpad_sim.api import Track
-from railpad_sim.cli.args import add_config_option
+from railpad_sim.cli.args import add_config_option, check_outputs
 from railpad_sim.cli.args import finite as _finite
 from railpad_sim.cli.args import progress as _progress
 from railpad_sim.cli.args import track_config as _track_config
@@ -41,6 +41,7 @@ def _number(name, text):
 
 
 def cmd_pass(args) -> int:
+    check_outputs(args, csv_siblings=("_envelope",))
     pad_model = args.pad_model
     if pad_model == "none":
         args.pad_model = None

@@ -31,6 +31,7 @@ import json
 import os
 import queue
 import threading
+import zlib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -45,12 +46,15 @@ from mcap_ros2 import __version__ as _MCAP_ROS2_VERSION
 from mcap_ros2.decoder import DecoderFactory
 
 from railpad_sim.errors import RailpadSimError
+from railpad_sim.io import salvage as mcap_salvage
 from railpad_sim.io.private_api import mcap_serializer
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
 METADATA_NAME = 'railpad_sim'
 METADATA_KEY = 'config_json'
-LIBRARY = f'railpad_sim.io.recording; {LIBRARY_IDENTIFIER}; mcap-ros2-support/{_MCAP_ROS2_VERSION}'
+#: the CRC32 (8 hex digits) of METADATA_KEY's text (UTF-8), in the same record
+METADATA_CRC_KEY = 'config_json_crc32'
+LIBRARY = f'railpad_sim.recording; {LIBRARY_IDENTIFIER}; mcap-ros2-support/{_MCAP_ROS2_VERSION}'
 _SEPARATOR = '=' * 80 + '\n'
 
 # Bare .msg texts (comments dropped) of the message types railpad_sim uses.
@@ -306,7 +310,8 @@ class McapRecorder:
             raise RecordingError(f'cannot create recording {self.path}: {exc}') from None
         writer = Writer(file, chunk_size=chunk_size, compression=comp)
         writer.start(profile='ros2', library=LIBRARY)
-        writer.add_metadata(METADATA_NAME, {METADATA_KEY: config})
+        writer.add_metadata(METADATA_NAME, {METADATA_KEY: config,
+                                            METADATA_CRC_KEY: metadata_crc(config)})
         self._topics: dict[str, _Topic] = {}
         self._counts: dict[str, int] = {}
         self.dropped = 0  #: messages refused: the recorder was closing, or its queue was full
@@ -604,8 +609,13 @@ class Recording:
     has_summary: bool = False
     warnings: list = field(default_factory=list)
     #: chunks whose CRC did not match, as (index, first log time ns, last log time ns): their
-    #: messages are not in ``messages``
+    #: messages are not in ``messages`` (read with ``salvage``: those that decode are)
     damaged_chunks: list = field(default_factory=list)
+    #: the metadata's CRC (:data:`METADATA_CRC_KEY`): 'ok', 'mismatch' (changed after it was
+    #: written), 'absent' (a recording from before it was written) or '' (no metadata)
+    metadata_crc: str = ''
+    #: where :func:`repair` kept the original (None: not in place)
+    backup: Path | None = None
 
     @property
     def warning(self) -> str | None:
@@ -632,9 +642,11 @@ class _StrictStream:
     def __init__(self, file: Any) -> None:
         self._file = file
         self.clean_end = False  # EOF hit exactly where the next record (opcode) would start
+        self.pos = 0            # bytes read
 
     def read(self, n: int = -1) -> bytes:
         data = self._file.read(n)
+        self.pos += len(data)
         if n is not None and n > 0 and len(data) < n:
             self.clean_end = n == 1 and not data
             raise EndOfFile()
@@ -659,15 +671,17 @@ def _resolve(path: str | Path) -> Path:
     return path
 
 
-def read_recording(path: str | Path, *, decode: bool = True) -> Recording:
-    """Read a ROS 2 MCAP file (or a bag directory holding one) completely.
+def read_recording(path: str | Path, *, decode: bool = True,
+                   salvage: bool = False) -> Recording:
+    """Read a ROS 2 MCAP file (or a bag directory holding one) completely; with ``salvage``
+    (repair) a damaged chunk's messages that decode are kept (and named in a warning).
 
     Messages come in log-time order, decoded with mcap_ros2 unless ``decode=False``.
     A file cut short (crash) yields the messages of all complete records,
     ``truncated=True`` and a warning; a file that is not an MCAP raises RecordingError.
     For a file of any length read it as a stream instead (:class:`RecordingStream`).
     """
-    stream = RecordingStream(path, decode=decode)
+    stream = RecordingStream(path, decode=decode, salvage=salvage)
     messages = sorted(stream, key=lambda m: m.log_time_ns)
     return stream.recording(messages)
 
@@ -684,7 +698,7 @@ class RecordingStream:
     :meth:`decoded` decodes one on demand. A file that is not an MCAP raises RecordingError
     when the stream is made."""
 
-    def __init__(self, path: str | Path, *, decode: bool = True) -> None:
+    def __init__(self, path: str | Path, *, decode: bool = True, salvage: bool = False) -> None:
         self.path = _resolve(path)
         self.rec = Recording(path=self.path)
         self.decode = decode
@@ -697,7 +711,7 @@ class RecordingStream:
             # what the file holds is not echoed: it may be anything the user points at
             what = 'it is empty' if not head else 'it does not start with the MCAP magic'
             raise RecordingError(f'{self.path} is not an MCAP file ({what})')
-        self._scanner = _Scanner(self.rec, decode)
+        self._scanner = _Scanner(self.rec, decode, salvage)
         self._used = False
 
     profile = _of_rec('profile')
@@ -709,6 +723,7 @@ class RecordingStream:
     has_summary = _of_rec('has_summary')
     warnings = _of_rec('warnings')
     damaged_chunks = _of_rec('damaged_chunks')
+    metadata_crc = _of_rec('metadata_crc')
     warning = _of_rec('warning')
 
     def __iter__(self):
@@ -735,6 +750,11 @@ class RecordingStream:
         return self.rec
 
 
+def metadata_crc(text: str) -> str:
+    """The CRC32 of a metadata text (UTF-8), 8 hex digits (:data:`METADATA_CRC_KEY`)."""
+    return f'{zlib.crc32(text.encode("utf-8")):08x}'
+
+
 def iter_log_time_order(path: str | Path):
     """The raw messages (:class:`RecordedMessage`, ``message`` None) of a complete recording
     (footer, summary and chunk indexes: what :class:`RecordingStream` reports as
@@ -757,8 +777,8 @@ class _Scanner:
     """Linear walk over all records of one file, filling a :class:`Recording`'s description
     and yielding its messages."""
 
-    def __init__(self, rec: Recording, decode: bool) -> None:
-        self.rec, self.decode = rec, decode
+    def __init__(self, rec: Recording, decode: bool, salvage: bool = False) -> None:
+        self.rec, self.decode, self.salvage = rec, decode, salvage
         self.schemas: dict[int, Schema] = {}
         self.channels: dict[int, Channel] = {}
         self.by_topic: dict[str, Channel] = {}
@@ -774,20 +794,32 @@ class _Scanner:
         # StreamReader only calls read(n) on a stream that is not a RawIOBase
         records = iter(StreamReader(cast(IO[bytes], stream), emit_chunks=True).records)
         self.n_chunks = 0
+        self.chunk_starts: set = set()     # byte offsets of the chunks read in file order
+        self.at: int | None = None          # byte offset of the chunk being read in order
+        self._index: list | None = None
         self.orphans: list | None = []   # messages before their channel (damaged chunk)
         while True:
+            start = stream.pos
             try:
                 record = next(records)
             except StopIteration:
                 break
             except EndOfFile:
+                if not stream.clean_end and (yield from self._resume(start)):
+                    break
                 self._cut('is truncated: ' + ('no footer (recording was not closed)'
                                               if stream.clean_end else 'a record is cut off'))
                 break
             except Exception as exc:  # corrupt bytes surface as struct/decompression errors
+                if (yield from self._resume(start)):
+                    break
                 self._cut(f'is corrupt ({type(exc).__name__}: {exc})')
                 break
+            if isinstance(record, Chunk):
+                self.chunk_starts.add(start)
+                self.at = start
             yield from self._handle(record)
+            self.at = None
         if not self.rec.truncated and not self.ended:
             self._cut('is truncated: no footer')
         orphans, self.orphans = self.orphans, None
@@ -795,6 +827,41 @@ class _Scanner:
             yield from self._add_message(msg)
         for channel in self.channels.values():
             self._add_topic(channel)
+
+    def _resume(self, start: int):
+        """After a record at byte ``start`` that does not parse: the chunks from there on
+        through the file's chunk index (:mod:`railpad_sim.io.salvage`); False without one."""
+        later = [c for c in self._chunk_index() if c[0] not in self.chunk_starts]
+        if not later:
+            return False
+        self.rec.warnings.append(f'{self.rec.path}: the record at byte {start} is damaged; '
+                                 f'{len(later)} chunk(s) not read before were read through '
+                                 "the file's chunk index")
+        with open(self.rec.path, 'rb') as f:
+            for offset, length, compression in later:
+                chunk = mcap_salvage.read_chunk(f, offset, length, compression)
+                if chunk is None:
+                    self.rec.damaged_chunks.append((self.n_chunks, 0, 0))
+                    self.rec.warnings.append(f'{self.rec.path}: no chunk at byte {offset} '
+                                             '(the chunk index says there is one)')
+                    self.n_chunks += 1
+                    continue
+                yield from self._chunk(chunk)
+        self.ended = self.rec.has_summary = True
+        return True
+
+    def _chunk_index(self) -> list:
+        if self._index is None:
+            self._index = mcap_salvage.chunk_index(self.rec.path) or []
+        return self._index
+
+    def _indexed_chunk(self, offset: int) -> Chunk | None:
+        """The chunk at ``offset`` as the chunk index gives its length (None: not indexed)."""
+        for start, length, compression in self._chunk_index():
+            if start == offset:
+                with open(self.rec.path, 'rb') as f:
+                    return mcap_salvage.read_chunk(f, offset, length, compression)
+        return None
 
     def _cut(self, what: str) -> None:
         self.rec.truncated = True
@@ -810,18 +877,42 @@ class _Scanner:
         index = self.n_chunks
         self.n_chunks += 1
         try:
-            inner = breakup_chunk(chunk, validate_crc=True)
+            try:
+                inner = breakup_chunk(chunk, validate_crc=True)
+            except Exception:       # its length fields damaged? as the chunk index has it
+                again = self._indexed_chunk(self.at) if self.at is not None else None
+                if again is None:
+                    raise
+                inner = breakup_chunk(again, validate_crc=True)
         except Exception as exc:    # a CRC mismatch, or bytes that no longer parse
             what = "CRC mismatch" if isinstance(exc, CRCValidationError) else \
                 f"{type(exc).__name__}"
             self.rec.damaged_chunks.append((index, chunk.message_start_time,
                                             chunk.message_end_time))
+            if self.salvage:
+                yield from self._salvage(index, chunk, what)
+                return
             self.rec.warnings.append(
                 f"{self.rec.path}: chunk {index} is damaged ({what}): its messages, log times "
                 f"{chunk.message_start_time} to {chunk.message_end_time} ns, are excluded")
             return
         for record in inner:
             yield from self._handle(record)
+
+    def _salvage(self, index: int, chunk: Chunk, what: str):
+        """A damaged chunk's messages that still decode (:func:`railpad_sim.io.salvage.chunk_records`)."""
+        kept = total = 0
+        for record in mcap_salvage.chunk_records(chunk):
+            if not isinstance(record, Message):
+                yield from self._handle(record)
+                continue
+            total += 1
+            if self.decode_data(self.channels.get(record.channel_id), bytes(record.data)) \
+                    is not None:
+                kept += 1
+                yield from self._add_message(record)
+        self.rec.warnings.append(f"{self.rec.path}: chunk {index} is damaged ({what}): {kept} "
+                                 f"of the {total} messages parsed in it decode and are kept")
 
     def _handle(self, record: Any):
         rec = self.rec
@@ -841,6 +932,13 @@ class _Scanner:
         elif isinstance(record, Metadata):
             rec.mcap_metadata[record.name] = dict(record.metadata)
             if record.name == METADATA_NAME and METADATA_KEY in record.metadata:
+                text, crc = record.metadata[METADATA_KEY], record.metadata.get(METADATA_CRC_KEY)
+                rec.metadata_crc = 'absent' if crc is None else \
+                    'ok' if crc == metadata_crc(text) else 'mismatch'
+                if rec.metadata_crc == 'mismatch':
+                    rec.warnings.append(f'metadata {METADATA_NAME!r} changed after it was '
+                                        f'written: its CRC32 is {metadata_crc(text)}, the '
+                                        f'file says {crc!r}')
                 try:
                     rec.metadata = json.loads(record.metadata[METADATA_KEY])
                 except ValueError as exc:
@@ -898,10 +996,17 @@ def repair(path: str | Path, out: str | Path | None = None) -> Recording:
     """Rewrite a recording that has no footer or summary (a hard kill) or damaged chunks into
     a complete file (rebuilt summary, statistics and ``rosbag2`` metadata) that every MCAP
     reader accepts: every readable message, its topic, QoS and our metadata. ``out`` defaults
-    to ``path`` itself, the original then kept as ``path`` + ``.orig``. Returns what was
-    read."""
+    to ``path`` itself, the original then kept as ``path`` + ``.orig`` (``.orig.1`` ... if
+    that exists: :attr:`Recording.backup`). Returns what was read; RecordingError if nothing
+    was readable."""
     src = _resolve(path)
-    rec = read_recording(src, decode=False)
+    rec = read_recording(src, decode=False, salvage=True)
+    if not rec.messages:
+        raise RecordingError(f'{src}: no readable message: nothing to repair (the file is '
+                             'left as it is)')
+    if rec.metadata_crc == 'mismatch':      # a rewrite would give it a valid CRC
+        raise RecordingError(f'{src}: its metadata changed after it was written (CRC '
+                             'mismatch): not repaired (the file is left as it is)')
     dst = Path(out) if out is not None else src
     tmp = dst.with_name(dst.name + '.repairing')
     kept = {t for t, info in rec.topics.items() if info.msg_type}
@@ -917,6 +1022,17 @@ def repair(path: str | Path, out: str | Path | None = None) -> Recording:
     if w.error is not None:
         raise RecordingError(f'cannot write {tmp}: {w.error}')
     if dst == src:
-        os.replace(src, src.with_name(src.name + '.orig'))
+        rec.backup = _free_backup(src)
+        os.replace(src, rec.backup)
     os.replace(tmp, dst)
     return rec
+
+
+def _free_backup(src: Path) -> Path:
+    """``FILE.orig``, or ``FILE.orig.1``, ``.2`` ... if that exists (a backup is never
+    overwritten)."""
+    candidate, k = src.with_name(src.name + '.orig'), 0
+    while candidate.exists() or candidate.is_symlink():
+        k += 1
+        candidate = src.with_name(f'{src.name}.orig.{k}')
+    return candidate

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import sys
 
+from railpad_sim.io.report import check_output_dir
+
 from .case import SIZES
 from .claims import ClaimError, check_run
 from .markdown import write_report
@@ -13,6 +15,7 @@ EXIT_FAILED = 1
 
 
 def cmd_verify(args) -> int:
+    check_output_dir(args.out, "--out")
 
     def progress(page, case, outcome, seconds):
         print(f"{'PASS' if outcome.passed else 'FAIL'} {page.id}/{case.id} ({seconds:.1f} s): "
