@@ -19,7 +19,8 @@ from railpad_sim.analysis import compare, points, recorded, records
 from railpad_sim.analysis import text as analysis_text
 from railpad_sim.cli import analyze
 from railpad_sim.io.config import load_track_config
-from railpad_sim.io.recording import McapRecorder, read_recording
+from railpad_sim.io.recording import McapRecorder
+from railpad_sim.io.recording_reader import read_recording
 from railpad_sim.io.report import CSV_COLUMNS, read_csv
 from railpad_sim.io.wire.results import LABEL as RESULTS_LABEL
 from railpad_sim.io.wire.samples import SampleBatch

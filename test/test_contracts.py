@@ -14,7 +14,7 @@ from railpad_sim.analysis.compare import COMPARE_COLUMNS
 from railpad_sim.analysis.passes import SPECTRUM_FIELDS, SPEED_COLUMNS, PassStatistics
 from railpad_sim.analysis.records import RESULTS, TRACK_TOPICS
 from railpad_sim.io import report
-from railpad_sim.io.recording import METADATA_KEY, METADATA_NAME
+from railpad_sim.io.ros2_types import METADATA_KEY, METADATA_NAME
 from railpad_sim.io.wire import results as wire_results
 from railpad_sim.io.wire import samples as wire_samples
 from railpad_sim.io.wire import transfer as wire_transfer

@@ -151,7 +151,7 @@ def test_killed_launcher_takes_its_nodes_with_it(tmp_path):
     for k in survivors:
         os.kill(k, signal.SIGKILL)
     assert not survivors, "children outlived the launcher"
-    from railpad_sim.io.recording import read_recording
+    from railpad_sim.io.recording_reader import read_recording
     rec = read_recording(mcap)
     assert rec.has_summary and not rec.truncated
     record_fault("SIGKILL of railpad-sim sweep mid-sweep", True)
@@ -196,7 +196,7 @@ def test_a_model_change_mid_sweep_fails_its_points_and_is_recorded(tmp_path):
     """set_parameters rail.bending_stiffness_N_m2 = 3.2e6 from another participant mid-sweep
     used to end with exit 0, 'recording complete' and results 25 % off under metadata that
     still said 6.4e6: the sweep now sees the change, fails the points it touches, records it."""
-    from railpad_sim.io.recording import read_recording
+    from railpad_sim.io.recording_reader import read_recording
     from test_sweep import RESTART, results_of, sweep_node, track_node
     from test_track_node import _set_params
     ns = private_namespace("chg")
@@ -235,7 +235,7 @@ def test_a_stalled_sweep_node_does_not_fail_its_points(tmp_path):
     """SIGSTOP of the sweep_node for longer than point_timeout_s used to fail every pending
     point at once on resumption: the sweep's timeouts now count only what it could observe,
     and samples that its stall cost are counted (never 'no samples lost' when some were)."""
-    from railpad_sim.io.recording import read_recording
+    from railpad_sim.io.recording_reader import read_recording
     from test_sweep import RESTART, results_of, sweep_node, track_node
     ns = private_namespace("stall")
     mcap = tmp_path / "stalled.mcap"
@@ -264,7 +264,7 @@ def test_a_foreign_command_mid_sweep_is_seen_and_the_point_resent(tmp_path):
     point_timeout_s (30 s) before the point was handed on: the next sample batch now shows a
     command the sweep never sent, the sweep says so and sends the point again at once."""
     from railpad_sim.io.config import load_track_config
-    from railpad_sim.io.recording import read_recording
+    from railpad_sim.io.recording_reader import read_recording
     from railpad_sim.solve.linear import linearise
     from railpad_sim.solve.static import solve_static
     from railpad_sim.solve.steady import SettlingCriteria, batched_steady_state
@@ -330,7 +330,7 @@ def test_a_lift_off_static_load_fails_fast_with_the_reason(tmp_path):
     """A static load lifting the rail off its pads used to be sent three times per attempt and
     failed after point_attempts attempts (18.7 s a point): it now fails before any command,
     refused on the track_node's own model with the node's reason."""
-    from railpad_sim.io.recording import read_recording
+    from railpad_sim.io.recording_reader import read_recording
     from test_sweep import RESTART, by_point, results_of, sweep_node, track_node
     ns = private_namespace("lift")
     mcap = tmp_path / "lift.mcap"
@@ -354,7 +354,7 @@ def test_a_failed_step_fails_its_point_at_once_and_the_sweep_goes_on(tmp_path):
     names the failure, the sweep fails that point at once with the reason, and the next
     command restarts the node from rest. Nonlinear pads with one Newton iteration allowed and a
     1e-12 N tolerance fail at the first step of every point (measured residual 1e-11 N)."""
-    from railpad_sim.io.recording import read_recording
+    from railpad_sim.io.recording_reader import read_recording
     from test_sweep import RESTART, results_of, sweep_node, track_node
     ns = private_namespace("failstep")
     mcap = tmp_path / "failstep.mcap"

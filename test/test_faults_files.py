@@ -45,7 +45,7 @@ def test_metadata_without_a_crc_reads_with_a_note(tmp_path, recording):
                        text=True, timeout=300)
     assert p.returncode == 0, p.stderr
     assert "metadata carries no CRC" in p.stdout, p.stdout[:2000]
-    from railpad_sim.io.recording import read_recording
+    from railpad_sim.io.recording_reader import read_recording
     assert read_recording(recording).metadata_crc == "ok"
     record_fault("a recording whose metadata has no CRC (read, with a note)", True)
 
@@ -59,7 +59,8 @@ def chunked(tmp_path_factory):
     from mcap.reader import SeekingReader
 
     from railpad_sim.io.config import load_track_config
-    from railpad_sim.io.recording import McapRecorder, read_recording
+    from railpad_sim.io.recording import McapRecorder
+    from railpad_sim.io.recording_reader import read_recording
     from test_analysis import FREQS, LOADS, FakeSweep, metadata
     path = tmp_path_factory.mktemp("chunked") / "rec.mcap"
     config = load_track_config()
@@ -86,7 +87,7 @@ def test_a_damaged_chunk_header_loses_no_intact_data(tmp_path, chunked, field, a
     """Two bytes of one chunk's length field: analyze dropped 20 of 57 points (rc 0), repair
     kept 307 of 454 messages where mcap's reader and rosbags read all."""
     from railpad_sim.cli.analyze import analyze_recording
-    from railpad_sim.io.recording import read_recording
+    from railpad_sim.io.recording_reader import read_recording
     path, messages, index = chunked
     bad = _damage(path, tmp_path / "bad.mcap", index[len(index) // 2][0] + at)
     rec = read_recording(bad, decode=False)
@@ -105,7 +106,7 @@ def test_a_damaged_chunk_header_loses_no_intact_data(tmp_path, chunked, field, a
 
 def test_repair_keeps_the_messages_of_a_bad_crc_chunk_that_decode(tmp_path, chunked):
     """A chunk with a bad CRC lost all its messages in repair, intact or not."""
-    from railpad_sim.io.recording import read_recording
+    from railpad_sim.io.recording_reader import read_recording
     path, messages, index = chunked
     offset, length = index[len(index) // 2]
     bad = _damage(path, tmp_path / "crc.mcap", offset + length // 2, 1)   # a sample's byte

@@ -16,7 +16,7 @@ def test_malformed_messages_do_not_stop_the_sweep(tmp_path):
     from rclpy.qos import qos_profile_parameter_events
     from std_msgs.msg import Float64MultiArray
 
-    from railpad_sim.io.recording import read_recording
+    from railpad_sim.io.recording_reader import read_recording
     from railpad_sim.ros import qos
     from test_sweep import RESTART, results_of, sweep_node, track_node
     ns = private_namespace("malformed")

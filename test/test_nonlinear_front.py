@@ -108,7 +108,7 @@ def test_sweep_with_nonlinear_track_nodes_records_the_pad_model(tmp_path):
     # are the linearised ones to O(P1 / P0) ~ 1e-5 (relaxation's effect at tau = 20 s: < 1e-3,
     # tested in test_nonlinear_pads), so the results are the 40-bay linearised frequency-domain
     # receptance within the time method's own error at 40+ steps per period (< 1 %, 1 deg).
-    from railpad_sim.io.recording import read_recording
+    from railpad_sim.io.recording_reader import read_recording
     from railpad_sim.solve.frequency import fe_receptance
     from railpad_sim.solve.linear import linearise
     from test_sweep import RESTART, by_point, results_of, stop_all, sweep_node, track_node

@@ -34,17 +34,17 @@ os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
 from railpad_sim.errors import RailpadSimError  # noqa: E402
 from railpad_sim.io import recording as rec_mod  # noqa: E402
-from railpad_sim.io.recording import (  # noqa: E402
+from railpad_sim.io import ros2_types  # noqa: E402
+from railpad_sim.io.recording import McapRecorder  # noqa: E402
+from railpad_sim.io.recording_reader import message_to_dict, read_recording  # noqa: E402
+from railpad_sim.io.ros2_types import (  # noqa: E402
     DEFAULT_QOS,
     TYPE_HASHES,
-    McapRecorder,
     RecordingError,
     message_definition,
-    message_to_dict,
     normalize_qos,
     parse_qos_yaml,
     qos_to_yaml,
-    read_recording,
 )
 
 CONFIG = {'sweep': {'f_start_Hz': 1.0, 'f_stop_Hz': 200.0, 'amplitude_N': np.float64(5e3)},
@@ -106,14 +106,14 @@ def _fields(text):
     return [tuple(t) for t in lines if t]
 
 
-@pytest.mark.parametrize('msg_type', sorted(rec_mod._MSG_DEFS))
+@pytest.mark.parametrize('msg_type', sorted(ros2_types._MSG_DEFS))
 def test_definitions_match_installed_msg_files(msg_type):
     share = _share_dir()
     if share is None:
         pytest.skip('no installed .msg files found')
     pkg, _, name = msg_type.split('/')
     installed = (share / pkg / 'msg' / f'{name}.msg').read_text()
-    assert _fields(rec_mod._MSG_DEFS[msg_type]) == _fields(installed)
+    assert _fields(ros2_types._MSG_DEFS[msg_type]) == _fields(installed)
 
 
 @pytest.mark.parametrize('msg_type', sorted(TYPE_HASHES))

@@ -7,7 +7,8 @@ import time
 import numpy as np
 import pytest
 
-from railpad_sim.io.recording import McapRecorder, read_recording
+from railpad_sim.io.recording import McapRecorder
+from railpad_sim.io.recording_reader import read_recording
 from ros_helpers import start_node, stop_node
 
 RELIABLE = {"reliability": "reliable", "depth": 10}

@@ -9,7 +9,7 @@ import pytest
 import railpad_sim as rs
 from railpad_sim.analysis.recorded import analyze_recording
 from railpad_sim.analysis.text import format_run
-from railpad_sim.io.recording import read_recording
+from railpad_sim.io.recording_reader import read_recording
 from railpad_sim.io.wire import results as wire_results
 from railpad_sim.io.wire import wheels as ww
 from ros_helpers import private_namespace

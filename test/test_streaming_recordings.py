@@ -12,12 +12,8 @@ import pytest
 
 from railpad_sim.analysis import recorded
 from railpad_sim.io.config import load_track_config
-from railpad_sim.io.recording import (
-    McapRecorder,
-    RecordingStream,
-    iter_log_time_order,
-    read_recording,
-)
+from railpad_sim.io.recording import McapRecorder
+from railpad_sim.io.recording_reader import RecordingStream, iter_log_time_order, read_recording
 from railpad_sim.io.wire import command, results, samples
 from railpad_sim.io.wire.command import LoadCommand
 from railpad_sim.io.wire.samples import SampleBatch

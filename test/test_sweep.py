@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from railpad_sim.io.config import default_config_path, load_track_config
-from railpad_sim.io.recording import read_recording
+from railpad_sim.io.recording_reader import read_recording
 from railpad_sim.io.report import CSV_COLUMNS, read_csv
 from railpad_sim.io.wire import samples
 from railpad_sim.solve.frequency import fe_receptance

@@ -221,7 +221,7 @@ def test_a_sweep_records_a_pass_on_its_track_node(tmp_path):
     from geometry_msgs.msg import Vector3
 
     from railpad_sim.analysis.recorded import analyze_recording
-    from railpad_sim.io.recording import read_recording
+    from railpad_sim.io.recording_reader import read_recording
     from railpad_sim.io.wire import wheels as ww
     from railpad_sim.ros import qos
     from test_sweep import RESTART, stop_all, sweep_node, track_node

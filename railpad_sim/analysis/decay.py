@@ -33,7 +33,7 @@ from railpad_sim.analysis.decode import Settings as _Settings
 from railpad_sim.analysis.decode import decode as _decode
 from railpad_sim.analysis.decode import namespace_of as _namespace_of
 from railpad_sim.errors import RailpadSimError
-from railpad_sim.io.recording import RecordingStream
+from railpad_sim.io.recording_reader import RecordingStream
 from railpad_sim.io.wire import results as wire_results
 from railpad_sim.io.wire import samples as wire_samples
 from railpad_sim.io.wire import transfer as wire_transfer

@@ -21,7 +21,7 @@ from railpad_sim.analysis.records import (
 )
 from railpad_sim.analysis.text import ns_label, planned_points
 from railpad_sim.errors import RailpadSimError
-from railpad_sim.io.recording import RecordingStream
+from railpad_sim.io.recording_reader import RecordingStream
 from railpad_sim.io.wire import command as wire_command
 from railpad_sim.io.wire import results as wire_results
 from railpad_sim.io.wire import samples as wire_samples

@@ -17,7 +17,7 @@ from railpad_sim.analysis.recorded import analyze_recording as analyze
 from railpad_sim.analysis.records import RESULTS, SAMPLES
 from railpad_sim.analysis.text import format_comparison, format_run, plot_comparison
 from railpad_sim.io import report
-from railpad_sim.io.recording import RecordingStream
+from railpad_sim.io.recording_reader import RecordingStream
 from railpad_sim.io.wire import results as wire_results
 from railpad_sim.io.wire import samples as wire_samples
 from railpad_sim.io.wire.results import FIELDS as RESULT_FIELDS

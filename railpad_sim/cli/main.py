@@ -34,7 +34,7 @@ from railpad_sim.cli.args import track_config as _track_config
 from railpad_sim.errors import RailpadSimError
 from railpad_sim.io import report
 from railpad_sim.io.config import load_settling
-from railpad_sim.io.recording import repair
+from railpad_sim.io.recording_reader import repair
 from railpad_sim.model.track import MAX_BAYS
 from railpad_sim.solve.mesh import refine
 from railpad_sim.solve.receptance import compute

@@ -1,8 +1,9 @@
 """``replay_node``: re-publish a recorded run (MCAP) so that other nodes consume it as if live.
 
 Every recorded topic (``/clock`` included) is published with its recorded message type and QoS
-(:attr:`railpad_sim.io.recording.TopicInfo.replay_qos`); the raw CDR bytes go out unchanged. A
-message recorded at log time ``t`` is published at wall time ``W0 + (t - t_first) / rate``, with
+(:attr:`railpad_sim.io.recording_reader.TopicInfo.replay_qos`); the raw CDR bytes go out
+unchanged. A message recorded at log time ``t`` is published at wall time
+``W0 + (t - t_first) / rate``, with
 ``W0`` fixed at the start of each pass, so the pacing does not drift however long the run.
 
 Parameters:
@@ -51,7 +52,8 @@ from rclpy.qos import (
     ReliabilityPolicy,
 )
 
-from railpad_sim.io.recording import INFINITE_DURATION, RecordingStream, iter_log_time_order
+from railpad_sim.io.recording_reader import RecordingStream, iter_log_time_order
+from railpad_sim.io.ros2_types import INFINITE_DURATION
 from railpad_sim.io.wire import samples as wire_samples
 from railpad_sim.model.params import check_number
 from railpad_sim.sweep import playback
