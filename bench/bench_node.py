@@ -57,6 +57,7 @@ def measure(label: str, params, seconds: float) -> None:
     from rclpy.executors import SingleThreadedExecutor
 
     from railpad_sim.ros import track_node as tn
+    from railpad_sim.sweep import track_pacing as tp  # where the piece sizes are read
     args = ["--ros-args", "-p", "real_time_factor:=0.0"] + [x for p in params for x in ("-p", p)]
     with rclpy.init(args=args):
         node = tn.TrackNode()
@@ -64,9 +65,9 @@ def measure(label: str, params, seconds: float) -> None:
         executor.add_node(node)
         try:
             _spin(executor, 2.0)          # discovery, the first chunks
-            for size in (tn.WATCH_PIECE_STEPS, tn.PIECE_STEPS):
-                _breakdown(label, node, executor, seconds, tn, size)
-            _pieces(label, node, executor, seconds, tn)
+            for size in (tp.WATCH_PIECE_STEPS, tp.PIECE_STEPS):
+                _breakdown(label, node, executor, seconds, tp, size)
+            _pieces(label, node, executor, seconds, tp)
         finally:
             executor.shutdown(timeout_sec=1.0)
             node.destroy_node()
@@ -77,10 +78,11 @@ def _breakdown(label, node, executor, seconds, tn, piece_steps: int) -> None:
     stepper = node.sim.stepper
     advance = stepper.advance
     stepper.advance = _timed(acc, "stepper", advance)
-    for name in ("_tick", "_publish_batch", "_publish_due", "_publish_status"):
-        setattr(node, name, _timed(acc, name, getattr(node, name)))
-    node.timer.callback = node._tick
-    node.status_timer.callback = node._publish_status
+    runner = node.runner
+    for name in ("tick", "_publish_batch", "publish_due", "status_window"):
+        setattr(runner, name, _timed(acc, name, getattr(runner, name)))
+    node.timer.callback = runner.tick
+    node.status_timer.callback = runner.status_window
     long_, tn.PIECE_STEPS = tn.PIECE_STEPS, piece_steps
     try:
         step0, cpu0 = node.sim.step, time.thread_time()
@@ -89,14 +91,14 @@ def _breakdown(label, node, executor, seconds, tn, piece_steps: int) -> None:
     finally:
         stepper.advance, tn.PIECE_STEPS = advance, long_
     us = {k: v / steps * 1e6 for k, v in acc.items()}
-    loop = us["_tick"] - us["stepper"] - us["_publish_batch"] - us["_publish_due"]
-    between = cpu / steps * 1e6 - us["_tick"]
+    loop = us["tick"] - us["stepper"] - us["_publish_batch"] - us["publish_due"]
+    between = cpu / steps * 1e6 - us["tick"]
     node_us = cpu / steps * 1e6 - us["stepper"]
     print(f"track_node ({label}), real_time_factor 0, {piece_steps}-step stepper calls, main "
           f"thread CPU per step "
           f"{cpu / steps * 1e6:.2f} us over {steps} steps: stepper calls {us['stepper']:.2f} us, "
           f"the node {node_us:.2f} us = sample batches {us['_publish_batch']:.2f} + /clock and "
-          f"arrays {us['_publish_due']:.2f} + stepping loop {loop:.2f} + between chunks "
+          f"arrays {us['publish_due']:.2f} + stepping loop {loop:.2f} + between chunks "
           f"(executor, status) {between:.2f}")
     summary_row(f"track_node's own CPU per step outside the stepper, {piece_steps}-step calls "
                 f"({label})", node_us, "us")
@@ -104,7 +106,7 @@ def _breakdown(label, node, executor, seconds, tn, piece_steps: int) -> None:
 
 def _pieces(label, node, executor, seconds, tn) -> None:
     short, long_ = tn.WATCH_PIECE_STEPS, tn.PIECE_STEPS
-    tick = node._tick
+    tick = node.runner.tick
     runs: dict = {short: [], long_: []}
     state: dict = {"k": 0, "last": None}
 

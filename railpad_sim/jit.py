@@ -6,8 +6,10 @@ with compiled kernels then run their numpy or plain-Python paths.
 """
 from __future__ import annotations
 
+import contextlib
 import os
 import warnings
+from collections.abc import Callable
 from types import ModuleType
 
 AVAILABLE = False
@@ -78,3 +80,37 @@ if AVAILABLE:
         def codegen(context, builder, signature, args):
             return builder.bitcast(args[0], context.get_value_type(_types.float64))
         return _types.float64(_types.int64), codegen
+
+
+class _Compiles:
+    """What :func:`on_first_compile` yields: true once a kernel compiled inside its block."""
+
+    def __init__(self):
+        self.seen = False
+
+    def __bool__(self) -> bool:
+        return self.seen
+
+
+@contextlib.contextmanager
+def on_first_compile(callback: Callable[[], object]):
+    """Within the block, ``callback()`` once, as the first real compile starts (numba's
+    ``numba:compile`` event: a kernel not found in the disk cache; a cache load sends none).
+    Yields an object that is true once a compile started. Without numba, nothing happens."""
+    seen = _Compiles()
+    if numba is None:
+        yield seen
+        return
+    from numba.core import event
+
+    class _Listener(event.Listener):
+        def on_start(self, ev):
+            if not seen.seen:
+                seen.seen = True
+                callback()
+
+        def on_end(self, ev):
+            pass
+
+    with event.install_listener("numba:compile", _Listener()):
+        yield seen

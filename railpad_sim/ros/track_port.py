@@ -1,0 +1,66 @@
+"""track_node's side of :class:`railpad_sim.sweep.track_runner.Port`: the runner's plain data
+(sample batches, statuses, log lines) as the node's messages and log."""
+from __future__ import annotations
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.logging import LoggingSeverity
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64
+
+from ..wire import arrays as wire_arrays
+from ..wire import samples as wire_samples
+from ..wire import transfer as wire_transfer
+from ..wire import wheels as wire_wheels
+from . import logs
+
+
+class NodePort:
+    """The runner's :class:`~railpad_sim.sweep.track_runner.Port`: messages of the node."""
+
+    def __init__(self, node):
+        self.node = node
+
+    def samples(self, batch) -> None:
+        self.node.pub_samples.publish(wire_samples.to_msg(batch))
+
+    def transfer(self, batch) -> None:
+        if self.node.pub_transfer is not None:
+            self.node.pub_transfer.publish(wire_transfer.to_msg(batch))
+
+    def wheel_samples(self, batch) -> None:
+        self.node.pub_wheel.publish(wire_wheels.samples_to_msg(batch))
+
+    def clock(self, step: int, dt_s: float) -> None:
+        self.node.pub_clock.publish(clock_msg(step, dt_s))
+
+    def arrays(self, node_displacement_m, pad_force_N) -> None:
+        self.node.pub_disp.publish(wire_arrays.to_msg("node_displacement_m", node_displacement_m))
+        self.node.pub_force.publish(wire_arrays.to_msg("pad_force_N", pad_force_N))
+
+    def health(self, st) -> None:
+        """``~/status`` and ``/diagnostics``: one DiagnosticStatus."""
+        node = self.node
+        msg = DiagnosticStatus(level=bytes([st.level]), name=node.get_fully_qualified_name(),
+                               message=st.message, hardware_id="railpad_sim",
+                               values=[KeyValue(key=k, value=v) for k, v in st.values])
+        node.pub_status.publish(msg)
+        array = DiagnosticArray(status=[msg])
+        array.header.stamp = node.get_clock().now().to_msg()
+        node.pub_diagnostics.publish(array)
+
+    def real_time_factor(self, achieved: float) -> None:
+        self.node.pub_rtf.publish(Float64(data=achieved))
+
+    def log(self, severity: int, text: str) -> None:
+        logs.log(self.node.get_logger(), LoggingSeverity(severity), text)
+
+    def load_in_force(self, command) -> None:
+        self.node._mirror_load()
+
+
+def clock_msg(step: int, dt_s: float) -> Clock:
+    """/clock at simulated time ``step * dt_s``, split exactly into sec and nanosec."""
+    ns = round(step * dt_s * 1e9)
+    msg = Clock()
+    msg.clock.sec, msg.clock.nanosec = divmod(int(ns), 1_000_000_000)
+    return msg
