@@ -14,6 +14,13 @@ from railpad_sim.wire import command as wire_command
 from railpad_sim.wire import samples as wire_samples
 
 
+def wait_future(fut, timeout: float) -> bool:
+    """Whether the rclpy future ``fut`` completes within ``timeout`` s (an event, no polling)."""
+    done = threading.Event()
+    fut.add_done_callback(lambda f: done.set())
+    return done.wait(timeout) or fut.done()
+
+
 def private_namespace(tag: str = "rp") -> str:
     """A namespace of this test process's own, so parallel runs on one domain cannot mix."""
     return f"/{tag}{os.getpid()}"
@@ -45,6 +52,7 @@ class Client:
 
     def __init__(self, ns: str = "", clock_topic: str = "/clock"):
         import rclpy
+        from diagnostic_msgs.msg import DiagnosticStatus
         from geometry_msgs.msg import Vector3
         from rclpy.executors import SingleThreadedExecutor
         from rosgraph_msgs.msg import Clock
@@ -60,6 +68,9 @@ class Client:
         p = (ns.rstrip("/") + "/") if ns else ""
         self.lock = threading.RLock()
         self.batches, self.clocks, self.arrays = [], [], {}
+        self.statuses: list = []        # the node's ~/status values, as dicts, in arrival order
+        self.node.create_subscription(DiagnosticStatus, p + "track_node/status",
+                                      self._on_status, qos.STATUS)
         self.node.create_subscription(Float64MultiArray, p + "load_point/samples",
                                       self._on_batch, qos.samples(1000))
         self.node.create_subscription(Clock, clock_topic, self._on_clock, qos.clock())
@@ -89,6 +100,26 @@ class Client:
         with self.lock:
             self.clocks.append(msg.clock.sec * 1_000_000_000 + msg.clock.nanosec)
 
+    def _on_status(self, msg):
+        with self.lock:
+            self.statuses.append({kv.key: kv.value for kv in msg.values})
+
+    def status_after(self, predicate=lambda st: True, count: int = 1, timeout=30.0,
+                     what="status"):
+        """The ``count``-th ~/status message from now on that satisfies ``predicate``."""
+        with self.lock:
+            seen = len(self.statuses)
+
+        def got():
+            return [st for st in self.statuses[seen:] if predicate(st)]
+        self.wait_for(lambda: len(got()) >= count, timeout, what)
+        with self.lock:
+            return got()[count - 1]
+
+    def last_step(self) -> int:
+        with self.lock:
+            return int(self.batches[-1].steps[-1]) if self.batches else 0
+
     def _on_array(self, topic, msg):
         with self.lock:
             self.arrays[topic] = np.asarray(msg.data)
@@ -117,10 +148,7 @@ class Client:
         cli = self.srv[name]
         assert cli.wait_for_service(timeout_sec=timeout), f"service {name} not available"
         fut = cli.call_async(self.Trigger.Request())
-        end = time.monotonic() + timeout
-        while not fut.done() and time.monotonic() < end:
-            time.sleep(0.01)
-        assert fut.done(), f"service {name} did not answer"
+        assert wait_future(fut, timeout), f"service {name} did not answer"
         return fut.result()
 
     def samples_for(self, cmd: LoadCommand):
@@ -147,7 +175,7 @@ def running_track_node(exe_path: str, ns: str, *ros_args: str, check_output=None
     proc = start_node(exe_path, *ros_args, ns=ns)
     client = Client(ns, clock_topic=ns + "/clock")
     try:
-        client.wait_connected()
+        client.wait_connected(timeout=300)     # a cold compile of the model's kernel, under load
     except AssertionError:
         code, out = stop_node(proc)
         pytest.fail(f"track_node did not start (exit {code}):\n{out}")

@@ -43,8 +43,19 @@ def _set_params(client, **values):
 def wheels(node):
     from ros_helpers import WheelChannel
     channel = WheelChannel(node[1], NS)
-    time.sleep(1.0)                     # discovery of the new endpoints
+    node[1].wait_for(lambda: channel.pub.get_subscription_count() > 0, what="wheel_command")
     return channel
+
+
+def _rejected(client, send) -> None:
+    """``send()`` a load command; return once the node has taken it, as its samples show: a
+    command takes effect within 400 steps of its arrival (~/status counts the arrival)."""
+    received = int(client.status_after(what="~/status")["commands_received"])
+    send()
+    st = client.status_after(lambda st: int(st["commands_received"]) > received,
+                             what="the command received")
+    past = int(st["step"]) + 400
+    client.wait_for(lambda: client.last_step() > past, what="samples past the command")
 
 
 def _one_line(args, code=2, cwd=None, timeout=120):
@@ -244,8 +255,13 @@ def test_a_stalled_sweep_node_does_not_fail_its_points(tmp_path):
     try:
         sw.wait_for(r"\[([2-9]|[1-9][0-9])/30\]", timeout=120)
         sw.p.send_signal(signal.SIGSTOP)
-        time.sleep(8.0)
-        sw.p.send_signal(signal.SIGCONT)
+        # stopped for longer than point_timeout_s: six status windows of the track_node (1 Hz)
+        client = Client(ns, clock_topic=ns + "/clock")
+        try:
+            client.status_after(count=6, what="the track_node's status while the sweep stands")
+        finally:
+            client.close()
+            sw.p.send_signal(signal.SIGCONT)
         code = sw.wait(180)
     finally:
         sw.stop()
@@ -400,22 +416,25 @@ def test_a_command_flood_is_counted_logged_and_in_diagnostics():
     client.node.create_subscription(DiagnosticStatus, ns + "/track_node/status", on_status,
                                     qos.STATUS)
     from rclpy.duration import Duration
+
+    def counts():
+        with lock:
+            return got[-1] if got else {}
     try:
         start = time.monotonic()
         for k in range(10000):
             client.send(LoadCommand(0.0, 1.0, 100.0 + (k % 500) * 0.5))
         spent = time.monotonic() - start
-
-        def counts():
-            with lock:
-                return got[-1] if got else {}
         # DDS may drop that burst in the writer's KEEP_LAST history before the node hears of it
         # (under load it got 10 of 10 000, no loss reported): a flood the node can see reaches
         # it, so 2000 more, each five acknowledged (below the queue depth of 10) before the next
+        # (the counting itself: test_track_runner; here only until the status shows a flood)
         for k in range(2000):
             client.send(LoadCommand(0.0, 1.0, 100.0 + (k % 500) * 0.5))
             if k % 5 == 4:
                 client.pub.wait_for_all_acked(Duration(seconds=0.25))  # acks ride on heartbeats
+                if int(counts().get("command_floods", 0)) >= 1:
+                    break
         try:
             client.wait_for(lambda: int(counts().get("command_floods", 0)) >= 1, 30, "flood")
         except AssertionError:
@@ -429,10 +448,10 @@ def test_a_command_flood_is_counted_logged_and_in_diagnostics():
         except StopIteration:
             pass
     received, lost = int(v["commands_received"]), int(v["commands_lost"])
-    sent = 12000
+    sent = 10000 + k + 1
     # DDS drops most of the burst in the writer's KEEP_LAST history before the reader hears of
     # it: the receiving node can count only what it got and what the middleware reports lost
-    record_fault(f"10 000 load commands in {spent:.2f} s, then 2000 five at a time ({received} "
+    record_fault(f"10 000 load commands in {spent:.2f} s, then {k + 1} five at a time ({received} "
                  f"of {sent} received, {lost} reported lost by the middleware: the flood "
                  "logged, in ~/status and /diagnostics)", True,
                  "nothing" if received + lost >= sent else
@@ -448,11 +467,13 @@ def test_a_command_flood_is_counted_logged_and_in_diagnostics():
 ])))
 def test_no_load_command_kills_the_node_or_poisons_its_samples(node, i, cmd):
     proc, client = node
-    client.send(cmd)
-    time.sleep(0.5)
+    _rejected(client, lambda: client.send(cmd))
     assert client.samples_for(cmd)[0].size == 0, "accepted"
     _alive_and_obeying(proc, client, i)
     record_fault(f"track_node load_command {cmd}", True)
+
+
+_MARKER_PASSES = [0]         # good wheel passes started by the test below
 
 
 @pytest.mark.parametrize("i, cmd", list(enumerate([
@@ -463,9 +484,16 @@ def test_no_load_command_kills_the_node_or_poisons_its_samples(node, i, cmd):
 def test_no_wheel_command_kills_the_node_or_starts_a_pass(node, wheels, i, cmd):
     from railpad_sim.wire.wheels import WheelCommand
     proc, client = node
+    # a good command after it on the same topic (in order): its pass is the next one only if
+    # the bad one started none; reset ends it
+    expected = _MARKER_PASSES[0] + 1
     wheels.send(WheelCommand(*cmd))
-    time.sleep(0.5)
-    assert not wheels.batches() and "wheel_pass" not in wheels.status, "accepted"
+    wheels.send(WheelCommand(80e3, 30.0, 0.0))
+    st = client.status_after(lambda st: int(st.get("wheel_pass_id", 0)) >= expected,
+                             timeout=60, what="the marker pass")
+    _MARKER_PASSES[0] = int(st["wheel_pass_id"])
+    assert st["wheel_pass_id"] == str(expected), "the bad wheel command started a pass"
+    assert client.call("reset").success
     _alive_and_obeying(proc, client, 50 + i)
     record_fault(f"track_node wheel_command {WheelCommand(*cmd)}", True)
 

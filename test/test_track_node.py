@@ -1,7 +1,6 @@
 """track_node as a separate process on an isolated ROS domain, driven by a client process."""
 import os
 import signal
-import time
 
 import numpy as np
 import pytest
@@ -13,7 +12,14 @@ from railpad_sim.simulation import LoadCommand
 from railpad_sim.static import solve_static
 from railpad_sim.steady import fit_harmonic
 from railpad_sim.track import Geometry, TrackModel
-from ros_helpers import Client, private_namespace, running_track_node, start_node, stop_node
+from ros_helpers import (
+    Client,
+    private_namespace,
+    running_track_node,
+    start_node,
+    stop_node,
+    wait_future,
+)
 
 DT = 2.5e-5
 NS = private_namespace()
@@ -79,9 +85,7 @@ def _set_params(client, ns=NS, **values):
             pv.type, pv.double_value = ParameterType.PARAMETER_DOUBLE, float(v)
         req.parameters.append(Parameter(name=name, value=pv))
     fut = cli.call_async(req)
-    end = time.monotonic() + 20
-    while not fut.done() and time.monotonic() < end:
-        time.sleep(0.01)
+    assert wait_future(fut, 20), "set_parameters did not answer"
     return fut.result().results
 
 
@@ -91,9 +95,7 @@ def _get_params(client, names, ns=NS):
     cli = client.node.create_client(GetParameters, ns + "/track_node/get_parameters")
     assert cli.wait_for_service(timeout_sec=10)
     fut = cli.call_async(GetParameters.Request(names=list(names)))
-    end = time.monotonic() + 20
-    while not fut.done() and time.monotonic() < end:
-        time.sleep(0.01)
+    assert wait_future(fut, 20), "get_parameters did not answer"
     return dict(zip(names, (parameter_value_to_python(v) for v in fut.result().values)))
 
 
@@ -129,6 +131,7 @@ def test_a_namespaced_node_reads_the_parameters_file(tmp_path):
         client.wait_for(lambda: "pads/positions" in client.arrays, timeout=90.0,
                         what="latched positions")
         assert client.arrays["pads/positions"].size == 41
+        client.wait_connected(timeout=300)      # stopped once it steps, not mid-compile
     finally:
         client.close()
         code, out = stop_node(proc)
@@ -152,52 +155,62 @@ def _paced_node(ns: str, real_time_factor: float, status_rate_Hz: float):
     return proc, client, factors
 
 
-def test_real_time_pacing_and_reported_factor():
-    # real_time_factor 0.5: simulated time advances at half the wall clock, and the node says so
+def test_paced_node_reports_its_real_time_factor():
+    """real_time_factor 0.5: the node steps and publishes the achieved factor on
+    status/real_time_factor and in ~/status (the pacing itself, against a fake clock:
+    test_track_runner; its speed: make bench)."""
     proc, client, factors = _paced_node("rtf", 0.5, 2.0)
     try:
         client.wait_for(lambda: len(client.batches) > 0, what="first samples")
-        time.sleep(1.0)
-        with client.lock:
-            s0, w0 = client.batches[-1].steps[-1], time.monotonic()
-        time.sleep(3.0)
-        with client.lock:
-            s1, w1 = client.batches[-1].steps[-1], time.monotonic()
-        achieved = (s1 - s0) * DT / (w1 - w0)
-        assert achieved == pytest.approx(0.5, rel=0.15)
-        assert factors and factors[-1] == pytest.approx(0.5, rel=0.2)
+        client.wait_for(lambda: len(factors) >= 2 and factors[-1] > 0, what="a measured factor")
+        st = client.status_after(lambda st: float(st["real_time_factor"]) > 0, what="~/status")
+        assert st["real_time_factor_wanted"] == "0.5"
     finally:
         client.close()
         code, out = stop_node(proc)
     assert code == 0, out
 
 
-def test_cold_compile_happens_before_ready(tmp_path):
-    """With an empty numba cache the stepper's kernels compile before "ready" (and it says
-    so), not in the first chunk, where they would block the executor for seconds."""
+def _start_with_cache(cache_dir, tag: str) -> str:
+    """A track_node with numba's cache in ``cache_dir``, stopped once it steps: its output."""
     import subprocess
 
     from conftest import executable
-    from railpad_sim import fast
-    if not fast.AVAILABLE:
-        pytest.skip(f"no compiled stepper: {fast.REASON}")
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
-    ns = private_namespace("cold")
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache_dir))
+    ns = private_namespace(tag)
     proc = subprocess.Popen([executable("track_node"), "--ros-args", "-p",
                              "real_time_factor:=0.0", "-r", f"__ns:={ns}", "-r",
                              f"/clock:={ns}/clock"], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env=env)
     client = Client(ns, clock_topic=ns + "/clock")
     try:
-        client.wait_connected(timeout=300)     # a cold compile: ~70 s on an idle core
+        client.wait_connected(timeout=300)     # a cold compile of one kernel, under load
     finally:
         client.close()
         code, out = stop_node(proc)
     assert code == 0, out
+    return out
+
+
+def test_cold_compile_happens_before_ready_and_says_so_first(tmp_path):
+    """With an empty numba cache the fixed load's kernel compiles before "ready", announced
+    before it compiles and timed after; nothing of the wheel passes compiles at start-up (they
+    compile at the first wheel command: test_track_runner, test_wheel_node). A second start on
+    that cache loads the kernel and says nothing of compiling."""
+    from railpad_sim import fast
+    if not fast.AVAILABLE:
+        pytest.skip(f"no compiled stepper: {fast.REASON}")
+    out = _start_with_cache(tmp_path / "numba", "cold")
     lines = out.splitlines()        # (stdout, then stderr: rclpy logs to stderr)
+    compiling = [i for i, line in enumerate(lines) if "compiling numba kernels for the track "
+                 "stepper" in line and "first start only" in line]
     built = [i for i, line in enumerate(lines) if "compiled stepper built in" in line]
     ready = [i for i, line in enumerate(lines) if "track_node ready" in line]
-    assert built and ready and built[0] < ready[0], out
+    assert compiling and built and ready and compiling[0] < built[0] < ready[0], out
+    assert "wheel" not in out, out
+    warm = _start_with_cache(tmp_path / "numba", "warm")
+    assert "track_node ready" in warm, warm
+    assert "compiling numba" not in warm and "cached on disk from now on" not in warm, warm
 
 
 def test_pieces_are_short_only_where_the_settle_watch_decides():
@@ -275,20 +288,20 @@ def test_batch_ends_where_the_point_settles(per_message):
 
 
 def test_stepping_holds_after_a_settled_point_until_the_next_command():
-    """command.hold_when_settled_s: once the settling.* checks find a harmonic command's
-    response steady, stepping stops (no samples, /clock stands still); the next command is
-    taken at once, from the next step (gap-free), and starts its own point; a hold that no
-    command ends is over after hold_when_settled_s and stepping goes on. A static command never
-    holds."""
+    """command.hold_when_settled_s over DDS: once the settling.* checks find a harmonic
+    command's response steady, stepping stops (~/status says holding, no samples, /clock stands
+    still); the next command, or a load.* parameter change, takes effect where the hold stands
+    (gap-free), so it ended the hold; a static command never holds. (The hold's timing, its end
+    by time and pacing after it: test_track_runner, against a fake clock.)"""
     from conftest import executable
     from railpad_sim.steady import SettlingCriteria, batched_steady_state
-    hold_s = 4.0
+    hold_s = 60.0            # longer than any wait below: only a command ends these holds
     ns = private_namespace("hold")
     proc = start_node(executable("track_node"), "--params-file", default_config_path(),
                       "-p", "real_time_factor:=0.0", "-p", "publish.samples_per_message:=100000",
                       "-p", f"command.hold_when_settled_s:={hold_s}",
                       "-p", "command.restart_from_rest:=true", "-p", "settling.tolerance:=1e-5",
-                      ns=ns)
+                      "-p", "publish.status_rate_Hz:=5.0", ns=ns)
     client = Client(ns, clock_topic=ns + "/clock")
     model = load_track_config().model()
     crit = SettlingCriteria(tolerance=1e-5)
@@ -299,8 +312,19 @@ def test_stepping_holds_after_a_settled_point_until_the_next_command():
             crit)
         return start + int(np.rint(core.periods / (cmd.frequency_Hz * DT)))
 
-    def last_step():
-        return max(b.first_step + b.displacement_m.size - 1 for b in client.batches)
+    def held(cmd):
+        """The step where the node holds under ``cmd``: two ~/status messages in a row say
+        holding at the same step, and every sample up to it has arrived."""
+        st = client.status_after(lambda st: st["holding"] == "true" and
+                                 st["frequency_Hz"] == repr(cmd.frequency_Hz), timeout=60,
+                                 what=f"holding under {cmd}")
+        again = client.status_after(lambda s: True, what="the next status")
+        assert again["holding"] == "true" and again["step"] == st["step"], (st, again)
+        step = int(st["step"])
+        client.wait_for(lambda: client.last_step() == step, what="the samples up to the hold")
+        with client.lock:
+            assert client.clocks[-1] == round(step * DT * 1e9)
+        return step
 
     try:
         client.wait_connected()
@@ -308,48 +332,27 @@ def test_stepping_holds_after_a_settled_point_until_the_next_command():
         client.send(a)
         client.wait_for(lambda: client.samples_for(a)[0].size > 0, timeout=30,
                         what="samples under the first command")
-        start_a = client.samples_for(a)[2].load_start_step
-        end_a = decided_step(a, start_a)
-        client.wait_for(lambda: last_step() >= end_a, timeout=30, what="the first point settled")
-        time.sleep(1.0)
-        with client.lock:
-            held_at, clock = last_step(), client.clocks[-1]
-            count = len(client.batches)
+        end_a = decided_step(a, client.samples_for(a)[2].load_start_step)
+        held_at = held(a)
         assert end_a <= held_at < end_a + 100, (end_a, held_at)
-        time.sleep(1.0)                   # still held: nothing new, simulated time stands
-        with client.lock:
-            assert (last_step(), len(client.batches)) == (held_at, count)
-            assert client.clocks[-1] == clock
-        sent = time.monotonic()
         client.send(b)
-        client.wait_for(lambda: client.samples_for(b)[0].size > 0, timeout=hold_s,
-                        what="samples under the next command before the hold is over")
-        assert time.monotonic() - sent < 0.5 * hold_s, "the command waited for the hold's end"
+        client.wait_for(lambda: client.samples_for(b)[0].size > 0, timeout=30,
+                        what="samples under the next command")
         steps_b, _, first_b = client.samples_for(b)
         assert first_b.load_start_step == held_at and steps_b[0] == held_at + 1   # gap-free
         end_b = decided_step(b, held_at)
-        client.wait_for(lambda: last_step() >= end_b, timeout=30, what="the second point")
-        time.sleep(0.5)
-        with client.lock:
-            assert end_b <= last_step() < end_b + 100      # held again ...
-        client.wait_for(lambda: last_step() > end_b + 10000, timeout=hold_s + 30,
-                        what="stepping again once the hold is over")
+        held_b = held(b)
+        assert end_b <= held_b < end_b + 100
         steps_b, _, _ = client.samples_for(b)
-        assert np.array_equal(steps_b, np.arange(held_at + 1, held_at + 1 + steps_b.size))
+        assert np.array_equal(steps_b, np.arange(held_at + 1, held_b + 1))
         # a load.* parameter change acts as a command: it ends a hold too
-        c, d = LoadCommand(0.0, 1.0, 610.0), LoadCommand(0.0, 1.0, 330.0)
-        client.send(c)
-        client.wait_for(lambda: client.samples_for(c)[0].size > 0, timeout=30, what="c")
-        end_c = decided_step(c, client.samples_for(c)[2].load_start_step)
-        client.wait_for(lambda: last_step() >= end_c, timeout=30, what="c settled")
-        time.sleep(0.5)
-        sent = time.monotonic()
+        d = LoadCommand(0.0, 1.0, 330.0)
         assert all(r.successful for r in _set_params(
             client, ns, **{"load.static_N": 0.0, "load.amplitude_N": 1.0,
                            "load.frequency_Hz": 330.0}))
-        client.wait_for(lambda: client.samples_for(d)[0].size > 0, timeout=hold_s,
-                        what="samples under the load.* parameters before the hold is over")
-        assert time.monotonic() - sent < 0.5 * hold_s, "the parameters waited for the hold"
+        client.wait_for(lambda: client.samples_for(d)[0].size > 0, timeout=30,
+                        what="samples under the load.* parameters")
+        assert client.samples_for(d)[2].load_start_step == held_b
         static = LoadCommand(20e3, 0.0, 0.0)
         client.send(static)
         client.wait_for(lambda: client.samples_for(static)[0].size > 200000, timeout=60,
@@ -395,20 +398,23 @@ def test_services_are_private_and_two_clocks_on_one_topic_are_warned_about():
     client = Client(nss[0], clock_topic="/clock")
     try:
         client.wait_connected()
-        end = time.monotonic() + 20
-        while time.monotonic() < end:
-            names = {n for n, _ in client.node.get_service_names_and_types()}
-            if all(f"{ns}/track_node/{s}" in names for ns in nss
-                   for s in ("pause", "resume", "step", "reset")):
-                break
-            time.sleep(0.2)
+
+        def names():
+            return {n for n, _ in client.node.get_service_names_and_types()}
+        client.wait_for(lambda: all(f"{ns}/track_node/{s}" in names() for ns in nss
+                                    for s in ("pause", "resume", "step", "reset")),
+                        timeout=20, what="both nodes' services")
+        names = names()
         assert all(f"{ns}/track_node/{s}" in names for ns in nss
                    for s in ("pause", "resume", "step", "reset")), sorted(names)
         assert not any(n.endswith(("/pause", "/reset")) and "/track_node/" not in n
                        for n in names), sorted(names)
         assert client.call("pause").success and client.call("step").success
         assert client.call("resume").success and client.call("reset").success
-        time.sleep(2.5)          # the status timer (1 Hz) counts the /clock publishers
+        # the status timer (1 Hz) counts the /clock publishers: two windows after this
+        # client sees both, each node has counted them at least once since
+        client.wait_for(lambda: client.node.count_publishers("/clock") == 2, what="2 clocks")
+        client.status_after(count=2, what="two status windows")
     finally:
         client.close()
         results = [stop_node(p) for p in procs]
@@ -426,8 +432,8 @@ def test_achieved_factor_over_a_rebuild_is_not_negative():
     ns = private_namespace("rebuild_rtf")
     proc, client, factors = _paced_node(ns, 1.0, 4.0)
     try:
-        client.wait_for(lambda: len(client.batches) > 0, what="first samples")
-        time.sleep(2.0)              # ~80 000 steps at real time before the rebuild
+        client.wait_for(lambda: client.last_step() > 40000, what="1 s simulated before the "
+                        "rebuild")
         (ok,) = _set_params(client, ns=ns, **{"track.bays": 100})
         assert ok.successful, ok.reason
         n = len(factors)
@@ -448,8 +454,9 @@ def test_steady_state_matches_frequency_domain(node, load_N):
     lin = linearise(model, solve_static(model, load_N))
     f0 = 250.0
     # settle first under the new static load with no harmonic part, then drive
-    client.send(LoadCommand(load_N, 0.0, 0.0))
-    time.sleep(0.3)
+    static = LoadCommand(load_N, 0.0, 0.0)
+    client.send(static)
+    client.wait_for(lambda: client.samples_for(static)[0].size > 0, what="the static load")
     H = measure(client, LoadCommand(load_N, 1000.0, f0))
     Hf = fe_receptance(lin.system, lin.load_dof, [f0])[0]
     assert abs(H) == pytest.approx(abs(Hf), rel=0.01)
@@ -469,13 +476,18 @@ def test_bad_command_is_rejected_and_node_answers_next(node, bad, why):
     good = LoadCommand(20e3, 500.0, 120.0 + len(why))
     client.send(good)
     client.wait_for(lambda: client.samples_for(good)[0].size > 0, what="good command")
+    received = int(client.status_after(what="~/status")["commands_received"])
     client.send(bad)
-    time.sleep(0.5)
+    # a command takes effect within 400 steps of its arrival: the samples past that, under
+    # the good command still, show it was rejected
+    st = client.status_after(lambda st: int(st["commands_received"]) > received,
+                             what="the bad command received")
+    after_step = int(st["step"]) + 400
+    client.wait_for(lambda: client.last_step() > after_step, what="samples past the command")
     assert proc.poll() is None, "node died"
     assert client.samples_for(bad)[0].size == 0, f"{why} was accepted"
-    # samples still arrive under the previous command
-    n = client.samples_for(good)[0].size
-    client.wait_for(lambda: client.samples_for(good)[0].size > n, what="previous load kept")
+    with client.lock:
+        assert client.batches[-1].command == good, "previous load not kept"
     after = LoadCommand(10e3, 400.0, 90.0 + len(why))
     client.send(after)
     client.wait_for(lambda: client.samples_for(after)[0].size > 0, what="next good command")
@@ -483,16 +495,14 @@ def test_bad_command_is_rejected_and_node_answers_next(node, bad, why):
 
 def test_pause_step_reset_and_clock(node):
     _, client = node
-    assert client.call("pause").success
-    time.sleep(0.3)
+    r = client.call("pause")
+    assert r.success
+    last = int(r.message.split()[-1])       # "paused at step N"
+    # every sample up to the pause arrives, and /clock there, exactly in nanoseconds
+    client.wait_for(lambda: client.last_step() == last, what="the samples up to the pause")
+    client.wait_for(lambda: client.clocks[-1] == round(last * DT * 1e9), what="/clock")
     with client.lock:
-        last = client.batches[-1].steps[-1]
         n_batches = len(client.batches)
-    time.sleep(0.3)
-    with client.lock:
-        assert len(client.batches) == n_batches, "stepping while paused"
-        # /clock equals step count times dt, exactly in nanoseconds
-        assert client.clocks[-1] == round(last * DT * 1e9)
     r = client.call("step")
     assert r.success, r.message
     client.wait_for(lambda: client.batches[-1].steps[-1] == last + 50, what="50 steps")
@@ -561,8 +571,14 @@ def test_parameter_changes_are_validated_and_rebuild_the_model(node):
     assert first.displacement_m[0] == pytest.approx(u0, rel=1e-9)
     (bad,) = _set_params(client, **{"publish.qos_depth": 5})
     assert not bad.successful and "start-up" in bad.reason
+    with client.lock:
+        client.batches.clear()
     (ok,) = _set_params(client, **{"track.bays": 200})
     assert ok.successful, ok.reason
+    # the next tests start on the rebuilt model: its first samples (and so every one of the
+    # old model's, sent before them on the same topic) have arrived
+    client.wait_for(lambda: any(b.steps[0] == 1 for b in client.batches),
+                    what="samples of the model rebuilt at 200 bays")
 
 
 def test_setting_parameters_to_their_values_rebuilds_nothing(node):
@@ -600,10 +616,7 @@ def test_load_parameters_follow_the_load_in_force(node):
     client.send(cmd)
     client.wait_for(lambda: client.samples_for(cmd)[0].size > 0, what="the command in force")
     names = ["load.static_N", "load.amplitude_N", "load.frequency_Hz"]
-    end = time.monotonic() + 10
-    while time.monotonic() < end and list(_get_params(client, names).values()) != \
-            [20e3, 500.0, 150.0]:
-        time.sleep(0.1)
+    # mirrored as the command takes effect, before its first samples go out
     assert list(_get_params(client, names).values()) == [20e3, 500.0, 150.0]
     (ok,) = _set_params(client, **{"load.frequency_Hz": 170.0})
     assert ok.successful, ok.reason
@@ -640,3 +653,27 @@ def test_restart_from_rest_over_dds(node):
     finally:
         (ok,) = _set_params(client, **{"command.restart_from_rest": False})
         assert ok.successful, ok.reason
+
+
+def test_one_node_in_the_graph_owning_its_subscriptions_and_transfer_only_when_asked(node):
+    """No helper node (/track_node_listener): load_command is /track_node's own subscription;
+    transfer/samples is advertised only while publish.decay_positions is true."""
+    _, client = node
+    g = client.node
+
+    def published():
+        return {n for n, _ in g.get_publisher_names_and_types_by_node("track_node", NS)}
+    client.wait_for(lambda: NS + "/load_point/samples" in published(), what="the node's topics")
+    nodes = g.get_node_names_and_namespaces()
+    assert ("track_node", NS) in nodes and not any("listener" in n for n, _ in nodes), nodes
+    subscribed = {n for n, _ in g.get_subscriber_names_and_types_by_node("track_node", NS)}
+    assert NS + "/load_command" in subscribed, subscribed
+    assert NS + "/transfer/samples" not in published()
+    try:
+        (ok,) = _set_params(client, **{"publish.decay_positions": True})
+        assert ok.successful, ok.reason
+        client.wait_for(lambda: NS + "/transfer/samples" in published(), what="transfer")
+    finally:
+        (ok,) = _set_params(client, **{"publish.decay_positions": False})
+    assert ok.successful, ok.reason
+    client.wait_for(lambda: NS + "/transfer/samples" not in published(), what="no transfer")

@@ -216,7 +216,7 @@ def test_a_sweep_records_a_pass_on_its_track_node(tmp_path):
     """The sweep_node's recording holds <ns>/wheel_command and <ns>/wheel_pass/samples once a
     pass runs on a driven track node (the channels are added with their first message), and
     analyze reports the pass beside the sweep's points. The pass (prescribed force, 0.3 m) halts
-    the fixed load for well under the point timeout."""
+    the fixed load for well under the point timeout, its kernels' compile included."""
     import rclpy
     from geometry_msgs.msg import Vector3
 
@@ -242,7 +242,9 @@ def test_a_sweep_records_a_pass_on_its_track_node(tmp_path):
         # less time than a new publisher's discovery
         while pub.get_subscription_count() < 1 and time.monotonic() < end:
             time.sleep(0.05)
-        sw = sweep_node(path, [ns], (0.0,), freqs, 10.0)
+        # the pass halts the fixed load, on a cold cache with the wheel-pass kernels' compile
+        # (started at the first wheel command): a timeout that covers it
+        sw = sweep_node(path, [ns], (0.0,), freqs, 120.0)
         samples = f"{ns}/{ww.SAMPLES_TOPIC}"
         # the track node and the sweep's recorder on the command, the recorder on the samples
         # (a reliable, volatile stream: a batch sent before the recorder matched is not its)
@@ -252,7 +254,7 @@ def test_a_sweep_records_a_pass_on_its_track_node(tmp_path):
         assert pub.get_subscription_count() >= 2, sw.text
         time.sleep(0.5)                 # matched on the readers' side too (volatile QoS)
         pub.publish(ww.command_to_msg(WheelCommand(80e3, 30.0, 0.0)))
-        code = sw.wait(120)
+        code = sw.wait(300)
     finally:
         node.destroy_node()
         stop_all(sw, tn)

@@ -77,8 +77,8 @@ def plan_change(sim: TrackSimulation, flat: dict, changes: dict) -> tuple:
         return ("rebuild", flat, build(flat, command if load_changed else sim.command))
     if load_changed:
         check_load(sim, command)
-    if "publish.decay_positions" in changes:
-        positions = transfer_positions_m(config, Publishing.from_flat(flat))
+    positions = transfer_positions_m(config, Publishing.from_flat(flat))
+    if "publish.decay_positions" in changes and positions.size:   # none: nothing to check
         position_rows(sim.model, positions, "publish.decay_positions")
     return ("load", flat, command) if load_changed else ("settings", flat, None)
 
