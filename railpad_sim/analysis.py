@@ -708,9 +708,9 @@ def analyze_recording(path, config_path: str | None = None, pads: int = 6) -> Ru
     if unsettled:
         warnings.append(f"{len(unsettled)} of {len(points)} point(s) not settled to "
                         f"{tol:g} (see the 'change' column)")
-    cut = [p for p in points if p.cut_short and not p.settled]
-    if cut:
-        warnings.append(f"{len(cut)} of {len(points)} point(s) not run to their end (the "
+    cut_points = [p for p in points if p.cut_short and not p.settled]
+    if cut_points:
+        warnings.append(f"{len(cut_points)} of {len(points)} point(s) not run to their end (the "
                         "samples stop before the sweep's decision: an interrupted run); "
                         "'not run' in the table, fitted over their last samples")
 

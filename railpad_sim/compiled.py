@@ -121,7 +121,7 @@ def _load_terms(force, n: int):
                 return f"a moving-force part has n_dofs = {p.n_dofs}, the system {n}"
             continue
         g = getattr(p, "g", None)
-        values: tuple[object, ...]
+        values: tuple[Any, ...]
         if isinstance(p, HarmonicPointLoad):
             values = (p.amplitude_N, p.omega_rad_s)
         elif isinstance(p, PointLoad) and isinstance(g, Harmonic):

@@ -42,7 +42,7 @@ COMPILED = _jit.AVAILABLE
 REASON = _jit.REASON
 
 
-def first_check(spp: float, window: int, shift: int, first: int) -> int:
+def first_check(spp: float, window: int, shift: int, first: float) -> int:
     """The first check, a period count ``n >= first``, at which both windows hold samples: the
     earlier one, ``window`` samples up to step ``rint(n spp) - shift``, must start after step 0
     (the start, where no sample is taken). ``first`` itself unless rounding puts that window's
