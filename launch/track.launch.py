@@ -4,11 +4,12 @@
                                             [params_file:=FILE] [real_time_factor:=F]
                                             [clock_topic:=TOPIC]
 
-track_node owns simulated time and publishes it on /clock (``clock_topic``; give each of
-several track nodes its own, e.g. ``clock_topic:=/track_1/clock``); its own pacing runs on the
-wall clock whatever ``use_sim_time`` says, so ``use_sim_time:=true`` (as launch files often set
-for every node) is harmless. Empty ``real_time_factor`` keeps the file's value. Its services are
-private: ``<namespace>/track_node/pause``, ``resume``, ``step``, ``reset``.
+track_node owns simulated time and publishes it on /clock at the root, on ``<namespace>/clock``
+under a namespace (so that several track nodes in their own namespaces do not share one clock;
+``clock_topic`` names another, e.g. ``clock_topic:=/clock`` for the global one); its own pacing
+runs on the wall clock whatever ``use_sim_time`` says, so ``use_sim_time:=true`` (as launch
+files often set for every node) is harmless. Empty ``real_time_factor`` keeps the file's value.
+Its services are private: ``<namespace>/track_node/pause``, ``resume``, ``step``, ``reset``.
 """
 import os
 
@@ -37,9 +38,11 @@ def _node(context, *args, **kwargs):
         except ValueError:
             raise ValueError(f"real_time_factor = {value['real_time_factor']!r} is not "
                              "allowed: a finite number >= 0") from None
-    clock = value["clock_topic"].strip() or "/clock"
+    namespace = "/" + value["namespace"].strip().strip("/") if value["namespace"].strip("/ ") \
+        else None
+    clock = value["clock_topic"].strip() or (f"{namespace}/clock" if namespace else "/clock")
     return [Node(package=PACKAGE, executable="track_node", name="track_node",
-                 namespace=value["namespace"].strip() or None, output="screen",
+                 namespace=namespace, output="screen",
                  parameters=[value["params_file"], overrides],
                  remappings=[] if clock == "/clock" else [("/clock", clock)])]
 
@@ -57,7 +60,8 @@ def generate_launch_description():
         DeclareLaunchArgument("real_time_factor", default_value="",
                               description="simulated s per wall s, 0 = as fast as possible; "
                                           "'' = the file's value"),
-        DeclareLaunchArgument("clock_topic", default_value="/clock",
-                              description="where the node publishes its simulated time"),
+        DeclareLaunchArgument("clock_topic", default_value="",
+                              description="where the node publishes its simulated time; '' = "
+                                          "/clock, or <namespace>/clock under a namespace"),
         OpaqueFunction(function=_node),
     ])

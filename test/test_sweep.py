@@ -420,6 +420,16 @@ def test_track_launch_file(monkeypatch):
                      clock_topic="/clock")
     (node,) = opaque.kwargs["function"](None)
     assert node.kwargs["namespace"] is None and node.kwargs["remappings"] == []
+    # the default clock topic: /clock at the root, <ns>/clock under a namespace
+    for ns, want in (("", []), ("/t2", [("/clock", "/t2/clock")]),
+                     ("t3/", [("/clock", "/t3/clock")])):
+        lc.values.update(namespace=ns, clock_topic="")
+        (node,) = opaque.kwargs["function"](None)
+        assert node.kwargs["remappings"] == want, ns
+    lc.values.update(namespace="/t2", clock_topic="/clock")
+    (node,) = opaque.kwargs["function"](None)
+    assert node.kwargs["remappings"] == [] and node.kwargs["namespace"] == "/t2"
+    lc.values.update(namespace="", clock_topic="/clock")
     assert node.kwargs["parameters"][1] == {"use_sim_time": False, "real_time_factor": 0.0}
     lc.values["use_sim_time"] = "yes"
     with pytest.raises(ValueError, match="use_sim_time = 'yes' is not allowed: true or false"):
@@ -430,7 +440,7 @@ def test_launch_file_builds_both_nodes(monkeypatch):
     """sweep.launch.py against stand-ins of launch / launch_ros (not installed here)."""
     values = {"config": "/x/track.yaml", "nodes": "2", "mcap": "out.mcap", "plot": "",
               "csv": "", "out": "res", "loads": "0, 50e3", "frequencies": "100:300:100 450",
-              "speeds": ""}
+              "speeds": "", "decay": "", "pad_model": "", "amplitude": "", "pass_distance": ""}
     scope, declared, opaque, LaunchConfiguration = _load_launch_file(
         monkeypatch, "sweep.launch.py", values)
     assert declared["config"] == "/share/railpad_sim/config/track.yaml"
@@ -472,6 +482,47 @@ def test_launch_file_builds_both_nodes(monkeypatch):
     LaunchConfiguration.values["loads"] = "0 heavy"
     with pytest.raises(ValueError, match="loads = '0 heavy' is not allowed"):
         opaque.kwargs["function"](None)
+
+
+def test_launch_file_takes_the_sweep_commands_options(monkeypatch):
+    """sweep.launch.py's decay, pad_model, amplitude and pass_distance: the parameters that
+    railpad-sim sweep's --decay, --pad-model, --amplitude and --pass-distance set."""
+    from railpad_sim.config import default_config_path
+    from railpad_sim.sweep_launch import decay_track_overrides
+    from railpad_sim.transfer import band_frequencies, third_octave_bands
+    config = default_config_path()
+    values = {"config": config, "nodes": "1", "mcap": "", "plot": "", "csv": "", "out": "",
+              "loads": "", "frequencies": "", "speeds": "", "decay": "100 400",
+              "pad_model": "nonlinear", "amplitude": "2e3", "pass_distance": "12.5"}
+    scope, _, opaque, lc = _load_launch_file(monkeypatch, "sweep.launch.py", values)
+
+    def nodes():
+        actions = opaque.kwargs["function"](None)
+        track = [a for a in actions if a.kwargs.get("executable") == "track_node"]
+        sweep = [a for a in actions if a.kwargs.get("executable") == "sweep_node"]
+        return track[0].kwargs["parameters"][1], sweep[0].kwargs["parameters"][1]
+    track, sweep = nodes()
+    freqs = [float(f) for f in band_frequencies(third_octave_bands(100.0, 400.0)).ravel()]
+    assert sweep["frequency.list_Hz"] == freqs and sweep["amplitude_N"] == 2e3
+    assert track["pad.dynamic_model"] == "nonlinear" and track["wheel.distance_m"] == 12.5
+    decay = decay_track_overrides(config, freqs)
+    assert decay["publish.decay_positions"] is True
+    assert {k: track[k] for k in decay} == decay
+    lc.values.update(decay="", pad_model="", amplitude="", pass_distance="")
+    track, sweep = nodes()
+    assert not {"pad.dynamic_model", "wheel.distance_m", "publish.decay_positions"} & set(track)
+    assert not {"amplitude_N", "frequency.list_Hz"} & set(sweep)
+    for arg, text, match in (("pad_model", "linear", "pad_model = 'linear' is not allowed"),
+                             ("pass_distance", "0", "pass_distance = .* is not allowed"),
+                             ("amplitude", "1 2", "amplitude = .* is not allowed"),
+                             ("decay", "400", "decay = .* is not allowed")):
+        lc.values[arg] = text
+        with pytest.raises(ValueError, match=match):
+            nodes()
+        lc.values[arg] = ""
+    lc.values.update(decay="100 400", frequencies="1000")      # no frequency in the bands
+    with pytest.raises(ValueError, match="no frequency in the one-third-octave band"):
+        nodes()
 
 
 def test_launcher_stops_the_track_nodes_once_the_points_are_done():
