@@ -15,6 +15,7 @@ Units SI (m, rad, N, N m, kg, N/m, N s/m); displacements positive downwards.
 from __future__ import annotations
 
 import dataclasses
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -280,3 +281,117 @@ def reflection_coefficient(rail: Rail, support: Support, q: int, d: float, omega
     w_inc = inc[0, k_inc]
     w_ref = ref[0, k_ref] * a_ref[k_ref, 0]
     return complex(w_ref / w_inc)
+
+
+# -- components as data: what an assembly loops over ----------------------------------------------
+@dataclasses.dataclass
+class Stamps:
+    """Band contributions of one component in *global* dofs (all dofs, before the end
+    conditions): ``(rows, cols, values)`` triplets per matrix, duplicates summed."""
+
+    K: list = dataclasses.field(default_factory=list)
+    M: list = dataclasses.field(default_factory=list)
+    C: list = dataclasses.field(default_factory=list)
+
+    def add(self, matrix: str, rows, cols, values) -> None:
+        """Add ``values`` at ``(rows, cols)`` of ``matrix`` ("K", "M" or "C"), all 1-D."""
+        getattr(self, matrix).append((np.asarray(rows, dtype=np.int64).ravel(),
+                                      np.asarray(cols, dtype=np.int64).ravel(),
+                                      np.asarray(values, dtype=float).ravel()))
+
+    def add_diagonal(self, matrix: str, dofs, values) -> None:
+        self.add(matrix, dofs, dofs, np.broadcast_to(values, np.shape(dofs)))
+
+    def matrix(self, name: str, n: int):
+        """The contributions to ``name`` as an (n, n) CSR matrix, None if there are none."""
+        import scipy.sparse as sp
+        parts = getattr(self, name)
+        if not parts:
+            return None
+        r, c, v = (np.concatenate([p[i] for p in parts]) for i in range(3))
+        return sp.csr_matrix((v, (r, c)), shape=(n, n))
+
+
+class Component(Protocol):
+    """A part of the track: rail elements, sleepers, pads, a gap under a sleeper.
+
+    ``track`` is the :class:`railpad_sim.track.TrackModel` being assembled (its dof map:
+    ``track.dof_map`` gives per node the global (w, theta) dofs and per pad the sleeper's or
+    -1; ``track.free_index`` the free-dof number of a global dof). :meth:`stamp` adds the
+    component's linear mass, damping and stiffness (kg, N s/m, N/m, SI on the dofs' units) in
+    global dofs; :meth:`internal_forces` returns its nonlinear forces
+    (:class:`railpad_sim.system.InternalForce`, on *free* dofs) for a new time-domain system.
+    """
+
+    @property
+    def name(self) -> str:
+        ...
+
+    def stamp(self, track: Any, out: Stamps) -> None:
+        ...
+
+    def internal_forces(self, track: Any, relaxation_time_s: float) -> list:
+        ...
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class RailBeam:
+    """The rail: element ``e`` (between nodes ``e`` and ``e + 1``) with section ``rails[e]``
+    (:func:`rail_element`; each distinct section's matrices made once)."""
+
+    rails: tuple[Rail, ...]
+    element_length_m: float
+    name: str = "rail"
+
+    def stamp(self, track, out: Stamps) -> None:
+        w, th, _ = track.dof_map
+        cache: dict[Rail, tuple[np.ndarray, np.ndarray]] = {}
+        for e, rail in enumerate(self.rails):
+            if rail not in cache:
+                cache[rail] = rail_element(rail, self.element_length_m)
+            Ke, Me = cache[rail]
+            dofs = np.array([w[e], th[e], w[e + 1], th[e + 1]])
+            r, c = np.repeat(dofs, 4), np.tile(dofs, 4)
+            out.add("K", r, c, Ke)
+            out.add("M", r, c, Me)
+
+    def internal_forces(self, track, relaxation_time_s: float) -> list:
+        return []
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Sleepers:
+    """Sleepers on ballast (ballasted track): under pad ``i`` a mass ``supports[i]
+    .sleeper_mass_kg`` on a ballast spring and dashpot to the ground (diagonal terms)."""
+
+    supports: tuple[Support, ...]
+    name: str = "sleepers"
+
+    def stamp(self, track, out: Stamps) -> None:
+        sl = track.dof_map[2]
+        s = self.supports
+        out.add_diagonal("K", sl, [x.ballast_stiffness_N_per_m for x in s])
+        out.add_diagonal("M", sl, [x.sleeper_mass_kg for x in s])
+        out.add_diagonal("C", sl, [x.ballast_damping_N_s_per_m for x in s])
+
+    def internal_forces(self, track, relaxation_time_s: float) -> list:
+        return []
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Railpads:
+    """The pads between the rail and the sleeper (the ground on the slab): no linear band
+    terms (the static solve and the linearisation take their law about the static state); in
+    the time domain :class:`railpad_sim.pad_dynamics.NonlinearPads` on the supported pads with
+    their own laws (``track.supported_pad_laws``)."""
+
+    name: str = "pads"
+
+    def stamp(self, track, out: Stamps) -> None:
+        return None
+
+    def internal_forces(self, track, relaxation_time_s: float) -> list:
+        from .pad_dynamics import NonlinearPads
+        top, bottom = track.pad_pairs
+        return [NonlinearPads(track.supported_pad_laws, top, relaxation_time_s,
+                              bottom_dofs=bottom)]

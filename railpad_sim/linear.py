@@ -98,8 +98,8 @@ def _widen(ab: np.ndarray, bw: int) -> np.ndarray:
 
 
 def linearise(model: TrackModel, static: StaticState) -> LinearTrack:
-    """Linearise the track about ``static`` (paper section 3.4.2)."""
-    pad = model.pad
+    """Linearise the track about ``static`` (paper section 3.4.2); every pad by its own law."""
+    pad = model.pad_laws
     k_pad = pad.dynamic_factor_gamma * static.stiffness_N_per_m
     c_pad = pad.damping_N_s_per_m(static.preload_N)
     pads = model.supported_pads

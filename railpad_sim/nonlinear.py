@@ -14,7 +14,7 @@ import numpy as np
 
 from .pad_dynamics import NonlinearPads
 from .static import StaticState
-from .system import DynamicSystem
+from .system import DynamicSystem, combine
 from .track import TrackModel
 
 
@@ -37,24 +37,24 @@ class NonlinearTrack:
         ``frequency_Hz`` (:func:`railpad_sim.linear.tuned_ends`)."""
         from .linear import tuned_ends
         m = self.model
-        top, bottom = m.pad_pairs
-        pads = NonlinearPads(m.pad, top, self.relaxation_time_s, bottom_dofs=bottom)
+        forces = [f for c in m.components for f in c.internal_forces(m, self.relaxation_time_s)]
         return tuned_ends(m, DynamicSystem(m.mass_band, m.structure_damping_band.copy(),
-                                           m.beam_stiffness_band, pads), frequency_Hz)
+                                           m.beam_stiffness_band, combine(forces)),
+                          frequency_Hz)
 
     @staticmethod
     def pads(system: DynamicSystem) -> NonlinearPads:
         """The pads (and their state) of a system built by :meth:`system`."""
-        pads = system.internal
-        if not isinstance(pads, NonlinearPads):
-            raise TypeError(f"a system without nonlinear pads (internal force: "
-                            f"{type(pads).__name__})")
-        return pads
+        for F in system.internal_forces:
+            if isinstance(F, NonlinearPads):
+                return F
+        raise TypeError(f"a system without nonlinear pads (internal force: "
+                        f"{type(system.internal).__name__})")
 
     def pad_forces_N(self, pads: NonlinearPads) -> np.ndarray:
         """Total force (N) in every pad, the two end pads (on the rigid supports) at the clip
         preload; 0 where a pad has separated."""
-        out = np.full(self.model.n_pads, self.model.pad.clip_preload_N)
+        out = self.model.pad_clip_preload_N.copy()
         out[self.model.supported_pads] = pads.total_force_N()
         return out
 

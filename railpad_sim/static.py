@@ -66,7 +66,7 @@ def solve_static(model: TrackModel, static_load_N: float,
     static_load_N = float(static_load_N)
     if not np.isfinite(static_load_N):
         raise ValueError(f"static_load_N = {static_load_N!r} is not allowed: a finite number")
-    pad = model.pad
+    pad = model.supported_pad_laws
     KB = model.static_stiffness_band
     top, bottom = model.pad_pairs
     if load_vector is None:
@@ -110,13 +110,13 @@ def _rounding_N(KB: np.ndarray, u: np.ndarray, load: np.ndarray) -> float:
 def _residual(model: TrackModel, u: np.ndarray, load: np.ndarray) -> float:
     top, bottom = model.pad_pairs
     internal = matvec(model.static_stiffness_band, u) + scatter(
-        model.n_dofs, top, bottom, model.pad.force_N(local(u, top, bottom)))
+        model.n_dofs, top, bottom, model.supported_pad_laws.force_N(local(u, top, bottom)))
     return float(np.max(np.abs(load - internal)))
 
 
 def _state(model: TrackModel, static_load_N: float, u: np.ndarray, iterations: int,
            residual: float) -> StaticState:
-    pad = model.pad
+    pad = model.pad_laws
     comp = model.pad_compressions_m(u)
     preload = pad.total_force_N(comp)
     lifted = np.flatnonzero(preload <= 0.0)

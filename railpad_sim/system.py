@@ -116,10 +116,57 @@ class AttachedBodies(Protocol):
     span: int
 
 
+class InternalForces:
+    """Several internal forces as one (:class:`InternalForce`): their local coordinates end
+    to end (``top``, ``bottom`` concatenated), each part evaluated on its own slice. What a
+    :class:`DynamicSystem` holds when given more than one (pads and a sleeper's gap contact)."""
+
+    def __init__(self, parts):
+        self.parts = tuple(parts)
+        self.top = np.concatenate([p.top for p in self.parts]).astype(np.int64)
+        self.bottom = np.concatenate([p.bottom for p in self.parts]).astype(np.int64)
+        ends = np.cumsum([0] + [p.top.size for p in self.parts])
+        self._slices = [slice(a, b) for a, b in zip(ends[:-1], ends[1:])]
+
+    def _each(self, *arrays):
+        return zip(self.parts, *([a[s] for s in self._slices] for a in arrays))
+
+    def start(self, x, xd) -> None:
+        for p, xi, xdi in self._each(x, xd):
+            p.start(xi, xdi)
+
+    def evaluate(self, x, xd, rule: SubStep):
+        out = [p.evaluate(xi, xdi, rule) for p, xi, xdi in self._each(x, xd)]
+        return tuple(np.concatenate([o[j] for o in out]) for j in range(3))
+
+    def commit(self, rule: SubStep) -> None:
+        for p in self.parts:
+            p.commit(rule)
+
+    def current_force(self) -> np.ndarray:
+        return np.concatenate([p.current_force() for p in self.parts])
+
+    def force_at_rest(self, x) -> np.ndarray:
+        return np.concatenate([p.force_at_rest(xi) for p, xi in self._each(x)])
+
+    def recorded(self) -> np.ndarray:
+        return np.concatenate([p.recorded() for p in self.parts])
+
+
+def combine(forces) -> InternalForce | None:
+    """Any number of internal forces as one: None for none, the force itself for one, else
+    :class:`InternalForces`."""
+    parts = [f for f in forces if f is not None]
+    if not parts:
+        return None
+    return parts[0] if len(parts) == 1 else InternalForces(parts)
+
+
 @dataclasses.dataclass(frozen=True)
 class DynamicSystem:
     """``M a + C v + K u + F(u, v) + N^T G = f``: lower band storages of equal length, any
-    widths; ``internal`` (pads) and ``attached`` (wheels) optional."""
+    widths; ``internal`` (pads; any number of internal forces as one: :func:`combine`) and
+    ``attached`` (wheels) optional."""
 
     mass_band: np.ndarray
     damping_band: np.ndarray
@@ -131,6 +178,14 @@ class DynamicSystem:
         n = {b.shape[1] for b in (self.mass_band, self.damping_band, self.stiffness_band)}
         if len(n) != 1:
             raise ValueError(f"band storages of different sizes {sorted(n)}: one system, one n")
+
+    @property
+    def internal_forces(self) -> tuple:
+        """The internal forces, each on its own (``()`` for none)."""
+        F = self.internal
+        if F is None:
+            return ()
+        return F.parts if isinstance(F, InternalForces) else (F,)
 
     @classmethod
     def with_diagonal_damping(cls, mass_band, stiffness_band, c_diag, internal=None):

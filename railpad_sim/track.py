@@ -17,14 +17,25 @@ from __future__ import annotations
 
 import dataclasses
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
 
 from . import banded
-from .components import Rail, Support, displacement_shape, end_impedance, rail_element
+from .components import (
+    Component,
+    Rail,
+    RailBeam,
+    Railpads,
+    Sleepers,
+    Stamps,
+    Support,
+    displacement_shape,
+    end_impedance,
+)
 from .errors import ConfigError
-from .pad import PadLaw
+from .pad import PadLaw, PadLaws
 from .params import ParamGroup, param
 
 BANDWIDTH = 3          # the slab track's half-bandwidth
@@ -129,6 +140,64 @@ class TrackModel:
     geometry: Geometry = Geometry()
     pad: PadLaw = PadLaw()
     support: Support = Support()
+    #: what is not uniform (:mod:`railpad_sim.features`), applied in order; () the uniform track
+    features: tuple = ()
+
+    def __post_init__(self):
+        object.__setattr__(self, "features", tuple(self.features))
+        if self.features:
+            _ = self.layout     # validates the features against this track (one-line errors)
+
+    # -- properties by position, and the components they make ------------------------------
+    @cached_property
+    def layout(self):
+        """Per-position properties (:class:`railpad_sim.features.TrackLayout`): every pad's
+        law, every sleeper's support (mass, ballast) and every element's rail section, the
+        configured ones changed by :attr:`features`."""
+        from .features import layout_of
+        return layout_of(self)
+
+    @property
+    def uniform(self) -> bool:
+        """True if every pad, sleeper and rail element has the configured properties and no
+        feature adds a component."""
+        return self.layout.uniform_as(self) and not self._feature_components
+
+    @cached_property
+    def _feature_components(self) -> tuple:
+        return tuple(c for f in self.features for c in f.components(self))
+
+    @cached_property
+    def components(self) -> tuple[Component, ...]:
+        """What the assembly loops over: the rail, the sleepers (ballasted), the pads, then
+        the components the features add."""
+        lay = self.layout
+        own: list[Component] = [RailBeam(lay.rails, self.geometry.element_length_m)]
+        if self.ballasted:
+            own.append(Sleepers(lay.supports))
+        own.append(Railpads())
+        return tuple(own) + self._feature_components
+
+    @cached_property
+    def pad_laws(self) -> PadLaw | PadLaws:
+        """Every pad's law: the configured :class:`PadLaw` if all pads have it (so the uniform
+        track computes exactly as before), else a :class:`PadLaws` of one law per pad."""
+        laws = self.layout.pads
+        if all(p == self.pad for p in laws):
+            return self.pad
+        return PadLaws(laws)
+
+    @cached_property
+    def supported_pad_laws(self) -> PadLaw | PadLaws:
+        """:attr:`pad_laws` of the :attr:`supported_pads`, in their order."""
+        laws = self.pad_laws
+        return laws if isinstance(laws, PadLaw) else laws.subset(self.supported_pads)
+
+    @cached_property
+    def pad_clip_preload_N(self) -> np.ndarray:
+        """Every pad's clip preload (N), ``(n_pads,)``."""
+        return np.broadcast_to(np.asarray(self.pad_laws.clip_preload_N, dtype=float),
+                               (self.n_pads,)).copy()
 
     @property
     def n_elements(self) -> int:
@@ -245,32 +314,36 @@ class TrackModel:
         """Free-dof index of the displacement under the load (by default the middle pad's)."""
         return int(self.node_displacement_dofs[self.load_node])
 
+    @property
+    def dof_map(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Global dofs (before the end conditions): (w per node, theta per node, sleeper per
+        pad or -1 on the slab)."""
+        w, th, sl, _ = self._layout
+        return w, th, sl
+
     @cached_property
     def _matrices(self):
-        L = self.geometry.element_length_m
-        Ke, Me = rail_element(self.rail, L)
-        w, th, sl, n = self._layout
-        rows, cols, kv, mv = [], [], [], []
-        for e in range(self.n_elements):
-            dofs = np.array([w[e], th[e], w[e + 1], th[e + 1]])
-            rows.append(np.repeat(dofs, 4))
-            cols.append(np.tile(dofs, 4))
-            kv.append(Ke.ravel())
-            mv.append(Me.ravel())
-        r, c = np.concatenate(rows), np.concatenate(cols)
-        K = sp.csr_matrix((np.concatenate(kv), (r, c)), shape=(n, n))
-        M = sp.csr_matrix((np.concatenate(mv), (r, c)), shape=(n, n))
-        Cd = np.zeros(n)
-        if self.ballasted:
-            s = self.support
-            K = K + sp.csr_matrix((np.full(sl.size, s.ballast_stiffness_N_per_m), (sl, sl)),
-                                  shape=(n, n))
-            M = M + sp.csr_matrix((np.full(sl.size, s.sleeper_mass_kg), (sl, sl)), shape=(n, n))
-            Cd[sl] = s.ballast_damping_N_s_per_m
+        n = self._layout[3]
+        sums: dict[str, Any] = {"K": None, "M": None, "C": None}
+        for comp in self.components:
+            st = Stamps()
+            comp.stamp(self, st)
+            for name in sums:
+                part = st.matrix(name, n)
+                if part is not None:
+                    prev = sums[name]
+                    sums[name] = part if prev is None else prev + part
         f = self.free_dofs
         bw = self.bandwidth
+        K, M, C = (sp.csr_matrix((n, n)) if v is None else v for v in sums.values())
+        C = C[f][:, f].tocoo()
+        off = np.abs(C.row - C.col)[C.data != 0]
+        bwc = int(off.max()) if off.size else 0
+        if bwc > bw:
+            raise ValueError(f"a component's damping spans {bwc} dofs, more than the track's "
+                             f"half-bandwidth {bw}")
         return (banded.from_sparse(K[f][:, f], bw), banded.from_sparse(M[f][:, f], bw),
-                Cd[f][None, :])
+                banded.from_sparse(C, bwc))
 
     @property
     def beam_stiffness_band(self) -> np.ndarray:
@@ -286,8 +359,8 @@ class TrackModel:
 
     @property
     def structure_damping_band(self) -> np.ndarray:
-        """Linear damping without the pads (the ballast dashpots; zero on the slab), diagonal,
-        lower band storage of one row (N s/m)."""
+        """Linear damping without the pads (the ballast dashpots; zero on the slab), lower band
+        storage (N s/m): one row (diagonal) unless a component adds coupled dashpots."""
         return self._matrices[2]
 
     # -- absorbing ends ---------------------------------------------------------------------

@@ -297,7 +297,7 @@ class WheelPass:
         out["pad_compression_m"][r] = 0.0
         out["pad_compression_m"][r, free] = Ut[:, np.searchsorted(cols, model.pad_dofs[free])]
         if forces is not None:
-            out["pad_force_N"][r] = model.pad.clip_preload_N       # the end pads
+            out["pad_force_N"][r] = model.pad_clip_preload_N       # the end pads
             out["pad_force_N"][r, model.supported_pads] = forces
         elif self.lin is not None:
             out["pad_force_N"][r] = self.lin.pad_forces_N(U.T, V.T).T
@@ -307,7 +307,7 @@ class WheelPass:
     def pad_peak_force_N(self) -> np.ndarray:
         """Every pad's peak force (N) over every step so far (NaN without pads)."""
         if self.pads is not None:
-            out = np.full(self.model.n_pads, self.model.pad.clip_preload_N)   # the end pads
+            out = self.model.pad_clip_preload_N.copy()      # the end pads
             out[self.model.supported_pads] = self.pads.peak_N
             return out
         if self.lin is not None and np.isfinite(self._peak).any():
