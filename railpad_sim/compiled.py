@@ -15,9 +15,9 @@ What it runs (:func:`unsupported_reason` says why not otherwise):
 
 - a system of any half-bandwidth (M, C, K bands of their own widths), one case (an (n,) state);
 - no internal force, or one the kernel has a law for: :class:`~railpad_sim.pad_dynamics.
-  NonlinearPads` (law :data:`LAW_SLS`). Another pad-like law (a force on ``x = u[top] -
-  u[bottom]`` with per-pad state) is added as a branch of :func:`_pads_trial` and of the
-  kernel's commit plus an entry of :data:`_PACKERS`;
+  NonlinearPads`, every pad with its own law (a per-pad parameter table, :func:`_pack_sls`).
+  Another pad-like law (a force on ``x = u[top] - u[bottom]`` with per-pad state) is added
+  to :func:`_pads_trial` and the kernel's commit plus an entry of :data:`_PACKERS`;
 - loads the kernel evaluates itself, at both sub-step times of every step from the step index:
   a :class:`~railpad_sim.loads.HarmonicPointLoad` (scalar amplitude and frequency, any
   ``static_N``), a :class:`~railpad_sim.loads.PointLoad` whose time function is a
@@ -90,8 +90,6 @@ from .pad_dynamics import DAMPING_BETA_MIN, NonlinearPads
 from .system import DynamicSystem
 from .wheels import HertzWheels
 
-#: law ids of the kernel's pad laws
-LAW_NONE, LAW_SLS = 0, 1
 #: load term kinds: HarmonicPointLoad, Harmonic, Step, Ramp
 _K_HPL, _K_HARM, _K_STEP, _K_RAMP = 0, 1, 2, 3
 #: kernel status codes
@@ -121,7 +119,7 @@ def _load_terms(force, n: int):
                 return f"a moving-force part has n_dofs = {p.n_dofs}, the system {n}"
             continue
         g = getattr(p, "g", None)
-        values: tuple[object, ...]
+        values: tuple[Any, ...]
         if isinstance(p, HarmonicPointLoad):
             values = (p.amplitude_N, p.omega_rad_s)
         elif isinstance(p, PointLoad) and isinstance(g, Harmonic):
@@ -176,17 +174,27 @@ def _moving_parts(force) -> list:
     return out
 
 
-def _pack_sls(pads: NonlinearPads) -> np.ndarray:
-    """Kernel parameters of :class:`NonlinearPads` (law :data:`LAW_SLS`), SI units."""
-    law = pads.law
-    return np.array([law.a1_kN_per_mm, law.a3_kN_per_mm3, law.a5_kN_per_mm5, law.a7_kN_per_mm7,
-                     law.clip_preload_N, law.damping_c0_N_s_per_m, law.damping_exponent_r,
-                     law.damping_reference_preload_N, law.dynamic_factor_gamma, pads.inv_tau])
+#: rows of the kernel's per-pad parameter table (``prm[row, pad]``, SI units): the law's
+#: coefficients, clip preload, damping c0, r, p_c, gamma, and 1 / p_c
+PAD_PARAMETERS = ("a1_kN_per_mm", "a3_kN_per_mm3", "a5_kN_per_mm5", "a7_kN_per_mm7",
+                  "clip_preload_N", "damping_c0_N_s_per_m", "damping_exponent_r",
+                  "damping_reference_preload_N", "dynamic_factor_gamma")
 
 
-#: internal-force class -> (law id, parameter packer)
-_PACKERS: dict[type, tuple[int, Callable[[Any], np.ndarray]]] = {
-    NonlinearPads: (LAW_SLS, _pack_sls)}
+def _pack_sls(pads: NonlinearPads) -> tuple[float, np.ndarray]:
+    """Kernel parameters of :class:`NonlinearPads`: ``1 / tau`` (1/s) and the per-pad table
+    (:data:`PAD_PARAMETERS` rows, then ``1 / p_c``; one column per pad, each pad its own law:
+    a :class:`~railpad_sim.pad.PadLaw` for all, or a :class:`~railpad_sim.pad.PadLaws`)."""
+    k = pads.top.size
+    prm = np.empty((len(PAD_PARAMETERS) + 1, k))
+    for i, name in enumerate(PAD_PARAMETERS):
+        prm[i] = np.broadcast_to(np.asarray(getattr(pads.law, name), dtype=float), (k,))
+    prm[-1] = 1.0 / prm[7]
+    return float(pads.inv_tau), np.ascontiguousarray(prm)
+
+
+#: internal-force class -> parameter packer (1 / tau, per-pad table)
+_PACKERS: dict[type, Callable[[Any], tuple[float, np.ndarray]]] = {NonlinearPads: _pack_sls}
 
 
 def unsupported_reason(system: DynamicSystem, force) -> str | None:
@@ -267,15 +275,15 @@ if AVAILABLE:
         return c0 * (1.0 + br), c0 * r * (br / beta) * inv_pc
 
     @jit(inline="always")
-    def _pads_trial(law, prm, ps, x, xd, alpha, w0, wd0, w1, f, kt, ct, fe, tc, tz, tb,
+    def _pads_trial(inv_tau, prm, ps, x, xd, alpha, w0, wd0, w1, f, kt, ct, fe, tc, tz, tb,
                     c, dc, idx, full):  # pragma: no cover - compiled
         """All pads' trials at the end of the sub-step ``x'_new = alpha x_new + w0 x_0 + wd0 x'_0
         + w1 x_1`` (:class:`~railpad_sim.system.SubStep`) from their compressions ``x`` (m) and
         rates ``xd`` (m/s): :meth:`NonlinearPads.evaluate` into ``f`` (N, ``F - P_clip``), ``kt``
         (N/m), ``ct`` (N s/m), ``fe`` (N, elastic), ``tc`` (1.0 in contact, else 0.0) and ``tz``
         (m, trial z). ``ps`` rows: committed x, x', z, z_mid, contact. ``tb``, ``c``, ``dc``,
-        ``idx`` (int): work arrays (bz, damping, its derivative, pads above ``p_c``). A new law is
-        a new ``law`` branch here and in the commit of :func:`_kernels`' advance. ``full``
+        ``idx`` (int): work arrays (bz, damping, its derivative, pads above ``p_c``). ``prm``:
+        every pad's law (:func:`_pack_sls`: ``prm[row, pad]``), ``inv_tau`` = 1 / tau. ``full``
         (a constant at each call): False makes ``f`` only (and ``fe``; the others are left as
         they are, the work arrays as scratch), for Newton's start where no refactorisation
         needs the tangents.
@@ -289,18 +297,16 @@ if AVAILABLE:
         eighth (a track at rest: none), else for every pad, in the loop that makes the contact,
         forces and tangents (vectorised). Terms of the sub-step rule with a zero weight add an
         exact zero (the spec leaves them out)."""
-        # law == LAW_SLS: dz/dt = (x - z) / tau by the sub-step's rule, solved for z
-        a1, a3, a5, a7 = prm[0], prm[1], prm[2], prm[3]
-        pclip, c0, r, pc, g = prm[4], prm[5], prm[6], prm[7], prm[8]
-        inv_tau = prm[9]
+        # dz/dt = (x - z) / tau by the sub-step's rule, solved for z
         inv_denom = 1.0 / (alpha + inv_tau)
         dz_dx = inv_tau * inv_denom
-        inv_pc = 1.0 / pc
         inv_alpha = 1.0 / alpha
         k = x.shape[0]
         m = 0
         for q in range(k):
             p = np.uint64(q)
+            a1, a3, a5, a7 = prm[0, p], prm[1, p], prm[2, p], prm[3, p]
+            pclip, g = prm[4, p], prm[8, p]
             zd0 = (ps[0, p] - ps[2, p]) * inv_tau
             zd0 = zd0 if ps[4, p] != 0.0 else 0.0          # z is held while separated
             bz = w0 * ps[2, p] + wd0 * zd0 + w1 * ps[3, p]
@@ -319,7 +325,7 @@ if AVAILABLE:
                 tz[p] = z
                 tb[p] = bz
             fe[p] = fe_
-            beta = (fe_ - pc) * inv_pc
+            beta = (fe_ - prm[7, p]) * prm[9, p]
             c[p] = beta
             m += beta > DAMPING_BETA_MIN
         if 8 * m < k:       # few above p_c: their betas gathered, the power vectorised over them
@@ -330,13 +336,14 @@ if AVAILABLE:
             for q in range(m):
                 dc[q] = c[np.uint64(idx[q])]
             for q in range(m):      # f, tc: scratch until the last loop
-                cq, dq = _damping_above(dc[q], c0, r, inv_pc)
+                p = np.uint64(idx[q])
+                cq, dq = _damping_above(dc[q], prm[5, p], prm[6, p], prm[9, p])
                 tc[q] = cq
                 if full:
                     f[q] = dq
             for q in range(k):
                 p = np.uint64(q)
-                c[p] = c0
+                c[p] = prm[5, p]
                 if full:
                     dc[p] = 0.0
             for q in range(m):
@@ -348,7 +355,7 @@ if AVAILABLE:
                 p = np.uint64(q)
                 total = fe[p] + c[p] * xd[p]
                 on = total > 0
-                f[p] = (total if on else 0.0) - pclip
+                f[p] = (total if on else 0.0) - prm[4, p]
                 if full:
                     kt[p] = kt[p] * (1.0 + dc[p] * xd[p]) if on else 0.0
                     ct[p] = c[p] if on else 0.0
@@ -358,12 +365,13 @@ if AVAILABLE:
             for q in range(k):
                 p = np.uint64(q)
                 beta = c[p]
-                ca_, dca = _damping_above(beta, c0, r, inv_pc)
+                c0 = prm[5, p]
+                ca_, dca = _damping_above(beta, c0, prm[6, p], prm[9, p])
                 above = beta > DAMPING_BETA_MIN
                 cc = ca_ if above else c0
                 total = fe[p] + cc * xd[p]
                 on = total > 0
-                f[p] = (total if on else 0.0) - pclip
+                f[p] = (total if on else 0.0) - prm[4, p]
                 if full:
                     dcc = dca if above else 0.0
                     kt[p] = kt[p] * (1.0 + dcc * xd[p]) if on else 0.0
@@ -599,7 +607,7 @@ def _kernels(bw: int, bwm: int, bwc: int):
     # IEEE division (numpy's error model): no zero test per division, so the pad loops vectorise
     @jit(error_model="numpy")
     def advance(nsteps, n0, t0, dt, g, rules, Mb, Cb, A, Lf, G, U, V, Acc, ldof, lkind, lpar,
-                F0, md, mf, top, bot, law, prm, ps, have, Dt, tol, rtol, fref, maxit, counts,
+                F0, md, mf, top, bot, inv_tau, prm, ps, have, Dt, tol, rtol, fref, maxit, counts,
                 stats, wd, ww, wr, wo, wm, wP, wC, ws, wloss, fd, fw, fk, pmax, rec, rows, out,
                 outv, wout, pout, info):  # pragma: no cover - compiled
         """``nsteps`` Bathe steps in place (padded row-wise arrays, see the module notes).
@@ -776,10 +784,10 @@ def _kernels(bw: int, bwm: int, bwc: int):
                         lbv[p] = bv[jt] - bv[jb]
                         txd[p] = alpha * xl[p] + lbv[p]
                 if refac:       # the tangents too (two copies: see _pads_trial)
-                    _pads_trial(law, prm, ps, xl, txd, alpha, w0, wd0, w1, f, kt, ct, tfe, tc,
+                    _pads_trial(inv_tau, prm, ps, xl, txd, alpha, w0, wd0, w1, f, kt, ct, tfe, tc,
                                 tz, tb, tcw, tdc, tix, True)
                 else:
-                    _pads_trial(law, prm, ps, xl, txd, alpha, w0, wd0, w1, f, kt, ct, tfe, tc,
+                    _pads_trial(inv_tau, prm, ps, xl, txd, alpha, w0, wd0, w1, f, kt, ct, tfe, tc,
                                 tz, tb, tcw, tdc, tix, False)
                 if kw > 0:      # the wheels at the guess
                     _row_predicted(gu, gv, ga, h, hh, dW, wW, wv)
@@ -963,7 +971,7 @@ def _kernels(bw: int, bwm: int, bwc: int):
                         for p in range(k):
                             xn[p] = uo[top[p]] - uo[bot[p]]
                             xdn[p] = alpha * xn[p] + lbv[p]
-                    _pads_trial(law, prm, ps, xn, xdn, alpha, w0, wd0, w1, fn, kt, ct, tfe, tc,
+                    _pads_trial(inv_tau, prm, ps, xn, xdn, alpha, w0, wd0, w1, fn, kt, ct, tfe, tc,
                                 tz, tb, tcw, tdc, tix, True)
                     residual = 0.0
                     change = 0.0        # the pads' largest force change over the step
@@ -1094,7 +1102,6 @@ def _kernels(bw: int, bwm: int, bwc: int):
                         ws[2, j] = tydd[j]
                         ws[5, j] = tdel[j]
                         ws[6, j] = 1.0 if on else 0.0
-                    pclip = prm[4] if k > 0 else 0.0
                     emax = stats[1]
                     emin = stats[2]
                     lost = 0
@@ -1106,7 +1113,7 @@ def _kernels(bw: int, bwm: int, bwc: int):
                         ps[2, p] = tz[p]
                         ps[4, p] = tc[p]
                         fref[p] = f[p]
-                        pmax[p] = max(pmax[p], f[p] + pclip)
+                        pmax[p] = max(pmax[p], f[p] + prm[4, p])
                         emax = max(emax, tfe[p] if on else -np.inf)
                         emin = min(emin, tfe[p] if on else np.inf)
                     counts[4] += lost
@@ -1129,7 +1136,7 @@ def _kernels(bw: int, bwm: int, bwc: int):
                     wout[ro, 1, j] = ws[5, j]
             if pout.shape[0] > 0:
                 for p in range(k):
-                    pout[ro, p] = f[p] + prm[4]
+                    pout[ro, p] = f[p] + prm[4, p]
         for j in range(N):
             U[j] = S[cur, 0, j]
             V[j] = S[cur, 1, j]
@@ -1181,11 +1188,10 @@ class CompiledBandStepper(BatheStepper):
                 self._have[i] = 1
         F = _pads(system)
         if F is None:
-            self._law, self._prm = LAW_NONE, np.zeros(0)
+            self._inv_tau, self._prm = 0.0, np.zeros((len(PAD_PARAMETERS) + 1, 0))
             top = bot = np.zeros(0, dtype=np.int64)
         else:
-            self._law, pack = _PACKERS[type(F)]
-            self._prm = pack(F)
+            self._inv_tau, self._prm = _PACKERS[type(F)](F)
             top = F.top + P
             bot = np.where(F.bottom >= 0, F.bottom + P, 0)      # ground: padding row 0
         self._top = np.ascontiguousarray(top, dtype=np.uint64)
@@ -1366,7 +1372,7 @@ class CompiledBandStepper(BatheStepper):
         self._advance(n, int(self.n_steps), float(self._t0_s), float(self.dt_s),
                       float(self.gamma), self._rules, self._Mb, self._Cb, self._A, self._Lf,
                       self._G, *state, *self._load_table(), *self._moving_table(n), self._top,
-                      self._bot, self._law,
+                      self._bot, self._inv_tau,
                       self._prm, ps,
                       self._have, self._Dt, float(self.residual_tolerance_N),
                       float(self.relative_tolerance), fref, int(self.max_iterations), counts,
