@@ -18,6 +18,7 @@ from .cli_args import (
     MAX_RESPONSE_STEPS,
     UsageError,
     add_config_option,
+    add_features_option,
     parse_frequencies,
 )
 from .cli_args import ArgumentParser as _Parser
@@ -31,7 +32,7 @@ from .track import MAX_BAYS
 
 def cmd_static(args) -> int:
     from .api import Track
-    track = Track.from_config(args.config)
+    track = Track(_track_config(args))
     results = [track.static(p0).to_json() for p0 in args.load]
     if args.json:
         print(json.dumps({"results": results}))
@@ -286,6 +287,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="pads to print from the load (text mode), default 6")
     s.add_argument("--json", action="store_true", help="print one JSON object")
     add_config_option(s)
+    add_features_option(s)
     s.set_defaults(func=cmd_static)
 
     r = sub.add_parser("receptance", help="load-point receptance against frequency")
@@ -316,6 +318,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--csv", help="write the CSV here (default: print it)")
     r.add_argument("--plot", help="write a PNG plot here")
     add_config_option(r)
+    add_features_option(r)
     r.set_defaults(func=cmd_receptance)
 
     y = sub.add_parser("decay", help="EN 15461 track decay rate per one-third-octave band and "
@@ -332,6 +335,7 @@ def build_parser() -> argparse.ArgumentParser:
     y.add_argument("--csv", help="write the CSV here (default: print it)")
     y.add_argument("--plot", help="write a PNG plot here")
     add_config_option(y)
+    add_features_option(y)
     y.set_defaults(func=cmd_decay)
 
     h = sub.add_parser("response", help="time history under a load step, ramp or harmonic load")
@@ -365,6 +369,7 @@ def build_parser() -> argparse.ArgumentParser:
     h.add_argument("--csv", help="write the CSV here (default: print it)")
     h.add_argument("--plot", help="write a PNG plot here")
     add_config_option(h)
+    add_features_option(h)
     h.set_defaults(func=cmd_response)
 
     f = sub.add_parser("repair", help="rewrite a recording cut short (no footer) or with "

@@ -114,11 +114,16 @@ def progress(label: str, unit: str = "points", every_s: float = 0.25):
 
 
 def track_config(args):
-    """The track config of ``--config``, with ``--pad-model`` (if given) in force."""
+    """The track config of ``--config``, with ``--features`` and ``--pad-model`` (if given)
+    in force."""
     import dataclasses
 
     from .config import load_track_config
     config = load_track_config(args.config)
+    if getattr(args, "features", None):
+        from .features import load_features
+        config = dataclasses.replace(config, features=load_features(args.features))
+        config.model()      # the features checked against this track now, as a one-line error
     if getattr(args, "pad_model", None):
         config = dataclasses.replace(config, pad_dynamics=dataclasses.replace(
             config.pad_dynamics, dynamic_model=args.pad_model))
@@ -132,3 +137,10 @@ def add_config_option(parser) -> None:
     """``--config`` after the subcommand too (``railpad-sim sweep --config F``), as well as
     before it; given in both places, the later one wins."""
     parser.add_argument("--config", default=argparse.SUPPRESS, help=CONFIG_HELP)
+
+
+def add_features_option(parser) -> None:
+    """``--features FILE``: where the track is not uniform (:mod:`railpad_sim.features`)."""
+    parser.add_argument("--features", metavar="FILE", default=None,
+                        help="YAML file with a features: list (pad, sleeper, ballast, "
+                             "transition, random; positions in m from the rail's left end)")

@@ -333,6 +333,10 @@ class Component(Protocol):
     def internal_forces(self, track: Any, relaxation_time_s: float) -> list:
         ...
 
+    # optional: ``static_forces(track)``, the internal forces the static solve and the
+    # linearisation take at rest (each with ``force_at_rest``, ``tangent_at_rest`` and
+    # ``damping_at_rest``), e.g. a contact; the pads are the static solve's own
+
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class RailBeam:
@@ -362,17 +366,24 @@ class RailBeam:
 @dataclasses.dataclass(frozen=True, eq=False)
 class Sleepers:
     """Sleepers on ballast (ballasted track): under pad ``i`` a mass ``supports[i]
-    .sleeper_mass_kg`` on a ballast spring and dashpot to the ground (diagonal terms)."""
+    .sleeper_mass_kg`` on a ballast spring and dashpot to the ground (diagonal terms); where
+    ``gaps[i]`` is not None the sleeper hangs and its ballast is a contact of its own
+    (:mod:`railpad_sim.hanging`), not a band term."""
 
     supports: tuple[Support, ...]
+    gaps: tuple[float | None, ...] = ()
     name: str = "sleepers"
 
     def stamp(self, track, out: Stamps) -> None:
         sl = track.dof_map[2]
         s = self.supports
-        out.add_diagonal("K", sl, [x.ballast_stiffness_N_per_m for x in s])
+        bonded = np.array([g is None for g in self.gaps]) if self.gaps else \
+            np.ones(len(s), dtype=bool)
+        out.add_diagonal("K", sl[bonded], [x.ballast_stiffness_N_per_m
+                                           for x, b in zip(s, bonded) if b])
         out.add_diagonal("M", sl, [x.sleeper_mass_kg for x in s])
-        out.add_diagonal("C", sl, [x.ballast_damping_N_s_per_m for x in s])
+        out.add_diagonal("C", sl[bonded], [x.ballast_damping_N_s_per_m
+                                           for x, b in zip(s, bonded) if b])
 
     def internal_forces(self, track, relaxation_time_s: float) -> list:
         return []

@@ -204,6 +204,8 @@ class TrackConfig:
     newton: NewtonSettings = NewtonSettings()
     stepping: NewtonStepSettings = NewtonStepSettings()
     support: Support = Support()
+    #: where the track is not uniform (:mod:`railpad_sim.features`; e.g. from ``--features``)
+    features: tuple = ()
 
     @classmethod
     def from_flat(cls, flat: dict[str, Any]) -> TrackConfig:
@@ -226,7 +228,7 @@ class TrackConfig:
 
     def model(self) -> TrackModel:
         return TrackModel(rail=self.rail, geometry=self.geometry, pad=self.pad,
-                          support=self.support)
+                          support=self.support, features=self.features)
 
 
 def load_track_config(path: str | None = None) -> TrackConfig:

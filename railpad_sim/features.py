@@ -17,7 +17,9 @@ its left end (pad ``i`` at ``i d``). Kinds (:data:`FEATURE_KINDS`):
 - ``random``: every pad's stiffness (``layer: pad``), sleeper's mass (``sleeper``) or ballast's
   stiffness (``ballast``) times a lognormal factor of mean 1 and coefficient of variation
   ``coefficient_of_variation``, correlated along the track as ``exp(-distance /
-  correlation_length_m)`` (an AR(1) chain over the positions), from ``seed``: repeatable.
+  correlation_length_m)`` (an AR(1) chain over the positions), from ``seed``: repeatable;
+- ``hanging_sleeper``: the sleepers at ``positions_m`` hang ``gap_m`` above their ballast, a
+  unilateral contact (:mod:`railpad_sim.hanging`).
 
 Features apply in list order. Two ``pad`` / ``sleeper`` / ``ballast`` / ``transition``
 features may not change the same layer at the same position (an overlap is an error);
@@ -56,11 +58,14 @@ class TrackLayout:
     pads: tuple[PadLaw, ...]
     supports: tuple[Support, ...]
     rails: tuple[Rail, ...]
+    #: per sleeper the gap (m) above its ballast (a hanging sleeper), None: bonded
+    gaps: tuple[float | None, ...] = ()
 
     def uniform_as(self, track) -> bool:
         return (all(p == track.pad for p in self.pads)
                 and all(s == track.support for s in self.supports)
-                and all(r == track.rail for r in self.rails))
+                and all(r == track.rail for r in self.rails)
+                and all(g is None for g in self.gaps))
 
 
 FEATURE_KINDS: dict[str, type[Feature]] = {}
@@ -86,7 +91,8 @@ class Feature:
         return []
 
     def apply(self, layout: dict[str, list], track) -> None:
-        """Change the per-position lists ``layout["pads" | "supports" | "rails"]`` in place."""
+        """Change the per-position lists ``layout["pads" | "supports" | "rails" | "gaps"]`` in
+        place."""
 
     def components(self, track) -> list:
         """Components it adds to the track (:class:`railpad_sim.components.Component`)."""
@@ -326,7 +332,8 @@ def layout_of(track) -> TrackLayout:
     track and at pads, no overlaps, every value in its range)."""
     layout: dict[str, list] = {"pads": [track.pad] * track.n_pads,
                                "supports": [track.support] * track.n_pads,
-                               "rails": [track.rail] * track.n_elements}
+                               "rails": [track.rail] * track.n_elements,
+                               "gaps": [None] * track.n_pads}
     owner: dict[tuple[str, int], Feature] = {}
     for f in track.features:
         if not isinstance(f, Feature):
@@ -348,7 +355,7 @@ def layout_of(track) -> TrackLayout:
             raise ConfigError(f"{f.where or 'features'}.{e.field.split('.')[-1]}", e.value,
                               e.allowed) from None
     return TrackLayout(tuple(layout["pads"]), tuple(layout["supports"]),
-                       tuple(layout["rails"]))
+                       tuple(layout["rails"]), tuple(layout["gaps"]))
 
 
 # -- the dict (YAML) form ------------------------------------------------------------------------
@@ -414,3 +421,7 @@ def load_features(path: str) -> tuple[Feature, ...]:
         keys = sorted(doc) if isinstance(doc, dict) else doc
         raise ConfigError(f"{path}: top-level keys", keys, "exactly one key, features")
     return parse_features(doc["features"])
+
+
+# kinds defined in modules of their own register when imported
+from . import hanging  # noqa: E402,F401

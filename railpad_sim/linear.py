@@ -21,7 +21,7 @@ import math
 import numpy as np
 
 from .static import StaticState
-from .system import DynamicSystem, add_pair_tangent
+from .system import DynamicSystem, add_pair_tangent, local
 from .track import TrackModel
 
 #: frequency (Hz) absorbing ends are tuned to in a time-domain run without a harmonic load
@@ -112,6 +112,10 @@ def linearise(model: TrackModel, static: StaticState) -> LinearTrack:
     else:
         C = C.copy()
     add_pair_tangent(C, top, bottom, c_pad[pads])
+    for F in model.static_forces:      # contacts at their static state (a hanging sleeper)
+        x0 = local(static.u_m, F.top, F.bottom)
+        add_pair_tangent(K, F.top, F.bottom, F.tangent_at_rest(x0))
+        add_pair_tangent(C, F.top, F.bottom, F.damping_at_rest(x0))
     return LinearTrack(model=model, static=static,
                        system=DynamicSystem(model.mass_band, C, K),
                        pad_stiffness_N_per_m=k_pad, pad_damping_N_s_per_m=c_pad)

@@ -165,7 +165,7 @@ def cmd_pass(args) -> int:
 
 def register(sub):
     """Add the ``pass`` subcommand to ``railpad-sim``'s subparsers."""
-    from .cli_args import add_config_option
+    from .cli_args import add_config_option, add_features_option
     from .cli_args import finite as _finite
     from .wheels import DEFAULT_WHEEL_RADIUS_M
     p = sub.add_parser(
@@ -175,6 +175,7 @@ def register(sub):
     p.add_argument("--load", nargs="+", type=_finite("load", 0.0), required=True, metavar="N",
                    help="static wheel load (N): one for all wheels, or one per wheel")
     add_config_option(p)
+    add_features_option(p)
     p.add_argument("--speed", nargs="+", required=True, metavar="V|T:V",
                    help="speed (m/s), or a time table TIME_S:SPEED_M_S ... (linear between "
                         "entries, held after the last; speeds > 0)")

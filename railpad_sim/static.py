@@ -82,9 +82,13 @@ def solve_static(model: TrackModel, static_load_N: float,
     for it in range(1, settings.max_iterations + 1):
         up = local(u, top, bottom)
         internal = matvec(KB, u) + scatter(model.n_dofs, top, bottom, pad.force_N(up))
-        r = load - internal
         tangent = KB.copy()
         add_pair_tangent(tangent, top, bottom, pad.tangent_stiffness_N_per_m(up))
+        for F in model.static_forces:      # contacts of components (a hanging sleeper)
+            x = local(u, F.top, F.bottom)
+            internal += scatter(model.n_dofs, F.top, F.bottom, F.force_at_rest(x))
+            add_pair_tangent(tangent, F.top, F.bottom, F.tangent_at_rest(x))
+        r = load - internal
         du = cho_solve_banded((cholesky_banded(tangent, lower=True), True), r)
         u += du
         residual = _residual(model, u, load)
@@ -111,6 +115,9 @@ def _residual(model: TrackModel, u: np.ndarray, load: np.ndarray) -> float:
     top, bottom = model.pad_pairs
     internal = matvec(model.static_stiffness_band, u) + scatter(
         model.n_dofs, top, bottom, model.supported_pad_laws.force_N(local(u, top, bottom)))
+    for F in model.static_forces:
+        internal += scatter(model.n_dofs, F.top, F.bottom,
+                            F.force_at_rest(local(u, F.top, F.bottom)))
     return float(np.max(np.abs(load - internal)))
 
 

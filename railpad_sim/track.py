@@ -174,9 +174,16 @@ class TrackModel:
         lay = self.layout
         own: list[Component] = [RailBeam(lay.rails, self.geometry.element_length_m)]
         if self.ballasted:
-            own.append(Sleepers(lay.supports))
+            own.append(Sleepers(lay.supports, lay.gaps))
         own.append(Railpads())
         return tuple(own) + self._feature_components
+
+    @cached_property
+    def static_forces(self) -> tuple:
+        """Internal forces of the components (not the pads) that act at rest: the static
+        solve and the linearisation include them (a hanging sleeper's contact)."""
+        return tuple(f for c in self.components for f in getattr(c, "static_forces",
+                                                                 lambda t: [])(self))
 
     @cached_property
     def pad_laws(self) -> PadLaw | PadLaws:

@@ -298,7 +298,8 @@ class WheelPass:
         out["pad_compression_m"][r, free] = Ut[:, np.searchsorted(cols, model.pad_dofs[free])]
         if forces is not None:
             out["pad_force_N"][r] = model.pad_clip_preload_N       # the end pads
-            out["pad_force_N"][r, model.supported_pads] = forces
+            # the pads come first among the internal forces (then e.g. a sleeper's gap)
+            out["pad_force_N"][r, model.supported_pads] = forces[:, :model.supported_pads.size]
         elif self.lin is not None:
             out["pad_force_N"][r] = self.lin.pad_forces_N(U.T, V.T).T
         else:

@@ -58,7 +58,8 @@ class Track:
     ``bending_stiffness_N_m2``, ``mass_per_length_kg_per_m``, ``a1_kN_per_mm`` ...
     (:attr:`parameter_names`), or with it (``**{"static_solver.max_iterations": 80}``), which
     a name two sections share needs. A bad value is a ConfigError naming the field, the value
-    and the allowed range.
+    and the allowed range. ``features``: where the track is not uniform, a list of
+    :mod:`railpad_sim.features` dicts (as in a ``--features`` file) or Feature objects.
 
     >>> import railpad_sim as rs
     >>> track = rs.Track(bays=40, pad_spacing_m=0.6)
@@ -66,8 +67,14 @@ class Track:
     (40, 218)
     """
 
-    def __init__(self, config: TrackConfig | None = None, **parameters):
+    def __init__(self, config: TrackConfig | None = None, *, features=None, **parameters):
         config = config if config is not None else TrackConfig()
+        if features is not None:     # a list of dicts (the YAML form) or of Feature objects
+            from ..features import Feature, parse_features
+            feats = tuple(features)
+            if not all(isinstance(f, Feature) for f in feats):
+                feats = parse_features(list(features))
+            config = dataclasses.replace(config, features=feats)
         if parameters:
             fields = _group_of_field()
             groups: dict[str, dict] = {}
