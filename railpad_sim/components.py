@@ -350,10 +350,13 @@ class RailBeam:
     def stamp(self, track, out: Stamps) -> None:
         w, th, _ = track.dof_map
         cache: dict[Rail, tuple[np.ndarray, np.ndarray]] = {}
+        last = None
         for e, rail in enumerate(self.rails):
-            if rail not in cache:
-                cache[rail] = rail_element(rail, self.element_length_m)
-            Ke, Me = cache[rail]
+            if rail is not last:        # runs of one section object: no hashing per element
+                if rail not in cache:
+                    cache[rail] = rail_element(rail, self.element_length_m)
+                Ke, Me = cache[rail]
+                last = rail
             dofs = np.array([w[e], th[e], w[e + 1], th[e + 1]])
             r, c = np.repeat(dofs, 4), np.tile(dofs, 4)
             out.add("K", r, c, Ke)
