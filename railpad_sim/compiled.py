@@ -14,8 +14,10 @@ multiply-adds may be fused.
 What it runs (:func:`unsupported_reason` says why not otherwise):
 
 - a system of any half-bandwidth (M, C, K bands of their own widths), one case (an (n,) state);
-- no internal force, or one the kernel has a law for: :class:`~railpad_sim.pad_dynamics.
-  NonlinearPads`, every pad with its own law (a per-pad parameter table, :func:`_pack_sls`).
+- no internal force, or ones the kernel has a law for: :class:`~railpad_sim.pad_dynamics.
+  NonlinearPads`, every pad with its own law (a per-pad parameter table, :func:`_pack_sls`),
+  and a hanging sleeper's :class:`~railpad_sim.hanging.BallastGaps` as entries of the same
+  table (:func:`_pack_gaps`), held together as :class:`~railpad_sim.system.InternalForces`.
   Another pad-like law (a force on ``x = u[top] - u[bottom]`` with per-pad state) is added
   to :func:`_pads_trial` and the kernel's commit plus an entry of :data:`_PACKERS`;
 - loads the kernel evaluates itself, at both sub-step times of every step from the step index:
@@ -83,11 +85,12 @@ from typing import Any
 import numpy as np
 
 from .bathe import REFACTOR_RATIO, BatheStepper, StepConvergenceError, recorded_rows
+from .hanging import BallastGaps
 from .jit import AVAILABLE, REASON, jit
 from .loads import ConstantLoad, Harmonic, HarmonicPointLoad, PointLoad, Ramp, Step, SumLoad
 from .moving import MovingForces
 from .pad_dynamics import DAMPING_BETA_MIN, NonlinearPads
-from .system import DynamicSystem
+from .system import DynamicSystem, InternalForces
 from .wheels import HertzWheels
 
 #: load term kinds: HarmonicPointLoad, Harmonic, Step, Ramp
@@ -181,20 +184,50 @@ PAD_PARAMETERS = ("a1_kN_per_mm", "a3_kN_per_mm3", "a5_kN_per_mm5", "a7_kN_per_m
                   "damping_reference_preload_N", "dynamic_factor_gamma")
 
 
-def _pack_sls(pads: NonlinearPads) -> tuple[float, np.ndarray]:
+#: rows after PAD_PARAMETERS: 1 / p_c, the offset x0 (m) the law acts from (``x - x0``), and
+#: 1.0 for a pad (0.0: another contact, e.g. a sleeper's gap: kept out of the pads' counters)
+_INV_PC, _X0, _IS_PAD = 9, 10, 11
+_ROWS = 12
+
+
+def _pack_sls(pads: NonlinearPads) -> tuple[float | None, np.ndarray]:
     """Kernel parameters of :class:`NonlinearPads`: ``1 / tau`` (1/s) and the per-pad table
-    (:data:`PAD_PARAMETERS` rows, then ``1 / p_c``; one column per pad, each pad its own law:
-    a :class:`~railpad_sim.pad.PadLaw` for all, or a :class:`~railpad_sim.pad.PadLaws`)."""
+    (:data:`PAD_PARAMETERS` rows, then ``1 / p_c``, ``x0 = 0``, pad flag 1; one column per pad,
+    each pad its own law: a :class:`~railpad_sim.pad.PadLaw` for all, or a
+    :class:`~railpad_sim.pad.PadLaws`)."""
     k = pads.top.size
-    prm = np.empty((len(PAD_PARAMETERS) + 1, k))
+    prm = np.zeros((_ROWS, k))
     for i, name in enumerate(PAD_PARAMETERS):
         prm[i] = np.broadcast_to(np.asarray(getattr(pads.law, name), dtype=float), (k,))
-    prm[-1] = 1.0 / prm[7]
+    prm[_INV_PC] = 1.0 / prm[7]
+    prm[_IS_PAD] = 1.0
     return float(pads.inv_tau), np.ascontiguousarray(prm)
 
 
-#: internal-force class -> parameter packer (1 / tau, per-pad table)
-_PACKERS: dict[type, Callable[[Any], tuple[float, np.ndarray]]] = {NonlinearPads: _pack_sls}
+def _pack_gaps(gaps: BallastGaps) -> tuple[float | None, np.ndarray]:
+    """:class:`~railpad_sim.hanging.BallastGaps` as entries of the same table: the linear law
+    ``a1 = k_b`` from ``x0 = gap``, no clip preload, gamma 1 (no relaxation), damping
+    ``c0 = c_b`` (``p_c`` so large that the power term never acts), no tension: exactly
+    ``max(k_b (x - g) + c_b x', 0)``."""
+    k = gaps.top.size
+    prm = np.zeros((_ROWS, k))
+    prm[0] = gaps.k / 1e6           # kN/mm
+    prm[5] = gaps.c
+    prm[6] = 1.0
+    prm[7] = 1e300
+    prm[8] = 1.0
+    prm[_INV_PC] = 1e-300
+    prm[_X0] = gaps.g
+    return None, np.ascontiguousarray(prm)
+
+
+#: internal-force class -> parameter packer (1 / tau or None, per-entry table)
+_PACKERS: dict[type, Callable[[Any], tuple[float | None, np.ndarray]]] = {
+    NonlinearPads: _pack_sls, BallastGaps: _pack_gaps}
+
+
+def _parts(F) -> tuple:
+    return () if F is None else F.parts if isinstance(F, InternalForces) else (F,)
 
 
 def unsupported_reason(system: DynamicSystem, force) -> str | None:
@@ -204,19 +237,30 @@ def unsupported_reason(system: DynamicSystem, force) -> str | None:
     W = getattr(system, "attached", None)
     if W is not None and type(W) is not HertzWheels:
         return f"the attached bodies are {type(W).__name__}, which the kernel does not step"
-    F = system.internal
-    if F is not None and type(F) not in _PACKERS:
-        return f"the internal force is a {type(F).__name__}, which the kernel has no law for"
+    for F in _parts(system.internal):
+        if type(F) not in _PACKERS:
+            return (f"the internal force is a {type(F).__name__}, which the kernel has no law "
+                    "for")
+    kinds = [type(F) for F in _parts(system.internal)]
+    if any(kinds.count(t) > 1 for t in kinds):
+        return "the internal forces hold two parts of one kind"
     terms = _load_terms(force, system.n_dofs)
     return terms if isinstance(terms, str) else None
 
 
 def _pads(system: DynamicSystem) -> NonlinearPads | None:
-    """The system's internal force as the kernel's pad law (fenced by
-    :func:`unsupported_reason`)."""
-    F = system.internal
-    assert F is None or isinstance(F, NonlinearPads), type(F).__name__
-    return F
+    """The system's pads (fenced by :func:`unsupported_reason`), None without."""
+    for F in _parts(system.internal):
+        if isinstance(F, NonlinearPads):
+            return F
+    return None
+
+
+def _gaps(system: DynamicSystem) -> BallastGaps | None:
+    for F in _parts(system.internal):
+        if isinstance(F, BallastGaps):
+            return F
+    return None
 
 
 def _wheels(system: DynamicSystem) -> HertzWheels | None:
@@ -276,7 +320,7 @@ if AVAILABLE:
 
     @jit(inline="always")
     def _pads_trial(inv_tau, prm, ps, x, xd, alpha, w0, wd0, w1, f, kt, ct, fe, tc, tz, tb,
-                    c, dc, idx, full):  # pragma: no cover - compiled
+                    c, dc, idx, full, off):  # pragma: no cover - compiled
         """All pads' trials at the end of the sub-step ``x'_new = alpha x_new + w0 x_0 + wd0 x'_0
         + w1 x_1`` (:class:`~railpad_sim.system.SubStep`) from their compressions ``x`` (m) and
         rates ``xd`` (m/s): :meth:`NonlinearPads.evaluate` into ``f`` (N, ``F - P_clip``), ``kt``
@@ -286,7 +330,8 @@ if AVAILABLE:
         every pad's law (:func:`_pack_sls`: ``prm[row, pad]``), ``inv_tau`` = 1 / tau. ``full``
         (a constant at each call): False makes ``f`` only (and ``fe``; the others are left as
         they are, the work arrays as scratch), for Newton's start where no refactorisation
-        needs the tangents.
+        needs the tangents. ``off`` (a constant of the kernel): the law acts on ``x - x0``
+        (``prm`` row 10), for entries such as a sleeper's gap.
 
         The septic law and its tangent in Horner form (kN, mm inside; N, m outside) for every pad
         (a loop LLVM vectorises: no branches, no gathers; divisions by loop constants as products
@@ -311,7 +356,7 @@ if AVAILABLE:
             zd0 = zd0 if ps[4, p] != 0.0 else 0.0          # z is held while separated
             bz = w0 * ps[2, p] + wd0 * zd0 + w1 * ps[3, p]
             z = (x[p] * inv_tau - bz) * inv_denom
-            xm = x[p] * 1e3
+            xm = ((x[p] - prm[10, p]) if off else x[p]) * 1e3    # off: entries with x0
             x2 = xm * xm
             zm = z * 1e3
             z2 = zm * zm
@@ -578,11 +623,18 @@ if AVAILABLE:
             uo[jr] = r_
 
 
+def _kernels(bw: int, bwm: int, bwc: int, offsets: bool = False):
+    """:func:`_kernels_for` (one cache key per kernel, however the flag is passed)."""
+    return _kernels_for(int(bw), int(bwm), int(bwc), bool(offsets))
+
+
 @functools.cache
-def _kernels(bw: int, bwm: int, bwc: int):
+def _kernels_for(bw: int, bwm: int, bwc: int, offsets: bool):
     """(advance, ldl) compiled for effective half-bandwidth ``bw``, M's ``bwm`` and C's ``bwc``
-    (-1: no damping); constants of the closures, so every band loop is unrolled. Each triple
-    compiles once and is then loaded from numba's cache (keyed by the closure's values)."""
+    (-1: no damping); constants of the closures, so every band loop is unrolled. ``offsets``:
+    the table has entries acting from an offset or other contacts (:func:`_pack_gaps`); False
+    keeps the pads-only loops as they were. Each key compiles once and is then loaded from
+    numba's cache (keyed by the closure's values)."""
 
     @jit()
     def ldl(T, Lf, lo, hi):  # pragma: no cover - compiled
@@ -618,8 +670,9 @@ def _kernels(bw: int, bwm: int, bwc: int):
         (padded rows; ground: 0), ``ps`` their committed state (x, x', z, z_mid, contact),
         ``fref`` their committed local force (the relative tolerance's reference, updated at
         every step's end). counts: n_solves, n_factorizations, n_iterations,
-        max_substep_iterations, separations; stats: last_residual_N, max_elastic_N,
-        min_elastic_N, the failing residual; pmax the pads' largest total force at a step's
+        max_substep_iterations, separations of pads, of other contacts (``prm`` row 11 = 0);
+        stats: last_residual_N, max_elastic_N, min_elastic_N (pads), the failing residual;
+        pmax the pads' largest total force at a step's
         end. F0: the load's constant part; md[s, i], mf[s, i]: the dofs and nodal forces of
         prescribed moving wheel forces at sub-step i of step s. Wheels (:func:`_wheels_trial`):
         per step s and sub-step i their rows ``wd[s, i], ww[s, i]``, roughness ``wr[s, i]``
@@ -785,10 +838,10 @@ def _kernels(bw: int, bwm: int, bwc: int):
                         txd[p] = alpha * xl[p] + lbv[p]
                 if refac:       # the tangents too (two copies: see _pads_trial)
                     _pads_trial(inv_tau, prm, ps, xl, txd, alpha, w0, wd0, w1, f, kt, ct, tfe, tc,
-                                tz, tb, tcw, tdc, tix, True)
+                                tz, tb, tcw, tdc, tix, True, offsets)
                 else:
                     _pads_trial(inv_tau, prm, ps, xl, txd, alpha, w0, wd0, w1, f, kt, ct, tfe, tc,
-                                tz, tb, tcw, tdc, tix, False)
+                                tz, tb, tcw, tdc, tix, False, offsets)
                 if kw > 0:      # the wheels at the guess
                     _row_predicted(gu, gv, ga, h, hh, dW, wW, wv)
                     _wheels_trial(wv, oW, rW, wm, wP, wC, ws, alpha, w0, wd0, w1, tg, tk, ty,
@@ -972,7 +1025,7 @@ def _kernels(bw: int, bwm: int, bwc: int):
                             xn[p] = uo[top[p]] - uo[bot[p]]
                             xdn[p] = alpha * xn[p] + lbv[p]
                     _pads_trial(inv_tau, prm, ps, xn, xdn, alpha, w0, wd0, w1, fn, kt, ct, tfe, tc,
-                                tz, tb, tcw, tdc, tix, True)
+                                tz, tb, tcw, tdc, tix, True, offsets)
                     residual = 0.0
                     change = 0.0        # the pads' largest force change over the step
                     nan_ = False        # max() skips NaN; the spec's np.max keeps it
@@ -1105,9 +1158,16 @@ def _kernels(bw: int, bwm: int, bwc: int):
                     emax = stats[1]
                     emin = stats[2]
                     lost = 0
+                    lostg = 0
                     for p in range(k):      # branch-free
                         on = tc[p] != 0.0
-                        lost += ps[4, p] != 0.0 and not on
+                        gone = ps[4, p] != 0.0 and not on
+                        if offsets:
+                            ispad = prm[11, p] != 0.0
+                            lostg += gone and not ispad
+                            gone = gone and ispad
+                            on = on and ispad       # the pads' extremes: pads only
+                        lost += gone
                         ps[0, p] = xl[p]
                         ps[1, p] = txd[p]
                         ps[2, p] = tz[p]
@@ -1117,6 +1177,7 @@ def _kernels(bw: int, bwm: int, bwc: int):
                         emax = max(emax, tfe[p] if on else -np.inf)
                         emin = min(emin, tfe[p] if on else np.inf)
                     counts[4] += lost
+                    counts[5] += lostg
                     stats[1] = emax
                     stats[2] = emin
             if status:
@@ -1172,7 +1233,8 @@ class CompiledBandStepper(BatheStepper):
         self._P = P             # the padding (a property that scans the pads: read once)
         C = system.damping_band
         bwc = -1 if not np.any(C) else C.shape[0] - 1
-        self._advance, self._ldl = _kernels(P, system.mass_band.shape[0] - 1, bwc)
+        self._advance, self._ldl = _kernels(P, system.mass_band.shape[0] - 1, bwc,
+                                            _gaps(system) is not None)
         super().__init__(system, dt_s, force, u0=u0, v0=v0, t0_s=t0_s, gamma=gamma,
                          residual_tolerance_N=residual_tolerance_N,
                          relative_tolerance=relative_tolerance, max_iterations=max_iterations)
@@ -1186,12 +1248,14 @@ class CompiledBandStepper(BatheStepper):
             if chol is not None:
                 self._Lf[i] = chol
                 self._have[i] = 1
-        F = _pads(system)
+        F = system.internal
         if F is None:
-            self._inv_tau, self._prm = 0.0, np.zeros((len(PAD_PARAMETERS) + 1, 0))
+            self._inv_tau, self._prm = 0.0, np.zeros((_ROWS, 0))
             top = bot = np.zeros(0, dtype=np.int64)
         else:
-            self._inv_tau, self._prm = _PACKERS[type(F)](F)
+            packs = [_PACKERS[type(part)](part) for part in _parts(F)]
+            self._inv_tau = next((t for t, _ in packs if t is not None), 0.0)
+            self._prm = np.ascontiguousarray(np.concatenate([m for _, m in packs], axis=1))
             top = F.top + P
             bot = np.where(F.bottom >= 0, F.bottom + P, 0)      # ground: padding row 0
         self._top = np.ascontiguousarray(top, dtype=np.uint64)
@@ -1322,7 +1386,7 @@ class CompiledBandStepper(BatheStepper):
         if bodies and _wheels(self.system) is None:
             raise ValueError("advance_recording: bodies=True but the system has no attached "
                              "bodies")
-        if internal and _pads(self.system) is None:
+        if internal and self.system.internal is None:
             raise ValueError("advance_recording: internal=True but the system has no internal "
                              "force")
         return self._run(n, record_dofs, True, bodies=bodies, internal=internal, steps=steps,
@@ -1350,18 +1414,31 @@ class CompiledBandStepper(BatheStepper):
             xp = np.zeros(nd + 2 * P)
             xp[inner] = x
             state.append(xp)
-        F = _pads(self.system)
+        F, Gp = _pads(self.system), _gaps(self.system)
         k = self._top.size
         ps = np.zeros((5, k))
         stats = np.array([self.last_residual_N, -np.inf, np.inf, 0.0])
-        counts = np.array([0, 0, 0, self.max_substep_iterations, 0], dtype=np.int64)
+        counts = np.array([0, 0, 0, self.max_substep_iterations, 0, 0], dtype=np.int64)
         fref = np.zeros(k)
+        pmax = np.full(k, -np.inf)
+        at = {}         # each part's columns of the table, in the order of its parts
+        start = 0
+        for part in _parts(self.system.internal):
+            at[type(part)] = slice(start, start + part.top.size)
+            start += part.top.size
         if F is not None:
-            ps[0], ps[1], ps[2], ps[3], ps[4] = F.x, F.xd, F.z, F.z_mid, F.contact
-            fref = np.array(F.current_force(), dtype=float)     # a copy: written
+            c = at[NonlinearPads]
+            ps[0, c], ps[1, c], ps[2, c], ps[3, c], ps[4, c] = F.x, F.xd, F.z, F.z_mid, \
+                F.contact
+            fref[c] = F.current_force()
             stats[1], stats[2] = F.max_elastic_N, F.min_elastic_N
             counts[4] = F.separations
-        pmax = np.full(k, -np.inf) if F is None else np.array(F.peak_N, dtype=float)
+            pmax[c] = F.peak_N
+        if Gp is not None:
+            c = at[BallastGaps]
+            ps[4, c] = Gp.contact
+            fref[c] = Gp.current_force()
+            counts[5] = Gp.separations
         out = np.empty((r, rec.size))
         outv = np.empty((r if record_rates else 0, rec.size))
         W = _wheels(self.system)
@@ -1392,13 +1469,21 @@ class CompiledBandStepper(BatheStepper):
             if self._have[i]:
                 self._chol[i], self._d[i] = self._Lf[i], self._Dt[i].copy()
         if F is not None:
-            F.x, F.xd, F.z, F.z_mid = ps[0].copy(), ps[1].copy(), ps[2].copy(), ps[3].copy()
-            F.contact = ps[4] != 0.0
+            c = at[NonlinearPads]
+            F.x, F.xd, F.z, F.z_mid = (ps[q, c].copy() for q in range(4))
+            F.contact = ps[4, c] != 0.0
             if done:
-                F.remember_force(fref)      # the accepted trial's, as NonlinearPads.commit
+                F.remember_force(fref[c])   # the accepted trial's, as NonlinearPads.commit
             F.separations = int(counts[4])
             F.max_elastic_N, F.min_elastic_N = float(stats[1]), float(stats[2])
-            F.peak_N = pmax
+            F.peak_N = pmax[c]
+        if Gp is not None:
+            c = at[BallastGaps]
+            Gp.contact = ps[4, c] != 0.0
+            if done:
+                Gp.f = fref[c].copy()
+            Gp.separations = int(counts[5])
+            Gp._trial = None
         W = _wheels(self.system)
         if W is not None:
             ws = wheels[7]

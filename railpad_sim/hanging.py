@@ -11,8 +11,8 @@ whenever it is in compression (the uniform track's statics). The sleeper's own m
 In the time domain the gaps are an internal force (:class:`BallastGaps`) beside the pads;
 openings are counted as ``separations`` (contact -> open, as the pads'). The static solve and
 the linearisation take the contact at rest (:meth:`BallastGaps.force_at_rest`, its tangent
-``k_b`` in contact). The compiled backend has no kernel for it: a track with a hanging sleeper
-steps on the specification (:class:`railpad_sim.bathe.BatheStepper`).
+``k_b`` in contact). The compiled backend steps the gaps as entries of its pad table
+(:func:`railpad_sim.compiled._pack_gaps`), tested equal to the specification.
 """
 from __future__ import annotations
 

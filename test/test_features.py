@@ -311,21 +311,33 @@ def test_gap_closure_load_matches_the_hand_calculation():
     assert outcome.passed, outcome.measured
 
 
-def test_a_hanging_sleeper_steps_on_the_spec_and_counts_its_openings():
+@needs_jit
+def test_a_hanging_sleeper_opens_compiled_as_in_the_spec():
     from railpad_sim.hanging import BallastGaps
     m = _hanging(0.2e-3)
-    st = solve_static(m, 100e3)            # closed under 100 kN
+    st = solve_static(m, 100e3)            # closed under 100 kN; -90 kN opens it
     tr = nonlinear.build(m, st, PadDynamics().relaxation_time_s)
-    system = tr.system()
     load = ConstantLoad(100e3 * np.eye(m.n_dofs)[m.load_dof]) + \
         PointLoad(m.n_dofs, m.load_dof, Step(-90e3))
-    stepper = make_stepper(system, 2e-5, load, u0=st.u_m)
-    assert type(stepper) is BatheStepper       # no kernel for the gaps: the specification
-    gaps = [f for f in system.internal_forces if isinstance(f, BallastGaps)][0]
-    assert gaps.contact.all()
-    stepper.advance(400)
-    assert gaps.separations >= 1 and not gaps.contact[0] and gaps.current_force()[0] == 0.0
-    assert tr.pads(system).top.size == 19
+    spec = BatheStepper(tr.system(), 2e-5, load, u0=st.u_m)
+    fast = make_stepper(tr.system(), 2e-5, load, u0=st.u_m)
+    assert isinstance(fast, compiled.CompiledBandStepper)
+    gaps = [[f for f in s.system.internal_forces if isinstance(f, BallastGaps)][0]
+            for s in (spec, fast)]
+    assert all(g.contact.all() for g in gaps)
+    dofs = np.arange(m.n_dofs)
+    a, b = spec.advance(400, record_dofs=dofs), fast.advance(400, record_dofs=dofs)
+    assert np.max(np.abs(a - b)) <= TOL * np.max(np.abs(a))
+    for g in gaps:
+        assert g.separations == 1 and not g.contact[0] and g.current_force()[0] == 0.0
+    pads = [tr.pads(s.system) for s in (spec, fast)]
+    assert pads[0].separations == pads[1].separations
+    assert pads[0].min_elastic_N == pytest.approx(pads[1].min_elastic_N, rel=1e-9)
+    assert (spec.n_iterations, spec.n_factorizations) == (fast.n_iterations,
+                                                          fast.n_factorizations)
+    _, _, _, fa = spec.advance_recording(3, [0], internal=True)
+    _, _, _, fb = fast.advance_recording(3, [0], internal=True)
+    assert fa.shape == fb.shape == (3, 20) and np.max(np.abs(fa - fb)) <= TOL * np.abs(fa).max()
 
 
 def test_the_example_of_docs_cli_md_is_a_valid_features_file(tmp_path):
