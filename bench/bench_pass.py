@@ -33,10 +33,10 @@ sys.path.insert(0, os.path.join(ROOT, "bench"))
 
 from summary import row as summary_row  # noqa: E402
 
+from railpad_sim.model.pad_dynamics import PadDynamics  # noqa: E402
 from railpad_sim.solve import nonlinear  # noqa: E402
 from railpad_sim.solve.loads import HarmonicPointLoad  # noqa: E402
 from railpad_sim.solve.moving import SpeedProfile, WheelSet  # noqa: E402
-from railpad_sim.solve.pad_dynamics import PadDynamics  # noqa: E402
 from railpad_sim.solve.static import solve_static  # noqa: E402
 from railpad_sim.solve.stepper import make_stepper  # noqa: E402
 from railpad_sim.solve.track_config import TrackConfig  # noqa: E402

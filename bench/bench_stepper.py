@@ -39,12 +39,12 @@ sys.path.insert(0, os.path.join(ROOT, "bench"))
 from summary import row as summary_row  # noqa: E402
 
 from railpad_sim.model import banded  # noqa: E402
+from railpad_sim.model.pad_dynamics import NonlinearPads, PadDynamics  # noqa: E402
 from railpad_sim.model.track import Geometry, TrackModel  # noqa: E402
 from railpad_sim.solve.backends import compiled, fast  # noqa: E402
 from railpad_sim.solve.bathe import BatheStepper  # noqa: E402
 from railpad_sim.solve.linear import linearise  # noqa: E402
 from railpad_sim.solve.loads import HarmonicPointLoad  # noqa: E402
-from railpad_sim.solve.pad_dynamics import NonlinearPads, PadDynamics  # noqa: E402
 from railpad_sim.solve.static import solve_static  # noqa: E402
 from railpad_sim.solve.system import DynamicSystem  # noqa: E402
 

@@ -7,6 +7,7 @@ import sys
 import numpy as np
 import pytest
 
+from railpad_sim.model.pad_dynamics import NonlinearPads
 from railpad_sim.model.track import Geometry, TrackModel
 from railpad_sim.solve.backends import compiled, fast
 from railpad_sim.solve.bathe import BatheStepper, StepConvergenceError
@@ -20,7 +21,6 @@ from railpad_sim.solve.loads import (
     Step,
     SumLoad,
 )
-from railpad_sim.solve.pad_dynamics import NonlinearPads
 from railpad_sim.solve.static import solve_static
 from railpad_sim.solve.stepper import make_stepper
 from railpad_sim.solve.system import DynamicSystem
@@ -314,7 +314,7 @@ import numpy as np
 from railpad_sim import compiled
 from railpad_sim.solve.loads import HarmonicPointLoad
 from railpad_sim.model.pad import PadLaw
-from railpad_sim.solve.pad_dynamics import NonlinearPads
+from railpad_sim.model.pad_dynamics import NonlinearPads
 from railpad_sim.solve.stepper import make_stepper
 from railpad_sim.solve.system import DynamicSystem
 assert not compiled.AVAILABLE and "RAILPAD_SIM_NO_JIT" in compiled.REASON, compiled.REASON

@@ -18,13 +18,13 @@ import numpy as np
 import pytest
 
 from railpad_sim.model.components import Support
+from railpad_sim.model.pad_dynamics import PadDynamics
 from railpad_sim.model.roughness import RandomRoughness, WheelFlat, iso3095_limit
 from railpad_sim.model.track import Geometry
 from railpad_sim.solve import vehicle_pass
 from railpad_sim.solve.backends import compiled
 from railpad_sim.solve.bathe import BatheStepper
 from railpad_sim.solve.moving import SpeedProfile, WheelSet
-from railpad_sim.solve.pad_dynamics import PadDynamics
 from railpad_sim.solve.stepper import make_stepper
 from railpad_sim.solve.track_config import TrackConfig
 

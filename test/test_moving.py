@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from railpad_sim.errors import ConfigError
+from railpad_sim.model.pad_dynamics import PadDynamics
 from railpad_sim.model.roughness import (
     RandomRoughness,
     check_spectrum,
@@ -18,7 +19,6 @@ from railpad_sim.model.roughness import (
 )
 from railpad_sim.model.track import Geometry, TrackModel
 from railpad_sim.solve.moving import RailPoints, SpeedProfile, WheelSet, hermite
-from railpad_sim.solve.pad_dynamics import PadDynamics
 from railpad_sim.solve.static import solve_static
 from railpad_sim.solve.track_config import TrackConfig
 from railpad_sim.solve.vehicle_pass import PassSpec, plan

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from conftest import one_line_error
+from railpad_sim.model.pad_dynamics import PadDynamics
 from railpad_sim.model.track import Geometry
-from railpad_sim.solve.pad_dynamics import PadDynamics
 from railpad_sim.solve.static import solve_static
 from railpad_sim.solve.track_config import TrackConfig
 from railpad_sim.sweep.simulation import LoadCommand, TrackSimulation

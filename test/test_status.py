@@ -4,8 +4,8 @@ import threading
 
 import pytest
 
+from railpad_sim.model.pad_dynamics import PadDynamics
 from railpad_sim.model.track import Geometry
-from railpad_sim.solve.pad_dynamics import PadDynamics
 from railpad_sim.solve.track_config import TrackConfig
 from railpad_sim.sweep import track_status as status
 from railpad_sim.sweep.simulation import LoadCommand, TrackSimulation

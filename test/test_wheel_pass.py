@@ -10,8 +10,8 @@ from railpad_sim.analysis.passes import assemble_passes, contact_spectrum, pass_
 from railpad_sim.errors import ConfigError, LoadRejected
 from railpad_sim.io.wire import wheels as ww
 from railpad_sim.io.wire.wheels import WheelCommand
+from railpad_sim.model.pad_dynamics import PadDynamics
 from railpad_sim.model.track import Geometry
-from railpad_sim.solve.pad_dynamics import PadDynamics
 from railpad_sim.solve.track_config import TrackConfig
 from railpad_sim.solve.vehicle_pass import run
 from railpad_sim.sweep.pass_session import PassSession, WheelParams, pass_spec

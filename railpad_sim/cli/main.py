@@ -24,6 +24,7 @@ from railpad_sim.cli.args import (
     MIN_RESPONSE_STEPS_PER_PERIOD,
     UsageError,
     add_config_option,
+    add_features_option,
     check_outputs,
     parse_frequencies,
 )
@@ -44,7 +45,7 @@ from railpad_sim.verification import command as verification
 
 
 def cmd_static(args) -> int:
-    track = Track.from_config(args.config)
+    track = Track(_track_config(args))
     results = [track.static(p0).to_json() for p0 in args.load]
     if args.json:
         print(json.dumps({"results": results}))
@@ -288,6 +289,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="pads to print from the load (text mode), default 6")
     s.add_argument("--json", action="store_true", help="print one JSON object")
     add_config_option(s)
+    add_features_option(s)
     s.set_defaults(func=cmd_static)
 
     r = sub.add_parser("receptance", help="load-point receptance against frequency")
@@ -318,6 +320,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--csv", help="write the CSV here (default: print it)")
     r.add_argument("--plot", help="write a PNG plot here")
     add_config_option(r)
+    add_features_option(r)
     r.set_defaults(func=cmd_receptance)
 
     y = sub.add_parser("decay", help="EN 15461 track decay rate per one-third-octave band and "
@@ -334,6 +337,7 @@ def build_parser() -> argparse.ArgumentParser:
     y.add_argument("--csv", help="write the CSV here (default: print it)")
     y.add_argument("--plot", help="write a PNG plot here")
     add_config_option(y)
+    add_features_option(y)
     y.set_defaults(func=cmd_decay)
 
     h = sub.add_parser("response", help="time history under a load step, ramp or harmonic load")
@@ -367,6 +371,7 @@ def build_parser() -> argparse.ArgumentParser:
     h.add_argument("--csv", help="write the CSV here (default: print it)")
     h.add_argument("--plot", help="write a PNG plot here")
     add_config_option(h)
+    add_features_option(h)
     h.set_defaults(func=cmd_response)
 
     f = sub.add_parser("repair", help="rewrite a recording cut short (no footer) or with "

@@ -7,7 +7,7 @@ import sys
 
 from railpad_sim.analysis.pass_summary import plot, summary, write_csv
 from railpad_sim.api import Track
-from railpad_sim.cli.args import add_config_option, check_outputs
+from railpad_sim.cli.args import add_config_option, add_features_option, check_outputs
 from railpad_sim.cli.args import finite as _finite
 from railpad_sim.cli.args import progress as _progress
 from railpad_sim.cli.args import track_config as _track_config
@@ -88,6 +88,7 @@ def register(sub):
     p.add_argument("--load", nargs="+", type=_finite("load", 0.0), required=True, metavar="N",
                    help="static wheel load (N): one for all wheels, or one per wheel")
     add_config_option(p)
+    add_features_option(p)
     p.add_argument("--speed", nargs="+", required=True, metavar="V|T:V",
                    help="speed (m/s), or a time table TIME_S:SPEED_M_S ... (linear between "
                         "entries, held after the last; speeds > 0)")

@@ -22,7 +22,7 @@ import numpy as np
 
 from railpad_sim.model.track import TrackModel
 from railpad_sim.solve.static import StaticState
-from railpad_sim.solve.system import DynamicSystem, add_pair_tangent
+from railpad_sim.solve.system import DynamicSystem, add_pair_tangent, local
 
 #: frequency (Hz) absorbing ends are tuned to in a time-domain run without a harmonic load
 NON_HARMONIC_TUNING_HZ = 100.0
@@ -98,8 +98,8 @@ def _widen(ab: np.ndarray, bw: int) -> np.ndarray:
 
 
 def linearise(model: TrackModel, static: StaticState) -> LinearTrack:
-    """Linearise the track about ``static`` (paper section 3.4.2)."""
-    pad = model.pad
+    """Linearise the track about ``static`` (paper section 3.4.2); every pad by its own law."""
+    pad = model.pad_laws
     k_pad = pad.dynamic_factor_gamma * static.stiffness_N_per_m
     c_pad = pad.damping_N_s_per_m(static.preload_N)
     pads = model.supported_pads
@@ -112,6 +112,10 @@ def linearise(model: TrackModel, static: StaticState) -> LinearTrack:
     else:
         C = C.copy()
     add_pair_tangent(C, top, bottom, c_pad[pads])
+    for F in model.static_forces:      # contacts at their static state (a hanging sleeper)
+        x0 = local(static.u_m, F.top, F.bottom)
+        add_pair_tangent(K, F.top, F.bottom, F.tangent_at_rest(x0))
+        add_pair_tangent(C, F.top, F.bottom, F.damping_at_rest(x0))
     return LinearTrack(model=model, static=static,
                        system=DynamicSystem(model.mass_band, C, K),
                        pad_stiffness_N_per_m=k_pad, pad_damping_N_s_per_m=c_pad)

@@ -15,10 +15,10 @@ from collections.abc import Callable
 import numpy as np
 
 from railpad_sim.model import budget
+from railpad_sim.model.pad_dynamics import NonlinearPads
 from railpad_sim.solve import nonlinear
 from railpad_sim.solve.linear import linearise
 from railpad_sim.solve.loads import Harmonic, PointLoad, Ramp, Step
-from railpad_sim.solve.pad_dynamics import NonlinearPads
 from railpad_sim.solve.static import solve_static
 from railpad_sim.solve.stepper import make_stepper
 from railpad_sim.solve.track_config import TrackConfig

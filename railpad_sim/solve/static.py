@@ -72,7 +72,7 @@ def solve_static(model: TrackModel, static_load_N: float,
     static_load_N = float(static_load_N)
     if not np.isfinite(static_load_N):
         raise ValueError(f"static_load_N = {static_load_N!r} is not allowed: a finite number")
-    pad = model.pad
+    pad = model.supported_pad_laws
     KB = model.static_stiffness_band
     top, bottom = model.pad_pairs
     if load_vector is None:
@@ -89,12 +89,16 @@ def solve_static(model: TrackModel, static_load_N: float,
     for it in range(1, settings.max_iterations + 1):
         up = local(u, top, bottom)
         internal = matvec(KB, u) + scatter(model.n_dofs, top, bottom, pad.force_N(up))
+        tangent = KB.copy()
+        add_pair_tangent(tangent, top, bottom, pad.tangent_stiffness_N_per_m(up))
+        for F in model.static_forces:      # contacts of components (a hanging sleeper)
+            x = local(u, F.top, F.bottom)
+            internal += scatter(model.n_dofs, F.top, F.bottom, F.force_at_rest(x))
+            add_pair_tangent(tangent, F.top, F.bottom, F.tangent_at_rest(x))
         r = load - internal
         # a step from a residual already at the rounding floor is rounding too (fine meshes:
         # up to ~1e-12 m through the soft pads), so the increment criterion holds for it
         noise_step = float(np.max(np.abs(r), initial=0.0)) <= floor
-        tangent = KB.copy()
-        add_pair_tangent(tangent, top, bottom, pad.tangent_stiffness_N_per_m(up))
         du = cho_solve_banded((cholesky_banded(tangent, lower=True), True), r)
         u += du
         residual = _residual(model, u, load)
@@ -123,13 +127,16 @@ def _rounding_N(KB: np.ndarray, u: np.ndarray, load: np.ndarray) -> float:
 def _residual(model: TrackModel, u: np.ndarray, load: np.ndarray) -> float:
     top, bottom = model.pad_pairs
     internal = matvec(model.static_stiffness_band, u) + scatter(
-        model.n_dofs, top, bottom, model.pad.force_N(local(u, top, bottom)))
+        model.n_dofs, top, bottom, model.supported_pad_laws.force_N(local(u, top, bottom)))
+    for F in model.static_forces:
+        internal += scatter(model.n_dofs, F.top, F.bottom,
+                            F.force_at_rest(local(u, F.top, F.bottom)))
     return float(np.max(np.abs(load - internal)))
 
 
 def _state(model: TrackModel, static_load_N: float, u: np.ndarray, iterations: int,
            residual: float) -> StaticState:
-    pad = model.pad
+    pad = model.pad_laws
     comp = model.pad_compressions_m(u)
     preload = pad.total_force_N(comp)
     lifted = np.flatnonzero(preload <= 0.0)

@@ -7,9 +7,9 @@ from typing import Any
 
 from railpad_sim.model.components import Support
 from railpad_sim.model.pad import PadLaw
+from railpad_sim.model.pad_dynamics import PadDynamics
 from railpad_sim.model.track import Geometry, Rail, TrackModel
 from railpad_sim.solve.bathe import NewtonStepSettings
-from railpad_sim.solve.pad_dynamics import PadDynamics
 from railpad_sim.solve.static import NewtonSettings
 
 TRACK_GROUPS = (Rail, Geometry, PadLaw, PadDynamics, NewtonSettings, NewtonStepSettings, Support)
@@ -26,6 +26,8 @@ class TrackConfig:
     newton: NewtonSettings = NewtonSettings()
     stepping: NewtonStepSettings = NewtonStepSettings()
     support: Support = Support()
+    #: where the track is not uniform (:mod:`railpad_sim.model.features`; e.g. from ``--features``)
+    features: tuple = ()
 
     @classmethod
     def from_flat(cls, flat: dict[str, Any]) -> TrackConfig:
@@ -48,4 +50,4 @@ class TrackConfig:
 
     def model(self) -> TrackModel:
         return TrackModel(rail=self.rail, geometry=self.geometry, pad=self.pad,
-                          support=self.support)
+                          support=self.support, features=self.features)

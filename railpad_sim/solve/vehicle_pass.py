@@ -29,12 +29,12 @@ from scipy.linalg import cho_solve_banded, cholesky_banded
 
 from railpad_sim.errors import ConfigError
 from railpad_sim.model import budget
+from railpad_sim.model.pad_dynamics import NonlinearPads
 from railpad_sim.model.roughness import RandomRoughness, Smooth
 from railpad_sim.solve import nonlinear
 from railpad_sim.solve.linear import LinearTrack, linearise
 from railpad_sim.solve.loads import ConstantLoad, Load
 from railpad_sim.solve.moving import MovingForces, RailPoints, WheelSet
-from railpad_sim.solve.pad_dynamics import NonlinearPads
 from railpad_sim.solve.static import solve_static
 from railpad_sim.solve.stepper import make_stepper
 from railpad_sim.solve.system import DynamicSystem
@@ -332,8 +332,9 @@ class WheelPass:
         out["pad_compression_m"][r] = 0.0
         out["pad_compression_m"][r, free] = Ut[:, np.searchsorted(cols, model.pad_dofs[free])]
         if forces is not None:
-            out["pad_force_N"][r] = model.pad.clip_preload_N       # the end pads
-            out["pad_force_N"][r, model.supported_pads] = forces
+            out["pad_force_N"][r] = model.pad_clip_preload_N       # the end pads
+            # the pads come first among the internal forces (then e.g. a sleeper's gap)
+            out["pad_force_N"][r, model.supported_pads] = forces[:, :model.supported_pads.size]
         elif self.lin is not None:
             out["pad_force_N"][r] = self.lin.pad_forces_N(U.T, V.T).T
         else:
@@ -342,7 +343,7 @@ class WheelPass:
     def pad_peak_force_N(self) -> np.ndarray:
         """Every pad's peak force (N) over every step so far (NaN without pads)."""
         if self.pads is not None:
-            out = np.full(self.model.n_pads, self.model.pad.clip_preload_N)   # the end pads
+            out = self.model.pad_clip_preload_N.copy()      # the end pads
             out[self.model.supported_pads] = self.pads.peak_N
             return out
         if self.lin is not None and np.isfinite(self._peak).any():

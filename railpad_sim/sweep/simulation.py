@@ -32,12 +32,12 @@ import numpy as np
 
 from railpad_sim.errors import ConfigError, LoadRejected, RailpadSimError
 from railpad_sim.io.wire.command import LoadCommand  # noqa: F401  (lives with its message)
+from railpad_sim.model.pad_dynamics import NonlinearPads
 from railpad_sim.model.params import check_number
 from railpad_sim.solve import nonlinear
 from railpad_sim.solve.bathe import BatheStepper
 from railpad_sim.solve.linear import LinearTrack, linearise
 from railpad_sim.solve.loads import HarmonicPointLoad
-from railpad_sim.solve.pad_dynamics import NonlinearPads
 from railpad_sim.solve.static import solve_static
 from railpad_sim.solve.stepper import make_stepper
 from railpad_sim.solve.track_config import TrackConfig

@@ -3,8 +3,8 @@
 ``test/test_nonlinear_pads.py``.
 
 Written from the docstrings of :mod:`railpad_sim.model.pad` and
-:mod:`railpad_sim.solve.pad_dynamics`
-only: nothing here calls :class:`railpad_sim.solve.pad_dynamics.NonlinearPads` or the pad law's
+:mod:`railpad_sim.model.pad_dynamics`
+only: nothing here calls :class:`railpad_sim.model.pad_dynamics.NonlinearPads` or the pad law's
 methods (the :class:`~railpad_sim.model.pad.PadLaw` is read for its parameters alone). Units SI.
 
 - static law ``p(x) = a1 X + a3 X^3 + a5 X^5 + a7 X^7`` (kN, ``X`` the compression in mm), its

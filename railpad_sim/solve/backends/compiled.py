@@ -13,10 +13,12 @@ L^T`` (unit L, reciprocal pivots) rather than LAPACK's ``L L^T``, and multiply-a
 What it runs (:func:`unsupported_reason` says why not otherwise):
 
 - a system of any half-bandwidth (M, C, K bands of their own widths), one case (an (n,) state);
-- no internal force, or one the kernel has a law for: :class:`~railpad_sim.solve.pad_dynamics.
-  NonlinearPads` (law :data:`LAW_SLS`). Another pad-like law (a force on ``x = u[top] -
-  u[bottom]`` with per-pad state) is added as a branch of :func:`_pads_trial` and of the
-  kernel's commit plus an entry of :data:`_PACKERS`;
+- no internal force, or ones the kernel has a law for: :class:`~railpad_sim.model.pad_dynamics.
+  NonlinearPads`, every pad with its own law (a per-pad parameter table, :func:`_pack_sls`),
+  and a hanging sleeper's :class:`~railpad_sim.model.hanging.BallastGaps` as entries of the same
+  table (:func:`_pack_gaps`), held together as :class:`~railpad_sim.solve.system.InternalForces`.
+  Another pad-like law (a force on ``x = u[top] - u[bottom]`` with per-pad state) is added
+  to :func:`_pads_trial` and the kernel's commit plus an entry of :data:`_PACKERS`;
 - loads the kernel evaluates itself, at both sub-step times of every step from the step index:
   a :class:`~railpad_sim.solve.loads.HarmonicPointLoad` (scalar amplitude and frequency, any
   ``static_N``), a :class:`~railpad_sim.solve.loads.PointLoad` whose time function is a
@@ -54,7 +56,7 @@ the four sweeps, a quarter the pads' trials, two a sub-step):
   sweep of the iteration that needs it;
 - the pads' trial (:func:`_pads_trial`) runs over all pads in loops LLVM vectorises: the kernel
   divides with numpy's error model (no zero test per division) and the damping law's power is
-  taken only above :data:`~railpad_sim.solve.pad_dynamics.DAMPING_BETA_MIN` (the spec's own rule),
+  taken only above :data:`~railpad_sim.model.pad_dynamics.DAMPING_BETA_MIN` (the spec's own rule),
   over a list of those pads when they are few;
 - pads on rows of their own (every track model: a rail node and its own sleeper or the ground)
   store ``B^T r`` into the sweep's right-hand side instead of summing it and clearing it after
@@ -84,7 +86,9 @@ from typing import Any
 
 import numpy as np
 
+from railpad_sim.model.hanging import BallastGaps
 from railpad_sim.model.pad import PadLaw
+from railpad_sim.model.pad_dynamics import DAMPING_BETA_MIN, NonlinearPads
 from railpad_sim.solve.backends.jit import AVAILABLE, REASON, jit
 from railpad_sim.solve.bathe import (
     REFACTOR_RATIO,
@@ -102,12 +106,9 @@ from railpad_sim.solve.loads import (
     SumLoad,
 )
 from railpad_sim.solve.moving import MovingForces
-from railpad_sim.solve.pad_dynamics import DAMPING_BETA_MIN, NonlinearPads
-from railpad_sim.solve.system import DynamicSystem
+from railpad_sim.solve.system import DynamicSystem, InternalForces
 from railpad_sim.solve.wheels import HertzWheels
 
-#: law ids of the kernel's pad laws
-LAW_NONE, LAW_SLS = 0, 1
 #: load term kinds: HarmonicPointLoad, Harmonic, Step, Ramp
 _K_HPL, _K_HARM, _K_STEP, _K_RAMP = 0, 1, 2, 3
 #: kernel status codes
@@ -192,17 +193,57 @@ def _moving_parts(force) -> list:
     return out
 
 
-def _pack_sls(pads: NonlinearPads) -> np.ndarray:
-    """Kernel parameters of :class:`NonlinearPads` (law :data:`LAW_SLS`), SI units."""
-    law = pads.law
-    return np.array([law.a1_kN_per_mm, law.a3_kN_per_mm3, law.a5_kN_per_mm5, law.a7_kN_per_mm7,
-                     law.clip_preload_N, law.damping_c0_N_s_per_m, law.damping_exponent_r,
-                     law.damping_reference_preload_N, law.dynamic_factor_gamma, pads.inv_tau])
+#: rows of the kernel's per-pad parameter table (``prm[row, pad]``, SI units): the law's
+#: coefficients, clip preload, damping c0, r, p_c, gamma, and 1 / p_c
+PAD_PARAMETERS = ("a1_kN_per_mm", "a3_kN_per_mm3", "a5_kN_per_mm5", "a7_kN_per_mm7",
+                  "clip_preload_N", "damping_c0_N_s_per_m", "damping_exponent_r",
+                  "damping_reference_preload_N", "dynamic_factor_gamma")
 
 
-#: internal-force class -> (law id, parameter packer)
-_PACKERS: dict[type, tuple[int, Callable[[Any], np.ndarray]]] = {
-    NonlinearPads: (LAW_SLS, _pack_sls)}
+#: rows after PAD_PARAMETERS: 1 / p_c, the offset x0 (m) the law acts from (``x - x0``), and
+#: 1.0 for a pad (0.0: another contact, e.g. a sleeper's gap: kept out of the pads' counters)
+_INV_PC, _X0, _IS_PAD = 9, 10, 11
+_ROWS = 12
+
+
+def _pack_sls(pads: NonlinearPads) -> tuple[float | None, np.ndarray]:
+    """Kernel parameters of :class:`NonlinearPads`: ``1 / tau`` (1/s) and the per-pad table
+    (:data:`PAD_PARAMETERS` rows, then ``1 / p_c``, ``x0 = 0``, pad flag 1; one column per pad,
+    each pad its own law: a :class:`~railpad_sim.model.pad.PadLaw` for all, or a
+    :class:`~railpad_sim.model.pad.PadLaws`)."""
+    k = pads.top.size
+    prm = np.zeros((_ROWS, k))
+    for i, name in enumerate(PAD_PARAMETERS):
+        prm[i] = np.broadcast_to(np.asarray(getattr(pads.law, name), dtype=float), (k,))
+    prm[_INV_PC] = 1.0 / prm[7]
+    prm[_IS_PAD] = 1.0
+    return float(pads.inv_tau), np.ascontiguousarray(prm)
+
+
+def _pack_gaps(gaps: BallastGaps) -> tuple[float | None, np.ndarray]:
+    """:class:`~railpad_sim.model.hanging.BallastGaps` as entries of the same table: the linear law
+    ``a1 = k_b`` from ``x0 = gap``, no clip preload, gamma 1 (no relaxation), damping
+    ``c0 = c_b`` (``p_c`` so large that the power term never acts), no tension: exactly
+    ``max(k_b (x - g) + c_b x', 0)``."""
+    k = gaps.top.size
+    prm = np.zeros((_ROWS, k))
+    prm[0] = gaps.k / 1e6           # kN/mm
+    prm[5] = gaps.c
+    prm[6] = 1.0
+    prm[7] = 1e300
+    prm[8] = 1.0
+    prm[_INV_PC] = 1e-300
+    prm[_X0] = gaps.g
+    return None, np.ascontiguousarray(prm)
+
+
+#: internal-force class -> parameter packer (1 / tau or None, per-entry table)
+_PACKERS: dict[type, Callable[[Any], tuple[float | None, np.ndarray]]] = {
+    NonlinearPads: _pack_sls, BallastGaps: _pack_gaps}
+
+
+def _parts(F) -> tuple:
+    return () if F is None else F.parts if isinstance(F, InternalForces) else (F,)
 
 
 def unsupported_reason(system: DynamicSystem, force) -> str | None:
@@ -212,19 +253,30 @@ def unsupported_reason(system: DynamicSystem, force) -> str | None:
     W = getattr(system, "attached", None)
     if W is not None and type(W) is not HertzWheels:
         return f"the attached bodies are {type(W).__name__}, which the kernel does not step"
-    F = system.internal
-    if F is not None and type(F) not in _PACKERS:
-        return f"the internal force is a {type(F).__name__}, which the kernel has no law for"
+    for F in _parts(system.internal):
+        if type(F) not in _PACKERS:
+            return (f"the internal force is a {type(F).__name__}, which the kernel has no law "
+                    "for")
+    kinds = [type(F) for F in _parts(system.internal)]
+    if any(kinds.count(t) > 1 for t in kinds):
+        return "the internal forces hold two parts of one kind"
     terms = _load_terms(force, system.n_dofs)
     return terms if isinstance(terms, str) else None
 
 
 def _pads(system: DynamicSystem) -> NonlinearPads | None:
-    """The system's internal force as the kernel's pad law (fenced by
-    :func:`unsupported_reason`)."""
-    F = system.internal
-    assert F is None or isinstance(F, NonlinearPads), type(F).__name__
-    return F
+    """The system's pads (fenced by :func:`unsupported_reason`), None without."""
+    for F in _parts(system.internal):
+        if isinstance(F, NonlinearPads):
+            return F
+    return None
+
+
+def _gaps(system: DynamicSystem) -> BallastGaps | None:
+    for F in _parts(system.internal):
+        if isinstance(F, BallastGaps):
+            return F
+    return None
 
 
 def _wheels(system: DynamicSystem) -> HertzWheels | None:
@@ -283,17 +335,19 @@ if AVAILABLE:
         return c0 * (1.0 + br), c0 * r * (br / beta) * inv_pc
 
     @jit(inline="always")
-    def _pads_trial(law, prm, ps, x, xd, alpha, w0, wd0, w1, f, kt, ct, fe, tc, tz, tb,
-                    c, dc, idx, full):  # pragma: no cover - compiled
+    def _pads_trial(inv_tau, prm, ps, x, xd, alpha, w0, wd0, w1, f, kt, ct, fe, tc, tz, tb,
+                    c, dc, idx, full, off):  # pragma: no cover - compiled
         """All pads' trials at the end of the sub-step ``x'_new = alpha x_new + w0 x_0 + wd0 x'_0 +
         w1 x_1`` (:class:`~railpad_sim.solve.system.SubStep`) from their compressions ``x`` (m) and
         rates ``xd`` (m/s): :meth:`NonlinearPads.evaluate` into ``f`` (N, ``F - P_clip``), ``kt``
         (N/m), ``ct`` (N s/m), ``fe`` (N, elastic), ``tc`` (1.0 in contact, else 0.0) and ``tz`` (m,
         trial z). ``ps`` rows: committed x, x', z, z_mid, contact. ``tb``, ``c``, ``dc``, ``idx``
-        (int): work arrays (bz, damping, its derivative, pads above ``p_c``). A new law is a new
-        ``law`` branch here and in the commit of :func:`_kernels`' advance. ``full`` (a constant at
+        (int): work arrays (bz, damping, its derivative, pads above ``p_c``). ``prm``: every pad's
+        law (:func:`_pack_sls`: ``prm[row, pad]``), ``inv_tau`` = 1 / tau. ``full`` (a constant at
         each call): False makes ``f`` only (and ``fe``; the others are left as they are, the work
-        arrays as scratch), for Newton's start where no refactorisation needs the tangents.
+        arrays as scratch), for Newton's start where no refactorisation needs the tangents. ``off``
+        (a constant of the kernel): the law acts on ``x - x0`` (``prm`` row 10), for entries such as
+        a sleeper's gap.
 
         The septic law and its tangent in Horner form (kN, mm inside; N, m outside) for every pad (a
         loop LLVM vectorises: no branches, no gathers; divisions by loop constants as products with
@@ -304,23 +358,21 @@ if AVAILABLE:
         eighth (a track at rest: none), else for every pad, in the loop that makes the contact,
         forces and tangents (vectorised). Terms of the sub-step rule with a zero weight add an
         exact zero (the spec leaves them out)."""
-        # law == LAW_SLS: dz/dt = (x - z) / tau by the sub-step's rule, solved for z
-        a1, a3, a5, a7 = prm[0], prm[1], prm[2], prm[3]
-        pclip, c0, r, pc, g = prm[4], prm[5], prm[6], prm[7], prm[8]
-        inv_tau = prm[9]
+        # dz/dt = (x - z) / tau by the sub-step's rule, solved for z
         inv_denom = 1.0 / (alpha + inv_tau)
         dz_dx = inv_tau * inv_denom
-        inv_pc = 1.0 / pc
         inv_alpha = 1.0 / alpha
         k = x.shape[0]
         m = 0
         for q in range(k):
             p = np.uint64(q)
+            a1, a3, a5, a7 = prm[0, p], prm[1, p], prm[2, p], prm[3, p]
+            pclip, g = prm[4, p], prm[8, p]
             zd0 = (ps[0, p] - ps[2, p]) * inv_tau
             zd0 = zd0 if ps[4, p] != 0.0 else 0.0          # z is held while separated
             bz = w0 * ps[2, p] + wd0 * zd0 + w1 * ps[3, p]
             z = (x[p] * inv_tau - bz) * inv_denom
-            xm = x[p] * 1e3
+            xm = ((x[p] - prm[10, p]) if off else x[p]) * 1e3    # off: entries with x0
             x2 = xm * xm
             zm = z * 1e3
             z2 = zm * zm
@@ -334,7 +386,7 @@ if AVAILABLE:
                 tz[p] = z
                 tb[p] = bz
             fe[p] = fe_
-            beta = (fe_ - pc) * inv_pc
+            beta = (fe_ - prm[7, p]) * prm[9, p]
             c[p] = beta
             m += beta > DAMPING_BETA_MIN
         if 8 * m < k:       # few above p_c: their betas gathered, the power vectorised over them
@@ -345,13 +397,14 @@ if AVAILABLE:
             for q in range(m):
                 dc[q] = c[np.uint64(idx[q])]
             for q in range(m):      # f, tc: scratch until the last loop
-                cq, dq = _damping_above(dc[q], c0, r, inv_pc)
+                p = np.uint64(idx[q])
+                cq, dq = _damping_above(dc[q], prm[5, p], prm[6, p], prm[9, p])
                 tc[q] = cq
                 if full:
                     f[q] = dq
             for q in range(k):
                 p = np.uint64(q)
-                c[p] = c0
+                c[p] = prm[5, p]
                 if full:
                     dc[p] = 0.0
             for q in range(m):
@@ -363,7 +416,7 @@ if AVAILABLE:
                 p = np.uint64(q)
                 total = fe[p] + c[p] * xd[p]
                 on = total > 0
-                f[p] = (total if on else 0.0) - pclip
+                f[p] = (total if on else 0.0) - prm[4, p]
                 if full:
                     kt[p] = kt[p] * (1.0 + dc[p] * xd[p]) if on else 0.0
                     ct[p] = c[p] if on else 0.0
@@ -373,12 +426,13 @@ if AVAILABLE:
             for q in range(k):
                 p = np.uint64(q)
                 beta = c[p]
-                ca_, dca = _damping_above(beta, c0, r, inv_pc)
+                c0 = prm[5, p]
+                ca_, dca = _damping_above(beta, c0, prm[6, p], prm[9, p])
                 above = beta > DAMPING_BETA_MIN
                 cc = ca_ if above else c0
                 total = fe[p] + cc * xd[p]
                 on = total > 0
-                f[p] = (total if on else 0.0) - pclip
+                f[p] = (total if on else 0.0) - prm[4, p]
                 if full:
                     dcc = dca if above else 0.0
                     kt[p] = kt[p] * (1.0 + dcc * xd[p]) if on else 0.0
@@ -586,11 +640,18 @@ if AVAILABLE:
             uo[jr] = r_
 
 
+def _kernels(bw: int, bwm: int, bwc: int, offsets: bool = False):
+    """:func:`_kernels_for` (one cache key per kernel, however the flag is passed)."""
+    return _kernels_for(int(bw), int(bwm), int(bwc), bool(offsets))
+
+
 @functools.cache
-def _kernels(bw: int, bwm: int, bwc: int):
+def _kernels_for(bw: int, bwm: int, bwc: int, offsets: bool):
     """(advance, ldl) compiled for effective half-bandwidth ``bw``, M's ``bwm`` and C's ``bwc``
-    (-1: no damping); constants of the closures, so every band loop is unrolled. Each triple
-    compiles once and is then loaded from numba's cache (keyed by the closure's values)."""
+    (-1: no damping); constants of the closures, so every band loop is unrolled. ``offsets``:
+    the table has entries acting from an offset or other contacts (:func:`_pack_gaps`); False
+    keeps the pads-only loops as they were. Each key compiles once and is then loaded from
+    numba's cache (keyed by the closure's values)."""
 
     @jit()
     def ldl(T, Lf, lo, hi):  # pragma: no cover - compiled
@@ -615,7 +676,7 @@ def _kernels(bw: int, bwm: int, bwc: int):
     # IEEE division (numpy's error model): no zero test per division, so the pad loops vectorise
     @jit(error_model="numpy")
     def advance(nsteps, n0, t0, dt, g, rules, Mb, Cb, A, Lf, G, U, V, Acc, ldof, lkind, lpar,
-                F0, md, mf, top, bot, law, prm, ps, have, Dt, tol, rtol, fref, maxit, counts,
+                F0, md, mf, top, bot, inv_tau, prm, ps, have, Dt, tol, rtol, fref, maxit, counts,
                 stats, wd, ww, wr, wo, wm, wP, wC, ws, wloss, fd, fw, fk, pmax, rec, rows, out,
                 outv, wout, pout, info):  # pragma: no cover - compiled
         """``nsteps`` Bathe steps in place (padded row-wise arrays, see the module notes).
@@ -626,8 +687,9 @@ def _kernels(bw: int, bwm: int, bwc: int):
         (padded rows; ground: 0), ``ps`` their committed state (x, x', z, z_mid, contact),
         ``fref`` their committed local force (the relative tolerance's reference, updated at
         every step's end). counts: n_solves, n_factorizations, n_iterations,
-        max_substep_iterations, separations; stats: last_residual_N, max_elastic_N,
-        min_elastic_N, the failing residual; pmax the pads' largest total force at a step's
+        max_substep_iterations, separations of pads, of other contacts (``prm`` row 11 = 0);
+        stats: last_residual_N, max_elastic_N, min_elastic_N (pads), the failing residual;
+        pmax the pads' largest total force at a step's
         end. F0: the load's constant part; md[s, i], mf[s, i]: the dofs and nodal forces of
         prescribed moving wheel forces at sub-step i of step s. Wheels (:func:`_wheels_trial`):
         per step s and sub-step i their rows ``wd[s, i], ww[s, i]``, roughness ``wr[s, i]``
@@ -792,11 +854,11 @@ def _kernels(bw: int, bwm: int, bwc: int):
                         lbv[p] = bv[jt] - bv[jb]
                         txd[p] = alpha * xl[p] + lbv[p]
                 if refac:       # the tangents too (two copies: see _pads_trial)
-                    _pads_trial(law, prm, ps, xl, txd, alpha, w0, wd0, w1, f, kt, ct, tfe, tc,
-                                tz, tb, tcw, tdc, tix, True)
+                    _pads_trial(inv_tau, prm, ps, xl, txd, alpha, w0, wd0, w1, f, kt, ct, tfe, tc,
+                                tz, tb, tcw, tdc, tix, True, offsets)
                 else:
-                    _pads_trial(law, prm, ps, xl, txd, alpha, w0, wd0, w1, f, kt, ct, tfe, tc,
-                                tz, tb, tcw, tdc, tix, False)
+                    _pads_trial(inv_tau, prm, ps, xl, txd, alpha, w0, wd0, w1, f, kt, ct, tfe, tc,
+                                tz, tb, tcw, tdc, tix, False, offsets)
                 if kw > 0:      # the wheels at the guess
                     _row_predicted(gu, gv, ga, h, hh, dW, wW, wv)
                     _wheels_trial(wv, oW, rW, wm, wP, wC, ws, alpha, w0, wd0, w1, tg, tk, ty,
@@ -979,8 +1041,8 @@ def _kernels(bw: int, bwm: int, bwc: int):
                         for p in range(k):
                             xn[p] = uo[top[p]] - uo[bot[p]]
                             xdn[p] = alpha * xn[p] + lbv[p]
-                    _pads_trial(law, prm, ps, xn, xdn, alpha, w0, wd0, w1, fn, kt, ct, tfe, tc,
-                                tz, tb, tcw, tdc, tix, True)
+                    _pads_trial(inv_tau, prm, ps, xn, xdn, alpha, w0, wd0, w1, fn, kt, ct, tfe, tc,
+                                tz, tb, tcw, tdc, tix, True, offsets)
                     residual = 0.0
                     change = 0.0        # the pads' largest force change over the step
                     nan_ = False        # max() skips NaN; the spec's np.max keeps it
@@ -1110,22 +1172,29 @@ def _kernels(bw: int, bwm: int, bwc: int):
                         ws[2, j] = tydd[j]
                         ws[5, j] = tdel[j]
                         ws[6, j] = 1.0 if on else 0.0
-                    pclip = prm[4] if k > 0 else 0.0
                     emax = stats[1]
                     emin = stats[2]
                     lost = 0
+                    lostg = 0
                     for p in range(k):      # branch-free
                         on = tc[p] != 0.0
-                        lost += ps[4, p] != 0.0 and not on
+                        gone = ps[4, p] != 0.0 and not on
+                        if offsets:
+                            ispad = prm[11, p] != 0.0
+                            lostg += gone and not ispad
+                            gone = gone and ispad
+                            on = on and ispad       # the pads' extremes: pads only
+                        lost += gone
                         ps[0, p] = xl[p]
                         ps[1, p] = txd[p]
                         ps[2, p] = tz[p]
                         ps[4, p] = tc[p]
                         fref[p] = f[p]
-                        pmax[p] = max(pmax[p], f[p] + pclip)
+                        pmax[p] = max(pmax[p], f[p] + prm[4, p])
                         emax = max(emax, tfe[p] if on else -np.inf)
                         emin = min(emin, tfe[p] if on else np.inf)
                     counts[4] += lost
+                    counts[5] += lostg
                     stats[1] = emax
                     stats[2] = emin
             if status:
@@ -1145,7 +1214,7 @@ def _kernels(bw: int, bwm: int, bwc: int):
                     wout[ro, 1, j] = ws[5, j]
             if pout.shape[0] > 0:
                 for p in range(k):
-                    pout[ro, p] = f[p] + prm[4]
+                    pout[ro, p] = f[p] + prm[4, p]
         for j in range(N):
             U[j] = S[cur, 0, j]
             V[j] = S[cur, 1, j]
@@ -1181,7 +1250,8 @@ class CompiledBandStepper(BatheStepper):
         self._P = P             # the padding (a property that scans the pads: read once)
         C = system.damping_band
         bwc = -1 if not np.any(C) else C.shape[0] - 1
-        self._advance, self._ldl = _kernels(P, system.mass_band.shape[0] - 1, bwc)
+        self._advance, self._ldl = _kernels(P, system.mass_band.shape[0] - 1, bwc,
+                                            _gaps(system) is not None)
         super().__init__(system, dt_s, force, u0=u0, v0=v0, t0_s=t0_s, gamma=gamma,
                          residual_tolerance_N=residual_tolerance_N,
                          relative_tolerance=relative_tolerance, max_iterations=max_iterations)
@@ -1195,13 +1265,14 @@ class CompiledBandStepper(BatheStepper):
             if chol is not None:
                 self._Lf[i] = chol
                 self._have[i] = 1
-        F = _pads(system)
+        F = system.internal
         if F is None:
-            self._law, self._prm = LAW_NONE, np.zeros(0)
+            self._inv_tau, self._prm = 0.0, np.zeros((_ROWS, 0))
             top = bot = np.zeros(0, dtype=np.int64)
         else:
-            self._law, pack = _PACKERS[type(F)]
-            self._prm = pack(F)
+            packs = [_PACKERS[type(part)](part) for part in _parts(F)]
+            self._inv_tau = next((t for t, _ in packs if t is not None), 0.0)
+            self._prm = np.ascontiguousarray(np.concatenate([m for _, m in packs], axis=1))
             top = F.top + P
             bot = np.where(F.bottom >= 0, F.bottom + P, 0)      # ground: padding row 0
         self._top = np.ascontiguousarray(top, dtype=np.uint64)
@@ -1332,7 +1403,7 @@ class CompiledBandStepper(BatheStepper):
         if bodies and _wheels(self.system) is None:
             raise ValueError("advance_recording: bodies=True but the system has no attached "
                              "bodies")
-        if internal and _pads(self.system) is None:
+        if internal and self.system.internal is None:
             raise ValueError("advance_recording: internal=True but the system has no internal "
                              "force")
         return self._run(n, record_dofs, True, bodies=bodies, internal=internal, steps=steps,
@@ -1360,18 +1431,31 @@ class CompiledBandStepper(BatheStepper):
             xp = np.zeros(nd + 2 * P)
             xp[inner] = x
             state.append(xp)
-        F = _pads(self.system)
+        F, Gp = _pads(self.system), _gaps(self.system)
         k = self._top.size
         ps = np.zeros((5, k))
         stats = np.array([self.last_residual_N, -np.inf, np.inf, 0.0])
-        counts = np.array([0, 0, 0, self.max_substep_iterations, 0], dtype=np.int64)
+        counts = np.array([0, 0, 0, self.max_substep_iterations, 0, 0], dtype=np.int64)
         fref = np.zeros(k)
+        pmax = np.full(k, -np.inf)
+        at = {}         # each part's columns of the table, in the order of its parts
+        start = 0
+        for part in _parts(self.system.internal):
+            at[type(part)] = slice(start, start + part.top.size)
+            start += part.top.size
         if F is not None:
-            ps[0], ps[1], ps[2], ps[3], ps[4] = F.x, F.xd, F.z, F.z_mid, F.contact
-            fref = np.array(F.current_force(), dtype=float)     # a copy: written
+            c = at[NonlinearPads]
+            ps[0, c], ps[1, c], ps[2, c], ps[3, c], ps[4, c] = F.x, F.xd, F.z, F.z_mid, \
+                F.contact
+            fref[c] = F.current_force()
             stats[1], stats[2] = F.max_elastic_N, F.min_elastic_N
             counts[4] = F.separations
-        pmax = np.full(k, -np.inf) if F is None else np.array(F.peak_N, dtype=float)
+            pmax[c] = F.peak_N
+        if Gp is not None:
+            c = at[BallastGaps]
+            ps[4, c] = Gp.contact
+            fref[c] = Gp.current_force()
+            counts[5] = Gp.separations
         out = np.empty((r, rec.size))
         outv = np.empty((r if record_rates else 0, rec.size))
         W = _wheels(self.system)
@@ -1382,7 +1466,7 @@ class CompiledBandStepper(BatheStepper):
         self._advance(n, int(self.n_steps), float(self._t0_s), float(self.dt_s),
                       float(self.gamma), self._rules, self._Mb, self._Cb, self._A, self._Lf,
                       self._G, *state, *self._load_table(), *self._moving_table(n), self._top,
-                      self._bot, self._law,
+                      self._bot, self._inv_tau,
                       self._prm, ps,
                       self._have, self._Dt, float(self.residual_tolerance_N),
                       float(self.relative_tolerance), fref, int(self.max_iterations), counts,
@@ -1402,13 +1486,21 @@ class CompiledBandStepper(BatheStepper):
             if self._have[i]:
                 self._chol[i], self._d[i] = self._Lf[i], self._Dt[i].copy()
         if F is not None:
-            F.x, F.xd, F.z, F.z_mid = ps[0].copy(), ps[1].copy(), ps[2].copy(), ps[3].copy()
-            F.contact = ps[4] != 0.0
+            c = at[NonlinearPads]
+            F.x, F.xd, F.z, F.z_mid = (ps[q, c].copy() for q in range(4))
+            F.contact = ps[4, c] != 0.0
             if done:
-                F.remember_force(fref)      # the accepted trial's, as NonlinearPads.commit
+                F.remember_force(fref[c])   # the accepted trial's, as NonlinearPads.commit
             F.separations = int(counts[4])
             F.max_elastic_N, F.min_elastic_N = float(stats[1]), float(stats[2])
-            F.peak_N = pmax
+            F.peak_N = pmax[c]
+        if Gp is not None:
+            c = at[BallastGaps]
+            Gp.contact = ps[4, c] != 0.0
+            if done:
+                Gp.f = fref[c].copy()
+            Gp.separations = int(counts[5])
+            Gp._trial = None
         W = _wheels(self.system)
         if W is not None:
             ws = wheels[7]

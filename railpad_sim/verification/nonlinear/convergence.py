@@ -7,9 +7,9 @@ import dataclasses
 import numpy as np
 from scipy.optimize import brentq
 
+from railpad_sim.model.pad_dynamics import NonlinearPads
 from railpad_sim.solve.bathe import BatheStepper
 from railpad_sim.solve.loads import PointLoad, Step
-from railpad_sim.solve.pad_dynamics import NonlinearPads
 from railpad_sim.solve.system import DynamicSystem
 from railpad_sim.verification.nonlinear.common import (
     OSC_ERROR_MAX,

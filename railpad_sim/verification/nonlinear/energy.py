@@ -9,9 +9,9 @@ import numpy as np
 
 from railpad_sim.model.banded import matvec
 from railpad_sim.model.pad import PadLaw
+from railpad_sim.model.pad_dynamics import PadDynamics
 from railpad_sim.model.track import Geometry
 from railpad_sim.solve.bathe import BatheStepper
-from railpad_sim.solve.pad_dynamics import PadDynamics
 from railpad_sim.solve.static import solve_static
 from railpad_sim.solve.system import DynamicSystem
 from railpad_sim.solve.track_config import TrackConfig

@@ -8,9 +8,9 @@ import numpy as np
 
 from railpad_sim.model.banded import matvec
 from railpad_sim.model.pad import PadLaw
+from railpad_sim.model.pad_dynamics import NonlinearPads
 from railpad_sim.solve.bathe import BatheStepper
 from railpad_sim.solve.loads import PointLoad
-from railpad_sim.solve.pad_dynamics import NonlinearPads
 from railpad_sim.solve.system import DynamicSystem
 from railpad_sim.verification.nonlinear.common import (
     EPISODE_GAIN_MAX,

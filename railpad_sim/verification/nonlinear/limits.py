@@ -7,13 +7,13 @@ import math
 
 import numpy as np
 
+from railpad_sim.model.pad_dynamics import PadDynamics, incremental_stiffness
 from railpad_sim.model.track import Geometry
 from railpad_sim.solve import nonlinear
 from railpad_sim.solve.bathe import NewtonStepSettings
 from railpad_sim.solve.frequency import fe_receptance
 from railpad_sim.solve.linear import linearise
 from railpad_sim.solve.loads import HarmonicPointLoad, Ramp
-from railpad_sim.solve.pad_dynamics import PadDynamics, incremental_stiffness
 from railpad_sim.solve.static import solve_static
 from railpad_sim.solve.steady import fit_harmonic
 from railpad_sim.solve.stepper import make_stepper

@@ -19,12 +19,12 @@ from scipy.optimize import fsolve
 
 from railpad_sim.model import banded
 from railpad_sim.model.banded import matvec
+from railpad_sim.model.pad_dynamics import PadDynamics
 from railpad_sim.model.roughness import RandomRoughness, Sinusoid, WheelFlat, iso3095_limit
 from railpad_sim.model.track import Geometry
 from railpad_sim.solve.bathe import BatheStepper
 from railpad_sim.solve.linear import linearise
 from railpad_sim.solve.moving import RailPoints, SpeedProfile, WheelSet
-from railpad_sim.solve.pad_dynamics import PadDynamics
 from railpad_sim.solve.static import solve_static
 from railpad_sim.solve.steady import fit_harmonic
 from railpad_sim.solve.track_config import TrackConfig

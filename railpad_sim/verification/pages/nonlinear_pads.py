@@ -1,6 +1,6 @@
-"""Page: the nonlinear railpads (:mod:`railpad_sim.solve.pad_dynamics`) in the time domain.
+"""Page: the nonlinear railpads (:mod:`railpad_sim.model.pad_dynamics`) in the time domain.
 
-Every reference here is independent of :class:`railpad_sim.solve.pad_dynamics.NonlinearPads`: the
+Every reference here is independent of :class:`railpad_sim.model.pad_dynamics.NonlinearPads`: the
 pad law, its free energy and its dissipation are restated in
 :mod:`railpad_sim.verification.nonlinear_reference` from the docstrings alone; solve_ivp,
 solve_static, the linearised model and the frequency-domain solve are the other references.
@@ -54,7 +54,7 @@ from ..case import Case, Page
 PAGE = Page(
     id="nonlinear_pads",
     title="Nonlinear pads in the time domain",
-    intro=("The nonlinear railpads of railpad_sim.solve.pad_dynamics (the static law scaled by the "
+    intro=("The nonlinear railpads of railpad_sim.model.pad_dynamics (the static law scaled by the "
            "dynamic factor gamma about a relaxed compression z with z' = (x - z) / tau, the "
            "load-dependent damping c(F_e), no tension: lift-off and re-contact) stepped with "
            "the Bathe scheme. The references are independent of the model's code: the pad law, "

@@ -36,7 +36,6 @@ import numpy as np
 
 from railpad_sim.model.pad import PadLaw
 from railpad_sim.model.params import ParamGroup, param
-from railpad_sim.solve.system import SubStep
 
 DYNAMIC_MODELS = ("linearised", "nonlinear")
 
@@ -146,7 +145,7 @@ class NonlinearPads:
         self.contact = contact
         self._trial = None
 
-    def evaluate(self, x, xd, rule: SubStep):
+    def evaluate(self, x, xd, rule):
         zd0 = np.where(self.contact, (self.x - self.z) * self.inv_tau, 0.0)
         bz = rule.beta(self.z, zd0, self.z_mid)
         # in contact (x - z) / tau = alpha z + bz, solved for z; dz/dx = (1/tau) / (alpha + 1/tau)
@@ -158,7 +157,7 @@ class NonlinearPads:
         self._trial = (np.array(x), np.array(xd), z, fe, contact, f)
         return f, kt, ct
 
-    def commit(self, rule: SubStep) -> None:
+    def commit(self, rule) -> None:
         assert self._trial is not None, "commit() without evaluate()"
         x, xd, z, fe, contact, f = self._trial
         if rule.index == 0:
