@@ -59,3 +59,70 @@ def test_malformed_messages_do_not_stop_the_sweep(tmp_path):
     record_fault("16 malformed bytes on /parameter_events, ~/status and load_point/samples "
                  "mid-sweep (ignored, counted, not recorded)", True)
 
+
+
+def test_a_restart_from_rest_change_mid_sweep_fails_its_points(tmp_path):
+    """command.restart_from_rest = false set by a peer mid-sweep: every later point started
+    from the last one's motion (3.7e-4 off against the documented 1e-8), rc 0."""
+    from railpad_sim.recording import read_recording
+    from test_sweep import RESTART, results_of, sweep_node, track_node
+    from test_track_node import _set_params
+    ns = private_namespace("rfr")
+    mcap = tmp_path / "rfr.mcap"
+    freqs = tuple(range(100, 1000, 2))
+    tn = track_node(ns, RESTART)
+    sw = sweep_node(mcap, [ns], loads=(0.0,), freqs=freqs, timeout=20.0)
+    client = Client(ns, clock_topic=ns + "/clock")
+    try:
+        sw.wait_for(rf"\[([3-9]|[1-9][0-9])/{len(freqs)}\]", timeout=120)
+        (ok,) = _set_params(client, ns, **{"command.restart_from_rest": False})
+        assert ok.successful, ok.reason
+        code = sw.wait(120)
+    finally:
+        client.close()
+        sw.stop()
+        tn.stop()
+    assert code == 1, sw.text[-3000:]
+    assert "changed its model during the sweep (command.restart_from_rest = False" in sw.text
+    done = len(results_of(read_recording(mcap)))
+    assert 3 <= done < len(freqs)
+    record_fault(f"set_parameters command.restart_from_rest = false mid-sweep "
+                 f"({len(freqs) - done} point(s) failed, named)", True)
+
+
+def test_a_wheel_parameter_change_mid_speed_sweep_fails_its_points(tmp_path, exe):
+    """wheel.mass_kg = 5000 mid speed-sweep: the dynamic amplification at 70 m/s went from
+    1.0657 to 1.2413, rc 0 (wheel.* was not among the watched parameters)."""
+    from railpad_sim.recording import read_recording
+    from railpad_sim.wire import results as wire_results
+    from test_sweep import CONFIG as PACKAGED
+    from test_sweep import Proc, ros_list, stop_all
+    from test_track_node import _set_params
+    from test_wheel_node import CONFIG as TRACK  # 40 bays, dt 1e-4 s, 3 m passes
+    track_yaml = tmp_path / "track.yaml"
+    track_yaml.write_text(TRACK)
+    ns = private_namespace("wfp")
+    mcap = tmp_path / "wheel.mcap"
+    speeds = [float(v) for v in range(10, 70, 2)]
+    tn = Proc([exe("track_node"), "--ros-args", "--params-file", str(track_yaml),
+               "-p", "real_time_factor:=0.0", "-r", f"__ns:={ns}"])
+    sw = Proc([exe("sweep_node"), "--ros-args", "--params-file", PACKAGED,
+               "-p", f"static_loads_N:={ros_list([80e3])}",
+               "-p", f"speeds_m_s:={ros_list(speeds)}",
+               "-p", f"track_namespaces:={ros_list([ns])}", "-p", "point_timeout_s:=40.0",
+               "-p", f"output.mcap_path:={mcap}"])
+    client = Client(ns, clock_topic=ns + "/clock")
+    try:
+        sw.wait_for(rf"\[([2-9]|[1-9][0-9])/{len(speeds)}\]", timeout=120)
+        (ok,) = _set_params(client, ns, **{"wheel.mass_kg": 5000.0})
+        assert ok.successful, ok.reason
+        code = sw.wait(120)
+    finally:
+        client.close()
+        stop_all(sw, tn)
+    assert code == 1, sw.text[-3000:]
+    assert "changed its model during the sweep (wheel.mass_kg = 5000.0" in sw.text, sw.text
+    done = len(read_recording(mcap).messages_on("/" + wire_results.PASS_TOPIC))
+    assert 2 <= done < len(speeds)
+    record_fault(f"set_parameters wheel.mass_kg = 5000 mid speed-sweep ({len(speeds) - done} "
+                 "pass(es) failed, named)", True)

@@ -32,6 +32,15 @@ COMMANDS: dict[type, tuple[str, Callable[[Any], bytes]]] = {
     wire_wheels.WheelCommand: (wire_wheels.COMMAND_TOPIC, wire_wheels.command_to_cdr)}
 
 
+def result_prefixes(wheels: bool) -> tuple:
+    """The parameter names (prefixes) of a track_node whose change mid-sweep changes its
+    results: its model and integration, and for wheel passes (``wheels``) ``wheel.*``, for
+    load points ``command.restart_from_rest`` (false: each point from the last one's motion)."""
+    from ..track_settings import MODEL_GROUPS
+    model = tuple(g.section + "." for g in MODEL_GROUPS)
+    return model + (("wheel.",) if wheels else ("command.restart_from_rest",))
+
+
 #: a track_node's status topic (diagnostic_msgs/DiagnosticStatus, railpad_sim.status)
 STATUS_TOPIC = "track_node/status"
 

@@ -35,7 +35,7 @@ from ..config import default_config_path
 from ..sweep.report import RecordingState, closing, recording_metadata, write_outputs
 from ..sweep.scheduler import INFO, WARN, Sweep
 from ..sweep.status import sweep_status
-from ..track_settings import ALL_GROUPS, MODEL_GROUPS
+from ..track_settings import ALL_GROUPS
 from ..wire import results as wire_results
 from ..wire import transfer as wire_transfer
 from ..wire import wheels as wire_wheels
@@ -54,6 +54,7 @@ from .sweep_io import (
     decode_wheel_batch,
     deserialize,
     read_parameters,
+    result_prefixes,
     step_failure,
 )
 
@@ -259,7 +260,7 @@ class SweepNode(Node):
                 {p.name: parameter_value_to_python(p.value) for p in
                  list(event.changed_parameters) + list(event.new_parameters)},
                 [p.name for p in event.deleted_parameters],
-                tuple(g.section + "." for g in MODEL_GROUPS))
+                result_prefixes(self.command_name == wire_wheels.COMMAND_TOPIC))
             if changes:
                 self.sweep.on_model_change(track, changes)
 
