@@ -136,8 +136,8 @@ def plan(config: TrackConfig, spec: PassSpec) -> tuple[float, int]:
     length = model.n_elements * model.geometry.element_length_m
     lo, hi = spec.margin_bays * d, length - spec.margin_bays * d
     w = spec.wheels
-    if hi - lo <= w.offsets_m[-1]:
-        most = max(0, math.ceil((length - w.offsets_m[-1]) / (2 * d)) - 1)
+    if hi <= lo:        # the margins alone leave no rail (the bounds below would invert)
+        most = max(1, math.ceil((length - w.offsets_m[-1]) / (2 * d)) - 1)
         raise ConfigError("--margin-bays", spec.margin_bays,
                           f"1 to {most} bays (the track is {length:g} m, the wheels "
                           f"{w.offsets_m[-1]:g} m long: both margins and the wheels must fit)")
