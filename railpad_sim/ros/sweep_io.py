@@ -15,6 +15,7 @@ from railpad_sim.io.wire import command as wire_command
 from railpad_sim.io.wire import samples as wire_samples
 from railpad_sim.io.wire import transfer as wire_transfer
 from railpad_sim.io.wire import wheels as wire_wheels
+from railpad_sim.sweep.track_settings import MODEL_GROUPS
 
 from ..sweep.config import GROUPS, LIST_PARAMS, STRING_PARAMS, Output, SweepConfig
 from . import qos
@@ -31,6 +32,14 @@ TRACK_TOPICS = (("rail/displacement", qos.SNAPSHOT, *ARRAY), ("pads/force", qos.
 COMMANDS: dict[type, tuple[str, Callable[[Any], bytes]]] = {
     wire_command.LoadCommand: ("load_command", wire_command.to_cdr),
     wire_wheels.WheelCommand: (wire_wheels.COMMAND_TOPIC, wire_wheels.command_to_cdr)}
+
+
+def result_prefixes(wheels: bool) -> tuple:
+    """The parameter names (prefixes) of a track_node whose change mid-sweep changes its
+    results: its model and integration, and for wheel passes (``wheels``) ``wheel.*``, for
+    load points ``command.restart_from_rest`` (false: each point from the last one's motion)."""
+    model = tuple(g.section + "." for g in MODEL_GROUPS)
+    return model + (("wheel.",) if wheels else ("command.restart_from_rest",))
 
 
 #: a track_node's status topic (diagnostic_msgs/DiagnosticStatus, railpad_sim.sweep.track_status)
