@@ -133,7 +133,7 @@ def machine() -> list[str]:
 
 def cold_compile_seconds() -> float | None:
     """One-time JIT compile of the kernels with an empty cache, in a fresh process."""
-    code = "from railpad_sim import fast; print(fast.warmup())"
+    code = "from railpad_sim.solve.backends import fast; print(fast.warmup())"
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache, PYTHONPATH=ROOT)
         r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True,

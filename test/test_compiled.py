@@ -311,7 +311,7 @@ def test_without_jit_make_stepper_falls_back_for_nonlinear_systems():
     code = """
 import warnings
 import numpy as np
-from railpad_sim import compiled
+from railpad_sim.solve.backends import compiled
 from railpad_sim.solve.loads import HarmonicPointLoad
 from railpad_sim.model.pad import PadLaw
 from railpad_sim.model.pad_dynamics import NonlinearPads
@@ -387,7 +387,7 @@ def test_a_second_process_loads_the_kernel_from_the_disk_cache():
     every process compiled it for a minute, and track_node's start-up warm-up hit timeouts). The
     first process compiles it if no earlier one has; the second must load it, compiling nothing."""
     code = """
-from railpad_sim import compiled
+from railpad_sim.solve.backends import compiled
 compiled.warmup()
 adv = compiled._kernels(1, 1, -1)[0]
 print(sum(adv.stats.cache_hits.values()), sum(adv.stats.cache_misses.values()))

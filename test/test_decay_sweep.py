@@ -615,7 +615,7 @@ def test_analyze_decay_plot_refusals(stepped, tmp_path, capsys):
             r.write_raw("/load_point/samples", wire_samples.to_cdr(b), t + 1)
     png = str(tmp_path / "d.png")
     cases = [(["analyze", str(rec), "--decay-plot", str(tmp_path / "d.txt")],
-              "a file name ending in .png"),
+              "a file name ending in "),       # matplotlib's formats, .png among them
              (["analyze", "--compare", str(rec), str(rec), "--decay-plot", png],
               "--decay-plot: not allowed with --compare"),
              (["analyze", str(plain), "--decay-plot", png], "no transfer samples")]

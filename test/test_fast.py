@@ -215,21 +215,33 @@ def test_make_stepper_picks_the_compiled_one_for_harmonic_loads(tracks):
 
 
 def test_without_jit_make_stepper_warns_once_and_uses_the_plain_stepper():
-    code = """ import warnings import numpy as np from railpad_sim import fast from
-    railpad_sim.solve.system import DynamicSystem from railpad_sim.solve.loads import
-    HarmonicPointLoad from railpad_sim.solve.stepper import make_stepper assert not fast.AVAILABLE,
-    fast.REASON ab = np.array([[2.0, 2.0], [0.5, 0.0]]) system =
-    DynamicSystem.with_diagonal_damping(ab, 10 * ab, np.ones(2)) warnings.simplefilter("always")
-    with warnings.catch_warnings(record=True) as caught: warnings.simplefilter("always") kinds =
-    [type(make_stepper(system, 1e-3, HarmonicPointLoad(2, 0, 1.0, 5.0))).__name__ for _ in range(2)]
-    msgs = [str(w.message) for w in caught if "compiled stepper unavailable" in str(w.message)]
-    print(kinds, len(msgs), msgs) assert kinds == ["BatheStepper", "BatheStepper"], kinds assert
-    len(msgs) == 1, msgs assert "RAILPAD_SIM_NO_JIT" in msgs[0] and "using the plain stepper" in
-    msgs[0] from railpad_sim import streaming from railpad_sim.solve.steady import SettlingCriteria
-    assert not streaming.COMPILED and streaming.warmup() is None, streaming.REASON est =
-    streaming.PointEstimator(100.0, 1.0, 2.5e-5, 0, SettlingCriteria(), compiled=True) assert not
-    est.compiled steps = np.arange(1, 4001) assert est.add(steps, np.sin(2 * np.pi * 100.0 * 2.5e-5
-    * steps)).settled
+    code = """
+import warnings
+import numpy as np
+from railpad_sim.solve.backends import fast
+from railpad_sim.solve.system import DynamicSystem
+from railpad_sim.solve.loads import HarmonicPointLoad
+from railpad_sim.solve.stepper import make_stepper
+assert not fast.AVAILABLE, fast.REASON
+ab = np.array([[2.0, 2.0], [0.5, 0.0]])
+system = DynamicSystem.with_diagonal_damping(ab, 10 * ab, np.ones(2))
+warnings.simplefilter("always")
+with warnings.catch_warnings(record=True) as caught:
+    warnings.simplefilter("always")
+    kinds = [type(make_stepper(system, 1e-3, HarmonicPointLoad(2, 0, 1.0, 5.0))).__name__
+             for _ in range(2)]
+msgs = [str(w.message) for w in caught if "compiled stepper unavailable" in str(w.message)]
+print(kinds, len(msgs), msgs)
+assert kinds == ["BatheStepper", "BatheStepper"], kinds
+assert len(msgs) == 1, msgs
+assert "RAILPAD_SIM_NO_JIT" in msgs[0] and "using the plain stepper" in msgs[0]
+from railpad_sim.solve import streaming
+from railpad_sim.solve.steady import SettlingCriteria
+assert not streaming.COMPILED and streaming.warmup() is None, streaming.REASON
+est = streaming.PointEstimator(100.0, 1.0, 2.5e-5, 0, SettlingCriteria(), compiled=True)
+assert not est.compiled
+steps = np.arange(1, 4001)
+assert est.add(steps, np.sin(2 * np.pi * 100.0 * 2.5e-5 * steps)).settled
 """
     path = [ROOT] + ([os.environ["PYTHONPATH"]] if os.environ.get("PYTHONPATH") else [])
     env = dict(os.environ, RAILPAD_SIM_NO_JIT="1", PYTHONPATH=os.pathsep.join(path))

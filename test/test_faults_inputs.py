@@ -209,7 +209,7 @@ def test_a_full_disk_at_the_end_is_one_line(tmp_path, monkeypatch, capsys):
     """ENOSPC while the CSV is written (the path was fine before the work)."""
     import errno
 
-    from railpad_sim import cli
+    from railpad_sim.cli import main as cli
     from railpad_sim.io import report
 
     def full(path, *_):

@@ -64,7 +64,7 @@ def test_malformed_messages_do_not_stop_the_sweep(tmp_path):
 def test_a_restart_from_rest_change_mid_sweep_fails_its_points(tmp_path):
     """command.restart_from_rest = false set by a peer mid-sweep: every later point started
     from the last one's motion (3.7e-4 off against the documented 1e-8), rc 0."""
-    from railpad_sim.io.recording import read_recording
+    from railpad_sim.io.recording_reader import read_recording
     from test_sweep import RESTART, results_of, sweep_node, track_node
     from test_track_node import _set_params
     ns = private_namespace("rfr")
@@ -93,7 +93,7 @@ def test_a_restart_from_rest_change_mid_sweep_fails_its_points(tmp_path):
 def test_a_wheel_parameter_change_mid_speed_sweep_fails_its_points(tmp_path, exe):
     """wheel.mass_kg = 5000 mid speed-sweep: the dynamic amplification at 70 m/s went from
     1.0657 to 1.2413, rc 0 (wheel.* was not among the watched parameters)."""
-    from railpad_sim.io.recording import read_recording
+    from railpad_sim.io.recording_reader import read_recording
     from railpad_sim.io.wire import results as wire_results
     from test_sweep import CONFIG as PACKAGED
     from test_sweep import Proc, ros_list, stop_all

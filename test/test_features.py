@@ -251,8 +251,8 @@ def _write(tmp_path, text):
 def test_static_and_receptance_take_features(tmp_path, capsys):
     import json
 
-    from railpad_sim import cli
     from railpad_sim.api import Track
+    from railpad_sim.cli import main as cli
     path = _write(tmp_path, "features:\n  - kind: pad\n    positions_m: [60.0]\n"
                             "    stiffness_factor: 0.5\n")
     assert cli.main(["static", "--load", "100000", "--json", "--features", path]) == 0
@@ -273,7 +273,7 @@ def test_static_and_receptance_take_features(tmp_path, capsys):
 @pytest.mark.parametrize("argv", [["static"], ["receptance", "--freq", "100"],
                                   ["pass", "--load", "1e5", "--speed", "20"]])
 def test_bad_features_file_is_a_one_line_error(tmp_path, capsys, argv):
-    from railpad_sim import cli
+    from railpad_sim.cli import main as cli
     path = _write(tmp_path, "features:\n  - kind: pad\n    positions_m: [60.1]\n")
     assert cli.main(argv + ["--features", path]) != 0
     err = capsys.readouterr().err.strip().splitlines()[-1]      # after a mesh-rule note

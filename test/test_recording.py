@@ -364,9 +364,16 @@ RECORD_SCRIPT = textwrap.dedent('''
             if i == 500:
                 print('recording', flush=True)
 
-    if mode == 'finally_closes': # default SIGINT handler raises KeyboardInterrupt anywhere try:
-    loop() except KeyboardInterrupt: pass finally: rec.close() else: # 'handler_closes', or
-    'atexit': nobody calls close() loop() ''')
+    if mode == 'finally_closes':  # default SIGINT handler raises KeyboardInterrupt anywhere
+        try:
+            loop()
+        except KeyboardInterrupt:
+            pass
+        finally:
+            rec.close()
+    else:  # 'handler_closes', or 'atexit': nobody calls close()
+        loop()
+''')
 
 
 @pytest.mark.parametrize('mode,sig,code', [

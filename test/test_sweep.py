@@ -305,14 +305,26 @@ def test_sweep_node_refuses_bad_parameters_in_one_line(arg, field):
 
 
 def test_fast_log_lines_look_like_rclpy_ones_and_respect_the_level():
-    script = r""" import rclpy from rclpy.logging import LoggingSeverity from railpad_sim.ros import
-    logs rclpy.init() node = rclpy.create_node("log_probe") logger = node.get_logger()
-    logs.log(logger, logs.INFO, "fast info 1") logger.info("rclpy info 2")
-    logger.set_level(LoggingSeverity.WARN) logs.log(logger, logs.INFO, "hidden info 3")
-    logs.log(logger, logs.ERROR, "fast error 4") assert logs._direct logs._direct = False # the
-    logger fallback: one call site per severity logger.set_level(LoggingSeverity.INFO) for sev, text
-    in ((logs.INFO, "fb info 5"), (logs.WARN, "fb warn 6"), (logs.ERROR, "fb error 7"), (logs.INFO,
-    "fb info 8")): logs.log(logger, sev, text) node.destroy_node() rclpy.shutdown()
+    script = r"""
+import rclpy
+from rclpy.logging import LoggingSeverity
+from railpad_sim.ros import logs
+rclpy.init()
+node = rclpy.create_node("log_probe")
+logger = node.get_logger()
+logs.log(logger, logs.INFO, "fast info 1")
+logger.info("rclpy info 2")
+logger.set_level(LoggingSeverity.WARN)
+logs.log(logger, logs.INFO, "hidden info 3")
+logs.log(logger, logs.ERROR, "fast error 4")
+assert logs._direct
+logs._direct = False                 # the logger fallback: one call site per severity
+logger.set_level(LoggingSeverity.INFO)
+for sev, text in ((logs.INFO, "fb info 5"), (logs.WARN, "fb warn 6"), (logs.ERROR, "fb error 7"),
+                  (logs.INFO, "fb info 8")):
+    logs.log(logger, sev, text)
+node.destroy_node()
+rclpy.shutdown()
 """
     env = dict(os.environ, RCUTILS_CONSOLE_OUTPUT_FORMAT="[{severity}] [{name}]: {message}")
     p = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env,

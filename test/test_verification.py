@@ -10,9 +10,10 @@ import pytest
 from railpad_sim.verification import registry, runner
 from railpad_sim.verification.case import SIZES, Case
 from railpad_sim.verification.markdown import write_report
+from railpad_sim.verification.nonlinear import convergence as nl_convergence
+from railpad_sim.verification.nonlinear import limits as nl_limits
 from railpad_sim.verification.pages import (
     continuous_beam,
-    nonlinear_pads,
     static_load_effect,
     static_tables,
     time_domain,
@@ -75,9 +76,9 @@ def test_every_case_passes_at_the_tiny_size(tiny_run):
     (static_load_effect, "PEAK_SHIFT_MIN_Hz", 150.0, ("static_load_effect", "trend")),
     (time_domain, "ORDER_RATIO_RANGE", (1.5, 3.0), ("time_domain", "order")),
     (time_domain, "TIME_AMPLITUDE_RTOL", 0.001, ("time_domain", "figure5_time")),
-    (nonlinear_pads, "OSC_RATIO_RANGE", (1.5, 3.0), ("nonlinear_pads", "oscillator")),
-    (nonlinear_pads, "PAPER_PHASE_DEG_MAX", 0.01, ("nonlinear_pads", "small_amplitude")),
-    (nonlinear_pads, "STATIC_RTOL", 1e-7, ("nonlinear_pads", "slow_ramp")),
+    (nl_convergence, "OSC_RATIO_RANGE", (1.5, 3.0), ("nonlinear_pads", "oscillator")),
+    (nl_limits, "PAPER_PHASE_DEG_MAX", 0.01, ("nonlinear_pads", "small_amplitude")),
+    (nl_limits, "STATIC_RTOL", 1e-7, ("nonlinear_pads", "slow_ramp")),
     (timoshenko, "MESH_RULE_RTOL", 0.001, ("timoshenko", "exact_spans")),
     (timoshenko, "ORDER_LOW", 2.2, ("timoshenko", "order")),
     (timoshenko, "PINNED_PINNED_Hz", (1075.0, 1087.0), ("timoshenko", "pinned_pinned")),
@@ -168,11 +169,11 @@ def test_verify_command_writes_a_self_contained_report(exe, tmp_path):
     in process: run once, not twice)."""
     out = tmp_path / "report"
     p = subprocess.run([exe("railpad-sim"), "verify", "--out", str(out), "--size", "tiny",
-                        "--page", "static_tables"],
+                        "--page", "static"],
                        capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stdout + p.stderr
     assert "cases passed" in p.stdout and "FAIL" not in p.stderr
-    _check_report(out, ["static_tables"])
+    _check_report(out, ["static"])
 
 
 def test_verify_exit_code_is_one_when_a_case_fails(monkeypatch, tmp_path, capsys):
