@@ -67,11 +67,17 @@ def _linear() -> None:
     _track(ABSORBING)
 
 
+def _nonlinear() -> None:
+    """A wheel pass and a fixed load on nonlinear pads: the same band kernel, both uses."""
+    _wheel_pass(NONLINEAR)
+    _track(NONLINEAR)
+
+
 #: job name -> what it runs, each in its own process: one job per compiled band kernel (the
 #: band kernel is compiled per band shape, so no two jobs compile the same one side by side),
 #: the longest first
 JOBS: dict[str, Callable[[], object]] = {
-    "pass-nonlinear": lambda: (_wheel_pass(NONLINEAR), _track(NONLINEAR)),
+    "pass-nonlinear": _nonlinear,
     "pass-linear": lambda: _wheel_pass({}),
     "pass-ballasted": lambda: _wheel_pass(BALLASTED),
     "nonlinear-ballasted": lambda: _track({**BALLASTED, **NONLINEAR}),

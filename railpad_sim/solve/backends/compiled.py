@@ -148,7 +148,7 @@ def _load_terms(force, n: int):
         else:
             what = type(p).__name__ + (f" of a {type(g).__name__}" if g is not None else "")
             return f"the load has a part the kernel cannot evaluate ({what})"
-        if any(np.ndim(v) for v in values):  # type: ignore[arg-type]
+        if any(np.ndim(v) for v in values):
             return "the load has more than one case (array amplitude or frequency)"
         if isinstance(p, HarmonicPointLoad):
             row = (_K_HPL, (p.static_N, float(p.amplitude_N), float(p.omega_rad_s), p.t_start_s))
