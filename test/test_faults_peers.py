@@ -104,8 +104,11 @@ def test_a_wheel_parameter_change_mid_speed_sweep_fails_its_points(tmp_path, exe
     ns = private_namespace("wfp")
     mcap = tmp_path / "wheel.mcap"
     speeds = [float(v) for v in range(10, 70, 2)]
+    # real time (not as fast as possible): the 30 passes take ~3 s of simulated time, so the
+    # change set after the second one lands mid-sweep on any machine (a slow one only takes
+    # longer); at real_time_factor 0 an idle machine ran all 30 in 2.5 s, before the change
     tn = Proc([exe("track_node"), "--ros-args", "--params-file", str(track_yaml),
-               "-p", "real_time_factor:=0.0", "-r", f"__ns:={ns}"])
+               "-p", "real_time_factor:=1.0", "-r", f"__ns:={ns}"])
     sw = Proc([exe("sweep_node"), "--ros-args", "--params-file", PACKAGED,
                "-p", f"static_loads_N:={ros_list([80e3])}",
                "-p", f"speeds_m_s:={ros_list(speeds)}",
