@@ -206,7 +206,9 @@ def test_sweep_node_refuses_a_device_as_its_recording():
 
 
 def test_a_full_disk_at_the_end_is_one_line(tmp_path, monkeypatch, capsys):
-    """ENOSPC while the CSV is written (the path was fine before the work)."""
+    """ENOSPC while the CSV is written (the path was fine before the work). The frequency-domain
+    receptance: the same CSV writer and error path as ``response --csv``, without compiling a
+    time-stepping kernel for it (that took 2 minutes of a cold CI)."""
     import errno
 
     from railpad_sim.cli import main as cli
@@ -215,11 +217,12 @@ def test_a_full_disk_at_the_end_is_one_line(tmp_path, monkeypatch, capsys):
     def full(path, *_):
         raise OSError(errno.ENOSPC, "No space left on device", path)
     monkeypatch.setattr(report, "write_columns", full)
-    code = cli.main([*_RESPONSE, "--csv", str(tmp_path / "r.csv")])
+    code = cli.main(["receptance", "--freq", "100", "--load", "0", "--csv",
+                     str(tmp_path / "r.csv")])
     err = [line for line in capsys.readouterr().err.splitlines() if "error" in line]
     assert code == 1 and err == [f"railpad-sim: error: {tmp_path / 'r.csv'}: No space left "
                                  "on device"], err
-    record_fault("railpad-sim response --csv on a disk that fills up at the end", True)
+    record_fault("railpad-sim receptance --csv on a disk that fills up at the end", True)
 
 
 # =============================================================================== item 13
