@@ -250,7 +250,9 @@ def test_a_stalled_sweep_node_does_not_fail_its_points(tmp_path):
     from test_sweep import RESTART, results_of, sweep_node, track_node
     ns = private_namespace("stall")
     mcap = tmp_path / "stalled.mcap"
-    tn = track_node(ns, RESTART)
+    # paced in real time: the sweep lasts its simulated seconds however fast the machine, so
+    # it is still running when the stop lands
+    tn = track_node(ns, RESTART, "real_time_factor:=1.0")
     sw = sweep_node(mcap, [ns], loads=(0.0,), freqs=tuple(range(100, 700, 20)), timeout=3.0)
     try:
         sw.wait_for(r"\[([2-9]|[1-9][0-9])/30\]", timeout=120)

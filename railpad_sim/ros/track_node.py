@@ -15,11 +15,10 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.clock import Clock as SteadyClock
 from rclpy.clock import ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -105,20 +104,22 @@ class TrackNode(Node):
                                   warm_pass=warm_up_pass if jit.AVAILABLE else None)
         self.create_subscription(Vector3, wire_wheels.COMMAND_TOPIC, self._on_wheel_command,
                                  qos.COMMAND)
-        # load commands are taken by a second executor thread (their own callback group) into
-        # the runner's inbox while a chunk steps (MultiThreadedExecutor, see main)
+        # load commands go into the runner's inbox at once, also while a chunk steps (the
+        # chunks run on a thread of their own: _stepping_loop)
         self.create_subscription(
             Vector3, "load_command", self._on_command_msg, qos.COMMAND,
-            callback_group=MutuallyExclusiveCallbackGroup(),
             event_callbacks=SubscriptionEventCallbacks(message_lost=self._on_commands_lost))
         # private names (<ns>/track_node/pause ...): two track nodes never share a service
         for name in ("reset", "pause", "resume", "step"):
             self.create_service(Trigger, "~/" + name, getattr(self, "_srv_" + name))
         self._clock_publishers = 1      # on our /clock topic, as last counted
-        # the chunk timer has a callback group of its own; it and the default group's callbacks
-        # (services, parameters, wheel commands, status) take turns on this lock
+        # the chunks run on the stepping thread; it and the executor's callbacks (services,
+        # parameters, wheel commands, status) take turns on this lock
         self._lock, self._turn, self._asking = threading.RLock(), threading.Condition(), 0
-        self._stepping_group = MutuallyExclusiveCallbackGroup()
+        self._chunk_due, self._closing = threading.Event(), threading.Event()
+        self.stepping_error: BaseException | None = None
+        self._stepping = threading.Thread(target=self._stepping_loop, name="stepping",
+                                          daemon=True)
         self._pending = None      # a validated parameter change, done once rclpy commits it
         self._mirroring = False   # setting load.* to the load in force (no command of its own)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -127,8 +128,8 @@ class TrackNode(Node):
         # never on the ROS clock, which with use_sim_time would follow the node's own /clock
         # and so never start
         self._wall_clock = SteadyClock(clock_type=ClockType.STEADY_TIME)
-        self.timer = self._wall_timer(self.runner.pacing.chunk_period_s, self._tick,
-                                       self._stepping_group)
+        self.timer = self._wall_timer(self.runner.pacing.chunk_period_s, self._tick)
+        self._stepping.start()
         self.status_timer = self._wall_timer(1.0 / publishing.status_rate_Hz,
                                              self._publish_status)
         if self.get_parameter("use_sim_time").value:
@@ -155,18 +156,42 @@ class TrackNode(Node):
             self.destroy_publisher(self.pub_transfer)
             self.pub_transfer = None
 
-    def _wall_timer(self, period_s: float, callback, group=None):
+    def _wall_timer(self, period_s: float, callback):
         """A timer on the steady (wall) clock, whatever ``use_sim_time`` says."""
-        return self.create_timer(period_s, callback, clock=self._wall_clock,
-                                 callback_group=group)
+        return self.create_timer(period_s, callback, clock=self._wall_clock)
 
     def _tick(self) -> None:
-        """The chunk timer (its own callback group): one chunk, after the callbacks waiting for
-        the node (an always-due timer would starve them otherwise)."""
-        with self._turn:
-            self._turn.wait_for(lambda: self._asking == 0)
-        with self._lock:
-            self.runner.tick()
+        """The chunk timer: a chunk is due (the stepping thread runs it)."""
+        self._chunk_due.set()
+
+    def _stepping_loop(self) -> None:
+        """The stepping thread: one chunk each time the chunk timer fires, after the callbacks
+        waiting for the node (an always-due chunk would starve them otherwise); commands that
+        arrived during the chunk's last piece are applied after it. An exception stops the
+        loop and is raised by :func:`spin_until_shutdown`."""
+        try:
+            while not self._closing.is_set():
+                if not self._chunk_due.wait(timeout=0.2):
+                    continue
+                self._chunk_due.clear()
+                with self._turn:
+                    self._turn.wait_for(lambda: self._asking == 0)
+                with self._lock:
+                    if self._closing.is_set():
+                        return
+                    self.runner.tick()
+                    if self.runner.inbox:
+                        self.runner.apply_waiting()
+        except BaseException as exc:        # noqa: BLE001 - handed to the executor's thread
+            self.stepping_error = exc
+            self._apply_waiting.trigger()   # wakes the executor, which raises it
+
+    def stop_stepping(self) -> None:
+        """End the stepping thread (after its chunk in progress)."""
+        self._closing.set()
+        self._chunk_due.set()
+        if self._stepping.is_alive() and self._stepping is not threading.current_thread():
+            self._stepping.join(timeout=10.0)
 
     def _publish_positions(self, sim: TrackSimulation) -> None:
         self.pub_nodes.publish(wire_arrays.to_msg("node_x_m", sim.model.node_x_m))
@@ -199,9 +224,17 @@ class TrackNode(Node):
     def _on_commands_lost(self, info) -> None:
         self.runner.commands_lost(int(info.total_count_change))
 
-    @_exclusive
     def _on_apply_waiting(self) -> None:
-        self.runner.apply_waiting()
+        """Commands waiting in the inbox, applied now when no chunk steps (a chunk in progress
+        applies them between its pieces, or after it)."""
+        if self.stepping_error is not None:
+            raise self.stepping_error
+        if not self._lock.acquire(blocking=False):
+            return
+        try:
+            self.runner.apply_waiting()
+        finally:
+            self._lock.release()
 
     @_exclusive
     def _on_wheel_command(self, msg: Vector3) -> None:
@@ -283,8 +316,7 @@ class TrackNode(Node):
             "publish.decay_positions"})
         if "chunk_period_s" in names:
             self.timer.cancel()
-            self.timer = self._wall_timer(runner.pacing.chunk_period_s, self._tick,
-                                           self._stepping_group)
+            self.timer = self._wall_timer(runner.pacing.chunk_period_s, self._tick)
         if "publish.status_rate_Hz" in names:
             self.status_timer.cancel()
             self.status_timer = self._wall_timer(1.0 / runner.publishing.status_rate_Hz,
@@ -327,9 +359,10 @@ def main(args=None) -> int:
 
 
 def spin_until_shutdown(node) -> int:
-    """Spin until SIGINT / SIGTERM; a clean exit (0) even when a signal lands mid-callback."""
-    # three threads: the chunk timer, the default group and the load commands' own group
-    executor = MultiThreadedExecutor(num_threads=3)
+    """Spin until SIGINT / SIGTERM; a clean exit (0) even when a signal lands mid-callback.
+    One executor thread (callbacks) beside the node's stepping thread (chunks): rclpy's
+    MultiThreadedExecutor made the default sweep 15x slower here."""
+    executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
         executor.spin()
@@ -341,6 +374,7 @@ def spin_until_shutdown(node) -> int:
     finally:
         for sig in (signal.SIGINT, signal.SIGTERM):     # a second signal: no cut-short close
             signal.signal(sig, signal.SIG_IGN)
+        node.stop_stepping()
         executor.shutdown(timeout_sec=1.0)
         node.destroy_node()
     return 0
