@@ -22,7 +22,8 @@ def test_malformed_messages_do_not_stop_the_sweep(tmp_path):
     ns = private_namespace("malformed")
     mcap = tmp_path / "malformed.mcap"
     freqs = tuple(range(100, 1000, 10))
-    tn = track_node(ns, RESTART)
+    # paced at half real time (a sweep of ~9 s however fast the machine): the pause lands in it
+    tn = track_node(ns, RESTART, "real_time_factor:=0.5")
     client = Client(ns, clock_topic=ns + "/clock")
     node = client.node
     pubs = {"/parameter_events": node.create_publisher(ParameterEvent, "/parameter_events",
@@ -34,17 +35,23 @@ def test_malformed_messages_do_not_stop_the_sweep(tmp_path):
     sw = sweep_node(mcap, [ns], loads=(0.0,), freqs=freqs, timeout=30.0)
     try:
         sw.wait_for(rf"\[([3-9]|[1-9][0-9])/{len(freqs)}\]", timeout=120)
+        # the track_node paused: the sweep waits for its point (however fast the machine)
+        assert client.call("pause").success
         for topic, pub in pubs.items():
             client.wait_for(lambda p=pub: p.get_subscription_count() > 0, 60,
                             f"a reader of {topic}")
             for attempt in range(6):        # again if it reached no reader (still matching)
                 pub.publish(MALFORMED)
                 try:
-                    sw.wait_for(rf"{topic}: malformed message 1 ignored", timeout=10)
+                    # the samples topic's reader drops a stranger's message before decoding
+                    sw.wait_for(rf"{topic}: 1 message\(s\) from node \S+, not \S+, ignored"
+                                if "samples" in topic else
+                                rf"{topic}: malformed message 1 ignored", timeout=10)
                     break
                 except AssertionError:
                     if attempt == 5 or sw.p.poll() is not None:
                         raise
+        assert client.call("resume").success
         code = sw.wait(180)
     finally:
         client.close()
@@ -59,6 +66,83 @@ def test_malformed_messages_do_not_stop_the_sweep(tmp_path):
     record_fault("16 malformed bytes on /parameter_events, ~/status and load_point/samples "
                  "mid-sweep (ignored, counted, not recorded)", True)
 
+
+def test_forged_sample_batches_are_neither_used_nor_recorded(tmp_path):
+    """Well-formed sample batches published on the load-point samples topic by another
+    participant, continuing each point's steps, used to be taken as the track's: the points
+    at or below 50 Hz came out 5x off, "recording complete", rc 0, and analyze reproduced
+    them. Only the track_node's own publisher is taken now (railpad_sim.sweep.stream_sources):
+    every point equals the core's batched run (to 1e-8, as in test_sweep) and the recording
+    holds no forged batch."""
+    import threading
+
+    import numpy as np
+    import pytest
+    from std_msgs.msg import Float64MultiArray
+
+    from railpad_sim.io.config import load_track_config
+    from railpad_sim.io.recording_reader import read_recording
+    from railpad_sim.io.wire import samples as wire_samples
+    from railpad_sim.ros import qos
+    from railpad_sim.solve.linear import linearise
+    from railpad_sim.solve.static import solve_static
+    from railpad_sim.solve.steady import SettlingCriteria, batched_steady_state
+    from test_sweep import DT, RESTART, by_point, results_of, sweep_node, track_node
+    FORGED = 1e-3          # m: no load-point displacement of a 1 N load comes near it
+    ns = private_namespace("forged")
+    mcap = tmp_path / "forged.mcap"
+    freqs = tuple(float(f) for f in range(20, 120, 5))
+    # paced at 0.2x real time: the sweep lasts its ~3 simulated seconds x 5 however fast the
+    # machine, so the forger is in it
+    tn = track_node(ns, RESTART, "real_time_factor:=0.2")
+    client = Client(ns, clock_topic=ns + "/clock")
+    pub = client.node.create_publisher(Float64MultiArray, f"{ns}/load_point/samples",
+                                       qos.samples(100))
+    forged, stop = [0], threading.Event()
+
+    def forge():
+        """Continuations of the track_node's stream: after its latest batch (or our own
+        last), 50 steps each 10 ms, under the same command."""
+        last = None
+        while not stop.is_set():
+            with client.lock:
+                real = [b for b in client.batches if b.displacement_m[:1].tolist() != [FORGED]]
+            if real and (last is None or real[-1].last_step > last.last_step):
+                last = real[-1]
+            if last is not None:
+                last = wire_samples.SampleBatch(last.last_step + 1, last.dt_s,
+                                                last.load_start_step, last.command,
+                                                np.full(50, FORGED))
+                pub.publish(wire_samples.to_msg(last))
+                forged[0] += 1
+            stop.wait(0.01)
+    client.wait_for(lambda: pub.get_subscription_count() > 0, 60, "the forger's publisher matched")
+    forger = threading.Thread(target=forge, daemon=True)
+    forger.start()
+    sw = sweep_node(mcap, [ns], loads=(0.0,), freqs=freqs, timeout=60.0)
+    try:
+        code = sw.wait(180)
+    finally:
+        stop.set()
+        forger.join(5)
+        client.close()
+        sw.stop()
+        tn.stop()
+    assert code == 0, sw.text[-3000:]
+    assert forged[0] > 0
+    assert "from other publishers than its track_node ignored" in sw.text, sw.text[-3000:]
+    rec = read_recording(mcap)
+    batches = [wire_samples.from_cdr(m.data) for m in rec.messages_on(f"{ns}/load_point/samples")]
+    assert batches and not any(np.any(b.displacement_m == FORGED) for b in batches)
+    res = by_point(results_of(rec))
+    cfg = load_track_config()
+    lin = linearise(cfg.model(), solve_static(cfg.model(), 0.0, cfg.newton))
+    for f, ss in zip(freqs, batched_steady_state(lin, freqs, DT, SettlingCriteria())):
+        r = res[(0.0, f)]
+        assert r["amplitude_m_per_N"] == pytest.approx(ss.amplitude_m_per_N, rel=1e-8), f
+        assert r["phase_deg"] == pytest.approx(ss.phase_deg, abs=1e-7), f
+    record_fault(f"{forged[0]} forged sample batches continuing the track_node's steps "
+                 "(ignored by publisher id, not recorded)", True)
 
 
 def test_a_restart_from_rest_change_mid_sweep_fails_its_points(tmp_path):

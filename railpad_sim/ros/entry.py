@@ -24,14 +24,10 @@ def _ignore_signals():
 
 
 def make_executor():
-    """rclpy's EventsExecutor where it exists (several times fewer CPU cycles per received
-    message: the sample streams of several track_nodes arrive here), else the
-    SingleThreadedExecutor."""
-    try:
-        from rclpy.experimental import EventsExecutor
-        return EventsExecutor()
-    except (ImportError, AttributeError, RuntimeError):
-        return SingleThreadedExecutor()
+    """rclpy's SingleThreadedExecutor. (The EventsExecutor would take fewer CPU cycles per
+    received message, but Kilted's cannot deliver a message's ``MessageInfo``: a callback that
+    asks for it, as the sample readers do to know the publisher, raises SystemError.)"""
+    return SingleThreadedExecutor()
 
 
 def run_to_the_end(name: str, make_node, args=None) -> int:

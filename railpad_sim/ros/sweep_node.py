@@ -40,6 +40,7 @@ from railpad_sim.sweep.track_settings import ALL_GROUPS
 from ..sweep.report import RecordingState, closing, recording_metadata, write_outputs
 from ..sweep.scheduler import INFO, WARN, Sweep
 from ..sweep.status import sweep_status
+from ..sweep.stream_sources import StreamSources, node_name, owner_name, publisher_id
 from . import logs, qos
 from .diagnostics import diagnostic_array
 from .entry import run_to_the_end
@@ -78,6 +79,7 @@ class SweepNode(Node):
         self.publishers_of: dict = {}        # samples topic -> DDS ids of its publishers
         self.exit_code: int | None = None
         self.malformed: dict = {}            # topic -> messages that did not decode
+        self.sources = StreamSources(self._graph_publishers, lambda t: self.log(WARN, t))
         self._last_flush = time.monotonic()
         self.results_topic = self.resolve_topic_name(self.layout.topic)
         self.transfer_topic = self.resolve_topic_name(wire_results.TRANSFER.topic)
@@ -162,13 +164,13 @@ class SweepNode(Node):
                 rec.add_topic(topic, vector3, qos.COMMAND)
             self._record_topic(track.topic("load_point/samples"), *ARRAY, qos.samples(depth),
                                then=lambda raw, t=track: self._on_samples(t, raw),
-                               subscribe_qos=qos.samples(max(depth, 1000)))
+                               subscribe_qos=qos.samples(max(depth, 1000)), owner=track)
             # transfer samples (a track_node with publish.decay_positions), when there are any
             tdepth = min(depth, wire_transfer.QOS_DEPTH)
             self._record_topic(track.topic(wire_transfer.TOPIC), *ARRAY, qos.samples(tdepth),
                                when_present=True,
                                then=lambda raw, t=track: self._on_transfer_samples(t, raw),
-                               subscribe_qos=qos.samples(wire_transfer.QOS_DEPTH))
+                               subscribe_qos=qos.samples(wire_transfer.QOS_DEPTH), owner=track)
             for name, profile, msg_type, cls in TRACK_TOPICS:
                 self._record_topic(track.topic(name), msg_type, cls, profile)
             # moving wheels (railpad_sim.io.wire.wheels): recorded once a pass runs (a speed
@@ -177,7 +179,8 @@ class SweepNode(Node):
                                qos.COMMAND, when_present=not wheels)
             self._record_topic(track.topic(wire_wheels.SAMPLES_TOPIC), *ARRAY,
                                qos.samples(depth), when_present=not wheels,
-                               then=lambda raw, t=track: self._on_wheel_samples(t, raw))
+                               then=lambda raw, t=track: self._on_wheel_samples(t, raw),
+                               owner=track)
             self.create_subscription(      # a failed step: its point fails at once
                 DiagnosticStatus, track.topic(STATUS_TOPIC), lambda raw, t=track:
                 self._on_status(t, raw), qos.STATUS, raw=True)
@@ -212,19 +215,34 @@ class SweepNode(Node):
         return self.rec
 
     def _record_topic(self, topic, msg_type, cls, profile, when_present: bool = False,
-                      then=None, subscribe_qos=None):
+                      then=None, subscribe_qos=None, owner=None):
         """Record ``topic`` (``then``: the handler of its messages, which records them itself);
         ``when_present``: its channel is added with its first message (no empty channel in a
-        recording without it)."""
+        recording without it); ``owner``: a track whose track_node alone may publish on it
+        (railpad_sim.sweep.stream_sources: others' messages are neither used nor recorded)."""
         if not when_present:
             self._recorder.add_topic(topic, msg_type, profile)
         self.recorded.add(topic)
+        handle = then or (lambda r: self._write(topic, r))
+        owner_fqn = None if owner is None else owner_name(owner.ns)
 
-        def write(raw, t=topic):
+        def write(raw, info):
+            if owner_fqn is not None and not self.sources.accept(
+                    topic, owner_fqn, publisher_id(info)):
+                return
             if when_present and self.recording:
-                self._recorder.add_topic(t, msg_type, profile)     # again: a no-op
-            (then or (lambda r: self._write(t, r)))(raw)
+                self._recorder.add_topic(topic, msg_type, profile)     # again: a no-op
+            handle(raw)
         self.create_subscription(cls, topic, write, subscribe_qos or profile, raw=True)
+
+    def _graph_publishers(self, topic: str):
+        """``(node's fully qualified name, publisher id)`` of ``topic``'s publishers."""
+        try:
+            infos = self.get_publishers_info_by_topic(topic)
+        except Exception:      # graph query refused (shutting down): nothing known
+            return []
+        return [(node_name(i.node_namespace, i.node_name), bytes(i.endpoint_gid))
+                for i in infos]
 
     def _write(self, topic: str, raw: bytes):
         if self.recording:
@@ -334,6 +352,7 @@ class SweepNode(Node):
         if self.rec is not None and self.context.ok():     # the final /diagnostics, delivered
             self._publish_diagnostics()
             self.pub_diagnostics.wait_for_all_acked(Duration(seconds=1.0))
+        lines += [(WARN, text) for text in self.sources.report()]
         for severity, text in lines + write_outputs(self.sweep):
             self.log(severity, text)
         return self.exit_code
