@@ -177,6 +177,28 @@ def rail_element(rail: Rail, L: float) -> tuple[np.ndarray, np.ndarray]:
     return K, Mt
 
 
+def hinge_transform(rail: Rail, L: float) -> np.ndarray:
+    """T (4 x 4): an element's own end values ``(w1, theta1, w2, theta2_own)`` from its nodes'
+    ``(w1, theta1, w2, theta2)`` when its right end is a hinge (the moment there released):
+    ``theta2_own`` is the rotation that makes the end moment zero, ``-(K[3, :3] . (w1, theta1,
+    w2)) / K[3, 3]`` (static condensation, exact for the static beam), and the node's own
+    rotation is the next element's only."""
+    K, _ = rail_element(rail, L)
+    T = np.eye(4)
+    T[3] = 0.0
+    T[3, :3] = -K[3, :3] / K[3, 3]
+    return T
+
+
+def hinged_element(rail: Rail, L: float) -> tuple[np.ndarray, np.ndarray]:
+    """Stiffness and mass (4 x 4 on the nodes' w1, theta1, w2, theta2) of an element whose right
+    end is a hinge: ``T^T K T``, ``T^T M T`` (:func:`hinge_transform`; row and column of theta2
+    zero). The mass is the consistent mass of the condensed shape functions ``N T``."""
+    K, M = rail_element(rail, L)
+    T = hinge_transform(rail, L)
+    return T.T @ K @ T, T.T @ M @ T
+
+
 def displacement_shape(rail: Rail, L: float, xi) -> np.ndarray:
     """Shape functions (…, 4) of the rail displacement inside an element at ``xi = x / L``
     in [0, 1]: ``w(x) = N(xi) . (w1, theta1, w2, theta2)``; the element's own (Hermite for
@@ -342,18 +364,24 @@ class Component(Protocol):
 @dataclasses.dataclass(frozen=True, eq=False)
 class RailBeam:
     """The rail: element ``e`` (between nodes ``e`` and ``e + 1``) with section ``rails[e]``
-    (:func:`rail_element`; each distinct section's matrices made once)."""
+    (:func:`rail_element`; each distinct section's matrices made once); the elements in
+    ``hinges`` end in a hinge at their right node (:func:`hinged_element`)."""
 
     rails: tuple[Rail, ...]
     element_length_m: float
     name: str = "rail"
+    hinges: tuple[int, ...] = ()
 
     def stamp(self, track, out: Stamps) -> None:
         w, th, _ = track.dof_map
         cache: dict[Rail, tuple[np.ndarray, np.ndarray]] = {}
+        hinged = frozenset(self.hinges)
         last = None
         for e, rail in enumerate(self.rails):
-            if rail is not last:        # runs of one section object: no hashing per element
+            if e in hinged:
+                Ke, Me = hinged_element(rail, self.element_length_m)
+                last = None
+            elif rail is not last:      # runs of one section object: no hashing per element
                 if rail not in cache:
                     cache[rail] = rail_element(rail, self.element_length_m)
                 Ke, Me = cache[rail]

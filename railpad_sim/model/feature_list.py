@@ -7,6 +7,7 @@ from typing import Any
 
 from railpad_sim.errors import ConfigError
 from railpad_sim.model import hanging  # noqa: F401  (registers the hanging_sleeper kind)
+from railpad_sim.model import joints  # noqa: F401  (registers the rail_joint kind)
 from railpad_sim.model.features import FACTOR_BOUNDS, FEATURE_KINDS, Feature
 from railpad_sim.model.params import check_number
 
@@ -35,6 +36,10 @@ def parse_feature(item: Any, where: str) -> Feature:
                                   "a non-empty list of positions (m)")
             kw[key] = tuple(check_number(f"{where}.positions_m", x) for x in value)
         elif key in ("layer",):
+            kw[key] = value
+        elif key == "hinge":
+            if not isinstance(value, bool):
+                raise ConfigError(f"{where}.hinge", value, "true or false")
             kw[key] = value
         elif key == "seed":
             kw[key] = check_number(f"{where}.seed", value, low=0, high=2 ** 63 - 1,

@@ -60,12 +60,14 @@ class TrackLayout:
     rails: tuple[Rail, ...]
     #: per sleeper the gap (m) above its ballast (a hanging sleeper), None: bonded
     gaps: tuple[float | None, ...] = ()
+    #: rail elements whose right end is a hinge (a rail joint's, :mod:`railpad_sim.model.joints`)
+    hinges: tuple[int, ...] = ()
 
     def uniform_as(self, track) -> bool:
         return (all(p == track.pad for p in self.pads)
                 and all(s == track.support for s in self.supports)
                 and all(r == track.rail for r in self.rails)
-                and all(g is None for g in self.gaps))
+                and all(g is None for g in self.gaps) and not self.hinges)
 
 
 FEATURE_KINDS: dict[str, type[Feature]] = {}
@@ -87,16 +89,28 @@ class Feature:
     where: str = dataclasses.field(default="", kw_only=True, compare=False)
 
     def claims(self, track) -> list[tuple[str, int]]:
-        """(layer, pad index) pairs it changes: two features may not claim the same pair."""
+        """(layer, index) pairs it changes: two features may not claim the same pair (the
+        index a pad's; for layer ``rail`` a rail element's)."""
         return []
 
     def apply(self, layout: dict[str, list], track) -> None:
-        """Change the per-position lists ``layout["pads" | "supports" | "rails" | "gaps"]`` in
-        place."""
+        """Change the per-position lists ``layout["pads" | "supports" | "rails" | "gaps" |
+        "hinges"]`` in place."""
 
     def components(self, track) -> list:
         """Components it adds to the track (:class:`railpad_sim.model.components.Component`)."""
         return []
+
+    def roughness(self, track) -> list:
+        """Roughness profiles it puts under every wheel (:mod:`railpad_sim.model.roughness`; a
+        dipped rail joint's geometry)."""
+        return []
+
+    def describe(self) -> str:
+        """One line naming it for the results (which features were active)."""
+        keys = ", ".join(f"{f.name}={getattr(self, f.name)!r}" for f in dataclasses.fields(self)
+                         if f.name != "where" and getattr(self, f.name) != f.default)
+        return f"{self.kind}({keys})"
 
     def error(self, key: str, value, allowed: str) -> ConfigError:
         return ConfigError(f"{self.where or 'features'}.{key}", value, allowed)
@@ -333,7 +347,7 @@ def layout_of(track) -> TrackLayout:
     layout: dict[str, list] = {"pads": [track.pad] * track.n_pads,
                                "supports": [track.support] * track.n_pads,
                                "rails": [track.rail] * track.n_elements,
-                               "gaps": [None] * track.n_pads}
+                               "gaps": [None] * track.n_pads, "hinges": []}
     owner: dict[tuple[str, int], Feature] = {}
     for f in track.features:
         if not isinstance(f, Feature):
@@ -344,7 +358,7 @@ def layout_of(track) -> TrackLayout:
                 first = owner[key]
                 raise ConfigError(f"{f.where or 'features'}", f.kind,
                                   f"a feature that does not overlap another: it changes the "
-                                  f"{key[0]} at {track.pad_x_m[key[1]]:g} m, as "
+                                  f"{key[0]} at {_claim_x(track, key):g} m, as "
                                   f"{first.where or 'an earlier ' + first.kind} does")
             owner[key] = f
         try:
@@ -355,4 +369,16 @@ def layout_of(track) -> TrackLayout:
             raise ConfigError(f"{f.where or 'features'}.{e.field.split('.')[-1]}", e.value,
                               e.allowed) from None
     return TrackLayout(tuple(layout["pads"]), tuple(layout["supports"]),
-                       tuple(layout["rails"]), tuple(layout["gaps"]))
+                       tuple(layout["rails"]), tuple(layout["gaps"]),
+                       tuple(sorted(layout["hinges"])))
+
+
+def _claim_x(track, key: tuple[str, int]) -> float:
+    """Position (m) of a claim: a pad's, or a rail element's middle (layer ``rail``) or a
+    node's (layer ``hinge``)."""
+    layer, i = key
+    if layer == "rail":
+        return float((i + 0.5) * track.geometry.element_length_m)
+    if layer == "hinge":
+        return float(track.node_x_m[i])
+    return float(track.pad_x_m[i])

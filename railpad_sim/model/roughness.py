@@ -12,6 +12,10 @@ with ``t`` (m,), many times at once (:func:`table`). Kinds:
 - :class:`WheelFlat`: the same cosine shape (the common "rounded flat" model; a fresh flat's
   sharp edges are not modelled) on one wheel, met once per wheel revolution (every
   ``2 pi R_w`` of travel), first at ``x0``.
+- :class:`JointDip`: a dipped rail joint, two straight lines meeting at the joint ``x_j``:
+  ``-alpha (h - |x - x_j|)`` within ``h`` of it (each rail end sloping down by ``alpha`` towards
+  the joint: a kink of ``2 alpha`` at the joint, of ``alpha`` at each end of the dip), 0 beyond.
+- :class:`Combined`: the sum of profiles (a pass's own and the track's joints).
 - :class:`RandomRoughness`: a profile from a one-third octave band spectrum of wavelength,
   levels ``L = 20 lg(r_rms / 1 um)`` per band (base-ten bands, centres ``10^(-n/10)`` m), as a
   sum of sinusoids: ``components_per_band`` wavelengths spread evenly in log-wavelength over each
@@ -123,6 +127,52 @@ class WheelFlat:
         return f"wheel flat {self.depth_m * 1e3:g} mm deep, {self.length_m * 1e3:g} mm long"
 
 
+@dataclasses.dataclass(frozen=True)
+class JointDip:
+    """A dipped joint at ``position_m`` (m): each rail end slopes ``angle_rad`` (alpha, rad)
+    down towards it over ``half_length_m`` (h, m); depth ``alpha h`` at the joint."""
+
+    angle_rad: float
+    half_length_m: float
+    position_m: float
+
+    def __call__(self, x, t):
+        s = np.abs(np.asarray(x, dtype=float) - self.position_m)
+        return np.where(s < self.half_length_m, -self.angle_rad * (self.half_length_m - s), 0.0)
+
+    @property
+    def describe(self):
+        return f"joint dip 2 alpha = {2 * self.angle_rad * 1e3:g} mrad over +-" \
+               f"{self.half_length_m:g} m at {self.position_m:g} m"
+
+
+@dataclasses.dataclass(frozen=True)
+class Combined:
+    """The sum of ``parts`` (profiles)."""
+
+    parts: tuple
+
+    def __call__(self, x, t):
+        return sum((p(x, t) for p in self.parts), np.zeros(np.shape(x)))
+
+    @property
+    def describe(self):
+        return " + ".join(getattr(p, "describe", type(p).__name__) for p in self.parts)
+
+
+def combine(*profiles):
+    """One profile of ``profiles`` (None and :class:`Smooth` left out; Smooth if none)."""
+    parts: list = []
+    for p in profiles:
+        if isinstance(p, Combined):
+            parts.extend(p.parts)
+        elif p is not None and not isinstance(p, Smooth):
+            parts.append(p)
+    if not parts:
+        return Smooth()
+    return parts[0] if len(parts) == 1 else Combined(tuple(parts))
+
+
 class RandomRoughness:
     """A sum of sinusoids from a one-third octave spectrum (see the module docstring)."""
 
@@ -170,7 +220,9 @@ class RandomRoughness:
 def table(profile, x: np.ndarray, t: np.ndarray) -> np.ndarray:
     """``profile`` at positions ``x`` (m, k) and times ``t`` (m,): (m, k) m, row i as
     ``profile(x[i], t[i])`` (the kinds here in one call, any other callable row by row)."""
-    if isinstance(profile, (Smooth, Sinusoid, Dip, WheelFlat, RandomRoughness)):
+    if isinstance(profile, Combined):
+        return sum((table(p, x, t) for p in profile.parts), np.zeros(x.shape))
+    if isinstance(profile, (Smooth, Sinusoid, Dip, WheelFlat, RandomRoughness, JointDip)):
         return np.asarray(profile(x, t), dtype=float).reshape(x.shape)
     return np.array([np.asarray(profile(xi, ti), dtype=float) for xi, ti in zip(x, t)]
                     ).reshape(x.shape)

@@ -34,6 +34,7 @@ from railpad_sim.model.components import (
     Support,
     displacement_shape,
     end_impedance,
+    hinge_transform,
 )
 from railpad_sim.model.features import layout_of
 from railpad_sim.model.pad import PadLaw, PadLaws
@@ -173,11 +174,23 @@ class TrackModel:
         """What the assembly loops over: the rail, the sleepers (ballasted), the pads, then
         the components the features add."""
         lay = self.layout
-        own: list[Component] = [RailBeam(lay.rails, self.geometry.element_length_m)]
+        own: list[Component] = [RailBeam(lay.rails, self.geometry.element_length_m,
+                                          hinges=lay.hinges)]
         if self.ballasted:
             own.append(Sleepers(lay.supports, lay.gaps))
         own.append(Railpads())
         return tuple(own) + self._feature_components
+
+    @cached_property
+    def feature_roughness(self) -> tuple:
+        """Roughness profiles the features put under every wheel (a dipped joint's)."""
+        return tuple(r for f in self.features for r in f.roughness(self))
+
+    def element_shape_transforms(self) -> dict[int, np.ndarray]:
+        """Per hinged rail element its :func:`~railpad_sim.model.components.hinge_transform`
+        (4 x 4): the rail inside it is ``N(xi) T`` on the nodes' dofs ({} without hinges)."""
+        L = self.geometry.element_length_m
+        return {e: hinge_transform(self.layout.rails[e], L) for e in self.layout.hinges}
 
     @cached_property
     def static_forces(self) -> tuple:
@@ -456,6 +469,8 @@ class TrackModel:
         e = np.clip(np.floor(x / L + 1e-9).astype(int), 0, self.n_elements - 1)
         xi = np.clip(x / L - e, 0.0, 1.0)
         N = displacement_shape(self.rail, L, xi)
+        for ei, T in self.element_shape_transforms().items():
+            N[e == ei] = N[e == ei] @ T
         w, th, _, _ = self._layout
         out = np.zeros((x.size, self.n_dofs))
         for row, (ei, Ni) in enumerate(zip(e, N)):

@@ -48,11 +48,22 @@ class RailPoints:
         self.L = model.geometry.element_length_m
         self.length_m = model.n_elements * self.L
         e = np.arange(model.n_elements)
-        globals_ = 2 * e[:, None] + np.arange(4)[None, :]
+        w, th, _ = model.dof_map     # global (w, theta) per node (a ballasted track's sleeper
+        globals_ = np.stack([w[e], th[e], w[e + 1], th[e + 1]], axis=1)    # dofs between)
         self.element_dofs = np.vectorize(model.free_index)(globals_).astype(np.int64)
         self.span = int(np.max(self.element_dofs.max(axis=1)
                                - np.where(self.element_dofs >= 0, self.element_dofs,
                                           self.element_dofs.max(axis=1)[:, None]).min(axis=1)))
+        #: hinged elements: the rail inside them is N T (the condensed shape functions)
+        self.transforms = model.element_shape_transforms()
+
+    def _shapes(self, e, xi):
+        N, dN = hermite(xi, self.L)
+        for ei, T in self.transforms.items():
+            at = e == ei
+            if at.any():
+                N[at], dN[at] = N[at] @ T, dN[at] @ T
+        return N, dN
 
     def _locate(self, x_m):
         x = np.atleast_1d(np.asarray(x_m, dtype=float))
@@ -67,14 +78,14 @@ class RailPoints:
         """(dofs, weights), both ``(k, 4)``: ``w(x_j) = sum_r weights[j, r] u[dofs[j, r]]``
         (dofs -1 and weight 0 at the two constrained end displacements)."""
         e, xi = self._locate(x_m)
-        N, _ = hermite(xi, self.L)
+        N, _ = self._shapes(e, xi)
         dofs = self.element_dofs[e]
         return dofs, np.where(dofs >= 0, N, 0.0)
 
     def slope_rows(self, x_m) -> tuple[np.ndarray, np.ndarray]:
         """(dofs, weights) of the rail slope ``dw/dx`` (-) at ``x``."""
         e, xi = self._locate(x_m)
-        _, dN = hermite(xi, self.L)
+        _, dN = self._shapes(e, xi)
         dofs = self.element_dofs[e]
         return dofs, np.where(dofs >= 0, dN, 0.0)
 

@@ -30,7 +30,7 @@ from scipy.linalg import cho_solve_banded, cholesky_banded
 from railpad_sim.errors import ConfigError
 from railpad_sim.model import budget
 from railpad_sim.model.pad_dynamics import NonlinearPads
-from railpad_sim.model.roughness import RandomRoughness, Smooth
+from railpad_sim.model.roughness import RandomRoughness, Smooth, combine
 from railpad_sim.solve import nonlinear
 from railpad_sim.solve.linear import LinearTrack, linearise
 from railpad_sim.solve.loads import ConstantLoad, Load
@@ -99,6 +99,8 @@ class PassResult:
     newton_iterations_per_substep: float
     wall_s: float
     roughness: str
+    #: the track's features active in the pass, one line each (() on a uniform track)
+    features: tuple[str, ...] = ()
 
     @property
     def simulated_s(self) -> float:
@@ -216,6 +218,8 @@ class WheelPass:
             # components faster than 1 / (10 dt) at the top speed are not resolved: left out
             vmax = float(np.max(wheels.speed.speeds_m_s))
             roughness = roughness.limited_to(10 * spec.dt_s * vmax)
+        # the track's own geometry under every wheel (a dipped joint), added to the pass's
+        roughness = combine(roughness, *model.feature_roughness)
         self.roughness = roughness
         self.W: HertzWheels | None = None
         if self.hertz:
@@ -448,5 +452,6 @@ def run(config: TrackConfig, spec: PassSpec,
         pad_separations=wp.pad_separations, pad_spacing_m=model.geometry.pad_spacing_m,
         n_steps=wp.step, newton_iterations_per_substep=wp.newton_iterations_per_substep,
         wall_s=wp.wall_s,
-        roughness=getattr(wp.roughness, "describe", type(wp.roughness).__name__))
+        roughness=getattr(wp.roughness, "describe", type(wp.roughness).__name__),
+        features=tuple(f.describe() for f in model.features))
 
