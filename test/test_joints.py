@@ -16,7 +16,9 @@ Checks and tolerances:
 - the dipped joint's profile (two straight lines, total angle 2 alpha) and a pass over it on
   the compiled backend against the specification, 1e-10 of each output's range (as in
   test_compiled_wheels.py);
-- P2 against Jenkins' formula: see :mod:`railpad_sim.verification.pages.rail_joints`.
+- P2 against Jenkins' formula with the track's equivalent stiffness, mass and damping: 15 % of
+  the dynamic increment, its trend with speed 5 % (argued in
+  :mod:`railpad_sim.verification.pages.rail_joints`, whose values the tests import).
 """
 import dataclasses
 
@@ -24,48 +26,29 @@ import numpy as np
 import pytest
 
 from railpad_sim.errors import ConfigError
-from railpad_sim.model.components import hinged_element, rail_element
+from railpad_sim.model.components import Support, hinged_element, rail_element
 from railpad_sim.model.feature_list import parse_features
-from railpad_sim.model.pad import PadLaw
 from railpad_sim.model.roughness import JointDip, table
 from railpad_sim.model.track import Geometry, TrackModel
-from railpad_sim.solve.moving import RailPoints
+from railpad_sim.solve import vehicle_pass
+from railpad_sim.solve.backends import compiled
+from railpad_sim.solve.bathe import BatheStepper, NewtonStepSettings
+from railpad_sim.solve.moving import RailPoints, SpeedProfile, WheelSet
 from railpad_sim.solve.static import solve_static
+from railpad_sim.solve.stepper import make_stepper
+from railpad_sim.verification.pages import rail_joints as rj
+from railpad_sim.verification.pages.rail_joints import (
+    DENSE_RTOL,
+    HETENYI_RTOL,
+    JOINTS,
+    JOINTS_AT_M,
+    LOAD_N,
+    dense_rail,
+    joint_model,
+)
 
-LAW = PadLaw(a1_kN_per_mm=20.0, a3_kN_per_mm3=0.0, a5_kN_per_mm5=0.0, a7_kN_per_mm7=0.0)
-DENSE_RTOL = 1e-9
-HETENYI_RTOL = 1e-3
-
-
-def joint_model(features, bays=40, pad=LAW, **geometry):
-    return TrackModel(geometry=Geometry(bays=bays, **geometry), pad=pad,
-                      features=parse_features(features))
-
-
-def dense_rail(model, load_N, ei, hinge_node=None):
-    """Rail displacement per node of a slab track with linear pads (a1), EI per element
-    ``ei``, and a hinge at ``hinge_node``: its left element's end rotation an extra dof."""
-    g = model.geometry
-    L, q, nn = g.element_length_m, g.elements_per_bay, model.n_nodes
-    n = 2 * nn + (1 if hinge_node is not None else 0)
-    K = np.zeros((n, n))
-    for e in range(nn - 1):
-        k = ei[e] / L ** 3 * np.array([[12, 6 * L, -12, 6 * L],
-                                       [6 * L, 4 * L * L, -6 * L, 2 * L * L],
-                                       [-12, -6 * L, 12, -6 * L],
-                                       [6 * L, 2 * L * L, -6 * L, 4 * L * L]])
-        dofs = [2 * e, 2 * e + 1, 2 * e + 2, 2 * e + 3]
-        if e + 1 == hinge_node:
-            dofs[3] = n - 1
-        K[np.ix_(dofs, dofs)] += k
-    for i in range(model.n_pads):
-        K[2 * q * i, 2 * q * i] += LAW.a1_kN_per_mm * 1e6
-    f = np.zeros(n)
-    f[2 * model.load_node] = load_N
-    keep = np.setdiff1d(np.arange(n), [0, 2 * (nn - 1)])
-    u = np.zeros(n)
-    u[keep] = np.linalg.solve(K[np.ix_(keep, keep)], f[keep])
-    return u[0:2 * nn:2]
+needs_jit = pytest.mark.skipif(not compiled.AVAILABLE, reason=compiled.REASON or "no numba")
+TOL = 1e-10
 
 
 def test_a_reduced_zone_changes_exactly_its_elements():
@@ -78,41 +61,77 @@ def test_a_reduced_zone_changes_exactly_its_elements():
     assert not m.uniform and not m.layout.hinges
 
 
-@pytest.mark.parametrize("feature,hinge", [
-    ({"length_m": 1.2, "bending_stiffness_factor": 0.2}, False),
-    ({"hinge": True}, True),
-    ({"length_m": 0.6, "bending_stiffness_factor": 0.5, "hinge": True}, True)])
+@pytest.mark.parametrize("feature,hinge", JOINTS)
 def test_static_deflection_equals_a_dense_assembly(feature, hinge):
-    for at in (12.0, 12.6):         # the joint on the loaded pad, and a bay beside it
-        m = joint_model([{"kind": "rail_joint", "position_m": at, **feature}],
-                        load_offset_m=0.0)
-        w = m.node_displacements_m(solve_static(m, 80e3).u_m)
+    base = joint_model([]).node_displacements_m(solve_static(joint_model([]), LOAD_N).u_m)
+    for at in JOINTS_AT_M:         # the joint on the loaded pad, and a bay beside it
+        m = joint_model([{"kind": "rail_joint", "position_m": at, **feature}])
+        w = m.node_displacements_m(solve_static(m, LOAD_N).u_m)
         ei = [r.bending_stiffness_N_m2 for r in m.layout.rails]
         node = int(round(at / m.geometry.element_length_m)) if hinge else None
-        ref = dense_rail(m, 80e3, ei, node)
+        ref = dense_rail(m, LOAD_N, ei, node)
         assert np.max(np.abs(w - ref)) <= DENSE_RTOL * np.max(np.abs(ref))
-        base = joint_model([]).node_displacements_m(solve_static(joint_model([]), 80e3).u_m)
         assert np.max(np.abs(w - base)) > 1e-3 * np.max(base)       # the joint matters
 
 
 def test_a_hinge_on_dense_pads_matches_hetenyi():
-    d, bays = 0.025, 1200       # 30 m of pads 25 mm apart, the foundation of 20 kN/mm / 0.6 m
-    soft = dataclasses.replace(LAW, a1_kN_per_mm=LAW.a1_kN_per_mm * d / 0.6)
-    m = joint_model([{"kind": "rail_joint", "position_m": bays * d / 2, "hinge": True}],
-                    bays=bays, pad=soft, pad_spacing_m=d, elements_per_bay=1)
-    P = 80e3
-    w = m.node_displacements_m(solve_static(m, P).u_m)
-    k = soft.a1_kN_per_mm * 1e6 / d
-    beta = (k / (4 * m.rail.bending_stiffness_N_m2)) ** 0.25
-    assert (beta * d) ** 2 < HETENYI_RTOL
-    x = np.abs(m.node_x_m - m.load_x_m)
-    ref = P * beta / k * np.exp(-beta * x) * np.cos(beta * x)
-    assert abs(w[m.load_node] / ref[m.load_node] - 1) <= HETENYI_RTOL
-    assert np.max(np.abs(w - ref)) <= HETENYI_RTOL * ref[m.load_node]
+    h = rj.hetenyi()
+    assert (h["beta"] * rj.HINGE_D_M) ** 2 < HETENYI_RTOL
+    assert h["error"] <= HETENYI_RTOL
     # twice the continuous rail's deflection under the load (P beta / 2 k)
-    u = joint_model([], bays=bays, pad=soft, pad_spacing_m=d, elements_per_bay=1)
-    wu = u.node_displacements_m(solve_static(u, P).u_m)[u.load_node]
-    assert abs(w[m.load_node] / wu - 2) <= 2 * HETENYI_RTOL
+    assert abs(h["ratio"] - 2) <= 2 * HETENYI_RTOL
+
+
+def test_dipped_joint_p2_matches_jenkins_and_grows_with_speed():
+    rows = rj.p2_rows("tiny")
+    for r in rows:
+        assert abs(r["error"]) <= rj.P2_RTOL, r
+        assert r["losses"] == 0
+    lo, hi = rows[0], rows[-1]
+    ratio = (hi["P2"] - rj.P2_LOAD_N) / (lo["P2"] - rj.P2_LOAD_N)
+    assert abs(ratio / (hi["v"] / lo["v"]) - 1) <= rj.TREND_RTOL
+    # P1, the high-frequency peak, comes first and above P2 at the higher speed
+    assert hi["P1"] > hi["P2"] and hi["x1"] < hi["x2"]
+
+
+@needs_jit
+def test_pass_over_a_dipped_hinged_joint_compiled_equals_the_spec(monkeypatch):
+    feat = parse_features([{"kind": "rail_joint", "position_m": 12.3, "length_m": 0.6,
+                            "bending_stiffness_factor": 0.5, "hinge": True,
+                            "dip_angle_rad": 0.005, "dip_half_length_m": 0.3}])
+    # the absolute convergence test only: with the default relative one (1e-3 of the pads'
+    # force change over the step) this pass meets a convergence decision that the two
+    # backends take differently (a jump of 5 mN in 100 kN, 5e-8, at 12.03 m; before it they
+    # agree to 1e-12), so the 1e-10 comparison is made where no threshold moves with the
+    # state, and the default settings are held to the Newton tolerance's share (1e-6)
+    base = dataclasses.replace(rj.p2_config(), features=feat)
+    exact = dataclasses.replace(base, stepping=NewtonStepSettings(relative_tolerance=0.0))
+    # from the dip's entry over the hinge, 30 m/s: 1000 steps
+    spec = vehicle_pass.PassSpec(WheelSet((0.0,), (100e3,), 11.95, SpeedProfile.constant(
+        30.0)), end_m=12.7, output_every=5)
+    made = {}
+
+    def picked(system, dt, load, **kw):
+        made["s"] = make_stepper(system, dt, load, **kw)
+        return made["s"]
+    for cfg, tol in ((exact, TOL), (base, 1e-6)):
+        monkeypatch.setattr(vehicle_pass, "make_stepper", lambda s, dt, load, **kw:
+                            BatheStepper(s, dt, load, **kw))
+        a = vehicle_pass.run(cfg, spec)
+        monkeypatch.setattr(vehicle_pass, "make_stepper", picked)
+        b = vehicle_pass.run(cfg, spec)
+        assert isinstance(made["s"], compiled.CompiledBandStepper)
+        for name in ("contact_force_N", "rail_displacement_m", "pad_force_N",
+                     "pad_peak_force_N"):
+            x, y = getattr(a, name), getattr(b, name)
+            assert np.nanmax(np.abs(x - y)) <= tol * np.nanmax(np.abs(x)), (name, tol)
+        if tol == TOL:
+            assert a.newton_iterations_per_substep == b.newton_iterations_per_substep
+    # the joint is felt: the contact force departs from the static load by > 10 %
+    assert np.ptp(a.contact_force_N) > 0.1 * 100e3
+    assert a.features == ("rail_joint(position_m=12.3, length_m=0.6, bending_stiffness_factor="
+                          "0.5, hinge=True, dip_angle_rad=0.005, dip_half_length_m=0.3)",)
+    assert "joint dip" in a.roughness
 
 
 def test_hinged_element_has_no_end_moment_and_its_points_follow_it():
@@ -137,7 +156,6 @@ def test_hinged_element_has_no_end_moment_and_its_points_follow_it():
 
 def test_rail_points_on_a_ballasted_track_use_the_rail_dofs():
     """The sleeper dofs sit between the nodes' (w, theta): a point's rows must skip them."""
-    from railpad_sim.model.components import Support
     m = TrackModel(geometry=Geometry(bays=4), support=Support(type="ballasted"))
     pts = RailPoints(m)
     w, th, _ = m.dof_map

@@ -6,8 +6,10 @@ import dataclasses
 from typing import Any
 
 from railpad_sim.errors import ConfigError
-from railpad_sim.model import hanging  # noqa: F401  (registers the hanging_sleeper kind)
-from railpad_sim.model import joints  # noqa: F401  (registers the rail_joint kind)
+from railpad_sim.model import (
+    hanging,  # noqa: F401  (registers the hanging_sleeper kind)
+    joints,  # noqa: F401  (registers the rail_joint kind)
+)
 from railpad_sim.model.features import FACTOR_BOUNDS, FEATURE_KINDS, Feature
 from railpad_sim.model.params import check_number
 
