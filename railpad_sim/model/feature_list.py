@@ -37,6 +37,10 @@ def parse_feature(item: Any, where: str) -> Feature:
                 raise ConfigError(f"{where}.positions_m", value,
                                   "a non-empty list of positions (m)")
             kw[key] = tuple(check_number(f"{where}.positions_m", x) for x in value)
+        elif key.startswith("table_"):
+            if not isinstance(value, (list, tuple)) or not value:
+                raise ConfigError(f"{where}.{key}", value, "a non-empty list of numbers")
+            kw[key] = tuple(check_number(f"{where}.{key}", x) for x in value)
         elif key in ("layer",):
             kw[key] = value
         elif key == "hinge":

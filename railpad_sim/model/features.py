@@ -13,7 +13,11 @@ its left end (pad ``i`` at ``i d``). Kinds (:data:`FEATURE_KINDS`):
 - ``transition``: the ``layer`` (``pad`` or ``ballast``) stiffness and damping factors going
   linearly from 1 at ``start_m`` to ``stiffness_factor`` / ``damping_factor`` at
   ``start_m + length_m``, and staying there to the track's end (a transition onto a
-  stiffer or softer structure);
+  stiffer or softer structure); or from a table (``table_positions_m``,
+  ``table_stiffness_factors``, ``table_damping_factors``), linear between its rows and held
+  beyond its ends;
+- ``rail_joint`` (:mod:`railpad_sim.model.joints`): a zone of reduced rail bending stiffness,
+  a hinge, a dipped joint's geometry under every wheel;
 - ``random``: every pad's stiffness (``layer: pad``), sleeper's mass (``sleeper``) or ballast's
   stiffness (``ballast``) times a lognormal factor of mean 1 and coefficient of variation
   ``coefficient_of_variation``, correlated along the track as ``exp(-distance /
@@ -235,20 +239,32 @@ class BallastOverride(Feature):
 @dataclasses.dataclass(frozen=True)
 class Transition(Feature):
     """``layer`` stiffness and damping factors linear from 1 at ``start_m`` to the given
-    factors at ``start_m + length_m``, constant beyond."""
+    factors at ``start_m + length_m``, constant beyond; or, with ``table_positions_m``, from
+    a table: the factors ``table_stiffness_factors`` / ``table_damping_factors`` (default 1)
+    at those positions (m, increasing), linear between them and held beyond both ends."""
 
     kind: ClassVar[str] = "transition"
     keys: ClassVar[tuple[str, ...]] = ("layer", "start_m", "length_m", "stiffness_factor",
-                                       "damping_factor")
+                                       "damping_factor", "table_positions_m",
+                                       "table_stiffness_factors", "table_damping_factors")
     layer: str = "pad"
     start_m: float = 0.0
     length_m: float = 0.0
     stiffness_factor: float = 1.0
     damping_factor: float = 1.0
+    table_positions_m: tuple[float, ...] = ()
+    table_stiffness_factors: tuple[float, ...] = ()
+    table_damping_factors: tuple[float, ...] = ()
 
     def factors(self, track) -> np.ndarray:
         """(n_pads, 2): the stiffness and damping factor at every pad."""
         x = track.pad_x_m
+        if self.table_positions_m:
+            xs = np.asarray(self.table_positions_m, dtype=float)
+            n = xs.size
+            k = np.asarray(self.table_stiffness_factors or (1.0,) * n, dtype=float)
+            c = np.asarray(self.table_damping_factors or (1.0,) * n, dtype=float)
+            return np.stack([np.interp(x, xs, k), np.interp(x, xs, c)], axis=1)
         if self.length_m > 0:
             t = np.clip((x - self.start_m) / self.length_m, 0.0, 1.0)
         else:
@@ -256,11 +272,39 @@ class Transition(Feature):
         return np.stack([1 + t * (self.stiffness_factor - 1),
                          1 + t * (self.damping_factor - 1)], axis=1)
 
+    def _check_table(self, track):
+        w = self.where or "features"
+        linear = [k for k in ("start_m", "length_m", "stiffness_factor", "damping_factor")
+                  if getattr(self, k) != getattr(Transition, k)]
+        if linear:
+            raise self.error(linear[0], getattr(self, linear[0]), "not given with a table "
+                             "(table_positions_m): the table alone sets the factors")
+        xs = self.table_positions_m
+        length = float(track.pad_x_m[-1])
+        for x in xs:
+            check_number(f"{w}.table_positions_m", x, low=0.0, high=length)
+        if len(xs) < 2 or any(b <= a for a, b in zip(xs, xs[1:])):
+            raise self.error("table_positions_m", list(xs), "at least two positions (m), "
+                             "increasing")
+        if not self.table_stiffness_factors and not self.table_damping_factors:
+            raise self.error("table_stiffness_factors", [], "a factor per position "
+                             "(table_stiffness_factors and/or table_damping_factors)")
+        for key in ("table_stiffness_factors", "table_damping_factors"):
+            values = getattr(self, key)
+            if values and len(values) != len(xs):
+                raise self.error(key, list(values), f"one factor per position: {len(xs)}")
+            for v in values:
+                check_number(f"{w}.{key}", v, **FACTOR_BOUNDS)
+
     def _check(self, track):
         if self.layer not in ("pad", "ballast"):
             raise self.error("layer", self.layer, "pad or ballast")
         if self.layer == "ballast":
             _need_ballast(self, track)
+        if self.table_positions_m or self.table_stiffness_factors or \
+                self.table_damping_factors:
+            self._check_table(track)
+            return
         length = float(track.pad_x_m[-1])
         check_number(f"{self.where or 'features'}.start_m", self.start_m, low=0.0, high=length)
         check_number(f"{self.where or 'features'}.length_m", self.length_m, low=0.0,
@@ -268,6 +312,9 @@ class Transition(Feature):
 
     def claims(self, track):
         self._check(track)
+        if self.table_positions_m:
+            changed = np.any(self.factors(track) != 1.0, axis=1)
+            return [(self.layer, int(i)) for i in np.flatnonzero(changed)]
         return [(self.layer, int(i)) for i in np.flatnonzero(track.pad_x_m > self.start_m
                                                              - POSITION_TOLERANCE_M)]
 
