@@ -20,6 +20,9 @@
                                            # d / q (0.3 m: mid-span between two pads)
       ends: simply_supported               # simply_supported (the paper's) | absorbing (the
                                            # semi-infinite track's dynamic stiffness at each end)
+      features_file: ""                    # where the track is not uniform: a YAML file with a
+                                           # features: list (config/features_example.yaml,
+                                           # docs/models.md); "" = uniform
     support:
       type: slab                           # slab (rigid, the paper's) | ballasted
       sleeper_mass_kg: 140.0               # ballasted: half a sleeper per rail seat

@@ -23,6 +23,7 @@ from typing import Any
 import yaml
 
 from railpad_sim.errors import ConfigError
+from railpad_sim.io.features_file import config_with_features
 from railpad_sim.model.params import YAML12_FLOAT
 from railpad_sim.solve.steady import SettlingCriteria
 from railpad_sim.solve.track_config import TrackConfig
@@ -199,8 +200,10 @@ def load_section(path: str, node: str) -> dict[str, Any]:
 
 
 def load_track_config(path: str | None = None) -> TrackConfig:
-    """Track model of the ``track_node`` section of ``path`` (default: the packaged file)."""
-    return TrackConfig.from_flat(load_section(path or default_config_path(), "track_node"))
+    """Track model of the ``track_node`` section of ``path`` (default: the packaged file),
+    with the features of its ``track.features_file`` if set."""
+    flat = load_section(path or default_config_path(), "track_node")
+    return config_with_features(TrackConfig.from_flat(flat), flat)
 
 
 def load_settling(path: str | None = None) -> SettlingCriteria:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
+from railpad_sim.io.features_file import config_with_features
 from railpad_sim.solve.backends import jit
 from railpad_sim.solve.static import solve_static
 from railpad_sim.solve.track_config import TrackConfig
@@ -23,13 +24,19 @@ from railpad_sim.sweep.track_settings import (
 from ..errors import LoadRejected, RailpadSimError
 
 
+def track_config(flat: dict) -> TrackConfig:
+    """The track of ``flat``: its parameter groups and the features of its
+    ``track.features_file`` (read now; a bad file is a one-line ConfigError)."""
+    return config_with_features(TrackConfig.from_flat(flat), flat)
+
+
 def build(flat: dict, command: LoadCommand | None = None) -> TrackSimulation:
     """A simulation of the model in ``flat`` under ``command`` (default: the start-up load)."""
     integ = Integration.from_flat(flat)
     if command is None:
         load = InitialLoad.from_flat(flat)
         command = LoadCommand(load.static_N, load.amplitude_N, load.frequency_Hz)
-    config = TrackConfig.from_flat(flat)
+    config = track_config(flat)
     sim = TrackSimulation(config, integ.dt_s, integ.min_steps_per_period, command=command,
                           restart_from_rest=Commands.from_flat(flat).restart_from_rest)
     sim.record_at(transfer_positions_m(config, Publishing.from_flat(flat)),
@@ -66,7 +73,7 @@ def plan_change(sim: TrackSimulation, flat: dict, changes: dict) -> tuple:
     for a change the node must refuse; changes nothing."""
     for group in NODE_GROUPS:           # every value valid, before anything is done
         group.from_flat(flat)
-    config, integ = TrackConfig.from_flat(flat), Integration.from_flat(flat)
+    config, integ = track_config(flat), Integration.from_flat(flat)
     il = InitialLoad.from_flat(flat)
     load_changed = any(n.startswith("load.") for n in changes)
     command = LoadCommand(il.static_N, il.amplitude_N, il.frequency_Hz)

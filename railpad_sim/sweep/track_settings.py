@@ -8,6 +8,7 @@ import dataclasses
 import numpy as np
 
 from railpad_sim.errors import ConfigError
+from railpad_sim.io.features_file import TrackFeatures
 from railpad_sim.model.params import ParamGroup, param
 from railpad_sim.solve.steady import SettlingCriteria
 from railpad_sim.solve.track_config import TRACK_GROUPS
@@ -107,7 +108,7 @@ class Stepping(ParamGroup):
 LOAD_PARAMS = {"static_load_N": "load.static_N", "amplitude_N": "load.amplitude_N",
                "frequency_Hz": "load.frequency_Hz"}
 
-MODEL_GROUPS = TRACK_GROUPS + (Integration,)
+MODEL_GROUPS = TRACK_GROUPS + (TrackFeatures, Integration)
 NODE_GROUPS = (Pacing, Publishing, InitialLoad, Commands, Stepping, SettlingCriteria, WheelParams)
 ALL_GROUPS = MODEL_GROUPS + NODE_GROUPS
 
