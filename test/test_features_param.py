@@ -2,6 +2,8 @@
 its parameters, validated at start-up and on change; a bad file is a one-line error and the
 running simulation is left as it was. In process (track_changes, io.config), and one test
 that starts the installed node with a missing file."""
+import os
+
 import numpy as np
 import pytest
 
@@ -10,8 +12,6 @@ from railpad_sim.io.config import default_config_path, load_section, load_track_
 from railpad_sim.io.features_file import load_features
 from railpad_sim.model.track import TrackModel
 from railpad_sim.sweep import track_changes
-
-import os
 
 EXAMPLE = os.path.join(os.path.dirname(__file__), "..", "config", "features_example.yaml")
 JOINT = "features:\n  - {kind: rail_joint, position_m: 12.3, hinge: true}\n"
