@@ -129,8 +129,9 @@ def test_pass_over_a_dipped_hinged_joint_compiled_equals_the_spec(monkeypatch):
             assert a.newton_iterations_per_substep == b.newton_iterations_per_substep
     # the joint is felt: the contact force departs from the static load by > 10 %
     assert np.ptp(a.contact_force_N) > 0.1 * 100e3
-    assert a.features == ("rail_joint(position_m=12.3, length_m=0.6, bending_stiffness_factor="
-                          "0.5, hinge=True, dip_angle_rad=0.005, dip_half_length_m=0.3)",)
+    assert [f.description for f in a.features] == [
+        "rail_joint(position_m=12.3, length_m=0.6, bending_stiffness_factor=0.5, hinge=True, "
+        "dip_angle_rad=0.005, dip_half_length_m=0.3)"]
     assert "joint dip" in a.roughness
 
 

@@ -14,10 +14,14 @@ from railpad_sim.errors import ConfigError
 from railpad_sim.model.feature_list import parse_features
 from railpad_sim.model.track import Geometry, TrackModel
 from railpad_sim.solve.static import solve_static
-from railpad_sim.verification.pages.track_features import DENSE_RTOL, _law, dense_static
-
-TABLE = {"kind": "transition", "layer": "pad", "table_positions_m": [20.0, 24.0, 30.0, 36.0],
-         "table_stiffness_factors": [1.0, 3.0, 4.0, 0.5]}
+from railpad_sim.verification.pages.track_features import (
+    DENSE_RTOL,
+    TABLE,
+    TABLE_LOADS_AT_M,
+    _law,
+    dense_static,
+    table_model,
+)
 
 
 def model(features, bays=100, load_at_m=30.0):
@@ -49,9 +53,9 @@ def test_table_factors_are_linear_between_rows_and_held_beyond():
     assert np.all(np.asarray(m.pad_laws.damping_c0_N_s_per_m) == m.pad.damping_c0_N_s_per_m)
 
 
-@pytest.mark.parametrize("load_at_m", [18.0, 24.0, 30.0, 33.0, 42.0])
+@pytest.mark.parametrize("load_at_m", TABLE_LOADS_AT_M)
 def test_static_deflection_over_a_table_equals_the_dense_assembly(load_at_m):
-    m = model([TABLE], load_at_m=load_at_m)
+    m = table_model(load_at_m)
     w = m.node_displacements_m(solve_static(m, 80e3).u_m)
     ref = dense_static(m, 80e3)[0]
     assert np.max(np.abs(w - ref)) <= DENSE_RTOL * np.max(np.abs(ref))

@@ -23,7 +23,8 @@ def spectrum(result):
 
 def summary(result) -> dict:
     """Per pass: peak and RMS contact force, dynamic amplification over the static load,
-    losses of contact, the peak pad force and the sleeper-passing frequency v/d."""
+    losses of contact, the peak pad force, the sleeper-passing frequency v/d and the track's
+    features (description, from_m, to_m; [] on a uniform track)."""
     F = result.contact_force_N
     P = np.asarray(result.spec.wheels.loads_N)
     out = {"peak_contact_force_N": float(F.max()) if F.size else math.nan,
@@ -34,7 +35,8 @@ def summary(result) -> dict:
            "pad_separations": int(result.pad_separations),
            "peak_pad_force_N": float(np.nanmax(result.pad_peak_force_N))
            if np.isfinite(result.pad_peak_force_N).any() else math.nan,
-           "sleeper_passing_Hz": float(np.mean(result.speed_m_s) / result.pad_spacing_m)}
+           "sleeper_passing_Hz": float(np.mean(result.speed_m_s) / result.pad_spacing_m),
+           "features": [f.to_json() for f in getattr(result, "features", ())]}
     f, a = spectrum(result)
     if f.size > 2:
         out["spectrum_peak_Hz"] = float(f[1:][np.argmax(a[1:])])
@@ -63,7 +65,8 @@ def write_csv(path: str, result) -> str:
 
 def plot(path: str, result, title: str = "") -> None:
     """Contact force against distance (every wheel), its spectrum with v/d marked, and the
-    pad-force envelope along the rail beside the static pad forces."""
+    pad-force envelope along the rail beside the static pad forces; the track's features
+    shaded along both distance axes."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -71,6 +74,12 @@ def plot(path: str, result, title: str = "") -> None:
     for j in range(result.contact_force_N.shape[1]):
         ax[0].plot(result.wheel_x_m[:, j], result.contact_force_N[:, j] / 1e3,
                    label=f"wheel {j}")
+    features = getattr(result, "features", ())
+    x = result.wheel_x_m
+    if x.size:          # the features on the distance the wheels covered
+        lo, hi = float(np.min(x)), float(np.max(x))
+        report.mark_features(ax[0], [f for f in features if f.to_m >= lo and f.from_m <= hi])
+        ax[0].set_xlim(lo, hi)
     ax[0].set_xlabel("wheel position (m)")
     ax[0].set_ylabel("contact force (kN)")
     ax[0].legend(loc="best")
@@ -85,6 +94,7 @@ def plot(path: str, result, title: str = "") -> None:
     ax[1].set_ylabel("contact force, wheel 0 (N)")
     ax[2].plot(result.pad_x_m, result.pad_peak_force_N / 1e3, ".-", label="peak over the pass")
     ax[2].plot(result.pad_x_m, result.static_pad_force_N / 1e3, ":", label="static at start")
+    report.mark_features(ax[2], features)
     ax[2].set_xlabel("pad position (m)")
     ax[2].set_ylabel("pad force (kN)")
     ax[2].legend(loc="best")

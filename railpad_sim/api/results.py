@@ -47,6 +47,10 @@ class StaticResult:
     gamma), ``compression_m`` the compression from the clip-preload equilibrium. Per rail node:
     ``node_x_m`` the position from the load (m) and ``displacement_m`` the static displacement
     (m, downwards positive). ``iterations`` and ``residual_N`` are the Newton solve's.
+    ``support_force_N`` per sleeper the force (N) its support carries: the ballast's (a
+    hanging sleeper's contact) on a ballasted track, the pad's on the slab; ``features`` the
+    track's features (:class:`railpad_sim.model.features.FeatureSpan`, () on a uniform track;
+    positions from the rail's left end, where pad 0 is).
 
     >>> import railpad_sim as rs
     >>> st = rs.Track(bays=40).static(100e3)
@@ -64,6 +68,8 @@ class StaticResult:
     iterations: int
     residual_N: float
     middle_pad: int
+    support_force_N: np.ndarray | None = None
+    features: tuple = ()
 
     @property
     def load_point_displacement_m(self) -> float:
@@ -81,6 +87,7 @@ class StaticResult:
         """The ``railpad-sim static --json`` entry of this load (docs/contracts.md)."""
         pads = self.pads_from_load()
         return {"static_load_N": self.static_load_N, "iterations": self.iterations,
+                "features": [f.to_json() for f in self.features],
                 "pads": [{"x_m": float(x), "preload_N": float(p), "stiffness_N_per_m": float(k)}
                          for x, p, k in zip(pads["x_m"], pads["preload_N"],
                                             pads["stiffness_N_per_m"])]}
@@ -115,6 +122,8 @@ class ReceptanceResult(ReceptanceView):
     frequency_Hz: np.ndarray
     receptance_m_per_N: np.ndarray
     settled: np.ndarray
+    #: the track's features (:class:`railpad_sim.model.features.FeatureSpan`; () uniform)
+    features: tuple = ()
 
     @property
     def amplitude_dB_re_1m_per_N(self) -> np.ndarray:

@@ -9,6 +9,7 @@ import numpy as np
 from railpad_sim.io.config import load_track_config
 from railpad_sim.model.feature_list import parse_features
 from railpad_sim.model.features import Feature
+from railpad_sim.model.hanging import support_forces_N
 from railpad_sim.model.params import check_number
 from railpad_sim.model.roughness import parse as parse_roughness
 from railpad_sim.model.track import TrackModel
@@ -159,7 +160,9 @@ class Track:
             preload_N=st.preload_N, stiffness_N_per_m=st.stiffness_N_per_m,
             compression_m=st.pad_compression_m, node_x_m=m.node_x_m - m.load_x_m,
             displacement_m=m.node_displacements_m(st.u_m), iterations=st.iterations,
-            residual_N=st.residual_N, middle_pad=m.middle_pad)
+            residual_N=st.residual_N, middle_pad=m.middle_pad,
+            support_force_N=support_forces_N(m, st.u_m, st.preload_N),
+            features=m.active_features)
 
     def receptance(self, frequency_Hz, static_load_N: float | Sequence[float] = 0.0,
                    method: str = "frequency", at_m: float = 0.0, settling=None,
@@ -189,7 +192,8 @@ class Track:
             return ReceptanceResult(method=method, at_m=0.0, static_load_N=table.static_load_N,
                                     frequency_Hz=table.frequency_Hz,
                                     receptance_m_per_N=table.receptance_m_per_N,
-                                    settled=table.settled)
+                                    settled=table.settled,
+                                    features=self._model.active_features)
         if method != "frequency":
             raise ConfigError("at_m", at_m, f"0 with method = {method!r} (transfer "
                               "receptances come from the 'frequency' method only)")
@@ -212,6 +216,7 @@ class Track:
         (200, True)
         """
         th = time_response.run(self._config, load_history, duration_s, dt_s, output_every, progress)
+        th = dataclasses.replace(th, features=self._model.active_features)
         return Response(**{f.name: getattr(th, f.name) for f in dataclasses.fields(th)})
 
     def nonlinear_receptance(self, frequency_Hz, static_load_N: float | Sequence[float],
@@ -361,7 +366,8 @@ class Track:
                                 static_load_N=np.repeat(loads, freqs.size),
                                 frequency_Hz=np.tile(freqs, loads.size),
                                 receptance_m_per_N=H.ravel(),
-                                settled=np.ones(H.size, dtype=bool))
+                                settled=np.ones(H.size, dtype=bool),
+                                features=m.active_features)
 
     def __repr__(self) -> str:
         g = self._config.geometry

@@ -160,6 +160,19 @@ def track_config(args):
     return config
 
 
+def features_text(features) -> str:
+    """The active features (FeatureSpans) as one line: ``kind(keys) at A-B m; ...``."""
+    return "; ".join(f"{f.description} at {f.from_m:g}" + (f"-{f.to_m:g}" if f.to_m > f.from_m
+                                                           else "") + " m" for f in features)
+
+
+def note_features(config) -> None:
+    """One stderr line naming the track's features, if it has any (the results say so)."""
+    features = config.model().active_features
+    if features:
+        print(f"note: track features: {features_text(features)}", file=sys.stderr)
+
+
 CONFIG_HELP = "parameters YAML (default: the packaged config/track.yaml)"
 
 
@@ -173,4 +186,6 @@ def add_features_option(parser) -> None:
     """``--features FILE``: where the track is not uniform (:mod:`railpad_sim.model.features`)."""
     parser.add_argument("--features", metavar="FILE", default=None,
                         help="YAML file with a features: list (pad, sleeper, ballast, "
-                             "transition, random; positions in m from the rail's left end)")
+                             "transition, random, hanging_sleeper, rail_joint; positions in m "
+                             "from the rail's left end); replaces the config's "
+                             "track.features_file")

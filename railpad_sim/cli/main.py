@@ -26,6 +26,8 @@ from railpad_sim.cli.args import (
     add_config_option,
     add_features_option,
     check_outputs,
+    features_text,
+    note_features,
     parse_frequencies,
 )
 from railpad_sim.cli.args import ArgumentParser as _Parser
@@ -45,11 +47,21 @@ from railpad_sim.verification import command as verification
 
 
 def cmd_static(args) -> int:
-    track = Track(_track_config(args))
-    results = [track.static(p0).to_json() for p0 in args.load]
+    check_outputs(args)
+    config = _track_config(args)
+    track = Track(config)
+    statics = [track.static(p0) for p0 in args.load]
+    results = [st.to_json() for st in statics]
+    if args.plot:
+        g = config.geometry
+        report.plot_support_forces(args.plot, statics, statics[0].features if statics else (),
+                                   title=f"static support forces, {g.bays} bays of "
+                                         f"{g.pad_spacing_m:g} m, {config.support.type}")
     if args.json:
         print(json.dumps({"results": results}))
         return 0
+    if statics and statics[0].features:
+        print(f"features: {features_text(statics[0].features)}")
     for r in results:
         print(f"static load {r['static_load_N']:g} N: {r['iterations']} Newton iterations")
         print(f"  {'x_m':>8} {'preload_N':>12} {'stiffness_N_per_m':>18}")
@@ -115,6 +127,7 @@ def cmd_receptance(args) -> int:
                          f"not allowed: at most {MAX_POINTS}")
     check_outputs(args)
     config = _track_config(args)
+    note_features(config)
     if args.at is not None or args.quantity != "receptance":
         if config.nonlinear_pads and args.method == "time":
             raise UsageError("argument --at/--quantity: not allowed with nonlinear pads: "
@@ -195,6 +208,7 @@ def _report_nonlinear(args, config, table) -> int:
 def cmd_response(args) -> int:
     check_outputs(args)
     config = _track_config(args)
+    note_features(config)
     try:
         history = LoadHistory(args.load_history, args.load, args.initial_load, args.ramp_time,
                               args.amplitude, args.frequency)
@@ -244,6 +258,7 @@ def cmd_response(args) -> int:
 def cmd_decay(args) -> int:
     check_outputs(args)
     config = _track_config(args)
+    note_features(config)
     low, high = args.bands
     if high < low:
         raise UsageError(f"argument --bands: {low:g} {high:g} is not allowed: LOW_HZ <= HIGH_HZ")
@@ -288,6 +303,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--pads", type=_finite("pads", 0, high=MAX_BAYS, integer=True), default=6,
                    help="pads to print from the load (text mode), default 6")
     s.add_argument("--json", action="store_true", help="print one JSON object")
+    s.add_argument("--plot", help="write a PNG of the static support force of every sleeper "
+                                  "along the track (one line per load, features marked)")
     add_config_option(s)
     add_features_option(s)
     s.set_defaults(func=cmd_static)

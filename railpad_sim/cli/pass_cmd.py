@@ -7,7 +7,12 @@ import sys
 
 from railpad_sim.analysis.pass_summary import plot, summary, write_csv
 from railpad_sim.api import Track
-from railpad_sim.cli.args import add_config_option, add_features_option, check_outputs
+from railpad_sim.cli.args import (
+    add_config_option,
+    add_features_option,
+    check_outputs,
+    features_text,
+)
 from railpad_sim.cli.args import finite as _finite
 from railpad_sim.cli.args import progress as _progress
 from railpad_sim.cli.args import track_config as _track_config
@@ -73,7 +78,9 @@ def cmd_pass(args) -> int:
           f"the static load), RMS {s['rms_contact_force_N'] / 1e3:.3f} kN; "
           f"{s['losses_of_contact']} loss(es) of contact; peak pad force "
           f"{s['peak_pad_force_N'] / 1e3:.3f} kN; {s['pad_separations']} pad separation(s); "
-          f"sleeper passing v/d = {s['sleeper_passing_Hz']:.2f} Hz", file=sys.stderr)
+          f"sleeper passing v/d = {s['sleeper_passing_Hz']:.2f} Hz"
+          + (f"; track features: {features_text(result.features)}" if result.features else ""),
+          file=sys.stderr)
     if not args.csv:
         print(json.dumps(s))
     return 0

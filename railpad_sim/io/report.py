@@ -416,3 +416,46 @@ def plot_history(path: str, history, pads: int = 2, title: str = "") -> None:
     if title:
         ax_u.set_title(title)
     _save(fig, path)
+
+
+def mark_features(ax, features, label: bool = True) -> None:
+    """Shade where each feature acts (``features``: FeatureSpans, m from the rail's left end)
+    on an axis whose x is the position along the rail, its kind written at the top; a
+    feature at one point is a dashed line. ``label``: one legend entry for them all."""
+    first = label
+    for f in features:
+        kw = {"color": "tab:orange", "label": "features" if first else None}
+        if f.to_m > f.from_m:
+            ax.axvspan(f.from_m, f.to_m, alpha=0.15, lw=0, **kw)
+        else:
+            ax.axvline(f.from_m, ls="--", lw=0.8, alpha=0.7, **kw)
+        ax.annotate(f.description.split("(")[0], ((f.from_m + f.to_m) / 2, 1.0),
+                    xycoords=("data", "axes fraction"), fontsize=6, ha="center", va="bottom",
+                    rotation=90, color="tab:orange", annotation_clip=True)
+        first = False
+
+
+def support_figure(results, features=()):
+    """The static force each sleeper's support carries (kN) along the track, one line per
+    static load (:class:`railpad_sim.api.StaticResult` with ``support_force_N``), features
+    marked."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(9, 4.5))
+    for r in results:
+        x = np.asarray(r.pad_x_m) - float(r.pad_x_m[0])     # from the rail's left end
+        ax.plot(x, np.asarray(r.support_force_N) / 1e3, ".-", ms=3,
+                label=f"P0 = {r.static_load_N / 1e3:g} kN")
+    mark_features(ax, features)
+    ax.set_xlabel("position along the rail from its left end (m)")
+    ax.set_ylabel("static support force per sleeper (kN)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig
+
+
+def plot_support_forces(path: str, results, features=(), title: str = "") -> None:
+    """:func:`support_figure` written to ``path`` (PNG)."""
+    fig = support_figure(results, features)
+    if title:
+        fig.axes[0].set_title(title, fontsize=9)
+    _save(fig, path)

@@ -74,6 +74,26 @@ class TrackLayout:
                 and all(g is None for g in self.gaps) and not self.hinges)
 
 
+@dataclasses.dataclass(frozen=True)
+class FeatureSpan:
+    """A feature active on a track, as the results report it: its one-line ``description``
+    (:meth:`Feature.describe`) and where it acts, ``from_m`` to ``to_m`` (m from the rail's
+    left end)."""
+
+    description: str
+    from_m: float
+    to_m: float
+
+    def to_json(self) -> dict:
+        return {"feature": self.description, "from_m": self.from_m, "to_m": self.to_m}
+
+
+def active_features(track) -> tuple[FeatureSpan, ...]:
+    """The track's features as the results report them (() on a uniform track)."""
+    return tuple(FeatureSpan(f.describe(), *(round(float(x), 9) for x in f.span_m(track)))
+                 for f in track.features)
+
+
 FEATURE_KINDS: dict[str, type[Feature]] = {}
 
 
@@ -109,6 +129,18 @@ class Feature:
         """Roughness profiles it puts under every wheel (:mod:`railpad_sim.model.roughness`; a
         dipped rail joint's geometry)."""
         return []
+
+    def span_m(self, track) -> tuple[float, float]:
+        """(from, to) (m from the left end) of what it changes, for the results and plots:
+        the extent of its claims (a pad's position, a rail element's span)."""
+        L = track.geometry.element_length_m
+        xs: list[float] = []
+        for layer, i in self.claims(track):
+            if layer == "rail":
+                xs += [i * L, (i + 1) * L]
+            else:
+                xs.append(_claim_x(track, (layer, i)))
+        return (min(xs), max(xs)) if xs else (0.0, float(track.node_x_m[-1]))
 
     def describe(self) -> str:
         """One line naming it for the results (which features were active)."""

@@ -149,3 +149,12 @@ def ballast_forces_N(track, u_m) -> np.ndarray:
         if track.sleeper_dofs[i] >= 0:
             out[i] = s.ballast_stiffness_N_per_m * (us[i] if g is None else max(us[i] - g, 0.0))
     return out
+
+
+def support_forces_N(track, u_m, pad_force_N) -> np.ndarray:
+    """Static force (N) each sleeper's support carries: its ballast's
+    (:func:`ballast_forces_N`) on a ballasted track, its pad's (``pad_force_N``, total) on
+    the slab."""
+    if track.ballasted:
+        return ballast_forces_N(track, u_m)
+    return np.asarray(pad_force_N, dtype=float).copy()

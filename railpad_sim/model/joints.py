@@ -116,6 +116,18 @@ class RailJoint(Feature):
         if node is not None:
             layout["hinges"].append(node - 1)
 
+    def span_m(self, track):
+        """The zone, the hinge and the dip together (m)."""
+        x = float(self.position_m)
+        lo = hi = x
+        L = track.geometry.element_length_m
+        for e in self.elements(track):
+            lo, hi = min(lo, e * L), max(hi, (e + 1) * L)
+        d = self.dip(track)
+        if d is not None:
+            lo, hi = min(lo, x - d.half_length_m), max(hi, x + d.half_length_m)
+        return lo, hi
+
     def roughness(self, track):
         d = self.dip(track)
         return [] if d is None else [d]

@@ -36,7 +36,7 @@ from railpad_sim.model.components import (
     end_impedance,
     hinge_transform,
 )
-from railpad_sim.model.features import layout_of
+from railpad_sim.model.features import active_features, layout_of
 from railpad_sim.model.pad import PadLaw, PadLaws
 from railpad_sim.model.params import ParamGroup, param
 
@@ -180,6 +180,12 @@ class TrackModel:
             own.append(Sleepers(lay.supports, lay.gaps))
         own.append(Railpads())
         return tuple(own) + self._feature_components
+
+    @cached_property
+    def active_features(self) -> tuple:
+        """The features as the results report them
+        (:class:`railpad_sim.model.features.FeatureSpan`: description, from, to)."""
+        return active_features(self)
 
     @cached_property
     def feature_roughness(self) -> tuple:

@@ -78,6 +78,8 @@ class TimeHistory:
     separations: int                # contact -> separated events over the run (nonlinear)
     newton_iterations_per_substep: float
     extrapolation: str | None
+    #: the track's features (:class:`railpad_sim.model.features.FeatureSpan`; () uniform)
+    features: tuple = ()
 
 
 def run(config: TrackConfig, history: LoadHistory, duration_s: float, dt_s: float,

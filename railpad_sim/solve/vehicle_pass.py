@@ -99,8 +99,9 @@ class PassResult:
     newton_iterations_per_substep: float
     wall_s: float
     roughness: str
-    #: the track's features active in the pass, one line each (() on a uniform track)
-    features: tuple[str, ...] = ()
+    #: the track's features active in the pass (FeatureSpan: description, from_m, to_m; ()
+    #: on a uniform track)
+    features: tuple = ()
 
     @property
     def simulated_s(self) -> float:
@@ -453,5 +454,5 @@ def run(config: TrackConfig, spec: PassSpec,
         n_steps=wp.step, newton_iterations_per_substep=wp.newton_iterations_per_substep,
         wall_s=wp.wall_s,
         roughness=getattr(wp.roughness, "describe", type(wp.roughness).__name__),
-        features=tuple(f.describe() for f in model.features))
+        features=model.active_features)
 

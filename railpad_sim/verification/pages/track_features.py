@@ -136,6 +136,33 @@ def run_far(size: str) -> Outcome:
                    f"{FAR_RTOL:g}", table, metrics={"max_relative_difference": worst})
 
 
+#: the transition from a table: stiffening then softening (slab, linear pads)
+TABLE = {"kind": "transition", "layer": "pad", "table_positions_m": [20.0, 24.0, 30.0, 36.0],
+         "table_stiffness_factors": [1.0, 3.0, 4.0, 0.5]}
+TABLE_LOADS_AT_M = (18.0, 24.0, 30.0, 33.0, 42.0)
+
+
+def table_model(load_at_m: float):
+    mid = BAYS * 0.6 / 2
+    return TrackModel(geometry=Geometry(bays=BAYS, load_offset_m=load_at_m - mid),
+                      pad=_law(), features=parse_features([TABLE]))
+
+
+def run_table(size: str) -> Outcome:
+    rows = []
+    for x in TABLE_LOADS_AT_M:
+        m = table_model(x)
+        w = m.node_displacements_m(solve_static(m, LOAD_N).u_m)
+        ref = dense_static(m, LOAD_N)[0]
+        rows.append((x, float(np.max(np.abs(w - ref)) / np.max(np.abs(ref)))))
+    worst = max(e for _, e in rows)
+    table = Table(["load at (m)", "largest difference (rel.)"],
+                  [[f"{x:g}", f"{e:.1e}"] for x, e in rows])
+    return Outcome(worst <= DENSE_RTOL, f"largest relative difference {worst:.1e} over "
+                   f"{len(rows)} load positions, allowed {DENSE_RTOL:g}", table,
+                   metrics={"max_relative_difference": worst})
+
+
 #: the hanging sleeper: under the load, ballasted track of GAP_BAYS bays, linear pads
 GAP_M, GAP_BAYS = 0.3e-3, 40
 GAP_RTOL = 1e-6
@@ -181,7 +208,7 @@ def run_gap(size: str) -> Outcome:
 
 PAGE = Page(
     id="track_features",
-    title="A track that is not uniform: a stiffness transition, a hanging sleeper",
+    title="A track that is not uniform: stiffness transitions, a hanging sleeper",
     intro=("Features (railpad_sim.model.features) change the properties of pads, sleepers and rail "
            "elements at given positions; the assembly loops over the components with their "
            f"per-position data. Here the pads' stiffness rises linearly by {STIFFENING:g}x "
@@ -196,6 +223,11 @@ PAGE = Page(
         Case("far_field", "Far from the transition each side is a uniform track",
              "uniform tracks of the softer and the stiffer pads, solved separately",
              f"{FAR_RTOL:g} relative at the load point", FAR_WHY, run_far),
+        Case("table", "Static deflection on a transition from a table against a dense "
+             "assembly", "the same discrete track (the pads' a1 interpolated from the table "
+             f"{TABLE['table_positions_m']} m, factors {TABLE['table_stiffness_factors']}) "
+             "assembled and solved densely in this page", f"{DENSE_RTOL:g} of the largest "
+             "displacement", DENSE_WHY, run_table),
         Case("gap_closure", "A hanging sleeper's gap closes at the hand-calculated load",
              "P_c = gap / w1, w1 the flexibility of the track without that sleeper's "
              "ballast (dense assembly in this page)", f"closure within P_c (1 -+ "
