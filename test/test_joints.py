@@ -216,3 +216,29 @@ def test_features_describe_themselves():
     f = parse_features([{"kind": "rail_joint", "position_m": 12.0, "hinge": True}])[0]
     assert f.describe() == "rail_joint(position_m=12.0, hinge=True)"
     assert dataclasses.replace(f, hinge=False).describe() == "rail_joint(position_m=12.0)"
+
+
+def test_a_slow_pass_on_a_ballasted_track_loads_the_rail_not_the_sleepers():
+    """The wheel's load at a node equals the track's own point load there (its load dof, not
+    RailPoints): a 0.5 m/s pass (nonlinear pads, tau 1 ms, the wheel's force prescribed),
+    rows where the wheel stands on a node, the pad forces near it against solve_static with
+    the load offset to that node, within 1 % (the quasi-static tolerance of the
+    moving_wheels page: inertia and the pads' relaxation at 0.5 m/s)."""
+    from railpad_sim.model.pad_dynamics import PadDynamics
+    from railpad_sim.solve.track_config import TrackConfig
+    cfg = TrackConfig(geometry=Geometry(bays=40), support=Support(type="ballasted"),
+                      pad_dynamics=PadDynamics(dynamic_model="nonlinear",
+                                               relaxation_time_s=1e-3))
+    start = 11.7                                     # a node; nodes every 0.3 m = 600 steps
+    spec = vehicle_pass.PassSpec(WheelSet((0.0,), (90e3,), start, SpeedProfile.constant(0.5)),
+                                 pad_model="nonlinear", wheel_model="force", dt_s=1e-3,
+                                 end_m=start + 0.6, output_every=600)
+    r = vehicle_pass.run(cfg, spec)
+    near = slice(16, 25)
+    assert r.time_s.size == 2
+    for row in range(r.time_s.size):
+        x = r.wheel_x_m[row, 0]
+        at = TrackModel(geometry=Geometry(bays=40, load_offset_m=round(x - 12.0, 9)),
+                        support=cfg.support)
+        st = solve_static(at, 90e3)
+        np.testing.assert_allclose(r.pad_force_N[row, near], st.preload_N[near], rtol=1e-2)
