@@ -8,7 +8,10 @@ output spacing ``railpad-sim pass`` picks for the full pass (at most 5000 rows),
 per step, beside (a) the same track and pads under a fixed harmonic load at the middle pad (the
 nonlinear-pad stepping cost without a moving wheel), (b) the prescribed moving force without
 wheel mass and (c) the case on the shortest track a 60 m pass fits on (60 m plus the 10-bay
-margins). All run in this process after a warm-up (compilation is not timed), each timed by
+margins) and (d) the case on the same track with the features of
+``config/features_example.yaml`` (a worn pad, a dipped joint with a reduced-EI zone, a table
+transition: per-pad laws in the kernel, the dip in the wheel's roughness), for issue 28's speed
+check (a track with features steps within 1.1x of the uniform one). All run in this process after a warm-up (compilation is not timed), each timed by
 wall clock and by this process's CPU time (the machine is shared: the CPU figure is what an
 idle core would take). Prints microseconds per step and the ratio simulated / time (> 1: faster
 than real time); asserts nothing. ``--repeats N`` rounds over all cases, interleaved (default 3
@@ -33,6 +36,7 @@ sys.path.insert(0, os.path.join(ROOT, "bench"))
 
 from summary import row as summary_row  # noqa: E402
 
+from railpad_sim.io.features_file import load_features  # noqa: E402
 from railpad_sim.model.pad_dynamics import PadDynamics  # noqa: E402
 from railpad_sim.solve import nonlinear  # noqa: E402
 from railpad_sim.solve.loads import HarmonicPointLoad  # noqa: E402
@@ -96,19 +100,22 @@ def main() -> None:
     bays = 2 * math.ceil((PASS_M + 1.0 + 2 * MARGIN_BAYS * g.pad_spacing_m) / g.pad_spacing_m
                          / 2 + 1e-9)
     short = dataclasses.replace(config, geometry=dataclasses.replace(g, bays=bays))
+    featured = dataclasses.replace(config, features=load_features(
+        os.path.join(ROOT, "config", "features_example.yaml")))
     full_steps = int(round(PASS_M / V / DT))
     every = max(1, full_steps // 5000)          # railpad-sim pass's output spacing
     steps = int(round(dist / V / DT))
     print(f"dt {DT * 1e6:g} us, {V:.2f} m/s; full case: {PASS_M:g} m = {full_steps} steps "
           f"({PASS_M / V:.3f} s simulated), a row every {every} steps; timing {dist:g} m = "
           f"{steps} steps; wall and CPU time (this process)")
-    for cfg in (config, short):
+    for cfg in (config, short, featured):
         a_pass(cfg, "hertz", 0.02, 1)                       # warm-up: compile or load
         a_pass(cfg, "force", 0.02, 1)
     cases = (("moving prescribed force, nonlinear pads", config, "force"),
              ("wheel mass + Hertz, nonlinear pads (CASE)", config, "hertz"),
              (f"the case on {bays * g.pad_spacing_m:g} m (shortest for {PASS_M:g} m)", short,
-              "hertz"))
+              "hertz"),
+             ("the case with config/features_example.yaml", featured, "hertz"))
     fixed: list[tuple[float, float]] = []
     runs: dict[str, list[tuple[float, float]]] = {label: [] for label, _, _ in cases}
     for _ in range(repeats):    # round-robin: the machine's drift falls on every case alike
