@@ -6,18 +6,18 @@ pads, dt = 25 us, on the default 120 m track; the full case is a 60 m pass (86 4
 benchmark times a slice of it (``--distance``, default 6 m; ``--full`` for all 60 m) with the
 output spacing ``railpad-sim pass`` picks for the full pass (at most 5000 rows), and extrapolates
 per step, beside (a) the same track and pads under a fixed harmonic load at the middle pad (the
-nonlinear-pad stepping cost without a moving wheel), (b) the prescribed moving force without
-wheel mass and (c) the case on the shortest track a 60 m pass fits on (60 m plus the 10-bay
-margins) and (d) the case on the same track with the features of
-``config/features_example.yaml`` (a worn pad, a dipped joint with a reduced-EI zone, a table
-transition: per-pad laws in the kernel, the dip in the wheel's roughness), for issue 28's speed
-check (a track with features steps within 1.1x of the uniform one). All run in this process after a warm-up (compilation is not timed), each timed by
-wall clock and by this process's CPU time (the machine is shared: the CPU figure is what an
-idle core would take). Prints microseconds per step and the ratio simulated / time (> 1: faster
-than real time); asserts nothing. ``--repeats N`` rounds over all cases, interleaved (default 3
-with ``--full``): the best round and the median (this machine's speed drifts by up to 2x within
-minutes). Run from the repository: ``python bench/bench_pass.py [--distance M | --full]
-[--tiny] [--repeats N]``.
+nonlinear-pad stepping cost without a moving wheel), (b) the prescribed moving force without wheel
+mass and (c) the case on the shortest track a 60 m pass fits on (60 m plus the 10-bay margins) and
+(d) the case on the same track with the features of ``config/features_example.yaml`` (a worn pad, a
+dipped joint with a reduced-EI zone, a table transition: per-pad laws in the kernel, the dip in the
+wheel's roughness), for issue 28's speed check (a track with features steps within 1.1x of the
+uniform one). All run in this process after a warm-up (compilation is not timed), each timed by
+wall clock and by this process's CPU time (the machine is shared: the CPU figure is what an idle
+core would take). Prints microseconds per step and the ratio simulated / time (> 1: faster than
+real time); asserts nothing. ``--repeats N`` rounds over all cases, interleaved (default 3 with
+``--full``): the best round and the median (this machine's speed drifts by up to 2x within
+minutes). Run from the repository: ``python bench/bench_pass.py [--distance M | --full] [--tiny]
+[--repeats N]``.
 """
 from __future__ import annotations
 
