@@ -13,7 +13,11 @@ its left end (pad ``i`` at ``i d``). Kinds (:data:`FEATURE_KINDS`):
 - ``transition``: the ``layer`` (``pad`` or ``ballast``) stiffness and damping factors going
   linearly from 1 at ``start_m`` to ``stiffness_factor`` / ``damping_factor`` at
   ``start_m + length_m``, and staying there to the track's end (a transition onto a
-  stiffer or softer structure);
+  stiffer or softer structure); or from a table (``table_positions_m``,
+  ``table_stiffness_factors``, ``table_damping_factors``), linear between its rows and held
+  beyond its ends;
+- ``rail_joint`` (:mod:`railpad_sim.model.joints`): a zone of reduced rail bending stiffness,
+  a hinge, a dipped joint's geometry under every wheel;
 - ``random``: every pad's stiffness (``layer: pad``), sleeper's mass (``sleeper``) or ballast's
   stiffness (``ballast``) times a lognormal factor of mean 1 and coefficient of variation
   ``coefficient_of_variation``, correlated along the track as ``exp(-distance /
@@ -60,12 +64,34 @@ class TrackLayout:
     rails: tuple[Rail, ...]
     #: per sleeper the gap (m) above its ballast (a hanging sleeper), None: bonded
     gaps: tuple[float | None, ...] = ()
+    #: rail elements whose right end is a hinge (a rail joint's, :mod:`railpad_sim.model.joints`)
+    hinges: tuple[int, ...] = ()
 
     def uniform_as(self, track) -> bool:
         return (all(p == track.pad for p in self.pads)
                 and all(s == track.support for s in self.supports)
                 and all(r == track.rail for r in self.rails)
-                and all(g is None for g in self.gaps))
+                and all(g is None for g in self.gaps) and not self.hinges)
+
+
+@dataclasses.dataclass(frozen=True)
+class FeatureSpan:
+    """A feature active on a track, as the results report it: its one-line ``description``
+    (:meth:`Feature.describe`) and where it acts, ``from_m`` to ``to_m`` (m from the rail's
+    left end)."""
+
+    description: str
+    from_m: float
+    to_m: float
+
+    def to_json(self) -> dict:
+        return {"feature": self.description, "from_m": self.from_m, "to_m": self.to_m}
+
+
+def active_features(track) -> tuple[FeatureSpan, ...]:
+    """The track's features as the results report them (() on a uniform track)."""
+    return tuple(FeatureSpan(f.describe(), *(round(float(x), 9) for x in f.span_m(track)))
+                 for f in track.features)
 
 
 FEATURE_KINDS: dict[str, type[Feature]] = {}
@@ -87,16 +113,40 @@ class Feature:
     where: str = dataclasses.field(default="", kw_only=True, compare=False)
 
     def claims(self, track) -> list[tuple[str, int]]:
-        """(layer, pad index) pairs it changes: two features may not claim the same pair."""
+        """(layer, index) pairs it changes: two features may not claim the same pair (the
+        index a pad's; for layer ``rail`` a rail element's)."""
         return []
 
     def apply(self, layout: dict[str, list], track) -> None:
-        """Change the per-position lists ``layout["pads" | "supports" | "rails" | "gaps"]`` in
-        place."""
+        """Change the per-position lists ``layout["pads" | "supports" | "rails" | "gaps" |
+        "hinges"]`` in place."""
 
     def components(self, track) -> list:
         """Components it adds to the track (:class:`railpad_sim.model.components.Component`)."""
         return []
+
+    def roughness(self, track) -> list:
+        """Roughness profiles it puts under every wheel (:mod:`railpad_sim.model.roughness`; a
+        dipped rail joint's geometry)."""
+        return []
+
+    def span_m(self, track) -> tuple[float, float]:
+        """(from, to) (m from the left end) of what it changes, for the results and plots:
+        the extent of its claims (a pad's position, a rail element's span)."""
+        L = track.geometry.element_length_m
+        xs: list[float] = []
+        for layer, i in self.claims(track):
+            if layer == "rail":
+                xs += [i * L, (i + 1) * L]
+            else:
+                xs.append(_claim_x(track, (layer, i)))
+        return (min(xs), max(xs)) if xs else (0.0, float(track.node_x_m[-1]))
+
+    def describe(self) -> str:
+        """One line naming it for the results (which features were active)."""
+        keys = ", ".join(f"{f.name}={getattr(self, f.name)!r}" for f in dataclasses.fields(self)
+                         if f.name != "where" and getattr(self, f.name) != f.default)
+        return f"{self.kind}({keys})"
 
     def error(self, key: str, value, allowed: str) -> ConfigError:
         return ConfigError(f"{self.where or 'features'}.{key}", value, allowed)
@@ -221,20 +271,32 @@ class BallastOverride(Feature):
 @dataclasses.dataclass(frozen=True)
 class Transition(Feature):
     """``layer`` stiffness and damping factors linear from 1 at ``start_m`` to the given
-    factors at ``start_m + length_m``, constant beyond."""
+    factors at ``start_m + length_m``, constant beyond; or, with ``table_positions_m``, from
+    a table: the factors ``table_stiffness_factors`` / ``table_damping_factors`` (default 1)
+    at those positions (m, increasing), linear between them and held beyond both ends."""
 
     kind: ClassVar[str] = "transition"
     keys: ClassVar[tuple[str, ...]] = ("layer", "start_m", "length_m", "stiffness_factor",
-                                       "damping_factor")
+                                       "damping_factor", "table_positions_m",
+                                       "table_stiffness_factors", "table_damping_factors")
     layer: str = "pad"
     start_m: float = 0.0
     length_m: float = 0.0
     stiffness_factor: float = 1.0
     damping_factor: float = 1.0
+    table_positions_m: tuple[float, ...] = ()
+    table_stiffness_factors: tuple[float, ...] = ()
+    table_damping_factors: tuple[float, ...] = ()
 
     def factors(self, track) -> np.ndarray:
         """(n_pads, 2): the stiffness and damping factor at every pad."""
         x = track.pad_x_m
+        if self.table_positions_m:
+            xs = np.asarray(self.table_positions_m, dtype=float)
+            n = xs.size
+            k = np.asarray(self.table_stiffness_factors or (1.0,) * n, dtype=float)
+            c = np.asarray(self.table_damping_factors or (1.0,) * n, dtype=float)
+            return np.stack([np.interp(x, xs, k), np.interp(x, xs, c)], axis=1)
         if self.length_m > 0:
             t = np.clip((x - self.start_m) / self.length_m, 0.0, 1.0)
         else:
@@ -242,11 +304,39 @@ class Transition(Feature):
         return np.stack([1 + t * (self.stiffness_factor - 1),
                          1 + t * (self.damping_factor - 1)], axis=1)
 
+    def _check_table(self, track):
+        w = self.where or "features"
+        linear = [k for k in ("start_m", "length_m", "stiffness_factor", "damping_factor")
+                  if getattr(self, k) != getattr(Transition, k)]
+        if linear:
+            raise self.error(linear[0], getattr(self, linear[0]), "not given with a table "
+                             "(table_positions_m): the table alone sets the factors")
+        xs = self.table_positions_m
+        length = float(track.pad_x_m[-1])
+        for x in xs:
+            check_number(f"{w}.table_positions_m", x, low=0.0, high=length)
+        if len(xs) < 2 or any(b <= a for a, b in zip(xs, xs[1:])):
+            raise self.error("table_positions_m", list(xs), "at least two positions (m), "
+                             "increasing")
+        if not self.table_stiffness_factors and not self.table_damping_factors:
+            raise self.error("table_stiffness_factors", [], "a factor per position "
+                             "(table_stiffness_factors and/or table_damping_factors)")
+        for key in ("table_stiffness_factors", "table_damping_factors"):
+            values = getattr(self, key)
+            if values and len(values) != len(xs):
+                raise self.error(key, list(values), f"one factor per position: {len(xs)}")
+            for v in values:
+                check_number(f"{w}.{key}", v, **FACTOR_BOUNDS)
+
     def _check(self, track):
         if self.layer not in ("pad", "ballast"):
             raise self.error("layer", self.layer, "pad or ballast")
         if self.layer == "ballast":
             _need_ballast(self, track)
+        if self.table_positions_m or self.table_stiffness_factors or \
+                self.table_damping_factors:
+            self._check_table(track)
+            return
         length = float(track.pad_x_m[-1])
         check_number(f"{self.where or 'features'}.start_m", self.start_m, low=0.0, high=length)
         check_number(f"{self.where or 'features'}.length_m", self.length_m, low=0.0,
@@ -254,6 +344,9 @@ class Transition(Feature):
 
     def claims(self, track):
         self._check(track)
+        if self.table_positions_m:
+            changed = np.any(self.factors(track) != 1.0, axis=1)
+            return [(self.layer, int(i)) for i in np.flatnonzero(changed)]
         return [(self.layer, int(i)) for i in np.flatnonzero(track.pad_x_m > self.start_m
                                                              - POSITION_TOLERANCE_M)]
 
@@ -333,7 +426,7 @@ def layout_of(track) -> TrackLayout:
     layout: dict[str, list] = {"pads": [track.pad] * track.n_pads,
                                "supports": [track.support] * track.n_pads,
                                "rails": [track.rail] * track.n_elements,
-                               "gaps": [None] * track.n_pads}
+                               "gaps": [None] * track.n_pads, "hinges": []}
     owner: dict[tuple[str, int], Feature] = {}
     for f in track.features:
         if not isinstance(f, Feature):
@@ -344,7 +437,7 @@ def layout_of(track) -> TrackLayout:
                 first = owner[key]
                 raise ConfigError(f"{f.where or 'features'}", f.kind,
                                   f"a feature that does not overlap another: it changes the "
-                                  f"{key[0]} at {track.pad_x_m[key[1]]:g} m, as "
+                                  f"{key[0]} at {_claim_x(track, key):g} m, as "
                                   f"{first.where or 'an earlier ' + first.kind} does")
             owner[key] = f
         try:
@@ -355,4 +448,16 @@ def layout_of(track) -> TrackLayout:
             raise ConfigError(f"{f.where or 'features'}.{e.field.split('.')[-1]}", e.value,
                               e.allowed) from None
     return TrackLayout(tuple(layout["pads"]), tuple(layout["supports"]),
-                       tuple(layout["rails"]), tuple(layout["gaps"]))
+                       tuple(layout["rails"]), tuple(layout["gaps"]),
+                       tuple(sorted(layout["hinges"])))
+
+
+def _claim_x(track, key: tuple[str, int]) -> float:
+    """Position (m) of a claim: a pad's, or a rail element's middle (layer ``rail``) or a
+    node's (layer ``hinge``)."""
+    layer, i = key
+    if layer == "rail":
+        return float((i + 0.5) * track.geometry.element_length_m)
+    if layer == "hinge":
+        return float(track.node_x_m[i])
+    return float(track.pad_x_m[i])
