@@ -23,7 +23,7 @@ from railpad_sim.model.roughness import RandomRoughness, WheelFlat, iso3095_limi
 from railpad_sim.model.track import Geometry
 from railpad_sim.solve import vehicle_pass
 from railpad_sim.solve.backends import compiled
-from railpad_sim.solve.bathe import BatheStepper
+from railpad_sim.solve.bathe import BatheStepper, NewtonStepSettings
 from railpad_sim.solve.moving import SpeedProfile, WheelSet
 from railpad_sim.solve.stepper import make_stepper
 from railpad_sim.solve.track_config import TrackConfig
@@ -58,15 +58,18 @@ def both(monkeypatch, cfg, spec):
     return a, b, made["s"]
 
 
-def assert_same(a, b):
+def assert_same(a, b, tol=TOL):
+    """Equal outputs to ``tol`` of their scale; at TOL the same counters as well (a looser
+    ``tol`` admits a convergence decision taken differently: one iteration more or less)."""
     for name in OUTPUTS:
         x, y = getattr(a, name), getattr(b, name)
         assert np.array_equal(np.isnan(x), np.isnan(y)), name
         scale = np.nanmax(np.abs(x))
-        assert scale > 0 and np.nanmax(np.abs(x - y)) <= TOL * scale, name
+        assert scale > 0 and np.nanmax(np.abs(x - y)) <= tol * scale, name
     np.testing.assert_array_equal(a.losses_of_contact, b.losses_of_contact)
     assert a.pad_separations == b.pad_separations
-    assert a.newton_iterations_per_substep == b.newton_iterations_per_substep
+    if tol == TOL:
+        assert a.newton_iterations_per_substep == b.newton_iterations_per_substep
 
 
 @needs_jit
@@ -106,14 +109,21 @@ def test_bogie_on_nonlinear_pads_matches_the_spec(monkeypatch):
 
 @needs_jit
 def test_ballasted_track_wider_band_matches_the_spec(monkeypatch):
-    cfg = config(Support(type="ballasted"))
-    assert cfg.model().n_dofs > 2 * (cfg.geometry.bays * cfg.geometry.elements_per_bay)
+    # the absolute convergence test only: with the default relative one (a share of the pads'
+    # force change over the step) the flat's impact meets a convergence decision that the two
+    # backends take differently (their residual norms differ in the last bits), a jump of
+    # ~0.1 N in 5e5 N; the default settings are held to the Newton tolerance's share (1e-6)
+    base = config(Support(type="ballasted"))
+    exact = dataclasses.replace(base, stepping=NewtonStepSettings(relative_tolerance=0.0))
+    assert base.model().n_dofs > 2 * (base.geometry.bays * base.geometry.elements_per_bay)
     wheels = WheelSet((0.0,), (100e3,), 12.0, SpeedProfile.constant(V))
     spec = vehicle_pass.PassSpec(wheels, pad_model="nonlinear", roughness=WheelFlat(
         1e-3, 0.05, 12.05), end_m=12.3, output_every=3)
-    a, b, stepper = both(monkeypatch, cfg, spec)
+    a, b, stepper = both(monkeypatch, exact, spec)
     assert stepper.system.bandwidth > 3
     assert_same(a, b)
+    a, b, stepper = both(monkeypatch, base, spec)
+    assert_same(a, b, tol=1e-6)
 
 
 @needs_jit
