@@ -69,7 +69,7 @@ def measure(label: str, params, seconds: float) -> None:
                 _breakdown(label, node, executor, seconds, tp, size)
             _pieces(label, node, executor, seconds, tp)
         finally:
-            node.stop_stepping()
+            node.stepping.stop()
             executor.shutdown(timeout_sec=1.0)
             node.destroy_node()
 

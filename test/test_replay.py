@@ -219,8 +219,11 @@ def test_topics_filter_and_offsets(bag, listener):
     assert sum(counts.values()) == 121
     # offsets: log time 0.25 .. 0.75 s at rate 4
     before = listener.counts()["/clock"]
+    # /clock is best effort: a new writer's first messages are lost until the listener's reader
+    # has matched it, which no event tells the writer (its own match is seen first); the
+    # replay's delay_s after its match covers the reader's (0.5 s by default, short under load)
     proc = replay(bag, "rate:=4.0", "start_offset_s:=0.25", "end_offset_s:=0.75",
-                  "topics:=['/clock']")
+                  "topics:=['/clock']", "delay_s:=3.0")
     code, out = finish(proc)
     assert code == 0, out
     window = [m for m in rec.messages_on("/clock")

@@ -6,10 +6,8 @@ services, parameters and QoS are listed in the README and docs/nodes.md.
 """
 from __future__ import annotations
 
-import functools
 import signal
 import sys
-import threading
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -46,22 +44,8 @@ from ..sweep.track_runner import (  # noqa: F401 - PIECE_STEPS ... importable as
 from . import qos
 from .domain import init_rclpy, signalled
 from .params import declare_groups, flat_values
+from .stepping import Stepping, exclusive
 from .track_port import NodePort, clock_msg  # noqa: F401 - clock_msg importable as before
-
-
-def _exclusive(method):
-    """A callback that runs with the node's lock (never beside a chunk); the chunk timer lets
-    it go first."""
-    @functools.wraps(method)
-    def locked(self, *args):
-        with self._turn:
-            self._asking += 1
-        with self._lock:
-            with self._turn:
-                self._asking -= 1
-                self._turn.notify_all()
-            return method(self, *args)
-    return locked
 
 
 class TrackNode(Node):
@@ -105,7 +89,7 @@ class TrackNode(Node):
         self.create_subscription(Vector3, wire_wheels.COMMAND_TOPIC, self._on_wheel_command,
                                  qos.COMMAND)
         # load commands go into the runner's inbox at once, also while a chunk steps (the
-        # chunks run on a thread of their own: _stepping_loop)
+        # chunks run on a thread of their own: railpad_sim.ros.stepping)
         self.create_subscription(
             Vector3, "load_command", self._on_command_msg, qos.COMMAND,
             event_callbacks=SubscriptionEventCallbacks(message_lost=self._on_commands_lost))
@@ -113,13 +97,9 @@ class TrackNode(Node):
         for name in ("reset", "pause", "resume", "step"):
             self.create_service(Trigger, "~/" + name, getattr(self, "_srv_" + name))
         self._clock_publishers = 1      # on our /clock topic, as last counted
-        # the chunks run on the stepping thread; it and the executor's callbacks (services,
-        # parameters, wheel commands, status) take turns on this lock
-        self._lock, self._turn, self._asking = threading.RLock(), threading.Condition(), 0
-        self._chunk_due, self._closing = threading.Event(), threading.Event()
-        self.stepping_error: BaseException | None = None
-        self._stepping = threading.Thread(target=self._stepping_loop, name="stepping",
-                                          daemon=True)
+        # chunks on a thread of their own; services, parameters, wheel commands and status
+        # take turns with them (railpad_sim.ros.stepping)
+        self.stepping = Stepping(self._chunk, wake=self._apply_waiting.trigger)
         self._pending = None      # a validated parameter change, done once rclpy commits it
         self._mirroring = False   # setting load.* to the load in force (no command of its own)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -128,8 +108,8 @@ class TrackNode(Node):
         # never on the ROS clock, which with use_sim_time would follow the node's own /clock
         # and so never start
         self._wall_clock = SteadyClock(clock_type=ClockType.STEADY_TIME)
-        self.timer = self._wall_timer(self.runner.pacing.chunk_period_s, self._tick)
-        self._stepping.start()
+        self.timer = self._wall_timer(self.runner.pacing.chunk_period_s, self.stepping.due)
+        self.stepping.start()
         self.status_timer = self._wall_timer(1.0 / publishing.status_rate_Hz,
                                              self._publish_status)
         if self.get_parameter("use_sim_time").value:
@@ -160,44 +140,18 @@ class TrackNode(Node):
         """A timer on the steady (wall) clock, whatever ``use_sim_time`` says."""
         return self.create_timer(period_s, callback, clock=self._wall_clock)
 
-    def _tick(self) -> None:
-        """The chunk timer: a chunk is due (the stepping thread runs it)."""
-        self._chunk_due.set()
-
-    def _stepping_loop(self) -> None:
-        """The stepping thread: one chunk each time the chunk timer fires, after the callbacks
-        waiting for the node (an always-due chunk would starve them otherwise); commands that
-        arrived during the chunk's last piece are applied after it. An exception stops the
-        loop and is raised by :func:`spin_until_shutdown`."""
-        try:
-            while not self._closing.is_set():
-                if not self._chunk_due.wait(timeout=0.2):
-                    continue
-                self._chunk_due.clear()
-                with self._turn:
-                    self._turn.wait_for(lambda: self._asking == 0)
-                with self._lock:
-                    if self._closing.is_set():
-                        return
-                    self.runner.tick()
-                    if self.runner.inbox:
-                        self.runner.apply_waiting()
-        except BaseException as exc:        # noqa: BLE001 - handed to the executor's thread
-            self.stepping_error = exc
-            self._apply_waiting.trigger()   # wakes the executor, which raises it
-
-    def stop_stepping(self) -> None:
-        """End the stepping thread (after its chunk in progress)."""
-        self._closing.set()
-        self._chunk_due.set()
-        if self._stepping.is_alive() and self._stepping is not threading.current_thread():
-            self._stepping.join(timeout=10.0)
+    def _chunk(self) -> None:
+        """One chunk (on the stepping thread, with the lock), then the commands that arrived
+        during its last piece."""
+        self.runner.tick()
+        if self.runner.inbox:
+            self.runner.apply_waiting()
 
     def _publish_positions(self, sim: TrackSimulation) -> None:
         self.pub_nodes.publish(wire_arrays.to_msg("node_x_m", sim.model.node_x_m))
         self.pub_pads.publish(wire_arrays.to_msg("pad_x_m", sim.model.pad_x_m))
 
-    @_exclusive
+    @exclusive
     def _publish_status(self) -> None:
         self._check_clock_owner()
         self.runner.status_window()
@@ -227,16 +181,10 @@ class TrackNode(Node):
     def _on_apply_waiting(self) -> None:
         """Commands waiting in the inbox, applied now when no chunk steps (a chunk in progress
         applies them between its pieces, or after it)."""
-        if self.stepping_error is not None:
-            raise self.stepping_error
-        if not self._lock.acquire(blocking=False):
-            return
-        try:
-            self.runner.apply_waiting()
-        finally:
-            self._lock.release()
+        self.stepping.check()
+        self.stepping.try_locked(self.runner.apply_waiting)
 
-    @_exclusive
+    @exclusive
     def _on_wheel_command(self, msg: Vector3) -> None:
         self.runner.wheel_command(wire_wheels.command_from_msg(msg))
 
@@ -245,27 +193,27 @@ class TrackNode(Node):
         (log or self.get_logger().info)(text)
         return response
 
-    @_exclusive
+    @exclusive
     def _srv_reset(self, request, response):
         return self._answer(response, True, self.runner.reset(),
                             lambda t: self.get_logger().info(f"reset: {t}"))
 
-    @_exclusive
+    @exclusive
     def _srv_pause(self, request, response):
         return self._answer(response, True, self.runner.pause())
 
-    @_exclusive
+    @exclusive
     def _srv_resume(self, request, response):
         return self._answer(response, True, self.runner.resume())
 
-    @_exclusive
+    @exclusive
     def _srv_step(self, request, response):
         ok, text = self.runner.step()
         return self._answer(response, ok, text, None if ok else
                             lambda t: self.get_logger().warning(f"step refused: {t}"))
 
     # -- parameters --------------------------------------------------------------------------
-    @_exclusive
+    @exclusive
     def _on_set_parameters(self, params) -> SetParametersResult:
         """Validation only (rclpy has not committed the values yet): what the change would do
         is worked out, and kept for :meth:`_after_set_parameters`, which does it. A value set to
@@ -292,7 +240,7 @@ class TrackNode(Node):
         self._pending = (set(changes),) + pending
         return SetParametersResult(successful=True)
 
-    @_exclusive
+    @exclusive
     def _after_set_parameters(self, params) -> None:
         """The change validated by :meth:`_on_set_parameters`, now committed by rclpy."""
         pending, self._pending = self._pending, None
@@ -316,7 +264,7 @@ class TrackNode(Node):
             "publish.decay_positions"})
         if "chunk_period_s" in names:
             self.timer.cancel()
-            self.timer = self._wall_timer(runner.pacing.chunk_period_s, self._tick)
+            self.timer = self._wall_timer(runner.pacing.chunk_period_s, self.stepping.due)
         if "publish.status_rate_Hz" in names:
             self.status_timer.cancel()
             self.status_timer = self._wall_timer(1.0 / runner.publishing.status_rate_Hz,
@@ -360,8 +308,7 @@ def main(args=None) -> int:
 
 def spin_until_shutdown(node) -> int:
     """Spin until SIGINT / SIGTERM; a clean exit (0) even when a signal lands mid-callback.
-    One executor thread (callbacks) beside the node's stepping thread (chunks): rclpy's
-    MultiThreadedExecutor made the default sweep 15x slower here."""
+    One executor thread (callbacks) beside the node's stepping thread (chunks)."""
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
@@ -374,7 +321,7 @@ def spin_until_shutdown(node) -> int:
     finally:
         for sig in (signal.SIGINT, signal.SIGTERM):     # a second signal: no cut-short close
             signal.signal(sig, signal.SIG_IGN)
-        node.stop_stepping()
+        node.stepping.stop()
         executor.shutdown(timeout_sec=1.0)
         node.destroy_node()
     return 0
