@@ -2,6 +2,7 @@
 floods and a second participant on the domain, against the installed executables over DDS
 (loopback, this run's own domain). Each case is logged with conftest.record_fault; the run's
 summary lists inputs tried, faults survived and data lost."""
+import math
 import os
 import signal
 import subprocess
@@ -271,7 +272,10 @@ def test_a_stalled_sweep_node_does_not_fail_its_points(tmp_path):
     assert "did not run for" in sw.text, sw.text
     assert code == 0, sw.text
     rec = read_recording(mcap)
-    assert len(results_of(rec)) == 30
+    results = results_of(rec)
+    assert len(results) == 30
+    # never a point decided over a hole in its samples (test_scheduler: measured again)
+    assert all(r["settled"] and math.isfinite(r["amplitude_m_per_N"]) for r in results)
     lost = "no samples lost" not in sw.text
     record_fault("SIGSTOP of the sweep_node for 8 s with point_timeout_s 3", True,
                  "samples counted as lost, reported" if lost else "nothing")

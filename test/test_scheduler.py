@@ -282,6 +282,29 @@ def test_gaps_and_restarts_are_counted():
     assert sweep.lost_samples == 5 and track.restarts == 1
 
 
+def test_samples_lost_mid_point_measure_it_again():
+    """Issue 31 item 5: a stalled sweep_node (its queue overflowed: samples lost) published
+    the point it was measuring as "did not settle", NaN, and counted it done. A hole in a
+    point's samples now sends it again (an attempt), and its result is that of a whole stream."""
+    cfg = config(freqs=(200.0, 300.0), point_attempts=3)
+    sweep, port, clock, nodes = setup(cfg)
+    node = nodes["/a"]
+    # measuring: 400 samples of the point (of the ~800 that four periods take) arrived
+    drive(sweep, port, clock, nodes, until=lambda: node.command.frequency_Hz == 200.0)
+    run = sweep.tracks[0].run
+    assert run.estimator is not None and not port.results
+    node.step += 5000                               # 5000 samples never arrive
+    sent = len(port.sent)
+    drive(sweep, port, clock, nodes)
+    assert "5000 sample(s) of the point lost" in port.text()
+    assert port.sent[sent][1].frequency_Hz == 200.0          # the point sent again
+    assert sweep.attempts[0] == 2 and sweep.retries == 1 and not sweep.failed
+    r = {i: res for _, i, res in port.results}
+    assert sorted(r) == [0, 1] and all(res["settled"] for res in r.values())
+    assert r[0]["amplitude_m_per_N"] == pytest.approx(AMPLITUDE_M, rel=1e-9)
+    assert sweep.lost_samples == 5000
+
+
 def test_status_counts_and_levels():
     cfg = config(loads=(-1e6, 0.0), freqs=(200.0,))
     sweep, port, clock, nodes = setup(cfg)

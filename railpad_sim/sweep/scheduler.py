@@ -184,6 +184,7 @@ class Sweep:
         now = self.clock()
         n = int(b.displacement_m.size)
         restarted = False
+        lost = 0
         gap = step_gap(track.last_step, b)
         if gap != 0:
             expected = b.first_step - gap
@@ -200,6 +201,7 @@ class Sweep:
                     track.last_y = float(b.displacement_m[-1])
                     self._start(track, track.run.point, now)
             else:
+                lost = gap
                 track.lost_samples += gap
                 self.lost_samples += gap
                 self.port.log(WARN, f"{track.topic('load_point/samples')}: {gap} sample(s) lost "
@@ -221,12 +223,20 @@ class Sweep:
             return
         run.last_match = now
         run.matched_start = b.load_start_step
+        est = run.estimator
+        if lost and run.phase is Phase.MEASURE and run.decided is None and est is not None \
+                and est.load_start_step == b.load_start_step:
+            # its samples are no longer one stream (the sweep stalled, the queue overflowed):
+            # measured again, never decided over the hole
+            self._requeue(track, f"track_node {track.name}: {lost} sample(s) of the point lost "
+                                 f"(steps {b.first_step - lost}..{b.first_step - 1})")
+            self._assign_free(now)
+            return
         if run.phase is Phase.SETTLE:
             self._settle(track, b, now)
             return
         if run.decided is not None:       # its transfer samples awaited
             return
-        est = run.estimator
         if est is None or est.load_start_step != b.load_start_step:
             run.estimator = est = run.point.estimator(
                 b.dt_s, b.load_start_step, self.cfg.settling,
