@@ -47,6 +47,37 @@ def stop_node(proc: subprocess.Popen, sig=signal.SIGINT, timeout=20.0):
     return proc.returncode, out + err
 
 
+def _proc_net_address(hex_addr: str) -> str:
+    """``/proc/net/udp{,6}``'s local address (host-order 32-bit words in hex) as text."""
+    import ipaddress
+    raw = bytes.fromhex(hex_addr)
+    packed = b"".join(raw[i:i + 4][::-1] for i in range(0, len(raw), 4))
+    return str(ipaddress.ip_address(packed))
+
+
+def udp_bound_addresses(pid: int) -> set:
+    """The local (address, port) of every UDP socket the process ``pid`` holds open: its
+    ``/proc/<pid>/fd`` socket inodes matched against its ``/proc/<pid>/net/udp`` and ``udp6``."""
+    inodes = set()
+    for fd in os.listdir(f"/proc/{pid}/fd"):
+        try:
+            target = os.readlink(f"/proc/{pid}/fd/{fd}")
+        except OSError:          # closed meanwhile
+            continue
+        if target.startswith("socket:["):
+            inodes.add(target[len("socket:["):-1])
+    bound = set()
+    for table in ("udp", "udp6"):
+        with open(f"/proc/{pid}/net/{table}") as f:
+            next(f)
+            for line in f:
+                fields = line.split()
+                if fields[9] in inodes:
+                    addr, port = fields[1].split(":")
+                    bound.add((_proc_net_address(addr), int(port, 16)))
+    return bound
+
+
 class Client:
     """Subscribes to a track_node's samples and /clock, sends commands, calls services."""
 

@@ -18,6 +18,7 @@ from ros_helpers import (
     running_track_node,
     start_node,
     stop_node,
+    udp_bound_addresses,
     wait_future,
 )
 
@@ -50,6 +51,54 @@ def measure(client, cmd, periods_settle=12, periods_fit=4):
     sel = (rel > periods_settle * spp) & (rel <= (periods_settle + periods_fit) * spp)
     z, _ = fit_harmonic(rel[sel] * DT, y[sel], cmd.frequency_Hz)
     return z / cmd.amplitude_N
+
+
+def test_under_localhost_every_udp_socket_is_on_loopback(monkeypatch):
+    """Issue 31 item 11: ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (conftest) confined discovery
+    but the node bound UDP on 0.0.0.0 and the external address, so a participant on that
+    interface could read ~/status. With the packaged Fast DDS profile every UDP socket the node
+    holds is bound to 127.0.0.1 (or ::1), and it still answers a client on this machine."""
+    from conftest import executable
+    from railpad_sim.ros import FASTDDS_RMWS
+    if os.environ.get("RMW_IMPLEMENTATION", "") not in FASTDDS_RMWS:
+        pytest.skip("the loopback profile is Fast DDS's; another RMW is left alone")
+    for name in ("FASTDDS_DEFAULT_PROFILES_FILE", "FASTRTPS_DEFAULT_PROFILES_FILE",
+                 "SKIP_DEFAULT_XML_FILE", "ROS_STATIC_PEERS"):
+        monkeypatch.delenv(name, raising=False)
+    assert os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    ns = private_namespace("loopback")
+    proc = start_node(executable("track_node"), "-p", "real_time_factor:=0.0", ns=ns)
+    client = Client(ns, clock_topic=ns + "/clock")
+    try:
+        client.wait_connected(timeout=300)
+        client.status_after(what="~/status")            # it answers on this machine
+        bound = udp_bound_addresses(proc.pid)
+    finally:
+        client.close()
+        code, out = stop_node(proc)
+    assert code == 0, out
+    assert bound, "no UDP socket found: the listing itself is broken"
+    outside = sorted(b for b in bound if b[0] not in ("127.0.0.1", "::1"))
+    assert not outside, f"UDP bound off loopback: {outside} (all: {sorted(bound)})"
+
+
+def test_loopback_profile_only_for_localhost_and_fast_dds_and_no_profile_of_the_users():
+    from railpad_sim.ros import confine_transports
+    base = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    env = dict(base)
+    profile = confine_transports(env)
+    assert profile and os.path.isfile(profile) and profile.endswith("fastdds_localhost.xml")
+    assert env == {"FASTDDS_DEFAULT_PROFILES_FILE": profile,
+                   "ROS_AUTOMATIC_DISCOVERY_RANGE": "SYSTEM_DEFAULT"}
+    for extra in ({"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"},
+                  {"RMW_IMPLEMENTATION": "rmw_cyclonedds_cpp"},
+                  {"FASTDDS_DEFAULT_PROFILES_FILE": "/mine.xml"},
+                  {"FASTRTPS_DEFAULT_PROFILES_FILE": "/mine.xml"},
+                  {"ROS_STATIC_PEERS": "192.0.2.7"}):
+        env = {**base, **extra}
+        assert confine_transports(env) is None and env == {**base, **extra}, extra
+    env = {**base, "RMW_IMPLEMENTATION": "rmw_fastrtps_cpp"}
+    assert confine_transports(env) == profile
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])

@@ -32,24 +32,37 @@ PACKAGE = "railpad_sim"
 DEFAULT_CONFIG_NAME = "track.yaml"
 
 
-def default_config_path() -> str:
-    """The packaged ``config/track.yaml``: from the ament index when installed as a ROS 2
-    package, else from the source tree or the Python installation's data files."""
+def packaged_config_candidates(name: str) -> list[str]:
+    """Where the package's ``config/<name>`` may be, in the order looked at: the ament index
+    (installed as a ROS 2 package), the source tree, the Python installation's data files."""
     candidates = []
     try:
         from ament_index_python.packages import get_package_share_directory
-        candidates.append(os.path.join(get_package_share_directory(PACKAGE), "config",
-                                       DEFAULT_CONFIG_NAME))
+        candidates.append(os.path.join(get_package_share_directory(PACKAGE), "config", name))
     except Exception:  # not in a ROS 2 environment, or package not indexed
         pass
     here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))     # railpad_sim/
-    candidates.append(os.path.join(here, "..", "config", DEFAULT_CONFIG_NAME))
-    candidates.append(os.path.join(here, "..", "..", "..", "..", "share", PACKAGE, "config",
-                                   DEFAULT_CONFIG_NAME))
-    candidates.append(os.path.join(sys.prefix, "share", PACKAGE, "config", DEFAULT_CONFIG_NAME))
-    for c in candidates:
+    candidates.append(os.path.join(here, "..", "config", name))
+    candidates.append(os.path.join(here, "..", "..", "..", "..", "share", PACKAGE, "config", name))
+    candidates.append(os.path.join(sys.prefix, "share", PACKAGE, "config", name))
+    return candidates
+
+
+def packaged_config_path(name: str) -> str | None:
+    """The package's ``config/<name>`` (:func:`packaged_config_candidates`), or None."""
+    for c in packaged_config_candidates(name):
         if os.path.isfile(c):
             return os.path.normpath(c)
+    return None
+
+
+def default_config_path() -> str:
+    """The packaged ``config/track.yaml``: from the ament index when installed as a ROS 2
+    package, else from the source tree or the Python installation's data files."""
+    found = packaged_config_path(DEFAULT_CONFIG_NAME)
+    if found is not None:
+        return found
+    candidates = packaged_config_candidates(DEFAULT_CONFIG_NAME)
     raise ConfigError("--config", None, f"a YAML file; the packaged {DEFAULT_CONFIG_NAME} was not "
                       f"found (looked in {', '.join(os.path.normpath(c) for c in candidates)})")
 

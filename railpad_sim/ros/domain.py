@@ -1,4 +1,5 @@
-"""Starting a node: discovery confined (:func:`railpad_sim.ros.default_environment`), the
+"""Starting a node: discovery confined (:func:`railpad_sim.ros.default_environment`), its
+sockets kept on loopback under LOCALHOST (:func:`railpad_sim.ros.confine_transports`), the
 ``--params-file`` arguments checked and rclpy started, with one-line errors."""
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import sys
 
 from railpad_sim.io.config import check_params_files
 
-from . import default_environment
+from . import confine_transports, default_environment
 
 _signalled = False
 
@@ -42,6 +43,7 @@ def init_rclpy(node: str, args=None, own_signals: bool = False):
     try:
         check_params_files(sys.argv if args is None else args)
         default_environment()
+        confine_transports()
         if not own_signals:
             return rclpy.init(args=args)
         init = rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
