@@ -77,12 +77,21 @@ class Listener:
         self.got = {t: [] for t in recording.topics}
         self.subs = [self.node.create_subscription(
             message_class(info.msg_type), topic, lambda data, t=topic: self._on(t, data),
-            qos_profile(info.replay_qos), raw=True) for topic, info in recording.topics.items()]
+            self._deep(qos_profile(info.replay_qos)), raw=True)
+            for topic, info in recording.topics.items()]
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
         self.running = True
         self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
+
+    @staticmethod
+    def _deep(profile):
+        """The recorded QoS with a deep reader history: /clock's KEEP_LAST 1 dropped messages
+        that came (400 a second at rate 4) faster than this thread took them on a loaded
+        machine. The depth is no part of QoS compatibility: the match is the same."""
+        profile.depth = max(profile.depth, 1000)
+        return profile
 
     def _spin(self):
         while self.running and self.rclpy.ok():
@@ -219,11 +228,8 @@ def test_topics_filter_and_offsets(bag, listener):
     assert sum(counts.values()) == 121
     # offsets: log time 0.25 .. 0.75 s at rate 4
     before = listener.counts()["/clock"]
-    # /clock is best effort: a new writer's first messages are lost until the listener's reader
-    # has matched it, which no event tells the writer (its own match is seen first); the
-    # replay's delay_s after its match covers the reader's (0.5 s by default, short under load)
     proc = replay(bag, "rate:=4.0", "start_offset_s:=0.25", "end_offset_s:=0.75",
-                  "topics:=['/clock']", "delay_s:=3.0")
+                  "topics:=['/clock']")
     code, out = finish(proc)
     assert code == 0, out
     window = [m for m in rec.messages_on("/clock")

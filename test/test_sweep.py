@@ -752,7 +752,9 @@ def test_track_node_stopped_then_restarted(tmp_path):
     tn = track_node(ns, "real_time_factor:=0.3")
     tn2 = sw = None
     try:
-        sw = sweep_node(path, [ns], [0.0], freqs, timeout)
+        # attempts enough for a slow restart: each 4 s with no node answering takes one from
+        # every waiting point, and a track_node's start-up on a loaded machine takes >12 s
+        sw = sweep_node(path, [ns], [0.0], freqs, timeout, "point_attempts:=30")
         sw.wait_for(r"\[2/12\]", timeout=60)
         tn.stop()
         # how soon a silent node is noticed is the scheduler's (fake clock:
