@@ -15,7 +15,7 @@ setup(
     name=package_name,
     version=VERSION,
     packages=find_packages(exclude=["test", "test.*"]),
-    package_data={package_name: ["data/*.csv"]},
+    package_data={package_name: ["data/*.csv", "data/vehicles/*.yaml"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),

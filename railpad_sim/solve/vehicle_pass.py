@@ -31,6 +31,7 @@ from railpad_sim.errors import ConfigError
 from railpad_sim.model import budget
 from railpad_sim.model.pad_dynamics import NonlinearPads
 from railpad_sim.model.roughness import RandomRoughness, Smooth
+from railpad_sim.model.vehicle import VehicleModel
 from railpad_sim.solve import nonlinear
 from railpad_sim.solve.linear import LinearTrack, linearise
 from railpad_sim.solve.loads import ConstantLoad, Load
@@ -39,6 +40,7 @@ from railpad_sim.solve.static import solve_static
 from railpad_sim.solve.stepper import make_stepper
 from railpad_sim.solve.system import DynamicSystem
 from railpad_sim.solve.track_config import TrackConfig
+from railpad_sim.solve.vehicle_wheels import VehicleWheels
 from railpad_sim.solve.wheels import DEFAULT_HERTZ_CONSTANT, HertzWheels
 
 PAD_MODELS = ("linearised", "nonlinear", "none")
@@ -59,6 +61,9 @@ class PassSpec:
     margin_bays: int = 10
     dt_s: float = 2.5e-5
     output_every: int = 1
+    #: a vehicle above the wheels (:mod:`railpad_sim.solve.vehicle_wheels`): ``wheels`` are its
+    #: wheelsets (offsets, static loads: :func:`vehicle_wheel_set`); wheel_mass_kg unused
+    vehicle: VehicleModel | None = None
 
     def __post_init__(self):
         if self.pad_model not in PAD_MODELS:
@@ -74,6 +79,26 @@ class PassSpec:
             raise ConfigError("--margin-bays", self.margin_bays, "an integer >= 1")
         if not (isinstance(self.output_every, int) and self.output_every >= 1):
             raise ConfigError("--output-every", self.output_every, "an integer >= 1 (steps)")
+        v = self.vehicle
+        if v is not None:
+            if self.wheel_model != "hertz":
+                raise ConfigError("--wheel-model", self.wheel_model,
+                                  "hertz with a vehicle (its wheelsets ride on Hertz contacts)")
+            w = self.wheels
+            if w.n_wheels != v.n_wheels or not np.allclose(
+                    w.offsets_m, v.wheel_offsets_m, rtol=0, atol=1e-9) or not np.allclose(
+                    w.loads, v.static_wheel_loads_N(), rtol=1e-12, atol=0):
+                raise ConfigError("--wheels/--load", (w.offsets_m, w.loads_N),
+                                  "the vehicle's wheelset offsets and static loads "
+                                  "(vehicle_pass.vehicle_wheel_set)")
+
+
+def vehicle_wheel_set(vehicle: VehicleModel, start_m: float, speed) -> WheelSet:
+    """The wheel set of a vehicle's wheelsets: its offsets and static wheel loads (N), the
+    leading wheelset from ``start_m`` (m) at ``speed`` (a SpeedProfile)."""
+    return WheelSet(tuple(float(o) for o in vehicle.wheel_offsets_m),
+                    tuple(float(p) for p in vehicle.static_wheel_loads_N()), float(start_m),
+                    speed)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -137,6 +162,12 @@ def plan(config: TrackConfig, spec: PassSpec) -> tuple[float, int]:
     length = model.n_elements * model.geometry.element_length_m
     lo, hi = spec.margin_bays * d, length - spec.margin_bays * d
     w = spec.wheels
+    if spec.vehicle is not None and w.offsets_m[-1] > hi - lo:
+        raise ConfigError("--vehicle", " + ".join(spec.vehicle.names),
+                          f"a vehicle (train) that fits on the track: its wheelsets span "
+                          f"{w.offsets_m[-1]:g} m, the track is {length:g} m of which "
+                          f"{hi - lo:g} m lie between the {spec.margin_bays}-bay margins (use a "
+                          "longer track, track.bays, or fewer --margin-bays)")
     if hi <= lo:        # the margins alone leave no rail (the bounds below would invert)
         most = max(1, math.ceil((length - w.offsets_m[-1]) / (2 * d)) - 1)
         raise ConfigError("--margin-bays", spec.margin_bays,
@@ -218,11 +249,14 @@ class WheelPass:
             roughness = roughness.limited_to(10 * spec.dt_s * vmax)
         self.roughness = roughness
         self.W: HertzWheels | None = None
-        if self.hertz:
+        rough = None if isinstance(roughness, Smooth) else roughness
+        if spec.vehicle is not None:
+            self.W = VehicleWheels(spec.vehicle, held, points, spec.hertz_constant_N_per_m15,
+                                   rough, self.offset)
+        elif self.hertz:
             self.W = HertzWheels(held, points, spec.wheel_mass_kg,
-                                 spec.hertz_constant_N_per_m15,
-                                 None if isinstance(roughness, Smooth) else roughness,
-                                 self.offset)
+                                 spec.hertz_constant_N_per_m15, rough, self.offset)
+        if self.W is not None:
             system = dataclasses.replace(system, attached=self.W)
             load: Load = ConstantLoad(np.zeros(n) if self.offset is None else -f0)
         else:

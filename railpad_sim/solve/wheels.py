@@ -79,6 +79,25 @@ def hertz_constant(wheel_radius_m: float = DEFAULT_WHEEL_RADIUS_M,
 DEFAULT_HERTZ_CONSTANT = hertz_constant()
 
 
+def contact_compression(s: np.ndarray, b: np.ndarray, C: float) -> np.ndarray:
+    """The compression ``delta`` (m, k) of ``s delta + C max(delta, 0)^1.5 = b`` per wheel
+    (``s > 0`` N/m): ``b / s`` where ``b <= 0`` (no contact), else Newton from above on the
+    convex increasing left side (from ``min(b / s, (b / C)^(2/3))``: monotone, a few
+    iterations, to 1e-15 of delta)."""
+    delta = np.where(b > 0, np.minimum(b / s, (np.maximum(b, 0) / C) ** (2 / 3)), b / s)
+    pos = b > 0
+    if pos.any():
+        d, bb, ss = delta[pos], b[pos], s[pos]
+        for _ in range(60):
+            sq = np.sqrt(d)
+            step = (ss * d + C * d * sq - bb) / (ss + 1.5 * C * sq)
+            d = d - step
+            if np.all(np.abs(step) <= 1e-15 * d):
+                break
+        delta[pos] = d
+    return delta
+
+
 class HertzWheels:
     """Wheels on Hertz springs as :class:`~railpad_sim.solve.system.AttachedBodies` of the rail.
 
@@ -174,18 +193,7 @@ class HertzWheels:
         s = self.mass_kg * a * a
         g = self.P - self.mass_kg * (a * bv + ba)
         b = g - s * (w + off - r)                             # s delta + C delta^1.5 = b
-        delta = np.where(b > 0, np.minimum(b / s, (np.maximum(b, 0) / self.C) ** (2 / 3)),
-                         b / s)
-        pos = b > 0
-        if pos.any():
-            d, bb, ss = delta[pos], b[pos], s[pos]
-            for _ in range(60):
-                sq = np.sqrt(d)
-                step = (ss * d + self.C * d * sq - bb) / (ss + 1.5 * self.C * sq)
-                d = d - step
-                if np.all(np.abs(step) <= 1e-15 * d):
-                    break
-            delta[pos] = d
+        delta = contact_compression(s, b, self.C)
         F = self.force(delta)
         kc = 1.5 * self.C * np.sqrt(np.maximum(delta, 0.0))
         y = delta + w + off - r
