@@ -7,11 +7,13 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from railpad_sim.io.config import load_track_config
+from railpad_sim.io.vehicle_file import load_vehicle
 from railpad_sim.model.feature_list import parse_features
 from railpad_sim.model.features import Feature
 from railpad_sim.model.params import check_number
 from railpad_sim.model.roughness import parse as parse_roughness
 from railpad_sim.model.track import TrackModel
+from railpad_sim.model.vehicle import Vehicle, VehicleModel, assemble
 from railpad_sim.solve import response as time_response
 from railpad_sim.solve import vehicle_pass
 from railpad_sim.solve.frequency import cut_on_frequency_Hz, fe_receptance
@@ -312,6 +314,45 @@ class Track:
             else float(hertz_constant_N_per_m15), roughness=roughness,
             end_m=None if distance_m is None else start + float(distance_m),
             margin_bays=margin_bays, dt_s=float(dt_s), output_every=1)
+        return self._run_pass(spec, output_every, progress)
+
+    def vehicle_pass(self, vehicle, speed_m_s, start_m: float | None = None,
+                     distance_m: float | None = None, hertz_constant_N_per_m15: float | None = None,
+                     roughness="none", pad_model: str | None = None, margin_bays: int = 10,
+                     dt_s: float = 2.5e-5, output_every: int | None = 1,
+                     progress: Callable[[int, int], None] | None = None) -> PassResult:
+        """A vehicle (or a train) rolling along the rail from the coupled static equilibrium
+        (:mod:`railpad_sim.solve.vehicle_wheels`): ``vehicle`` a library name or vehicle file
+        (str), a :class:`~railpad_sim.model.vehicle.Vehicle`, a sequence of those (a train, the
+        first leading) or an assembled :class:`~railpad_sim.model.vehicle.VehicleModel`. The
+        wheel loads come from the vehicle (gravity through its suspension); the Hertz constant
+        defaults to the first vehicle's wheel radius on the 60E1 head. The other arguments as
+        :meth:`wheel_pass`; ``contact_force_N`` etc. are per wheelset.
+
+        >>> import railpad_sim as rs
+        >>> p = rs.Track(bays=50).vehicle_pass("manchester_passenger", 20.0, distance_m=0.6,
+        ...                                    margin_bays=3, dt_s=1e-4)
+        >>> p.contact_force_N.shape, int(p.losses_of_contact.sum())
+        ((300, 4), 0)
+        """
+        model, radius = _vehicle_model(vehicle)
+        speed = speed_m_s if isinstance(speed_m_s, SpeedProfile) \
+            else SpeedProfile.constant(float(speed_m_s))
+        if isinstance(roughness, str):
+            roughness = parse_roughness(roughness, radius)
+        d = self._config.geometry.pad_spacing_m
+        start = margin_bays * d + float(model.wheel_offsets_m[-1]) if start_m is None \
+            else float(start_m)
+        spec = vehicle_pass.PassSpec(
+            vehicle_pass.vehicle_wheel_set(model, start, speed),
+            pad_model=pad_model or self._config.pad_dynamics.dynamic_model,
+            hertz_constant_N_per_m15=hertz_constant(radius) if hertz_constant_N_per_m15 is None
+            else float(hertz_constant_N_per_m15), roughness=roughness,
+            end_m=None if distance_m is None else start + float(distance_m),
+            margin_bays=margin_bays, dt_s=float(dt_s), output_every=1, vehicle=model)
+        return self._run_pass(spec, output_every, progress)
+
+    def _run_pass(self, spec, output_every, progress) -> PassResult:
         _, n_steps = vehicle_pass.plan(self._config, spec)
         every = max(1, n_steps // MAX_PASS_ROWS) if output_every is None else output_every
         if not (isinstance(every, int) and 1 <= every <= n_steps):
@@ -367,3 +408,15 @@ class Track:
         g = self._config.geometry
         return (f"Track(bays={g.bays}, pad_spacing_m={g.pad_spacing_m:g}, "
                 f"elements_per_bay={g.elements_per_bay}, load_offset_m={g.load_offset_m:g})")
+
+
+def _vehicle_model(vehicle) -> tuple[VehicleModel, float]:
+    """(the assembled model, the leading vehicle's wheel radius in m) of what
+    :meth:`Track.vehicle_pass` takes."""
+    if isinstance(vehicle, VehicleModel):
+        return vehicle, DEFAULT_WHEEL_RADIUS_M
+    items = [vehicle] if isinstance(vehicle, (str, Vehicle)) else list(vehicle)
+    vs = [v if isinstance(v, Vehicle) else load_vehicle(str(v), "vehicle") for v in items]
+    if not vs:
+        raise ConfigError("vehicle", vehicle, "a vehicle or a list of vehicles (a train)")
+    return assemble(vs), vs[0].params.wheel_radius_m

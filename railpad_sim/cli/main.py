@@ -13,7 +13,7 @@ import sys
 import numpy as np
 
 from railpad_sim.api import LoadHistory, Track
-from railpad_sim.cli import analyze, warm_up
+from railpad_sim.cli import analyze, vehicle_cmd, warm_up
 from railpad_sim.cli import pass_cmd as pass_cli
 from railpad_sim.cli import sweep as sweep_launch
 from railpad_sim.cli.args import (
@@ -389,7 +389,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _registered_subcommands():
     return [sweep_launch.register, analyze.register, verification.register, pass_cli.register,
-            warm_up.register]
+            vehicle_cmd.register, warm_up.register]
 
 
 def main(argv=None) -> int:

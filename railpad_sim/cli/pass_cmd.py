@@ -48,24 +48,45 @@ def cmd_pass(args) -> int:
     config = _track_config(args)
     pad_model = pad_model or config.pad_dynamics.dynamic_model
     speed = parse_speed(args.speed)
-    offsets = tuple(args.wheels)
-    loads = tuple(args.load)
-    result = Track(config).wheel_pass(
-        loads, speed, offsets, start_m=args.start, distance_m=args.distance,
-        wheel_model=args.wheel_model, wheel_mass_kg=args.wheel_mass,
-        wheel_radius_m=args.wheel_radius, hertz_constant_N_per_m15=args.hertz_constant,
-        roughness=args.roughness, pad_model=pad_model, margin_bays=args.margin_bays,
-        dt_s=args.dt, output_every=args.output_every or None,
-        progress=_progress(f"pass ({pad_model} pads, {args.wheel_model} wheels)", "rows"))
-    if len(loads) == 1:
-        loads = loads * len(offsets)
+    if args.vehicle:
+        for name, given in (("--load", args.load), ("--wheels", args.wheels),
+                            ("--wheel-mass", args.wheel_mass),
+                            ("--wheel-radius", args.wheel_radius)):
+            if given is not None:
+                raise ConfigError(name, given, "not given with --vehicle (the vehicle sets its "
+                                  "wheelsets, their loads, masses and wheel radius)")
+        if args.wheel_model != "hertz":
+            raise ConfigError("--wheel-model", args.wheel_model, "hertz with --vehicle")
+        result = Track(config).vehicle_pass(
+            args.vehicle, speed, start_m=args.start, distance_m=args.distance,
+            hertz_constant_N_per_m15=args.hertz_constant, roughness=args.roughness,
+            pad_model=pad_model, margin_bays=args.margin_bays, dt_s=args.dt,
+            output_every=args.output_every or None,
+            progress=_progress(f"pass ({pad_model} pads, {' + '.join(args.vehicle)})", "rows"))
+        title = f"{' + '.join(args.vehicle)} ({result.wheel_x_m.shape[1]} wheelsets)"
+    else:
+        if args.load is None:
+            raise ConfigError("--load", None, "static wheel load(s) in N, or --vehicle")
+        offsets = tuple(args.wheels or [0.0])
+        loads = tuple(args.load)
+        result = Track(config).wheel_pass(
+            loads, speed, offsets, start_m=args.start, distance_m=args.distance,
+            wheel_model=args.wheel_model,
+            wheel_mass_kg=600.0 if args.wheel_mass is None else args.wheel_mass,
+            wheel_radius_m=args.wheel_radius, hertz_constant_N_per_m15=args.hertz_constant,
+            roughness=args.roughness, pad_model=pad_model, margin_bays=args.margin_bays,
+            dt_s=args.dt, output_every=args.output_every or None,
+            progress=_progress(f"pass ({pad_model} pads, {args.wheel_model} wheels)", "rows"))
+        if len(loads) == 1:
+            loads = loads * len(offsets)
+        title = f"{len(offsets)} wheel(s) x {loads[0] / 1e3:g} kN"
     s = summary(result)
     if args.csv:
         env = write_csv(args.csv, result)
         print(f"wrote {args.csv} and {env}", file=sys.stderr)
     if args.plot:
         plot(args.plot, result, title=(
-            f"{len(offsets)} wheel(s) x {loads[0] / 1e3:g} kN, {speed.speed(0):g} m/s, "
+            f"{title}, {speed.speed(0):g} m/s, "
             f"{pad_model} pads, {args.wheel_model}, {result.roughness}"))
     print(f"pass: {result.n_steps} steps of {args.dt:g} s ({result.simulated_s:.4g} s simulated) "
           f"in {result.wall_s:.3g} s wall, {result.real_time_ratio:.3g} x real time; peak contact "
@@ -85,14 +106,20 @@ def register(sub):
         "pass", help="a vehicle pass: wheels rolling over the pads (moving loads)",
         description="Wheels at axle spacings roll along the rail from the static equilibrium at "
                     "their start positions; prints a summary (JSON on stdout without --csv).")
-    p.add_argument("--load", nargs="+", type=_finite("load", 0.0), required=True, metavar="N",
-                   help="static wheel load (N): one for all wheels, or one per wheel")
+    p.add_argument("--load", nargs="+", type=_finite("load", 0.0), metavar="N",
+                   help="static wheel load (N): one for all wheels, or one per wheel (or "
+                        "--vehicle)")
+    p.add_argument("--vehicle", nargs="+", metavar="NAME|FILE",
+                   help="a vehicle above the wheels instead of --load/--wheels: a library "
+                        "vehicle (railpad-sim vehicle) or a vehicle file; several make a train "
+                        "(the first leading); its wheel loads come from gravity through its "
+                        "suspension")
     add_config_option(p)
     add_features_option(p)
     p.add_argument("--speed", nargs="+", required=True, metavar="V|T:V",
                    help="speed (m/s), or a time table TIME_S:SPEED_M_S ... (linear between "
                         "entries, held after the last; speeds > 0)")
-    p.add_argument("--wheels", nargs="+", type=_finite("wheel offset", 0.0), default=[0.0],
+    p.add_argument("--wheels", nargs="+", type=_finite("wheel offset", 0.0),
                    metavar="M", help="wheel offsets behind the leading wheel (m), 0 first "
                                      "(default: one wheel); e.g. 0 2.5 for a bogie")
     p.add_argument("--start", type=_finite("start"), metavar="M",
@@ -109,12 +136,13 @@ def register(sub):
     p.add_argument("--wheel-model", choices=("force", "hertz"), default="hertz",
                    help="force: the static load prescribed; hertz (default): unsprung mass on a "
                         "Hertz spring, loss of contact allowed")
-    p.add_argument("--wheel-mass", type=_finite("wheel mass", 0.0, True), default=600.0,
+    p.add_argument("--wheel-mass", type=_finite("wheel mass", 0.0, True),
                    metavar="KG", help="unsprung mass per wheel (kg), default 600")
     p.add_argument("--wheel-radius", type=_finite("wheel radius", 0.0, True),
-                   default=DEFAULT_WHEEL_RADIUS_M, metavar="M",
+                   metavar="M",
                    help="wheel rolling radius (m): the Hertz constant's default and a wheel "
-                        "flat's repeat distance; default 0.46")
+                        "flat's repeat distance; default "
+                        f"{DEFAULT_WHEEL_RADIUS_M:g}")
     p.add_argument("--hertz-constant", type=_finite("hertz constant", 0.0, True),
                    metavar="N/M^1.5", help="C_H of F = C_H delta^1.5 (default: Hertz theory for "
                                            "the wheel radius on a 60E1 head, 0.30 m crown)")
