@@ -19,6 +19,7 @@ from railpad_sim.verification.pages import (
     time_domain,
     timoshenko,
     track_models,
+    vehicle,
 )
 
 
@@ -55,6 +56,9 @@ def test_cases_state_reference_tolerance_and_why():
             "track_models/ballast", "track_models/absorbing_ends",
             "track_models/decay_rate"} <= ids
     assert {"timoshenko/theories", "timoshenko/mesh_rule", "track_models/reflection"} <= ids
+    # issue 27's vehicle
+    assert {f"vehicle/{c}" for c in ("static_loads", "rigid_modes", "sprung_mass_beam",
+                                     "quasi_static")} <= ids
 
 
 def test_every_case_passes_at_the_tiny_size(tiny_run):
@@ -90,6 +94,8 @@ def test_every_case_passes_at_the_tiny_size(tiny_run):
     (track_models, "REFLECTION_MAX", 1e-20, ("track_models", "reflection")),
     (timoshenko, "PINNED_PINNED_EB_Hz", (1430.0, 1475.0), ("timoshenko", "theories")),
     (timoshenko, "MESH_RULE_RTOL_ALL", 0.002, ("timoshenko", "mesh_rule")),
+    (vehicle, "MODES_RTOL", 1e-16, ("vehicle", "rigid_modes")),
+    (vehicle, "QUASI_RTOL", 1e-5, ("vehicle", "quasi_static")),
 ])
 def test_a_case_fails_when_its_reference_drifts(monkeypatch, module, name, drifted, case):
     page = registry.pages((case[0],))[0]

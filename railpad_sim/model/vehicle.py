@@ -320,7 +320,9 @@ def assemble(vehicles: Vehicle | Sequence[Vehicle], gravity_m_s2: float = GRAVIT
     n = n1 * len(vs)
     M, C, K = np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n))
     f = np.zeros(n)
-    offsets, names, wheel_dofs = [], [], []
+    offsets: list[float] = []
+    names: list[str] = []
+    wheel_dofs: list[int] = []
     p0 = vs[0].params
     centre = (p0.bogie_centre_spacing_m + p0.bogie_wheelbase_m) / 2
     for i, v in enumerate(vs):
@@ -330,11 +332,10 @@ def assemble(vehicles: Vehicle | Sequence[Vehicle], gravity_m_s2: float = GRAVIT
         s = slice(n1 * i, n1 * (i + 1))
         M[s, s], C[s, s], K[s, s], f[s] = Mi, Ci, Ki, fi
         offsets.extend(oi)
-        wheel_dofs.extend(n1 * i + 6 + np.arange(4))
+        wheel_dofs.extend(n1 * i + 6 + j for j in range(4))
         names.extend(f"{v.name} #{i + 1} {d}" if len(vs) > 1 else d for d in VEHICLE_DOFS)
     P = np.zeros((len(wheel_dofs), n))
     P[np.arange(len(wheel_dofs)), wheel_dofs] = 1.0
     o = np.array(offsets)
-    o = o - o[0]
-    return VehicleModel(M, C, K, f, P, np.where(np.abs(o) < 1e-12, 0.0, o), tuple(names),
-                        tuple(v.name for v in vs))
+    o = np.round(o - o[0], 9) + 0.0     # to the nanometre: 21.56, not 21.560000000000002
+    return VehicleModel(M, C, K, f, P, o, tuple(names), tuple(v.name for v in vs))

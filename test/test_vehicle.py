@@ -1,0 +1,261 @@
+"""A vehicle on the track (issue 27): the model, the vehicle files, the coupled pass, the CLI.
+
+Reference values and tolerances come from the verification page
+(:mod:`railpad_sim.verification.pages.vehicle`), where each is argued; the tests here assert the
+same numbers, and the rest (HertzWheels as the special case, bad input, the CLI) argue theirs
+in their docstrings. Every pass runs on the specification stepper (the compiled kernel takes no
+vehicle yet), on small tracks.
+"""
+import dataclasses
+import json
+import subprocess
+
+import numpy as np
+import pytest
+
+import railpad_sim as rs
+from railpad_sim.cli.main import main
+from railpad_sim.errors import ConfigError
+from railpad_sim.io.vehicle_file import LIBRARY_DIR, library, load_vehicle, read_vehicle_file
+from railpad_sim.model.pad_dynamics import PadDynamics
+from railpad_sim.model.roughness import Sinusoid
+from railpad_sim.model.track import Geometry
+from railpad_sim.model.vehicle import Vehicle, VehicleModel, VehicleParams, assemble
+from railpad_sim.solve import vehicle_pass
+from railpad_sim.solve.backends import compiled
+from railpad_sim.solve.bathe import BatheStepper
+from railpad_sim.solve.moving import SpeedProfile, WheelSet
+from railpad_sim.solve.track_config import TrackConfig
+from railpad_sim.solve.vehicle_pass import PassSpec, WheelPass, vehicle_wheel_set
+from railpad_sim.solve.vehicle_wheels import VehicleWheels
+from railpad_sim.verification.pages import vehicle as page
+
+
+def manchester() -> Vehicle:
+    return load_vehicle("manchester_passenger")
+
+
+# -- the model ------------------------------------------------------------------------------
+
+def test_the_library_ships_the_benchmark_and_a_freight_wagon():
+    assert {"manchester_passenger", "y25_freight_wagon"} <= set(library())
+    v = manchester()
+    p = v.params
+    assert (p.body_mass_kg, p.body_pitch_inertia_kg_m2, p.bogie_centre_spacing_m) == \
+        (32000.0, 1.97e6, 19.0)
+    assert (p.bogie_mass_kg, p.bogie_pitch_inertia_kg_m2, p.bogie_wheelbase_m,
+            p.wheelset_mass_kg) == (2615.0, 1476.0, 2.56, 1813.0)
+    assert (p.primary_stiffness_N_per_m, p.primary_damping_N_s_per_m,
+            p.secondary_stiffness_N_per_m, p.secondary_damping_N_s_per_m) == \
+        (1.2e6, 4e3, 4.3e5, 2e4)
+    assert "Iwnicki" in v.source and "295-313" in v.source
+    r = v.one_rail()      # half the vehicle on one rail; per-side suspension as given
+    assert (r.body_mass_kg, r.body_pitch_inertia_kg_m2, r.bogie_mass_kg, r.wheelset_mass_kg,
+            r.primary_stiffness_N_per_m) == (16000.0, 0.985e6, 1307.5, 906.5, 1.2e6)
+    for name in library():
+        assert load_vehicle(name).source
+
+
+def test_static_wheel_loads_are_the_hand_calculation_and_sum_to_the_weight():
+    """Page case static_loads: exact up to the dense solve's rounding (STATIC_WHY)."""
+    hand, total = page.static_errors()
+    assert hand <= page.STATIC_RTOL and total <= page.STATIC_RTOL
+    P = assemble(manchester()).static_wheel_loads_N()
+    # (M_body / 4 + M_bogie / 2 + M_ws) g, the one-rail masses, by hand: 5560.25 kg
+    np.testing.assert_allclose(P, 5560.25 * 9.80665, rtol=1e-13)
+
+
+def test_natural_frequencies_on_a_rigid_track_are_the_closed_form():
+    """Page case rigid_modes (MODES_WHY); and where they lie: body modes near 1 Hz, bogie
+    modes at several Hz."""
+    for name, f, ref, err in page.mode_errors():
+        assert err <= page.MODES_RTOL, (name, f, ref)
+    f, phi = assemble(manchester()).rigid_track_modes()
+    assert 0.9 < f[0] < 1.2 and 1.1 < f[1] < 1.5 and np.all((f[2:] > 5) & (f[2:] < 15))
+    # mass-normalised shapes: phi^T M phi = I
+    m = assemble(manchester())
+    b = m.body_dofs
+    np.testing.assert_allclose(phi.T @ m.mass[np.ix_(b, b)] @ phi, np.eye(b.size), atol=1e-10)
+
+
+def test_a_train_stacks_its_vehicles_and_spaces_them_by_their_lengths():
+    """Two vehicles: 20 dofs, wheelsets of the second 26.4 m (the mean of the lengths) behind
+    the first's; each vehicle's loads its own."""
+    v, w = manchester(), load_vehicle("y25_freight_wagon")
+    m = assemble([v, w])
+    assert m.n_dofs == 20 and m.n_wheels == 8
+    lead2 = (v.params.length_m + w.params.length_m) / 2 + \
+        (v.params.bogie_centre_spacing_m + v.params.bogie_wheelbase_m) / 2 - \
+        (w.params.bogie_centre_spacing_m + w.params.bogie_wheelbase_m) / 2
+    np.testing.assert_allclose(m.wheel_offsets_m,
+                               [0, 2.56, 19.0, 21.56] + list(lead2 + np.array([0, 1.8, 14.2,
+                                                                              16.0])),
+                               atol=1e-12)
+    P = m.static_wheel_loads_N()
+    np.testing.assert_allclose(P[:4], page.hand_wheel_load_N(v), rtol=1e-13)
+    np.testing.assert_allclose(P[4:], page.hand_wheel_load_N(w), rtol=1e-13)
+
+
+# -- vehicle files: bad input ---------------------------------------------------------------
+
+def _file(tmp_path, **changes):
+    text = open(f"{LIBRARY_DIR}/manchester_passenger.yaml", encoding="utf-8").read()
+    for key, value in changes.items():
+        lines = [line for line in text.splitlines() if not line.startswith(key + ":")]
+        if value is not None:
+            lines.append(f"{key}: {value}")
+        text = "\n".join(lines) + "\n"
+    path = tmp_path / "v.yaml"
+    path.write_text(text)
+    return str(path)
+
+
+@pytest.mark.parametrize("changes, match", [
+    ({"body_mass_kg": -32000.0}, r"v.yaml: vehicle.body_mass_kg = -32000.0 is not allowed: a "
+                                 r"finite number > 0"),
+    ({"bogie_mass_kg": 0.0}, r"vehicle.bogie_mass_kg = 0.0 is not allowed: a finite number > 0"),
+    ({"body_pitch_inertia_kg_m2": 0}, r"vehicle.body_pitch_inertia_kg_m2 = 0.0 is not allowed"),
+    ({"bogie_wheelbase_m": -2.56}, r"vehicle.bogie_wheelbase_m = -2.56 is not allowed"),
+    ({"bogie_centre_spacing_m": 0.0}, r"vehicle.bogie_centre_spacing_m = 0.0 is not allowed"),
+    ({"bogie_wheelbase_m": 20.0}, r"vehicle.bogie_wheelbase_m = 20.0 is not allowed: less "
+                                  r"than the bogie centre spacing"),
+    ({"length_m": 10.0}, r"vehicle.length_m = 10.0 is not allowed: >= 21.56 m"),
+    ({"body_mas_kg": 32000.0}, r"vehicle.body_mas_kg = 32000.0 is not allowed: an unknown key "
+                               r".*did you mean body_mass_kg\?"),
+    ({"wheelset_mass_kg": None}, r"vehicle.wheelset_mass_kg = None is not allowed: a value"),
+    ({"primary_stiffness_N_per_m": "'1.2e6'"}, r"a string arrived"),
+])
+def test_a_bad_vehicle_file_is_a_one_line_error_naming_the_key(tmp_path, changes, match):
+    with pytest.raises(ConfigError, match=match) as e:
+        read_vehicle_file(_file(tmp_path, **changes))
+    assert "\n" not in str(e.value)
+
+
+def test_an_unknown_vehicle_names_the_library(tmp_path):
+    with pytest.raises(ConfigError, match="one of the library's vehicles: manchester_passenger"):
+        load_vehicle("manchester")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: [unclosed\n")
+    with pytest.raises(ConfigError, match="valid YAML"):
+        load_vehicle(str(bad))
+
+
+def test_a_vehicle_that_does_not_fit_on_the_track_is_refused():
+    """The Manchester vehicle's wheelsets span 21.56 m; 30 bays are 18 m."""
+    with pytest.raises(ConfigError, match=r"--vehicle = 'manchester_passenger' is not allowed: "
+                                          r"a vehicle \(train\) that fits on the track: its "
+                                          r"wheelsets span 21.56 m") as e:
+        rs.Track(bays=30).vehicle_pass("manchester_passenger", 20.0, margin_bays=3, dt_s=1e-4)
+    assert "\n" not in str(e.value)
+
+
+# -- the coupled pass -----------------------------------------------------------------------
+
+@pytest.fixture
+def spec_stepper(monkeypatch):
+    """Every pass on the specification stepper (no kernel compiled for the reference side)."""
+    monkeypatch.setattr(vehicle_pass, "make_stepper", BatheStepper)
+
+
+def test_independent_wheelsets_are_hertz_wheels_to_rounding(spec_stepper):
+    """Two wheels (60 and 80 kN, 600 kg, 2.5 m apart) on nonlinear pads over 2e-5 m x 0.1 m
+    roughness at 20 m/s, 1000 steps: as a vehicle of independent wheelsets (no suspension, the
+    loads prescribed) and as HertzWheels. S = diag(1 / (m alpha^2)) makes the condensed
+    equation HertzWheels' up to the order of operations; both contact solves converge to
+    1e-15 and the track's Newton then differs only within its tolerance (1e-6 N + 1e-3 of
+    the force change, a few uN against ~30 kN of dynamic range): 1e-9 of each output's range
+    bounds that (measured 5e-11)."""
+    cfg = TrackConfig(geometry=Geometry(bays=40),
+                      pad_dynamics=PadDynamics(dynamic_model="nonlinear"))
+    offs, loads = (0.0, 2.5), (60e3, 80e3)
+    base = PassSpec(WheelSet(offs, loads, 8.5, SpeedProfile.constant(20.0)),
+                    pad_model="nonlinear", wheel_mass_kg=600.0, end_m=9.0,
+                    roughness=Sinusoid(0.1, 2e-5))
+    veh = VehicleModel.independent_wheels(600.0, loads, offs)
+    a_pass, b_pass = WheelPass(cfg, base), WheelPass(cfg, dataclasses.replace(base, vehicle=veh))
+    assert isinstance(b_pass.W, VehicleWheels)
+    a, b = a_pass.advance(a_pass.n_steps), b_pass.advance(b_pass.n_steps)
+    assert a["step"].size == 1000
+    for key in ("contact_force_N", "wheel_displacement_m", "rail_displacement_m"):
+        assert np.max(np.abs(a[key] - b[key])) <= 1e-9 * np.ptp(a[key]), key
+    assert a_pass.newton_iterations_per_substep == b_pass.newton_iterations_per_substep
+
+
+def test_a_vehicle_pass_falls_back_to_the_specification_stepper():
+    """make_stepper's choice: the compiled kernel says why not, BatheStepper runs it."""
+    cfg = TrackConfig(geometry=Geometry(bays=44),
+                      pad_dynamics=PadDynamics(dynamic_model="nonlinear"))
+    veh = assemble(manchester())
+    spec = PassSpec(vehicle_wheel_set(veh, 1.8 + 21.56, SpeedProfile.constant(20.0)),
+                    pad_model="nonlinear", vehicle=veh, margin_bays=3, dt_s=1e-4)
+    wp = WheelPass(cfg, spec)
+    assert type(wp.stepper) is BatheStepper
+    assert "VehicleWheels" in compiled.unsupported_reason(wp.stepper.system, wp.stepper.force)
+    # the coupled static start: the vehicle at rest, every acceleration zero to rounding
+    assert np.max(np.abs(wp.W.qdd)) < 1e-9
+    np.testing.assert_allclose(wp.W.contact_force_N, veh.static_wheel_loads_N(), rtol=1e-12)
+
+
+def test_a_pass_spec_refuses_wheels_that_are_not_the_vehicle():
+    veh = assemble(manchester())
+    ws = vehicle_wheel_set(veh, 30.0, SpeedProfile.constant(20.0))
+    with pytest.raises(ConfigError, match="--wheel-model = 'force' is not allowed: hertz"):
+        PassSpec(ws, wheel_model="force", vehicle=veh)
+    with pytest.raises(ConfigError, match="the vehicle's wheelset offsets and static loads"):
+        PassSpec(dataclasses.replace(ws, loads_N=(1.0,) * 4), vehicle=veh)
+
+
+def test_a_sprung_mass_crossing_a_simply_supported_beam():
+    """Page case sprung_mass_beam: against the modal solution integrated by solve_ivp, 1 % on
+    the peak mid-span deflection and the mass's peak acceleration (BEAM_WHY)."""
+    c = page.crossing()
+    e_mid, e_acc = c.errors
+    assert e_mid <= page.BEAM_RTOL and e_acc <= page.BEAM_RTOL, (e_mid, e_acc)
+
+
+def test_quasi_static_contact_and_pad_forces():
+    """Page case quasi_static (QUASI_WHY): contact forces the static wheel loads and pad forces
+    solve_static's, 1 %; the track's Newton iterations stay those of a single wheel (~1 a
+    sub-step)."""
+    contact, pads, it = page.quasi_static()
+    assert contact <= page.QUASI_RTOL and pads <= page.QUASI_RTOL
+    assert it <= 1200
+
+
+# -- the command line -----------------------------------------------------------------------
+
+def test_railpad_sim_vehicle_prints_loads_and_modes(capsys):
+    assert main(["vehicle", "manchester_passenger", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    np.testing.assert_allclose(out["static_wheel_loads_N"], 5560.25 * 9.80665, rtol=1e-13)
+    f = [m["frequency_Hz"] for m in out["rigid_track_modes"]]
+    np.testing.assert_allclose(f, page.closed_form_frequencies_Hz(manchester()), rtol=1e-6)
+    assert main(["vehicle", "manchester_passenger"]) == 0
+    text = capsys.readouterr().out
+    assert "wheelsets held" in text and "54.5274 kN" in text
+
+
+def test_pass_vehicle_runs_and_refuses_a_load_beside_it(tmp_path, capsys):
+    config = tmp_path / "track.yaml"
+    config.write_text("/**/track_node:\n  ros__parameters:\n    track: {bays: 44}\n")
+    assert main(["pass", "--config", str(config), "--vehicle", "manchester_passenger",
+                 "--speed", "20", "--distance", "0.3", "--margin-bays", "3", "--dt", "1e-4",
+                 "--pad-model", "linearised"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["losses_of_contact"] == 0 and 0.98 < s["dynamic_amplification"] < 1.05
+    assert main(["pass", "--vehicle", "manchester_passenger", "--load", "1e5",
+                 "--speed", "20"]) == 2
+    assert "--load = [100000.0] is not allowed: not given with --vehicle" in \
+        capsys.readouterr().err
+
+
+def test_the_installed_package_ships_the_library(exe, tmp_path):
+    """The pip-installed railpad-sim finds the package data (run outside the source tree)."""
+    p = subprocess.run([exe("railpad-sim"), "vehicle", "y25_freight_wagon", "--json"],
+                       capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    assert p.returncode == 0, p.stderr
+    assert json.loads(p.stdout)["vehicles"][0]["name"] == "y25_freight_wagon"
+
+
+def test_vehicle_params_defaults_are_the_benchmark():
+    assert VehicleParams() == manchester().params
