@@ -25,13 +25,13 @@ from .results import (  # noqa: F401
 from .track import METHODS, Track  # noqa: F401
 
 #: version of the contracts of docs/contracts.md (columns, JSON keys, MCAP layout, API names)
-CONTRACTS_VERSION = 8
+CONTRACTS_VERSION = 9
 #: fingerprint of docs/contracts.md's listings per version (test/test_contracts.py computes it):
 #: a listing that changes without a new version fails the test
 CONTRACTS_FINGERPRINTS = {1: "93acba2139091588", 2: "115f64137c8ae4a5", 3: "ff1b637112694080",
                           4: "db0f85858cdd9063", 5: "306a5156cbff83f3",
                           6: "350c101c77ecc0ff", 7: "e1c61889bcbb243d",
-                          8: "b3be3631ee1ca0c2"}
+                          8: "b3be3631ee1ca0c2", 9: "d9e9bed1fba14f6b"}
 
 API_NAMES = ("Track", "StaticResult", "ReceptanceResult", "NonlinearReceptanceResult",
              "LoadHistory", "Response", "DecayResult", "PassResult", "read_recording",

@@ -337,7 +337,8 @@ def run_quasi_static(size: str) -> Outcome:
                        f"{it / 1000:.3f} Newton iterations a sub-step; allowed "
                        f"{100 * QUASI_RTOL:g} %",
                    metrics={"contact_deviation_pct": 100 * contact,
-                            "pad_deviation_pct": 100 * pads})
+                            "pad_deviation_pct": 100 * pads,
+                            "newton_iterations_per_substep": it / 1000})
 
 
 PAGE = Page(
