@@ -222,6 +222,12 @@ def test_quasi_static_contact_and_pad_forces():
     assert it <= 1200
 
 
+def test_energy_balance_of_an_undamped_vehicle_on_elastic_pads():
+    """Page case energy (ENERGY_WHY): E(t) - E(0) - W_in(t) within 1e-4 of the work fed in."""
+    worst, scale = page.energy_balance()
+    assert scale > 1.0 and worst <= page.ENERGY_RTOL * scale, (worst, scale)
+
+
 # -- the command line -----------------------------------------------------------------------
 
 def test_railpad_sim_vehicle_prints_loads_and_modes(capsys):

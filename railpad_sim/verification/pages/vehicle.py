@@ -15,13 +15,17 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from railpad_sim.io.vehicle_file import library, load_vehicle
+from railpad_sim.model.banded import matvec
 from railpad_sim.model.pad_dynamics import PadDynamics
 from railpad_sim.model.track import Geometry
 from railpad_sim.model.vehicle import GRAVITY_M_S2, Vehicle, VehicleModel, assemble
+from railpad_sim.solve.bathe import BatheStepper
+from railpad_sim.solve.linear import linearise
 from railpad_sim.solve.moving import RailPoints, SpeedProfile
 from railpad_sim.solve.static import solve_static
 from railpad_sim.solve.track_config import TrackConfig
 from railpad_sim.solve.vehicle_pass import PassSpec, WheelPass, vehicle_wheel_set
+from railpad_sim.solve.vehicle_wheels import VehicleWheels
 from railpad_sim.solve.wheels import DEFAULT_HERTZ_CONSTANT
 
 from ..case import Case, Outcome, Page, Table
@@ -63,6 +67,17 @@ QUASI_WHY = ("The Manchester vehicle rolls 0.6 m at 1 m/s on nonlinear pads rela
              "static wheel load and the pad forces solve_static's with the four loads at the "
              "final positions. 1 % is the acceptance criterion; a vehicle that is not in "
              "equilibrium at the start swings at its 1 Hz modes by several % of the load.")
+ENERGY_RTOL = 1e-4
+ENERGY_WHY = ("The Manchester vehicle with its dampers removed rolls 1.4 m (50 ms at 27.78 m/s, "
+              "dt 25 us) on a smooth rail over linearised pads without damping (elastic), from "
+              "the coupled static equilibrium. Nothing dissipates, so E = track (1/2 v'Mv + "
+              "1/2 u'Ku + f0'u) + vehicle (1/2 q'^T M q' + 1/2 q^T K q - f_g^T q) + contacts "
+              "(2/5 C_H delta^2.5) changes only by the work the rolling contacts feed in, "
+              "W_in = int sum F_j v (r'(x_j) - w'(x_j)) dt. E(t) - E(0) - W_in(t) is then the "
+              "scheme's numerical dissipation of the resolved motion (~(w dt)^4) plus W_in's "
+              "trapezoidal quadrature (~dt^2): 1e-4 of the work fed in bounds both with margin "
+              "(measured 5e-7) and fails on a contact force that is not the gradient of its "
+              "energy or a vehicle force left out of the condensation.")
 
 #: the sprung-mass case (SI)
 SPRUNG_MASS_KG, WHEEL_MASS_KG, SPRING_N_PER_M = 1000.0, 100.0, 7.0e5
@@ -341,10 +356,63 @@ def run_quasi_static(size: str) -> Outcome:
                             "newton_iterations_per_substep": it / 1000})
 
 
+# -- energy balance ---------------------------------------------------------------------------
+
+def energy_balance() -> tuple[float, float]:
+    """ENERGY_WHY's pass: (largest |E(t) - E(0) - W_in(t)| (J), largest |W_in| (J))."""
+    v0 = load_vehicle("manchester_passenger")
+    v0 = dataclasses.replace(v0, params=dataclasses.replace(
+        v0.params, primary_damping_N_s_per_m=0.0, secondary_damping_N_s_per_m=0.0))
+    veh = assemble(v0)
+    model = TrackConfig(geometry=Geometry(bays=QUASI_BAYS)).model()
+    points = RailPoints(model)
+    v = 27.78
+    start = QUASI_MARGIN * model.geometry.pad_spacing_m + float(veh.wheel_offsets_m[-1])
+    wheels = vehicle_wheel_set(veh, start, SpeedProfile.constant(v))
+    f0 = points.load_vector(wheels.positions(0.0), wheels.loads)
+    s = solve_static(model, float(wheels.loads.sum()), load_vector=f0)
+    lin = linearise(model, s)
+    W = VehicleWheels(veh, wheels, points, DEFAULT_HERTZ_CONSTANT, None, s.u_m)
+    system = dataclasses.replace(lin.system, damping_band=np.zeros((1, model.n_dofs)),
+                                 attached=W)
+    dt = 2.5e-5
+    st = BatheStepper(system, dt, lambda t: -f0)
+    K, M = system.stiffness_band, system.mass_band
+
+    def energy():
+        d = np.maximum(W.delta_m, 0.0)
+        return (0.5 * st.v @ matvec(M, st.v) + 0.5 * st.u @ matvec(K, st.u) + f0 @ st.u
+                + 0.5 * W.qd @ W.M @ W.qd + 0.5 * W.q @ W.K @ W.q - W.f @ W.q
+                + 0.4 * W.C * float(np.sum(d * d * np.sqrt(d))))
+
+    def power():       # smooth rail: r' = 0
+        x = wheels.positions(st.t_s)
+        return -float(np.sum(W.contact_force_N * v * points.slope(st.u + s.u_m, x)))
+
+    E0, p_prev, W_in, worst, scale = energy(), power(), 0.0, 0.0, 0.0
+    for _ in range(int(round(0.05 / dt))):
+        st.step()
+        p = power()
+        W_in += 0.5 * (p + p_prev) * dt
+        p_prev = p
+        worst = max(worst, abs(energy() - E0 - W_in))
+        scale = max(scale, abs(W_in))
+    return float(worst), float(scale)
+
+
+def run_energy(size: str) -> Outcome:
+    worst, scale = energy_balance()
+    return Outcome(scale > 1.0 and worst <= ENERGY_RTOL * scale,
+                   f"largest |E - E0 - W_in| {worst:.2e} J against {scale:.1f} J fed in "
+                   f"({worst / scale:.1e}; allowed {ENERGY_RTOL:g})",
+                   metrics={"imbalance_J": float(worst), "fed_in_J": float(scale),
+                            "relative_imbalance": float(worst / scale)})
+
+
 PAGE = Page(
     id="vehicle",
     title="A vehicle on the track: static loads, rigid-track modes, a sprung mass on a beam, "
-          "a quasi-static pass",
+          "a quasi-static pass, energy",
     intro=("A vertical multibody vehicle (car body bounce and pitch, bogies bounce and pitch, "
            "wheelsets on Hertz contacts, linear suspensions; `railpad-sim vehicle`, `pass "
            "--vehicle`), condensed onto its wheelsets in every sub-step "
@@ -364,4 +432,7 @@ PAGE = Page(
              "the static wheel loads; solve_static with them at the final positions",
              f"{100 * QUASI_RTOL:g} % of every contact force and of the largest pad force",
              QUASI_WHY, run_quasi_static),
+        Case("energy", "Energy balance of an undamped vehicle on elastic pads",
+             "E(t) - E(0) = W_in(t), the work of the rolling contacts (nothing dissipates)",
+             f"{ENERGY_RTOL:g} of the work fed in", ENERGY_WHY, run_energy),
     ))
