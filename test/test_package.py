@@ -3,6 +3,7 @@ executables run from ``install/railpad_sim/lib/railpad_sim`` (where ``ros2 run``
 with a Python environment that does not hold railpad_sim itself."""
 import ast
 import importlib.metadata
+import json
 import os
 import re
 import shutil
@@ -219,6 +220,11 @@ def test_colcon_build_installs_executables_and_index(workspace):
     assert q.returncode == 0, q.stderr
     share_dir, module = q.stdout.split()
     assert share_dir.startswith(str(ws / "install")) and module.startswith(str(ws / "install"))
+    # package data: the vehicle library ships with the installed package
+    v = run(f"{lib / 'railpad-sim'} vehicle manchester_passenger y25_freight_wagon --json")
+    assert v.returncode == 0, v.stderr
+    names = [d["name"] for d in json.loads(v.stdout)["vehicles"]]
+    assert names == ["manchester_passenger", "y25_freight_wagon"]
 
 
 @colcon_available
