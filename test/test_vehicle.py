@@ -196,6 +196,30 @@ def test_a_vehicle_pass_falls_back_to_the_specification_stepper():
     np.testing.assert_allclose(wp.W.contact_force_N, veh.static_wheel_loads_N(), rtol=1e-12)
 
 
+def test_the_pass_records_the_body_accelerations(spec_stepper):
+    """The recorded channel is the vehicle's committed q'' of the body dofs at each output
+    step (exactly: the same numbers copied), and a pass without a vehicle has no columns."""
+    cfg = page.beam_config()
+    veh = page.sprung_mass()
+    spec = PassSpec(vehicle_wheel_set(veh, 0.6, SpeedProfile.constant(20.0)),
+                    pad_model="none", vehicle=veh, margin_bays=1, dt_s=1e-4, end_m=1.2)
+    wp = WheelPass(cfg, spec)
+    acc = []
+    for _ in range(3):
+        out = wp.advance(40, every=20)
+        acc.append(wp.W.qdd[veh.body_dofs].copy())
+        assert out["body_acceleration"].shape == (2, 1)
+    assert out["body_acceleration"][-1, 0] == acc[-1][0] != 0.0
+    r = vehicle_pass.run(cfg, dataclasses.replace(spec, output_every=20))
+    assert r.body_dof_names == ("mass z",) and r.body_acceleration.shape == (r.time_s.size, 1)
+    plain = vehicle_pass.run(cfg, PassSpec(WheelSet((0.0,), (1e4,), 0.6,
+                                                    SpeedProfile.constant(20.0)),
+                                           pad_model="none", end_m=0.7, dt_s=1e-4,
+                                           margin_bays=1))
+    assert plain.body_acceleration.shape == (plain.time_s.size, 0)
+    assert plain.body_dof_names == ()
+
+
 def test_a_pass_spec_refuses_wheels_that_are_not_the_vehicle():
     veh = assemble(manchester())
     ws = vehicle_wheel_set(veh, 30.0, SpeedProfile.constant(20.0))
@@ -244,11 +268,19 @@ def test_railpad_sim_vehicle_prints_loads_and_modes(capsys):
 def test_pass_vehicle_runs_and_refuses_a_load_beside_it(tmp_path, capsys):
     config = tmp_path / "track.yaml"
     config.write_text("/**/track_node:\n  ros__parameters:\n    track: {bays: 44}\n")
+    png = tmp_path / "pass.png"
     assert main(["pass", "--config", str(config), "--vehicle", "manchester_passenger",
                  "--speed", "20", "--distance", "0.3", "--margin-bays", "3", "--dt", "1e-4",
-                 "--pad-model", "linearised"]) == 0
+                 "--pad-model", "linearised", "--plot", str(png)]) == 0
     s = json.loads(capsys.readouterr().out)
     assert s["losses_of_contact"] == 0 and 0.98 < s["dynamic_amplification"] < 1.05
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # per wheelset and per body dof
+    assert [round(w["static_load_N"], 4) for w in s["wheelsets"]] == [54527.4257] * 4
+    assert max(w["dynamic_amplification"] for w in s["wheelsets"]) == \
+        pytest.approx(s["dynamic_amplification"], rel=1e-12)
+    assert set(s["peak_body_acceleration"]) == {"body z", "body pitch", "bogie 1 z",
+                                                "bogie 1 pitch", "bogie 2 z", "bogie 2 pitch"}
     assert main(["pass", "--vehicle", "manchester_passenger", "--load", "1e5",
                  "--speed", "20"]) == 2
     assert "--load = [100000.0] is not allowed: not given with --vehicle" in \

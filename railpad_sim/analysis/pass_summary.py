@@ -23,21 +23,34 @@ def spectrum(result):
 
 def summary(result) -> dict:
     """Per pass: peak and RMS contact force, dynamic amplification over the static load,
-    losses of contact, the peak pad force and the sleeper-passing frequency v/d."""
+    losses of contact, the peak pad force and the sleeper-passing frequency v/d; with a vehicle
+    also ``wheelsets`` (each one's static load, peak and RMS contact force, amplification and
+    losses of contact) and ``peak_body_acceleration`` (m/s^2 or rad/s^2 per body dof)."""
     F = result.contact_force_N
     P = np.asarray(result.spec.wheels.loads_N)
-    out = {"peak_contact_force_N": float(F.max()) if F.size else math.nan,
-           "rms_contact_force_N": float(np.sqrt(np.mean(F ** 2))) if F.size else math.nan,
-           "dynamic_amplification": float(np.max(F.max(axis=0) / np.where(P > 0, P, np.nan)))
-           if F.size else math.nan,
-           "losses_of_contact": int(result.losses_of_contact.sum()),
-           "pad_separations": int(result.pad_separations),
-           "peak_pad_force_N": float(np.nanmax(result.pad_peak_force_N))
-           if np.isfinite(result.pad_peak_force_N).any() else math.nan,
-           "sleeper_passing_Hz": float(np.mean(result.speed_m_s) / result.pad_spacing_m)}
+    out: dict = {"peak_contact_force_N": float(F.max()) if F.size else math.nan,
+                 "rms_contact_force_N": float(np.sqrt(np.mean(F ** 2))) if F.size else math.nan,
+                 "dynamic_amplification": float(np.max(F.max(axis=0) / np.where(P > 0, P, np.nan)))
+                 if F.size else math.nan,
+                 "losses_of_contact": int(result.losses_of_contact.sum()),
+                 "pad_separations": int(result.pad_separations),
+                 "peak_pad_force_N": float(np.nanmax(result.pad_peak_force_N))
+                 if np.isfinite(result.pad_peak_force_N).any() else math.nan,
+                 "sleeper_passing_Hz": float(np.mean(result.speed_m_s) / result.pad_spacing_m)}
     f, a = spectrum(result)
     if f.size > 2:
         out["spectrum_peak_Hz"] = float(f[1:][np.argmax(a[1:])])
+    acc = getattr(result, "body_acceleration", None)
+    if acc is not None and acc.shape[1] and F.size:     # a vehicle: per wheelset, per body dof
+        out["wheelsets"] = [
+            {"static_load_N": float(P[j]), "peak_contact_force_N": float(F[:, j].max()),
+             "rms_contact_force_N": float(np.sqrt(np.mean(F[:, j] ** 2))),
+             "dynamic_amplification": float(F[:, j].max() / P[j]) if P[j] > 0 else math.nan,
+             "losses_of_contact": int(result.losses_of_contact[j])}
+            for j in range(F.shape[1])]
+        out["peak_body_acceleration"] = {
+            name: float(np.max(np.abs(acc[:, i])))
+            for i, name in enumerate(result.body_dof_names)}
     return out
 
 
@@ -63,11 +76,14 @@ def write_csv(path: str, result) -> str:
 
 def plot(path: str, result, title: str = "") -> None:
     """Contact force against distance (every wheel), its spectrum with v/d marked, and the
-    pad-force envelope along the rail beside the static pad forces."""
+    pad-force envelope along the rail beside the static pad forces; with a vehicle also the
+    bodies' and bogies' bounce accelerations against distance."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(3, 1, figsize=(8, 9))
+    acc = getattr(result, "body_acceleration", np.zeros((0, 0)))
+    vehicle = acc.shape[1] > 0
+    fig, ax = plt.subplots(4 if vehicle else 3, 1, figsize=(8, 12 if vehicle else 9))
     for j in range(result.contact_force_N.shape[1]):
         ax[0].plot(result.wheel_x_m[:, j], result.contact_force_N[:, j] / 1e3,
                    label=f"wheel {j}")
@@ -88,6 +104,13 @@ def plot(path: str, result, title: str = "") -> None:
     ax[2].set_xlabel("pad position (m)")
     ax[2].set_ylabel("pad force (kN)")
     ax[2].legend(loc="best")
+    if vehicle:     # bounce accelerations of bodies and bogies against the leading wheelset
+        for i, name in enumerate(result.body_dof_names):
+            if "pitch" not in name:
+                ax[3].plot(result.wheel_x_m[:, 0], acc[:, i], label=name)
+        ax[3].set_xlabel("leading wheelset position (m)")
+        ax[3].set_ylabel("acceleration (m/s$^2$)")
+        ax[3].legend(loc="best", fontsize="small")
     if title:
         fig.suptitle(title)
     fig.tight_layout()

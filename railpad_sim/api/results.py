@@ -289,7 +289,8 @@ class PassResult(_PassBase):
     ``time_s``, ``speed_m_s`` and per wheel ``wheel_x_m``, ``contact_force_N``,
     ``wheel_displacement_m``, ``rail_displacement_m`` (``[row, wheel]``); per pad ``pad_force_N``
     and ``pad_compression_m`` (``[row, pad]``), the envelope ``pad_peak_force_N`` and
-    ``static_pad_force_N``; ``losses_of_contact`` per wheel, ``pad_separations``."""
+    ``static_pad_force_N``; ``losses_of_contact`` per wheel, ``pad_separations``; with a vehicle
+    ``body_acceleration`` (``[row, dof]``, m/s^2 or rad/s^2) of ``body_dof_names``."""
 
     def summary(self) -> dict:
         """Peak and RMS contact force (N), dynamic amplification over the static load, losses

@@ -40,7 +40,7 @@ from railpad_sim.solve.static import solve_static
 from railpad_sim.solve.stepper import make_stepper
 from railpad_sim.solve.system import DynamicSystem
 from railpad_sim.solve.track_config import TrackConfig
-from railpad_sim.solve.vehicle_wheels import VehicleWheels
+from railpad_sim.solve.vehicle_wheels import VehicleWheels, body_accelerations
 from railpad_sim.solve.wheels import DEFAULT_HERTZ_CONSTANT, HertzWheels
 
 PAD_MODELS = ("linearised", "nonlinear", "none")
@@ -124,6 +124,11 @@ class PassResult:
     newton_iterations_per_substep: float
     wall_s: float
     roughness: str
+    #: a vehicle's bodies and bogies (``PassSpec.vehicle``): their accelerations per row
+    #: (m/s^2, rad/s^2), ``[row, dof]``, and the dofs' names; ``(rows, 0)`` and () without one
+    body_acceleration: np.ndarray = dataclasses.field(
+        default_factory=lambda: np.zeros((0, 0)))
+    body_dof_names: tuple[str, ...] = ()
 
     @property
     def simulated_s(self) -> float:
@@ -298,6 +303,7 @@ class WheelPass:
         steps = np.arange(first, stop + 1, every, dtype=np.int64)
         k = self.spec.wheels.n_wheels
         out: dict[str, np.ndarray] = {name: np.empty((steps.size, k)) for name in WHEEL_CHANNELS}
+        out[BODY_CHANNEL] = np.empty((steps.size, self.n_body_dofs))
         if pads:
             for name in PAD_CHANNELS:
                 out[name] = np.empty((steps.size, self.model.n_pads))
@@ -357,6 +363,8 @@ class WheelPass:
         if self.W is not None and bodies is not None:
             out["wheel_displacement_m"][r] = bodies[:, 0]
             out["contact_force_N"][r] = self.W.force(bodies[:, 1])
+            if self.spec.vehicle is not None:
+                out[BODY_CHANNEL][r] = body_accelerations(self.spec.vehicle, bodies)
         else:
             out["wheel_displacement_m"][r] = out["rail_displacement_m"][r]
             out["contact_force_N"][r] = wheels.loads
@@ -383,6 +391,12 @@ class WheelPass:
         if self.lin is not None and np.isfinite(self._peak).any():
             return self._peak.copy()
         return np.full(self.model.n_pads, np.nan)
+
+    @property
+    def n_body_dofs(self) -> int:
+        """The vehicle's body and bogie dofs (0 without a vehicle)."""
+        v = self.spec.vehicle
+        return 0 if v is None else int(v.body_dofs.size)
 
     # -- state now ------------------------------------------------------------------------
     @property
@@ -444,6 +458,9 @@ LINEARISED_CHUNK_STEPS = 250
 WHEEL_CHANNELS = ("x_m", "contact_force_N", "wheel_displacement_m", "rail_displacement_m")
 #: the pad channels of :meth:`WheelPass.advance` with ``pads=True``, ``(rows, n_pads)``
 PAD_CHANNELS = ("pad_force_N", "pad_compression_m")
+#: the vehicle channel of :meth:`WheelPass.advance`: body and bogie accelerations
+#: ``(rows, n_body_dofs)`` (m/s^2, rad/s^2; no columns without a vehicle)
+BODY_CHANNEL = "body_acceleration"
 
 
 def run(config: TrackConfig, spec: PassSpec,
@@ -464,9 +481,10 @@ def run(config: TrackConfig, spec: PassSpec,
         parts.append(wp.advance(min(block, rows * every - wp.step), every, pads=True))
         if progress:
             progress(wp.step // every, rows)
+    widths = {BODY_CHANNEL: wp.n_body_dofs, **{name: model.n_pads for name in PAD_CHANNELS}}
     got = {name: np.concatenate([p[name] for p in parts]) if parts else
-           np.empty((0, model.n_pads if name in PAD_CHANNELS else wheels.n_wheels))
-           for name in WHEEL_CHANNELS + PAD_CHANNELS}
+           np.empty((0, widths.get(name, wheels.n_wheels)))
+           for name in WHEEL_CHANNELS + PAD_CHANNELS + (BODY_CHANNEL,)}
     steps = np.concatenate([p["step"] for p in parts]) if parts else np.zeros(0, dtype=int)
     t_out = steps * spec.dt_s       # t0 = 0: t_s = n_steps dt_s
     v_out = wheels.speed.speeds(t_out)
@@ -482,5 +500,8 @@ def run(config: TrackConfig, spec: PassSpec,
         pad_separations=wp.pad_separations, pad_spacing_m=model.geometry.pad_spacing_m,
         n_steps=wp.step, newton_iterations_per_substep=wp.newton_iterations_per_substep,
         wall_s=wp.wall_s,
-        roughness=getattr(wp.roughness, "describe", type(wp.roughness).__name__))
+        roughness=getattr(wp.roughness, "describe", type(wp.roughness).__name__),
+        body_acceleration=got[BODY_CHANNEL],
+        body_dof_names=() if spec.vehicle is None else
+        tuple(spec.vehicle.dof_names[i] for i in spec.vehicle.body_dofs))
 

@@ -166,3 +166,28 @@ class VehicleWheels(HertzWheels):
         self.q, self.qd, self.qdd, self.delta_m, self.in_contact = q, qd, qdd, delta, contact
         w = self.wdofs
         self.y, self.yd, self.ydd = q[w], qd[w], qdd[w]
+
+    # -- outputs --------------------------------------------------------------------------------
+    @property
+    def body_rows(self) -> int:
+        """Rows of :meth:`recorded` after the first two that hold the body accelerations."""
+        nb = self.vehicle.body_dofs.size
+        return -(-nb // self.vehicle.n_wheels)
+
+    def recorded(self) -> np.ndarray:
+        """``(2 + b, k)``: as HertzWheels' (each wheelset's displacement ``y`` and contact
+        compression, m), then the bodies' and bogies' accelerations (m/s^2, rad/s^2; the
+        vehicle's :attr:`~VehicleModel.body_dofs` in order) packed row by row into ``b =``
+        :attr:`body_rows` rows of k (zeros after the last): :func:`body_accelerations` unpacks
+        them."""
+        k, nb = self.vehicle.n_wheels, self.vehicle.body_dofs.size
+        acc = np.zeros(self.body_rows * k)
+        acc[:nb] = self.qdd[self.vehicle.body_dofs]
+        return np.vstack([self.y, self.delta_m, acc.reshape(-1, k)])
+
+
+def body_accelerations(vehicle: VehicleModel, recorded: np.ndarray) -> np.ndarray:
+    """``(r, n_b)`` body and bogie accelerations from ``r`` rows of
+    :meth:`VehicleWheels.recorded` (``(r, 2 + b, k)``)."""
+    r = recorded.shape[0]
+    return recorded[:, 2:, :].reshape(r, -1)[:, :vehicle.body_dofs.size]
