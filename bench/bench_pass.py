@@ -6,15 +6,17 @@ pads, dt = 25 us, on the default 120 m track; the full case is a 60 m pass (86 4
 benchmark times a slice of it (``--distance``, default 6 m; ``--full`` for all 60 m) with the
 output spacing ``railpad-sim pass`` picks for the full pass (at most 5000 rows), and extrapolates
 per step, beside (a) the same track and pads under a fixed harmonic load at the middle pad (the
-nonlinear-pad stepping cost without a moving wheel), (b) the prescribed moving force without
-wheel mass and (c) the case on the shortest track a 60 m pass fits on (60 m plus the 10-bay
-margins). All run in this process after a warm-up (compilation is not timed), each timed by
-wall clock and by this process's CPU time (the machine is shared: the CPU figure is what an
-idle core would take). Prints microseconds per step and the ratio simulated / time (> 1: faster
-than real time); asserts nothing. ``--repeats N`` rounds over all cases, interleaved (default 3
-with ``--full``): the best round and the median (this machine's speed drifts by up to 2x within
-minutes). Run from the repository: ``python bench/bench_pass.py [--distance M | --full]
-[--tiny] [--repeats N]``.
+nonlinear-pad stepping cost without a moving wheel), (b) the prescribed moving force without wheel
+mass and (c) the case on the shortest track a 60 m pass fits on (60 m plus the 10-bay margins) and
+(d) the Manchester benchmark vehicle (body, bogies, four wheelsets on their suspensions; ``pass
+--vehicle manchester_passenger``), which runs on the specification stepper (no compiled vehicle
+kernel yet). All run in this process after a warm-up (compilation is not timed), each timed by wall
+clock and by this process's CPU time (the machine is shared: the CPU figure is what an idle core
+would take). Prints microseconds per step and the ratio simulated / time (> 1: faster than real
+time); asserts nothing. ``--repeats N`` rounds over all cases, interleaved (default 3 with
+``--full``): the best round and the median (this machine's speed drifts by up to 2x within
+minutes). Run from the repository: ``python bench/bench_pass.py [--distance M | --full] [--tiny]
+[--repeats N]``.
 """
 from __future__ import annotations
 
@@ -33,14 +35,16 @@ sys.path.insert(0, os.path.join(ROOT, "bench"))
 
 from summary import row as summary_row  # noqa: E402
 
+from railpad_sim.io.vehicle_file import load_vehicle  # noqa: E402
 from railpad_sim.model.pad_dynamics import PadDynamics  # noqa: E402
+from railpad_sim.model.vehicle import assemble  # noqa: E402
 from railpad_sim.solve import nonlinear  # noqa: E402
 from railpad_sim.solve.loads import HarmonicPointLoad  # noqa: E402
 from railpad_sim.solve.moving import SpeedProfile, WheelSet  # noqa: E402
 from railpad_sim.solve.static import solve_static  # noqa: E402
 from railpad_sim.solve.stepper import make_stepper  # noqa: E402
 from railpad_sim.solve.track_config import TrackConfig  # noqa: E402
-from railpad_sim.solve.vehicle_pass import PassSpec, run  # noqa: E402
+from railpad_sim.solve.vehicle_pass import PassSpec, run, vehicle_wheel_set  # noqa: E402
 
 DT = 25e-6
 V = 100 / 3.6
@@ -71,6 +75,13 @@ def fixed_load(config, steps: int) -> tuple[float, float]:
 
 def a_pass(config, wheel_model: str, dist: float, every: int):
     d = config.model().geometry.pad_spacing_m
+    if wheel_model == "vehicle":
+        veh = assemble(load_vehicle("manchester_passenger"))
+        start = MARGIN_BAYS * d + 1.0 + float(veh.wheel_offsets_m[-1])
+        spec = PassSpec(vehicle_wheel_set(veh, start, SpeedProfile.constant(V)),
+                        pad_model="nonlinear", vehicle=veh, dt_s=DT, end_m=start + dist,
+                        output_every=every, margin_bays=MARGIN_BAYS)
+        return timed(lambda: run(config, spec))
     start = MARGIN_BAYS * d + 1.0
     wheels = WheelSet((0.0,), (100e3,), start, SpeedProfile.constant(V))
     spec = PassSpec(wheels, pad_model="nonlinear", wheel_model=wheel_model, dt_s=DT,
@@ -108,7 +119,8 @@ def main() -> None:
     cases = (("moving prescribed force, nonlinear pads", config, "force"),
              ("wheel mass + Hertz, nonlinear pads (CASE)", config, "hertz"),
              (f"the case on {bays * g.pad_spacing_m:g} m (shortest for {PASS_M:g} m)", short,
-              "hertz"))
+              "hertz"),
+             ("Manchester vehicle, 4 wheelsets (spec stepper)", config, "vehicle"))
     fixed: list[tuple[float, float]] = []
     runs: dict[str, list[tuple[float, float]]] = {label: [] for label, _, _ in cases}
     for _ in range(repeats):    # round-robin: the machine's drift falls on every case alike
