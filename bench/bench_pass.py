@@ -9,14 +9,13 @@ per step, beside (a) the same track and pads under a fixed harmonic load at the 
 nonlinear-pad stepping cost without a moving wheel), (b) the prescribed moving force without wheel
 mass and (c) the case on the shortest track a 60 m pass fits on (60 m plus the 10-bay margins) and
 (d) the Manchester benchmark vehicle (body, bogies, four wheelsets on their suspensions; ``pass
---vehicle manchester_passenger``), which runs on the specification stepper (no compiled vehicle
-kernel yet). All run in this process after a warm-up (compilation is not timed), each timed by wall
-clock and by this process's CPU time (the machine is shared: the CPU figure is what an idle core
-would take). Prints microseconds per step and the ratio simulated / time (> 1: faster than real
-time); asserts nothing. ``--repeats N`` rounds over all cases, interleaved (default 3 with
-``--full``): the best round and the median (this machine's speed drifts by up to 2x within
-minutes). Run from the repository: ``python bench/bench_pass.py [--distance M | --full] [--tiny]
-[--repeats N]``.
+--vehicle manchester_passenger``). All run in this process after a warm-up (compilation is not
+timed), each timed by wall clock and by this process's CPU time (the machine is shared: the CPU
+figure is what an idle core would take). Prints microseconds per step and the ratio simulated /
+time (> 1: faster than real time); asserts nothing. ``--repeats N`` rounds over all cases,
+interleaved (default 3 with ``--full``): the best round and the median (this machine's speed drifts
+by up to 2x within minutes). Run from the repository: ``python bench/bench_pass.py [--distance M |
+--full] [--tiny] [--repeats N]``.
 """
 from __future__ import annotations
 
@@ -120,7 +119,7 @@ def main() -> None:
              ("wheel mass + Hertz, nonlinear pads (CASE)", config, "hertz"),
              (f"the case on {bays * g.pad_spacing_m:g} m (shortest for {PASS_M:g} m)", short,
               "hertz"),
-             ("Manchester vehicle, 4 wheelsets (spec stepper)", config, "vehicle"))
+             ("Manchester vehicle, 4 wheelsets on its suspensions", config, "vehicle"))
     fixed: list[tuple[float, float]] = []
     runs: dict[str, list[tuple[float, float]]] = {label: [] for label, _, _ in cases}
     for _ in range(repeats):    # round-robin: the machine's drift falls on every case alike

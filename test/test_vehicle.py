@@ -18,7 +18,7 @@ from railpad_sim.cli.main import main
 from railpad_sim.errors import ConfigError
 from railpad_sim.io.vehicle_file import LIBRARY_DIR, library, load_vehicle, read_vehicle_file
 from railpad_sim.model.pad_dynamics import PadDynamics
-from railpad_sim.model.roughness import Sinusoid
+from railpad_sim.model.roughness import Sinusoid, WheelFlat
 from railpad_sim.model.track import Geometry
 from railpad_sim.model.vehicle import Vehicle, VehicleModel, VehicleParams, assemble
 from railpad_sim.solve import vehicle_pass
@@ -181,19 +181,43 @@ def test_independent_wheelsets_are_hertz_wheels_to_rounding(spec_stepper):
     assert a_pass.newton_iterations_per_substep == b_pass.newton_iterations_per_substep
 
 
-def test_a_vehicle_pass_falls_back_to_the_specification_stepper():
-    """make_stepper's choice: the compiled kernel says why not, BatheStepper runs it."""
-    cfg = TrackConfig(geometry=Geometry(bays=44),
+def test_the_compiled_stepper_takes_a_vehicle_and_equals_the_specification(monkeypatch):
+    """make_stepper runs a vehicle pass on the compiled kernel; against BatheStepper (the spec)
+    over the Manchester vehicle on nonlinear pads, 30 m/s, once over 2e-5 m x 0.1 m roughness
+    and once with a 2 mm x 0.1 m flat on the leading wheelset that loses contact: every output
+    within 1e-9 of its range (the body accelerations 1e-6). The kernel carries out the same
+    algorithm (condensation, scalar start, coupled Newton with its line search, the same
+    tangent) but solves with A^-1 instead of LAPACK's Cholesky, in another order, with fused
+    multiply-adds: rounding, which the track's Newton then carries within its tolerance
+    (measured 3e-10, the independent HertzWheels' own 9e-11 on this track; the body
+    accelerations 5e-8 of their range: a'' = alpha (alpha q + b_v) + b_a carries ~eps alpha^2
+    |q| ~ 1e-9 m/s^2 of rounding). Also the coupled static start: the vehicle at rest."""
+    cfg = TrackConfig(geometry=Geometry(bays=50),
                       pad_dynamics=PadDynamics(dynamic_model="nonlinear"))
     veh = assemble(manchester())
-    spec = PassSpec(vehicle_wheel_set(veh, 1.8 + 21.56, SpeedProfile.constant(20.0)),
-                    pad_model="nonlinear", vehicle=veh, margin_bays=3, dt_s=1e-4)
-    wp = WheelPass(cfg, spec)
-    assert type(wp.stepper) is BatheStepper
-    assert "VehicleWheels" in compiled.unsupported_reason(wp.stepper.system, wp.stepper.force)
-    # the coupled static start: the vehicle at rest, every acceleration zero to rounding
-    assert np.max(np.abs(wp.W.qdd)) < 1e-9
-    np.testing.assert_allclose(wp.W.contact_force_N, veh.static_wheel_loads_N(), rtol=1e-12)
+    start = 1.8 + 21.56
+    for rough in (Sinusoid(0.1, 2e-5), WheelFlat(2e-3, 0.1, start + 0.3)):
+        spec = PassSpec(vehicle_wheel_set(veh, start, SpeedProfile.constant(30.0)),
+                        pad_model="nonlinear", vehicle=veh, margin_bays=3, end_m=start + 1.0,
+                        roughness=rough)
+        fast = WheelPass(cfg, spec)
+        assert type(fast.stepper) is compiled.CompiledBandStepper
+        assert np.max(np.abs(fast.W.qdd)) < 1e-9
+        np.testing.assert_allclose(fast.W.contact_force_N, veh.static_wheel_loads_N(),
+                                   rtol=1e-12)
+        monkeypatch.setattr(vehicle_pass, "make_stepper", BatheStepper)
+        ref = WheelPass(cfg, spec)
+        monkeypatch.undo()
+        a = ref.advance(ref.n_steps, pads=True)
+        b = fast.advance(fast.n_steps, pads=True)
+        for key, rtol in (("contact_force_N", 1e-9), ("wheel_displacement_m", 1e-9),
+                          ("rail_displacement_m", 1e-9), ("pad_force_N", 1e-9),
+                          ("body_acceleration", 1e-6)):
+            assert np.max(np.abs(a[key] - b[key])) <= rtol * np.ptp(a[key]), key
+        np.testing.assert_array_equal(ref.losses_of_contact, fast.losses_of_contact)
+        assert ref.newton_iterations_per_substep == fast.newton_iterations_per_substep
+        np.testing.assert_allclose(fast.W.q, ref.W.q, rtol=0, atol=1e-11)
+    assert fast.losses_of_contact[0] >= 1
 
 
 def test_the_pass_records_the_body_accelerations(spec_stepper):

@@ -10,8 +10,9 @@ Fenced fast paths behind it, each tested equal to it, tried in this order:
   half-bandwidth up to 8 and a banded damping (the ballasted track, absorbing ends);
 - :mod:`railpad_sim.solve.backends.compiled`: the compiled band stepper (any half-bandwidth, linear
   or with :class:`~railpad_sim.model.pad_dynamics.NonlinearPads`, with or without wheels on Hertz
-  springs (:class:`~railpad_sim.solve.wheels.HertzWheels`), one case, constant and point loads the
-  kernel evaluates, prescribed moving wheel forces);
+  springs (:class:`~railpad_sim.solve.wheels.HertzWheels`) or a vehicle above them
+  (:class:`~railpad_sim.solve.vehicle_wheels.VehicleWheels`), one case, constant and point loads
+  the kernel evaluates, prescribed moving wheel forces);
 - :mod:`railpad_sim.solve.backends.fast_band`: the compiled linear-harmonic stepper for m cases at
   once (any half-bandwidth up to 8, banded damping: the ballasted track's batched frequencies).
 

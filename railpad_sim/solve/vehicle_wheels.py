@@ -23,7 +23,8 @@ band: the residual is exact, so the left-out couplings between wheelsets only co
 (in practice none: they are ~1e-6 of the diagonal at 25 us). With nothing above the wheels
 (:meth:`VehicleModel.independent_wheels`: M diagonal, C = K = 0, f_g the prescribed loads) S is
 ``diag(1 / (m alpha^2))`` and this is :class:`~railpad_sim.solve.wheels.HertzWheels` to
-rounding (tested).
+rounding (tested). The compiled stepper (:mod:`railpad_sim.solve.backends.compiled`,
+``_vehicle_trial``) carries out the same algorithm in its kernel.
 """
 from __future__ import annotations
 
@@ -46,8 +47,13 @@ class VehicleWheels(HertzWheels):
     (:class:`~railpad_sim.solve.moving.WheelSet`) gives the wheelsets' positions (offsets the
     vehicle's) and their static loads (the vehicle's, through its suspension), ``points``,
     ``roughness`` and ``rail_offset_m`` as for :class:`HertzWheels`. State: ``q, q', q''`` (m,
-    rad and rates) of every vehicle dof; ``y`` (the wheelsets'), ``delta_m``, counters as
-    HertzWheels.
+    rad and rates) of every vehicle dof, measured from ``q_static`` (the vehicle's static
+    position on a rigid support, wheelsets at 0: :meth:`VehicleModel.static_state`), so that the
+    large static deflections of the suspension (~0.2 m) do not enter every sub-step's
+    ``alpha^2 M q`` (a rounding of 1e-16 of them grows, over thousands of steps, to 1e-10 m);
+    the vehicle's load is then ``P^T P_static`` (``f``; gravity less the suspension's static
+    forces) and its total position ``q_static + q``. ``y`` (the wheelsets', = their ``q``),
+    ``delta_m``, counters as HertzWheels.
     """
 
     def __init__(self, vehicle: VehicleModel, wheels, points, hertz_constant_N_per_m15: float,
@@ -60,7 +66,8 @@ class VehicleWheels(HertzWheels):
         self.vehicle = vehicle
         n = vehicle.n_dofs
         self.M, self.Cv, self.K = vehicle.mass, vehicle.damping, vehicle.stiffness
-        self.f = vehicle.gravity_N
+        self.q_static = vehicle.static_state(np.zeros(vehicle.n_wheels))
+        self.f = vehicle.selection.T @ vehicle.static_wheel_loads_N()
         self.Psel = vehicle.selection
         self.wdofs = vehicle.wheel_dofs
         self.q, self.qd, self.qdd = np.zeros(n), np.zeros(n), np.zeros(n)
@@ -90,11 +97,22 @@ class VehicleWheels(HertzWheels):
         r, off = self._geometry(t)
         self.delta_m = (self.P / self.C) ** (2.0 / 3.0)
         self.y = w + off - r + self.delta_m
-        self.q = self.vehicle.static_state(self.y)
+        self.q = self._relative_static(self.y)
         self.qd = self.Psel.T @ np.asarray(wd, dtype=float)
         self._accelerate()
         self.in_contact = self.delta_m > 0
         self._vtrial = None
+
+    def _relative_static(self, y) -> np.ndarray:
+        """``q`` (from ``q_static``) in static equilibrium with the wheelsets held at ``y``:
+        ``K_bb q_b = -K_bw y``."""
+        v = self.vehicle
+        b, w = v.body_dofs, v.wheel_dofs
+        q = np.zeros(v.n_dofs)
+        q[w] = y
+        if b.size:
+            q[b] = np.linalg.solve(self.K[np.ix_(b, b)], -self.K[np.ix_(b, w)] @ q[w])
+        return q
 
     def _accelerate(self) -> None:
         F = self.force(self.delta_m)

@@ -35,7 +35,13 @@ What it runs (:func:`unsupported_reason` says why not otherwise):
   The wheels' geometry (rows, roughness, rail offset) depends on time only:
   :meth:`HertzWheels.table <railpad_sim.solve.wheels.HertzWheels.table>` tabulates it for
   :data:`WHEEL_TABLE_STEPS` steps at a time, by the same formulas the specification evaluates
-  per sub-step.
+  per sub-step. A vehicle above the wheels (:class:`~railpad_sim.solve.vehicle_wheels.
+  VehicleWheels`, a HertzWheels subclass) adds its state ``q, q', q'', q_mid, q'_mid`` and, per
+  sub-step rule, ``A^-1``, ``A^-1 P^T``, S and ``S^-1`` (made once per run from the rules):
+  :func:`_vehicle_trial` condenses it onto the wheelsets and solves the coupled contacts as the
+  specification does (its scalar start, its Newton with the line search, the same tangent);
+  ``A^-1`` replaces the specification's Cholesky solve (rounding: tested within 1e-9 of each
+  output's range).
 
 Kernel layout: every band is held row-wise, ``B[P + j, k] = A[j, j - k]`` (``0 <= k <= bw_B``),
 with ``P = bw`` rows of zeros before and after (vectors likewise padded), so that matvecs,
@@ -107,6 +113,7 @@ from railpad_sim.solve.loads import (
 )
 from railpad_sim.solve.moving import MovingForces
 from railpad_sim.solve.system import DynamicSystem, InternalForces
+from railpad_sim.solve.vehicle_wheels import VehicleWheels
 from railpad_sim.solve.wheels import HertzWheels
 
 #: load term kinds: HarmonicPointLoad, Harmonic, Step, Ramp
@@ -251,7 +258,7 @@ def unsupported_reason(system: DynamicSystem, force) -> str | None:
     if not AVAILABLE:
         return REASON
     W = getattr(system, "attached", None)
-    if W is not None and type(W) is not HertzWheels:
+    if W is not None and type(W) not in (HertzWheels, VehicleWheels):
         return f"the attached bodies are {type(W).__name__}, which the kernel does not step"
     for F in _parts(system.internal):
         if type(F) not in _PACKERS:
@@ -591,6 +598,178 @@ if AVAILABLE:
             tg[j] = -(C * dp * math.sqrt(dp))
             tk[j] = kc * sj / (sj + kc)
 
+    @jit()
+    def _solve_small(Jm, rhs, out):  # pragma: no cover - compiled
+        """``out = Jm^-1 rhs`` for a small dense ``Jm`` (copied; Gaussian elimination with
+        partial pivoting)."""
+        m = rhs.shape[0]
+        T = Jm.copy()
+        b = rhs.copy()
+        for c in range(m):
+            piv = c
+            for r_ in range(c + 1, m):
+                if abs(T[r_, c]) > abs(T[piv, c]):
+                    piv = r_
+            if piv != c:
+                for q in range(m):
+                    T[c, q], T[piv, q] = T[piv, q], T[c, q]
+                b[c], b[piv] = b[piv], b[c]
+            for r_ in range(c + 1, m):
+                fct = T[r_, c] / T[c, c]
+                if fct != 0.0:
+                    for q in range(c, m):
+                        T[r_, q] -= fct * T[c, q]
+                    b[r_] -= fct * b[c]
+        for c in range(m - 1, -1, -1):
+            acc = b[c]
+            for q in range(c + 1, m):
+                acc -= T[c, q] * out[q]
+            out[c] = acc / T[c, c]
+
+    @jit()
+    def _phi(d, e, Si, C):  # pragma: no cover - compiled
+        """The coupled contacts' convex potential (VehicleWheels._contacts' ``phi``)."""
+        m = d.shape[0]
+        out = 0.0
+        for a_ in range(m):
+            ua = d[a_] - e[a_]
+            acc = 0.0
+            for b_ in range(m):
+                acc += Si[a_, b_] * (d[b_] - e[b_])
+            out += 0.5 * ua * acc
+        pw = 0.0
+        for a_ in range(m):
+            xp = max(d[a_], 0.0)
+            pw += xp * xp * math.sqrt(xp)
+        return out + 0.4 * C * pw
+
+    @jit()
+    def _vehicle_trial(wv, off, rg, C, vq, vM, vC, vf, Ai, X, S, Si, vwd, alpha, w0, wd0, w1,
+                       tg, tk, ty, tyd, tydd, tdel, tq):  # pragma: no cover - compiled
+        """:meth:`railpad_sim.solve.vehicle_wheels.VehicleWheels.evaluate` for the trial
+        ``wv = N u`` (m): the vehicle condensed onto its wheelsets with this sub-step's
+        ``Ai = A^-1``, ``X = A^-1 P^T``, ``S`` and ``Si = S^-1``; each contact's scalar start by
+        the HertzWheels iteration, then the coupled Newton with its line search (the same
+        stopping rules); ``tg = G``, ``tk`` the diagonal tangent, the wheelsets' trial ``ty,
+        tyd, tydd, tdel`` and the vehicle's ``tq`` (rows q, q', q''). ``vq`` rows: committed
+        q, q', q'', q_mid, q'_mid."""
+        nq = vq.shape[1]
+        kw = wv.shape[0]
+        a = alpha
+        bv = np.empty(nq)
+        ba = np.empty(nq)
+        for m in range(nq):
+            b_ = w0 * vq[0, m]
+            c_ = w0 * vq[1, m]
+            if wd0 != 0.0:
+                b_ = b_ + wd0 * vq[1, m]
+                c_ = c_ + wd0 * vq[2, m]
+            if w1 != 0.0:
+                b_ = b_ + w1 * vq[3, m]
+                c_ = c_ + w1 * vq[4, m]
+            bv[m] = b_
+            ba[m] = c_
+        gg = np.empty(nq)
+        for m in range(nq):
+            acc = vf[m]
+            for q in range(nq):
+                acc -= vM[m, q] * (a * bv[q] + ba[q]) + vC[m, q] * bv[q]
+            gg[m] = acc
+        q0 = np.empty(nq)
+        for m in range(nq):
+            acc = 0.0
+            for q in range(nq):
+                acc += Ai[m, q] * gg[q]
+            q0[m] = acc
+        e = np.empty(kw)
+        sd = np.empty(kw)
+        bb = np.empty(kw)
+        for j in range(kw):
+            e[j] = q0[vwd[j]] - ((wv[j] + off[j]) - rg[j])
+            sd[j] = 1.0 / S[j, j]
+            bb[j] = sd[j] * e[j]
+            if bb[j] > 0:
+                tdel[j] = min(bb[j] / sd[j], (bb[j] / C) ** (2.0 / 3.0))
+            else:
+                tdel[j] = bb[j] / sd[j]
+        for _ in range(60):         # wheels.contact_compression
+            done = True
+            for j in range(kw):
+                if bb[j] > 0:
+                    d = tdel[j]
+                    sq = math.sqrt(d)
+                    step = ((sd[j] * d + C * d * sq) - bb[j]) / (sd[j] + 1.5 * C * sq)
+                    d = d - step
+                    tdel[j] = d
+                    if not abs(step) <= 1e-15 * d:
+                        done = False
+            if done:
+                break
+        Fc = np.empty(kw)
+        kc = np.empty(kw)
+        Jm = np.empty((kw, kw))
+        gv = np.empty(kw)
+        st = np.zeros(kw)
+        tr = np.empty(kw)
+        if kw > 1:                  # VehicleWheels._contacts: the coupled Newton
+            for _ in range(50):
+                for j in range(kw):
+                    xp = max(tdel[j], 0.0)
+                    kc[j] = 1.5 * C * math.sqrt(xp)
+                    Fc[j] = C * xp * math.sqrt(xp)
+                for j in range(kw):
+                    acc = 0.0
+                    for q in range(kw):
+                        acc += S[j, q] * Fc[q]
+                        Jm[j, q] = S[j, q] * kc[q] + (1.0 if j == q else 0.0)
+                    gv[j] = tdel[j] + acc - e[j]
+                _solve_small(Jm, gv, st)
+                scale = 1e-9
+                big = 0.0
+                for j in range(kw):
+                    scale = max(scale, abs(tdel[j]))
+                    big = max(big, abs(st[j]))
+                if big <= 1e-14 * scale:
+                    break
+                h = 1.0
+                p0 = _phi(tdel, e, Si, C)
+                while True:
+                    for j in range(kw):
+                        tr[j] = tdel[j] - h * st[j]
+                    if not (h > 1e-6 and _phi(tr, e, Si, C) > p0 + 1e-12 * abs(p0)):
+                        break
+                    h *= 0.5
+                for j in range(kw):
+                    tdel[j] = tdel[j] - h * st[j]
+        for j in range(kw):
+            xp = max(tdel[j], 0.0)
+            kc[j] = 1.5 * C * math.sqrt(xp)
+            Fc[j] = C * xp * math.sqrt(xp)
+            tg[j] = -Fc[j]
+        if kw == 1:
+            tk[0] = kc[0] / (1.0 + S[0, 0] * kc[0])
+        else:       # diag of K_c (I + S K_c)^-1: kc_j (B^-1)_jj
+            for j in range(kw):
+                for q in range(kw):
+                    Jm[j, q] = S[j, q] * kc[q] + (1.0 if j == q else 0.0)
+            unit = np.zeros(kw)
+            for j in range(kw):
+                unit[:] = 0.0
+                unit[j] = 1.0
+                _solve_small(Jm, unit, st)
+                tk[j] = kc[j] * st[j]
+        for m in range(nq):
+            acc = q0[m]
+            for j in range(kw):
+                acc -= X[m, j] * Fc[j]
+            tq[0, m] = acc
+            tq[1, m] = a * acc + bv[m]
+            tq[2, m] = a * tq[1, m] + ba[m]
+        for j in range(kw):
+            ty[j] = tq[0, vwd[j]]
+            tyd[j] = tq[1, vwd[j]]
+            tydd[j] = tq[2, vwd[j]]
+
     @jit(inline="always")
     def _back(bw, first, ulo, uhi, y, Lfi, uo, vo, ao, bvo, bao, Xo, bv, ba, cu, cv, ca, alpha,
               an, nw0, nwd0, nw1):  # pragma: no cover - compiled
@@ -677,8 +856,9 @@ def _kernels_for(bw: int, bwm: int, bwc: int, offsets: bool):
     @jit(error_model="numpy")
     def advance(nsteps, n0, t0, dt, g, rules, Mb, Cb, A, Lf, G, U, V, Acc, ldof, lkind, lpar,
                 F0, md, mf, top, bot, inv_tau, prm, ps, have, Dt, tol, rtol, fref, maxit, counts,
-                stats, wd, ww, wr, wo, wm, wP, wC, ws, wloss, fd, fw, fk, pmax, rec, rows, out,
-                outv, wout, pout, info):  # pragma: no cover - compiled
+                stats, wd, ww, wr, wo, wm, wP, wC, ws, wloss, vq, vM, vC, vf, vAi, vX, vS, vSi,
+                vwd, vbd, fd, fw, fk, pmax, rec, rows, out, outv, wout, pout,
+                info):  # pragma: no cover - compiled
         """``nsteps`` Bathe steps in place (padded row-wise arrays, see the module notes).
 
         rules[i] = (alpha, w0, wd0, w1) of sub-step i; A[i] its linear effective band, Lf[i]
@@ -695,7 +875,11 @@ def _kernels_for(bw: int, bwm: int, bwc: int, offsets: bool):
         per step s and sub-step i their rows ``wd[s, i], ww[s, i]``, roughness ``wr[s, i]``
         and rail offset ``wo[s, i]``; masses ``wm``, static loads ``wP``, Hertz constant
         ``wC``, committed state ``ws`` (y, y', y'', y_mid, y'_mid, delta, contact), losses of
-        contact ``wloss``; fd[i], fw[i], fk[i] the rows and tangents in factor i. After step s,
+        contact ``wloss``; a vehicle above them (:func:`_vehicle_trial`, ``vq.shape[1] > 0``
+        dofs): committed state ``vq``, M, C, gravity, per sub-step ``A^-1``, ``A^-1 P^T``, S and
+        ``S^-1``, the wheelsets' dofs ``vwd`` and the body dofs ``vbd`` (their accelerations go
+        into wout's rows after the first two); fd[i], fw[i], fk[i] the rows and tangents in
+        factor i. After step s,
         if ``rows[s] >= 0`` (:func:`~railpad_sim.solve.bathe.recorded_rows`), row ``o = rows[s]`` of
         the outputs: out[o] = U[rec] (outv[o] = V[rec] if outv has rows; wout[o] = the wheels' y
         and delta, as HertzWheels.recorded(), if wout has rows; pout[o] = the pads' total forces,
@@ -708,6 +892,8 @@ def _kernels_for(bw: int, bwm: int, bwc: int, offsets: bool):
         uhi = _u(N - bw)
         k = top.shape[0]
         kw = wm.shape[0]
+        nq = vq.shape[1]        # a vehicle's dofs (0: independent wheels)
+        tq = np.zeros((3, nq))  # its trial q, q', q''
         nl = k > 0 or kw > 0    # Newton (else linear: one solve a sub-step)
         W = np.zeros(bw + 1)
         S = np.zeros((3, 3, N))     # state buffers (u, v, a): current, next, first sub-step
@@ -861,8 +1047,13 @@ def _kernels_for(bw: int, bwm: int, bwc: int, offsets: bool):
                                 tz, tb, tcw, tdc, tix, False, offsets)
                 if kw > 0:      # the wheels at the guess
                     _row_predicted(gu, gv, ga, h, hh, dW, wW, wv)
-                    _wheels_trial(wv, oW, rW, wm, wP, wC, ws, alpha, w0, wd0, w1, tg, tk, ty,
-                                  tyd, tydd, tdel, twb, twv, twa, tws)
+                    if nq > 0:
+                        _vehicle_trial(wv, oW, rW, wC, vq, vM, vC, vf, vAi[i], vX[i], vS[i],
+                                       vSi[i], vwd, alpha, w0, wd0, w1, tg, tk, ty, tyd, tydd,
+                                       tdel, tq)
+                    else:
+                        _wheels_trial(wv, oW, rW, wm, wP, wC, ws, alpha, w0, wd0, w1, tg, tk,
+                                      ty, tyd, tydd, tdel, twb, twv, twa, tws)
                 if refac:
                     counts[1] += 1
                     for p in range(k):
@@ -1082,8 +1273,13 @@ def _kernels_for(bw: int, bwm: int, bwc: int, offsets: bool):
                         for j in range(kw):
                             tgo[j] = tg[j]
                         _row_values(uo, dW, wW, wv)
-                        _wheels_trial(wv, oW, rW, wm, wP, wC, ws, alpha, w0, wd0, w1, tg, tk,
-                                      ty, tyd, tydd, tdel, twb, twv, twa, tws)
+                        if nq > 0:
+                            _vehicle_trial(wv, oW, rW, wC, vq, vM, vC, vf, vAi[i], vX[i],
+                                           vS[i], vSi[i], vwd, alpha, w0, wd0, w1, tg, tk, ty,
+                                           tyd, tydd, tdel, tq)
+                        else:
+                            _wheels_trial(wv, oW, rW, wm, wP, wC, ws, alpha, w0, wd0, w1, tg,
+                                          tk, ty, tyd, tydd, tdel, twb, twv, twa, tws)
                         _row_values(uo, fdi, fwi, fu2)
                         for j in range(kw):
                             fku[j] = fki[j] * (fu2[j] - fu[j])
@@ -1162,7 +1358,14 @@ def _kernels_for(bw: int, bwm: int, bwc: int, offsets: bool):
                     for j in range(kw):     # HertzWheels.commit
                         ws[3, j] = ty[j]
                         ws[4, j] = tyd[j]
+                    for m in range(nq):     # VehicleWheels.commit
+                        vq[3, m] = tq[0, m]
+                        vq[4, m] = tq[1, m]
                 else:
+                    for m in range(nq):
+                        vq[0, m] = tq[0, m]
+                        vq[1, m] = tq[1, m]
+                        vq[2, m] = tq[2, m]
                     for j in range(kw):
                         on = tdel[j] > 0
                         if ws[6, j] != 0.0 and not on:
@@ -1212,6 +1415,8 @@ def _kernels_for(bw: int, bwm: int, bwc: int, offsets: bool):
                 for j in range(kw):
                     wout[ro, 0, j] = ws[0, j]
                     wout[ro, 1, j] = ws[5, j]
+                for m in range(vbd.shape[0]):   # VehicleWheels.recorded: packed after them
+                    wout[ro, 2 + m // kw, m % kw] = vq[2, vbd[m]]
             if pout.shape[0] > 0:
                 for p in range(k):
                     pout[ro, p] = f[p] + prm[4, p]
@@ -1368,7 +1573,8 @@ class CompiledBandStepper(BatheStepper):
         if W is None:
             z = np.zeros((n, 2, 0))
             return (np.zeros((n, 2, 0, 4), dtype=np.int64), np.zeros((n, 2, 0, 4)), z, z,
-                    np.zeros(0), np.zeros(0), 1.0, np.zeros((7, 0)), np.zeros(0, dtype=np.int64))
+                    np.zeros(0), np.zeros(0), 1.0, np.zeros((7, 0)), np.zeros(0, dtype=np.int64),
+                    *self._vehicle_arrays(None, 0))
         k = W.wheels.n_wheels
 
         def build(m):
@@ -1380,7 +1586,30 @@ class CompiledBandStepper(BatheStepper):
                          dtype=float).reshape(7, k)
         return (*rows, W.mass_kg,
                 np.ascontiguousarray(W.P, dtype=float), float(W.C), state,
-                W.losses_of_contact.astype(np.int64))
+                W.losses_of_contact.astype(np.int64),
+                *self._vehicle_arrays(W if isinstance(W, VehicleWheels) else None, k))
+
+    def _vehicle_arrays(self, W: VehicleWheels | None, k: int) -> tuple:
+        """The kernel's vehicle arrays (:func:`_vehicle_trial`): committed state (5, nq), M, C,
+        gravity, per sub-step rule ``A^-1``, ``A^-1 P^T``, S, ``S^-1``, the wheelsets' and the
+        bodies' dofs; empty (nq = 0) for independent wheels."""
+        if W is None:
+            z2, z3 = np.zeros((2, 0, 0)), np.zeros((2, 0, k))
+            return (np.zeros((5, 0)), np.zeros((0, 0)), np.zeros((0, 0)), np.zeros(0), z2, z3,
+                    np.zeros((2, k, k)), np.zeros((2, k, k)), np.zeros(k, dtype=np.int64),
+                    np.zeros(0, dtype=np.int64))
+        mats = []
+        for rule in self.rules:
+            a = rule.alpha
+            A = a * a * W.M + a * W.Cv + W.K
+            _, X, S, Si, _ = W._rule(rule)
+            mats.append((np.linalg.inv(A), X, S, Si))
+        state = np.ascontiguousarray(np.stack([W.q, W.qd, W.qdd, W.q_mid, W.qd_mid]))
+        return (state, np.ascontiguousarray(W.M), np.ascontiguousarray(W.Cv),
+                np.ascontiguousarray(W.f, dtype=float),
+                *(np.ascontiguousarray(np.stack([m[q] for m in mats])) for q in range(4)),
+                np.ascontiguousarray(W.wdofs, dtype=np.int64),
+                np.ascontiguousarray(W.vehicle.body_dofs, dtype=np.int64))
 
     # -- stepping -----------------------------------------------------------------------------
     def step(self) -> None:
@@ -1459,7 +1688,8 @@ class CompiledBandStepper(BatheStepper):
         out = np.empty((r, rec.size))
         outv = np.empty((r if record_rates else 0, rec.size))
         W = _wheels(self.system)
-        wout = np.empty((r, 2, W.y.size) if bodies and W is not None else (0, 2, 0))
+        rows_w = 2 + W.body_rows if isinstance(W, VehicleWheels) else 2
+        wout = np.zeros((r, rows_w, W.y.size) if bodies and W is not None else (0, 2, 0))
         pout = np.empty((r, k) if internal else (0, k))
         info = np.zeros(4, dtype=np.int64)
         wheels = self._wheel_table(n)
@@ -1508,6 +1738,10 @@ class CompiledBandStepper(BatheStepper):
             W.in_contact = ws[6] != 0.0
             W.losses_of_contact = wheels[8]
             W._trial = None
+            if isinstance(W, VehicleWheels):
+                vq = wheels[9]
+                W.q, W.qd, W.qdd, W.q_mid, W.qd_mid = (vq[q].copy() for q in range(5))
+                W._vtrial = None
         if info[0] == _NOT_CONVERGED:
             t, i = self.t_s, int(info[2])
             raise StepConvergenceError(self.n_steps + 1, t + self.gamma * self.dt_s if i == 0

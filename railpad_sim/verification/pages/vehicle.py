@@ -3,8 +3,9 @@ a simply supported beam, a quasi-static pass.
 
 The functions compute and return the measured numbers; the cases judge them and
 ``test/test_vehicle.py`` asserts the same numbers against the same tolerances. The passes run
-on the specification stepper (``BatheStepper``: the compiled kernel does not take a vehicle
-yet) on small tracks: seconds, the same at both sizes.
+on the stepper ``make_stepper`` picks (the compiled kernel, which ``test/test_vehicle.py``
+checks equal to the specification), the energy balance on ``BatheStepper`` itself, on small
+tracks: seconds, the same at both sizes.
 """
 from __future__ import annotations
 
