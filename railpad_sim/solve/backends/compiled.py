@@ -598,30 +598,39 @@ if AVAILABLE:
             tg[j] = -(C * dp * math.sqrt(dp))
             tk[j] = kc * sj / (sj + kc)
 
-    @jit()
-    def _solve_small(Jm, rhs, out):  # pragma: no cover - compiled
-        """``out = Jm^-1 rhs`` for a small dense ``Jm`` (copied; Gaussian elimination with
-        partial pivoting)."""
-        m = rhs.shape[0]
-        T = Jm.copy()
-        b = rhs.copy()
+    @jit(inline="always")
+    def _lu(T, piv):  # pragma: no cover - compiled
+        """``T`` (small, dense) into its LU factors in place, partial pivoting (``piv``)."""
+        m = T.shape[0]
         for c in range(m):
-            piv = c
+            pv = c
             for r_ in range(c + 1, m):
-                if abs(T[r_, c]) > abs(T[piv, c]):
-                    piv = r_
-            if piv != c:
+                if abs(T[r_, c]) > abs(T[pv, c]):
+                    pv = r_
+            piv[c] = pv
+            if pv != c:
                 for q in range(m):
-                    T[c, q], T[piv, q] = T[piv, q], T[c, q]
-                b[c], b[piv] = b[piv], b[c]
+                    T[c, q], T[pv, q] = T[pv, q], T[c, q]
             for r_ in range(c + 1, m):
                 fct = T[r_, c] / T[c, c]
-                if fct != 0.0:
-                    for q in range(c, m):
-                        T[r_, q] -= fct * T[c, q]
-                    b[r_] -= fct * b[c]
+                T[r_, c] = fct
+                for q in range(c + 1, m):
+                    T[r_, q] -= fct * T[c, q]
+
+    @jit(inline="always")
+    def _lu_solve(T, piv, b, out):  # pragma: no cover - compiled
+        """``out = T^-1 b`` from :func:`_lu`'s factors (``b`` kept)."""
+        m = T.shape[0]
+        for c in range(m):
+            out[c] = b[c]
+        for c in range(m):
+            pv = piv[c]
+            if pv != c:
+                out[c], out[pv] = out[pv], out[c]
+            for r_ in range(c + 1, m):
+                out[r_] -= T[r_, c] * out[c]
         for c in range(m - 1, -1, -1):
-            acc = b[c]
+            acc = out[c]
             for q in range(c + 1, m):
                 acc -= T[c, q] * out[q]
             out[c] = acc / T[c, c]
@@ -645,19 +654,22 @@ if AVAILABLE:
 
     @jit()
     def _vehicle_trial(wv, off, rg, C, vq, vM, vC, vf, Ai, X, S, Si, vwd, alpha, w0, wd0, w1,
-                       tg, tk, ty, tyd, tydd, tdel, tq):  # pragma: no cover - compiled
+                       tg, tk, ty, tyd, tydd, tdel, tq, nb, kb, Jm, piv
+                       ):  # pragma: no cover - compiled
         """:meth:`railpad_sim.solve.vehicle_wheels.VehicleWheels.evaluate` for the trial
         ``wv = N u`` (m): the vehicle condensed onto its wheelsets with this sub-step's
         ``Ai = A^-1``, ``X = A^-1 P^T``, ``S`` and ``Si = S^-1``; each contact's scalar start by
         the HertzWheels iteration, then the coupled Newton with its line search (the same
         stopping rules); ``tg = G``, ``tk`` the diagonal tangent, the wheelsets' trial ``ty,
         tyd, tydd, tdel`` and the vehicle's ``tq`` (rows q, q', q''). ``vq`` rows: committed
-        q, q', q'', q_mid, q'_mid."""
+        q, q', q'', q_mid, q'_mid. Work: ``nb`` (4, nq), ``kb`` (9, kw), ``Jm`` (kw, kw),
+        ``piv`` (kw,)."""
         nq = vq.shape[1]
         kw = wv.shape[0]
         a = alpha
-        bv = np.empty(nq)
-        ba = np.empty(nq)
+        bv, ba, gg, q0 = nb[0], nb[1], nb[2], nb[3]
+        e, sd, bb, Fc, kc, gv, st, tr, unit = (kb[0], kb[1], kb[2], kb[3], kb[4], kb[5], kb[6],
+                                               kb[7], kb[8])
         for m in range(nq):
             b_ = w0 * vq[0, m]
             c_ = w0 * vq[1, m]
@@ -669,21 +681,16 @@ if AVAILABLE:
                 c_ = c_ + w1 * vq[4, m]
             bv[m] = b_
             ba[m] = c_
-        gg = np.empty(nq)
         for m in range(nq):
             acc = vf[m]
             for q in range(nq):
                 acc -= vM[m, q] * (a * bv[q] + ba[q]) + vC[m, q] * bv[q]
             gg[m] = acc
-        q0 = np.empty(nq)
         for m in range(nq):
             acc = 0.0
             for q in range(nq):
                 acc += Ai[m, q] * gg[q]
             q0[m] = acc
-        e = np.empty(kw)
-        sd = np.empty(kw)
-        bb = np.empty(kw)
         for j in range(kw):
             e[j] = q0[vwd[j]] - ((wv[j] + off[j]) - rg[j])
             sd[j] = 1.0 / S[j, j]
@@ -705,12 +712,6 @@ if AVAILABLE:
                         done = False
             if done:
                 break
-        Fc = np.empty(kw)
-        kc = np.empty(kw)
-        Jm = np.empty((kw, kw))
-        gv = np.empty(kw)
-        st = np.zeros(kw)
-        tr = np.empty(kw)
         if kw > 1:                  # VehicleWheels._contacts: the coupled Newton
             for _ in range(50):
                 for j in range(kw):
@@ -723,7 +724,8 @@ if AVAILABLE:
                         acc += S[j, q] * Fc[q]
                         Jm[j, q] = S[j, q] * kc[q] + (1.0 if j == q else 0.0)
                     gv[j] = tdel[j] + acc - e[j]
-                _solve_small(Jm, gv, st)
+                _lu(Jm, piv)
+                _lu_solve(Jm, piv, gv, st)
                 scale = 1e-9
                 big = 0.0
                 for j in range(kw):
@@ -752,11 +754,12 @@ if AVAILABLE:
             for j in range(kw):
                 for q in range(kw):
                     Jm[j, q] = S[j, q] * kc[q] + (1.0 if j == q else 0.0)
-            unit = np.zeros(kw)
+            _lu(Jm, piv)
             for j in range(kw):
-                unit[:] = 0.0
+                for q in range(kw):
+                    unit[q] = 0.0
                 unit[j] = 1.0
-                _solve_small(Jm, unit, st)
+                _lu_solve(Jm, piv, unit, st)
                 tk[j] = kc[j] * st[j]
         for m in range(nq):
             acc = q0[m]
@@ -894,6 +897,10 @@ def _kernels_for(bw: int, bwm: int, bwc: int, offsets: bool):
         kw = wm.shape[0]
         nq = vq.shape[1]        # a vehicle's dofs (0: independent wheels)
         tq = np.zeros((3, nq))  # its trial q, q', q''
+        vnb = np.zeros((4, nq))     # _vehicle_trial's work
+        vkb = np.zeros((9, kw))
+        vJm = np.zeros((kw, kw))
+        vpiv = np.zeros(kw, np.int64)
         nl = k > 0 or kw > 0    # Newton (else linear: one solve a sub-step)
         W = np.zeros(bw + 1)
         S = np.zeros((3, 3, N))     # state buffers (u, v, a): current, next, first sub-step
@@ -1050,7 +1057,7 @@ def _kernels_for(bw: int, bwm: int, bwc: int, offsets: bool):
                     if nq > 0:
                         _vehicle_trial(wv, oW, rW, wC, vq, vM, vC, vf, vAi[i], vX[i], vS[i],
                                        vSi[i], vwd, alpha, w0, wd0, w1, tg, tk, ty, tyd, tydd,
-                                       tdel, tq)
+                                       tdel, tq, vnb, vkb, vJm, vpiv)
                     else:
                         _wheels_trial(wv, oW, rW, wm, wP, wC, ws, alpha, w0, wd0, w1, tg, tk,
                                       ty, tyd, tydd, tdel, twb, twv, twa, tws)
@@ -1276,7 +1283,7 @@ def _kernels_for(bw: int, bwm: int, bwc: int, offsets: bool):
                         if nq > 0:
                             _vehicle_trial(wv, oW, rW, wC, vq, vM, vC, vf, vAi[i], vX[i],
                                            vS[i], vSi[i], vwd, alpha, w0, wd0, w1, tg, tk, ty,
-                                           tyd, tydd, tdel, tq)
+                                           tyd, tydd, tdel, tq, vnb, vkb, vJm, vpiv)
                         else:
                             _wheels_trial(wv, oW, rW, wm, wP, wC, ws, alpha, w0, wd0, w1, tg,
                                           tk, ty, tyd, tydd, tdel, twb, twv, twa, tws)
