@@ -88,6 +88,10 @@
       margin_bays: 10                      # bays kept free at each rail end
       roughness: none                      # as railpad-sim pass --roughness (sine:..., dip:...,
                                            # flat:..., random:iso3095[:SEED[:OFFSET_DB]])
+      vehicle: none                        # none | a library vehicle (railpad-sim vehicle) or a
+                                           # vehicle file; NAME+NAME a train: its wheelsets,
+                                           # masses and static loads replace count, axle_spacing_m,
+                                           # mass_kg and the command's load
 
 /**/sweep_node:
   ros__parameters:

@@ -276,6 +276,88 @@ def test_energy_balance_of_an_undamped_vehicle_on_elastic_pads():
     assert scale > 1.0 and worst <= page.ENERGY_RTOL * scale, (worst, scale)
 
 
+# -- a live pass (track_node's engine, ROS-free) ----------------------------------------------
+
+def test_a_live_pass_runs_the_vehicle_of_the_wheel_parameters():
+    """wheel.vehicle on the node's PassSession: the vehicle's wheelsets and static loads, not
+    wheel.count or the command's load; the samples carry its static wheel load and the status
+    the amplification over each wheelset's own load (1 to 5 % on a smooth rail at 20 m/s)."""
+    from railpad_sim.io.wire.wheels import WheelCommand
+    from railpad_sim.sweep.pass_session import PassSession, WheelParams
+    cfg = TrackConfig(geometry=Geometry(bays=44),
+                      pad_dynamics=PadDynamics(dynamic_model="nonlinear"))
+    params = WheelParams(vehicle="manchester_passenger", margin_bays=3, distance_m=0.6,
+                         count=2)
+    s = PassSession(cfg, 1e-4, params, WheelCommand(1e3, 20.0, 0.0), 1)
+    assert s.spec.vehicle is not None and s.spec.wheels.n_wheels == 4
+    np.testing.assert_allclose(s.spec.wheels.loads, 5560.25 * 9.80665, rtol=1e-13)
+    while s.running:
+        s.advance(100)
+    batch = s.take_batch()
+    assert batch.static_load_N == pytest.approx(5560.25 * 9.80665, rel=1e-13)
+    assert batch.contact_force_N.shape == (s.n_steps, 4)
+    assert 1.0 < s.summary()["dynamic_amplification"] < 1.05
+    train = WheelParams(vehicle="manchester_passenger + y25_freight_wagon")
+    assert train.vehicle_model().n_wheels == 8
+
+
+def test_bad_wheel_vehicle_parameters_are_one_line_errors():
+    from railpad_sim.sweep.pass_session import WheelParams
+    with pytest.raises(ConfigError, match=r"wheel.vehicle = 'manchester' is not allowed: a "
+                                          r"vehicle file \(YAML\) or one of the library's"):
+        WheelParams(vehicle="manchester")
+    with pytest.raises(ConfigError, match=r"wheel.model = 'force' is not allowed: hertz with a "
+                                          r"wheel.vehicle"):
+        WheelParams(vehicle="manchester_passenger", model="force")
+
+
+def test_a_speed_sweep_takes_a_vehicle():
+    """railpad-sim sweep --speeds ... --vehicle NAME: the sweep's one static load is the
+    vehicle's (the node's wheel.vehicle rolls it, tested above); refused without --speeds or
+    beside --load."""
+    import types
+
+    from railpad_sim.cli.args import UsageError
+    from railpad_sim.cli.sweep import sweep_overrides
+
+    def args(**kw):
+        base = dict(load=None, freq=None, speeds=None, amplitude=None, timeout=None,
+                    force=False, out=None, mcap=None, plot=None, csv=None, nodes=1,
+                    decay=None, vehicle=None)
+        return types.SimpleNamespace(**{**base, **kw})
+    over = sweep_overrides(args(speeds=["10,20"], vehicle=["manchester_passenger"]), {})
+    assert over["static_loads_N"] == [pytest.approx(5560.25 * 9.80665, rel=1e-13)]
+    assert over["speeds_m_s"] == [10.0, 20.0]
+    with pytest.raises(UsageError, match="--vehicle: manchester_passenger is not allowed: in "
+                                         "a speed sweep"):
+        sweep_overrides(args(vehicle=["manchester_passenger"]), {})
+    with pytest.raises(UsageError, match="without --load"):
+        sweep_overrides(args(speeds=["10"], load=["1e5"], vehicle=["manchester_passenger"]), {})
+
+
+def test_a_speed_sweep_of_a_vehicle_over_dds(exe, tmp_path):
+    """railpad-sim sweep --speeds 20,30 --vehicle manchester_passenger: the track_node rolls
+    the vehicle (wheel.vehicle), the sweep reports one row per speed at the vehicle's static
+    wheel load, amplification 1 to 5 % on a smooth rail (as the in-process pass above)."""
+    import csv
+    config = tmp_path / "track.yaml"
+    config.write_text("/**/track_node:\n  ros__parameters:\n    track: {bays: 50}\n"
+                      "    pad: {dynamic_model: nonlinear}\n    integration: {dt_s: 1.0e-4}\n"
+                      "    wheel: {margin_bays: 3}\n")
+    out = tmp_path / "o"
+    p = subprocess.run([exe("railpad-sim"), "sweep", "--config", str(config), "--speeds",
+                        "20,30", "--vehicle", "manchester_passenger", "--pass-distance", "0.6",
+                        "--out", str(out)], capture_output=True, text=True, cwd=tmp_path,
+                       timeout=300)
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    with open(out / "speed_sweep.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [float(r["speed_m_s"]) for r in rows] == [20.0, 30.0]
+    for r in rows:
+        assert float(r["static_load_N"]) == pytest.approx(5560.25 * 9.80665, rel=1e-12)
+        assert 1.0 < float(r["dynamic_amplification"]) < 1.05
+
+
 # -- the command line -----------------------------------------------------------------------
 
 def test_railpad_sim_vehicle_prints_loads_and_modes(capsys):

@@ -268,3 +268,45 @@ def test_a_sweep_records_a_pass_on_its_track_node(tmp_path):
     assert s.complete and s.missing_steps == 0 and s.static_load_N == 80e3
     assert s.dynamic_amplification == 1.0            # a prescribed force
     assert len(run_.points) == len(freqs) and f"[{len(freqs)}/{len(freqs)}]" in sw.text
+
+
+VEHICLE_CONFIG = """\
+/**/track_node:
+  ros__parameters:
+    track: {bays: 44}
+    pad: {dynamic_model: nonlinear}
+    integration: {dt_s: 1.0e-4}
+    publish: {samples_per_message: 200}
+    wheel: {vehicle: manchester_passenger, margin_bays: 3, distance_m: 0.6}
+"""
+
+
+def test_a_vehicle_pass_on_a_track_node(tmp_path):
+    """wheel.vehicle on a live track_node: a wheel command rolls the Manchester vehicle (four
+    wheelsets, their static loads from its suspension, the command's load unused), and the
+    stream is the in-process pass of the same parameters to the last bit (one engine, as for
+    independent wheels above)."""
+    path = tmp_path / "track.yaml"
+    path.write_text(VEHICLE_CONFIG)
+    ns = private_namespace("vehicle")
+    gen = running_track_node(executable("track_node"), ns, "--params-file", str(path),
+                             "-p", "real_time_factor:=0.0")
+    proc, client = next(gen)
+    try:
+        wheels = WheelChannel(client, ns)
+        client.wait_for(lambda: wheels.pub.get_subscription_count() >= 1
+                        and client.node.count_publishers(wheels.samples_topic) >= 1, 60,
+                        "the wheel topics discovered")
+        cmd = WheelCommand(1e3, 20.0, 0.0)
+        wheels.send(cmd)
+        (p,) = assemble_passes([("", b) for b in wheels.wait_final(1)])
+        assert p.complete and p.contact_force_N.shape == (300, 4)
+        cfg = load_track_config(str(path))
+        params = WheelParams(vehicle="manchester_passenger", margin_bays=3, distance_m=0.6)
+        ref = run(cfg, pass_spec(cfg, DT, params, cmd))
+        np.testing.assert_array_equal(p.contact_force_N, ref.contact_force_N)
+        client.wait_for(lambda: wheels.status.get("wheel_pass") == "finished", 10,
+                        "the status")
+        assert 1.0 < float(wheels.status["wheel_dynamic_amplification"]) < 1.05
+    finally:
+        next(gen, None)

@@ -38,6 +38,8 @@ from railpad_sim.cli.args import (
 from railpad_sim.errors import RailpadSimError
 from railpad_sim.io.config import default_config_path, load_section, load_track_config
 from railpad_sim.io.report import check_output_path
+from railpad_sim.io.vehicle_file import load_vehicle
+from railpad_sim.model.vehicle import assemble
 from railpad_sim.solve.transfer import (
     POINTS_PER_BAND,
     band_frequencies,
@@ -103,6 +105,11 @@ def register(sub) -> None:
                    help="a speed sweep instead: one moving-wheel pass per static load (--load, "
                    "static wheel loads N) x speed (m/s), e.g. --speeds 10,20,30 (the track "
                    "nodes' wheel.* parameters make the pass)")
+    s.add_argument("--vehicle", nargs="+", metavar="NAME|FILE",
+                   help="speed sweep: roll this vehicle (a library vehicle or a vehicle file; "
+                   "several make a train) instead of the wheel.* wheels: the track nodes' "
+                   "wheel.vehicle; its static wheel load (gravity through its suspension) is "
+                   "the sweep's one static load (no --load)")
     s.add_argument("--pass-distance", type=finite("pass-distance", 1e-3, False, 1e5),
                    metavar="M", help="speed sweep: distance each pass rolls (m, >= 1 mm) (the "
                    "track nodes' wheel.distance_m; default: the YAML's)")
@@ -203,6 +210,14 @@ def track_node_overrides(sweep_flat: dict) -> dict:
 def sweep_overrides(args, flat: dict) -> dict:
     """The ``sweep_node`` parameters the command line sets (validated with the YAML's)."""
     over: dict = {}
+    vehicle = getattr(args, "vehicle", None)
+    if vehicle:
+        if not (args.speeds or flat.get("speeds_m_s")) or args.load:
+            raise UsageError(f"argument --vehicle: {' '.join(vehicle)} is not allowed: in a "
+                             "speed sweep (--speeds), without --load (the vehicle's static "
+                             "wheel load is the sweep's)")
+        model = assemble([load_vehicle(v) for v in vehicle])
+        over["static_loads_N"] = [float(np.max(model.static_wheel_loads_N()))]
     if args.load:
         over["static_loads_N"] = [float(v) for v in args.load]
     if args.freq:
@@ -399,6 +414,8 @@ def cmd_sweep(args) -> int:
                 cmd += ["-p", f"pad.dynamic_model:={args.pad_model}"]
             if args.pass_distance:
                 cmd += ["-p", f"wheel.distance_m:={_yaml_value(float(args.pass_distance))}"]
+            if getattr(args, "vehicle", None):
+                cmd += ["-p", f"wheel.vehicle:={'+'.join(args.vehicle)}"]
             if ns != "/":
                 cmd += ["-r", f"__ns:={ns}"]
                 if len(ns_list) > 1:      # one simulated time per node: <ns>/clock

@@ -19,12 +19,20 @@ import math
 import numpy as np
 
 from railpad_sim.errors import ConfigError, LoadRejected, RailpadSimError
+from railpad_sim.io.vehicle_file import load_vehicle
 from railpad_sim.io.wire.wheels import WheelCommand, WheelSamples
 from railpad_sim.model.params import ParamGroup, check_number, param
 from railpad_sim.model.roughness import parse
+from railpad_sim.model.vehicle import Vehicle, VehicleModel, assemble
 from railpad_sim.solve.moving import SpeedProfile, WheelSet
 from railpad_sim.solve.track_config import TrackConfig
-from railpad_sim.solve.vehicle_pass import WHEEL_CHANNELS, PassSpec, WheelPass, plan
+from railpad_sim.solve.vehicle_pass import (
+    WHEEL_CHANNELS,
+    PassSpec,
+    WheelPass,
+    plan,
+    vehicle_wheel_set,
+)
 from railpad_sim.solve.wheels import hertz_constant
 
 #: the wheel command's bounds: a static wheel load from 1 N (a wheel that carries nothing has
@@ -69,9 +77,21 @@ class WheelParams(ParamGroup):
                            "--roughness", text="none | sine:WAVELENGTH_M:AMPLITUDE_M | "
                            "dip:DEPTH_M:LENGTH_M:POSITION_M | flat:DEPTH_M:LENGTH_M:POSITION_M"
                            "[:WHEEL] | random:iso3095|SPECTRUM.csv[:SEED[:OFFSET_DB]]")
+    vehicle: str = param("none", "a vehicle above the wheels: none (independent wheels: "
+                         "wheel.count, axle_spacing_m, mass_kg, the command's load) or a library "
+                         "vehicle or vehicle file (railpad-sim vehicle), whose wheelsets, masses "
+                         "and static loads (gravity through its suspension) replace those and "
+                         "the command's load", text="none | a library vehicle "
+                         "(manchester_passenger, ...) | a vehicle file (YAML)")
 
     def __post_init__(self):
         super().__post_init__()
+        if self.vehicle != "none":
+            self.vehicle_files()        # a bad vehicle is an error now, as the roughness
+            if self.model != "hertz":
+                raise ConfigError(self.qualified("model"), self.model,
+                                  "hertz with a wheel.vehicle (its wheelsets ride on Hertz "
+                                  "contacts)")
         if self.hertz_constant_N_per_m15 != 0:
             check_number(self.qualified("hertz_constant_N_per_m15"),
                          self.hertz_constant_N_per_m15, low=MIN_HERTZ_CONSTANT, high=1e14)
@@ -86,10 +106,24 @@ class WheelParams(ParamGroup):
                 field = f"{self.qualified('roughness')} {field}"
             raise ConfigError(field, exc.value, exc.allowed) from None
 
+    def vehicle_files(self) -> list[Vehicle]:
+        """The vehicles of ``wheel.vehicle`` (none: []; several, a train, separated by ``+``)."""
+        if self.vehicle == "none":
+            return []
+        return [load_vehicle(name.strip(), self.qualified("vehicle"))
+                for name in self.vehicle.split("+")]
+
+    def vehicle_model(self) -> VehicleModel | None:
+        vs = self.vehicle_files()
+        return assemble(vs) if vs else None
+
     def hertz_constant(self) -> float:
+        """C_H (N/m^1.5): the parameter, or Hertz theory for the wheel radius (a vehicle's own
+        wheel radius with a wheel.vehicle)."""
         if self.hertz_constant_N_per_m15 > 0:
             return self.hertz_constant_N_per_m15
-        return hertz_constant(self.radius_m)
+        vs = self.vehicle_files()
+        return hertz_constant(vs[0].params.wheel_radius_m if vs else self.radius_m)
 
     @property
     def offsets_m(self) -> tuple:
@@ -109,6 +143,7 @@ def check_wheel_command(cmd: WheelCommand) -> str | None:
 
 #: ConfigError fields of :func:`railpad_sim.solve.vehicle_pass.plan` -> the command's / parameters'
 _PLAN_FIELDS = {"--wheels/--start": "start_m", "--distance": "wheel.distance_m",
+                "--vehicle": "wheel.vehicle",
                 "--distance/--dt": "speed_m_s", "--dt": "integration.dt_s",
                 "--margin-bays": "wheel.margin_bays"}
 
@@ -120,11 +155,16 @@ def pass_spec(config: TrackConfig, dt_s: float, params: WheelParams,
     if reason:
         raise LoadRejected(reason)
     model = config.model()
-    offsets = params.offsets_m
+    vehicle = params.vehicle_model()
+    offsets = params.offsets_m if vehicle is None else tuple(vehicle.wheel_offsets_m)
     start = cmd.start_m or params.margin_bays * model.geometry.pad_spacing_m + offsets[-1]
-    wheels = WheelSet(offsets, (float(cmd.static_load_N),) * len(offsets), float(start),
-                      SpeedProfile.constant(float(cmd.speed_m_s)))
-    spec = PassSpec(wheels, pad_model=config.pad_dynamics.dynamic_model,
+    speed = SpeedProfile.constant(float(cmd.speed_m_s))
+    if vehicle is None:
+        wheels = WheelSet(offsets, (float(cmd.static_load_N),) * len(offsets), float(start),
+                          speed)
+    else:
+        wheels = vehicle_wheel_set(vehicle, float(start), speed)
+    spec = PassSpec(wheels, pad_model=config.pad_dynamics.dynamic_model, vehicle=vehicle,
                     wheel_model=params.model, wheel_mass_kg=params.mass_kg,
                     hertz_constant_N_per_m15=params.hertz_constant(),
                     roughness=params.roughness_profile(),
@@ -222,7 +262,7 @@ class PassSession:
         self._final_sent = done
         cmd = self.command
         return WheelSamples(pass_id=self.pass_id, first_step=first, dt_s=self.dt_s,
-                            static_load_N=float(cmd.static_load_N),
+                            static_load_N=self.static_load_N,
                             speed_m_s=float(cmd.speed_m_s), start_m=self.spec.wheels.start_m,
                             pad_spacing_m=self.pad_spacing_m, final=done, **cols)
 
@@ -242,15 +282,23 @@ class PassSession:
         return self.engine.pad_force_N()
 
     # -- reports --------------------------------------------------------------------------
+    @property
+    def static_load_N(self) -> float:
+        """The static wheel load the samples carry (N): the command's, or with a vehicle the
+        largest of its wheelsets' (all equal for a symmetric vehicle)."""
+        return float(np.max(self.spec.wheels.loads))
+
     def summary(self) -> dict:
         """Peak and RMS contact force (N, over wheels and the steps so far), the dynamic
-        amplification (peak over the static load) and the losses of contact."""
+        amplification (the largest of each wheel's peak over its static load) and the losses
+        of contact."""
         n = self.step
-        P = float(self.command.static_load_N)
+        P = self.spec.wheels.loads
         peak = float(self._peak.max()) if n else math.nan
         rms = float(np.sqrt(self._sum_sq.sum() / (n * self._peak.size))) if n else math.nan
+        amp = float(np.max(self._peak / P)) if n else math.nan
         return {"peak_contact_force_N": peak, "rms_contact_force_N": rms,
-                "dynamic_amplification": peak / P, "losses_of_contact":
+                "dynamic_amplification": amp, "losses_of_contact":
                 int(self.engine.losses_of_contact.sum())}
 
     def status_values(self) -> list:
