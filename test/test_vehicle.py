@@ -387,6 +387,14 @@ def test_pass_vehicle_runs_and_refuses_a_load_beside_it(tmp_path, capsys):
         pytest.approx(s["dynamic_amplification"], rel=1e-12)
     assert set(s["peak_body_acceleration"]) == {"body z", "body pitch", "bogie 1 z",
                                                 "bogie 1 pitch", "bogie 2 z", "bogie 2 pitch"}
+    csv_path = tmp_path / "pass.csv"
+    assert main(["pass", "--config", str(config), "--vehicle", "manchester_passenger",
+                 "--speed", "20", "--distance", "0.3", "--margin-bays", "3", "--dt", "1e-4",
+                 "--pad-model", "linearised", "--csv", str(csv_path)]) == 0
+    capsys.readouterr()
+    header = csv_path.read_text().splitlines()[0].split(",")
+    assert "contact_force_N@wheel3" in header and "acceleration@body_z" in header
+    assert "acceleration@bogie_2_pitch" in header
     assert main(["pass", "--vehicle", "manchester_passenger", "--load", "1e5",
                  "--speed", "20"]) == 2
     assert "--load = [100000.0] is not allowed: not given with --vehicle" in \

@@ -56,7 +56,8 @@ def summary(result) -> dict:
 
 def write_csv(path: str, result) -> str:
     """The history CSV at ``path`` and the envelope CSV beside it (``*_envelope.csv``); returns
-    the envelope's path."""
+    the envelope's path. With a vehicle the history adds ``acceleration@<dof>`` per body and
+    bogie dof (m/s^2, pitch rad/s^2; ``body_z``, ``body_pitch``, ``bogie_1_z``, ...)."""
     k = result.contact_force_N.shape[1]
     names = ["time_s", "speed_m_s"]
     cols = [result.time_s, result.speed_m_s]
@@ -66,6 +67,10 @@ def write_csv(path: str, result) -> str:
         for name, arr in zip(CSV_WHEEL_COLUMNS, arrays):
             names.append(f"{name}@wheel{j}")
             cols.append(arr[:, j])
+    acc = getattr(result, "body_acceleration", np.zeros((0, 0)))
+    for i, dof in enumerate(getattr(result, "body_dof_names", ())):   # a vehicle's bodies
+        names.append(f"acceleration@{dof.replace(' ', '_')}")
+        cols.append(acc[:, i])
     report.write_columns(path, names, cols)
     stem, ext = os.path.splitext(path)
     env = f"{stem}_envelope{ext or '.csv'}"
