@@ -297,6 +297,17 @@ def test_a_live_pass_runs_the_vehicle_of_the_wheel_parameters():
     assert batch.static_load_N == pytest.approx(5560.25 * 9.80665, rel=1e-13)
     assert batch.contact_force_N.shape == (s.n_steps, 4)
     assert 1.0 < s.summary()["dynamic_amplification"] < 1.05
+    # analyze's statistics of the streamed pass: per wheelset as well
+    from railpad_sim.analysis.passes import assemble_passes, format_passes, pass_statistics
+    (p,) = assemble_passes([("", batch)])
+    st = pass_statistics(p)
+    np.testing.assert_array_equal(st.peak_contact_force_per_wheel_N,
+                                  batch.contact_force_N.max(axis=0))
+    assert max(st.peak_contact_force_per_wheel_N) == st.peak_contact_force_N
+    assert st.losses_of_contact_per_wheel == (0, 0, 0, 0)
+    js = st.to_json()
+    assert len(js["rms_contact_force_per_wheel_N"]) == 4 and json.dumps(js)
+    assert "per wheel, peak/RMS kN (losses)" in format_passes([st])[-1]
     train = WheelParams(vehicle="manchester_passenger + y25_freight_wagon")
     assert train.vehicle_model().n_wheels == 8
 

@@ -106,6 +106,10 @@ class PassStatistics:
     spectrum_peak_Hz: float
     complete: bool
     missing_steps: int
+    #: per wheel (wheelset), in order: peak and RMS contact force (N), losses of contact
+    peak_contact_force_per_wheel_N: tuple
+    rms_contact_force_per_wheel_N: tuple
+    losses_of_contact_per_wheel: tuple
     spectrum_Hz: np.ndarray = dataclasses.field(repr=False)
     spectrum_N: np.ndarray = dataclasses.field(repr=False)
 
@@ -114,7 +118,9 @@ class PassStatistics:
         out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
                if f.name not in SPECTRUM_FIELDS}
         out["namespace"] = self.namespace or "/"
-        return {k: _num(v) if isinstance(v, float) else v for k, v in out.items()}
+        return {k: _num(v) if isinstance(v, float) else
+                [_num(x) if isinstance(x, float) else x for x in v] if isinstance(v, tuple)
+                else v for k, v in out.items()}
 
 
 #: the fields of :class:`PassStatistics` left out of its JSON
@@ -138,7 +144,8 @@ def pass_statistics(p: RecordedPass) -> PassStatistics:
     contact = F > 0
     # a pass starts in contact (the static equilibrium), so row -1 is "in contact"
     was = np.vstack([np.ones((1, F.shape[1]), dtype=bool), contact[:-1]]) if n else contact
-    losses = int(np.sum(was & ~contact))
+    lost = np.sum(was & ~contact, axis=0)
+    losses = int(lost.sum())
     f, a = contact_spectrum(p.dt_s, F[:, 0] if n else F, SPECTRUM_PADDING)
     fpk = math.nan
     if f.size > 2 and n:
@@ -152,6 +159,11 @@ def pass_statistics(p: RecordedPass) -> PassStatistics:
         rms_contact_force_N=rms, dynamic_amplification=peak / P if P > 0 else math.nan,
         losses_of_contact=losses, sleeper_passing_Hz=p.speed_m_s / p.pad_spacing_m,
         spectrum_peak_Hz=fpk, complete=p.complete, missing_steps=p.missing_steps,
+        peak_contact_force_per_wheel_N=tuple(float(x) for x in F.max(axis=0)) if n else
+        (math.nan,) * F.shape[1],
+        rms_contact_force_per_wheel_N=tuple(float(x) for x in np.sqrt(np.mean(F * F, axis=0)))
+        if n else (math.nan,) * F.shape[1],
+        losses_of_contact_per_wheel=tuple(int(x) for x in lost) if n else (0,) * F.shape[1],
         spectrum_Hz=f, spectrum_N=a)
 
 
@@ -238,6 +250,11 @@ def format_passes(stats: list) -> list:
             f"{s.dynamic_amplification:7.4f} {s.losses_of_contact:6d} "
             f"{s.sleeper_passing_Hz:8.2f} {s.spectrum_peak_Hz:8.2f}"
             + ("" if s.complete else "  (incomplete)"))
+        if s.n_wheels > 1:      # per wheel (wheelset): peak / RMS (kN), losses
+            lines.append("      per wheel, peak/RMS kN (losses): " + ", ".join(
+                f"{pk / 1e3:.3f}/{rm / 1e3:.3f} ({lo})" for pk, rm, lo in zip(
+                    s.peak_contact_force_per_wheel_N, s.rms_contact_force_per_wheel_N,
+                    s.losses_of_contact_per_wheel)))
     return lines
 
 

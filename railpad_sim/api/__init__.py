@@ -31,7 +31,7 @@ CONTRACTS_VERSION = 9
 CONTRACTS_FINGERPRINTS = {1: "93acba2139091588", 2: "115f64137c8ae4a5", 3: "ff1b637112694080",
                           4: "db0f85858cdd9063", 5: "306a5156cbff83f3",
                           6: "350c101c77ecc0ff", 7: "e1c61889bcbb243d",
-                          8: "b3be3631ee1ca0c2", 9: "e843610271be368b"}
+                          8: "b3be3631ee1ca0c2", 9: "551d43ac20384a4a"}
 
 API_NAMES = ("Track", "StaticResult", "ReceptanceResult", "NonlinearReceptanceResult",
              "LoadHistory", "Response", "DecayResult", "PassResult", "read_recording",
