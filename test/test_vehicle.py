@@ -220,6 +220,20 @@ def test_the_compiled_stepper_takes_a_vehicle_and_equals_the_specification(monke
     assert fast.losses_of_contact[0] >= 1
 
 
+def test_a_train_passes_from_the_first_position_the_margins_allow():
+    """A wagon and a coach (8 wheelsets over 41.85 m) from the default start (the last
+    wheelset on the margin: margin + 41.85 - 41.85 rounds 3e-15 m below it, which the plan
+    takes as on it) on a 90-bay track: each wheelset's contact force near its own vehicle's
+    static load."""
+    r = rs.Track(bays=90).vehicle_pass(["y25_freight_wagon", "manchester_passenger"], 27.78,
+                                       distance_m=0.3, margin_bays=3, dt_s=1e-4)
+    assert r.contact_force_N.shape[1] == 8 and r.body_acceleration.shape[1] == 12
+    want = np.repeat([page.hand_wheel_load_N(load_vehicle(n))
+                      for n in ("y25_freight_wagon", "manchester_passenger")], 4)
+    assert np.all(np.abs(r.contact_force_N[0] / want - 1) < 0.01)
+    assert r.wheel_x_m[0, -1] == pytest.approx(1.8 + 27.78e-4, abs=1e-9)   # after one step
+
+
 def test_the_pass_records_the_body_accelerations(spec_stepper):
     """The recorded channel is the vehicle's committed q'' of the body dofs at each output
     step (exactly: the same numbers copied), and a pass without a vehicle has no columns."""

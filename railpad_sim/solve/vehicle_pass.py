@@ -140,6 +140,8 @@ class PassResult:
         return self.simulated_s / self.wall_s if self.wall_s > 0 else math.inf
 
 
+#: positions closer than this (m) are the same in the plan's checks (a nanometre)
+POSITION_TOL_M = 1e-9
 #: fewest steps a wheel takes over one pad bay (sleeper passing resolved; the last step stays
 #: within the margin)
 MIN_STEPS_PER_BAY = 10
@@ -179,7 +181,8 @@ def plan(config: TrackConfig, spec: PassSpec) -> tuple[float, int]:
                           f"1 to {most} bays (the track is {length:g} m, the wheels "
                           f"{w.offsets_m[-1]:g} m long: both margins and the wheels must fit)")
     last_start = w.start_m - w.offsets_m[-1]
-    if not (math.isfinite(w.start_m) and last_start >= lo and w.start_m < hi):
+    # (to the nanometre: a start made as margin + the last offset may round just below it)
+    if not (math.isfinite(w.start_m) and last_start >= lo - POSITION_TOL_M and w.start_m < hi):
         raise ConfigError("--wheels/--start", (w.start_m, w.offsets_m[-1]),
                           f"every wheel between {lo:g} and {hi:g} m from the rail's left end at "
                           f"the start (the last wheel is {w.offsets_m[-1]:g} m behind the "
