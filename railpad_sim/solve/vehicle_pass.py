@@ -31,6 +31,7 @@ from railpad_sim.errors import ConfigError
 from railpad_sim.model import budget
 from railpad_sim.model.pad_dynamics import NonlinearPads
 from railpad_sim.model.roughness import RandomRoughness, Smooth, combine
+from railpad_sim.model.vehicle import VehicleModel
 from railpad_sim.solve import nonlinear
 from railpad_sim.solve.linear import LinearTrack, linearise
 from railpad_sim.solve.loads import ConstantLoad, Load
@@ -39,6 +40,7 @@ from railpad_sim.solve.static import solve_static
 from railpad_sim.solve.stepper import make_stepper
 from railpad_sim.solve.system import DynamicSystem
 from railpad_sim.solve.track_config import TrackConfig
+from railpad_sim.solve.vehicle_wheels import VehicleWheels, body_accelerations
 from railpad_sim.solve.wheels import DEFAULT_HERTZ_CONSTANT, HertzWheels
 
 PAD_MODELS = ("linearised", "nonlinear", "none")
@@ -59,6 +61,9 @@ class PassSpec:
     margin_bays: int = 10
     dt_s: float = 2.5e-5
     output_every: int = 1
+    #: a vehicle above the wheels (:mod:`railpad_sim.solve.vehicle_wheels`): ``wheels`` are its
+    #: wheelsets (offsets, static loads: :func:`vehicle_wheel_set`); wheel_mass_kg unused
+    vehicle: VehicleModel | None = None
 
     def __post_init__(self):
         if self.pad_model not in PAD_MODELS:
@@ -74,6 +79,26 @@ class PassSpec:
             raise ConfigError("--margin-bays", self.margin_bays, "an integer >= 1")
         if not (isinstance(self.output_every, int) and self.output_every >= 1):
             raise ConfigError("--output-every", self.output_every, "an integer >= 1 (steps)")
+        v = self.vehicle
+        if v is not None:
+            if self.wheel_model != "hertz":
+                raise ConfigError("--wheel-model", self.wheel_model,
+                                  "hertz with a vehicle (its wheelsets ride on Hertz contacts)")
+            w = self.wheels
+            if w.n_wheels != v.n_wheels or not np.allclose(
+                    w.offsets_m, v.wheel_offsets_m, rtol=0, atol=1e-9) or not np.allclose(
+                    w.loads, v.static_wheel_loads_N(), rtol=1e-12, atol=0):
+                raise ConfigError("--wheels/--load", (w.offsets_m, w.loads_N),
+                                  "the vehicle's wheelset offsets and static loads "
+                                  "(vehicle_pass.vehicle_wheel_set)")
+
+
+def vehicle_wheel_set(vehicle: VehicleModel, start_m: float, speed) -> WheelSet:
+    """The wheel set of a vehicle's wheelsets: its offsets and static wheel loads (N), the
+    leading wheelset from ``start_m`` (m) at ``speed`` (a SpeedProfile)."""
+    return WheelSet(tuple(float(o) for o in vehicle.wheel_offsets_m),
+                    tuple(float(p) for p in vehicle.static_wheel_loads_N()), float(start_m),
+                    speed)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -102,6 +127,11 @@ class PassResult:
     #: the track's features active in the pass (FeatureSpan: description, from_m, to_m; ()
     #: on a uniform track)
     features: tuple = ()
+    #: a vehicle's bodies and bogies (``PassSpec.vehicle``): their accelerations per row
+    #: (m/s^2, rad/s^2), ``[row, dof]``, and the dofs' names; ``(rows, 0)`` and () without one
+    body_acceleration: np.ndarray = dataclasses.field(
+        default_factory=lambda: np.zeros((0, 0)))
+    body_dof_names: tuple[str, ...] = ()
 
     @property
     def simulated_s(self) -> float:
@@ -113,6 +143,8 @@ class PassResult:
         return self.simulated_s / self.wall_s if self.wall_s > 0 else math.inf
 
 
+#: positions closer than this (m) are the same in the plan's checks (a nanometre)
+POSITION_TOL_M = 1e-9
 #: fewest steps a wheel takes over one pad bay (sleeper passing resolved; the last step stays
 #: within the margin)
 MIN_STEPS_PER_BAY = 10
@@ -140,13 +172,20 @@ def plan(config: TrackConfig, spec: PassSpec) -> tuple[float, int]:
     length = model.n_elements * model.geometry.element_length_m
     lo, hi = spec.margin_bays * d, length - spec.margin_bays * d
     w = spec.wheels
+    if spec.vehicle is not None and w.offsets_m[-1] > hi - lo:
+        raise ConfigError("--vehicle", " + ".join(spec.vehicle.names),
+                          f"a vehicle (train) that fits on the track: its wheelsets span "
+                          f"{w.offsets_m[-1]:g} m, the track is {length:g} m of which "
+                          f"{hi - lo:g} m lie between the {spec.margin_bays}-bay margins (use a "
+                          "longer track, track.bays, or fewer --margin-bays)")
     if hi <= lo:        # the margins alone leave no rail (the bounds below would invert)
         most = max(1, math.ceil((length - w.offsets_m[-1]) / (2 * d)) - 1)
         raise ConfigError("--margin-bays", spec.margin_bays,
                           f"1 to {most} bays (the track is {length:g} m, the wheels "
                           f"{w.offsets_m[-1]:g} m long: both margins and the wheels must fit)")
     last_start = w.start_m - w.offsets_m[-1]
-    if not (math.isfinite(w.start_m) and last_start >= lo and w.start_m < hi):
+    # (to the nanometre: a start made as margin + the last offset may round just below it)
+    if not (math.isfinite(w.start_m) and last_start >= lo - POSITION_TOL_M and w.start_m < hi):
         raise ConfigError("--wheels/--start", (w.start_m, w.offsets_m[-1]),
                           f"every wheel between {lo:g} and {hi:g} m from the rail's left end at "
                           f"the start (the last wheel is {w.offsets_m[-1]:g} m behind the "
@@ -223,11 +262,14 @@ class WheelPass:
         roughness = combine(roughness, *model.feature_roughness)
         self.roughness = roughness
         self.W: HertzWheels | None = None
-        if self.hertz:
+        rough = None if isinstance(roughness, Smooth) else roughness
+        if spec.vehicle is not None:
+            self.W = VehicleWheels(spec.vehicle, held, points, spec.hertz_constant_N_per_m15,
+                                   rough, self.offset)
+        elif self.hertz:
             self.W = HertzWheels(held, points, spec.wheel_mass_kg,
-                                 spec.hertz_constant_N_per_m15,
-                                 None if isinstance(roughness, Smooth) else roughness,
-                                 self.offset)
+                                 spec.hertz_constant_N_per_m15, rough, self.offset)
+        if self.W is not None:
             system = dataclasses.replace(system, attached=self.W)
             load: Load = ConstantLoad(np.zeros(n) if self.offset is None else -f0)
         else:
@@ -269,6 +311,7 @@ class WheelPass:
         steps = np.arange(first, stop + 1, every, dtype=np.int64)
         k = self.spec.wheels.n_wheels
         out: dict[str, np.ndarray] = {name: np.empty((steps.size, k)) for name in WHEEL_CHANNELS}
+        out[BODY_CHANNEL] = np.empty((steps.size, self.n_body_dofs))
         if pads:
             for name in PAD_CHANNELS:
                 out[name] = np.empty((steps.size, self.model.n_pads))
@@ -328,6 +371,8 @@ class WheelPass:
         if self.W is not None and bodies is not None:
             out["wheel_displacement_m"][r] = bodies[:, 0]
             out["contact_force_N"][r] = self.W.force(bodies[:, 1])
+            if self.spec.vehicle is not None:
+                out[BODY_CHANNEL][r] = body_accelerations(self.spec.vehicle, bodies)
         else:
             out["wheel_displacement_m"][r] = out["rail_displacement_m"][r]
             out["contact_force_N"][r] = wheels.loads
@@ -354,6 +399,12 @@ class WheelPass:
         if self.lin is not None and np.isfinite(self._peak).any():
             return self._peak.copy()
         return np.full(self.model.n_pads, np.nan)
+
+    @property
+    def n_body_dofs(self) -> int:
+        """The vehicle's body and bogie dofs (0 without a vehicle)."""
+        v = self.spec.vehicle
+        return 0 if v is None else int(v.body_dofs.size)
 
     # -- state now ------------------------------------------------------------------------
     @property
@@ -415,6 +466,9 @@ LINEARISED_CHUNK_STEPS = 250
 WHEEL_CHANNELS = ("x_m", "contact_force_N", "wheel_displacement_m", "rail_displacement_m")
 #: the pad channels of :meth:`WheelPass.advance` with ``pads=True``, ``(rows, n_pads)``
 PAD_CHANNELS = ("pad_force_N", "pad_compression_m")
+#: the vehicle channel of :meth:`WheelPass.advance`: body and bogie accelerations
+#: ``(rows, n_body_dofs)`` (m/s^2, rad/s^2; no columns without a vehicle)
+BODY_CHANNEL = "body_acceleration"
 
 
 def run(config: TrackConfig, spec: PassSpec,
@@ -435,9 +489,10 @@ def run(config: TrackConfig, spec: PassSpec,
         parts.append(wp.advance(min(block, rows * every - wp.step), every, pads=True))
         if progress:
             progress(wp.step // every, rows)
+    widths = {BODY_CHANNEL: wp.n_body_dofs, **{name: model.n_pads for name in PAD_CHANNELS}}
     got = {name: np.concatenate([p[name] for p in parts]) if parts else
-           np.empty((0, model.n_pads if name in PAD_CHANNELS else wheels.n_wheels))
-           for name in WHEEL_CHANNELS + PAD_CHANNELS}
+           np.empty((0, widths.get(name, wheels.n_wheels)))
+           for name in WHEEL_CHANNELS + PAD_CHANNELS + (BODY_CHANNEL,)}
     steps = np.concatenate([p["step"] for p in parts]) if parts else np.zeros(0, dtype=int)
     t_out = steps * spec.dt_s       # t0 = 0: t_s = n_steps dt_s
     v_out = wheels.speed.speeds(t_out)
@@ -454,5 +509,8 @@ def run(config: TrackConfig, spec: PassSpec,
         n_steps=wp.step, newton_iterations_per_substep=wp.newton_iterations_per_substep,
         wall_s=wp.wall_s,
         roughness=getattr(wp.roughness, "describe", type(wp.roughness).__name__),
-        features=model.active_features)
+        features=model.active_features,
+        body_acceleration=got[BODY_CHANNEL],
+        body_dof_names=() if spec.vehicle is None else
+        tuple(spec.vehicle.dof_names[i] for i in spec.vehicle.body_dofs))
 
