@@ -29,14 +29,10 @@ import math
 
 import numpy as np
 
+from railpad_sim.analysis import dispatch
 from railpad_sim.analysis.decode import Settings as _Settings
-from railpad_sim.analysis.decode import decode as _decode
-from railpad_sim.analysis.decode import namespace_of as _namespace_of
 from railpad_sim.errors import RailpadSimError
 from railpad_sim.io.recording_reader import RecordingStream
-from railpad_sim.io.wire import results as wire_results
-from railpad_sim.io.wire import samples as wire_samples
-from railpad_sim.io.wire import transfer as wire_transfer
 from railpad_sim.solve.streaming import PointEstimator, TransferFollower
 from railpad_sim.solve.transfer import POINTS_PER_BAND, band_decay_rates, nominal_band
 
@@ -145,50 +141,63 @@ def _band_index(f: np.ndarray) -> np.ndarray:
     return np.floor(10 * np.log10(np.asarray(f, dtype=float) / 1000.0) + 0.5).astype(int)
 
 
+class DecayStream:
+    """The decay analysis's share of a pass over a recording (:mod:`railpad_sim.analysis.
+    dispatch`): harmonic points decided on their load-point samples, their transfer samples
+    fitted, the online transfer results kept; :meth:`result` once the pass is over."""
+
+    kinds = frozenset({dispatch.SAMPLES, dispatch.TRANSFER, dispatch.TRANSFER_RESULTS})
+
+    def __init__(self, config_path: str | None = None):
+        self.config_path = config_path
+        self.warnings: list = []
+        self.notes: list = []
+        self.settings: _Settings | None = None
+        self.points: dict = {}        # (ns, command, load_start_step) -> _Point
+        self.online: dict = {}        # (P0, f, x) -> H online
+        self.any_transfer = False
+
+    def take(self, kind: str, ns: str, value, stream) -> None:
+        if kind == dispatch.TRANSFER_RESULTS:
+            r = value
+            self.online[(r["static_load_N"], r["frequency_Hz"], r["x_m"])] = \
+                r["amplitude_m_per_N"] * np.exp(1j * np.radians(r["phase_deg"]))
+            return
+        b = value
+        c = b.command
+        if not (c.amplitude_N != 0 and c.frequency_Hz > 0):
+            return
+        self.any_transfer = self.any_transfer or kind == dispatch.TRANSFER
+        if self.settings is None:
+            self.settings = _Settings(stream.metadata, self.config_path, self.warnings,
+                                      self.notes)
+        settings = self.settings
+        key = (ns, c, b.load_start_step)
+        point = self.points.get(key)
+        if point is None:
+            point = self.points[key] = _Point(PointEstimator(
+                c.frequency_Hz, c.amplitude_N, b.dt_s, b.load_start_step, settings.criteria,
+                settings.wait(ns, c.frequency_Hz)))
+        (point.load if kind == dispatch.SAMPLES else point.transfer)(b)
+
+    def result(self, path) -> RecordedDecay | None:
+        """The decay rates (None without transfer samples); RecordingDecayError when the
+        transfer samples give none."""
+        return _rates(path, self)
+
+
 def recorded_decay(path, config_path: str | None = None) -> RecordedDecay | None:
     """The decay rates of the recording at ``path`` (see the module docstring); None when it
     holds no transfer samples. RecordingError / AnalysisError for an unusable file."""
     stream = RecordingStream(path, decode=False)
-    warnings: list = []
-    notes: list = []
-    settings = None
-    points: dict = {}             # (ns, command, load_start_step) -> _Point
-    online: dict = {}             # (P0, f, x) -> H online
-    any_transfer = False
-    for m in stream:
-        ns = _namespace_of(m.topic, wire_samples.TOPIC)
-        tns = _namespace_of(m.topic, wire_transfer.TOPIC) if ns is None else None
-        if ns is None and tns is None:
-            if _namespace_of(m.topic, wire_results.TRANSFER.topic) is not None:
-                try:
-                    r = _decode(stream, m, wire_results.TRANSFER.from_cdr,
-                                wire_results.TRANSFER.from_msg)
-                except ValueError:
-                    continue
-                online[(r["static_load_N"], r["frequency_Hz"], r["x_m"])] = \
-                    r["amplitude_m_per_N"] * np.exp(1j * np.radians(r["phase_deg"]))
-            continue
-        space = ns if ns is not None else tns
-        assert space is not None
-        try:
-            b = _decode(stream, m, *((wire_samples.from_cdr, wire_samples.from_msg)
-                                     if ns is not None else
-                                     (wire_transfer.from_cdr, wire_transfer.from_msg)))
-        except ValueError:
-            continue                 # analyze itself reports undecodable messages
-        c = b.command
-        if not (c.amplitude_N != 0 and c.frequency_Hz > 0):
-            continue
-        any_transfer = any_transfer or tns is not None
-        if settings is None:
-            settings = _Settings(stream.metadata, config_path, warnings, notes)
-        key = (space, c, b.load_start_step)
-        point = points.get(key)
-        if point is None:
-            point = points[key] = _Point(PointEstimator(
-                c.frequency_Hz, c.amplitude_N, b.dt_s, b.load_start_step, settings.criteria,
-                settings.wait(space, c.frequency_Hz)))
-        (point.load if ns is not None else point.transfer)(b)
+    decay = DecayStream(config_path)
+    dispatch.read_once(stream, [decay])
+    return decay.result(path)
+
+
+def _rates(path, decay: DecayStream) -> RecordedDecay | None:
+    points, online, warnings, notes = decay.points, decay.online, decay.warnings, decay.notes
+    any_transfer = decay.any_transfer
     if not any_transfer:
         return None
     table: dict = {}              # P0 -> {f: (H, settled)}

@@ -6,8 +6,9 @@ import math
 
 import numpy as np
 
-from railpad_sim.analysis.decay import recorded_decay
-from railpad_sim.analysis.decode import Settings, decode, namespace_of
+from railpad_sim.analysis import dispatch
+from railpad_sim.analysis.decay import DecayStream
+from railpad_sim.analysis.decode import Settings, namespace_of
 from railpad_sim.analysis.passes import PassStream
 from railpad_sim.analysis.points import PointSamples
 from railpad_sim.analysis.records import (
@@ -22,96 +23,100 @@ from railpad_sim.analysis.records import (
 from railpad_sim.analysis.text import ns_label, planned_points
 from railpad_sim.errors import RailpadSimError
 from railpad_sim.io.recording_reader import RecordingStream
-from railpad_sim.io.wire import command as wire_command
-from railpad_sim.io.wire import results as wire_results
 from railpad_sim.io.wire import samples as wire_samples
-from railpad_sim.io.wire import wheels as wire_wheels
 from railpad_sim.io.wire.transfer import TOPIC as TRANSFER_SAMPLES
-from railpad_sim.io.wire.wheels import SAMPLES_TOPIC as WHEEL_SAMPLES
 from railpad_sim.solve.frequency import fe_receptance
 from railpad_sim.solve.linear import linearise
 from railpad_sim.solve.static import solve_static
 
 
+class _Points:
+    """The analysis's share of the one pass: load-point batches grouped into points as they
+    stream in, wheel passes, online results, commands."""
+
+    kinds = frozenset({dispatch.SAMPLES, dispatch.WHEELS, dispatch.RESULTS, dispatch.COMMAND})
+
+    def __init__(self, config_path: str | None):
+        self.config_path = config_path
+        self.notes: list = []
+        self.own_warnings: list = []
+        self.settings: Settings | None = None
+        self.gaps = wire_samples.GapCheck()
+        self.groups: dict = {}        # (namespace, command, load_start_step) -> PointSamples
+        self.current: dict = {}       # namespace -> key of the group its batches go to now
+        self.done: dict = {}          # key -> (point, why) of a group no more batches go to
+        self.damaged: set = set()
+        self.damage_after: list = []  # per damaged chunk: namespaces whose next batch is marked
+        self.n_damaged = 0
+        self.commands_P0: set = set()
+        self.results: list = []
+        self.loads_by_ns: dict = {}
+        self.n_batches = 0
+        self.sample_topics: set = set()
+        self.wheel_passes = PassStream()   # a pass's batches kept until its final one
+
+    def take(self, kind: str, ns: str, value, stream) -> None:
+        if kind == dispatch.SAMPLES:
+            self._batch(ns, value, stream)
+        elif kind == dispatch.WHEELS:
+            self.wheel_passes.add(ns, value)
+        elif kind == dispatch.RESULTS:
+            self.results.append(value)
+        else:
+            self.commands_P0.add((ns, value.static_load_N))
+
+    def _batch(self, ns: str, b, stream) -> None:
+        if len(stream.damaged_chunks) > self.n_damaged:      # a damaged chunk went by
+            self.n_damaged = len(stream.damaged_chunks)
+            self.damaged.update(self.current.values())
+            self.damage_after.append(set())
+        if self.settings is None:
+            self.settings = Settings(stream.metadata, self.config_path, self.own_warnings,
+                                     self.notes)
+        settings = self.settings
+        self.n_batches += 1
+        self.gaps.add(self._topic(ns), b)
+        self.loads_by_ns.setdefault(ns, set()).add(b.static_load_N)
+        key = (ns, b.command, b.load_start_step)
+        if key in self.done:     # the point was over (its namespace moved on): late samples
+            return
+        group = self.groups.get(key)
+        if group is None:
+            group = self.groups[key] = PointSamples(
+                ns, b, settings.window, settings.tolerance, settings.criteria,
+                settings.wait(ns, b.frequency_Hz) if b.frequency_Hz > 0 else 0.0)
+        if self.current.get(ns) != key:
+            old = self.current.get(ns)
+            if old is not None and old not in self.done:     # that point's samples are over
+                self.done[old] = self.groups[old].point()
+                self.groups[old] = None
+            self.current[ns] = key
+        for seen in self.damage_after:
+            if ns not in seen:
+                seen.add(ns)
+                self.damaged.add(key)
+        group.add(b)
+
+    @staticmethod
+    def _topic(ns: str) -> str:
+        return f"{ns}/{SAMPLES}"
+
+
 def analyze_recording(path, config_path: str | None = None, pads: int = 6) -> RunAnalysis:
-    """Read and analyse one recording (see module docstring) as a stream: the memory needed
+    """Read and analyse one recording (see module docstring) as a stream, once: the points,
+    the wheel passes and the decay rates (:class:`railpad_sim.analysis.decay.DecayStream`)
+    take the same decoded messages (:mod:`railpad_sim.analysis.dispatch`); the memory needed
     is that of one chunk and of the points' windows, whatever the file's length. Raises
     RecordingError / AnalysisError (RailpadSimError) with a one-line message for anything
     unusable."""
     stream = RecordingStream(path, decode=False)
-    notes: list = []
-    own_warnings: list = []
-    settings: Settings | None = None
-    gaps = wire_samples.GapCheck()
-
-    groups: dict = {}             # (namespace, command, load_start_step) -> PointSamples
-    current: dict = {}            # namespace -> key of the group its batches go to now
-    done: dict = {}               # key -> (point, why) of a group no more batches go to
-    damaged: set = set()
-    damage_after: list = []       # per damaged chunk: namespaces whose next batch is marked
-    n_damaged = 0
-    bad: dict = {}
-    commands_P0 = set()
-    results = []
-    loads_by_ns: dict = {}
-    n_batches = 0
-    sample_topics: set = set()
-    wheel_passes = PassStream()   # a pass's batches kept until its final one
-    for m in stream:
-        if len(stream.damaged_chunks) > n_damaged:      # a damaged chunk just went by
-            n_damaged = len(stream.damaged_chunks)
-            damaged.update(current.values())
-            damage_after.append(set())
-        ns = namespace_of(m.topic, SAMPLES)
-        if ns is not None:
-            sample_topics.add(m.topic)
-            try:
-                b = decode(stream, m, wire_samples.from_cdr, wire_samples.from_msg)
-            except ValueError as exc:
-                bad.setdefault(m.topic, [0, str(exc)])[0] += 1
-                continue
-            if settings is None:
-                settings = Settings(stream.metadata, config_path, own_warnings, notes)
-            n_batches += 1
-            gaps.add(m.topic, b)
-            loads_by_ns.setdefault(ns, set()).add(b.static_load_N)
-            key = (ns, b.command, b.load_start_step)
-            if key in done:         # the point was over (its namespace moved on): late samples
-                continue
-            group = groups.get(key)
-            if group is None:
-                group = groups[key] = PointSamples(
-                    ns, b, settings.window, settings.tolerance, settings.criteria,
-                    settings.wait(ns, b.frequency_Hz) if b.frequency_Hz > 0 else 0.0)
-            if current.get(ns) != key:
-                old = current.get(ns)
-                if old is not None and old not in done:     # that point's samples are over
-                    done[old] = groups[old].point()
-                    groups[old] = None
-                current[ns] = key
-            for seen in damage_after:
-                if ns not in seen:
-                    seen.add(ns)
-                    damaged.add(key)
-            group.add(b)
-        elif (wheel_ns := namespace_of(m.topic, WHEEL_SAMPLES)) is not None:
-            try:
-                wheel_passes.add(wheel_ns, decode(
-                    stream, m, wire_wheels.samples_from_cdr, wire_wheels.samples_from_msg))
-            except ValueError as exc:
-                bad.setdefault(m.topic, [0, str(exc)])[0] += 1
-        elif namespace_of(m.topic, RESULTS) is not None:
-            try:
-                results.append(decode(stream, m, wire_results.from_cdr,
-                                       wire_results.from_msg))
-            except ValueError as exc:
-                bad.setdefault(m.topic, [0, str(exc)])[0] += 1
-        elif (command_ns := namespace_of(m.topic, COMMAND)) is not None:
-            try:
-                cmd = decode(stream, m, wire_command.from_cdr, wire_command.from_msg)
-                commands_P0.add((command_ns, cmd.static_load_N))
-            except ValueError:
-                bad.setdefault(m.topic, [0, "not a geometry_msgs/msg/Vector3"])[0] += 1
+    run, decay = _Points(config_path), DecayStream(config_path)
+    bad = dispatch.read_once(stream, [run, decay])
+    sample_topics: set = set()          # filled from the topics below
+    settings, notes, own_warnings, gaps = run.settings, run.notes, run.own_warnings, run.gaps
+    groups, done, damaged = run.groups, run.done, run.damaged
+    results, loads_by_ns, commands_P0 = run.results, run.loads_by_ns, run.commands_P0
+    n_batches, wheel_passes = run.n_batches, run.wheel_passes
     warnings = list(stream.warnings) + own_warnings
     for topic, (n, why) in bad.items():
         warnings.append(f"{n} message(s) on {topic} skipped: {why}")
@@ -229,17 +234,16 @@ def analyze_recording(path, config_path: str | None = None, pads: int = 6) -> Ru
                        truncated=stream.truncated, message_counts=counts,
                        damaged=bool(stream.damaged_chunks),
                        planned_points=planned_points(stream.metadata), passes=passes,
-                       decay=_decay(path, config_path, counts, warnings))
+                       decay=_decay(decay, stream.path, counts, warnings))
 
 
-def _decay(path, config_path, counts: dict, warnings: list):
-    """The decay rates of a recording with transfer samples (a second pass over the file,
-    :func:`railpad_sim.analysis.decay.recorded_decay`), None without (or, warned, when they
-    give none: the rest of the analysis stands)."""
+def _decay(decay: DecayStream, path, counts: dict, warnings: list):
+    """The decay rates of a recording with transfer samples (from the same pass), None
+    without (or, warned, when they give none: the rest of the analysis stands)."""
     if not any(namespace_of(t, TRANSFER_SAMPLES) is not None for t in counts):
         return None
     try:
-        return recorded_decay(path, config_path)
+        return decay.result(path)
     except RailpadSimError as exc:
         warnings.append(f"no decay rate: {exc}")
         return None

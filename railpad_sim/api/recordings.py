@@ -9,16 +9,14 @@ from typing import Any
 
 import numpy as np
 
+from railpad_sim.analysis import dispatch
 from railpad_sim.analysis.compare import COMPARE_COLUMNS, compare_runs
-from railpad_sim.analysis.decode import decode as _decode
-from railpad_sim.analysis.decode import namespace_of as _namespace_of
 from railpad_sim.analysis.passes import plot_passes
 from railpad_sim.analysis.recorded import analyze_recording as analyze
-from railpad_sim.analysis.records import RESULTS, SAMPLES
+from railpad_sim.analysis.records import SAMPLES
 from railpad_sim.analysis.text import format_comparison, format_run, plot_comparison
 from railpad_sim.io import report
 from railpad_sim.io.recording_reader import RecordingStream
-from railpad_sim.io.wire import results as wire_results
 from railpad_sim.io.wire import samples as wire_samples
 from railpad_sim.io.wire.results import FIELDS as RESULT_FIELDS
 
@@ -262,6 +260,34 @@ def analyze_recording(path, config_path: str | None = None, pads: int = 6
     return RecordingAnalysis._of(analyze(path, config_path, pads))
 
 
+class _Table:
+    """:func:`read_recording`'s share of its pass over the file: the load-point samples as
+    columns, the online results as rows."""
+
+    kinds = frozenset({dispatch.SAMPLES, dispatch.RESULTS})
+
+    def __init__(self):
+        self.cols: dict[str, list] = {f.name: [] for f in dataclasses.fields(LoadPointSamples)}
+        self.rows: list = []
+        self.gaps = wire_samples.GapCheck()
+
+    def take(self, kind: str, ns: str, b, stream) -> None:
+        if kind == dispatch.RESULTS:
+            self.rows.append(b)
+            return
+        self.gaps.add(f"{ns}/{SAMPLES}", b)
+        n = b.displacement_m.size
+        step = b.steps
+        for name, value in (("namespace", np.full(n, ns, dtype=object)), ("step", step),
+                            ("time_s", step * b.dt_s),
+                            ("displacement_m", b.displacement_m),
+                            ("static_load_N", np.full(n, b.static_load_N)),
+                            ("amplitude_N", np.full(n, b.amplitude_N)),
+                            ("frequency_Hz", np.full(n, b.frequency_Hz)),
+                            ("load_start_step", np.full(n, b.load_start_step))):
+            self.cols[name].append(value)
+
+
 def read_recording(path) -> RecordedRun:
     """Read a sweep recording (an ``.mcap`` file, or a rosbag2 directory holding one).
 
@@ -273,30 +299,10 @@ def read_recording(path) -> RecordedRun:
     >>> run.samples.to_pandas().groupby("frequency_Hz").size()  # doctest: +SKIP
     """
     stream = RecordingStream(path, decode=False)
-    cols: dict[str, list] = {f.name: [] for f in dataclasses.fields(LoadPointSamples)}
-    rows = []
-    skipped: dict[str, int] = {}
-    gaps = wire_samples.GapCheck()
-    for m in stream:
-        ns = _namespace_of(m.topic, SAMPLES)
-        try:
-            if ns is not None:
-                b = _decode(stream, m, wire_samples.from_cdr, wire_samples.from_msg)
-                gaps.add(m.topic, b)
-                n = b.displacement_m.size
-                step = b.steps
-                for name, value in (("namespace", np.full(n, ns, dtype=object)), ("step", step),
-                                    ("time_s", step * b.dt_s),
-                                    ("displacement_m", b.displacement_m),
-                                    ("static_load_N", np.full(n, b.static_load_N)),
-                                    ("amplitude_N", np.full(n, b.amplitude_N)),
-                                    ("frequency_Hz", np.full(n, b.frequency_Hz)),
-                                    ("load_start_step", np.full(n, b.load_start_step))):
-                    cols[name].append(value)
-            elif _namespace_of(m.topic, RESULTS) is not None:
-                rows.append(_decode(stream, m, wire_results.from_cdr, wire_results.from_msg))
-        except ValueError:
-            skipped[m.topic] = skipped.get(m.topic, 0) + 1
+    table = _Table()
+    bad = dispatch.read_once(stream, [table])
+    cols, rows, gaps = table.cols, table.rows, table.gaps
+    skipped = {topic: n for topic, (n, _) in bad.items()}
     warnings = list(stream.warnings)
     for topic, n in skipped.items():
         warnings.append(f"{n} message(s) on {topic} are not laid out as railpad_sim's; skipped")
