@@ -233,6 +233,14 @@ class BatheStepper:
             self._start_internal()
         self.a = self.consistent_acceleration(self._nodal(self.t_s))
 
+    def moved(self) -> None:
+        """The state was moved by hand, the attached bodies' rows with it (a travelling
+        window's shift, :mod:`railpad_sim.solve.window`): the iteration matrices, which hold
+        the tangents at the old places, are refactored at the next sub-step. The linear parts
+        (the system's bands) stay."""
+        if not self.system.linear:
+            self._chol = [None, None]
+
     @property
     def t_s(self) -> float:
         """Simulated time (s): exactly ``t0_s + n_steps * dt_s``."""

@@ -31,7 +31,7 @@ from railpad_sim.errors import ConfigError
 from railpad_sim.model import budget
 from railpad_sim.model.pad_dynamics import NonlinearPads
 from railpad_sim.model.roughness import RandomRoughness, Smooth, combine
-from railpad_sim.solve import nonlinear
+from railpad_sim.solve import nonlinear, window
 from railpad_sim.solve.linear import LinearTrack, linearise
 from railpad_sim.solve.loads import ConstantLoad, Load
 from railpad_sim.solve.moving import MovingForces, RailPoints, WheelSet
@@ -59,6 +59,9 @@ class PassSpec:
     margin_bays: int = 10
     dt_s: float = 2.5e-5
     output_every: int = 1
+    #: a travelling window of this many bays (:mod:`railpad_sim.solve.window`); 0: off, the
+    #: whole configured track is simulated
+    window_bays: int = 0
 
     def __post_init__(self):
         if self.pad_model not in PAD_MODELS:
@@ -74,6 +77,8 @@ class PassSpec:
             raise ConfigError("--margin-bays", self.margin_bays, "an integer >= 1")
         if not (isinstance(self.output_every, int) and self.output_every >= 1):
             raise ConfigError("--output-every", self.output_every, "an integer >= 1 (steps)")
+        if not (isinstance(self.window_bays, int) and self.window_bays >= 0):
+            raise ConfigError("--window-bays", self.window_bays, "an integer >= 0 (0: off)")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -184,8 +189,11 @@ class WheelPass:
     def __init__(self, config: TrackConfig, spec: PassSpec):
         self.spec = spec
         self.end_m, self.n_steps = plan(config, spec)
-        model = self.model = config.model()
-        self.points = points = RailPoints(model)
+        # the configured track; the simulated one is it, or a travelling window of it
+        self.world = config.model()
+        self.window = window.TravellingWindow(self.world, spec) if spec.window_bays else None
+        model = self.model = self.world if self.window is None else self.window.model
+        self.points = points = RailPoints(model) if self.window is None else self.window.points
         wheels = spec.wheels
         held = _HeldWheels(wheels.offsets_m, wheels.loads_N, wheels.start_m, wheels.speed,
                            points.length_m)
@@ -220,7 +228,7 @@ class WheelPass:
             vmax = float(np.max(wheels.speed.speeds_m_s))
             roughness = roughness.limited_to(10 * spec.dt_s * vmax)
         # the track's own geometry under every wheel (a dipped joint), added to the pass's
-        roughness = combine(roughness, *model.feature_roughness)
+        roughness = combine(roughness, *self.world.feature_roughness)
         self.roughness = roughness
         self.W: HertzWheels | None = None
         if self.hertz:
@@ -271,7 +279,8 @@ class WheelPass:
         out: dict[str, np.ndarray] = {name: np.empty((steps.size, k)) for name in WHEEL_CHANNELS}
         if pads:
             for name in PAD_CHANNELS:
-                out[name] = np.empty((steps.size, self.model.n_pads))
+                out[name] = np.empty((steps.size, self.model.n_pads)) if self.window is None \
+                    else np.full((steps.size, self.world.n_pads), np.nan)
         wall = time.perf_counter()
         # rows recorded inside stepper calls (linearised pads: every dof, for the envelope)
         most = CHUNK_STEPS if self.lin is None else LINEARISED_CHUNK_STEPS
@@ -279,9 +288,13 @@ class WheelPass:
         while self.step < stop:
             s0 = self.step
             m = min(stop - s0, most)
+            if self.window is not None:         # chunks end where the window shifts
+                m = self.window.steps_before_shift(s0, m, self.spec.dt_s)
             rows = steps[(steps > s0) & (steps <= s0 + m)]
             self._chunk(m, rows - s0 - 1, out, r0, pads)
             r0 += rows.size
+            if self.window is not None and self.window.due(self.step, self.spec.dt_s):
+                self.window.shift(self)
         self.wall_s += time.perf_counter() - wall
         out["step"] = steps
         return out
@@ -334,23 +347,27 @@ class WheelPass:
         if not pads:
             return
         free = model.pad_dofs >= 0
-        out["pad_compression_m"][r] = 0.0
-        out["pad_compression_m"][r, free] = Ut[:, np.searchsorted(cols, model.pad_dofs[free])]
+        # the window's pads are world pads pad_columns (the whole track without a window)
+        at = slice(None) if self.window is None else self.window.pad_columns
+        pc = out["pad_compression_m"][r, at]
+        pc[:] = 0.0
+        pc[:, free] = Ut[:, np.searchsorted(cols, model.pad_dofs[free])]
+        pf = out["pad_force_N"][r, at]
         if forces is not None:
-            out["pad_force_N"][r] = model.pad_clip_preload_N       # the end pads
+            pf[:] = model.pad_clip_preload_N       # the end pads
             # the pads come first among the internal forces (then e.g. a sleeper's gap)
-            out["pad_force_N"][r, model.supported_pads] = forces[:, :model.supported_pads.size]
+            pf[:, model.supported_pads] = forces[:, :model.supported_pads.size]
         elif self.lin is not None:
-            out["pad_force_N"][r] = self.lin.pad_forces_N(U.T, V.T).T
+            pf[:] = self.lin.pad_forces_N(U.T, V.T).T
         else:
-            out["pad_force_N"][r] = np.nan
+            pf[:] = np.nan
 
     def pad_peak_force_N(self) -> np.ndarray:
         """Every pad's peak force (N) over every step so far (NaN without pads)."""
         if self.pads is not None:
             out = self.model.pad_clip_preload_N.copy()      # the end pads
             out[self.model.supported_pads] = self.pads.peak_N
-            return out
+            return out if self.window is None else self.window.world_peaks(out)
         if self.lin is not None and np.isfinite(self._peak).any():
             return self._peak.copy()
         return np.full(self.model.n_pads, np.nan)
@@ -376,15 +393,18 @@ class WheelPass:
                 "rail_displacement_m": w}
 
     def pad_force_N(self) -> np.ndarray:
-        """Total force (N) in every pad now; NaN without pads."""
+        """Total force (N) in every pad now; NaN without pads (and, with a window, for the world
+        pads outside it)."""
         if self.track is not None and self.pads is not None:
-            return self.track.pad_forces_N(self.pads)
+            out = self.track.pad_forces_N(self.pads)
+            return out if self.window is None else self.window.world_pads(out)
         if self.lin is not None:
             return self.lin.pad_forces_N(self.stepper.u, self.stepper.v)
         return np.full(self.model.n_pads, np.nan)
 
     def pad_compression_m(self) -> np.ndarray:
-        return self.model.pad_displacements_m(self.total_displacement)
+        out = self.model.pad_displacements_m(self.total_displacement)
+        return out if self.window is None else self.window.world_pads(out)
 
     def node_displacement_m(self) -> np.ndarray:
         """Vertical displacement (m) of every rail node now."""
@@ -428,7 +448,7 @@ def run(config: TrackConfig, spec: PassSpec,
                  budget.rows_bytes(rows, len(WHEEL_CHANNELS) * k + len(PAD_CHANNELS) * n_pads),
                  f"{rows} rows of {k} wheel(s) and {n_pads} pads")
     wp = WheelPass(config, spec)
-    model, wheels, every = wp.model, spec.wheels, spec.output_every
+    model, wheels, every = wp.world, spec.wheels, spec.output_every
     parts = []
     block = max(1, CHUNK_STEPS // every) * every        # whole rows per call
     while wp.step < rows * every:
@@ -449,7 +469,8 @@ def run(config: TrackConfig, spec: PassSpec,
         rail_displacement_m=out["rail_displacement_m"], pad_x_m=model.pad_x_m,
         pad_force_N=pf, pad_compression_m=pc,
         pad_peak_force_N=wp.pad_peak_force_N() if rows else np.full(model.n_pads, np.nan),
-        static_pad_force_N=wp.static_pad_force_N, losses_of_contact=wp.losses_of_contact,
+        static_pad_force_N=wp.static_pad_force_N if wp.window is None else
+        wp.window.world_static(wp.static_pad_force_N), losses_of_contact=wp.losses_of_contact,
         pad_separations=wp.pad_separations, pad_spacing_m=model.geometry.pad_spacing_m,
         n_steps=wp.step, newton_iterations_per_substep=wp.newton_iterations_per_substep,
         wall_s=wp.wall_s,

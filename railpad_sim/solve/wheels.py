@@ -155,6 +155,13 @@ class HertzWheels:
         d = np.maximum(delta, 0.0)
         return self.C * d * np.sqrt(d)
 
+    def points_moved(self, points) -> None:
+        """The rail points are now ``points`` (or the same ones, moved: a travelling window's
+        shift, :mod:`railpad_sim.solve.window`): rows are taken from them from now on; the
+        wheels' own state stays."""
+        self.points, self.span = points, points.span
+        self._rows_t = None
+
     # -- AttachedBodies -------------------------------------------------------------------------
     def start(self, w, wd, t) -> None:
         """Static contact: the wheel presses with its load, moving with the rail (y' = w')."""

@@ -1297,6 +1297,14 @@ class CompiledBandStepper(BatheStepper):
         self.n_factorizations += 1
         return Lf
 
+    def moved(self) -> None:
+        """:meth:`BatheStepper.moved`; the tables of time alone (the wheels' rows) are made
+        again too."""
+        super().moved()
+        if not self.system.linear:
+            self._have[:] = 0
+        self._tables.clear()
+
     # -- the load ---------------------------------------------------------------------------
     @property
     def force(self):
