@@ -45,11 +45,13 @@ from functools import cached_property
 import numpy as np
 
 from railpad_sim.errors import ConfigError
+from railpad_sim.model.banded import matvec
 from railpad_sim.model.features import TrackLayout
 from railpad_sim.model.hanging import BallastGaps, SleeperGaps
 from railpad_sim.model.pad_dynamics import NonlinearPads
 from railpad_sim.model.track import Geometry, TrackModel
 from railpad_sim.solve import nonlinear
+from railpad_sim.solve.loads import ConstantLoad
 from railpad_sim.solve.moving import RailPoints
 
 #: fewest bays of a window, and fewest bays kept behind the last wheel
@@ -165,6 +167,7 @@ class TravellingWindow:
         #: the world envelope of the pads that have left the window (-inf: not yet)
         self._peak = np.full(world.n_pads, -np.inf)
         self._next: tuple[int, int] | None = None       # (i0, step) of the next shift
+        self._base = None       # the pass's own load (without the back end's held force)
 
     def _model(self, i0: int) -> WindowModel:
         w = self.world
@@ -223,6 +226,10 @@ class TravellingWindow:
         same = _same_layout(layout, self.model.layout)
         st, pads = wp.stepper, wp.pads
         nb = self.nb
+        if self._base is None:
+            self._base = st.force
+        # the linear forces on the node that becomes the back end, before the shift
+        r_old = _linear_forces(st.system, st.u, st.v, st.a)[nb:nb + 2]
         u, v, a = (_shifted(x, nb) for x in (st.u, st.v, st.a))
         self._peak[self.i0] = max(self._peak[self.i0], float(pads.peak_N[0]))
         state = _pad_state(pads)
@@ -242,7 +249,7 @@ class TravellingWindow:
             self.points = WindowPoints(self.model, self.x0_m, self.points.length_m)
             if W is not None:
                 W.points_moved(self.points)
-            load = st.force
+            load = self._base
             if hasattr(load, "points"):         # prescribed moving forces
                 load.points = self.points
             track = nonlinear.build(self.model, wp.track.static, wp.track.relaxation_time_s)
@@ -268,6 +275,18 @@ class TravellingWindow:
             wp.points = self.points
         if W is not None:
             W.points_moved(self.points)
+        self._hold_back_end(wp.stepper, r_old)
+
+    def _hold_back_end(self, st, r_old: np.ndarray) -> None:
+        """The force the dropped bay exerted on the new back end node (w, theta), beyond what
+        the end's impedance now exerts, held as a load until the next shift: the shifted state
+        then satisfies the equation of motion there (no kick), and a field the continuation
+        does not describe (a quasi-static bowl left behind: the pads' relaxation remembers the
+        static start) is carried by the force of the rail that really continues."""
+        g = np.zeros(st.u.size)
+        g[:2] = _linear_forces(st.system, st.u, st.v, st.a)[:2] - r_old
+        st.force = self._base + ConstantLoad(g)
+        st.moved()
 
     # -- outputs in the world frame ----------------------------------------------------------
     def world_peaks(self, window_peaks: np.ndarray) -> np.ndarray:
@@ -291,6 +310,12 @@ class TravellingWindow:
         out = np.full(self.world.n_pads, np.nan)
         out[self.pad_columns] = window_values
         return out
+
+
+def _linear_forces(system, u, v, a) -> np.ndarray:
+    """``M a + C v + K u`` (N, N m) of a system's bands."""
+    return (matvec(system.mass_band, a) + matvec(system.damping_band, v)
+            + matvec(system.stiffness_band, u))
 
 
 def _same_layout(a: TrackLayout, b: TrackLayout) -> bool:
