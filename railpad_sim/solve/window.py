@@ -57,6 +57,13 @@ from railpad_sim.solve.moving import RailPoints
 #: fewest bays of a window, and fewest bays kept behind the last wheel
 MIN_BAYS = 10
 MIN_BACK_BAYS = 3
+#: the real-time preset (``railpad-sim pass --real-time``): its accuracy against the long fixed
+#: track is the verification page ``travelling_window``'s
+REAL_TIME_BAYS = 30
+#: the sponge layers inside both ends (:attr:`WindowModel.sponge_rates`): the damping rate at
+#: the end (1/s) and the layers' shares of the window (bays // these, behind and ahead)
+SPONGE_RATE_PER_S = 1e4
+SPONGE_BACK_PART, SPONGE_FRONT_PART = 3, 5
 
 
 @dataclasses.dataclass(frozen=True)
@@ -65,11 +72,41 @@ class WindowModel(TrackModel):
     of the world track's, :func:`window_layout`) instead of made from features."""
 
     window_layout: TrackLayout | None = None
+    #: the sponge layers at the ends: (rate at the end (1/s), bays at the back, bays ahead)
+    sponge: tuple[float, int, int] = (0.0, 0, 0)
 
     @cached_property
     def layout(self):
         assert self.window_layout is not None, "a WindowModel needs its window_layout"
         return self.window_layout
+
+    @cached_property
+    def sponge_rates(self) -> np.ndarray:
+        """Per free dof the sponge's damping rate (1/s): ``c_max (1 - s / L_s)^2`` at a
+        distance ``s`` from an end within its layer of ``L_s``, 0 elsewhere."""
+        rate, back, front = self.sponge
+        w, th, sl = self.dof_map
+        x = np.zeros(self.n_dofs)
+        x[w], x[th] = self.node_x_m, self.node_x_m
+        has = sl >= 0
+        x[sl[has]] = self.pad_x_m[has]
+        out = np.zeros(self.n_dofs)
+        d = self.geometry.pad_spacing_m
+        for bays, s in ((back, x), (front, self.node_x_m[-1] - x)):
+            if bays > 0:
+                out = np.maximum(out, np.where(s < bays * d, rate * (1 - s / (bays * d)) ** 2,
+                                               0.0))
+        return out
+
+    @property
+    def structure_damping_band(self) -> np.ndarray:
+        """The track's (the ballast's) plus the sponges' ``c(x) diag(M)`` (N s/m)."""
+        base = self._matrices[2]
+        if not self.sponge[0]:
+            return base
+        out = base.copy()
+        out[0] += self.sponge_rates * self._matrices[1][0]
+        return out
 
     @cached_property
     def _feature_components(self) -> tuple:
@@ -175,7 +212,9 @@ class TravellingWindow:
                        elements_per_bay=w.geometry.elements_per_bay, bays=self.n_bays,
                        ends="absorbing")
         return WindowModel(rail=w.rail, geometry=geo, pad=w.pad, support=w.support,
-                           window_layout=window_layout(w, i0, self.n_bays))
+                           window_layout=window_layout(w, i0, self.n_bays),
+                           sponge=(SPONGE_RATE_PER_S, self.n_bays // SPONGE_BACK_PART,
+                                   self.n_bays // SPONGE_FRONT_PART))
 
     @property
     def x0_m(self) -> float:

@@ -1,0 +1,250 @@
+"""The travelling window (:mod:`railpad_sim.solve.window`) against the long fixed track.
+
+A pass on a window of N bays with absorbing ends that shifts with the vehicle is compared with
+the same pass on the whole configured track (simply supported ends, the wheels >= 50 bays from
+them: a long fixed track). Tolerance (the issue's): contact force within 1 % of the fixed
+run's largest, every pad's peak force within 1 % of the fixed run's. Measured (printed by the
+verification page ``travelling_window``): 2e-3 and 2e-5 of them at N = 30; the error is the
+window's truncation (its absorbing ends are tuned to one frequency) and the start (the fixed
+track's simply supported end reflects the start transient, the window's does not), both far
+below 1 %. The shift itself must leave no transient: the contact force's change over a step
+that ends in a shift is no larger than over its neighbours, and the energy of the window
+changes at a shift by no more than over a step.
+
+Specification against kernel: both take the same Newton iterates and decisions with the
+absolute tolerance (``relative_tolerance = 0``, as test_joints does: with the relative test a
+decision taken differently moves outputs by ~1e-6); the shift is the same Python code for
+both; so they agree to rounding, 1e-10 of each output's scale as in test_compiled_wheels.
+"""
+import dataclasses
+
+import numpy as np
+import pytest
+
+from railpad_sim.errors import ConfigError
+from railpad_sim.model.components import Support
+from railpad_sim.model.feature_list import parse_features
+from railpad_sim.model.pad_dynamics import PadDynamics
+from railpad_sim.model.roughness import Dip, WheelFlat
+from railpad_sim.model.track import Geometry
+from railpad_sim.solve import vehicle_pass, window
+from railpad_sim.solve.backends import compiled
+from railpad_sim.solve.bathe import BatheStepper, NewtonStepSettings
+from railpad_sim.solve.moving import SpeedProfile, WheelSet
+from railpad_sim.solve.track_config import TrackConfig
+
+needs_jit = pytest.mark.skipif(not compiled.AVAILABLE, reason=compiled.REASON or "no numba")
+V = 100 / 3.6
+TOL_PCT = 1.0
+TOL_SPEC = 1e-10
+
+
+def config(bays=300, support=Support(), features=(), absolute=False):
+    stepping = NewtonStepSettings(relative_tolerance=0.0) if absolute else NewtonStepSettings()
+    return TrackConfig(geometry=Geometry(bays=bays), support=support,
+                       pad_dynamics=PadDynamics(dynamic_model="nonlinear"), stepping=stepping,
+                       features=parse_features(list(features)))
+
+
+def spec(start, distance, n_bays=window.REAL_TIME_BAYS, roughness=None, every=10, **kw):
+    wheels = WheelSet((0.0,), (100e3,), start, SpeedProfile.constant(V))
+    extra = {} if roughness is None else {"roughness": roughness}
+    return vehicle_pass.PassSpec(wheels, end_m=start + distance, output_every=every,
+                                 window_bays=n_bays, **extra, **kw)
+
+
+def deviations(cfg, s):
+    """(fixed, window result, contact deviation %, envelope deviation %)."""
+    a = vehicle_pass.run(cfg, dataclasses.replace(s, window_bays=0))
+    b = vehicle_pass.run(cfg, s)
+    F = a.contact_force_N
+    dF = 100 * np.max(np.abs(b.contact_force_N - F)) / np.max(np.abs(F))
+    x = a.pad_x_m       # the pads the wheels passed over
+    seen = (x >= s.wheels.start_m - s.wheels.offsets_m[-1]) & (x <= s.end_m)
+    assert np.isfinite(b.pad_peak_force_N[seen]).all() and seen.sum() > 10
+    dP = 100 * np.max(np.abs(b.pad_peak_force_N[seen] - a.pad_peak_force_N[seen])
+                      / a.pad_peak_force_N[seen])
+    return a, b, dF, dP
+
+
+@needs_jit
+def test_smooth_pass_of_100_m_on_the_window_is_the_long_fixed_track():
+    a, b, dF, dP = deviations(config(), spec(40.0, 100.0))
+    print(f"contact {dF:.3g} %, envelope {dP:.3g} %")
+    assert dF <= TOL_PCT and dP <= TOL_PCT
+    # the window travelled and its pads are reported where they are in the world
+    assert np.isfinite(b.pad_peak_force_N[int(40 / 0.6):int(140 / 0.6)]).all()
+    assert np.isnan(b.pad_peak_force_N[:20]).all() and np.isnan(b.pad_peak_force_N[-20:]).all()
+    np.testing.assert_array_equal(a.wheel_x_m, b.wheel_x_m)
+    rows = np.isfinite(b.pad_force_N).sum(axis=1)
+    assert (rows == window.REAL_TIME_BAYS + 1).all()
+
+
+@needs_jit
+@pytest.mark.parametrize("roughness", [Dip(0.3e-3, 0.4, 52.0), WheelFlat(0.3e-3, 0.05, 51.05)],
+                         ids=["dip", "wheel_flat"])
+def test_a_dip_and_a_wheel_flat_on_the_window_are_the_long_fixed_track(roughness):
+    a, b, dF, dP = deviations(config(bays=200), spec(40.0, 25.0, roughness=roughness, every=2))
+    print(f"contact {dF:.3g} %, envelope {dP:.3g} %, peak {a.contact_force_N.max():.0f} N, "
+          f"losses {a.losses_of_contact}")
+    assert dF <= TOL_PCT and dP <= TOL_PCT
+    assert a.contact_force_N.max() > 1.2e5           # the impact is there
+    np.testing.assert_array_equal(a.losses_of_contact, b.losses_of_contact)
+
+
+HANGING = {"kind": "hanging_sleeper", "positions_m": [54.0], "gap_m": 0.3e-3}
+
+
+@needs_jit
+def test_a_hanging_sleeper_on_the_window_is_the_long_fixed_track():
+    cfg = config(bays=200, support=Support(type="ballasted"), features=[HANGING])
+    s = spec(40.0, 25.0)
+    wp = vehicle_pass.WheelPass(cfg, s)
+    wp.advance(wp.n_steps)
+    assert wp.window.rebuilds >= window.REAL_TIME_BAYS      # in the window all along
+    assert wp.window.rebuilds < wp.window.shifts            # uniform before it entered
+    a, b, dF, dP = deviations(cfg, s)
+    print(f"contact {dF:.3g} %, envelope {dP:.3g} %")
+    assert dF <= TOL_PCT and dP <= TOL_PCT
+    assert b.pad_separations == a.pad_separations
+
+
+@needs_jit
+def test_the_shift_leaves_no_transient():
+    cfg = config(bays=200)
+    s = spec(40.0, 4.0, every=1)
+    wp = vehicle_pass.WheelPass(cfg, s)
+    win = wp.window
+    energies = []
+    shift = win.shift
+
+    def energy():
+        st = wp.stepper
+        M, K = st.system.mass_band, st.system.stiffness_band
+        from railpad_sim.model.banded import matvec
+        return 0.5 * st.v @ matvec(M, st.v) + 0.5 * st.u @ matvec(K, st.u)
+
+    def recording_shift(pass_, rebuild=None):
+        before = energy()
+        shift(pass_, rebuild)
+        energies.append((wp.step, before, energy()))
+    win.shift = recording_shift
+    out = wp.advance(wp.n_steps)
+    assert len(energies) >= 5
+    F = out["contact_force_N"][:, 0]
+    dF = np.abs(np.diff(F))
+    E = []
+    for step, before, after in energies:
+        j = step - 1             # row of the step that ends in the shift
+        around = np.concatenate([dF[j - 20:j - 1], dF[j + 1:j + 20]])
+        assert dF[j] <= 1.5 * around.max(), (step, dF[j], around.max())
+        E.append(abs(after - before))
+    # the energy's change over a step, from the recorded state (kinetic + strain of the bands)
+    wp2 = vehicle_pass.WheelPass(cfg, dataclasses.replace(s, window_bays=s.window_bays))
+    wp2.advance(energies[0][0] - 1)
+    e0 = 0.0
+    steps = []
+    for _ in range(40):
+        st = wp2.stepper
+        from railpad_sim.model.banded import matvec
+        e1 = 0.5 * st.v @ matvec(st.system.mass_band, st.v) \
+            + 0.5 * st.u @ matvec(st.system.stiffness_band, st.u)
+        if e0:
+            steps.append(abs(e1 - e0))
+        e0 = e1
+        wp2.advance(1)
+    print("energy jumps at shifts", max(E), "largest change over a step", max(steps))
+    assert max(E) <= max(steps)
+
+
+def _both(monkeypatch, cfg, s):
+    def spec_stepper(system, dt, load, **kw):
+        return BatheStepper(system, dt, load, **kw)
+    monkeypatch.setattr(vehicle_pass, "make_stepper", spec_stepper)
+    a = vehicle_pass.run(cfg, s)
+    monkeypatch.undo()
+    wp = vehicle_pass.WheelPass(cfg, s)
+    assert isinstance(wp.stepper, compiled.CompiledBandStepper)
+    b = vehicle_pass.run(cfg, s)
+    return a, b
+
+
+def _same(a, b, iterations=0):
+    """Equal to TOL_SPEC; ``iterations``: Newton iterations by which the two may differ (a
+    decision at the absolute threshold flipped by rounding: the extra iterate moves the
+    outputs below TOL_SPEC, as the comparison shows)."""
+    for name in ("contact_force_N", "wheel_displacement_m", "rail_displacement_m",
+                 "pad_force_N", "pad_peak_force_N", "pad_compression_m"):
+        x, y = getattr(a, name), getattr(b, name)
+        assert np.array_equal(np.isnan(x), np.isnan(y)), name
+        scale = np.nanmax(np.abs(x))
+        assert np.nanmax(np.abs(x - y)) <= TOL_SPEC * scale, name
+    n = 2 * a.n_steps
+    assert abs(a.newton_iterations_per_substep - b.newton_iterations_per_substep) * n \
+        <= iterations + 1e-9
+    np.testing.assert_array_equal(a.losses_of_contact, b.losses_of_contact)
+
+
+@needs_jit
+def test_the_kernel_equals_the_specification_on_the_window(monkeypatch):
+    cfg = config(bays=60, absolute=True)
+    s = spec(12.0, 1.5, n_bays=20, roughness=WheelFlat(1e-3, 0.05, 12.6), every=3)
+    a, b = _both(monkeypatch, cfg, s)
+    _same(a, b)
+    assert a.losses_of_contact[0] >= 1
+
+
+@needs_jit
+def test_the_kernel_equals_the_specification_on_a_window_that_rebuilds(monkeypatch):
+    cfg = config(bays=60, support=Support(type="ballasted"), absolute=True,
+                 features=[dict(HANGING, positions_m=[16.8])])
+    s = spec(12.0, 1.5, n_bays=20, every=3)
+    wp = vehicle_pass.WheelPass(cfg, s)
+    wp.advance(wp.n_steps)
+    assert wp.window.rebuilds >= 1
+    a, b = _both(monkeypatch, cfg, s)
+    # the ballasted track takes ~1 decision in 1000 sub-steps differently at the absolute
+    # threshold (rounding), with or without a window (measured: 4 of 4320, the first before
+    # any shift); the outputs still agree to TOL_SPEC
+    _same(a, b, iterations=8)
+
+
+@needs_jit
+def test_a_uniform_window_keeps_its_matrices_and_a_rebuild_changes_nothing():
+    cfg = config(bays=60, absolute=True)
+    s = spec(12.0, 2.0, n_bays=20, every=1)
+    fast = vehicle_pass.WheelPass(cfg, s)
+    stepper, bands = fast.stepper, fast.stepper._linear
+    a = fast.advance(fast.n_steps)
+    assert fast.window.shifts >= 3 and fast.window.rebuilds == 0
+    assert fast.stepper is stepper and fast.stepper._linear is bands
+    slow = vehicle_pass.WheelPass(cfg, s)
+    shift = slow.window.shift
+    slow.window.shift = lambda wp, rebuild=None: shift(wp, rebuild=True)
+    b = slow.advance(slow.n_steps)
+    assert slow.window.rebuilds == slow.window.shifts == fast.window.shifts
+    for name in ("contact_force_N", "rail_displacement_m"):
+        assert np.max(np.abs(a[name] - b[name])) <= 1e-12 * np.max(np.abs(a[name]))
+
+
+@pytest.mark.parametrize("kw, field", [
+    ({"window_bays": 15}, "--window-bays"),
+    ({"window_bays": 4}, "--window-bays"),
+    ({"window_bays": 20, "pad_model": "linearised"}, "--window-bays"),
+    ({"window_bays": -2}, "--window-bays"),
+])
+def test_bad_windows_are_one_line_errors(kw, field):
+    cfg = config(bays=60)
+    with pytest.raises(ConfigError) as e:
+        s = vehicle_pass.PassSpec(WheelSet((0.0,), (100e3,), 12.0, SpeedProfile.constant(V)),
+                                  end_m=13.0, **{"pad_model": "nonlinear", **kw})
+        vehicle_pass.WheelPass(cfg, s)
+    assert e.value.field == field and "\n" not in str(e.value)
+
+
+def test_a_window_too_short_for_the_wheels_is_refused():
+    cfg = config(bays=60)
+    s = vehicle_pass.PassSpec(WheelSet((0.0, 2.5, 15.0, 17.5), (100e3,) * 4, 24.0,
+                                       SpeedProfile.constant(V)), end_m=25.0, window_bays=20)
+    with pytest.raises(ConfigError, match="holds the wheels"):
+        vehicle_pass.WheelPass(cfg, s)
