@@ -248,3 +248,20 @@ def test_a_window_too_short_for_the_wheels_is_refused():
                                        SpeedProfile.constant(V)), end_m=25.0, window_bays=20)
     with pytest.raises(ConfigError, match="holds the wheels"):
         vehicle_pass.WheelPass(cfg, s)
+
+
+@needs_jit
+def test_pass_real_time_preset_on_the_command_line(capsys):
+    import json
+
+    from railpad_sim.cli import main as cli
+    argv = ["pass", "--load", "1e5", "--speed", "27.78", "--start", "50", "--distance", "1.5",
+            "--pad-model", "nonlinear"]
+    assert cli.main(argv + ["--real-time"]) == 0
+    out = capsys.readouterr()
+    assert f"a travelling window of {window.REAL_TIME_BAYS} bays" in out.err
+    s = json.loads(out.out)
+    assert s["dynamic_amplification"] == pytest.approx(1.0, abs=0.05)
+    assert cli.main(argv + ["--window-bays", "15"]) != 0
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err.startswith("railpad-sim: error: --window-bays = 15 is not allowed")

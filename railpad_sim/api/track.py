@@ -277,7 +277,8 @@ class Track:
                    hertz_constant_N_per_m15: float | None = None, roughness="none",
                    pad_model: str | None = None, margin_bays: int = 10, dt_s: float = 2.5e-5,
                    output_every: int | None = 1,
-                   progress: Callable[[int, int], None] | None = None) -> PassResult:
+                   progress: Callable[[int, int], None] | None = None,
+                   window_bays: int = 0) -> PassResult:
         """Wheels rolling along the rail from the static equilibrium at their start positions
         (:mod:`railpad_sim.solve.vehicle_pass`): ``static_load_N`` per wheel (one value for all, or
         one per wheel), ``speed_m_s`` a speed (m/s) or a :class:`railpad_sim.solve.moving.
@@ -290,7 +291,10 @@ class Track:
         ``railpad-sim pass --roughness`` spec (``sine:0.05:1e-5`` ...) or a profile object;
         ``pad_model``: ``nonlinear``, ``linearised`` or ``none`` (default: this track's
         ``pad.dynamic_model``). A row every ``output_every`` steps of ``dt_s`` (s); None: as many
-        steps as keep the rows at most :data:`MAX_PASS_ROWS`.
+        steps as keep the rows at most :data:`MAX_PASS_ROWS`. ``window_bays`` N > 0: simulate
+        only a window of N bays with absorbing ends travelling with the wheels
+        (:mod:`railpad_sim.solve.window`; nonlinear pads; ``REAL_TIME_BAYS`` = 30 is the
+        real-time preset), the track's features and roughness in place; 0: the whole track.
 
         >>> import railpad_sim as rs
         >>> p = rs.Track(bays=40).wheel_pass(50e3, 20.0, distance_m=1.2, dt_s=1e-4)
@@ -316,7 +320,8 @@ class Track:
             hertz_constant_N_per_m15=hertz_constant(radius) if hertz_constant_N_per_m15 is None
             else float(hertz_constant_N_per_m15), roughness=roughness,
             end_m=None if distance_m is None else start + float(distance_m),
-            margin_bays=margin_bays, dt_s=float(dt_s), output_every=1)
+            margin_bays=margin_bays, dt_s=float(dt_s), output_every=1,
+            window_bays=window_bays)
         _, n_steps = vehicle_pass.plan(self._config, spec)
         every = max(1, n_steps // MAX_PASS_ROWS) if output_every is None else output_every
         if not (isinstance(every, int) and 1 <= every <= n_steps):

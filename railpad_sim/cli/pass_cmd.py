@@ -17,6 +17,7 @@ from railpad_sim.cli.args import finite as _finite
 from railpad_sim.cli.args import progress as _progress
 from railpad_sim.cli.args import track_config as _track_config
 from railpad_sim.errors import ConfigError
+from railpad_sim.solve import window
 from railpad_sim.solve.moving import SpeedProfile
 from railpad_sim.solve.wheels import DEFAULT_WHEEL_RADIUS_M
 
@@ -55,13 +56,17 @@ def cmd_pass(args) -> int:
     speed = parse_speed(args.speed)
     offsets = tuple(args.wheels)
     loads = tuple(args.load)
+    window_bays = args.window_bays
+    if args.real_time and window_bays is None:      # the real-time preset
+        window_bays = window.REAL_TIME_BAYS
     result = Track(config).wheel_pass(
         loads, speed, offsets, start_m=args.start, distance_m=args.distance,
         wheel_model=args.wheel_model, wheel_mass_kg=args.wheel_mass,
         wheel_radius_m=args.wheel_radius, hertz_constant_N_per_m15=args.hertz_constant,
         roughness=args.roughness, pad_model=pad_model, margin_bays=args.margin_bays,
         dt_s=args.dt, output_every=args.output_every or None,
-        progress=_progress(f"pass ({pad_model} pads, {args.wheel_model} wheels)", "rows"))
+        progress=_progress(f"pass ({pad_model} pads, {args.wheel_model} wheels)", "rows"),
+        window_bays=window_bays or 0)
     if len(loads) == 1:
         loads = loads * len(offsets)
     s = summary(result)
@@ -79,7 +84,8 @@ def cmd_pass(args) -> int:
           f"{s['losses_of_contact']} loss(es) of contact; peak pad force "
           f"{s['peak_pad_force_N'] / 1e3:.3f} kN; {s['pad_separations']} pad separation(s); "
           f"sleeper passing v/d = {s['sleeper_passing_Hz']:.2f} Hz"
-          + (f"; track features: {features_text(result.features)}" if result.features else ""),
+          + (f"; track features: {features_text(result.features)}" if result.features else "")
+          + (f"; a travelling window of {window_bays} bays" if window_bays else ""),
           file=sys.stderr)
     if not args.csv:
         print(json.dumps(s))
@@ -133,6 +139,13 @@ def register(sub):
                    help="time step (s), default 25 us")
     p.add_argument("--output-every", type=int, default=0, metavar="STEPS",
                    help="steps between output rows (default: at most 5000 rows)")
+    p.add_argument("--window-bays", type=int, metavar="N",
+                   help="simulate a window of N bays (even, >= 10) with absorbing ends that "
+                        "travels with the wheels (nonlinear pads): a pass of any length at the "
+                        "cost of N bays; default 0, the whole track")
+    p.add_argument("--real-time", action="store_true",
+                   help=f"the real-time preset: --window-bays {window.REAL_TIME_BAYS} "
+                        "(accuracy against the long fixed track: docs/models.md)")
     p.add_argument("--csv", help="write the history CSV here (and *_envelope.csv beside it)")
     p.add_argument("--plot", help="write a PNG plot here")
     p.set_defaults(func=cmd_pass)

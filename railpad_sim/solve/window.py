@@ -41,6 +41,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 
@@ -204,7 +205,8 @@ class TravellingWindow:
         #: the world envelope of the pads that have left the window (-inf: not yet)
         self._peak = np.full(world.n_pads, -np.inf)
         self._next: tuple[int, int] | None = None       # (i0, step) of the next shift
-        self._base = None       # the pass's own load (without the back end's held force)
+        #: the pass's own load (without the back end's held force)
+        self._base: Any = None
 
     def _model(self, i0: int) -> WindowModel:
         w = self.world
