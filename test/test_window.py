@@ -32,10 +32,11 @@ from railpad_sim.solve.backends import compiled
 from railpad_sim.solve.bathe import BatheStepper, NewtonStepSettings
 from railpad_sim.solve.moving import SpeedProfile, WheelSet
 from railpad_sim.solve.track_config import TrackConfig
+from railpad_sim.verification.pages import travelling_window as page
 
 needs_jit = pytest.mark.skipif(not compiled.AVAILABLE, reason=compiled.REASON or "no numba")
 V = 100 / 3.6
-TOL_PCT = 1.0
+TOL_PCT = page.TOL_PCT
 TOL_SPEC = 1e-10
 
 

@@ -12,7 +12,7 @@ from .case import Page
 
 PAGE_MODULES = ("static_tables", "continuous_beam", "static_load_effect", "time_domain",
                 "nonlinear_pads", "moving_loads", "moving_wheels", "timoshenko",
-                "track_models", "track_features", "rail_joints")
+                "track_models", "track_features", "rail_joints", "travelling_window")
 
 
 def pages(only: tuple[str, ...] = ()) -> list[Page]:
