@@ -55,8 +55,8 @@ def compare(cfg: TrackConfig, spec: vehicle_pass.PassSpec):
     b = vehicle_pass.run(cfg, spec)
     F = a.contact_force_N
     dF = 100 * float(np.max(np.abs(b.contact_force_N - F)) / np.max(np.abs(F)))
-    x = a.pad_x_m
-    seen = (x >= spec.wheels.start_m - spec.wheels.offsets_m[-1]) & (x <= float(spec.end_m))
+    x, end = a.pad_x_m, a.wheel_x_m[-1, 0]
+    seen = (x >= spec.wheels.start_m - spec.wheels.offsets_m[-1]) & (x <= end)
     dP = 100 * float(np.max(np.abs(b.pad_peak_force_N[seen] - a.pad_peak_force_N[seen])
                             / a.pad_peak_force_N[seen]))
     return a, b, dF, dP
