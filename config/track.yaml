@@ -89,6 +89,8 @@
       axle_spacing_m: 2.5                  # between consecutive wheels
       distance_m: 0.0                      # 0 = until margin_bays before the far end
       margin_bays: 10                      # bays kept free at each rail end
+      window_bays: 0                       # a travelling window of N bays (nonlinear pads;
+                                           # 30 = the real-time preset); 0 = the whole track
       roughness: none                      # as railpad-sim pass --roughness (sine:..., dip:...,
                                            # flat:..., random:iso3095[:SEED[:OFFSET_DB]])
 

@@ -266,3 +266,24 @@ def test_pass_real_time_preset_on_the_command_line(capsys):
     assert cli.main(argv + ["--window-bays", "15"]) != 0
     err = capsys.readouterr().err.strip().splitlines()[-1]
     assert err.startswith("railpad-sim: error: --window-bays = 15 is not allowed")
+
+
+@needs_jit
+def test_a_live_pass_on_the_window_equals_the_in_process_pass():
+    # track_node's pass (PassSession, wheel.window_bays): the same WheelPass engine stepped
+    # in uneven pieces; the shifts fall on the same steps, so the same bits
+    from railpad_sim.io.wire.wheels import WheelCommand
+    from railpad_sim.sweep.pass_session import PassSession, WheelParams
+    cfg = config(bays=60)
+    s = PassSession(cfg, 2.5e-5, WheelParams(distance_m=2.0, window_bays=20),
+                    WheelCommand(100e3, V, 12.0), 1)
+    F = []
+    while s.running:
+        s.advance(137)
+        F.append(s.engine.wheel_state()["contact_force_N"].copy())
+        w = s.node_displacement_m()
+        assert w.size == cfg.model().n_nodes and np.isfinite(w).sum() == 20 * 2 + 1
+    assert s.engine.window.shifts >= 3
+    res = vehicle_pass.run(cfg, dataclasses.replace(s.spec, output_every=137))
+    got = np.array(F[:res.contact_force_N.shape[0]])
+    assert np.array_equal(got, res.contact_force_N)

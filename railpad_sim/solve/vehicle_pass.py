@@ -407,8 +407,10 @@ class WheelPass:
         return out if self.window is None else self.window.world_pads(out)
 
     def node_displacement_m(self) -> np.ndarray:
-        """Vertical displacement (m) of every rail node now."""
-        return self.model.node_displacements_m(self.total_displacement)
+        """Vertical displacement (m) of every rail node now (with a window: the world's
+        nodes, NaN outside it)."""
+        out = self.model.node_displacements_m(self.total_displacement)
+        return out if self.window is None else self.window.world_nodes(out)
 
     @property
     def losses_of_contact(self) -> np.ndarray:

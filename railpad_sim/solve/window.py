@@ -346,6 +346,13 @@ class TravellingWindow:
         out[self._start_columns] = start_values
         return out
 
+    def world_nodes(self, window_values: np.ndarray) -> np.ndarray:
+        """A per-node array of the window as world rail nodes (NaN outside the window)."""
+        q = self.world.geometry.elements_per_bay
+        out = np.full(self.world.n_nodes, np.nan)
+        out[self.i0 * q:(self.i0 + self.n_bays) * q + 1] = window_values
+        return out
+
     def world_pads(self, window_values: np.ndarray) -> np.ndarray:
         """A per-pad array of the window as world pads (NaN outside the window)."""
         out = np.full(self.world.n_pads, np.nan)

@@ -65,6 +65,10 @@ class WheelParams(ParamGroup):
                               high=1e5)
     margin_bays: int = param(10, "pad bays kept free at each end of the rail (the simply "
                              "supported ends reflect)", low=1, high=1000)
+    window_bays: int = param(0, "a travelling window of this many bays (even, >= 10; nonlinear "
+                             "pads): the pass simulates only the track around the wheels, as "
+                             "railpad-sim pass --window-bays; 0 = the whole track", low=0,
+                             high=10000)
     roughness: str = param("none", "rail roughness under the wheels, as railpad-sim pass "
                            "--roughness", text="none | sine:WAVELENGTH_M:AMPLITUDE_M | "
                            "dip:DEPTH_M:LENGTH_M:POSITION_M | flat:DEPTH_M:LENGTH_M:POSITION_M"
@@ -129,7 +133,8 @@ def pass_spec(config: TrackConfig, dt_s: float, params: WheelParams,
                     hertz_constant_N_per_m15=params.hertz_constant(),
                     roughness=params.roughness_profile(),
                     end_m=start + params.distance_m if params.distance_m > 0 else None,
-                    margin_bays=params.margin_bays, dt_s=float(dt_s), output_every=1)
+                    margin_bays=params.margin_bays, dt_s=float(dt_s), output_every=1,
+                    window_bays=params.window_bays)
     try:
         plan(config, spec)
     except ConfigError as exc:
