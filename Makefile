@@ -75,6 +75,7 @@ bench: install
 	RAILPAD_BENCH_SUMMARY=$(BENCH_ROWS) $(BIN)/python bench/bench_node.py
 	RAILPAD_BENCH_SUMMARY=$(BENCH_ROWS) $(BIN)/python bench/bench_models.py
 	RAILPAD_BENCH_SUMMARY=$(BENCH_ROWS) $(BIN)/python bench/bench_pass.py
+	RAILPAD_BENCH_SUMMARY=$(BENCH_ROWS) $(BIN)/python bench/bench_window.py --repeats 3
 	$(BIN)/python bench/summary.py $(BENCH_ROWS)
 
 bench-tiny: install
@@ -84,6 +85,7 @@ bench-tiny: install
 	RAILPAD_BENCH_SUMMARY=$(BENCH_ROWS) $(BIN)/python bench/bench_node.py --tiny
 	RAILPAD_BENCH_SUMMARY=$(BENCH_ROWS) $(BIN)/python bench/bench_models.py --tiny
 	RAILPAD_BENCH_SUMMARY=$(BENCH_ROWS) $(BIN)/python bench/bench_pass.py --tiny
+	RAILPAD_BENCH_SUMMARY=$(BENCH_ROWS) $(BIN)/python bench/bench_window.py --tiny
 	$(BIN)/python bench/summary.py $(BENCH_ROWS)
 
 # Nonlinear pads: receptance at P0 = 50 kN for P1 = 1, 10, 30 kN beside the linearised curve.

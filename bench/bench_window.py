@@ -24,6 +24,9 @@ import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)   # the working tree's railpad_sim, not an installed copy
+sys.path.insert(0, os.path.join(ROOT, "bench"))
+
+from summary import row as summary_row  # noqa: E402
 
 from railpad_sim.model.pad_dynamics import PadDynamics  # noqa: E402
 from railpad_sim.model.track import Geometry  # noqa: E402
@@ -94,6 +97,10 @@ def main() -> int:
     print(f"  ratio {long_:g} m / {short:g} m on the window (cost per simulated second, CPU): "
           f"{b / a:.3f}")
     print(f"  ratio fixed track / window, {short:g} m (CPU): {c / a:.3f}")
+    summary_row(f"pass of {long_:g} m at {V * 3.6:g} km/h on the {n}-bay window (CPU)", b,
+                "us/step", f"real time over the step ({DT * 1e6:g} us)", DT * 1e6 / b)
+    summary_row(f"the same, {long_:g} m over {short:g} m (cost per simulated second)", b / a,
+                "-", f"the fixed track over the window, {short:g} m", c / a)
     return 0
 
 
