@@ -278,6 +278,9 @@ class TravellingWindow:
         self.i0 += 1
         self.shifts += 1
         W = wp.stepper.system.attached
+        if W is not None and not callable(getattr(W, "points_moved", None)):
+            raise TypeError(f"a travelling window cannot carry {type(W).__name__}: an attached "
+                            "body needs points_moved(points) (its rail rows move at a shift)")
         if same and not rebuild:
             st.u, st.v, st.a = u, v, a
             _set_pad_state(pads, state)
@@ -296,7 +299,9 @@ class TravellingWindow:
             track = nonlinear.build(self.model, wp.track.static, wp.track.relaxation_time_s)
             system = track.system()
             system = dataclasses.replace(system, attached=W)
-            saved = dict(vars(W)) if W is not None else None
+            # the bodies' state, as the new stepper's start would set it from the rail's
+            saved = None if W is None else {k: v.copy() if isinstance(v, np.ndarray) else v
+                                            for k, v in vars(W).items()}
             new = type(st)(system, st.dt_s, load, u0=u, t0_s=st.t_s, gamma=st.gamma,
                            residual_tolerance_N=st.residual_tolerance_N,
                            relative_tolerance=st.relative_tolerance,
