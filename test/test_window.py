@@ -287,3 +287,23 @@ def test_a_live_pass_on_the_window_equals_the_in_process_pass():
     res = vehicle_pass.run(cfg, dataclasses.replace(s.spec, output_every=137))
     got = np.array(F[:res.contact_force_N.shape[0]])
     assert np.array_equal(got, res.contact_force_N)
+
+
+@needs_jit
+@pytest.mark.parametrize("features", [
+    [{"kind": "rail_joint", "position_m": 52.2, "length_m": 0.6, "bending_stiffness_factor": 0.5,
+      "hinge": True, "dip_angle_rad": 0.005, "dip_half_length_m": 0.5}],
+    [{"kind": "transition", "layer": "pad", "start_m": 50.0, "length_m": 5.0,
+      "stiffness_factor": 3.0}],
+    [{"kind": "pad", "positions_m": [51.0, 51.6, 52.2], "stiffness_factor": 0.5}]],
+    ids=["rail_joint", "transition", "soft_pads"])
+def test_features_stay_in_the_world_as_the_window_passes(features):
+    # a hinged, dipped joint (the rows' condensed shapes move with the window, the dip is
+    # world roughness), a transition whose stiff end reaches beyond the window's front (the
+    # ends' continuation stays nominal) and single soft pads; measured 0.2, 0.05, 0.05 %
+    cfg = config(bays=200, features=features)
+    a, b, dF, dP = page.compare(cfg, page.pass_spec(25.0, every=2))
+    assert dF <= TOL_PCT and dP <= TOL_PCT
+    stiff = (a.pad_x_m > 50) & (a.pad_x_m < 64)
+    assert np.max(np.abs(a.pad_peak_force_N[stiff] - b.pad_peak_force_N[stiff])) \
+        <= 0.01 * np.max(a.pad_peak_force_N[stiff] - 20.36e3)
