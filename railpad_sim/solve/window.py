@@ -30,6 +30,17 @@ a new model, system and stepper of the same class, the shifted state carried ove
 ``rebuilds``). A hanging sleeper's gap state (:class:`~railpad_sim.model.hanging.BallastGaps`)
 moves with its sleeper.
 
+Two things keep the window's ends from disturbing the pass (docs/models.md has the numbers).
+At a shift the force the dropped bay exerted on the new back end node, beyond what the end's
+impedance now exerts, is held as a load until the next shift (:meth:`TravellingWindow.shift`):
+the shifted state then satisfies the equation of motion there, so a field the ends' tuned
+continuation does not describe (the bowl the pads' relaxation leaves where a pass started)
+is not cut with a kick at every shift. And sponge layers (:attr:`WindowModel.sponge_rates`,
+a mass-proportional damping inside both ends) absorb the kHz waves of an impact, which the
+ends, tuned to 100 Hz, would reflect. The Newton iteration matrices are refactored once per
+sub-step rule at a shift (2 per bay passed: 1026 factorisations over a 100 m pass at 200
+km/h, 167 shifts; keeping the stale factor saved 48 of them and cost more iterations).
+
 Limits: nonlinear pads only (the linearised track is linearised about one static state, which
 a window would carry along); the window must hold the wheel set with :data:`MIN_BACK_BAYS`
 bays behind the last wheel; the ends' continuation is the configured (nominal) uniform track,
