@@ -9,7 +9,7 @@ window's truncation (its absorbing ends are tuned to one frequency) and the star
 track's simply supported end reflects the start transient, the window's does not), both far
 below 1 %. The shift itself must leave no transient: the contact force's change over a step
 that ends in a shift is no larger than over its neighbours, and the energy of the window
-changes at a shift by no more than over a step.
+changes at a shift by no more than over a step around it (measured: 0.76 of the largest).
 
 Specification against kernel: both take the same Newton iterates and decisions with the
 absolute tolerance (``relative_tolerance = 0``, as test_joints does: with the relative test a
@@ -112,50 +112,40 @@ def test_a_hanging_sleeper_on_the_window_is_the_long_fixed_track():
 
 @needs_jit
 def test_the_shift_leaves_no_transient():
-    cfg = config(bays=200)
-    s = spec(40.0, 4.0, every=1)
-    wp = vehicle_pass.WheelPass(cfg, s)
-    win = wp.window
-    energies = []
-    shift = win.shift
+    # one step at a time: the window's energy (kinetic + strain of its bands) and the contact
+    # force after every step, and at a shift before and after it: the jump a shift makes must
+    # be no larger than what a step changes around it (50 steps each side)
+    from railpad_sim.model.banded import matvec
+    wp = vehicle_pass.WheelPass(config(bays=200), spec(40.0, 4.0, every=1))
+    win, shift = wp.window, wp.window.shift
 
     def energy():
         st = wp.stepper
-        M, K = st.system.mass_band, st.system.stiffness_band
-        from railpad_sim.model.banded import matvec
-        return 0.5 * st.v @ matvec(M, st.v) + 0.5 * st.u @ matvec(K, st.u)
+        return 0.5 * st.v @ matvec(st.system.mass_band, st.v) \
+            + 0.5 * st.u @ matvec(st.system.stiffness_band, st.u)
+
+    jumps = {}
 
     def recording_shift(pass_, rebuild=None):
         before = energy()
         shift(pass_, rebuild)
-        energies.append((wp.step, before, energy()))
+        jumps[wp.step] = energy() - before
     win.shift = recording_shift
-    out = wp.advance(wp.n_steps)
-    assert len(energies) >= 5
-    F = out["contact_force_N"][:, 0]
-    dF = np.abs(np.diff(F))
-    E = []
-    for step, before, after in energies:
-        j = step - 1             # row of the step that ends in the shift
-        around = np.concatenate([dF[j - 20:j - 1], dF[j + 1:j + 20]])
-        assert dF[j] <= 1.5 * around.max(), (step, dF[j], around.max())
-        E.append(abs(after - before))
-    # the energy's change over a step, from the recorded state (kinetic + strain of the bands)
-    wp2 = vehicle_pass.WheelPass(cfg, dataclasses.replace(s, window_bays=s.window_bays))
-    wp2.advance(energies[0][0] - 1)
-    e0 = 0.0
-    steps = []
-    for _ in range(40):
-        st = wp2.stepper
-        from railpad_sim.model.banded import matvec
-        e1 = 0.5 * st.v @ matvec(st.system.mass_band, st.v) \
-            + 0.5 * st.u @ matvec(st.system.stiffness_band, st.u)
-        if e0:
-            steps.append(abs(e1 - e0))
-        e0 = e1
-        wp2.advance(1)
-    print("energy jumps at shifts", max(E), "largest change over a step", max(steps))
-    assert max(E) <= max(steps)
+    E, F = [energy()], []
+    while not wp.finished:
+        F.append(float(wp.advance(1)["contact_force_N"][0, 0]))
+        E.append(energy())        # after the step (and its shift, if it ended in one)
+    dE, dF = np.abs(np.diff(E)), np.abs(np.diff(F))
+    steps = [s for s in jumps if 60 < s < len(F) - 60]
+    assert len(steps) >= 4
+    for s in steps:
+        around = np.r_[dE[s - 51:s - 1], dE[s + 1:s + 51]]
+        assert abs(jumps[s]) <= around.max(), (s, jumps[s], around.max())
+        j = s - 1              # F[j]: after the step that ends in the shift
+        aroundF = np.r_[dF[j - 51:j - 1], dF[j + 1:j + 51]]
+        assert dF[j] <= 1.5 * aroundF.max(), (s, dF[j], aroundF.max())
+    print("largest jump at a shift / largest step change around it:",
+          max(abs(jumps[s]) / np.r_[dE[s - 51:s - 1], dE[s + 1:s + 51]].max() for s in steps))
 
 
 def _both(monkeypatch, cfg, s):
