@@ -15,11 +15,11 @@ setup(
     name=package_name,
     version=VERSION,
     packages=find_packages(exclude=["test", "test.*"]),
-    package_data={package_name: ["data/*.csv"]},
+    package_data={package_name: ["data/*.csv", "data/vehicles/*.yaml"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
-        ("share/" + package_name + "/config", glob("config/*.yaml")),
+        ("share/" + package_name + "/config", glob("config/*.yaml") + glob("config/*.xml")),
         ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
     ],
     # the Python packages the code imports (the ROS 2 ones, rclpy and the message packages,

@@ -11,13 +11,14 @@ mass and (c) the case on the shortest track a 60 m pass fits on (60 m plus the 1
 (d) the case on the same track with the features of ``config/features_example.yaml`` (a worn pad, a
 dipped joint with a reduced-EI zone, a table transition: per-pad laws in the kernel, the dip in the
 wheel's roughness), for issue 28's speed check (a track with features steps within 1.1x of the
-uniform one). All run in this process after a warm-up (compilation is not timed), each timed by
-wall clock and by this process's CPU time (the machine is shared: the CPU figure is what an idle
-core would take). Prints microseconds per step and the ratio simulated / time (> 1: faster than
-real time); asserts nothing. ``--repeats N`` rounds over all cases, interleaved (default 3 with
-``--full``): the best round and the median (this machine's speed drifts by up to 2x within
-minutes). Run from the repository: ``python bench/bench_pass.py [--distance M | --full] [--tiny]
-[--repeats N]``.
+uniform one), and (e) the Manchester benchmark vehicle (body, bogies, four wheelsets on their
+suspensions; ``pass --vehicle manchester_passenger``). All run in this process after a warm-up
+(compilation is not timed), each timed by wall clock and by this process's CPU time (the machine
+is shared: the CPU figure is what an idle core would take). Prints microseconds per step and the
+ratio simulated / time (> 1: faster than real time); asserts nothing. ``--repeats N`` rounds over
+all cases, interleaved (default 3 with ``--full``): the best round and the median (this machine's
+speed drifts by up to 2x within minutes). Run from the repository: ``python bench/bench_pass.py
+[--distance M | --full] [--tiny] [--repeats N]``.
 """
 from __future__ import annotations
 
@@ -37,14 +38,16 @@ sys.path.insert(0, os.path.join(ROOT, "bench"))
 from summary import row as summary_row  # noqa: E402
 
 from railpad_sim.io.features_file import load_features  # noqa: E402
+from railpad_sim.io.vehicle_file import load_vehicle  # noqa: E402
 from railpad_sim.model.pad_dynamics import PadDynamics  # noqa: E402
+from railpad_sim.model.vehicle import assemble  # noqa: E402
 from railpad_sim.solve import nonlinear  # noqa: E402
 from railpad_sim.solve.loads import HarmonicPointLoad  # noqa: E402
 from railpad_sim.solve.moving import SpeedProfile, WheelSet  # noqa: E402
 from railpad_sim.solve.static import solve_static  # noqa: E402
 from railpad_sim.solve.stepper import make_stepper  # noqa: E402
 from railpad_sim.solve.track_config import TrackConfig  # noqa: E402
-from railpad_sim.solve.vehicle_pass import PassSpec, run  # noqa: E402
+from railpad_sim.solve.vehicle_pass import PassSpec, run, vehicle_wheel_set  # noqa: E402
 
 DT = 25e-6
 V = 100 / 3.6
@@ -75,6 +78,13 @@ def fixed_load(config, steps: int) -> tuple[float, float]:
 
 def a_pass(config, wheel_model: str, dist: float, every: int):
     d = config.model().geometry.pad_spacing_m
+    if wheel_model == "vehicle":
+        veh = assemble(load_vehicle("manchester_passenger"))
+        start = MARGIN_BAYS * d + 1.0 + float(veh.wheel_offsets_m[-1])
+        spec = PassSpec(vehicle_wheel_set(veh, start, SpeedProfile.constant(V)),
+                        pad_model="nonlinear", vehicle=veh, dt_s=DT, end_m=start + dist,
+                        output_every=every, margin_bays=MARGIN_BAYS)
+        return timed(lambda: run(config, spec))
     start = MARGIN_BAYS * d + 1.0
     wheels = WheelSet((0.0,), (100e3,), start, SpeedProfile.constant(V))
     spec = PassSpec(wheels, pad_model="nonlinear", wheel_model=wheel_model, dt_s=DT,
@@ -115,7 +125,8 @@ def main() -> None:
              ("wheel mass + Hertz, nonlinear pads (CASE)", config, "hertz"),
              (f"the case on {bays * g.pad_spacing_m:g} m (shortest for {PASS_M:g} m)", short,
               "hertz"),
-             ("the case with config/features_example.yaml", featured, "hertz"))
+             ("the case with config/features_example.yaml", featured, "hertz"),
+             ("Manchester vehicle, 4 wheelsets on its suspensions", config, "vehicle"))
     fixed: list[tuple[float, float]] = []
     runs: dict[str, list[tuple[float, float]]] = {label: [] for label, _, _ in cases}
     for _ in range(repeats):    # round-robin: the machine's drift falls on every case alike

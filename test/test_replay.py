@@ -77,12 +77,21 @@ class Listener:
         self.got = {t: [] for t in recording.topics}
         self.subs = [self.node.create_subscription(
             message_class(info.msg_type), topic, lambda data, t=topic: self._on(t, data),
-            qos_profile(info.replay_qos), raw=True) for topic, info in recording.topics.items()]
+            self._deep(qos_profile(info.replay_qos)), raw=True)
+            for topic, info in recording.topics.items()]
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
         self.running = True
         self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
+
+    @staticmethod
+    def _deep(profile):
+        """The recorded QoS with a deep reader history: /clock's KEEP_LAST 1 dropped messages
+        that came (400 a second at rate 4) faster than this thread took them on a loaded
+        machine. The depth is no part of QoS compatibility: the match is the same."""
+        profile.depth = max(profile.depth, 1000)
+        return profile
 
     def _spin(self):
         while self.running and self.rclpy.ok():

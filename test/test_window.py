@@ -297,3 +297,24 @@ def test_features_stay_in_the_world_as_the_window_passes(features):
     stiff = (a.pad_x_m > 50) & (a.pad_x_m < 64)
     assert np.max(np.abs(a.pad_peak_force_N[stiff] - b.pad_peak_force_N[stiff])) \
         <= 0.01 * np.max(a.pad_peak_force_N[stiff] - 20.36e3)
+
+
+@needs_jit
+def test_the_vehicle_rides_along_on_the_window():
+    # the four-wheelset passenger vehicle (21.6 m over its wheelsets): its bodies' state is its
+    # own (only the wheelsets' rail rows move at a shift); 80 bays keep the back sponge
+    # clear of the last wheelset. Measured: contact 0.011 %, body acceleration 1.6e-5 of its
+    # largest, envelope 0.002 % of the fixed 120 m track's
+    import railpad_sim as rs
+    tr = rs.Track(bays=200, dynamic_model="nonlinear")
+    kw = dict(start_m=70.0, distance_m=20.0, output_every=4)
+    a = tr.vehicle_pass("manchester_passenger", V, **kw)
+    b = tr.vehicle_pass("manchester_passenger", V, window_bays=80, **kw)
+    F = a.contact_force_N
+    assert np.max(np.abs(b.contact_force_N - F)) <= TOL_PCT / 100 * np.max(np.abs(F))
+    acc = np.max(np.abs(a.body_acceleration))
+    assert np.max(np.abs(b.body_acceleration - a.body_acceleration)) <= TOL_PCT / 100 * acc
+    x = a.pad_x_m
+    seen = (x >= 70.0 - 21.56) & (x <= 90.0)
+    assert np.max(np.abs(b.pad_peak_force_N[seen] - a.pad_peak_force_N[seen])
+                  / a.pad_peak_force_N[seen]) <= TOL_PCT / 100

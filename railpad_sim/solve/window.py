@@ -73,7 +73,8 @@ MIN_BACK_BAYS = 3
 #: track is the verification page ``travelling_window``'s
 REAL_TIME_BAYS = 30
 #: the sponge layers inside both ends (:attr:`WindowModel.sponge_rates`): the damping rate at
-#: the end (1/s) and the layers' shares of the window (bays // these, behind and ahead)
+#: the end (1/s) and the layers' shares of the window (bays // these, behind and ahead; the one
+#: behind ends 2 bays behind the last wheel at most)
 SPONGE_RATE_PER_S = 1e4
 SPONGE_BACK_PART, SPONGE_FRONT_PART = 3, 5
 
@@ -203,6 +204,10 @@ class TravellingWindow:
                               f"({w.offsets_m[-1]:g} m long; {n} bays hold at most {most} m: "
                               f"the leading wheel {self.front_bays} bays from its front, "
                               f"{MIN_BACK_BAYS} bays behind the last wheel)")
+        #: the back sponge: N / 3 bays, but ending 2 bays behind the last wheel (a sponge
+        #: under a wheel would damp the rail it rolls on)
+        self.back_sponge_bays = max(0, min(n // SPONGE_BACK_PART,
+                                           int(math.floor(behind / d + 1e-9)) - 2))
         self.max_i0 = g.bays - n
         lead = float(w.positions(0.0)[0])
         self.i0 = int(min(max(math.floor(lead / d + 1e-9) - (n - self.front_bays - 1), 0),
@@ -226,7 +231,7 @@ class TravellingWindow:
                        ends="absorbing")
         return WindowModel(rail=w.rail, geometry=geo, pad=w.pad, support=w.support,
                            window_layout=window_layout(w, i0, self.n_bays),
-                           sponge=(SPONGE_RATE_PER_S, self.n_bays // SPONGE_BACK_PART,
+                           sponge=(SPONGE_RATE_PER_S, self.back_sponge_bays,
                                    self.n_bays // SPONGE_FRONT_PART))
 
     @property
