@@ -28,12 +28,14 @@ sys.path.insert(0, os.path.join(ROOT, "bench"))
 
 from summary import row as summary_row  # noqa: E402
 
+from railpad_sim.io.vehicle_file import load_vehicle  # noqa: E402
 from railpad_sim.model.pad_dynamics import PadDynamics  # noqa: E402
 from railpad_sim.model.track import Geometry  # noqa: E402
+from railpad_sim.model.vehicle import assemble  # noqa: E402
 from railpad_sim.solve import window  # noqa: E402
 from railpad_sim.solve.moving import SpeedProfile, WheelSet  # noqa: E402
 from railpad_sim.solve.track_config import TrackConfig  # noqa: E402
-from railpad_sim.solve.vehicle_pass import PassSpec, WheelPass  # noqa: E402
+from railpad_sim.solve.vehicle_pass import PassSpec, WheelPass, vehicle_wheel_set  # noqa: E402
 
 DT = 25e-6
 V = 200 / 3.6
@@ -41,20 +43,29 @@ MARGIN_BAYS = 10
 D = 0.6
 
 
-def case(distance_m: float, window_bays: int) -> tuple[TrackConfig, PassSpec]:
-    """The pass of ``distance_m`` on a uniform track that just holds it and its margins."""
-    bays = max(window_bays, 2 * math.ceil((distance_m + 2 * MARGIN_BAYS * D + 2 * D) / (2 * D)))
+def case(distance_m: float, window_bays: int, vehicle: str = "") -> tuple[TrackConfig, PassSpec]:
+    """The pass of ``distance_m`` on a uniform track that just holds it and its margins (and
+    the vehicle's wheelsets, if one is named)."""
+    model = assemble([load_vehicle(vehicle, "vehicle")]) if vehicle else None
+    span = float(model.wheel_offsets_m[-1]) if model is not None else 0.0
+    bays = max(window_bays, 2 * math.ceil((distance_m + span + 2 * MARGIN_BAYS * D + 2 * D)
+                                          / (2 * D)))
     cfg = TrackConfig(geometry=Geometry(bays=bays),
                       pad_dynamics=PadDynamics(dynamic_model="nonlinear"))
-    start = (MARGIN_BAYS + 1) * D
+    start = (MARGIN_BAYS + 1) * D + span
+    if model is not None:
+        return cfg, PassSpec(vehicle_wheel_set(model, start, SpeedProfile.constant(V)),
+                             end_m=start + distance_m, dt_s=DT, window_bays=window_bays,
+                             vehicle=model)
     wheels = WheelSet((0.0,), (100e3,), start, SpeedProfile.constant(V))
     return cfg, PassSpec(wheels, end_m=start + distance_m, dt_s=DT, window_bays=window_bays)
 
 
-def timed_pass(distance_m: float, window_bays: int) -> tuple[float, float, int, int]:
+def timed_pass(distance_m: float, window_bays: int, vehicle: str = ""
+               ) -> tuple[float, float, int, int]:
     """(wall s, CPU s, steps, shifts) of the pass, the wheel channels recorded (a row every
     steps / 5000 steps, as ``railpad-sim pass`` takes them), the build not timed."""
-    cfg, spec = case(distance_m, window_bays)
+    cfg, spec = case(distance_m, window_bays, vehicle)
     wp = WheelPass(cfg, spec)
     every = max(1, wp.n_steps // 5000)
     w, c = time.perf_counter(), time.process_time()
@@ -69,19 +80,22 @@ def main() -> int:
     ap.add_argument("--tiny", action="store_true", help="1 m and 10 m passes")
     ap.add_argument("--repeats", type=int, default=1)
     ap.add_argument("--window-bays", type=int, default=window.REAL_TIME_BAYS)
+    ap.add_argument("--vehicle", default="", help="a library vehicle (e.g. manchester_passenger; "
+                    "its wheelsets need a window of about 80 bays)")
     args = ap.parse_args()
     short, long_ = (1.0, 10.0) if args.tiny else (100.0, 1000.0)
     n = args.window_bays
     cases = {f"window {n} bays, {short:g} m": (short, n),
              f"window {n} bays, {long_:g} m": (long_, n),
              f"fixed track, {short:g} m": (short, 0)}
-    timed_pass(0.5, n)          # warm-up: compile or load the kernels
-    timed_pass(0.5, 0)
+    timed_pass(0.5, n, args.vehicle)          # warm-up: compile or load the kernels
+    timed_pass(0.5, 0, args.vehicle)
     got: dict[str, list[tuple[float, float, int, int]]] = {k: [] for k in cases}
     for _ in range(max(1, args.repeats)):
         for name, (dist, bays) in cases.items():
-            got[name].append(timed_pass(dist, bays))
-    print(f"pass at {V * 3.6:g} km/h, 100 kN Hertz wheel, nonlinear pads, dt {DT * 1e6:g} us; "
+            got[name].append(timed_pass(dist, bays, args.vehicle))
+    what = args.vehicle or "100 kN Hertz wheel"
+    print(f"pass at {V * 3.6:g} km/h, {what}, nonlinear pads, dt {DT * 1e6:g} us; "
           f"best (median) of {max(1, args.repeats)} round(s)")
     per: dict[str, float] = {}
     for name, runs in got.items():
@@ -97,6 +111,8 @@ def main() -> int:
     print(f"  ratio {long_:g} m / {short:g} m on the window (cost per simulated second, CPU): "
           f"{b / a:.3f}")
     print(f"  ratio fixed track / window, {short:g} m (CPU): {c / a:.3f}")
+    if args.vehicle:
+        return 0
     summary_row(f"pass of {long_:g} m at {V * 3.6:g} km/h on the {n}-bay window (CPU)", b,
                 "us/step", f"real time over the step ({DT * 1e6:g} us)", DT * 1e6 / b)
     summary_row(f"the same, {long_:g} m over {short:g} m (cost per simulated second)", b / a,
