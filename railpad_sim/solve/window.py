@@ -199,11 +199,13 @@ class TravellingWindow:
         w = spec.wheels
         behind = (n - self.front_bays - 1) * d - w.offsets_m[-1]
         if behind < MIN_BACK_BAYS * d - 1e-9:
-            most = int((n - self.front_bays - 1 - MIN_BACK_BAYS) * d // 1)
+            need = n
+            while (need - need // 3 - 1 - MIN_BACK_BAYS) * d < w.offsets_m[-1] - 1e-9:
+                need += 2
             raise ConfigError("--window-bays", n, f"a window that holds the wheels "
-                              f"({w.offsets_m[-1]:g} m long; {n} bays hold at most {most} m: "
-                              f"the leading wheel {self.front_bays} bays from its front, "
-                              f"{MIN_BACK_BAYS} bays behind the last wheel)")
+                              f"({w.offsets_m[-1]:g} m long: at least {need} bays, the leading "
+                              f"wheel N/3 bays from its front, {MIN_BACK_BAYS} bays behind the "
+                              "last wheel; a few more leave room for the sponge behind them)")
         #: the back sponge: N / 3 bays, but ending 2 bays behind the last wheel (a sponge
         #: under a wheel would damp the rail it rolls on)
         self.back_sponge_bays = max(0, min(n // SPONGE_BACK_PART,
