@@ -38,6 +38,7 @@ setup(
         "console_scripts": [
             "railpad-sim = railpad_sim.cli.main:main",
             "track_node = railpad_sim.ros.track_node:main",
+            "track_lifecycle_node = railpad_sim.ros.track_lifecycle:main",
             "sweep_node = railpad_sim.ros.sweep_node:main",
             "replay_node = railpad_sim.ros.replay_node:main",
         ],

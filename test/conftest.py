@@ -80,7 +80,8 @@ def _warm_up_kernels(timeout_s: float = 900.0) -> None:
 #: executable and is marked ``node`` too. Everything else is ``unit`` (``make test-fast``).
 NODE_MODULES = {"test_analysis", "test_decay_sweep", "test_faults", "test_gaps",
                 "test_nonlinear_front", "test_replay", "test_speed_sweep", "test_status",
-                "test_sweep", "test_track_node", "test_wheel_node", "test_signals"}
+                "test_sweep", "test_track_node", "test_lifecycle_node", "test_wheel_node",
+                "test_signals"}
 
 
 def pytest_collection_modifyitems(config, items):

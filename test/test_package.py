@@ -14,7 +14,8 @@ import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PACKAGE = "railpad_sim"
-EXECUTABLES = ["railpad-sim", "track_node", "sweep_node", "replay_node"]
+EXECUTABLES = ["railpad-sim", "track_node", "track_lifecycle_node", "sweep_node",
+               "replay_node"]
 SCRIPTS = set(EXECUTABLES)
 
 

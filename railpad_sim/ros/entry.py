@@ -1,5 +1,6 @@
-"""Running a node that finishes (sweep_node): rclpy's init context, the executor, signals and
-the exit code, in one place."""
+"""Running a node: one that finishes (sweep_node: :func:`run_to_the_end`) or one that runs until
+it is stopped (track_node: :func:`run_until_shutdown`); rclpy's init context, the executor,
+signals and the exit code, in one place."""
 from __future__ import annotations
 
 import signal
@@ -77,3 +78,45 @@ def _run(name: str, make_node) -> int:
                 node.destroy_node()
             except Exception:
                 pass
+
+
+def run_until_shutdown(name: str, make_node, args=None) -> int:
+    """``with rclpy.init()``, make the node and spin it until SIGINT / SIGTERM (or, where the
+    node has ``finished``, a future, until it is done: a lifecycle node's shutdown); 0 then,
+    also when a signal lands mid-callback or while starting up; 1 after one line on stderr
+    for a configuration the node refuses. One executor thread (callbacks) beside the node's
+    stepping thread (chunks): ``node.stepping`` is stopped before the node is destroyed."""
+    init = init_rclpy(name, args, own_signals=True)
+    if init is None:
+        return 1
+    with init:
+        try:
+            node = make_node()
+        except RailpadSimError as exc:
+            print(f"{name}: error: {exc}", file=sys.stderr)
+            return 1
+        except (KeyboardInterrupt, ExternalShutdownException):   # a signal while starting up
+            return 0
+        except Exception:
+            if rclpy.ok() and not signalled():
+                raise
+            return 0        # a signal while starting up, landed mid-call
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        try:
+            finished = getattr(node, "finished", None)
+            if finished is None:
+                executor.spin()
+            else:
+                executor.spin_until_future_complete(finished)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        except Exception:
+            if rclpy.ok() and not signalled():  # a real error, not a call cut short by a signal
+                raise
+        finally:
+            _ignore_signals()           # a second signal: no cut-short close
+            node.stepping.stop()
+            executor.shutdown(timeout_sec=1.0)
+            node.destroy_node()
+        return 0

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.logging import LoggingSeverity
+from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
@@ -56,7 +57,24 @@ class NodePort:
         logs.log(self.node.get_logger(), LoggingSeverity(severity), text)
 
     def load_in_force(self, command) -> None:
-        self.node._mirror_load()
+        self.mirror_load()
+
+    def mirror_load(self) -> None:
+        """``load.*`` parameters := the load in force (after a topic command), so that
+        ``ros2 param get`` tells the truth and one ``load.*`` set changes that part only."""
+        node = self.node
+        c = node.sim.command
+        values = {"load.static_N": float(c.static_load_N),
+                  "load.amplitude_N": float(c.amplitude_N),
+                  "load.frequency_Hz": float(c.frequency_Hz)}
+        if all(node.get_parameter(n).value == v for n, v in values.items()):
+            return
+        node._mirroring = True
+        try:
+            node.set_parameters([Parameter(n, Parameter.Type.DOUBLE, v)
+                                 for n, v in values.items()])
+        finally:
+            node._mirroring = False
 
 
 def clock_msg(step: int, dt_s: float) -> Clock:

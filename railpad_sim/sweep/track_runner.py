@@ -89,6 +89,7 @@ class TrackRunner:
         self._pad_report: dict = {}   # id(pads) -> (separations reported, extrapolation warned)
         self.read_settings(flat)
         self.paused = False
+        self.inactive = False     # a lifecycle node's inactive state: no stepping, state kept
         self.steps_requested = 0
         self.status = StatusTracker()
         self.failure: str | None = None    # the last step that did not converge, if any
@@ -377,7 +378,8 @@ class TrackRunner:
     def publish_health(self, achieved: float = 0.0, measured: bool = False) -> None:
         """The status (:mod:`railpad_sim.sweep.track_status`) to the port."""
         self.port.health(self.status.update(
-            self.sim, paused=self.paused, holding=self.holding, real_time_factor=achieved,
+            self.sim, paused=self.paused, holding=self.holding or self.inactive,
+            inactive=self.inactive, real_time_factor=achieved,
             wanted_real_time_factor=self.pacing.real_time_factor, rtf_measured=measured,
             failure=self.failure, failed=self.failed,
             commands=self.inbox.counts(self.clock.monotonic()), wheel_pass=self.wheel_pass))
@@ -558,6 +560,23 @@ class TrackRunner:
         if self.wheel_pass is not None and self.wheel_pass.running:
             self.wheel_pass.abort(reason)
             self._end_pass()
+
+    # -- lifecycle ---------------------------------------------------------------------------
+    def hold(self) -> None:
+        """A lifecycle node deactivated (its chunks no longer call :meth:`tick`): simulated
+        time stands still where it is, the state kept; /clock, the arrays and a status
+        (``holding``, message ``inactive``) go out at the step held."""
+        self.inactive = True
+        self.publish_due(force=True)
+        self.publish_health()
+
+    def activated(self) -> None:
+        """Stepping goes on from the step held; the pacing and the status window count from
+        now (the time inactive is neither caught up nor judged)."""
+        self.inactive = False
+        self._reanchor()
+        self._status_wall, self._status_step = self.clock.monotonic(), self.stepped.step
+        self._held_in_window = True
 
     # -- services ----------------------------------------------------------------------------
     def reset(self) -> str:

@@ -62,6 +62,7 @@ class StatusTracker:
         self._base = None        # (id of the stepper, n_steps, n_iterations) at the last update
 
     def update(self, sim, *, paused: bool, holding: bool, real_time_factor: float,
+               inactive: bool = False,
                wanted_real_time_factor: float, rtf_measured: bool = True,
                failure: str | None = None, failed: bool = False,
                commands: dict | None = None, wheel_pass=None) -> Status:
@@ -70,7 +71,8 @@ class StatusTracker:
         hold); ``failure``: the last convergence failure's text, if any; ``failed``: stepping is
         paused because of it (ERROR); ``commands``: the load-command counters (a flood or a
         loss of commands warns); ``wheel_pass``: the node's running or last pass
-        (:class:`~railpad_sim.sweep.pass_session.PassSession`), or None."""
+        (:class:`~railpad_sim.sweep.pass_session.PassSession`), or None; ``inactive``: a
+        lifecycle node in its inactive state (message ``inactive``)."""
         st = sim.stepper
         n_steps = int(getattr(st, "n_steps", 0))
         n_iter = int(getattr(st, "n_iterations", 0))
@@ -132,7 +134,8 @@ class StatusTracker:
         if problems:
             message = "; ".join(problems)
         else:
-            message = "paused" if paused else "holding (settled)" if holding else "running"
+            message = ("inactive" if inactive else "paused" if paused else
+                       "holding (settled)" if holding else "running")
             if wheel_pass is not None and wheel_pass.running:
                 message += f", wheel pass {wheel_pass.pass_id}"
         return Status(level, message.replace("\n", " "),
