@@ -65,6 +65,13 @@
       decay_positions: false               # true: also publish transfer/samples, the rail
                                            # displacement at the EN 15461 decay-rate positions
                                            # (railpad-sim sweep --decay sets it)
+      visualization: false                 # true: also rail/markers (MarkerArray), rail/cloud
+                                           # (PointCloud2), load_point/displacement and
+                                           # wheel/contact_force at array_rate_Hz, stamped in
+                                           # simulated time (RViz: config/railpad_sim.rviz)
+      frame_id: track                      # their frame: x along the rail, z up
+      marker_displacement_scale: 1000.0    # rail/markers draw the rail at z = -scale x w
+      marker_force_max_N: 100000.0         # pad colours: blue 0 N to red at this force
     load:                                  # command in force at start-up
       static_N: 0.0
       amplitude_N: 0.0

@@ -15,6 +15,9 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: snapshots of the whole rail: the latest matters, a lost one is replaced by the next
 SNAPSHOT = qos_profile_sensor_data
+#: what a user looks at (rail/markers, rail/cloud, ...): the latest matters; reliable, so that
+#: RViz's and Foxglove's default subscriptions (reliable or best effort) both match
+VIEW = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
 #: status, results
 STATUS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 

@@ -37,7 +37,7 @@ from ..sweep.track_runner import (  # noqa: F401 - PIECE_STEPS ... importable as
     piece_steps,
     warm_up_pass,
 )
-from . import qos
+from . import markers, qos
 from .entry import run_until_shutdown
 from .params import declare_groups, flat_values
 from .stepping import Stepping, exclusive
@@ -93,7 +93,8 @@ class TrackNode(Node):
         self.pub_samples = out(Float64MultiArray, "load_point/samples",
                                qos.samples(publishing.qos_depth))
         self.pub_transfer = None       # advertised only with publish.decay_positions
-        self._advertise_transfer(publishing)
+        self.pub_view: markers.ViewPublishers | None = None     # with publish.visualization
+        self._advertise(publishing)
         self.pub_disp = out(Float64MultiArray, "rail/displacement", qos.SNAPSHOT)
         self.pub_force = out(Float64MultiArray, "pads/force", qos.SNAPSHOT)
         self.pub_clock = out(Clock, "/clock", qos.clock())
@@ -165,8 +166,15 @@ class TrackNode(Node):
         return self.runner.sim
 
     # -- set-up ------------------------------------------------------------------------------
-    def _advertise_transfer(self, publishing: Publishing) -> None:
-        """transfer/samples exists exactly while publish.decay_positions is true."""
+    def _advertise(self, publishing: Publishing) -> None:
+        """transfer/samples exists exactly while publish.decay_positions is true, the
+        visualisation's topics while publish.visualization is."""
+        if publishing.visualization and self.pub_view is None:
+            self.pub_view = markers.publishers(self._output)
+        elif not publishing.visualization and self.pub_view is not None:
+            for pub in self.pub_view:
+                self._drop_output(pub)
+            self.pub_view = None
         if publishing.decay_positions and self.pub_transfer is None:
             self.pub_transfer = self._output(
                 Float64MultiArray, wire_transfer.TOPIC,
@@ -306,7 +314,7 @@ class TrackNode(Node):
         names, kind, flat, what = pending
         runner = self.runner
         runner.read_settings(flat)
-        self._advertise_transfer(runner.publishing)
+        self._advertise(runner.publishing)
         if kind == "rebuild":
             runner.rebuilt(what)
             self._publish_positions(what)

@@ -13,7 +13,7 @@ from railpad_sim.io.wire import samples as wire_samples
 from railpad_sim.io.wire import transfer as wire_transfer
 from railpad_sim.io.wire import wheels as wire_wheels
 
-from . import logs
+from . import logs, markers
 
 
 class NodePort:
@@ -38,6 +38,12 @@ class NodePort:
     def arrays(self, node_displacement_m, pad_force_N) -> None:
         self.node.pub_disp.publish(wire_arrays.to_msg("node_displacement_m", node_displacement_m))
         self.node.pub_force.publish(wire_arrays.to_msg("pad_force_N", pad_force_N))
+
+    def view(self, view) -> None:
+        node, p = self.node, self.node.runner.publishing
+        if node.pub_view is not None:
+            markers.publish(node.pub_view, view, p.frame_id, p.marker_displacement_scale,
+                            p.marker_force_max_N)
 
     def health(self, st) -> None:
         """``~/status`` and ``/diagnostics``: one DiagnosticStatus."""

@@ -10,6 +10,7 @@ import numpy as np
 
 from railpad_sim.io.wire.samples import SampleBatch
 from railpad_sim.io.wire.transfer import TransferBatch
+from railpad_sim.io.wire.view import RailView
 from railpad_sim.io.wire.wheels import WheelSamples
 from railpad_sim.sweep.simulation import LoadCommand
 from railpad_sim.sweep.track_status import RTF_WARN_FRACTION, Status
@@ -90,6 +91,9 @@ class Port(Protocol):
         ...
 
     def arrays(self, node_displacement_m: np.ndarray, pad_force_N: np.ndarray) -> None: ...
+
+    def view(self, view: RailView) -> None:
+        """The rail as shown to a user (``publish.visualization`` only)."""
 
     def health(self, status: Status) -> None: ...
 

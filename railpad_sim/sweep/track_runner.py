@@ -22,6 +22,7 @@ import numpy as np
 
 from railpad_sim.io.wire.samples import SampleBatch
 from railpad_sim.io.wire.transfer import TransferBatch
+from railpad_sim.io.wire.view import RailView
 from railpad_sim.io.wire.wheels import WheelCommand
 from railpad_sim.solve import streaming
 from railpad_sim.solve.bathe import StepConvergenceError
@@ -341,7 +342,28 @@ class TrackRunner:
         if force or (rate > 0 and now - self._last_array >= 1.0 / rate):
             self._last_array = now
             stepped = self.stepped
-            self.port.arrays(stepped.node_displacement_m(), stepped.pad_force_N())
+            w, pads_N = stepped.node_displacement_m(), stepped.pad_force_N()
+            self.port.arrays(w, pads_N)
+            if self.publishing.visualization:
+                self.port.view(self.rail_view(w, pads_N))
+
+    def rail_view(self, w: np.ndarray, force: np.ndarray) -> RailView:
+        """What is stepped now, as shown to a user: the rail's displacement ``w`` and pad forces
+        ``force``, and the wheels of a running pass."""
+        stepped = self.stepped
+        if stepped is self.sim:
+            return RailView(step=self.sim.step, dt_s=self.sim.dt_s,
+                            node_x_m=self.sim.model.node_x_m, node_displacement_m=w,
+                            pad_x_m=self.sim.model.pad_x_m, pad_force_N=force,
+                            load_x_m=self.sim.model.load_x_m)
+        engine = stepped.engine
+        wheels = engine.wheel_state()
+        return RailView(step=stepped.step, dt_s=stepped.dt_s, node_x_m=engine.model.node_x_m,
+                        node_displacement_m=w, pad_x_m=engine.model.pad_x_m, pad_force_N=force,
+                        load_x_m=engine.model.load_x_m, wheel_x_m=wheels["x_m"],
+                        wheel_displacement_m=wheels["wheel_displacement_m"],
+                        wheel_contact_force_N=wheels["contact_force_N"],
+                        wheel_radius_m=stepped.params.radius_m)
 
     def status_window(self) -> None:
         """The status timer: the real-time factor achieved since the last call, the health,

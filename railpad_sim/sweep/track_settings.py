@@ -4,6 +4,7 @@ describe a track_node it talks to (neither node imports the other)."""
 from __future__ import annotations
 
 import dataclasses
+import re
 
 import numpy as np
 
@@ -70,6 +71,27 @@ class Publishing(ParamGroup):
         False, "true: also publish, batched as the load-point samples, the rail displacement "
         "at the EN 15461 decay-rate positions (railpad_sim.solve.transfer.POSITIONS_SPANS pad "
         "spacings from the load, 0 to 66 spans) on transfer/samples; the rail must reach them")
+    visualization: bool = param(
+        False, "true: also publish, at array_rate_Hz, rail/markers (visualization_msgs/"
+        "MarkerArray: the deflected rail exaggerated, the pads coloured by force, the wheels "
+        "of a pass), rail/cloud (sensor_msgs/PointCloud2, one point per pad), "
+        "load_point/displacement (PointStamped) and wheel/contact_force (WrenchStamped, during "
+        "a pass), stamped in simulated time in frame_id")
+    frame_id: str = param("track", "frame of the visualisation's headers: x along the rail "
+                          "from its left end, z up", text="a frame name (letters, digits, _ "
+                          "and /, not empty)")
+    marker_displacement_scale: float = param(
+        1000.0, "exaggeration of the rail's displacement in rail/markers (drawn at z = -scale "
+        "x w; 1000: 1 mm shows as 1 m)", low=0.0, high=1e7)
+    marker_force_max_N: float = param(
+        100e3, "pad force (N) at the red end of the pads' colours (blue: 0 N)", low=0.0,
+        high=1e8, low_open=True)
+
+    def __post_init__(self):
+        super().__post_init__()
+        if not re.fullmatch(r"[A-Za-z0-9_/]+", self.frame_id):
+            raise ConfigError("publish.frame_id", self.frame_id,
+                              "a frame name (letters, digits, _ and /, not empty)")
 
 
 @dataclasses.dataclass(frozen=True)
