@@ -19,7 +19,9 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
-        ("share/" + package_name + "/config", glob("config/*.yaml")),
+        # the parameters, the features example, the RViz config and the Foxglove layout
+        ("share/" + package_name + "/config",
+         glob("config/*.yaml") + glob("config/*.rviz") + glob("config/*.json")),
         ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
     ],
     # the Python packages the code imports (the ROS 2 ones, rclpy and the message packages,

@@ -2,14 +2,48 @@
 messages of :mod:`railpad_sim.ros.markers` (point counts, colours monotone in force, the
 displacement scale, the header stamp = simulated time, the cloud's layout), the runner's view
 of a fixed-load track and of a wheel pass, the parameters' checks."""
+import json
+import os
+import re
+import sys
+
 import numpy as np
 import pytest
+import yaml
 
 from railpad_sim.errors import ConfigError
 from railpad_sim.io.wire import view as wv
 from railpad_sim.sweep.track_settings import Publishing
 
 N_NODES, N_PADS = 9, 5
+VIEWER_FILES = ("railpad_sim.rviz", "foxglove_layout.json")
+
+
+def _installed_config_dir() -> str:
+    """share/railpad_sim/config of the installed package (the ament index's, else the
+    Python installation's data files)."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        return os.path.join(get_package_share_directory("railpad_sim"), "config")
+    except Exception:
+        return os.path.join(sys.prefix, "share", "railpad_sim", "config")
+
+
+def _viewer_topics(folder: str) -> dict:
+    """{file: the topics it names}: the RViz displays' ``Topic: Value`` and the Foxglove
+    panels' topics and message paths (``/topic.field...``)."""
+    out = {}
+    rviz = yaml.safe_load(open(os.path.join(folder, VIEWER_FILES[0])))
+    out[VIEWER_FILES[0]] = {d["Topic"]["Value"] for d in rviz["Visualization Manager"]["Displays"]
+                            if "Topic" in d}
+    layout = json.load(open(os.path.join(folder, VIEWER_FILES[1])))
+    topics = set()
+    for panel in layout["configById"].values():
+        topics.update(panel.get("topics", {}))
+        paths = [p["value"] for p in panel.get("paths", [])] + [panel.get("topicPath", "")]
+        topics.update(re.match(r"(/[^.\[{]*)", p).group(1) for p in paths if p)
+    out[VIEWER_FILES[1]] = topics
+    return out
 
 
 def _view(step=12345, dt=2.5e-5, wheels=0) -> wv.RailView:
@@ -148,3 +182,79 @@ def test_visualization_parameters_are_checked():
         Publishing(frame_id="a b")
     with pytest.raises(ConfigError, match="publish.marker_force_max_N"):
         Publishing(marker_force_max_N=0.0)
+
+
+def test_node_publishes_markers_and_cloud_over_dds(exe):
+    """The installed track_node with publish.visualization true: a MarkerArray and a
+    PointCloud2 arrive (reliable depth 1, as RViz subscribes), in the frame asked for, stamped
+    at a step of the simulated time, the size of the default track."""
+    import threading
+
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from sensor_msgs.msg import PointCloud2
+    from visualization_msgs.msg import MarkerArray
+
+    from railpad_sim.model.track import TrackModel
+    from railpad_sim.ros import qos
+    from ros_helpers import private_namespace, start_node, stop_node
+    ns = private_namespace("viz")
+    proc = start_node(exe("track_node"), "-p", "real_time_factor:=0.0", "-p",
+                      "publish.visualization:=true", "-p", "publish.frame_id:=rail", ns=ns)
+    got: dict = {}
+    both = threading.Event()
+
+    def keep(name, msg):
+        got.setdefault(name, msg)
+        if len(got) == 2:
+            both.set()
+    if not rclpy.ok():
+        rclpy.init()
+    node = rclpy.create_node(f"viz_client_{private_namespace('c')[1:]}")
+    node.create_subscription(MarkerArray, ns + "/rail/markers", lambda m: keep("markers", m),
+                             qos.VIEW)
+    node.create_subscription(PointCloud2, ns + "/rail/cloud", lambda m: keep("cloud", m),
+                             qos.VIEW)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    spin = threading.Thread(target=lambda: executor.spin_until_future_complete(
+        rclpy.task.Future(), timeout_sec=180.0), daemon=True)
+    spin.start()
+    try:
+        assert both.wait(180.0), f"only {sorted(got)} arrived"
+        published = {name for name, _ in node.get_publisher_names_and_types_by_node(
+            "track_node", ns)}
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        code, out = stop_node(proc)
+    assert code == 0 and "Traceback" not in out, out
+    model = TrackModel()
+    markers, cloud = got["markers"], got["cloud"]
+    rail = [m for m in markers.markers if m.ns == "rail"][0]
+    pads = [m for m in markers.markers if m.ns == "pads"][0]
+    assert len(rail.points) == model.n_nodes and len(pads.colors) == model.n_pads
+    assert cloud.width == model.n_pads and cloud.header.frame_id == rail.header.frame_id == "rail"
+    for h in (rail.header, cloud.header):
+        ns_ = h.stamp.sec * 1_000_000_000 + h.stamp.nanosec
+        assert ns_ % 25_000 == 0, "not at a step of dt 25 us"
+    # the RViz config and the Foxglove layout name only topics this node publishes
+    for name, topics in _viewer_topics(_installed_config_dir()).items():
+        missing = {t for t in topics if ns + t not in published}
+        assert not missing, f"{name} names {sorted(missing)}, not published by track_node"
+
+
+def test_viewer_files_are_installed_and_parse():
+    """config/railpad_sim.rviz (YAML) and config/foxglove_layout.json are installed beside
+    track.yaml, as in the source tree, and show the markers, the cloud and the two plots."""
+    from railpad_sim.io.wire import view
+    here = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "config")
+    folder = _installed_config_dir()
+    for name in VIEWER_FILES:
+        path = os.path.join(folder, name)
+        assert os.path.isfile(path), f"{name} is not installed in {folder}"
+        assert open(path).read() == open(os.path.join(here, name)).read(), "reinstall"
+    topics = _viewer_topics(folder)
+    want = {"/" + t for t in view.TOPICS}
+    assert topics[VIEWER_FILES[0]] == want
+    assert want <= topics[VIEWER_FILES[1]]
