@@ -46,7 +46,12 @@ class TrackLifecycleNode(LifecycleNodeMixin, TrackNode):
         self._before: set = set()   # ids of the entities there before configure
 
     def _output(self, msg_type, topic: str, profile):
-        return self.create_lifecycle_publisher(msg_type, topic, profile)
+        """A lifecycle publisher: enabled while active (one made then, by a parameter change
+        such as publish.visualization, at once)."""
+        publisher = self.create_lifecycle_publisher(msg_type, topic, profile)
+        if self.active:
+            publisher.on_activate(None)
+        return publisher
 
     def _drop_output(self, publisher) -> None:
         self.destroy_lifecycle_publisher(publisher)
