@@ -163,3 +163,34 @@ def test_plain_track_node_is_not_managed(exe):
         client.close()
         code, out = stop_node(proc)
     assert code == 0 and "Traceback" not in out, out
+
+
+def test_outputs_made_while_active_are_enabled():
+    """In process, no executor: a publisher the node makes while active (publish.visualization
+    set at run time) is enabled at once, and disabled with the others at deactivate; cleanup
+    destroys what configure made and leaves the lifecycle services."""
+    import rclpy
+    from rclpy.lifecycle import TransitionCallbackReturn
+    from rclpy.parameter import Parameter
+
+    from railpad_sim.ros.track_lifecycle import TrackLifecycleNode
+    context = rclpy.Context()      # its own: this process's test clients hold the default one
+    with rclpy.init(context=context, args=["--ros-args", "-r",
+                                           f"__ns:={private_namespace('lci')}"]):
+        node = TrackLifecycleNode(context=context)
+        try:
+            services = {s.srv_name for s in node.services}
+            assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
+            assert node.trigger_activate() == TransitionCallbackReturn.SUCCESS and node.active
+            assert node.pub_view is None and node.pub_samples.is_activated
+            node.set_parameters([Parameter("publish.visualization", value=True)])
+            assert node.pub_view is not None
+            assert all(p.is_activated for p in node.pub_view)
+            node.trigger_deactivate()
+            assert not node.active and not any(p.is_activated for p in node.pub_view)
+            node.trigger_cleanup()
+            assert node.runner is None and {s.srv_name for s in node.services} == services
+            assert not any(p.topic_name.endswith("rail/markers") for p in node.publishers)
+        finally:
+            node.stepping.stop()
+            node.destroy_node()

@@ -20,8 +20,14 @@ from __future__ import annotations
 
 import sys
 
+from lifecycle_msgs.msg import State
 from rclpy.guard_condition import GuardCondition
-from rclpy.lifecycle import LifecycleNodeMixin, LifecyclePublisher, TransitionCallbackReturn
+from rclpy.lifecycle import (
+    LifecycleNodeMixin,
+    LifecyclePublisher,
+    LifecycleState,
+    TransitionCallbackReturn,
+)
 from rclpy.publisher import Publisher
 from rclpy.service import Service
 from rclpy.subscription import Subscription
@@ -50,7 +56,7 @@ class TrackLifecycleNode(LifecycleNodeMixin, TrackNode):
         such as publish.visualization, at once)."""
         publisher = self.create_lifecycle_publisher(msg_type, topic, profile)
         if self.active:
-            publisher.on_activate(None)
+            publisher.on_activate(LifecycleState("active", State.PRIMARY_STATE_ACTIVE))
         return publisher
 
     def _drop_output(self, publisher) -> None:
