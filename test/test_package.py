@@ -212,8 +212,9 @@ def test_colcon_build_installs_executables_and_index(workspace):
         assert (lib / name).exists(), f"{name} missing from {lib}: ros2 run could not find it"
     share = ws / "install" / PACKAGE / "share"
     assert (share / "ament_index" / "resource_index" / "packages" / PACKAGE).exists()
-    for f in ("launch/sweep.launch.py", "launch/track.launch.py", "config/track.yaml",
-              "package.xml"):
+    for f in ("launch/sweep.launch.py", "launch/track.launch.py",
+              "launch/track_lifecycle.launch.py", "config/track.yaml",
+              "config/railpad_sim.rviz", "config/foxglove_layout.json", "package.xml"):
         assert (share / PACKAGE / f).is_file(), f
     q = run("python -c 'from ament_index_python.packages import get_package_share_directory "
             "as g; import railpad_sim; print(g(\"railpad_sim\")); print(railpad_sim.__file__)'")
