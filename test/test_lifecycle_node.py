@@ -194,3 +194,34 @@ def test_outputs_made_while_active_are_enabled():
         finally:
             node.stepping.stop()
             node.destroy_node()
+
+
+def test_a_model_that_cannot_be_built_fails_configure_and_the_node_lives_on():
+    """In process: configure with a missing features file, then with a load that lifts the
+    rail off, fails (FAILURE: still unconfigured, the reason logged); corrected parameters,
+    set while unconfigured, configure."""
+    import rclpy
+    from rclpy.lifecycle import TransitionCallbackReturn
+    from rclpy.parameter import Parameter
+
+    from railpad_sim.ros.track_lifecycle import TrackLifecycleNode
+    context = rclpy.Context()
+    with rclpy.init(context=context, args=[
+            "--ros-args", "-r", f"__ns:={private_namespace('lcf')}",
+            "-p", "track.features_file:=/nonexistent/features.yaml"]):
+        node = TrackLifecycleNode(context=context)
+        try:
+            assert node.trigger_configure() == TransitionCallbackReturn.FAILURE
+            assert node.runner is None
+            (bad,) = node.set_parameters([Parameter("track.bays", value=7)])
+            assert not bad.successful and "track.bays" in bad.reason     # checked unconfigured
+            assert all(r.successful for r in node.set_parameters([
+                Parameter("track.features_file", value=""),
+                Parameter("load.static_N", value=-1e6)]))
+            assert node.trigger_configure() == TransitionCallbackReturn.FAILURE  # lifts off
+            node.set_parameters([Parameter("load.static_N", value=50e3)])
+            assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
+            assert node.sim.command.static_load_N == 50e3 and node.sim.step == 0
+        finally:
+            node.stepping.stop()
+            node.destroy_node()
