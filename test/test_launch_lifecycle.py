@@ -91,3 +91,25 @@ def test_lifecycle_launch_without_autostart_leaves_the_node_unconfigured(monkeyp
     LaunchConfiguration.values["autostart"] = "yes"
     with pytest.raises(ValueError, match="autostart = 'yes' is not allowed: true or false"):
         opaque.kwargs["function"](None)
+
+
+def test_against_the_real_launch_ros():
+    """Where launch and launch_ros are installed (a ROS 2 installation; not the registries'
+    wheels): the description's actions are launch_ros's own LifecycleNode, OnStateTransition
+    and ChangeState, with the transitions wired as above."""
+    pytest.importorskip("launch_ros.actions")
+    from launch.launch_description_sources import PythonLaunchDescriptionSource
+    from launch_ros.actions import LifecycleNode
+    from lifecycle_msgs.msg import Transition
+
+    import launch
+    source = PythonLaunchDescriptionSource(str(REPO / "launch" / "track_lifecycle.launch.py"))
+    context = launch.LaunchContext()
+    ld = source.get_launch_description(context)
+    for arg in ld.get_launch_arguments():
+        arg.visit(context)
+    opaque = ld.entities[-1]
+    handler, node, configure = opaque.execute(context)
+    assert isinstance(node, LifecycleNode)
+    assert configure.event.transition_id == Transition.TRANSITION_CONFIGURE
+    assert handler.event_handler.matches(type("E", (), {})()) is False
