@@ -19,7 +19,11 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
-        ("share/" + package_name + "/config", glob("config/*.yaml") + glob("config/*.xml")),
+        # the parameters, the features example, the Fast DDS loopback profile, the RViz config
+        # and the Foxglove layout
+        ("share/" + package_name + "/config",
+         glob("config/*.yaml") + glob("config/*.xml") + glob("config/*.rviz")
+         + glob("config/*.json")),
         ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
     ],
     # the Python packages the code imports (the ROS 2 ones, rclpy and the message packages,
@@ -38,6 +42,7 @@ setup(
         "console_scripts": [
             "railpad-sim = railpad_sim.cli.main:main",
             "track_node = railpad_sim.ros.track_node:main",
+            "track_lifecycle_node = railpad_sim.ros.track_lifecycle:main",
             "sweep_node = railpad_sim.ros.sweep_node:main",
             "replay_node = railpad_sim.ros.replay_node:main",
         ],

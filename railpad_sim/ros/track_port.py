@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.logging import LoggingSeverity
+from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
@@ -12,7 +13,7 @@ from railpad_sim.io.wire import samples as wire_samples
 from railpad_sim.io.wire import transfer as wire_transfer
 from railpad_sim.io.wire import wheels as wire_wheels
 
-from . import logs
+from . import logs, markers
 
 
 class NodePort:
@@ -38,6 +39,12 @@ class NodePort:
         self.node.pub_disp.publish(wire_arrays.to_msg("node_displacement_m", node_displacement_m))
         self.node.pub_force.publish(wire_arrays.to_msg("pad_force_N", pad_force_N))
 
+    def view(self, view) -> None:
+        node, p = self.node, self.node.runner.publishing
+        if node.pub_view is not None:
+            markers.publish(node.pub_view, view, p.frame_id, p.marker_displacement_scale,
+                            p.marker_force_max_N)
+
     def health(self, st) -> None:
         """``~/status`` and ``/diagnostics``: one DiagnosticStatus."""
         node = self.node
@@ -56,7 +63,24 @@ class NodePort:
         logs.log(self.node.get_logger(), LoggingSeverity(severity), text)
 
     def load_in_force(self, command) -> None:
-        self.node._mirror_load()
+        self.mirror_load()
+
+    def mirror_load(self) -> None:
+        """``load.*`` parameters := the load in force (after a topic command), so that
+        ``ros2 param get`` tells the truth and one ``load.*`` set changes that part only."""
+        node = self.node
+        c = node.sim.command
+        values = {"load.static_N": float(c.static_load_N),
+                  "load.amplitude_N": float(c.amplitude_N),
+                  "load.frequency_Hz": float(c.frequency_Hz)}
+        if all(node.get_parameter(n).value == v for n, v in values.items()):
+            return
+        node._mirroring = True
+        try:
+            node.set_parameters([Parameter(n, Parameter.Type.DOUBLE, v)
+                                 for n, v in values.items()])
+        finally:
+            node._mirroring = False
 
 
 def clock_msg(step: int, dt_s: float) -> Clock:

@@ -22,6 +22,7 @@ import numpy as np
 
 from railpad_sim.io.wire.samples import SampleBatch
 from railpad_sim.io.wire.transfer import TransferBatch
+from railpad_sim.io.wire.view import RailView
 from railpad_sim.io.wire.wheels import WheelCommand
 from railpad_sim.solve import streaming
 from railpad_sim.solve.bathe import StepConvergenceError
@@ -89,6 +90,7 @@ class TrackRunner:
         self._pad_report: dict = {}   # id(pads) -> (separations reported, extrapolation warned)
         self.read_settings(flat)
         self.paused = False
+        self.inactive = False     # a lifecycle node's inactive state: no stepping, state kept
         self.steps_requested = 0
         self.status = StatusTracker()
         self.failure: str | None = None    # the last step that did not converge, if any
@@ -340,7 +342,28 @@ class TrackRunner:
         if force or (rate > 0 and now - self._last_array >= 1.0 / rate):
             self._last_array = now
             stepped = self.stepped
-            self.port.arrays(stepped.node_displacement_m(), stepped.pad_force_N())
+            w, pads_N = stepped.node_displacement_m(), stepped.pad_force_N()
+            self.port.arrays(w, pads_N)
+            if self.publishing.visualization:
+                self.port.view(self.rail_view(w, pads_N))
+
+    def rail_view(self, w: np.ndarray, force: np.ndarray) -> RailView:
+        """What is stepped now, as shown to a user: the rail's displacement ``w`` and pad forces
+        ``force``, and the wheels of a running pass."""
+        stepped = self.stepped
+        if stepped is self.sim:
+            return RailView(step=self.sim.step, dt_s=self.sim.dt_s,
+                            node_x_m=self.sim.model.node_x_m, node_displacement_m=w,
+                            pad_x_m=self.sim.model.pad_x_m, pad_force_N=force,
+                            load_x_m=self.sim.model.load_x_m)
+        engine = stepped.engine
+        wheels = engine.wheel_state()
+        return RailView(step=stepped.step, dt_s=stepped.dt_s, node_x_m=engine.model.node_x_m,
+                        node_displacement_m=w, pad_x_m=engine.model.pad_x_m, pad_force_N=force,
+                        load_x_m=engine.model.load_x_m, wheel_x_m=wheels["x_m"],
+                        wheel_displacement_m=wheels["wheel_displacement_m"],
+                        wheel_contact_force_N=wheels["contact_force_N"],
+                        wheel_radius_m=stepped.params.radius_m)
 
     def status_window(self) -> None:
         """The status timer: the real-time factor achieved since the last call, the health,
@@ -377,7 +400,8 @@ class TrackRunner:
     def publish_health(self, achieved: float = 0.0, measured: bool = False) -> None:
         """The status (:mod:`railpad_sim.sweep.track_status`) to the port."""
         self.port.health(self.status.update(
-            self.sim, paused=self.paused, holding=self.holding, real_time_factor=achieved,
+            self.sim, paused=self.paused, holding=self.holding or self.inactive,
+            inactive=self.inactive, real_time_factor=achieved,
             wanted_real_time_factor=self.pacing.real_time_factor, rtf_measured=measured,
             failure=self.failure, failed=self.failed,
             commands=self.inbox.counts(self.clock.monotonic()), wheel_pass=self.wheel_pass))
@@ -558,6 +582,23 @@ class TrackRunner:
         if self.wheel_pass is not None and self.wheel_pass.running:
             self.wheel_pass.abort(reason)
             self._end_pass()
+
+    # -- lifecycle ---------------------------------------------------------------------------
+    def hold(self) -> None:
+        """A lifecycle node deactivated (its chunks no longer call :meth:`tick`): simulated
+        time stands still where it is, the state kept; /clock, the arrays and a status
+        (``holding``, message ``inactive``) go out at the step held."""
+        self.inactive = True
+        self.publish_due(force=True)
+        self.publish_health()
+
+    def activated(self) -> None:
+        """Stepping goes on from the step held; the pacing and the status window count from
+        now (the time inactive is neither caught up nor judged)."""
+        self.inactive = False
+        self._reanchor()
+        self._status_wall, self._status_step = self.clock.monotonic(), self.stepped.step
+        self._held_in_window = True
 
     # -- services ----------------------------------------------------------------------------
     def reset(self) -> str:
