@@ -12,6 +12,7 @@ from railpad_sim.model.pad import PadLaw
 from railpad_sim.model.track import Geometry, TrackModel
 from railpad_sim.solve.static import solve_static
 
+from .. import features_dynamics as fd
 from ..case import Case, Outcome, Page, Table
 
 #: the transition: pad stiffness x STIFFENING from START_M over LENGTH_M (slab, linear pads)
@@ -206,6 +207,142 @@ def run_gap(size: str) -> Outcome:
                    metrics={"closure_load_kN": pc / 1e3})
 
 
+#: the energy balance over a pass across a hanging sleeper
+ENERGY_RTOL = 1e-4
+ENERGY_WHY = (f"A 600 kg, 100 kN Hertz wheel rolls {fd.ENERGY_TO_M - fd.ENERGY_FROM_M:g} m at "
+              f"{fd.ENERGY_SPEED_M_S:g} m/s (dt {fd.ENERGY_DT_S * 1e6:g} us, BatheStepper) on a "
+              "smooth rail over a ballasted track with nothing that dissipates (pads elastic: "
+              "c0 = 0, relaxation off; ballast dashpots 0; simply supported ends) across a "
+              f"sleeper hanging {fd.ENERGY_GAP_M * 1e3:g} mm over its ballast, from the static "
+              "equilibrium. E = 1/2 v'Mv + 1/2 u'K_B u + the pads' free energy psi + the gap's "
+              "1/2 k_b max(x - g, 0)^2 + the wheel's 1/2 m y'^2 + 2/5 C_H delta^2.5 - P y "
+              "changes only by the work the rolling contact feeds in, W_in = int -F v w'(x_w) "
+              "dt; E - E0 - W_in is the scheme's numerical dissipation (~(w dt)^4) and W_in's "
+              "trapezoidal quadrature (~dt^2): 1e-4 of the work bounds both (measured ~1e-6) "
+              "and fails on a gap force that is not the gradient of its potential (a closure "
+              "at k_b x instead of k_b (x - g) puts k_b g times one step's travel into the "
+              "track, ~1e-3 of W). At each closure the gain over the closing step, E - W_in "
+              "after minus before, may not exceed one step's penetration energy 1/2 k_b (x' "
+              "dt)^2 (x' the sleeper's speed then): the first-order error of a contact that "
+              "switches inside a step; an injection (an impulse, a force jump) is larger.")
+
+
+def run_energy(size: str) -> Outcome:
+    r = fd.hanging_energy()
+    rel = r.imbalance_J / r.work_J
+    gains_ok = all(g <= bound for _, g, bound in r.closures)
+    ok = (rel <= ENERGY_RTOL and len(r.closures) >= 1 and gains_ok and r.work_J > 1.0
+          and r.pad_separations == 0 and r.wheel_losses == 0)
+    table = Table(["closure at step", "gain over the step (J)", "allowed (J)"],
+                  [[str(i), f"{g:.2e}", f"{b:.2e}"] for i, g, b in r.closures])
+
+    def figure(fig):
+        ax = fig.subplots()
+        ax.plot(r.t_s * 1e3, r.imbalance / r.work_J, label="(E - E0 - W_in) / W")
+        for i, _, _ in r.closures:
+            ax.axvline(r.t_s[i] * 1e3, color="k", alpha=0.3, lw=0.8)
+        ax.set_xlabel("time (ms); vertical lines: the gap closes")
+        ax.set_ylabel("energy imbalance / work fed in")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize="small")
+    return Outcome(bool(ok), f"largest |E - E0 - W_in| {r.imbalance_J:.2e} J against "
+                   f"{r.work_J:.1f} J fed in ({rel:.1e}; allowed {ENERGY_RTOL:g}); "
+                   f"{len(r.closures)} closure(s) (peak gap force {r.peak_gap_force_N / 1e3:.1f} "
+                   f"kN), largest gain over a closing step "
+                   f"{max(g for _, g, _ in r.closures):.1e} J", table, figure,
+                   {"relative_imbalance": rel, "closures": float(len(r.closures)),
+                    "worst_closure_gain_J": max(g for _, g, _ in r.closures)})
+
+
+#: the transition passed at constant speed
+TRANSITION_RTOL = 0.01
+TRANSITION_FORCE_RTOL = 1e-4
+TRANSITION_WHY = (
+    f"A 600 kg, 100 kN Hertz wheel at {fd.TRANSITION_SPEED_M_S:g} m/s over the ballast "
+    f"stiffening {fd.TRANSITION_FACTOR:g}x over {fd.TRANSITION_LENGTH_M:g} m "
+    "(pads nonlinear with gamma = 1, so that their law does not stiffen with rate and the "
+    "quasi-static deflection is solve_static's). Low-passed by a moving average over "
+    f"{fd.TRANSITION_WINDOW_BAYS} sleeper spacings (a whole number: the sleeper-passing "
+    "variation averages out), the rail deflection under the wheel must follow P alpha(x), the "
+    "static deflection with the wheel's load standing at x (filtered alike), within 1 % of its "
+    "change across the transition. What separates them is the lag of the dashpots: ballast "
+    "and pads resist with c v w'(x), i.e. the profile is read c v / k behind (c_b v / k_b = 16 "
+    "mm for the ballast, c0 v / k_pad ~ 5 mm for the pads at this speed), an error of w' "
+    "times ~2 cm, ~0.4 % of the change here; the track's inertia m v^2 w'' is ~1e-5 of the "
+    "load. 1 % holds that with margin and fails on a transition the dynamic track does not "
+    "see (a layer or position mixed up) or on a pass that is not quasi-static. The contact "
+    "force itself changes only by the wheel's inertia following that profile, "
+    "P - m v^2 w_qs''(x) (~10 N, 1e-4 of P, at this speed): the low-passed force must equal it "
+    "within 1e-4 of P, above the contact's own ringing that the filter leaves (a few N).")
+
+
+def run_transition(size: str) -> Outcome:
+    r = fd.transition_pass()
+    fdev = r.max_force_deviation_N / fd.LOAD_N
+    ok = r.max_deviation <= TRANSITION_RTOL and fdev <= TRANSITION_FORCE_RTOL
+
+    def figure(fig):
+        ax, bx = fig.subplots(2, 1, sharex=True)
+        ax.plot(r.x_m, r.rail_m * 1e3, label="pass, low-passed")
+        ax.plot(r.x_m, r.static_m * 1e3, "--", label="P alpha(x) (solve_static), low-passed")
+        ax.set_ylabel("rail deflection (mm)")
+        bx.plot(r.x_m, r.force_N - fd.LOAD_N, label="pass, low-passed")
+        bx.plot(r.x_m, r.static_force_N - fd.LOAD_N, "--", label="P - m v^2 w_qs''")
+        bx.set_ylabel("contact force - P (N)")
+        bx.set_xlabel("wheel position from the left end (m)")
+        for a in (ax, bx):
+            a.axvspan(fd.TRANSITION_START_M, fd.TRANSITION_START_M + fd.TRANSITION_LENGTH_M,
+                      alpha=0.15)
+            a.grid(True, alpha=0.3)
+            a.legend(fontsize="small")
+    return Outcome(bool(ok), f"deflection change {r.pass_change_m * 1e3:.4f} mm (quasi-static "
+                   f"{r.change_m * 1e3:.4f} mm), largest deviation {r.max_deviation * 100:.2f} % "
+                   f"of the change (allowed {TRANSITION_RTOL * 100:g} %); low-passed contact force "
+                   f"within {r.max_force_deviation_N:.1f} N of P - m v^2 w_qs'' (allowed "
+                   f"{TRANSITION_FORCE_RTOL * fd.LOAD_N:g} N)", figure=figure,
+                   metrics={"max_deviation_pct": 100 * r.max_deviation,
+                            "max_force_deviation_N": r.max_force_deviation_N})
+
+
+#: Lundqvist and Dahlberg (2005): tens of percent on the neighbours
+TREND_RANGE = (1.1, 2.0)
+TREND_WHY = (
+    "Lundqvist and Dahlberg (2005, Proc IMechE F 219, 'Load impact on railway track due to "
+    "unsupported sleepers'): in their abstract (TRID record 01003989) a single sleeper hanging "
+    "over a 1 mm gap raises the ballast contact force of the sleeper beside it by 70 % (and its "
+    "displacement by 40 %), and higher speeds give higher sleeper-ballast forces. Their track "
+    "and vehicle parameters (rail, pads, sleeper mass and spacing, ballast, wheel load and "
+    "mass, speeds) could not be confirmed from the sources available here, so this case uses "
+    "this model's defaults: the 60E1 rail (EI 6.4 MN m^2, 60.2 kg/m, Euler-Bernoulli), 0.6 m "
+    "spacing, the paper's nonlinear pads, 140 kg "
+    "per rail seat on 100 MN/m and 80 kN s/m of ballast, one 600 kg, 100 kN Hertz wheel; only "
+    "the 1 mm gap is the study's. So the check is the order of the effect: the larger "
+    "neighbour's peak ballast force over the pass, hanging over uniform track, within "
+    f"{TREND_RANGE[0]:g}-{TREND_RANGE[1]:g} ('tens of percent') at every speed. The trend with "
+    "speed is reported, not required: on this model it is flat (see the table).")
+
+
+def run_trend(size: str) -> Outcome:
+    rows = fd.hanging_trend(size)
+    ratios = [r["ratio"] for r in rows]
+    ok = all(TREND_RANGE[0] <= x <= TREND_RANGE[1] for x in ratios)
+    monotone = all(b > a for a, b in zip(ratios, ratios[1:]))
+    trend = "increasing" if monotone else "not increasing"
+    table = Table(["speed (m/s)", "uniform (kN)", "hanging, 1 mm gap (kN)",
+                   "ratio (left, right neighbour)"],
+                  [[f"{r['speed_m_s']:g}", f"{r['uniform_N'] / 1e3:.2f}",
+                    f"{r['hanging_N'] / 1e3:.2f}",
+                    f"{r['ratio']:.3f} ({r['ratios'][0]:.3f}, {r['ratios'][1]:.3f})"]
+                   for r in rows])
+    return Outcome(bool(ok), f"the neighbours' peak ballast force rises by "
+                   f"{100 * (min(ratios) - 1):.0f}-{100 * (max(ratios) - 1):.0f} % (the study: "
+                   f"70 % on its track); with speed {trend}"
+                   f" ({ratios[0]:.3f} at {rows[0]['speed_m_s']:g} m/s, {ratios[-1]:.3f} at "
+                   f"{rows[-1]['speed_m_s']:g} m/s)", table,
+                   metrics={"min_ratio": min(ratios), "max_ratio": max(ratios),
+                            "speed_trend_pct": 100 * (ratios[-1] / ratios[0] - 1)})
+
+
 PAGE = Page(
     id="track_features",
     title="A track that is not uniform: stiffness transitions, a hanging sleeper",
@@ -215,7 +352,8 @@ PAGE = Page(
            f"from {START_M:g} m over {LENGTH_M:g} m (slab track, {BAYS} bays, pads made "
            f"linear: a1 only), under a static {LOAD_N / 1e3:g} kN load before, on and after "
            "the transition; and a sleeper hanging over a gap in its ballast (a unilateral "
-           "contact), under the load."),
+           "contact), under the load, and passes over both: the energy balance across the "
+           "gap, a transition at constant speed, the hanging sleeper's neighbours."),
     cases=(
         Case("dense", "Static deflection on a transition against a dense assembly",
              "the same discrete track assembled and solved densely in this page (numpy)",
@@ -232,5 +370,18 @@ PAGE = Page(
              "P_c = gap / w1, w1 the flexibility of the track without that sleeper's "
              "ballast (dense assembly in this page)", f"closure within P_c (1 -+ "
              f"{GAP_RTOL:g})", GAP_WHY, run_gap),
+        Case("hanging_energy", "Energy balance over a pass across a hanging sleeper",
+             "the energy of every part (track, pads, gap, wheel) against the work the rolling "
+             "contact feeds in", f"{ENERGY_RTOL:g} of the work; no gain at a closure beyond "
+             "one step's penetration energy", ENERGY_WHY, run_energy),
+        Case("transition_pass", "A wheel over a transition at constant speed is "
+             "quasi-static", "solve_static with the load standing along the transition "
+             "(P alpha(x)), low-passed alike", f"{TRANSITION_RTOL * 100:g} % of the deflection's "
+             f"change; the contact force {TRANSITION_FORCE_RTOL:g} of P", TRANSITION_WHY,
+             run_transition),
+        Case("hanging_trend", "A hanging sleeper loads its neighbours by tens of percent",
+             "Lundqvist and Dahlberg (2005): +70 % beside a 1 mm gap on their track, rising "
+             "with speed", f"ratio {TREND_RANGE[0]:g}-{TREND_RANGE[1]:g} at every speed",
+             TREND_WHY, run_trend),
     ),
 )
