@@ -37,6 +37,7 @@ component").
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import ClassVar
 
 import numpy as np
@@ -170,7 +171,12 @@ def _pads_at(feature: Feature, track, positions_m) -> list[int]:
     return out
 
 
+@functools.lru_cache(maxsize=4096)
 def _scaled_law(law: PadLaw, stiffness: float, damping: float) -> PadLaw:
+    """``law`` with a1..a7 times ``stiffness`` and c0 times ``damping``. Memoised: a
+    PadLaw is frozen and its check on construction (the law's monotone range) costs ~0.2 ms,
+    so a track that rebuilds its layout (every ``TrackConfig.model()``) or holds one factor
+    over many pads (a transition's far side) makes each distinct law once."""
     if stiffness == 1.0 and damping == 1.0:
         return law
     kw: dict[str, float] = {k: getattr(law, k) * stiffness for k in LAW_STIFFNESS}
