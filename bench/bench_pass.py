@@ -155,6 +155,16 @@ def main() -> None:
               + (f" [{med:.1f} us/step, {DT * 1e6 / med:.2f} x]" if repeats > 1 else ""))
         summary_row(f"pass at {V * 3.6:g} km/h: {label}", w, "us/step",
                     "cost over a fixed harmonic load, nonlinear pads", w / us_w)
+    # issue 28's speed check: the featured track against the uniform one, round by round (the
+    # pass's set-up included: at --tiny it is most of the time, see docs/models.md)
+    feat = runs["the case with config/features_example.yaml"]
+    uni = runs["wheel mass + Hertz, nonlinear pads (CASE)"]
+    per_round = [f[0] / u[0] for f, u in zip(feat, uni)]
+    wall = min(f[0] for f in feat) / min(u[0] for u in uni)
+    cpu = min(f[1] for f in feat) / min(u[1] for u in uni)
+    print(f"  {'with features / uniform (the CASE)':48s}: {wall:.3f} x wall (best of each), "
+          f"{cpu:.3f} x CPU; "
+          f"per round {', '.join(f'{r:.3f}' for r in per_round)}")
 
 if __name__ == "__main__":
     main()
