@@ -18,6 +18,7 @@ from railpad_sim.verification.pages import (
     static_tables,
     time_domain,
     timoshenko,
+    track_features,
     track_models,
     vehicle,
 )
@@ -59,6 +60,9 @@ def test_cases_state_reference_tolerance_and_why():
     # issue 27's vehicle
     assert {f"vehicle/{c}" for c in ("static_loads", "rigid_modes", "sprung_mass_beam",
                                      "quasi_static")} <= ids
+    # issue 28's passes over features
+    assert {f"track_features/{c}" for c in ("gap_closure", "hanging_energy", "transition_pass",
+                                            "hanging_trend")} <= ids
 
 
 def test_every_case_passes_at_the_tiny_size(tiny_run):
@@ -96,6 +100,9 @@ def test_every_case_passes_at_the_tiny_size(tiny_run):
     (timoshenko, "MESH_RULE_RTOL_ALL", 0.002, ("timoshenko", "mesh_rule")),
     (vehicle, "MODES_RTOL", 1e-16, ("vehicle", "rigid_modes")),
     (vehicle, "QUASI_RTOL", 1e-5, ("vehicle", "quasi_static")),
+    (track_features, "ENERGY_RTOL", 1e-7, ("track_features", "hanging_energy")),
+    (track_features, "TRANSITION_RTOL", 0.002, ("track_features", "transition_pass")),
+    (track_features, "TREND_RANGE", (1.5, 2.0), ("track_features", "hanging_trend")),
 ])
 def test_a_case_fails_when_its_reference_drifts(monkeypatch, module, name, drifted, case):
     page = registry.pages((case[0],))[0]
