@@ -59,12 +59,15 @@ def test_a_transition_passed_at_constant_speed_is_quasi_static():
 # -- Lundqvist and Dahlberg's hanging sleeper -------------------------------------------------
 def test_a_hanging_sleeper_loads_its_neighbours_by_tens_of_percent():
     """page.TREND_WHY: the larger neighbour's peak ballast force, hanging (1 mm) over uniform,
-    within 1.1-2.0 at 10 and 40 m/s (measured 1.29 and 1.27); the study's own value, 1.7, is
-    for its track, whose parameters could not be confirmed."""
+    within 1.1-2.0 at 10 and 40 m/s (measured 1.29 and 1.27; 1.22 with the pads' static law);
+    the study's own value, 1.7, is for its track, whose parameters could not be confirmed."""
     rows = fd.hanging_trend("tiny")
     for r in rows:
         assert page.TREND_RANGE[0] <= r["ratio"] <= page.TREND_RANGE[1], r
         assert min(r["ratios"]) >= page.TREND_RANGE[0], r       # both neighbours
+    # the static law (solve_static along the sleepers) redistributes less: 1.22; the pass's
+    # pads answer with their dynamic stiffness from the lowest speed on
+    assert page.TREND_RANGE[0] <= fd.static_neighbour_ratio() < min(r["ratio"] for r in rows)
     assert page.PAGE.case("hanging_trend").run("tiny").passed
 
 

@@ -21,7 +21,7 @@ import numpy as np
 from railpad_sim.model.banded import matvec
 from railpad_sim.model.components import Support
 from railpad_sim.model.feature_list import parse_features
-from railpad_sim.model.hanging import BallastGaps
+from railpad_sim.model.hanging import BallastGaps, ballast_forces_N
 from railpad_sim.model.pad import PadLaw
 from railpad_sim.model.pad_dynamics import NonlinearPads, PadDynamics
 from railpad_sim.model.track import Geometry
@@ -253,3 +253,25 @@ def hanging_trend(size: str) -> list[dict]:
         rows.append({"speed_m_s": v, "uniform_N": max(u), "hanging_N": max(h),
                      "ratio": max(h) / max(u), "ratios": (h[0] / u[0], h[1] / u[1])})
     return rows
+
+
+@functools.cache
+def static_neighbour_ratio() -> float:
+    """The same ratio with the pads' static law: the larger neighbour's peak static ballast
+    force over the wheel standing every 5 cm from 1.8 m before to 1.8 m after the hanging
+    sleeper (``solve_static``), hanging over uniform."""
+    peaks = []
+    for f in ([], [{"kind": "hanging_sleeper", "positions_m": [TREND_AT_M],
+                    "gap_m": TREND_GAP_M}]):
+        cfg = TrackConfig(geometry=Geometry(bays=TREND_BAYS),
+                          support=Support(type="ballasted"), features=parse_features(f))
+        m = cfg.model()
+        pts = RailPoints(m)
+        i = int(round(TREND_AT_M / m.geometry.pad_spacing_m))
+        best = 0.0
+        for x in np.arange(TREND_AT_M - 1.8, TREND_AT_M + 1.8 + 1e-9, 0.05):
+            s = solve_static(m, LOAD_N, cfg.newton, load_vector=pts.load_vector(
+                np.array([x]), np.array([LOAD_N])))
+            best = max(best, float(np.max(ballast_forces_N(m, s.u_m)[[i - 1, i + 1]])))
+        peaks.append(best)
+    return peaks[1] / peaks[0]

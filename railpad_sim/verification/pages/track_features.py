@@ -319,12 +319,17 @@ TREND_WHY = (
     "the 1 mm gap is the study's. So the check is the order of the effect: the larger "
     "neighbour's peak ballast force over the pass, hanging over uniform track, within "
     f"{TREND_RANGE[0]:g}-{TREND_RANGE[1]:g} ('tens of percent') at every speed. The trend with "
-    "speed is reported, not required: on this model it is flat (see the table).")
+    "speed is reported, not required: on this model it is flat (see the table). The effect "
+    "here is the load's redistribution: with the pads' static law (solve_static, the wheel "
+    "standing along the sleepers) the ratio is somewhat lower, over a pass the pads answer "
+    "with their dynamic stiffness (gamma) from the lowest speed on, and the wheel's and the "
+    "track's inertia add only a few percent to the contact force up to 50 m/s.")
 
 
 def run_trend(size: str) -> Outcome:
     rows = fd.hanging_trend(size)
     ratios = [r["ratio"] for r in rows]
+    static = fd.static_neighbour_ratio()
     ok = all(TREND_RANGE[0] <= x <= TREND_RANGE[1] for x in ratios)
     monotone = all(b > a for a, b in zip(ratios, ratios[1:]))
     trend = "increasing" if monotone else "not increasing"
@@ -338,8 +343,10 @@ def run_trend(size: str) -> Outcome:
                    f"{100 * (min(ratios) - 1):.0f}-{100 * (max(ratios) - 1):.0f} % (the study: "
                    f"70 % on its track); with speed {trend}"
                    f" ({ratios[0]:.3f} at {rows[0]['speed_m_s']:g} m/s, {ratios[-1]:.3f} at "
-                   f"{rows[-1]['speed_m_s']:g} m/s)", table,
+                   f"{rows[-1]['speed_m_s']:g} m/s; {static:.3f} with the pads' static law)",
+                   table,
                    metrics={"min_ratio": min(ratios), "max_ratio": max(ratios),
+                            "static_ratio": static,
                             "speed_trend_pct": 100 * (ratios[-1] / ratios[0] - 1)})
 
 
