@@ -219,7 +219,9 @@ class PadOverride(Feature):
 
     def apply(self, layout, track):
         for i in _pads_at(self, track, self.positions_m):
-            law = dataclasses.replace(layout["pads"][i], **dict(self.values))
+            law = layout["pads"][i]
+            if self.values:         # (a new PadLaw checks itself: ~0.2 ms, none without values)
+                law = dataclasses.replace(law, **dict(self.values))
             layout["pads"][i] = _scaled_law(law, self.stiffness_factor, self.damping_factor)
 
 
