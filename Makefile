@@ -13,7 +13,9 @@ $(VENV)/.requirements: requirements.txt constraints.txt
 	$(BIN)/pip install --quiet -r requirements.txt -c constraints.txt
 	touch $@
 
+# setuptools builds in ./build and reuses it: a module deleted from the source would come back
 install: $(VENV)/.requirements
+	rm -rf build
 	$(BIN)/pip install --quiet --no-deps --force-reinstall .
 
 # The main job: the default sweep (track_node + sweep_node as separate processes over DDS).
@@ -27,13 +29,16 @@ run: install
 # each on its own ROS domain (test/conftest.py); most of the suite waits on DDS and on nodes.
 TEST_WORKERS ?= 2
 PYTEST_ARGS ?=
+# `pytest` (not `python -m pytest`): the tests import the *installed* package, whose numba
+# cache `railpad-sim warm-up` (run first, by test/conftest.py) has just filled; the source tree's
+# own cache would be cold in a fresh clone and every in-process test would compile again.
 test: install
-	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile --durations=25 $(PYTEST_ARGS) test; \
+	$(BIN)/pytest -q -n $(TEST_WORKERS) --dist loadfile --durations=25 $(PYTEST_ARGS) test; \
 	rc=$$?; if [ $$rc -eq 5 ]; then echo "error: pytest collected no tests" >&2; exit 1; fi; exit $$rc
 
 # The ROS-free unit tests only (marker `unit`: no node, no installed executable), in process.
 test-fast: install
-	$(BIN)/python -m pytest -q -m "unit and not slow" -n $(TEST_WORKERS) --durations=10 test; \
+	$(BIN)/pytest -q -m "unit and not slow" -n $(TEST_WORKERS) --durations=10 test; \
 	rc=$$?; if [ $$rc -eq 5 ]; then echo "error: pytest collected no tests" >&2; exit 1; fi; exit $$rc
 
 # `make test` LOADED_RUNS times in a row beside a CPU-bound process on one core (bench/cpu_load.py):
