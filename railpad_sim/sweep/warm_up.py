@@ -15,6 +15,7 @@ kernel is compiled per band shape).
 from __future__ import annotations
 
 import concurrent.futures
+import dataclasses
 import multiprocessing
 import time
 from collections.abc import Callable
@@ -22,6 +23,7 @@ from collections.abc import Callable
 from railpad_sim.errors import ConfigError
 from railpad_sim.io.config import default_config_path, load_section
 from railpad_sim.io.wire.wheels import WheelCommand
+from railpad_sim.model.feature_list import parse_features
 from railpad_sim.solve import settling
 from railpad_sim.solve.backends import fast, jit
 from railpad_sim.solve.track_config import TrackConfig
@@ -45,12 +47,23 @@ def _track(overrides: dict) -> None:
     sim.advance(2)
 
 
-def _wheel_pass(overrides: dict) -> None:
-    """Two steps of a wheel pass on the default track with ``overrides``."""
+def _wheel_pass(overrides: dict, features: tuple = ()) -> None:
+    """Two steps of a wheel pass on the default track with ``overrides`` (and features)."""
     flat = _flat(overrides)
-    session = PassSession(TrackConfig.from_flat(flat), Integration.from_flat(flat).dt_s,
+    config = dataclasses.replace(TrackConfig.from_flat(flat), features=features)
+    session = PassSession(config, Integration.from_flat(flat).dt_s,
                           WheelParams.from_flat(flat), WheelCommand(1e3, 10.0, 0.0), 0)
     session.advance(2)
+
+
+def _hanging_sleeper() -> None:
+    """A wheel pass over nonlinear pads on the ballasted track with a hanging sleeper: the
+    band kernel with its contacts table (a unilateral ballast contact)."""
+    flat = _flat({**BALLASTED, **NONLINEAR})
+    x = TrackConfig.from_flat(flat).model().pad_x_m
+    at = float(x[len(x) // 2])
+    _wheel_pass({**BALLASTED, **NONLINEAR}, parse_features(
+        [{"kind": "hanging_sleeper", "positions_m": [at], "gap_m": 1e-3}]))
 
 
 NONLINEAR = {"pad.dynamic_model": "nonlinear"}
@@ -78,11 +91,15 @@ def _nonlinear() -> None:
 #: the longest first
 JOBS: dict[str, Callable[[], object]] = {
     "pass-nonlinear": _nonlinear,
+    # the vehicle's coupled contacts: a kernel of its own
+    "pass-vehicle": lambda: _wheel_pass({**NONLINEAR, "wheel.vehicle": "manchester_passenger"}),
     "pass-linear": lambda: _wheel_pass({}),
     "pass-ballasted": lambda: _wheel_pass(BALLASTED),
     "nonlinear-ballasted": lambda: _track({**BALLASTED, **NONLINEAR}),
     "nonlinear-absorbing": lambda: _track({**ABSORBING, **NONLINEAR}),
     "linear": _linear,
+    # the hanging sleeper's contacts table: a kernel of its own
+    "pass-hanging": _hanging_sleeper,
 }
 
 
