@@ -302,6 +302,9 @@ def test_repair_of_nothing_readable_refuses(tmp_path):
     (["static", "--load", "-1e7"], "lifts the rail off"),
     # "every wheel between 90 and 30 m"
     (["pass", "--load", "5e4", "--speed", "30", "--margin-bays", "150"], "1 to 99 bays"),
+    # an infinite step count: OverflowError traceback, with or without a vehicle
+    (["pass", "--load", "5e4", "--speed", "5e-324"], "1 to 1e8 time steps"),
+    (["pass", "--vehicle", "manchester_passenger", "--speed", "5e-324"], "1 to 1e8 time steps"),
 ])
 def test_odd_messages_say_what_is_wrong(tmp_path, args, names):
     line = _one_line(["railpad-sim", *args], cwd=tmp_path)

@@ -209,9 +209,13 @@ def plan(config: TrackConfig, spec: PassSpec) -> tuple[float, int]:
                           f"at most {d / (MIN_STEPS_PER_BAY * vmax):.3g} s at {vmax:g} m/s (the "
                           f"wheels travel at most 1/{MIN_STEPS_PER_BAY} of the {d:g} m pad "
                           "spacing a step)")
-    n = int(math.ceil(w.speed.time_to(end - w.start_m) / spec.dt_s - 1e-9))
-    if not 1 <= n <= 100_000_000:
-        raise ConfigError("--distance/--dt", n, "1 to 1e8 time steps")
+    with np.errstate(over="ignore", divide="ignore"):       # inf for a speed of 5e-324
+        steps = w.speed.time_to(end - w.start_m) / spec.dt_s
+    if not (math.isfinite(steps) and 1 <= math.ceil(steps - 1e-9) <= 100_000_000):
+        raise ConfigError("--distance/--speed/--dt", steps,
+                          f"1 to 1e8 time steps (the pass rolls {end - w.start_m:g} m in steps "
+                          f"of {spec.dt_s:g} s)")
+    n = int(math.ceil(steps - 1e-9))
     return end, n
 
 
